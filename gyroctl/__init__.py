@@ -1,0 +1,97 @@
+"""gyroctl: adaptive tracking and identification of a z-axis MEMS vibratory gyroscope.
+
+Implements and checks the model-reference adaptive controller and the adaptive
+sliding-mode controller of Fei & Yang (2012). The public API is re-exported here.
+"""
+
+from .check import Check, DesignReport, check_design
+from .config import PRESETS, Scenario, load_scenario, scenario_from_dict, scenario_to_toml
+from .design import (
+    AdaptiveDesign,
+    AdaptiveSettings,
+    SlidingDesign,
+    SlidingSettings,
+    design_adaptive_gains,
+    design_sliding_gains,
+    is_hurwitz,
+    place_gain,
+    rho_bound,
+    solve_lyapunov,
+)
+from .disturbance import DisturbanceSettings, HeldDisturbance, held_disturbance
+from .errors import (
+    ConfigError,
+    DesignError,
+    DivergenceError,
+    GyroctlError,
+    MatchingError,
+    ParameterError,
+)
+from .matching import (
+    MatchingResult,
+    estimates_from_gain,
+    ideal_gain,
+    matching_gain,
+    parameters_from_gain,
+)
+from .plant import (
+    INPUT_NAMES,
+    PARAMETER_NAMES,
+    STATE_NAMES,
+    GyroParameters,
+    NondimensionalParameters,
+    plant_matrices,
+    plant_state_space,
+)
+from .reference import ReferenceModel
+from .settings import SimulationSettings
+from .uncertainty import UncertaintySettings, draw_true_plant
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AdaptiveDesign",
+    "AdaptiveSettings",
+    "Check",
+    "ConfigError",
+    "DesignError",
+    "DesignReport",
+    "DisturbanceSettings",
+    "DivergenceError",
+    "GyroParameters",
+    "GyroctlError",
+    "HeldDisturbance",
+    "INPUT_NAMES",
+    "MatchingError",
+    "MatchingResult",
+    "NondimensionalParameters",
+    "PARAMETER_NAMES",
+    "PRESETS",
+    "ParameterError",
+    "ReferenceModel",
+    "STATE_NAMES",
+    "Scenario",
+    "SimulationSettings",
+    "SlidingDesign",
+    "SlidingSettings",
+    "UncertaintySettings",
+    "check_design",
+    "design_adaptive_gains",
+    "design_sliding_gains",
+    "draw_true_plant",
+    "estimates_from_gain",
+    "held_disturbance",
+    "ideal_gain",
+    "is_hurwitz",
+    "load_scenario",
+    "matching_gain",
+    "parameters_from_gain",
+    "place_gain",
+    "plant_matrices",
+    "plant_state_space",
+    "rho_bound",
+    "scenario_from_dict",
+    "scenario_to_toml",
+    "solve_lyapunov",
+    "__version__",
+]

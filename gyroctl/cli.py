@@ -1,0 +1,131 @@
+"""The ``gyroctl`` command line: a thin layer over the library.
+
+Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error;
+3 a simulation diverged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from .errors import DivergenceError, GyroctlError
+
+__all__ = ["main", "EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_USAGE", "EXIT_DIVERGED"]
+
+EXIT_OK = 0
+EXIT_CHECK_FAILED = 1
+EXIT_USAGE = 2
+EXIT_DIVERGED = 3
+
+
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error instead of usage text and ``sys.exit``."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise _UsageError(message)
+
+
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="fei2012",
+                   help="shipped preset the config overrides (default: fei2012)")
+    p.add_argument("--config", metavar="FILE",
+                   help="TOML scenario file; keys it sets override the preset")
+
+
+def _parser() -> _Parser:
+    parser = _Parser(prog="gyroctl", description="Design, check and simulate adaptive "
+                     "controllers of a z-axis MEMS vibratory gyroscope (Fei & Yang 2012).")
+    from . import __version__
+    parser.add_argument("--version", action="version", version=f"gyroctl {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    dc = sub.add_parser("design-check", help="eigenvalues, P, Q and the paper's conditions")
+    _add_scenario_options(dc)
+    dc.add_argument("--json", action="store_true", help="print one JSON object")
+
+    pr = sub.add_parser("presets", help="list the shipped presets, or show one as TOML")
+    pr.add_argument("action", nargs="?", choices=["list", "show"], default="list")
+    pr.add_argument("name", nargs="?", help="preset to show")
+    return parser
+
+
+def _cmd_design_check(args) -> int:
+    from .check import check_design
+    from .config import load_scenario
+
+    report = check_design(load_scenario(args.preset, args.config))
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2))
+    else:
+        print(report.to_text())
+    return EXIT_OK if report.passed else EXIT_CHECK_FAILED
+
+
+def _cmd_presets(args) -> int:
+    from .config import PRESETS, preset_text
+
+    if args.action == "list":
+        if args.name is not None:
+            raise _UsageError("'presets list' takes no name; use 'presets show NAME'")
+        width = max(map(len, PRESETS))
+        for name, text in PRESETS.items():
+            print(f"{name:<{width}}  {text}")
+        return EXIT_OK
+    if args.name is None:
+        raise _UsageError("'presets show' needs a preset name: " + ", ".join(PRESETS))
+    sys.stdout.write(preset_text(args.name))
+    return EXIT_OK
+
+
+_COMMANDS = {"design-check": _cmd_design_check, "presets": _cmd_presets}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line and return its exit code.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code (see the module docstring).
+
+    Examples
+    --------
+    >>> main(["presets"])  # doctest: +ELLIPSIS
+    fei2012  ...
+    0
+    """
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return EXIT_USAGE
+        return _COMMANDS[args.command](args)
+    except _UsageError as exc:
+        print(f"gyroctl: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except DivergenceError as exc:
+        print(f"gyroctl: error: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
+    except GyroctlError as exc:
+        print(f"gyroctl: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("gyroctl: interrupted", file=sys.stderr)
+        return 130
+
+
+def console_main() -> None:  # pragma: no cover - thin wrapper for the console script
+    sys.exit(main())

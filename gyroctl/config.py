@@ -1,0 +1,310 @@
+"""Scenarios: one TOML file with the sections of a complete study.
+
+A scenario file may set any subset of keys; the rest come from a shipped preset.
+Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
+
+``[plant]`` m dxx dyy dxy kxx kyy kxy omega_z w0 q0;
+``[reference]`` x_amplitude x_frequency y_amplitude y_frequency;
+``[adaptive]`` Kf | poles, Q, M;
+``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta;
+``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound;
+``[disturbance]`` matched_std unmatched_std hold seed;
+``[uncertainty]`` enabled fraction seed.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+from .design import AdaptiveSettings, SlidingSettings
+from .disturbance import DisturbanceSettings
+from .errors import ConfigError
+from .plant import GyroParameters
+from .reference import ReferenceModel
+from .settings import SimulationSettings
+from .uncertainty import UncertaintySettings
+
+__all__ = [
+    "Scenario",
+    "PRESETS",
+    "load_scenario",
+    "scenario_from_dict",
+    "scenario_to_toml",
+    "preset_text",
+    "preset_dict",
+]
+
+#: Shipped presets: name -> one-line description.
+PRESETS = {
+    "fei2012": "Fei & Yang (2012) as printed, w0 = 1000 rad/s, Q = I, K(0) = 0.95 K*",
+    "benchmark": "the widely used second device (wx2 = 355.3, wy2 = 532.9, omega_z = 0.1) "
+                 "with the fei2012 reference model and gains",
+}
+
+_NUM, _INT, _BOOL, _STR, _ARRAY, _GAIN = "number", "integer", "boolean", "string", "array", "gain"
+
+# section -> key -> expected kind; "array" and "gain" leaves must be numbers
+# (a gain may also be a single number).
+_SCHEMA: dict[str, dict[str, str]] = {
+    "plant": dict.fromkeys(("m", "dxx", "dyy", "dxy", "kxx", "kyy", "kxy", "omega_z",
+                            "w0", "q0"), _NUM),
+    "reference": dict.fromkeys(("x_amplitude", "x_frequency", "y_amplitude", "y_frequency"),
+                               _NUM),
+    "adaptive": {"Kf": _ARRAY, "poles": _ARRAY, "Q": _GAIN, "M": _GAIN},
+    "sliding": {"Ke": _ARRAY, "poles": _ARRAY, "lambda": _ARRAY, "rho": _GAIN,
+                "epsilon": _NUM, "M": _GAIN, "eta": _NUM},
+    "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
+                   "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
+                   "divergence_bound": _NUM},
+    "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT},
+    "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
+}
+# Keys that replace each other when a config overrides a preset.
+_ALTERNATIVES = {"adaptive": ("Kf", "poles"), "sliding": ("Ke", "poles")}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated scenario.
+
+    Attributes
+    ----------
+    plant : GyroParameters
+        The nominal plant (SI), the one the controllers know.
+    reference : ReferenceModel
+    adaptive : AdaptiveSettings
+    sliding : SlidingSettings
+    simulation : SimulationSettings
+    disturbance : DisturbanceSettings
+    uncertainty : UncertaintySettings
+    source : dict
+        The merged TOML data it was built from (for :func:`scenario_to_toml`).
+    name : str
+        Where it came from (preset and config file).
+    """
+
+    plant: GyroParameters
+    reference: ReferenceModel
+    adaptive: AdaptiveSettings
+    sliding: SlidingSettings
+    simulation: SimulationSettings
+    disturbance: DisturbanceSettings
+    uncertainty: UncertaintySettings
+    source: dict
+    name: str = "scenario"
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Scenario) and _canonical(self.source) == _canonical(other.source)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def _canonical(d: dict) -> str:
+    return json.dumps(d, sort_keys=True, default=float)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_leaves(key: str, value: Any) -> None:
+    if isinstance(value, list):
+        for i, item in enumerate(value):
+            _check_leaves(f"{key}[{i}]", item)
+    elif not _is_number(value):
+        raise ConfigError(key, f"expected numbers in the array, got {value!r}")
+
+
+def _check_types(data: dict, origin: str) -> None:
+    """Unknown sections/keys and wrong kinds of value are errors naming the key."""
+    if not isinstance(data, dict):
+        raise ConfigError(origin, "a scenario must be a TOML table")
+    for section, table in data.items():
+        if section not in _SCHEMA:
+            raise ConfigError(section, f"unknown section in {origin}; known sections: "
+                              + ", ".join(f"[{s}]" for s in _SCHEMA))
+        if not isinstance(table, dict):
+            raise ConfigError(section, f"expected a [{section}] table, got {table!r}")
+        for key, value in table.items():
+            name = f"{section}.{key}"
+            kind = _SCHEMA[section].get(key)
+            if kind is None:
+                raise ConfigError(name, f"unknown key in {origin}; known keys of [{section}]: "
+                                  + ", ".join(_SCHEMA[section]))
+            if kind == _NUM and not _is_number(value):
+                raise ConfigError(name, f"expected a number, got {value!r}")
+            if kind == _INT and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ConfigError(name, f"expected an integer, got {value!r}")
+            if kind == _BOOL and not isinstance(value, bool):
+                raise ConfigError(name, f"expected true or false, got {value!r}")
+            if kind == _STR and not isinstance(value, str):
+                raise ConfigError(name, f"expected a string, got {value!r}")
+            if kind == _ARRAY:
+                if not isinstance(value, list):
+                    raise ConfigError(name, f"expected an array, got {value!r}")
+                _check_leaves(name, value)
+            if kind == _GAIN:
+                _check_leaves(name, value)
+        for a, b in [_ALTERNATIVES.get(section, (None, None))]:
+            if a in table and b in table:
+                raise ConfigError(f"{section}.{a}", f"give either {a} or {b}, not both "
+                                  f"(in {origin})")
+
+
+def _merge(base: dict, override: dict) -> dict:
+    merged = copy.deepcopy(base)
+    for section, table in override.items():
+        target = merged.setdefault(section, {})
+        for alternative in _ALTERNATIVES.get(section, ()):
+            if any(k in table for k in _ALTERNATIVES[section]):
+                target.pop(alternative, None)
+        target.update(copy.deepcopy(table))
+    return merged
+
+
+def _read_toml(text: str, origin: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(origin, f"not valid TOML: {exc}") from None
+
+
+def preset_text(name: str) -> str:
+    """The TOML text of a shipped preset.
+
+    Raises
+    ------
+    ConfigError
+        If there is no preset of that name.
+    """
+    if name not in PRESETS:
+        raise ConfigError("preset", f"unknown preset {name!r}; available: {', '.join(PRESETS)}")
+    return resources.files("gyroctl.presets").joinpath(f"{name}.toml").read_text("utf-8")
+
+
+def preset_dict(name: str) -> dict:
+    """The parsed data of a shipped preset."""
+    return _read_toml(preset_text(name), f"preset {name}")
+
+
+def _build(section: str, factory, data: dict, rename: dict[str, str] | None = None):
+    kwargs = {(rename or {}).get(k, k): v for k, v in data.get(section, {}).items()}
+    try:
+        return factory(**kwargs)
+    except TypeError as exc:  # a required key is missing
+        raise ConfigError(section, f"incomplete section: {exc}") from None
+
+
+def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
+    """Validate merged scenario data (every section present) and build a :class:`Scenario`.
+
+    Raises
+    ------
+    ConfigError, ParameterError
+        Naming the offending key.
+    """
+    _check_types(data, name)
+    for section in _SCHEMA:
+        if section not in data:
+            raise ConfigError(section, f"missing section [{section}]")
+    sim = dict(data["simulation"])
+    if "max_step" in sim:
+        sim["max_step"] = float(sim["max_step"])
+    return Scenario(
+        plant=_build("plant", GyroParameters, data),
+        reference=_build("reference", ReferenceModel, data),
+        adaptive=_build("adaptive", AdaptiveSettings, data),
+        sliding=_build("sliding", SlidingSettings, data, {"lambda": "lambda_"}),
+        simulation=_build("simulation", SimulationSettings, {"simulation": sim}),
+        disturbance=_build("disturbance", DisturbanceSettings, data),
+        uncertainty=_build("uncertainty", UncertaintySettings, data),
+        source=copy.deepcopy(data),
+        name=name,
+    )
+
+
+def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> Scenario:
+    """The scenario of ``preset`` with the overrides of the TOML file ``config``.
+
+    Parameters
+    ----------
+    preset : str
+        Name of a shipped preset (see :data:`PRESETS`).
+    config : path, optional
+        A TOML file setting any subset of keys.
+
+    Raises
+    ------
+    ConfigError, ParameterError
+        For an unknown preset, an unreadable or malformed file, unknown keys, wrong
+        types or shapes and out-of-range values; the message names the key.
+
+    Examples
+    --------
+    >>> s = load_scenario("benchmark")
+    >>> s.plant.nondimensional().omega_z
+    0.1
+    """
+    data = preset_dict(preset)
+    name = preset
+    if config is not None:
+        path = Path(config)
+        try:
+            text = path.read_text("utf-8")
+        except OSError as exc:
+            raise ConfigError("--config", f"cannot read {path}: {exc.strerror}") from None
+        except UnicodeDecodeError:
+            raise ConfigError("--config", f"{path} is not UTF-8 text") from None
+        user = _read_toml(text, str(path))
+        _check_types(user, str(path))
+        data = _merge(data, user)
+        name = f"{preset} + {path.name}"
+    return scenario_from_dict(data, name=name)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        if math.isnan(v):
+            return "nan"
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def scenario_to_toml(scenario: Scenario) -> str:
+    """The scenario as a complete TOML document; loading it gives an equal scenario.
+
+    Examples
+    --------
+    >>> s = load_scenario("fei2012")
+    >>>     >>> scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
+    True
+    """
+    lines = [f"# gyroctl scenario: {scenario.name}"]
+    for section in _SCHEMA:
+        lines.append(f"\n[{section}]")
+        for key, value in scenario.source[section].items():
+            lines.append(f"{key} = {_toml_value(value)}")
+    return "\n".join(lines) + "\n"

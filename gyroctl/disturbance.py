@@ -1,0 +1,127 @@
+"""The seeded, held random disturbance ``f(t) = B fm(t) + fu(t)`` of eq (7)-(8).
+
+A zero-mean, unit-variance Gaussian sequence is drawn once per hold period (a
+zero-order hold), scaled by a standard deviation per channel group: 2 matched
+channels ``fm`` (entering through ``B``) and 4 unmatched channels ``fu`` (entering
+every state). The same seed always gives the same sequence.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _checks
+from .errors import ParameterError
+
+__all__ = ["DisturbanceSettings", "HeldDisturbance", "held_disturbance"]
+
+
+@dataclass(frozen=True)
+class DisturbanceSettings:
+    """The ``[disturbance]`` section.
+
+    Parameters
+    ----------
+    matched_std : float
+        Standard deviation of each matched channel ``fm`` (non-dimensional force), ``>= 0``.
+    unmatched_std : float
+        Standard deviation of each unmatched channel ``fu``, ``>= 0``.
+    hold : float
+        Hold period of the zero-order hold (non-dimensional time), ``> 0``.
+    seed : int
+        Seed of the random sequence, ``>= 0``.
+    """
+
+    matched_std: float = 0.0
+    unmatched_std: float = 0.0
+    hold: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        pre = "disturbance."
+        object.__setattr__(self, "matched_std", _checks.nonnegative(pre + "matched_std",
+                                                                    self.matched_std))
+        object.__setattr__(self, "unmatched_std", _checks.nonnegative(pre + "unmatched_std",
+                                                                      self.unmatched_std))
+        object.__setattr__(self, "hold", _checks.positive(pre + "hold", self.hold))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ParameterError(pre + "seed", f"expected an integer >= 0, got {self.seed!r}")
+
+    @property
+    def active(self) -> bool:
+        """Whether any channel is disturbed."""
+        return self.matched_std > 0.0 or self.unmatched_std > 0.0
+
+
+@dataclass(frozen=True)
+class HeldDisturbance:
+    """A realised held disturbance on ``[0, n_holds * hold)``.
+
+    Attributes
+    ----------
+    hold : float
+        Hold period.
+    matched : ndarray, shape (n_holds, 2)
+        ``fm`` on each hold interval.
+    unmatched : ndarray, shape (n_holds, 4)
+        ``fu`` on each hold interval.
+    """
+
+    hold: float
+    matched: np.ndarray
+    unmatched: np.ndarray
+
+    @property
+    def n_holds(self) -> int:
+        return self.matched.shape[0]
+
+    @property
+    def alpha_m(self) -> float:
+        """Realised bound ``max_t ||fm(t)||``."""
+        return float(np.linalg.norm(self.matched, axis=1).max(initial=0.0))
+
+    @property
+    def alpha_u(self) -> float:
+        """Realised bound ``max_t ||fu(t)||``."""
+        return float(np.linalg.norm(self.unmatched, axis=1).max(initial=0.0))
+
+    def index(self, t: float) -> int:
+        """Index of the hold interval containing ``t`` (the last one beyond the end)."""
+        return min(max(int(t // self.hold), 0), self.n_holds - 1)
+
+    def boundaries(self, t_final: float) -> np.ndarray:
+        """Hold boundaries in ``[0, t_final]``, both ends included."""
+        k = np.arange(1, self.n_holds) * self.hold
+        return np.concatenate([[0.0], k[k < t_final], [t_final]])
+
+    def values(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``fm`` (n, 2) and ``fu`` (n, 4) at times ``t``."""
+        idx = np.clip((np.asarray(t) // self.hold).astype(int), 0, self.n_holds - 1)
+        return self.matched[idx], self.unmatched[idx]
+
+
+def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDisturbance:
+    """Draw the held sequence covering ``[0, t_final]``.
+
+    One standard-normal draw of 6 channels per hold interval from
+    ``numpy.random.default_rng(seed)``; the matched pair is scaled by
+    ``matched_std``, the unmatched four by ``unmatched_std``. Changing a standard
+    deviation rescales the same sequence.
+
+    Examples
+    --------
+    >>> d = held_disturbance(DisturbanceSettings(matched_std=1.0, hold=0.5, seed=1), 2.0)
+    >>> d.n_holds, d.unmatched.max()
+    (4, 0.0)
+    """
+    n = max(1, math.ceil(t_final / settings.hold - 1e-12))
+    draws = np.random.default_rng(settings.seed).standard_normal((n, 6))
+    matched = settings.matched_std * draws[:, :2]
+    unmatched = settings.unmatched_std * draws[:, 2:]
+    matched.setflags(write=False)
+    unmatched.setflags(write=False)
+    return HeldDisturbance(hold=settings.hold, matched=matched, unmatched=unmatched)

@@ -1,0 +1,123 @@
+"""The reference model of eq (6): two sinusoids the gyroscope is made to track."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from . import _checks
+from .plant import STATE_NAMES
+
+__all__ = ["ReferenceModel", "REFERENCE_STATE_NAMES"]
+
+#: Names of the reference states ``Xm = [xm, xm', ym, ym']``.
+REFERENCE_STATE_NAMES = tuple(f"{name}_m" for name in STATE_NAMES)
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """``xm = x_amplitude sin(x_frequency t)``, ``ym = y_amplitude sin(y_frequency t)``.
+
+    All values are non-dimensional (frequencies in units of ``w0``, amplitudes in
+    units of ``q0``).
+
+    Parameters
+    ----------
+    x_amplitude, y_amplitude : float
+        Amplitudes of the x and y references (finite).
+    x_frequency, y_frequency : float
+        Angular frequencies, ``> 0``.
+
+    Raises
+    ------
+    ParameterError
+        If a value is not finite or a frequency is not positive.
+
+    Examples
+    --------
+    >>> ref = ReferenceModel(1.0, 6.71, 1.2, 5.11)
+    >>> ref.state(0.0)
+    array([0.   , 6.71 , 0.   , 6.132])
+    """
+
+    x_amplitude: float
+    x_frequency: float
+    y_amplitude: float
+    y_frequency: float
+
+    def __post_init__(self) -> None:
+        pre = "reference."
+        for name in ("x_amplitude", "y_amplitude"):
+            object.__setattr__(self, name, _checks.finite(pre + name, getattr(self, name)))
+        for name in ("x_frequency", "y_frequency"):
+            object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
+
+    @property
+    def Am(self) -> np.ndarray:
+        """The 4x4 matrix of ``Xm' = Am Xm``."""
+        w1, w2 = self.x_frequency, self.y_frequency
+        return np.array(
+            [
+                [0.0, 1.0, 0.0, 0.0],
+                [-(w1**2), 0.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+                [0.0, 0.0, -(w2**2), 0.0],
+            ]
+        )
+
+    def state_space(self, name: str = "reference") -> control.StateSpace:
+        """``Xm' = Am Xm`` as an autonomous ``StateSpace`` with named states (no inputs)."""
+        return control.ss(
+            self.Am,
+            np.zeros((4, 0)),
+            np.eye(4),
+            np.zeros((4, 0)),
+            states=list(REFERENCE_STATE_NAMES),
+            outputs=list(REFERENCE_STATE_NAMES),
+            name=name,
+        )
+
+    def initial_state(self) -> np.ndarray:
+        """``Xm(0)``."""
+        return self.state(0.0)
+
+    def state(self, t: float | np.ndarray) -> np.ndarray:
+        """``Xm(t)`` from the closed form; shape (4,) for scalar ``t``, else (4, n)."""
+        t = np.asarray(t, dtype=float)
+        a1, w1, a2, w2 = self.x_amplitude, self.x_frequency, self.y_amplitude, self.y_frequency
+        return np.array(
+            [
+                a1 * np.sin(w1 * t),
+                a1 * w1 * np.cos(w1 * t),
+                a2 * np.sin(w2 * t),
+                a2 * w2 * np.cos(w2 * t),
+            ]
+        )
+
+    def persistent_excitation(self) -> tuple[bool, str]:
+        """Whether ``Xm`` is persistently exciting for the 4 regressors of each row of K.
+
+        Each row of ``K^T X`` has four unknowns; ``Xm`` excites them all only when both
+        sinusoids are present and their frequencies differ.
+
+        Returns
+        -------
+        passed : bool
+        detail : str
+            The condition and the numbers behind it.
+        """
+        w1, w2 = self.x_frequency, self.y_frequency
+        if self.x_amplitude == 0.0 or self.y_amplitude == 0.0:
+            return False, (
+                f"a zero amplitude (x_amplitude = {self.x_amplitude:g}, "
+                f"y_amplitude = {self.y_amplitude:g}) leaves parameters unexcited"
+            )
+        gap = abs(w1 - w2) / max(w1, w2)
+        if gap <= 1e-9:
+            return False, (
+                f"x_frequency = y_frequency = {w1:g}: equal frequencies do not excite "
+                "all parameters (the estimates need not converge)"
+            )
+        return True, f"x_frequency = {w1:g} != y_frequency = {w2:g}, amplitudes non-zero"

@@ -1,0 +1,72 @@
+"""Settings of a closed-loop simulation (the ``[simulation]`` section)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _checks
+from .errors import ParameterError
+
+__all__ = ["SimulationSettings", "SOLVER_METHODS"]
+
+#: ``scipy.integrate.solve_ivp`` methods accepted for ``[simulation] method``.
+SOLVER_METHODS = ("BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853")
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """How to simulate (all times non-dimensional, in units of ``1 / w0``).
+
+    Parameters
+    ----------
+    t_final : float
+        Horizon, ``> 0``.
+    x0 : array_like, shape (4,)
+        Initial plant state ``X(0) = [x, x', y, y'](0)``.
+    k0_scale : float
+        ``K(0) = k0_scale * K*`` of the *nominal* plant.
+    method : str
+        ``solve_ivp`` method, one of :data:`SOLVER_METHODS`. Default ``"BDF"``: the
+        loops are stiff (closed-loop eigenvalues spread over four decades and the
+        boundary layer of the smooth sliding law adds a time constant of
+        ``epsilon / rho``), and an explicit method would need millions of steps.
+    rtol, atol : float
+        Solver tolerances, ``> 0``.
+    max_step : float
+        Largest solver step, ``> 0`` (``inf`` for no limit).
+    n_points : int
+        Number of equally spaced output times in ``[0, t_final]``, ``>= 2``.
+    divergence_bound : float
+        A run stops with :class:`~gyroctl.errors.DivergenceError` when any plant
+        state exceeds this in magnitude (or becomes NaN/inf), ``> 0``.
+    """
+
+    t_final: float = 20.0
+    x0: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    k0_scale: float = 0.95
+    method: str = "BDF"
+    rtol: float = 1e-6
+    atol: float = 1e-9
+    max_step: float = 0.05
+    n_points: int = 2001
+    divergence_bound: float = 1e6
+
+    def __post_init__(self) -> None:
+        pre = "simulation."
+        object.__setattr__(self, "t_final", _checks.positive(pre + "t_final", self.t_final))
+        object.__setattr__(self, "x0", _checks.matrix(pre + "x0", self.x0, (4,)))
+        object.__setattr__(self, "k0_scale", _checks.finite(pre + "k0_scale", self.k0_scale))
+        if self.method not in SOLVER_METHODS:
+            raise ParameterError(pre + "method",
+                                 f"expected one of {', '.join(SOLVER_METHODS)}, got {self.method!r}")
+        for name in ("rtol", "atol", "divergence_bound"):
+            object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
+        max_step = self.max_step
+        if not (isinstance(max_step, float) and max_step == float("inf")):
+            max_step = _checks.positive(pre + "max_step", max_step)
+        object.__setattr__(self, "max_step", float(max_step))
+        n = self.n_points
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+            raise ParameterError(pre + "n_points", f"expected an integer >= 2, got {n!r}")
