@@ -50,6 +50,16 @@ def _parser() -> _Parser:
     _add_scenario_options(dc)
     dc.add_argument("--json", action="store_true", help="print one JSON object")
 
+    sm = sub.add_parser("simulate", help="simulate the closed loop(s), write data and figures")
+    _add_scenario_options(sm)
+    sm.add_argument("--controller", choices=["adaptive", "sliding", "both"], default="both",
+                    help="controller(s) to simulate (default: both)")
+    sm.add_argument("--t-final", type=float, metavar="T",
+                    help="horizon (non-dimensional), overriding [simulation] t_final")
+    sm.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    sm.add_argument("--no-plots", action="store_true", help="write data and summaries only")
+    sm.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
     pr = sub.add_parser("presets", help="list the shipped presets, or show one as TOML")
     pr.add_argument("action", nargs="?", choices=["list", "show"], default="list")
     pr.add_argument("name", nargs="?", help="preset to show")
@@ -84,7 +94,67 @@ def _cmd_presets(args) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"design-check": _cmd_design_check, "presets": _cmd_presets}
+class _Progress:
+    """A one-line progress display on a terminal (nothing when stderr is not a tty)."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.enabled = sys.stderr.isatty()
+
+    def __call__(self, t: float, t_final: float) -> None:
+        if self.enabled:
+            pct = 100.0 * t / t_final
+            sys.stderr.write(f"\r  {self.label}: {pct:5.1f} %  (t = {t:.4g} / {t_final:.4g})")
+            sys.stderr.flush()
+
+    def done(self, seconds: float) -> None:
+        if self.enabled:
+            sys.stderr.write("\r" + " " * 60 + "\r")
+        print(f"  {self.label}: simulated in {seconds:.1f} s", file=sys.stderr)
+
+
+def _cmd_simulate(args) -> int:
+    import math
+    from pathlib import Path
+
+    from .check import check_design
+    from .config import load_scenario, scenario_to_toml
+    from .errors import ParameterError
+    from .output import check_writable, write_outputs
+    from .simulation import simulate
+
+    if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
+        raise ParameterError("--t-final", f"must be a finite number > 0, got {args.t_final}")
+    scenario = load_scenario(args.preset, args.config)
+    controllers = ["adaptive", "sliding"] if args.controller == "both" else [args.controller]
+    out = Path(args.out)
+    check_writable(out, controllers, not args.no_plots, args.force)
+    report = check_design(scenario)
+    for c in report.failed():
+        if c.name.startswith(tuple(controllers)) or not c.name.startswith(("adaptive", "sliding")):
+            print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
+    results = []
+    for controller in controllers:
+        progress = _Progress(controller)
+        result = simulate(scenario, controller, t_final=args.t_final, progress=progress)
+        progress.done(result.wall_time)
+        results.append(result)
+    written = write_outputs(out, results, scenario_to_toml(scenario),
+                            plots=not args.no_plots, force=args.force)
+    print(f"gyroctl simulate: {scenario.name}, t_final = {results[0].t[-1]:g}")
+    header = f"  {'controller':<10} {'rms e (last 10%)':>17} {'omega_z est.':>13} {'truth':>10}"
+    print(header)
+    for r in results:
+        summ = r.summary()
+        print(f"  {r.controller:<10} {summ['rms_tracking_error']:>17.4g} "
+              f"{summ['final_estimates']['nondimensional']['omega_z']:>13.5g} "
+              f"{r.truth.omega_z:>10.5g}")
+    print(f"wrote {len(written)} files to {out}/")
+    return EXIT_OK
+
+
+_COMMANDS = {"design-check": _cmd_design_check, "simulate": _cmd_simulate,
+             "presets": _cmd_presets}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -113,7 +113,14 @@ class Scenario:
 
 
 def _canonical(d: dict) -> str:
-    return json.dumps(d, sort_keys=True, default=float)
+    # 5 and 5.0 are the same value of a numeric key; integer keys (seeds) stay exact.
+    def num(v: Any) -> Any:
+        return [num(x) for x in v] if isinstance(v, list) else float(v) if _is_number(v) else v
+
+    norm = {sec: {k: v if _SCHEMA.get(sec, {}).get(k) == _INT else num(v)
+                  for k, v in table.items()} if isinstance(table, dict) else table
+            for sec, table in d.items()}
+    return json.dumps(norm, sort_keys=True, default=float)
 
 
 def _is_number(v: Any) -> bool:
@@ -299,7 +306,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
     Examples
     --------
     >>> s = load_scenario("fei2012")
-    >>>     >>> scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
+    >>> scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
     True
     """
     lines = [f"# gyroctl scenario: {scenario.name}"]

@@ -236,11 +236,22 @@ def solve_lyapunov(Acl: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, float]:
     """
     Acl = np.asarray(Acl, dtype=float)
     Q = np.asarray(Q, dtype=float)
+    # The equation is singular when two eigenvalues of Acl sum to zero; scipy would only
+    # warn and return a meaningless P, so refuse at a round-off-relative margin.
+    eig = np.linalg.eigvals(Acl)
+    gap = float(np.min(np.abs(eig[:, None] + eig[None, :])))
+    if gap <= LYAPUNOV_RTOL * max(float(np.linalg.norm(Acl)), 1.0):
+        raise DesignError(
+            "Lyapunov equation P Acl + Acl^T P = -Q has no unique solution: two eigenvalues "
+            f"of Acl sum to {gap:.3g} (about zero)"
+        )
     try:
         # control.lyap(A, Q) solves A X + X A^T + Q = 0; here A = Acl^T.
         P = np.asarray(control.lyap(Acl.T, Q), dtype=float)
     except (ValueError, np.linalg.LinAlgError, control.ControlArgument) as exc:
-        raise DesignError(f"Lyapunov equation P Acl + Acl^T P = -Q has no solution: {exc}") from None
+        raise DesignError(
+            f"Lyapunov equation P Acl + Acl^T P = -Q has no solution: {exc}"
+        ) from None
     P = 0.5 * (P + P.T)
     r = P @ Acl + Acl.T @ P + Q
     denom = 2.0 * np.linalg.norm(P) * np.linalg.norm(Acl) + np.linalg.norm(Q)

@@ -89,9 +89,17 @@ class HeldDisturbance:
         """Realised bound ``max_t ||fu(t)||``."""
         return float(np.linalg.norm(self.unmatched, axis=1).max(initial=0.0))
 
+    def _indices(self, t) -> np.ndarray:
+        q = np.asarray(t, dtype=float) / self.hold
+        k = np.rint(q)
+        # A boundary k * hold (see boundaries) starts interval k even when rounding puts
+        # it an ulp below the exact product, where floor would give k - 1.
+        k = np.where(np.abs(q - k) <= 1e-9 * np.maximum(k, 1.0), k, np.floor(q))
+        return np.clip(k, 0, self.n_holds - 1).astype(int)
+
     def index(self, t: float) -> int:
         """Index of the hold interval containing ``t`` (the last one beyond the end)."""
-        return min(max(int(t // self.hold), 0), self.n_holds - 1)
+        return int(self._indices(t))
 
     def boundaries(self, t_final: float) -> np.ndarray:
         """Hold boundaries in ``[0, t_final]``, both ends included."""
@@ -100,7 +108,7 @@ class HeldDisturbance:
 
     def values(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``fm`` (n, 2) and ``fu`` (n, 4) at times ``t``."""
-        idx = np.clip((np.asarray(t) // self.hold).astype(int), 0, self.n_holds - 1)
+        idx = self._indices(t)
         return self.matched[idx], self.unmatched[idx]
 
 
@@ -115,7 +123,7 @@ def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDistu
     Examples
     --------
     >>> d = held_disturbance(DisturbanceSettings(matched_std=1.0, hold=0.5, seed=1), 2.0)
-    >>> d.n_holds, d.unmatched.max()
+    >>> d.n_holds, float(d.unmatched.max())
     (4, 0.0)
     """
     n = max(1, math.ceil(t_final / settings.hold - 1e-12))

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import MatchingError
-from .plant import NondimensionalParameters, plant_matrices
+from .plant import NondimensionalParameters
 from .reference import ReferenceModel
 
 __all__ = [
@@ -93,9 +93,8 @@ def ideal_gain(params: NondimensionalParameters, reference: ReferenceModel) -> n
     --------
     >>> from gyroctl import NondimensionalParameters, ReferenceModel
     >>> p = NondimensionalParameters(0.01, 0.01, 0.002, 355.3, 532.9, 70.99, 0.1)
-    >>> ideal_gain(p, ReferenceModel(1.0, 6.71, 1.2, 5.11)).round(3)
-    array([[310.276,   0.01 ,  70.99 ,  -0.198],
-           [ 70.99 ,   0.202, 506.788,   0.01 ]])
+    >>> ideal_gain(p, ReferenceModel(1.0, 6.71, 1.2, 5.11)).round(3).tolist()
+    [[310.276, 0.01, 70.99, -0.198], [70.99, 0.202, 506.788, 0.01]]
     """
     p = params
     w1s = reference.x_frequency**2

@@ -59,8 +59,9 @@ class SimulationSettings:
         object.__setattr__(self, "x0", _checks.matrix(pre + "x0", self.x0, (4,)))
         object.__setattr__(self, "k0_scale", _checks.finite(pre + "k0_scale", self.k0_scale))
         if self.method not in SOLVER_METHODS:
-            raise ParameterError(pre + "method",
-                                 f"expected one of {', '.join(SOLVER_METHODS)}, got {self.method!r}")
+            raise ParameterError(
+                pre + "method", f"expected one of {', '.join(SOLVER_METHODS)}, got {self.method!r}"
+            )
         for name in ("rtol", "atol", "divergence_bound"):
             object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
         max_step = self.max_step

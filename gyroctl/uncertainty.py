@@ -74,5 +74,6 @@ def draw_true_plant(nominal: NondimensionalParameters,
         return nominal
     rng = np.random.default_rng(settings.seed)
     factors = 1.0 + settings.fraction * rng.uniform(-1.0, 1.0, len(UNCERTAIN_PARAMETERS))
-    changes = {name: getattr(nominal, name) * f for name, f in zip(UNCERTAIN_PARAMETERS, factors)}
+    pairs = zip(UNCERTAIN_PARAMETERS, factors, strict=True)
+    changes = {name: getattr(nominal, name) * f for name, f in pairs}
     return nominal.replace(**changes)

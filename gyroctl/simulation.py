@@ -1,0 +1,232 @@
+"""The interconnected closed loop and its simulation.
+
+The closed loop is built with :func:`control.interconnect` from the named
+subsystems of :mod:`gyroctl.systems` and a controller, and integrated with
+:func:`control.input_output_response` (``scipy.integrate.solve_ivp``).
+
+The integration is split into segments: at every hold boundary of the disturbance
+(so no solver step straddles a jump of the held signal, which a step-size
+controller would otherwise have to discover by rejecting steps, and the value at the
+segment's right end is the segment's own) and at 50 progress points. Each segment
+restarts the solver from the previous segment's final state.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import control
+import numpy as np
+
+from .adaptive import ESTIMATE_NAMES, adaptive_controller
+from .config import Scenario
+from .design import design_adaptive_gains, design_sliding_gains
+from .disturbance import HeldDisturbance, held_disturbance
+from .matching import ideal_gain
+from .plant import PARAMETER_NAMES, STATE_NAMES, plant_matrices
+from .results import SimulationResult
+from .sliding import SURFACE_NAMES, sliding_controller
+from .systems import REFERENCE_NAMES, disturbance_system, plant_system, reference_system
+from .uncertainty import draw_true_plant
+
+__all__ = ["CONTROLLERS", "ClosedLoop", "build_closed_loop", "simulate"]
+
+#: Controllers that can be simulated.
+CONTROLLERS = ("adaptive", "sliding")
+
+# Progress points per run (also solver restarts); harmless for accuracy.
+_PROGRESS_SEGMENTS = 50
+
+
+class ClosedLoop:
+    """A built closed loop: the interconnected system and what is needed to run it.
+
+    Attributes
+    ----------
+    system : control.InterconnectedSystem
+        Plant, reference, disturbance and controller wired by signal name.
+    controller : str
+    design : AdaptiveDesign or SlidingDesign
+    truth, nominal : NondimensionalParameters
+    held : HeldDisturbance or None
+    x0 : ndarray
+        Initial state of the interconnection (plant, ``K^T``, and ``z`` for sliding).
+    t_final : float
+    """
+
+    def __init__(self, scenario: Scenario, controller: str, t_final: float | None = None):
+        if controller not in CONTROLLERS:
+            from .errors import ParameterError
+            raise ParameterError("controller", f"expected one of {', '.join(CONTROLLERS)}, "
+                                 f"got {controller!r}")
+        self.scenario = scenario
+        self.controller = controller
+        sim = scenario.simulation
+        self.t_final = float(sim.t_final if t_final is None else t_final)
+        if not np.isfinite(self.t_final) or self.t_final <= 0.0:
+            from .errors import ParameterError
+            raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
+        ref = scenario.reference
+        self.nominal = scenario.plant.nondimensional()
+        self.truth = draw_true_plant(self.nominal, scenario.uncertainty)
+        _, B = plant_matrices(self.nominal)
+        self.B = B
+        self.held: HeldDisturbance | None = (
+            held_disturbance(scenario.disturbance, self.t_final)
+            if scenario.disturbance.active else None)
+        K0 = sim.k0_scale * ideal_gain(self.nominal, ref)
+        if controller == "adaptive":
+            self.design = design_adaptive_gains(ref.Am, B, scenario.adaptive)
+            ctrl = adaptive_controller(self.design, B, ref, name="adaptive")
+            self.x0 = np.concatenate([sim.x0, K0.reshape(8)])
+            extra: tuple[str, ...] = ()
+        else:
+            self.design = design_sliding_gains(ref.Am, B, scenario.sliding)
+            ctrl = sliding_controller(self.design, B, ref, name="sliding")
+            self.x0 = np.concatenate([sim.x0, K0.reshape(8), np.zeros(2)])
+            extra = SURFACE_NAMES
+        self.output_names = STATE_NAMES + REFERENCE_NAMES + ("ux", "uy") + extra \
+            + ESTIMATE_NAMES
+        self.system = control.interconnect(
+            [plant_system(self.truth, divergence_bound=sim.divergence_bound, label=controller),
+             reference_system(ref), disturbance_system(self.held), ctrl],
+            inplist=[], outlist=list(self.output_names), name=f"{controller}_loop",
+        )
+
+    def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
+        """``(start, end, hold_index)`` of each integration segment."""
+        T = self.t_final
+        cuts = set(np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1].tolist())
+        if self.held is not None:
+            cuts.update(self.held.boundaries(T)[1:-1].tolist())
+        n = len(grid) - 1
+        snapped = set()
+        for c in cuts:  # a cut within round-off of an output time is put exactly on it
+            j = int(round(c / T * n))
+            snapped.add(float(grid[j]) if abs(grid[j] - c) <= 1e-9 * T else c)
+        edges = [0.0] + sorted(c for c in snapped if 0.0 < c < T) + [T]
+        out = []
+        for a, b in zip(edges[:-1], edges[1:]):
+            k = None if self.held is None else self.held.index(0.5 * (a + b))
+            out.append((a, b, k))
+        return out
+
+
+def build_closed_loop(scenario: Scenario, controller: str,
+                      t_final: float | None = None) -> ClosedLoop:
+    """Build the closed loop of ``controller`` (``"adaptive"`` or ``"sliding"``).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown controller or a bad horizon.
+    DesignError
+        If the design cannot be used (no ``P``; singular ``lambda B``).
+    """
+    return ClosedLoop(scenario, controller, t_final)
+
+
+def simulate(scenario: Scenario, controller: str, *, t_final: float | None = None,
+             progress: Callable[[float, float], None] | None = None) -> SimulationResult:
+    """Simulate one controller on ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : {"adaptive", "sliding"}
+    t_final : float, optional
+        Horizon (non-dimensional); default ``scenario.simulation.t_final``.
+    progress : callable, optional
+        Called as ``progress(t_done, t_final)`` after each segment.
+
+    Returns
+    -------
+    SimulationResult
+        Sampled at ``scenario.simulation.n_points`` equally spaced times.
+
+    Raises
+    ------
+    DivergenceError
+        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario
+    >>> r = simulate(load_scenario("benchmark"), "adaptive", t_final=0.5)
+    >>> r.X.shape, r.K.shape
+    ((2001, 4), (2001, 2, 4))
+    """
+    from .errors import DivergenceError
+
+    loop = build_closed_loop(scenario, controller, t_final)
+    sim = scenario.simulation
+    T = loop.t_final
+    grid = np.linspace(0.0, T, sim.n_points)
+    grid_set = set(grid.tolist())
+    kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step}
+    x = loop.x0
+    times, states, outputs = [], [], []
+    start = time.perf_counter()
+    for i, (a, b, k) in enumerate(loop.segments(grid)):
+        inner = grid[(grid > a) & (grid < b)]
+        T_seg = np.concatenate([[a], inner, [b]])
+        try:
+            resp = control.input_output_response(
+                loop.system, T_seg, 0.0, x, params={"hold_index": k}, return_x=True,
+                solve_ivp_method=sim.method, solve_ivp_kwargs=kwargs)
+        except RuntimeError as exc:  # solve_ivp failed (step size collapse etc.)
+            if isinstance(exc, DivergenceError):
+                raise
+            raise DivergenceError(controller, float(a), str(exc)) from None
+        keep = np.array([(j > 0 or i == 0) and t in grid_set for j, t in enumerate(T_seg)])
+        times.append(T_seg[keep])
+        states.append(resp.states[:, keep])
+        outputs.append(resp.outputs[:, keep])
+        x = resp.states[:, -1]
+        if not np.all(np.isfinite(x)):
+            raise DivergenceError(controller, float(b), "NaN or inf in the state")
+        if progress is not None:
+            progress(b, T)
+    wall = time.perf_counter() - start
+    t = np.concatenate(times)
+    xs = np.concatenate(states, axis=1).T
+    ys = np.concatenate(outputs, axis=1).T
+    return _result(loop, t, xs, ys, wall)
+
+
+def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
+    names = loop.output_names
+    col = {n: i for i, n in enumerate(names)}
+    X = xs[:, 0:4]
+    Xm = ys[:, [col[n] for n in REFERENCE_NAMES]]
+    u = ys[:, [col["ux"], col["uy"]]]
+    K = xs[:, 4:12].reshape(-1, 2, 4)
+    s = ys[:, [col[n] for n in SURFACE_NAMES]] if loop.controller == "sliding" else None
+    estimates = {p: ys[:, col[f"{p}_hat"]] for p in PARAMETER_NAMES}
+    K_star = ideal_gain(loop.truth, loop.scenario.reference)
+    V = lyapunov_function(loop, X - Xm, K - K_star, s)
+    held = loop.held
+    return SimulationResult(
+        controller=loop.controller, scenario=loop.scenario, t=t, X=X, Xm=Xm, u=u, K=K, s=s,
+        estimates=estimates, V=V, truth=loop.truth, nominal=loop.nominal, K_star=K_star,
+        alpha_m=0.0 if held is None else held.alpha_m,
+        alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall)
+
+
+def lyapunov_function(loop: ClosedLoop, e: np.ndarray, K_tilde: np.ndarray,
+                      s: np.ndarray | None) -> np.ndarray:
+    """``V(t)`` of Theorem 1 (adaptive) or Theorem 2 (sliding).
+
+    Adaptive: ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2``; sliding:
+    ``V = s^T s / 2 + tr(K~ M^-1 K~^T) / 2``, with ``K~ = K - K*`` of the true plant.
+    nan when ``M`` is singular.
+    """
+    M = loop.design.M
+    if np.linalg.matrix_rank(M) < 2:
+        return np.full(len(e), np.nan)
+    Minv = np.linalg.inv(M)
+    gain_term = 0.5 * np.einsum("nij,ik,nkj->n", K_tilde, Minv, K_tilde)
+    if loop.controller == "adaptive":
+        return 0.5 * np.einsum("ni,ij,nj->n", e, loop.design.P, e) + gain_term
+    return 0.5 * np.sum(s**2, axis=1) + gain_term
