@@ -44,13 +44,20 @@ from .plant import (
     plant_state_space,
 )
 from .reference import ReferenceModel
+from .results import SimulationResult
 from .settings import SimulationSettings
+from .simulation import CONTROLLERS, ClosedLoop, build_closed_loop, simulate
 from .uncertainty import UncertaintySettings, draw_true_plant
 
 __version__ = "0.1.0"
 
 __all__ = [
     "AdaptiveDesign",
+    "CONTROLLERS",
+    "ClosedLoop",
+    "SimulationResult",
+    "build_closed_loop",
+    "simulate",
     "AdaptiveSettings",
     "Check",
     "ConfigError",

@@ -56,14 +56,9 @@ def _render_npz(result: SimulationResult) -> bytes:
 
 
 def _render_png(result: SimulationResult, name: str) -> bytes:
-    from matplotlib.figure import Figure
-
     from .plotting import FIGURES
 
-    fig = Figure(figsize=(7, 5.6))
-    axes = fig.subplots(1 if name in ("omega_z", "sliding_surface") else 2, 1, sharex=True)
-    FIGURES[name](result, ax=axes)
-    fig.tight_layout()
+    fig = FIGURES[name](result)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     return buf.getvalue()

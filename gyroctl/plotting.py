@@ -43,7 +43,7 @@ def plot_tracking_error(result: SimulationResult, ax=None):
     """Figs 4-5: tracking errors ``e1 = x - xm`` and ``e3 = y - ym`` (two axes)."""
     fig, axes = _axes(ax, 2)
     e = result.e
-    for a, i, label in zip(axes, (0, 2), ("e1 = x - xm", "e3 = y - ym")):
+    for a, i, label in zip(axes, (0, 2), ("e1 = x - xm", "e3 = y - ym"), strict=True):
         a.plot(result.t, e[:, i], lw=0.8)
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
@@ -67,23 +67,31 @@ def plot_omega_estimate(result: SimulationResult, ax=None):
 
 
 def plot_parameters(result: SimulationResult, ax=None):
-    """Figs 8-9: the controller parameters ``K^T(t)``, each relative to ``K*``.
+    """Figs 8-9: the eight controller parameters ``K^T(t)`` against ``K*`` (2x4 axes).
 
-    The entries of ``K*`` span six decades, so each is drawn as ``K_ij / K*_ij``
-    (truth = 1); an entry whose ``K*`` is zero is drawn as it is.
+    The entries of ``K*`` span six decades, so each gets its own axis with the true
+    value as a dashed line. ``ax``, if given, must hold 8 axes (row = input).
     """
-    fig, axes = _axes(ax, 2)
-    for row, a in enumerate(axes):
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(11, 5), layout="tight")
+        axes = fig.subplots(2, 4, sharex=True)
+    else:
+        axes = np.asarray(ax).reshape(2, 4)
+        fig = axes[0, 0].figure
+    for row in range(2):
         for col, state in enumerate(STATE_NAMES):
-            ref = result.K_star[row, col]
-            y = result.K[:, row, col] / ref if ref != 0.0 else result.K[:, row, col]
-            a.plot(result.t, y, lw=0.8, label=f"K[{INPUT_NAMES[row]}, {state}]")
-        a.axhline(1.0, color="k", ls="--", lw=0.6)
-        a.set_ylabel(f"K^T row {INPUT_NAMES[row]} / K*")
-        a.legend(loc="best", fontsize="small", ncol=2)
-        a.grid(True, alpha=0.3)
-    axes[0].set_title(f"Adaptation of control parameters using {_TITLES[result.controller]}")
-    axes[-1].set_xlabel("time (non-dimensional)")
+            a = axes[row, col]
+            a.plot(result.t, result.K[:, row, col], lw=0.8)
+            a.axhline(result.K_star[row, col], color="k", ls="--", lw=0.7)
+            a.set_title(f"K[{INPUT_NAMES[row]}, {state}]", fontsize="small")
+            a.tick_params(labelsize="x-small")
+            a.grid(True, alpha=0.3)
+    for a in axes[1]:
+        a.set_xlabel("time", fontsize="small")
+    fig.suptitle(f"Adaptation of control parameters using {_TITLES[result.controller]} "
+                 "(dashed: K* of the true plant)", fontsize="medium")
     return fig
 
 

@@ -107,7 +107,7 @@ class ClosedLoop:
             snapped.add(float(grid[j]) if abs(grid[j] - c) <= 1e-9 * T else c)
         edges = [0.0] + sorted(c for c in snapped if 0.0 < c < T) + [T]
         out = []
-        for a, b in zip(edges[:-1], edges[1:]):
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
             k = None if self.held is None else self.held.index(0.5 * (a + b))
             out.append((a, b, k))
         return out

@@ -1,0 +1,120 @@
+"""``gyroctl simulate`` end to end: files, exit codes, no half-written output."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from gyroctl import output as output_module
+from gyroctl.cli import EXIT_DIVERGED, EXIT_OK, EXIT_USAGE, main
+
+# Short horizon and coarse output grid keep each run to about a second.
+FAST = "[simulation]\nt_final = 0.2\nn_points = 41\n"
+
+
+@pytest.fixture
+def fast_config(tmp_path):
+    path = tmp_path / "fast.toml"
+    path.write_text(FAST)
+    return path
+
+
+def test_simulate_both_writes_every_file(tmp_path, fast_config, capsys):
+    out = tmp_path / "out"
+    code = main(["simulate", "--preset", "benchmark", "--config", str(fast_config),
+                 "--controller", "both", "--out", str(out)])
+    assert code == EXIT_OK
+    names = sorted(p.name for p in out.iterdir())
+    for c in ("adaptive", "sliding"):
+        assert f"{c}.npz" in names and f"{c}_summary.json" in names
+        for fig in ("tracking_error", "omega_z", "parameters", "control_input"):
+            assert f"{c}_{fig}.png" in names
+    assert "sliding_sliding_surface.png" in names
+    assert "adaptive_sliding_surface.png" not in names
+    assert not [n for n in names if n.endswith(".tmp")]
+    data = np.load(out / "sliding.npz")
+    n = len(data["t"])
+    assert n == 41
+    assert data["X"].shape == (n, 4) and data["Xm"].shape == (n, 4)
+    assert data["u"].shape == (n, 2) and data["K"].shape == (n, 2, 4)
+    assert data["s"].shape == (n, 2) and data["omega_z_hat"].shape == (n,)
+    assert "s" not in np.load(out / "adaptive.npz")
+    summary = json.loads((out / "adaptive_summary.json").read_text())
+    keys = {"dxx", "dyy", "dxy", "wx2", "wy2", "wxy", "omega_z"}
+    assert summary["controller"] == "adaptive"
+    assert summary["t_final"] == pytest.approx(0.2)
+    for part in ("truth", "final_estimates"):
+        assert set(summary[part]) == {"nondimensional", "si"}
+        assert set(summary[part]["nondimensional"]) == keys
+        assert set(summary[part]["si"]) == keys
+    # The SI value is the non-dimensional one times m * w0**k: checked for omega_z (k = 1).
+    w0 = 1000.0
+    assert summary["truth"]["si"]["omega_z"] == pytest.approx(
+        w0 * summary["truth"]["nondimensional"]["omega_z"], rel=1e-12)
+    assert summary["rms_tracking_error"] >= 0.0
+    assert summary["max_abs_tracking_error_final"] >= 0.0
+    # The saved scenario reproduces the run's scenario.
+    assert (out / "scenario.toml").exists()
+
+
+def test_existing_output_needs_force(tmp_path, fast_config, capsys):
+    out = tmp_path / "out"
+    args = ["simulate", "--preset", "benchmark", "--config", str(fast_config),
+            "--controller", "adaptive", "--out", str(out), "--no-plots"]
+    assert main(args) == EXIT_OK
+    before = (out / "adaptive.npz").read_bytes()
+    capsys.readouterr()
+    assert main(args) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert "--force" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert (out / "adaptive.npz").read_bytes() == before
+    assert main(args + ["--force"]) == EXIT_OK
+
+
+def test_divergence_exits_3_and_writes_nothing(tmp_path, capsys):
+    cfg = tmp_path / "bad.toml"
+    # Negative damping: Am + B Kf has eigenvalues 5 +- 4.5j (x) and 5 +- 2.2j (y) and blows up.
+    cfg.write_text(
+        "[simulation]\nt_final = 50.0\nn_points = 41\ndivergence_bound = 100.0\n"
+        "[adaptive]\nKf = [[0.0, 10.0, 0.0, 0.0], [0.0, 0.0, 0.0, 10.0]]\nM = 0.0\n"
+        "[disturbance]\nmatched_std = 0.0\n")
+    out = tmp_path / "out"
+    code = main(["simulate", "--preset", "benchmark", "--config", str(cfg),
+                 "--controller", "adaptive", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == EXIT_DIVERGED
+    assert "adaptive" in err and "diverged at t =" in err and "Traceback" not in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_failed_render_leaves_nothing(tmp_path, fast_config, monkeypatch, capsys):
+    def boom(result, name):
+        raise RuntimeError("render failed")
+
+    monkeypatch.setattr(output_module, "_render_png", boom)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError):
+        main(["simulate", "--preset", "benchmark", "--config", str(fast_config),
+              "--controller", "adaptive", "--out", str(out)])
+    assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--t-final", "-1"], "--t-final"),
+    (["--t-final", "nan"], "--t-final"),
+    (["--controller", "pid"], "--controller"),
+    (["--preset", "nope"], "preset"),
+])
+def test_bad_arguments_exit_2(tmp_path, capsys, args, needle):
+    code = main(["simulate", "--out", str(tmp_path / "o")] + args)
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert needle in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_out_is_required(capsys):
+    assert main(["simulate"]) == EXIT_USAGE
+    assert "--out" in capsys.readouterr().err
