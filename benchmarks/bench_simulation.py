@@ -1,0 +1,82 @@
+"""Benchmark: gyroctl's interconnected simulation against a plain-numpy baseline.
+
+Both integrate the same closed loop with the same solver, tolerances and segments
+(``solve_ivp``, restarted at the same points); the baseline calls a hand-written
+right-hand side directly, gyroctl goes through ``control.interconnect`` and
+``control.input_output_response``. The ratio is the cost of the python-control
+backbone. Run: ``python benchmarks/bench_simulation.py [--t-final T] [--repeat N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import gyroctl
+from gyroctl.simulation import build_closed_loop
+from gyroctl.sliding import switching_direction
+
+
+def baseline(loop, grid):
+    """The same loop with a numpy right-hand side, the same segments and solver."""
+    sim = loop.scenario.simulation
+    A, B = gyroctl.plant_matrices(loop.truth)
+    ref = loop.scenario.reference
+    d = loop.design
+    table = None if loop.held is None else np.hstack([loop.held.matched, loop.held.unmatched])
+
+    def rhs(t, q, f):
+        X = q[:4]
+        K = q[4:12].reshape(2, 4)
+        e = X - ref.state(t)
+        if loop.controller == "adaptive":
+            u = K @ X + d.Kf @ e
+            dK = -np.outer(d.M @ B.T @ d.P @ e, X)
+            extra = ()
+        else:
+            s = d.lambda_ @ e - q[12:14]
+            u = K @ X + d.Ke @ e - d.switching_matrix() @ switching_direction(s, d.epsilon)
+            dK = -np.outer(d.M @ B.T @ d.lambda_.T @ s, X)
+            extra = (d.lambda_ @ d.Acl @ e,)
+        return np.concatenate([A @ X + B @ (u + f[:2]) + f[2:], dK.reshape(8), *extra])
+
+    x = loop.x0
+    for a, b, k in loop.segments(grid):
+        f = np.zeros(6) if table is None else table[k]
+        sol = solve_ivp(rhs, (a, b), x, args=(f,), method=sim.method, rtol=sim.rtol,
+                        atol=sim.atol, max_step=sim.max_step)
+        x = sol.y[:, -1]
+    return x
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--t-final", type=float, default=1.0)
+    p.add_argument("--repeat", type=int, default=1)
+    args = p.parse_args()
+    print(f"{'preset':<10} {'controller':<9} {'baseline s':>10} {'gyroctl s':>10} {'ratio':>6}"
+          f"  {'max |state diff|':>16}")
+    for preset in ("fei2012", "benchmark"):
+        scenario = gyroctl.load_scenario(preset)
+        for controller in gyroctl.CONTROLLERS:
+            tb, tg = [], []
+            for _ in range(args.repeat):
+                loop = build_closed_loop(scenario, controller, args.t_final)
+                grid = np.linspace(0.0, args.t_final, scenario.simulation.n_points)
+                t0 = time.perf_counter()
+                xb = baseline(loop, grid)
+                tb.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                r = gyroctl.simulate(scenario, controller, t_final=args.t_final)
+                tg.append(time.perf_counter() - t0)
+            xg = np.concatenate([r.X[-1], r.K[-1].reshape(8)])
+            diff = np.max(np.abs(xg[:12] - xb[:12]) / np.maximum(1.0, np.abs(xb[:12])))
+            print(f"{preset:<10} {controller:<9} {min(tb):>10.2f} {min(tg):>10.2f} "
+                  f"{min(tg) / min(tb):>6.2f}  {diff:>16.2e}")
+
+
+if __name__ == "__main__":
+    main()
