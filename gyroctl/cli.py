@@ -121,7 +121,7 @@ def _cmd_simulate(args) -> int:
     from .config import load_scenario, scenario_to_toml
     from .errors import ParameterError
     from .output import check_writable, write_outputs
-    from .simulation import simulate
+    from .simulation import build_closed_loop, simulate
 
     if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
         raise ParameterError("--t-final", f"must be a finite number > 0, got {args.t_final}")
@@ -129,6 +129,8 @@ def _cmd_simulate(args) -> int:
     controllers = ["adaptive", "sliding"] if args.controller == "both" else [args.controller]
     out = Path(args.out)
     check_writable(out, controllers, not args.no_plots, args.force)
+    for controller in controllers:  # surface design errors before any long run
+        build_closed_loop(scenario, controller, args.t_final)
     report = check_design(scenario)
     for c in report.failed():
         if c.name.startswith(tuple(controllers)) or not c.name.startswith(("adaptive", "sliding")):

@@ -55,7 +55,8 @@ class ClosedLoop:
     t_final : float
     """
 
-    def __init__(self, scenario: Scenario, controller: str, t_final: float | None = None):
+    def __init__(self, scenario: Scenario, controller: str, t_final: float | None = None, *,
+                 allow_discontinuous: bool = False):
         if controller not in CONTROLLERS:
             from .errors import ParameterError
             raise ParameterError("controller", f"expected one of {', '.join(CONTROLLERS)}, "
@@ -67,6 +68,15 @@ class ClosedLoop:
         if not np.isfinite(self.t_final) or self.t_final <= 0.0:
             from .errors import ParameterError
             raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
+        if controller == "sliding" and scenario.sliding.epsilon == 0.0 \
+                and not allow_discontinuous:
+            from .errors import ParameterError
+            raise ParameterError(
+                "sliding.epsilon",
+                "epsilon = 0 (the discontinuous law, eq 24) cannot be integrated faithfully by "
+                "the variable-step solvers: BDF returns spurious results and the others stall "
+                "in the chattering; simulate its limit with a thin boundary layer instead "
+                "(e.g. epsilon = 1e-4), whose results converge as epsilon -> 0")
         ref = scenario.reference
         self.nominal = scenario.plant.nondimensional()
         self.truth = draw_true_plant(self.nominal, scenario.uncertainty)
@@ -113,18 +123,24 @@ class ClosedLoop:
         return out
 
 
-def build_closed_loop(scenario: Scenario, controller: str,
-                      t_final: float | None = None) -> ClosedLoop:
+def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None = None, *,
+                      allow_discontinuous: bool = False) -> ClosedLoop:
     """Build the closed loop of ``controller`` (``"adaptive"`` or ``"sliding"``).
+
+    ``allow_discontinuous=True`` builds the sliding loop even with ``epsilon = 0``
+    (the discontinuous law of eq 24), for use with a solver of your own:
+    :func:`simulate` refuses it by default, because no ``solve_ivp`` method
+    integrates the chattering faithfully.
 
     Raises
     ------
     ParameterError
-        For an unknown controller or a bad horizon.
+        For an unknown controller, a bad horizon, or ``epsilon = 0`` without
+        ``allow_discontinuous``.
     DesignError
         If the design cannot be used (no ``P``; singular ``lambda B``).
     """
-    return ClosedLoop(scenario, controller, t_final)
+    return ClosedLoop(scenario, controller, t_final, allow_discontinuous=allow_discontinuous)
 
 
 def simulate(scenario: Scenario, controller: str, *, t_final: float | None = None,

@@ -118,3 +118,16 @@ def test_bad_arguments_exit_2(tmp_path, capsys, args, needle):
 def test_out_is_required(capsys):
     assert main(["simulate"]) == EXIT_USAGE
     assert "--out" in capsys.readouterr().err
+
+
+def test_discontinuous_law_is_refused_before_any_run(tmp_path, capsys):
+    # epsilon = 0: BDF returns spurious results and the other solvers stall (measured),
+    # so simulate refuses it, naming the key, before simulating the adaptive loop.
+    cfg = tmp_path / "eps0.toml"
+    cfg.write_text(FAST + "[sliding]\nepsilon = 0.0\n")
+    out = tmp_path / "out"
+    code = main(["simulate", "--preset", "benchmark", "--config", str(cfg), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert "sliding.epsilon" in err and "adaptive: simulated" not in err
+    assert not out.exists()
