@@ -12,6 +12,8 @@ With ``epsilon = 0`` the discontinuous law (24) is used, with ``s / ||s|| = 0`` 
 
 from __future__ import annotations
 
+import math
+
 import control
 import numpy as np
 
@@ -39,7 +41,7 @@ def switching_direction(s: np.ndarray, epsilon: float) -> np.ndarray:
     >>> switching_direction(np.zeros(2), 0.0)
     array([0., 0.])
     """
-    norm = float(np.sqrt(s @ s))
+    norm = math.hypot(*s)  # no underflow of s @ s for tiny s
     denom = norm + epsilon
     return s / denom if denom > 0.0 else np.zeros_like(s)
 
