@@ -27,6 +27,13 @@ def baseline(loop, grid):
     ref = loop.scenario.reference
     d = loop.design
     table = None if loop.held is None else np.hstack([loop.held.matched, loop.held.unmatched])
+    # Everything constant is computed once, as gyroctl's controllers do.
+    if loop.controller == "adaptive":
+        gain = d.M @ B.T @ d.P
+    else:
+        gain = d.M @ B.T @ d.lambda_.T
+        W = d.switching_matrix()
+        lam_acl = d.lambda_ @ d.Acl
 
     def rhs(t, q, f):
         X = q[:4]
@@ -34,13 +41,13 @@ def baseline(loop, grid):
         e = X - ref.state(t)
         if loop.controller == "adaptive":
             u = K @ X + d.Kf @ e
-            dK = -np.outer(d.M @ B.T @ d.P @ e, X)
+            dK = -np.outer(gain @ e, X)
             extra = ()
         else:
             s = d.lambda_ @ e - q[12:14]
-            u = K @ X + d.Ke @ e - d.switching_matrix() @ switching_direction(s, d.epsilon)
-            dK = -np.outer(d.M @ B.T @ d.lambda_.T @ s, X)
-            extra = (d.lambda_ @ d.Acl @ e,)
+            u = K @ X + d.Ke @ e - W @ switching_direction(s, d.epsilon)
+            dK = -np.outer(gain @ s, X)
+            extra = (lam_acl @ e,)
         return np.concatenate([A @ X + B @ (u + f[:2]) + f[2:], dK.reshape(8), *extra])
 
     x = loop.x0

@@ -8,6 +8,9 @@ import numpy as np
 
 from .errors import ParameterError
 
+# Any parameter beyond this is a typo, and its square would overflow in the models.
+MAX_MAGNITUDE = 1e150
+
 
 def finite(field: str, value: object) -> float:
     """Return ``value`` as a finite float, or raise naming ``field``."""
@@ -16,6 +19,8 @@ def finite(field: str, value: object) -> float:
     value = float(value)
     if not math.isfinite(value):
         raise ParameterError(field, f"expected a finite number, got {value!r}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise ParameterError(field, f"magnitude {value:g} is beyond {MAX_MAGNITUDE:g}")
     return value
 
 
@@ -45,6 +50,8 @@ def matrix(field: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
         raise ParameterError(field, f"expected shape {shape}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ParameterError(field, "entries must be finite")
+    if arr.size and np.max(np.abs(arr)) > MAX_MAGNITUDE:
+        raise ParameterError(field, f"entries beyond {MAX_MAGNITUDE:g} in magnitude")
     arr.setflags(write=False)
     return arr
 

@@ -11,6 +11,7 @@ import control
 import numpy as np
 
 from .design import AdaptiveDesign
+from .errors import DesignError
 from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 from .reference import ReferenceModel
 from .systems import REFERENCE_NAMES
@@ -61,8 +62,6 @@ def adaptive_controller(design: AdaptiveDesign, B: np.ndarray, reference: Refere
     DesignError
         If the design has no ``P``.
     """
-    from .errors import DesignError
-
     if design.P is None:
         raise DesignError(f"adaptive: no Lyapunov solution P ({design.lyapunov_error})")
     gain = design.M @ B.T @ design.P  # M B^T P, 2x4

@@ -16,8 +16,10 @@ from .design import (
     rho_bound,
 )
 from .disturbance import held_disturbance
+from .errors import ParameterError
 from .matching import MatchingResult, matching_gain
 from .plant import NondimensionalParameters, plant_matrices
+from .uncertainty import draw_true_plant
 
 __all__ = ["Check", "DesignReport", "check_design"]
 
@@ -208,8 +210,12 @@ def check_design(scenario: Scenario) -> DesignReport:
     matching = matching_gain(A, B, Am)
     adaptive = design_adaptive_gains(Am, B, scenario.adaptive)
     sliding = design_sliding_gains(Am, B, scenario.sliding)
-    dist = held_disturbance(scenario.disturbance, scenario.simulation.t_final)
-    bound = rho_bound(sliding.lambda_B, sliding.lambda_, dist.alpha_m, dist.alpha_u, sliding.eta)
+    if scenario.disturbance.active:
+        dist = held_disturbance(scenario.disturbance, scenario.simulation.t_final)
+        alpha_m, alpha_u = dist.alpha_m, dist.alpha_u
+    else:
+        alpha_m = alpha_u = 0.0
+    bound = rho_bound(sliding.lambda_B, sliding.lambda_, alpha_m, alpha_u, sliding.eta)
 
     checks = []
     pe_ok, pe_detail = scenario.reference.persistent_excitation()
@@ -240,9 +246,24 @@ def check_design(scenario: Scenario) -> DesignReport:
                         f"min eig(rho) = {sliding.rho_min:.6g} {'>=' if ok else '<'} "
                         f"{bound:.6g} = ||lambda B|| alpha_m + ||lambda|| alpha_u + eta"))
     checks.append(_m_check("sliding_M_positive", sliding.M))
+    checks.append(_true_plant_check(scenario, nominal))
     return DesignReport(scenario=scenario, nominal=nominal, A=A, B=B, Am=Am, matching=matching,
-                        adaptive=adaptive, sliding=sliding, alpha_m=dist.alpha_m,
-                        alpha_u=dist.alpha_u, rho_bound=bound, checks=tuple(checks))
+                        adaptive=adaptive, sliding=sliding, alpha_m=alpha_m,
+                        alpha_u=alpha_u, rho_bound=bound, checks=tuple(checks))
+
+
+def _true_plant_check(scenario: Scenario, nominal: NondimensionalParameters) -> Check:
+    unc = scenario.uncertainty
+    if not unc.enabled:
+        return Check("true_plant_valid", True, "no uncertainty: the true plant is the nominal one")
+    try:
+        draw_true_plant(nominal, unc)
+    except ParameterError as exc:
+        return Check("true_plant_valid", False,
+                     f"the plant drawn within +-{unc.fraction:g} (seed {unc.seed}) is not "
+                     f"valid: {exc}")
+    return Check("true_plant_valid", True,
+                 f"the plant drawn within +-{unc.fraction:g} (seed {unc.seed}) is valid")
 
 
 def _hurwitz_check(name: str, what: str, eig: np.ndarray) -> Check:

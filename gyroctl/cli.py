@@ -118,7 +118,7 @@ def _cmd_simulate(args) -> int:
     from pathlib import Path
 
     from .check import check_design
-    from .config import load_scenario, scenario_to_toml
+    from .config import load_scenario
     from .errors import ParameterError
     from .output import check_writable, write_outputs
     from .simulation import build_closed_loop, simulate
@@ -126,11 +126,13 @@ def _cmd_simulate(args) -> int:
     if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
         raise ParameterError("--t-final", f"must be a finite number > 0, got {args.t_final}")
     scenario = load_scenario(args.preset, args.config)
+    if args.t_final is not None:  # the run's horizon, also for the rho bound's alpha_m, alpha_u
+        scenario = scenario.with_overrides({"simulation": {"t_final": args.t_final}})
     controllers = ["adaptive", "sliding"] if args.controller == "both" else [args.controller]
     out = Path(args.out)
     check_writable(out, controllers, not args.no_plots, args.force)
     for controller in controllers:  # surface design errors before any long run
-        build_closed_loop(scenario, controller, args.t_final)
+        build_closed_loop(scenario, controller)
     report = check_design(scenario)
     for c in report.failed():
         if c.name.startswith(tuple(controllers)) or not c.name.startswith(("adaptive", "sliding")):
@@ -138,11 +140,10 @@ def _cmd_simulate(args) -> int:
     results = []
     for controller in controllers:
         progress = _Progress(controller)
-        result = simulate(scenario, controller, t_final=args.t_final, progress=progress)
+        result = simulate(scenario, controller, progress=progress)
         progress.done(result.wall_time)
         results.append(result)
-    written = write_outputs(out, results, scenario_to_toml(scenario),
-                            plots=not args.no_plots, force=args.force)
+    written = write_outputs(out, results, plots=not args.no_plots, force=args.force)
     print(f"gyroctl simulate: {scenario.name}, t_final = {results[0].t[-1]:g}")
     header = f"  {'controller':<10} {'rms e (last 10%)':>17} {'omega_z est.':>13} {'truth':>10}"
     print(header)
@@ -180,7 +181,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = _parser()
     try:
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # --help and --version print and "exit" 0
+            return int(exc.code or 0)
         if args.command is None:
             parser.print_help()
             return EXIT_USAGE

@@ -106,6 +106,18 @@ class Scenario:
     source: dict
     name: str = "scenario"
 
+    def with_overrides(self, overrides: dict) -> Scenario:
+        """A new scenario: this one with ``overrides`` (``{section: {key: value}}``) merged.
+
+        Examples
+        --------
+        >>> s = load_scenario("fei2012").with_overrides({"simulation": {"t_final": 1.0}})
+        >>> s.simulation.t_final
+        1.0
+        """
+        _check_types(overrides, "overrides")
+        return scenario_from_dict(_merge(self.source, overrides), name=self.name)
+
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Scenario) and _canonical(self.source) == _canonical(other.source)
 
@@ -165,10 +177,10 @@ def _check_types(data: dict, origin: str) -> None:
                 _check_leaves(name, value)
             if kind == _GAIN:
                 _check_leaves(name, value)
-        for a, b in [_ALTERNATIVES.get(section, (None, None))]:
-            if a in table and b in table:
-                raise ConfigError(f"{section}.{a}", f"give either {a} or {b}, not both "
-                                  f"(in {origin})")
+        a, b = _ALTERNATIVES.get(section, (None, None))
+        if a in table and b in table:
+            raise ConfigError(f"{section}.{a}", f"give either {a} or {b}, not both "
+                              f"(in {origin})")
 
 
 def _merge(base: dict, override: dict) -> dict:
@@ -227,15 +239,12 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     for section in _SCHEMA:
         if section not in data:
             raise ConfigError(section, f"missing section [{section}]")
-    sim = dict(data["simulation"])
-    if "max_step" in sim:
-        sim["max_step"] = float(sim["max_step"])
     return Scenario(
         plant=_build("plant", GyroParameters, data),
         reference=_build("reference", ReferenceModel, data),
         adaptive=_build("adaptive", AdaptiveSettings, data),
         sliding=_build("sliding", SlidingSettings, data, {"lambda": "lambda_"}),
-        simulation=_build("simulation", SimulationSettings, {"simulation": sim}),
+        simulation=_build("simulation", SimulationSettings, data),
         disturbance=_build("disturbance", DisturbanceSettings, data),
         uncertainty=_build("uncertainty", UncertaintySettings, data),
         source=copy.deepcopy(data),
@@ -270,7 +279,7 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
     if config is not None:
         path = Path(config)
         try:
-            text = path.read_text("utf-8")
+            text = path.read_text("utf-8-sig")
         except OSError as exc:
             raise ConfigError("--config", f"cannot read {path}: {exc.strerror}") from None
         except UnicodeDecodeError:

@@ -19,6 +19,10 @@ from .errors import ParameterError
 __all__ = ["DisturbanceSettings", "HeldDisturbance", "held_disturbance"]
 
 
+#: Most hold intervals a run may have (each one restarts the solver, ~5 ms).
+MAX_HOLDS = 100_000
+
+
 @dataclass(frozen=True)
 class DisturbanceSettings:
     """The ``[disturbance]`` section.
@@ -127,6 +131,9 @@ def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDistu
     (4, 0.0)
     """
     n = max(1, math.ceil(t_final / settings.hold - 1e-12))
+    if n > MAX_HOLDS:
+        raise ParameterError("disturbance.hold", f"t_final / hold = {n:g} hold intervals; "
+                             f"at most {MAX_HOLDS:g} (each restarts the solver)")
     draws = np.random.default_rng(settings.seed).standard_normal((n, 6))
     matched = settings.matched_std * draws[:, :2]
     unmatched = settings.unmatched_std * draws[:, 2:]

@@ -1,8 +1,12 @@
 """Writing simulation outputs safely: temporary files renamed into place.
 
-Nothing is written until every file's content is ready; each file is first written
+Nothing is written until every file's content is ready. Each file is first written
 to a temporary name in the output folder and then renamed over its final name, so a
-failure leaves either the old file or the new one, never half of one.
+failure leaves either the old file or the new one, never half of one. Each
+controller's outputs form one set (``<controller>.npz``, ``_summary.json``,
+``_scenario.toml`` and the figures): with ``force``, files of the set that the new
+run does not write (figures after ``--no-plots``) are removed, so a set never mixes
+two runs.
 """
 
 from __future__ import annotations
@@ -16,35 +20,49 @@ from pathlib import Path
 
 import numpy as np
 
+from .config import scenario_to_toml
 from .errors import GyroctlError
+from .plotting import FIGURES, figures_for
 from .results import SimulationResult
 
-__all__ = ["OutputExistsError", "output_files", "write_outputs"]
+__all__ = ["OutputError", "output_files", "check_writable", "write_outputs"]
 
 
-class OutputExistsError(GyroctlError):
-    """An output file exists and ``force`` was not given."""
+class OutputError(GyroctlError):
+    """The output folder cannot be used (exists without ``force``, or not writable)."""
 
 
 def output_files(out: Path, controllers: list[str], plots: bool) -> list[Path]:
-    """The files :func:`write_outputs` will write for ``controllers``."""
-    from .plotting import figures_for
-
-    files = [out / "scenario.toml"]
+    """The files :func:`write_outputs` writes for ``controllers``."""
+    files = []
     for c in controllers:
-        files += [out / f"{c}.npz", out / f"{c}_summary.json"]
+        files += [out / f"{c}.npz", out / f"{c}_summary.json", out / f"{c}_scenario.toml"]
         if plots:
             files += [out / f"{c}_{name}.png" for name in figures_for(c)]
     return files
 
 
 def check_writable(out: Path, controllers: list[str], plots: bool, force: bool) -> None:
-    """Raise before any work if outputs exist (without ``force``) or ``out`` is a file."""
+    """Raise :class:`OutputError` before any work if ``out`` cannot take the outputs.
+
+    ``out`` must be a folder or creatable as one, writable, and (without ``force``)
+    hold none of the output files.
+    """
+    out = Path(out)
+    if str(out) == "":
+        raise OutputError("--out: empty folder name")
     if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"--out: {out} exists and is not a folder")
-    existing = [p for p in output_files(out, controllers, plots) if p.exists()]
+        raise OutputError(f"--out: {out} exists and is not a folder")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"--out: cannot create {out}: {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"--out: cannot write to {parent}")
+    existing = [p for p in output_files(out, controllers, True) if p.exists()]
     if existing and not force:
-        raise OutputExistsError(
+        raise OutputError(
             f"--out: {existing[0]} exists ({len(existing)} output file(s) in {out}); "
             "use --force to overwrite")
 
@@ -56,51 +74,64 @@ def _render_npz(result: SimulationResult) -> bytes:
 
 
 def _render_png(result: SimulationResult, name: str) -> bytes:
-    from .plotting import FIGURES
-
     fig = FIGURES[name](result)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     return buf.getvalue()
 
 
-def write_outputs(out: Path, results: list[SimulationResult], scenario_toml: str, *,
-                  plots: bool = True, force: bool = False) -> list[Path]:
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = True,
+                  force: bool = False) -> list[Path]:
     """Write every output of ``results`` into ``out``; return the paths written.
 
     Raises
     ------
-    OutputExistsError
-        If an output exists and ``force`` is false.
+    OutputError
+        If an output exists and ``force`` is false, or ``out`` is not usable.
     """
     out = Path(out)
     controllers = [r.controller for r in results]
     check_writable(out, controllers, plots, force)
-    from .plotting import figures_for
-
-    contents: list[tuple[Path, Callable[[], bytes]]] = [
-        (out / "scenario.toml", lambda: scenario_toml.encode("utf-8"))]
+    contents: list[tuple[Path, Callable[[], bytes]]] = []
     for r in results:
         c = r.controller
         contents.append((out / f"{c}.npz", lambda r=r: _render_npz(r)))
         contents.append((out / f"{c}_summary.json",
                          lambda r=r: (json.dumps(r.summary(), indent=2) + "\n").encode()))
+        contents.append((out / f"{c}_scenario.toml",
+                         lambda r=r: scenario_to_toml(r.scenario).encode("utf-8")))
         if plots:
             for name in figures_for(c):
                 contents.append((out / f"{c}_{name}.png",
                                  lambda r=r, name=name: _render_png(r, name)))
     # Render everything first: a failure here writes nothing.
     rendered = [(path, make()) for path, make in contents]
-    out.mkdir(parents=True, exist_ok=True)
+    stale = set(output_files(out, controllers, True)) - {p for p, _ in rendered}
+    mode = 0o666 & ~_umask()
     temps: list[tuple[str, Path]] = []
     try:
+        out.mkdir(parents=True, exist_ok=True)
         for path, data in rendered:
             fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=out)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
             temps.append((tmp, path))
+            with os.fdopen(fd, "wb") as fh:
+                os.fchmod(fh.fileno(), mode)  # mkstemp creates 0600
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
         for tmp, path in temps:
             os.replace(tmp, path)
+        for path in stale:
+            if path.exists():
+                path.unlink()
+    except OSError as exc:
+        raise OutputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
     finally:
         for tmp, _ in temps:
             if os.path.exists(tmp):

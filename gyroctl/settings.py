@@ -15,6 +15,12 @@ __all__ = ["SimulationSettings", "SOLVER_METHODS"]
 SOLVER_METHODS = ("BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853")
 
 
+# solve_ivp raises any rtol below 100 eps to that value (with a warning).
+_MIN_RTOL = 100 * float(np.finfo(float).eps)
+#: Largest number of output times of a run.
+MAX_POINTS = 1_000_000
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
     """How to simulate (all times non-dimensional, in units of ``1 / w0``).
@@ -64,10 +70,17 @@ class SimulationSettings:
             )
         for name in ("rtol", "atol", "divergence_bound"):
             object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
+        if self.rtol < _MIN_RTOL:
+            raise ParameterError(pre + "rtol", f"must be >= {_MIN_RTOL:.1e} (100 eps; "
+                                 f"solve_ivp cannot go below it), got {self.rtol!r}")
         max_step = self.max_step
         if not (isinstance(max_step, float) and max_step == float("inf")):
             max_step = _checks.positive(pre + "max_step", max_step)
+        if max_step < 1e-9 * self.t_final:
+            raise ParameterError(pre + "max_step", f"{max_step!r} is below 1e-9 * t_final; "
+                                 "such a run would not finish")
         object.__setattr__(self, "max_step", float(max_step))
         n = self.n_points
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-            raise ParameterError(pre + "n_points", f"expected an integer >= 2, got {n!r}")
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_POINTS:
+            raise ParameterError(pre + "n_points",
+                                 f"expected an integer from 2 to {MAX_POINTS:g}, got {n!r}")

@@ -23,6 +23,7 @@ from .adaptive import ESTIMATE_NAMES, adaptive_controller
 from .config import Scenario
 from .design import design_adaptive_gains, design_sliding_gains
 from .disturbance import HeldDisturbance, held_disturbance
+from .errors import DivergenceError, ParameterError
 from .matching import ideal_gain
 from .plant import PARAMETER_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
@@ -58,19 +59,22 @@ class ClosedLoop:
     def __init__(self, scenario: Scenario, controller: str, t_final: float | None = None, *,
                  allow_discontinuous: bool = False):
         if controller not in CONTROLLERS:
-            from .errors import ParameterError
             raise ParameterError("controller", f"expected one of {', '.join(CONTROLLERS)}, "
                                  f"got {controller!r}")
         self.scenario = scenario
         self.controller = controller
         sim = scenario.simulation
-        self.t_final = float(sim.t_final if t_final is None else t_final)
-        if not np.isfinite(self.t_final) or self.t_final <= 0.0:
-            from .errors import ParameterError
-            raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
+        if t_final is not None and t_final != sim.t_final:
+            if isinstance(t_final, bool) or not isinstance(t_final, (int, float)) \
+                    or not np.isfinite(t_final) or t_final <= 0.0:
+                raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
+            # The result's scenario is the one that ran, horizon included.
+            scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
+            self.scenario = scenario
+            sim = scenario.simulation
+        self.t_final = sim.t_final
         if controller == "sliding" and scenario.sliding.epsilon == 0.0 \
                 and not allow_discontinuous:
-            from .errors import ParameterError
             raise ParameterError(
                 "sliding.epsilon",
                 "epsilon = 0 (the discontinuous law, eq 24) cannot be integrated faithfully by "
@@ -79,9 +83,14 @@ class ClosedLoop:
                 "(e.g. epsilon = 1e-4), whose results converge as epsilon -> 0")
         ref = scenario.reference
         self.nominal = scenario.plant.nondimensional()
-        self.truth = draw_true_plant(self.nominal, scenario.uncertainty)
+        try:
+            self.truth = draw_true_plant(self.nominal, scenario.uncertainty)
+        except ParameterError as exc:
+            raise ParameterError(
+                "uncertainty", f"the drawn true plant (fraction "
+                f"{scenario.uncertainty.fraction:g}, seed {scenario.uncertainty.seed}) is not a "
+                f"valid plant: {exc}; use a smaller fraction or another seed") from None
         _, B = plant_matrices(self.nominal)
-        self.B = B
         self.held: HeldDisturbance | None = (
             held_disturbance(scenario.disturbance, self.t_final)
             if scenario.disturbance.active else None)
@@ -115,7 +124,13 @@ class ClosedLoop:
         for c in cuts:  # a cut within round-off of an output time is put exactly on it
             j = int(round(c / T * n))
             snapped.add(float(grid[j]) if abs(grid[j] - c) <= 1e-9 * T else c)
-        edges = [0.0] + sorted(c for c in snapped if 0.0 < c < T) + [T]
+        edges = [0.0]
+        for c in sorted(c for c in snapped if 0.0 < c < T):
+            if c - edges[-1] > 1e-12 * T:  # cuts one ulp apart are one cut
+                edges.append(c)
+        if T - edges[-1] <= 1e-12 * T:
+            edges.pop()
+        edges.append(T)
         out = []
         for a, b in zip(edges[:-1], edges[1:], strict=True):
             k = None if self.held is None else self.held.index(0.5 * (a + b))
@@ -173,8 +188,6 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
     >>> r.X.shape, r.K.shape
     ((2001, 4), (2001, 2, 4))
     """
-    from .errors import DivergenceError
-
     loop = build_closed_loop(scenario, controller, t_final)
     sim = scenario.simulation
     T = loop.t_final
@@ -191,10 +204,15 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
             resp = control.input_output_response(
                 loop.system, T_seg, 0.0, x, params={"hold_index": k}, return_x=True,
                 solve_ivp_method=sim.method, solve_ivp_kwargs=kwargs)
+        except DivergenceError:
+            raise
         except RuntimeError as exc:  # solve_ivp failed (step size collapse etc.)
-            if isinstance(exc, DivergenceError):
-                raise
-            raise DivergenceError(controller, float(a), str(exc)) from None
+            # python-control evaluates every output before any update function, and a
+            # NaN never equals itself, so NaN signals surface as an "algebraic loop".
+            reason = ("NaN or inf in the signals" if "algebraic loop" in str(exc)
+                      else str(exc))
+            raise DivergenceError(controller, float(a),
+                                  f"{reason} (in the segment [{a:.6g}, {b:.6g}])") from None
         keep = np.array([(j > 0 or i == 0) and t in grid_set for j, t in enumerate(T_seg)])
         times.append(T_seg[keep])
         states.append(resp.states[:, keep])

@@ -30,6 +30,7 @@ CHECK_NAMES = [
     "sliding_lambda_B_nonsingular",
     "sliding_rho_bound",
     "sliding_M_positive",
+    "true_plant_valid",
 ]
 ZERO_GAIN = "[[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]"
 

@@ -269,7 +269,7 @@ CONFIG_ERRORS = [
      r"shape \(4,\)"),
     ("[simulation]\nt_final = 0.0\n", ParameterError, "simulation.t_final", "> 0"),
     ("[simulation]\nmethod = \"Euler\"\n", ParameterError, "simulation.method", "BDF"),
-    ("[simulation]\nn_points = 1\n", ParameterError, "simulation.n_points", ">= 2"),
+    ("[simulation]\nn_points = 1\n", ParameterError, "simulation.n_points", "from 2 to"),
     ("[simulation]\nmax_step = 0.0\n", ParameterError, "simulation.max_step", "> 0"),
     ("[simulation]\nrtol = -1e-6\n", ParameterError, "simulation.rtol", "> 0"),
     ("[disturbance]\nhold = 0.0\n", ParameterError, "disturbance.hold", "> 0"),

@@ -55,8 +55,64 @@ def test_simulate_both_writes_every_file(tmp_path, fast_config, capsys):
         w0 * summary["truth"]["nondimensional"]["omega_z"], rel=1e-12)
     assert summary["rms_tracking_error"] >= 0.0
     assert summary["max_abs_tracking_error_final"] >= 0.0
-    # The saved scenario reproduces the run's scenario.
-    assert (out / "scenario.toml").exists()
+    # Each controller's saved scenario is the one that ran: loading it as a config on
+    # the other preset gives the same scenario, horizon included.
+    from gyroctl import load_scenario
+
+    saved = load_scenario("fei2012", out / "sliding_scenario.toml")
+    assert saved == load_scenario("benchmark", fast_config)
+    assert saved.simulation.t_final == pytest.approx(0.2)
+
+
+def test_t_final_override_is_the_saved_horizon(tmp_path, fast_config, capsys):
+    out = tmp_path / "out"
+    assert main(["simulate", "--preset", "benchmark", "--config", str(fast_config),
+                 "--controller", "adaptive", "--t-final", "0.1", "--no-plots",
+                 "--out", str(out)]) == EXIT_OK
+    from gyroctl import load_scenario
+
+    saved = load_scenario("benchmark", out / "adaptive_scenario.toml")
+    assert saved.simulation.t_final == 0.1
+    summary = json.loads((out / "adaptive_summary.json").read_text())
+    assert summary["t_final"] == pytest.approx(0.1)
+
+
+def test_force_replaces_the_whole_set_of_a_controller(tmp_path, fast_config, capsys):
+    out = tmp_path / "out"
+    base = ["simulate", "--preset", "benchmark", "--config", str(fast_config), "--out", str(out)]
+    assert main(base + ["--controller", "both"]) == EXIT_OK
+    sliding_before = (out / "sliding.npz").read_bytes()
+    assert main(base + ["--controller", "adaptive", "--no-plots", "--force"]) == EXIT_OK
+    # the adaptive figures of the earlier run are gone; the sliding set is untouched
+    assert not list(out.glob("adaptive_*.png"))
+    assert (out / "sliding.npz").read_bytes() == sliding_before
+
+
+def test_output_files_are_not_private(tmp_path, fast_config, capsys):
+    import os
+    import stat
+
+    out = tmp_path / "out"
+    old = os.umask(0o022)
+    try:
+        assert main(["simulate", "--preset", "benchmark", "--config", str(fast_config),
+                     "--controller", "adaptive", "--no-plots", "--out", str(out)]) == EXIT_OK
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((out / "adaptive.npz").stat().st_mode) == 0o644
+
+
+@pytest.mark.parametrize("make_out", [
+    lambda tmp: tmp / "afile" / "sub",   # below a regular file
+    lambda tmp: tmp / "afile",           # a regular file itself
+])
+def test_unusable_out_exits_2_before_simulating(tmp_path, fast_config, capsys, make_out):
+    (tmp_path / "afile").write_text("not a folder")
+    code = main(["simulate", "--preset", "benchmark", "--config", str(fast_config),
+                 "--out", str(make_out(tmp_path))])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert "--out" in err and "Traceback" not in err and "simulated" not in err
 
 
 def test_existing_output_needs_force(tmp_path, fast_config, capsys):
@@ -131,3 +187,21 @@ def test_discontinuous_law_is_refused_before_any_run(tmp_path, capsys):
     assert code == EXIT_USAGE
     assert "sliding.epsilon" in err and "adaptive: simulated" not in err
     assert not out.exists()
+
+
+def test_invalid_drawn_plant_is_named_in_design_check_and_simulate(tmp_path, capsys):
+    # |dxy| near the PSD limit of the nominal damping matrix: the +-10 % draw crosses it.
+    cfg = tmp_path / "dxy.toml"
+    cfg.write_text(FAST + "[plant]\ndxy = 1.79e-6\n")
+    assert main(["design-check", "--preset", "benchmark", "--config", str(cfg)]) == 1
+    assert "FAIL  true_plant_valid" in capsys.readouterr().out
+    code = main(["simulate", "--preset", "benchmark", "--config", str(cfg),
+                 "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE and "uncertainty" in err and "drawn true plant" in err
+
+
+def test_version_and_help_return_0(capsys):
+    assert main(["--version"]) == EXIT_OK
+    assert main(["simulate", "--help"]) == EXIT_OK
+    assert "--controller" in capsys.readouterr().out
