@@ -138,3 +138,20 @@ def test_omega_z_reads_back_from_the_k_entries(fei2012_plant):
     assert est["dxy"] == (K[1, 1] + K[0, 3]) / 2
     # Recovering 0.005 from entries of size 0.0175: round-off ~ eps * 0.0175.
     assert_allclose(est["omega_z"], 0.005, rtol=1e-13)
+
+
+def test_hot_path_estimates_agree_with_the_library_map():
+    # Two forms of one map (adaptive.estimate_vector in the simulation's hot path,
+    # matching.estimates_from_gain for arrays): identical arithmetic, so equal to round-off.
+    from gyroctl.adaptive import estimate_vector
+    from gyroctl.plant import PARAMETER_NAMES
+    from gyroctl.reference import ReferenceModel
+
+    ref = ReferenceModel(1.0, 6.71, 1.2, 5.11)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        KT = rng.normal(scale=[[1e4, 0.1, 900, 0.01], [900, 0.1, 1e4, 0.1]])
+        lib = estimates_from_gain(KT, ref)
+        hot = estimate_vector(KT, ref.x_frequency**2, ref.y_frequency**2)
+        np.testing.assert_allclose(hot, [lib[k] for k in PARAMETER_NAMES], rtol=1e-15,
+                                   atol=0.0)
