@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from handwritten import estimates_from, plant_matrix, reference_state
 from numpy.testing import assert_allclose, assert_array_equal
 
 import gyroctl
@@ -50,29 +51,6 @@ def assert_roundoff_close(actual, desired, scale) -> None:
 def magnitude(*pairs) -> np.ndarray:
     """``sum |A| @ |v|`` over ``(A, v)`` pairs: the scale of the round-off of ``sum A v``."""
     return sum(np.abs(np.asarray(A)) @ np.abs(np.asarray(v)) for A, v in pairs)
-
-
-def plant_matrix(p) -> np.ndarray:
-    """``A`` of eq (5)."""
-    return np.array([
-        [0.0, 1.0, 0.0, 0.0],
-        [-p.wx2, -p.dxx, -p.wxy, -(p.dxy - 2.0 * p.omega_z)],
-        [0.0, 0.0, 0.0, 1.0],
-        [-p.wxy, -(p.dxy + 2.0 * p.omega_z), -p.wy2, -p.dyy],
-    ])
-
-
-def reference_state(ref, t: float) -> np.ndarray:
-    a1, w1, a2, w2 = ref.x_amplitude, ref.x_frequency, ref.y_amplitude, ref.y_frequency
-    return np.array([a1 * np.sin(w1 * t), a1 * w1 * np.cos(w1 * t),
-                     a2 * np.sin(w2 * t), a2 * w2 * np.cos(w2 * t)])
-
-
-def estimates_from(KT: np.ndarray, ref) -> np.ndarray:
-    """Paper-notes section 3: the parameters read back from ``K^T``."""
-    return np.array([KT[0, 1], KT[1, 3], 0.5 * (KT[1, 1] + KT[0, 3]),
-                     KT[0, 0] + ref.x_frequency**2, KT[1, 2] + ref.y_frequency**2,
-                     0.5 * (KT[0, 2] + KT[1, 0]), 0.25 * (KT[1, 1] - KT[0, 3])])
 
 
 RNG_POINTS = np.random.default_rng(20120327)  # fixed points, the same on every run
