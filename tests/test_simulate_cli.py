@@ -205,3 +205,16 @@ def test_version_and_help_return_0(capsys):
     assert main(["--version"]) == EXIT_OK
     assert main(["simulate", "--help"]) == EXIT_OK
     assert "--controller" in capsys.readouterr().out
+
+
+def test_progress_is_shown_on_a_terminal_only(tmp_path, fast_config, capsys, monkeypatch):
+    import sys
+
+    args = ["simulate", "--preset", "benchmark", "--config", str(fast_config),
+            "--controller", "adaptive", "--no-plots"]
+    assert main(args + ["--out", str(tmp_path / "a")]) == EXIT_OK
+    assert "%" not in capsys.readouterr().err  # not a terminal: no progress line
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert main(args + ["--out", str(tmp_path / "b")]) == EXIT_OK
+    err = capsys.readouterr().err
+    assert "100.0 %" in err and "adaptive: simulated in" in err
