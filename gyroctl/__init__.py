@@ -46,7 +46,7 @@ from .plant import (
 from .reference import ReferenceModel
 from .results import SimulationResult
 from .settings import SimulationSettings
-from .simulation import CONTROLLERS, ClosedLoop, build_closed_loop, simulate
+from .simulation import CONTROLLERS, ClosedLoop, build_closed_loop, run_closed_loop, simulate
 from .uncertainty import UncertaintySettings, draw_true_plant
 
 __version__ = "0.1.0"
@@ -57,6 +57,7 @@ __all__ = [
     "ClosedLoop",
     "SimulationResult",
     "build_closed_loop",
+    "run_closed_loop",
     "simulate",
     "AdaptiveSettings",
     "Check",

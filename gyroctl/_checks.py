@@ -87,3 +87,10 @@ def symmetric_psd(field: str, value: np.ndarray, *, strict: bool) -> None:
         raise ParameterError(
             field, f"must be positive semidefinite; smallest eigenvalue is {eig.min():.6g}"
         )
+
+
+def seed(field: str, value: object) -> int:
+    """Return ``value`` as a random seed (an integer >= 0), or raise naming ``field``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ParameterError(field, f"expected an integer >= 0, got {value!r}")
+    return int(value)

@@ -121,7 +121,7 @@ def _cmd_simulate(args) -> int:
     from .config import load_scenario
     from .errors import ParameterError
     from .output import check_writable, write_outputs
-    from .simulation import build_closed_loop, simulate
+    from .simulation import build_closed_loop, run_closed_loop
 
     if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
         raise ParameterError("--t-final", f"must be a finite number > 0, got {args.t_final}")
@@ -131,16 +131,16 @@ def _cmd_simulate(args) -> int:
     controllers = ["adaptive", "sliding"] if args.controller == "both" else [args.controller]
     out = Path(args.out)
     check_writable(out, controllers, not args.no_plots, args.force)
-    for controller in controllers:  # surface design errors before any long run
-        build_closed_loop(scenario, controller)
+    # Built once, before any long run, so design errors surface first.
+    loops = [build_closed_loop(scenario, controller) for controller in controllers]
     report = check_design(scenario)
     for c in report.failed():
         if c.name.startswith(tuple(controllers)) or not c.name.startswith(("adaptive", "sliding")):
             print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
     results = []
-    for controller in controllers:
-        progress = _Progress(controller)
-        result = simulate(scenario, controller, progress=progress)
+    for loop in loops:
+        progress = _Progress(loop.controller)
+        result = run_closed_loop(loop, progress=progress)
         progress.done(result.wall_time)
         results.append(result)
     written = write_outputs(out, results, plots=not args.no_plots, force=args.force)

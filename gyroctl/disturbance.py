@@ -51,9 +51,7 @@ class DisturbanceSettings:
         object.__setattr__(self, "unmatched_std", _checks.nonnegative(pre + "unmatched_std",
                                                                       self.unmatched_std))
         object.__setattr__(self, "hold", _checks.positive(pre + "hold", self.hold))
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or self.seed < 0:
-            raise ParameterError(pre + "seed", f"expected an integer >= 0, got {self.seed!r}")
+        object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
 
     @property
     def active(self) -> bool:

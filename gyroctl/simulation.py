@@ -31,7 +31,7 @@ from .sliding import SURFACE_NAMES, sliding_controller
 from .systems import REFERENCE_NAMES, disturbance_system, plant_system, reference_system
 from .uncertainty import draw_true_plant
 
-__all__ = ["CONTROLLERS", "ClosedLoop", "build_closed_loop", "simulate"]
+__all__ = ["CONTROLLERS", "ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
 
 #: Controllers that can be simulated.
 CONTROLLERS = ("adaptive", "sliding")
@@ -188,8 +188,20 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
     >>> r.X.shape, r.K.shape
     ((2001, 4), (2001, 2, 4))
     """
-    loop = build_closed_loop(scenario, controller, t_final)
-    sim = scenario.simulation
+    return run_closed_loop(build_closed_loop(scenario, controller, t_final), progress=progress)
+
+
+def run_closed_loop(loop: ClosedLoop, *,
+                    progress: Callable[[float, float], None] | None = None) -> SimulationResult:
+    """Simulate a loop built by :func:`build_closed_loop` (see :func:`simulate`).
+
+    Raises
+    ------
+    DivergenceError
+        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+    """
+    controller = loop.controller
+    sim = loop.scenario.simulation
     T = loop.t_final
     grid = np.linspace(0.0, T, sim.n_points)
     grid_set = set(grid.tolist())

@@ -49,9 +49,7 @@ class UncertaintySettings:
         if frac >= 1.0:
             raise ParameterError(pre + "fraction", f"must be < 1, got {frac!r}")
         object.__setattr__(self, "fraction", frac)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or self.seed < 0:
-            raise ParameterError(pre + "seed", f"expected an integer >= 0, got {self.seed!r}")
+        object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
 
 
 def draw_true_plant(nominal: NondimensionalParameters,
