@@ -1,0 +1,95 @@
+"""``.. gyroctl-config-reference:: SECTION``: the key table of a configuration section.
+
+The table is generated from the code (:mod:`gyroctl_config_schema`): one row per key
+of ``gyroctl.config._SCHEMA``, its kind, its value in each shipped preset and the
+description of its parameter in the settings class's numpydoc docstring. A key
+added to the schema appears without editing the docs; a key whose parameter has no
+description, a section no directive renders and an unknown section are build
+warnings (errors under ``-W``, as in CI), so the reference cannot silently drift
+from the code.
+"""
+
+from __future__ import annotations
+
+from docutils import nodes
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+
+import gyroctl_config_schema as schema
+
+logger = logging.getLogger(__name__)
+
+
+def _indent(lines: list[str], prefix: str) -> list[str]:
+    return [prefix + line if line.strip() else "" for line in lines]
+
+
+class ConfigReference(SphinxDirective):
+    """Render the key table of one section."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        section = self.arguments[0]
+        sections, problems = schema.config_reference()
+        if section not in sections:
+            logger.warning("gyroctl-config-reference: unknown section %r; known: %s",
+                           section, ", ".join(sections), location=self.get_location(),
+                           type="gyroctl", subtype="config")
+            return []
+        for cls in schema.section_classes().values():
+            self.env.note_dependency(__import__(cls.__module__, fromlist=["_"]).__file__)
+        self.env.note_dependency(schema.config.__file__)
+        rendered = getattr(self.env, "gyroctl_config_sections", {})
+        rendered[section] = self.env.docname
+        self.env.gyroctl_config_sections = rendered
+
+        for problem in problems:
+            if problem.startswith(f"[{section}] "):
+                logger.warning("configuration reference: %s", problem,
+                               location=self.get_location(), type="gyroctl", subtype="config")
+        rows = sections[section]
+        presets = list(rows[0].defaults) if rows else []
+        lines = [".. list-table::", "   :header-rows: 1", "   :class: gyroctl-config", "",
+                 "   * - key", "     - kind"]
+        lines += [f"     - {name}" for name in presets]
+        lines += ["     - description", ""]
+        for row in rows:
+            lines.append(f"   * - ``{row.key}``")
+            lines.append(f"     - {row.kind}")
+            for name in presets:
+                lines.append(f"     - ``{schema.format_value(row.defaults[name])}``")
+            desc = row.description or ["**undocumented**"]
+            lines.append("     - " + desc[0].strip())
+            lines += _indent([line.strip() for line in desc[1:]], "       ")
+        return self.parse_text_to_nodes("\n".join(lines))
+
+
+def _check_all_rendered(app, env) -> None:
+    rendered = getattr(env, "gyroctl_config_sections", {})
+    for section in schema.config._SCHEMA:
+        if section not in rendered:
+            logger.warning("configuration reference: section [%s] is in gyroctl.config._SCHEMA "
+                           "but no '.. gyroctl-config-reference:: %s' renders it",
+                           section, section, type="gyroctl", subtype="config")
+
+
+def _merge(app, env, docnames, other) -> None:
+    merged = getattr(env, "gyroctl_config_sections", {})
+    merged.update(getattr(other, "gyroctl_config_sections", {}))
+    env.gyroctl_config_sections = merged
+
+
+def _purge(app, env, docname) -> None:
+    rendered = getattr(env, "gyroctl_config_sections", {})
+    for section in [s for s, d in rendered.items() if d == docname]:
+        del rendered[section]
+
+
+def setup(app):
+    app.add_directive("gyroctl-config-reference", ConfigReference)
+    app.connect("env-check-consistency", _check_all_rendered)
+    app.connect("env-merge-info", _merge)
+    app.connect("env-purge-doc", _purge)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
