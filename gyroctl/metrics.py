@@ -1,0 +1,637 @@
+"""Metrics of one simulation: tracking, identification, control effort, excitation.
+
+The building blocks are pure functions on sampled signals ``(t, y)``, each checkable
+against an analytic fact; :func:`run_metrics` applies them to a
+:class:`~gyroctl.results.SimulationResult` and returns a :class:`RunMetrics`.
+
+Integrals over time use the trapezoid rule on the samples inside a window
+``(t_start, t_end)``; a window edge that falls between two samples gets the signal's
+linear interpolation there, so the integral is exactly that of the piecewise-linear
+interpolant of the signal's samples, on any (also non-uniform) grid. A window edge
+within ``1e-12`` of the record's span of a sample is put on that sample.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _checks
+from .errors import ParameterError
+from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
+from .results import SimulationResult
+
+__all__ = [
+    "DEFAULT_EXCITATION_THRESHOLD",
+    "LowExcitationWarning",
+    "RunMetrics",
+    "default_window",
+    "excitation_eigenvalues",
+    "excitation_gram",
+    "peak",
+    "relative_error",
+    "rms",
+    "run_metrics",
+    "settling_time",
+    "total_variation_rate",
+]
+
+#: Default smallest accepted ``lambda_min / lambda_max`` of the regressor Gram matrix.
+#:
+#: Identification needs every direction of the regressor ``X`` excited. Tracking the
+#: paper's reference (amplitudes 1 and 1.2 at frequencies 6.71 and 5.11) gives over
+#: whole periods ``G ~ diag(A_x^2, A_x^2 w_x^2, A_y^2, A_y^2 w_y^2) / 2``, a ratio
+#: of ``0.5 / 22.5 ~ 0.02``: positions are naturally ``1 / w^2`` less excited than
+#: velocities. ``1e-3``, twenty times below that, flags a direction whose amplitude is
+#: under ~3 % (``sqrt(1e-3)``) of the strongest one, along which the estimates move at
+#: least a thousand times slower than along the best excited direction: a window
+#: shorter than a period, a constant or vanishing state.
+DEFAULT_EXCITATION_THRESHOLD = 1e-3
+
+#: Fraction of the horizon of the default window (as in ``rms_tracking_error``).
+DEFAULT_WINDOW_FRACTION = 0.1
+
+# Window edges within this fraction of the record's span of a sample snap onto it.
+_SNAP = 1e-12
+
+
+class LowExcitationWarning(UserWarning):
+    """The regressor of a run does not excite every direction (see :func:`run_metrics`)."""
+
+
+# ---------------------------------------------------------------------------- inputs
+
+
+def _time(t: object, name: str = "t") -> np.ndarray:
+    try:
+        arr = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"expected a 1-D array of times, got {t!r}") from None
+    if arr.ndim != 1 or arr.size < 2:
+        raise ParameterError(name, f"expected a 1-D array of at least 2 times, got shape "
+                             f"{arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(name, "times must be finite")
+    if np.any(np.diff(arr) <= 0.0):
+        raise ParameterError(name, "times must be strictly increasing")
+    return arr
+
+
+def _signal(t: np.ndarray, y: object, name: str = "y") -> np.ndarray:
+    try:
+        arr = np.asarray(y, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(name, f"expected a numeric array, got {y!r}") from None
+    if arr.ndim not in (1, 2) or arr.shape[0] != t.size:
+        raise ParameterError(name, f"expected shape ({t.size},) or ({t.size}, k) to match t, "
+                             f"got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(name, "entries must be finite")
+    return arr
+
+
+def default_window(t: object, fraction: float = DEFAULT_WINDOW_FRACTION) -> tuple[float, float]:
+    """The last ``fraction`` of the record: ``(t_end - fraction * span, t_end)``.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    fraction : float
+        Fraction of the span ``t[-1] - t[0]``, in ``(0, 1]``.
+
+    Returns
+    -------
+    tuple of float
+        ``(t_start, t_end)``.
+
+    Raises
+    ------
+    ParameterError
+        For bad times or a fraction outside ``(0, 1]``.
+
+    Examples
+    --------
+    >>> default_window([0.0, 5.0, 10.0])
+    (9.0, 10.0)
+    """
+    t = _time(t)
+    frac = _checks.positive("fraction", fraction)
+    if frac > 1.0:
+        raise ParameterError("fraction", f"must be <= 1, got {frac!r}")
+    return float(t[-1] - frac * (t[-1] - t[0])), float(t[-1])
+
+
+def _window(t: np.ndarray, window: object) -> tuple[float, float]:
+    """``window`` validated against ``t`` (``None``: the whole record), edges snapped."""
+    if window is None:
+        return float(t[0]), float(t[-1])
+    try:
+        a, b = window  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ParameterError("window", f"expected (t_start, t_end), got {window!r}") from None
+    a = _checks.finite("window", a)
+    b = _checks.finite("window", b)
+    tol = _SNAP * (t[-1] - t[0])
+    if not a < b:
+        raise ParameterError("window", f"t_start must be < t_end, got ({a!r}, {b!r})")
+    if a < t[0] - tol or b > t[-1] + tol:
+        raise ParameterError("window", f"({a!r}, {b!r}) is not inside the record "
+                             f"[{t[0]!r}, {t[-1]!r}]")
+    snapped = []
+    for edge in (a, b):
+        j = int(np.clip(np.searchsorted(t, edge), 1, t.size - 1))
+        near = j - 1 if edge - t[j - 1] <= t[j] - edge else j
+        snapped.append(float(t[near]) if abs(t[near] - edge) <= tol else edge)
+    a, b = snapped
+    if not a < b:
+        raise ParameterError("window", f"({a!r}, {b!r}) is narrower than the resolution "
+                             f"of the record")
+    return a, b
+
+
+def _at(t: np.ndarray, y: np.ndarray, tq: float) -> np.ndarray:
+    """``y`` at ``tq`` by linear interpolation (a sample itself when ``tq`` is one)."""
+    j = int(np.searchsorted(t, tq))
+    if j < t.size and t[j] == tq:
+        return y[j]
+    w = (tq - t[j - 1]) / (t[j] - t[j - 1])
+    return y[j - 1] + w * (y[j] - y[j - 1])
+
+
+def _windowed(t: object, y: object, window: object, name: str = "y"
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """Times and values on ``window``: its edges, and the samples strictly inside."""
+    t = _time(t)
+    y = _signal(t, y, name)
+    a, b = _window(t, window)
+    inside = (t > a) & (t < b)
+    tw = np.concatenate([[a], t[inside], [b]])
+    yw = np.concatenate([_at(t, y, a)[None], y[inside], _at(t, y, b)[None]])
+    return tw, yw
+
+
+def _trapezoid(tw: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Trapezoid rule along the first axis (``numpy.trapz`` renamed across versions)."""
+    dt = np.diff(tw).reshape((-1,) + (1,) * (f.ndim - 1))
+    return np.sum(0.5 * dt * (f[1:] + f[:-1]), axis=0)
+
+
+def _out(value: np.ndarray) -> float | np.ndarray:
+    return float(value) if np.ndim(value) == 0 else value
+
+
+# ----------------------------------------------------------------- pure functions
+
+
+def rms(t: object, y: object, window: tuple[float, float] | None = None) -> float | np.ndarray:
+    """Root mean square ``sqrt((1/T_w) int_w y^2 dt)`` by the trapezoid rule.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times (any spacing).
+    y : array_like, shape (n,) or (n, k)
+        Samples; a 2-D ``y`` gives one value per column.
+    window : (t_start, t_end), optional
+        Inside ``[t[0], t[-1]]``; default the whole record.
+
+    Returns
+    -------
+    float or ndarray of shape (k,)
+
+    Raises
+    ------
+    ParameterError
+        For bad times, samples or window (naming the argument).
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 2 * np.pi, 101)
+    >>> round(rms(t, np.sin(t)), 12)  # exact for a trigonometric polynomial
+    0.707106781187
+    """
+    tw, yw = _windowed(t, y, window)
+    return _out(np.sqrt(_trapezoid(tw, yw**2) / (tw[-1] - tw[0])))
+
+
+def peak(t: object, y: object, window: tuple[float, float] | None = None) -> float | np.ndarray:
+    """Largest ``|y|`` on the window (of the piecewise-linear interpolant of the samples).
+
+    Parameters and errors as :func:`rms`.
+
+    Examples
+    --------
+    >>> peak([0.0, 1.0, 2.0], [0.0, -3.0, 1.0], window=(0.0, 0.5))  # -3 / 2 at 0.5
+    1.5
+    """
+    _, yw = _windowed(t, y, window)
+    return _out(np.max(np.abs(yw), axis=0))
+
+
+def total_variation_rate(t: object, y: object, window: tuple[float, float] | None = None
+                         ) -> float | np.ndarray:
+    """Total variation per unit time, ``sum |diff y| / T_w``: a chattering index.
+
+    A smooth signal of amplitude ``A`` and frequency ``w`` scores ``2 A w / pi``;
+    a chattering one scores its switching amplitude times its switching rate.
+    Parameters and errors as :func:`rms`.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 2 * np.pi, 401)  # samples on the extrema of sin
+    >>> round(total_variation_rate(t, np.sin(t)) * 2 * np.pi, 12)  # 4 per period
+    4.0
+    """
+    tw, yw = _windowed(t, y, window)
+    return _out(np.sum(np.abs(np.diff(yw, axis=0)), axis=0) / (tw[-1] - tw[0]))
+
+
+def settling_time(t: object, y: object, target: float, tolerance: float) -> float | None:
+    """First sample time from which ``|y - target| <= tolerance`` holds to the end.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    y : array_like, shape (n,)
+        The signal (for example an estimate).
+    target : float
+        The value it should settle at (for example the truth).
+    tolerance : float
+        Half-width of the band, ``>= 0`` (``band * |truth|`` for a relative band).
+
+    Returns
+    -------
+    float or None
+        ``t[k]`` for the smallest ``k`` with every sample from ``k`` on inside the band
+        (``t[0]`` if always inside, ``t[-1]`` if only the last one is), resolved to
+        the sampling grid; ``None`` if the last sample is outside (never settles).
+
+    Raises
+    ------
+    ParameterError
+        For bad times or samples, a non-finite target or a negative tolerance.
+
+    Examples
+    --------
+    >>> settling_time([0.0, 1.0, 2.0, 3.0], [5.0, 1.05, 0.5, 1.02], 1.0, 0.1)
+    3.0
+    """
+    t = _time(t)
+    y = _signal(t, y)
+    if y.ndim != 1:
+        raise ParameterError("y", f"expected shape ({t.size},), got shape {y.shape}")
+    target = _checks.finite("target", target)
+    tolerance = _checks.nonnegative("tolerance", tolerance)
+    outside = np.flatnonzero(np.abs(y - target) > tolerance)
+    if outside.size == 0:
+        return float(t[0])
+    last = int(outside[-1])
+    return None if last == t.size - 1 else float(t[last + 1])
+
+
+def relative_error(estimate: float, truth: float) -> float | None:
+    """``|estimate - truth| / |truth|``; ``None`` when ``truth == 0`` (undefined).
+
+    Examples
+    --------
+    >>> relative_error(1.1, 1.0) < 0.1 + 1e-15, relative_error(0.5, 0.0)
+    (True, None)
+    """
+    estimate = _checks.finite("estimate", estimate)
+    truth = _checks.finite("truth", truth)
+    return None if truth == 0.0 else abs(estimate - truth) / abs(truth)
+
+
+def excitation_gram(t: object, X: object, window: tuple[float, float] | None = None
+                    ) -> np.ndarray:
+    """The regressor Gram matrix ``(1/T_w) int_w X X^T dt`` by the trapezoid rule.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    X : array_like, shape (n, k)
+        The regressor (the plant state for the gyroscope, ``k = 4``).
+    window : (t_start, t_end), optional
+        Default the whole record.
+
+    Returns
+    -------
+    ndarray, shape (k, k)
+        Symmetric positive semidefinite.
+
+    Raises
+    ------
+    ParameterError
+        For bad times, regressor or window.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 2 * np.pi, 101)
+    >>> G = excitation_gram(t, np.column_stack([np.sin(t), np.cos(t)]))
+    >>> np.round(G, 12) + 0.0
+    array([[0.5, 0. ],
+           [0. , 0.5]])
+    """
+    tw, Xw = _windowed(t, X, window, "X")
+    if Xw.ndim != 2:
+        raise ParameterError("X", f"expected shape (n, k), got shape {np.shape(X)}")
+    G = _trapezoid(tw, Xw[:, :, None] * Xw[:, None, :]) / (tw[-1] - tw[0])
+    return 0.5 * (G + G.T)
+
+
+def excitation_eigenvalues(t: object, X: object, window: tuple[float, float] | None = None
+                           ) -> np.ndarray:
+    """Eigenvalues of :func:`excitation_gram`, ascending (negative round-off clipped to 0).
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> excitation_eigenvalues(t, np.ones((11, 2))).round(12) + 0.0  # constant: rank 1
+    array([0., 2.])
+    """
+    return np.clip(np.linalg.eigvalsh(excitation_gram(t, X, window)), 0.0, None)
+
+
+# ---------------------------------------------------------------------- one run
+
+_STATE_KEYS = (*STATE_NAMES, "norm")
+_INPUT_KEYS = (*INPUT_NAMES, "norm")
+
+
+def _band_label(band: float) -> str:
+    return f"{100.0 * band:g}pct"
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Metrics of one run (see :func:`run_metrics`); everything non-dimensional.
+
+    Attributes
+    ----------
+    controller : str
+    scenario : str
+        The scenario's name.
+    window : (float, float)
+        The window of every time-domain metric.
+    bands : tuple of float
+        Relative bands of the settling times.
+    excitation_threshold : float
+        Threshold on ``excitation_ratio``.
+    tracking_rms, tracking_max : dict of str to float
+        RMS and largest ``|e|`` per state (``x, x_dot, y, y_dot``) and of ``||e||``
+        (``norm``) on the window.
+    control_rms, control_peak : dict of str to float
+        RMS and largest ``|u|`` per input (``ux, uy``) and of ``||u||`` (``norm``).
+    chattering : dict of str to float
+        :func:`total_variation_rate` of each input.
+    settling_time : dict of float to dict of str to (float or None)
+        Per band, per parameter: :func:`settling_time` of the estimate into
+        ``band * |truth|`` over the whole run; ``None`` if it never settles or the
+        truth is 0 (see ``notes``).
+    final_error : dict of str to float
+        ``estimate - truth`` at the final time, per parameter.
+    final_relative_error : dict of str to (float or None)
+        ``|estimate - truth| / |truth|`` at the final time (``None`` if the truth is 0).
+    excitation_min, excitation_max : float
+        Smallest and largest eigenvalue of the Gram matrix of ``X`` on the window.
+    excitation_ratio : float
+        ``excitation_min / excitation_max`` (0 when ``X`` vanishes).
+    low_excitation : bool
+        ``excitation_ratio < excitation_threshold``.
+    notes : tuple of str
+        Why a metric is missing.
+    """
+
+    controller: str
+    scenario: str
+    window: tuple[float, float]
+    bands: tuple[float, ...]
+    excitation_threshold: float
+    tracking_rms: dict[str, float]
+    tracking_max: dict[str, float]
+    control_rms: dict[str, float]
+    control_peak: dict[str, float]
+    chattering: dict[str, float]
+    settling_time: dict[float, dict[str, float | None]]
+    final_error: dict[str, float]
+    final_relative_error: dict[str, float | None]
+    excitation_min: float
+    excitation_max: float
+    excitation_ratio: float
+    low_excitation: bool
+    notes: tuple[str, ...] = field(default=())
+
+    def to_dict(self) -> dict:
+        """A JSON-ready nested dict (floats, bools, strings, ``None`` for missing).
+
+        Examples
+        --------
+        >>> import json
+        >>> from gyroctl import load_scenario, simulate
+        >>> r = simulate(load_scenario("benchmark"), "adaptive", t_final=1.0)
+        >>> d = run_metrics(r, window=(0.0, 1.0)).to_dict()
+        >>> sorted(d["settling_time"]), d["excitation"]["low"]
+        (['0.01', '0.05'], False)
+        >>> len(json.dumps(d, allow_nan=False)) > 0
+        True
+        """
+        return {
+            "controller": self.controller,
+            "scenario": self.scenario,
+            "window": [_json(v) for v in self.window],
+            "tracking_error": {"rms": _json_map(self.tracking_rms),
+                               "max": _json_map(self.tracking_max)},
+            "control": {"rms": _json_map(self.control_rms),
+                        "peak": _json_map(self.control_peak),
+                        "total_variation_rate": _json_map(self.chattering)},
+            "settling_time": {f"{band:g}": _json_map(times)
+                              for band, times in self.settling_time.items()},
+            "final_error": _json_map(self.final_error),
+            "final_relative_error": _json_map(self.final_relative_error),
+            "excitation": {"min_eigenvalue": _json(self.excitation_min),
+                           "max_eigenvalue": _json(self.excitation_max),
+                           "ratio": _json(self.excitation_ratio),
+                           "threshold": _json(self.excitation_threshold),
+                           "low": bool(self.low_excitation)},
+            "notes": list(self.notes),
+        }
+
+    def flat(self) -> dict[str, str | float | bool | None]:
+        """One row ``{column: value}`` for CSV and Markdown tables, in a stable order.
+
+        Columns: ``controller``; ``rms_e_<state>``, ``max_e_<state>`` (states
+        ``x, x_dot, y, y_dot, norm``); ``rms_u_<input>``, ``peak_u_<input>`` (``ux, uy,
+        norm``); ``tv_rate_<input>``; ``excitation_min``, ``excitation_max``,
+        ``excitation_ratio``, ``low_excitation``; then per parameter
+        ``final_rel_err_<p>``, ``final_err_<p>`` and ``settle_<band>_<p>`` (band as a
+        percentage, ``settle_1pct_omega_z``). Missing values are ``None``.
+
+        Examples
+        --------
+        >>> from gyroctl import load_scenario, simulate
+        >>> r = simulate(load_scenario("benchmark"), "adaptive", t_final=1.0)
+        >>> row = run_metrics(r, window=(0.0, 1.0)).flat()
+        >>> list(row)[:3], row["low_excitation"], row["settle_5pct_omega_z"] is None
+        (['controller', 'rms_e_x', 'rms_e_x_dot'], False, True)
+        """
+        row: dict[str, str | float | bool | None] = {"controller": self.controller}
+        row.update({f"rms_e_{k}": _json(v) for k, v in self.tracking_rms.items()})
+        row.update({f"max_e_{k}": _json(v) for k, v in self.tracking_max.items()})
+        row.update({f"rms_u_{k}": _json(v) for k, v in self.control_rms.items()})
+        row.update({f"peak_u_{k}": _json(v) for k, v in self.control_peak.items()})
+        row.update({f"tv_rate_{k}": _json(v) for k, v in self.chattering.items()})
+        row.update(excitation_min=_json(self.excitation_min),
+                   excitation_max=_json(self.excitation_max),
+                   excitation_ratio=_json(self.excitation_ratio),
+                   low_excitation=bool(self.low_excitation))
+        for p in PARAMETER_NAMES:
+            row[f"final_rel_err_{p}"] = _json(self.final_relative_error[p])
+            row[f"final_err_{p}"] = _json(self.final_error[p])
+            for band, times in self.settling_time.items():
+                row[f"settle_{_band_label(band)}_{p}"] = _json(times[p])
+        return row
+
+
+def _json(v: float | None) -> float | None:
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+def _json_map(d: dict) -> dict:
+    return {k: _json(v) for k, v in d.items()}
+
+
+def _bands(bands: object) -> tuple[float, ...]:
+    if isinstance(bands, (str, bytes)) or not isinstance(bands, Sequence) or not bands:
+        raise ParameterError("bands", f"expected a non-empty sequence of numbers, got "
+                             f"{bands!r}")
+    out = []
+    for b in bands:
+        b = _checks.positive("bands", b)
+        if b >= 1.0:
+            raise ParameterError("bands", f"relative bands must be in (0, 1), got {b!r}")
+        out.append(b)
+    if len(set(out)) != len(out):
+        raise ParameterError("bands", f"bands must be distinct, got {bands!r}")
+    return tuple(out)
+
+
+def run_metrics(result: SimulationResult, *, window: tuple[float, float] | None = None,
+                bands: Sequence[float] = (0.01, 0.05),
+                excitation_threshold: float = DEFAULT_EXCITATION_THRESHOLD) -> RunMetrics:
+    """The metrics of one run.
+
+    Time-domain metrics (tracking error, control effort, chattering, excitation) are
+    taken on ``window``; settling times and final errors on the whole run.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    window : (t_start, t_end), optional
+        Default :func:`default_window`: the last 10 % of the horizon, as
+        :func:`gyroctl.results.rms_tracking_error`.
+    bands : sequence of float
+        Relative bands of the settling times, each in ``(0, 1)``: the estimate of
+        ``p`` has settled when ``|p_hat - p| <= band * |p|`` holds to the end. A
+        parameter whose truth is 0 has no relative band: its settling times and
+        relative error are ``None`` (with a note); its absolute ``final_error``
+        remains.
+    excitation_threshold : float
+        In ``[0, 1]``; a :class:`LowExcitationWarning` is issued (and
+        ``low_excitation`` set) when ``lambda_min / lambda_max`` of the Gram matrix of
+        ``X`` on the window is below it. Default
+        :data:`DEFAULT_EXCITATION_THRESHOLD` (``1e-3``; why: see there).
+
+    Returns
+    -------
+    RunMetrics
+
+    Raises
+    ------
+    ParameterError
+        For a bad ``window``, ``bands`` or ``excitation_threshold`` (naming it).
+
+    Warns
+    -----
+    LowExcitationWarning
+        When the regressor does not excite every direction on the window.
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario, simulate
+    >>> r = simulate(load_scenario("benchmark"), "adaptive", t_final=1.0)
+    >>> m = run_metrics(r, window=(0.0, 1.0))
+    >>> m.window, m.low_excitation, m.tracking_rms["x"] < 0.1
+    ((0.0, 1.0), False, True)
+    """
+    return _run_metrics(result, window=window, bands=bands,
+                        excitation_threshold=excitation_threshold, warn=True)
+
+
+def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None,
+                 bands: Sequence[float], excitation_threshold: float,
+                 warn: bool) -> RunMetrics:
+    """:func:`run_metrics`; ``warn=False`` leaves the warning to the caller (thread-safe)."""
+    t = _time(result.t, "result.t")
+    win = default_window(t) if window is None else _window(t, window)
+    bands = _bands(bands)
+    threshold = _checks.nonnegative("excitation_threshold", excitation_threshold)
+    if threshold > 1.0:
+        raise ParameterError("excitation_threshold",
+                             f"compares with lambda_min / lambda_max, must be <= 1, got "
+                             f"{threshold!r}")
+    e = result.e
+    u = result.u
+    e_all = np.column_stack([e, np.linalg.norm(e, axis=1)])
+    u_all = np.column_stack([u, np.linalg.norm(u, axis=1)])
+    tracking_rms, tracking_max = rms(t, e_all, win), peak(t, e_all, win)
+    control_rms, control_peak = rms(t, u_all, win), peak(t, u_all, win)
+    tv = total_variation_rate(t, u, win)
+
+    truth = result.truth.as_dict()
+    notes: list[str] = []
+    settling: dict[float, dict[str, float | None]] = {b: {} for b in bands}
+    final_error, final_rel = {}, {}
+    for p in PARAMETER_NAMES:
+        est = np.asarray(result.estimates[p], dtype=float)
+        final_error[p] = float(est[-1] - truth[p])
+        final_rel[p] = relative_error(float(est[-1]), truth[p])
+        if truth[p] == 0.0:
+            notes.append(f"{p}: the truth is 0, so relative bands and the relative error "
+                         f"are undefined")
+        for b in bands:
+            settling[b][p] = (None if truth[p] == 0.0
+                              else settling_time(t, est, truth[p], b * abs(truth[p])))
+
+    eig = excitation_eigenvalues(t, result.X, win)
+    lo, hi = float(eig[0]), float(eig[-1])
+    ratio = lo / hi if hi > 0.0 else 0.0
+    low = ratio < threshold
+    if low and warn:
+        warnings.warn(_excitation_message(result.controller, win, ratio, threshold),
+                      LowExcitationWarning, stacklevel=2)
+    return RunMetrics(
+        controller=result.controller, scenario=result.scenario.name, window=win,
+        bands=bands, excitation_threshold=threshold,
+        tracking_rms=dict(zip(_STATE_KEYS, map(float, tracking_rms), strict=True)),
+        tracking_max=dict(zip(_STATE_KEYS, map(float, tracking_max), strict=True)),
+        control_rms=dict(zip(_INPUT_KEYS, map(float, control_rms), strict=True)),
+        control_peak=dict(zip(_INPUT_KEYS, map(float, control_peak), strict=True)),
+        chattering=dict(zip(INPUT_NAMES, map(float, tv), strict=True)),
+        settling_time=settling, final_error=final_error, final_relative_error=final_rel,
+        excitation_min=lo, excitation_max=hi, excitation_ratio=ratio, low_excitation=low,
+        notes=tuple(notes))
+
+
+def _excitation_message(controller: str, window: tuple[float, float], ratio: float,
+                        threshold: float) -> str:
+    return (f"{controller}: the state excites the parameters poorly on the window "
+            f"[{window[0]:g}, {window[1]:g}] (lambda_min / lambda_max of its Gram matrix "
+            f"= {ratio:.3g} < {threshold:g}); estimates may not converge in every direction "
+            f"(use a window covering whole periods of the reference)")
