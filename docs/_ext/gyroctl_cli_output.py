@@ -11,6 +11,11 @@ exit code. Options:
     (an error under ``-W``), so the page cannot silently go stale.
 ``:max-lines: N``
     Show only the first ``N`` lines of the output, then ``...``.
+``:tail: N``
+    Show only the last ``N`` lines of the output, after ``...``.
+``:file: NAME``
+    Write the directive's content to ``NAME`` in the working directory first (a
+    config file for ``--config NAME``); the page shows it too.
 
 Use it for fast commands only: each one runs on every full build.
 """
@@ -32,8 +37,12 @@ from sphinx.util.docutils import SphinxDirective
 logger = logging.getLogger(__name__)
 
 
-def run_command(argv: list[str]) -> tuple[int, str, float]:
-    """Run ``gyroctl ARGV`` in-process; (exit code, combined output, seconds)."""
+def run_command(argv: list[str], files: dict[str, str] | None = None
+                ) -> tuple[int, str, float]:
+    """Run ``gyroctl ARGV`` in-process; (exit code, combined output, seconds).
+
+    ``files`` (name -> text) are written to the temporary working directory first.
+    """
     os.environ.setdefault("MPLBACKEND", "Agg")
     from gyroctl.cli import main
 
@@ -44,6 +53,9 @@ def run_command(argv: list[str]) -> tuple[int, str, float]:
     try:
         with tempfile.TemporaryDirectory(prefix="gyroctl-docs-") as tmp:
             os.chdir(tmp)
+            for name, text in (files or {}).items():
+                with open(name, "w", encoding="utf-8") as f:
+                    f.write(text)
             with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
                 code = main(argv)
     finally:
@@ -60,11 +72,18 @@ class GyroctlCommand(SphinxDirective):
 
     required_arguments = 1
     final_argument_whitespace = True
-    option_spec = {"exit": directives.nonnegative_int, "max-lines": directives.positive_int}
+    has_content = True
+    option_spec = {"exit": directives.nonnegative_int, "max-lines": directives.positive_int,
+                   "tail": directives.positive_int, "file": directives.unchanged_required}
 
     def run(self) -> list[nodes.Node]:
         argv = shlex.split(self.arguments[0])
-        code, output, seconds = run_command(argv)
+        files, shown = {}, []
+        if "file" in self.options:
+            content = "\n".join(self.content) + "\n"
+            files[self.options["file"]] = content
+            shown = [f"$ cat {self.options['file']}", *content.rstrip("\n").splitlines()]
+        code, output, seconds = run_command(argv, files)
         logger.verbose("gyroctl %s: exit %d in %.2f s", " ".join(argv), code, seconds)
         expected = self.options.get("exit", 0)
         if code != expected:
@@ -75,7 +94,10 @@ class GyroctlCommand(SphinxDirective):
         limit = self.options.get("max-lines")
         if limit is not None and len(lines) > limit:
             lines = lines[:limit] + ["..."]
-        text = "\n".join([f"$ gyroctl {shlex.join(argv)}", *lines, "$ echo $?", str(code)])
+        tail = self.options.get("tail")
+        if tail is not None and len(lines) > tail:
+            lines = ["...", *lines[-tail:]]
+        text = "\n".join([*shown, f"$ gyroctl {shlex.join(argv)}", *lines, "$ echo $?", str(code)])
         block = nodes.literal_block(text, text)
         block["language"] = "console"
         self.set_source_info(block)
