@@ -16,9 +16,10 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(_HERE))
 sys.path.insert(0, os.path.join(_HERE, "_ext"))
 
-import gyroctl  # noqa: E402
 import gyroctl_api  # noqa: E402
 import gyroctl_intersphinx  # noqa: E402
+
+import gyroctl  # noqa: E402
 
 project = "gyroctl"
 author = "gyroctl developers"
@@ -63,8 +64,9 @@ autosummary_ignore_module_all = False
 autosummary_context = gyroctl_api.autosummary_context()
 
 # numpydoc: parameter types become links (only the known aliases below: gyroctl's
-# classes and a few Python/NumPy types); the Attributes sections already list dataclass fields, so do not
-# let numpydoc add member tables (they would duplicate object descriptions).
+# classes and a few Python/NumPy types). The Attributes sections already list
+# dataclass fields, so do not let numpydoc add member tables (they would duplicate
+# object descriptions).
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = True

@@ -26,7 +26,18 @@ __all__ = ["Check", "DesignReport", "check_design"]
 
 @dataclass(frozen=True)
 class Check:
-    """One condition: its name, whether it holds, and the numbers behind it."""
+    """One condition: its name, whether it holds, and the numbers behind it.
+
+    Parameters
+    ----------
+    name : str
+        Name of the condition, for example ``"adaptive_hurwitz"`` (the checks are
+        listed in the CLI reference).
+    passed : bool
+        Whether the condition holds.
+    detail : str
+        One line with the numbers behind the verdict.
+    """
 
     name: str
     passed: bool
@@ -74,6 +85,13 @@ class DesignReport:
         return all(c.passed for c in self.checks)
 
     def failed(self) -> list[Check]:
+        """The checks that do not pass, in order.
+
+        Returns
+        -------
+        list of Check
+            Empty when every check passes.
+        """
         return [c for c in self.checks if not c.passed]
 
     def to_dict(self) -> dict:
@@ -188,9 +206,16 @@ def _m_check(name: str, M: np.ndarray) -> Check:
 def check_design(scenario: Scenario) -> DesignReport:
     """Compute the designs of ``scenario`` and check every condition of the paper.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to check; nothing is simulated.
+
     Returns
     -------
     DesignReport
+        The designs, the numbers behind each condition and one :class:`Check` per
+        condition.
 
     Raises
     ------

@@ -183,6 +183,24 @@ def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles"
 
     ``control.place`` returns ``K`` with ``eig(A - B K) = poles``; ``G = -K``.
 
+    Parameters
+    ----------
+    Am : array_like, shape (4, 4)
+        Reference-model matrix of eq (6).
+    B : array_like, shape (4, 2)
+        Input matrix of eq (5).
+    poles : sequence
+        Four requested eigenvalues of ``Am + B G``: numbers, complex numbers or
+        ``[real, imag]`` pairs, complex ones in conjugate pairs.
+    fieldname : str, optional
+        Name of the setting the poles came from, used in error messages (for
+        example ``"adaptive.poles"``).
+
+    Returns
+    -------
+    ndarray, shape (2, 4)
+        The gain ``G``.
+
     Raises
     ------
     ParameterError
@@ -207,12 +225,35 @@ def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles"
 
 
 def is_hurwitz(eigenvalues: np.ndarray) -> bool:
-    """True when every eigenvalue has a strictly negative real part."""
+    """True when every eigenvalue has a strictly negative real part.
+
+    Parameters
+    ----------
+    eigenvalues : array_like
+        Eigenvalues, real or complex.
+
+    Returns
+    -------
+    bool
+        Whether all real parts are ``< 0``.
+
+    Examples
+    --------
+    >>> is_hurwitz([-1.0, -2 + 3j, -2 - 3j]), is_hurwitz([-1.0, 0.0])
+    (True, False)
+    """
     return bool(np.all(np.real(eigenvalues) < 0.0))
 
 
 def solve_lyapunov(Acl: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, float]:
     """``P`` with ``P Acl + Acl^T P + Q = 0`` (``control.lyap``) and its relative residual.
+
+    Parameters
+    ----------
+    Acl : array_like, shape (n, n)
+        Closed-loop matrix, ``Am + B Kf`` for the adaptive controller.
+    Q : array_like, shape (n, n)
+        Right-hand side ``Q = Q^T > 0``.
 
     Returns
     -------
@@ -260,7 +301,32 @@ def solve_lyapunov(Acl: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, float]:
 
 def rho_bound(lambda_B: np.ndarray, lam: np.ndarray, alpha_m: float, alpha_u: float,
               eta: float) -> float:
-    """Theorem 2's lower bound ``||lambda B|| alpha_m + ||lambda|| alpha_u + eta`` (2-norms)."""
+    """Theorem 2's lower bound ``||lambda B|| alpha_m + ||lambda|| alpha_u + eta`` (2-norms).
+
+    Parameters
+    ----------
+    lambda_B : array_like, shape (2, 2)
+        ``lambda B``.
+    lam : array_like, shape (2, 4)
+        The sliding-surface gain ``lambda`` of eq (21).
+    alpha_m : float
+        Bound on the matched disturbance, ``||fm(t)|| <= alpha_m``.
+    alpha_u : float
+        Bound on the unmatched disturbance, ``||fu(t)|| <= alpha_u``.
+    eta : float
+        Margin ``eta > 0``.
+
+    Returns
+    -------
+    float
+        The smallest ``rho`` for which the proof of Theorem 2 holds.
+
+    Examples
+    --------
+    >>> lam = np.array([[0, 10.0, 0, 0], [0, 0, 0, 10.0]])
+    >>> rho_bound(10.0 * np.eye(2), lam, alpha_m=2.0, alpha_u=0.0, eta=1.0)
+    21.0
+    """
     return float(
         np.linalg.norm(lambda_B, 2) * alpha_m + np.linalg.norm(lam, 2) * alpha_u + eta
     )
@@ -283,6 +349,8 @@ class AdaptiveDesign:
     P_eigenvalues : ndarray or None
     lyapunov_residual : float
         Relative residual (see :func:`solve_lyapunov`); nan without P.
+    lyapunov_error : str or None
+        Why the Lyapunov equation has no solution (None when it has one).
     """
 
     Kf: np.ndarray
@@ -368,6 +436,26 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
                           settings: AdaptiveSettings) -> AdaptiveDesign:
     """Compute ``Kf`` (given or placed), ``Acl``, its eigenvalues and ``P``.
 
+    Parameters
+    ----------
+    Am : array_like, shape (4, 4)
+        Reference-model matrix of eq (6).
+    B : array_like, shape (4, 2)
+        Input matrix of eq (5).
+    settings : AdaptiveSettings
+        What the user specified.
+
+    Returns
+    -------
+    AdaptiveDesign
+        The gains and everything computed from them. A Lyapunov equation without a
+        solution is recorded (``P = None``, ``lyapunov_error``), not raised.
+
+    Raises
+    ------
+    ParameterError
+        If requested poles cannot be placed.
+
     Examples
     --------
     >>> from gyroctl import ReferenceModel
@@ -394,6 +482,26 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
 def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
                          settings: SlidingSettings) -> SlidingDesign:
     """Compute ``Ke`` (given or placed), ``Acl``, its eigenvalues and ``lambda B``.
+
+    Parameters
+    ----------
+    Am : array_like, shape (4, 4)
+        Reference-model matrix of eq (6).
+    B : array_like, shape (4, 2)
+        Input matrix of eq (5).
+    settings : SlidingSettings
+        What the user specified.
+
+    Returns
+    -------
+    SlidingDesign
+        The gains and everything computed from them. A singular ``lambda B`` is
+        recorded (``lambda_B_inv = None``), not raised.
+
+    Raises
+    ------
+    ParameterError
+        If requested poles cannot be placed.
 
     Examples
     --------

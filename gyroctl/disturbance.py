@@ -100,16 +100,51 @@ class HeldDisturbance:
         return np.clip(k, 0, self.n_holds - 1).astype(int)
 
     def index(self, t: float) -> int:
-        """Index of the hold interval containing ``t`` (the last one beyond the end)."""
+        """Index of the hold interval containing ``t`` (the last one beyond the end).
+
+        Parameters
+        ----------
+        t : float
+            Non-dimensional time.
+
+        Returns
+        -------
+        int
+            ``k`` such that ``k hold <= t < (k + 1) hold``, clipped to the intervals.
+        """
         return int(self._indices(t))
 
     def boundaries(self, t_final: float) -> np.ndarray:
-        """Hold boundaries in ``[0, t_final]``, both ends included."""
+        """Hold boundaries in ``[0, t_final]``, both ends included.
+
+        Parameters
+        ----------
+        t_final : float
+            End of the horizon (non-dimensional time).
+
+        Returns
+        -------
+        ndarray
+            ``0, hold, 2 hold, ..., t_final``: the times at which the solver restarts.
+        """
         k = np.arange(1, self.n_holds) * self.hold
         return np.concatenate([[0.0], k[k < t_final], [t_final]])
 
     def values(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``fm`` (n, 2) and ``fu`` (n, 4) at times ``t``."""
+        """``fm`` (n, 2) and ``fu`` (n, 4) at times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (n,)
+            Non-dimensional times.
+
+        Returns
+        -------
+        fm : ndarray, shape (n, 2)
+            Matched disturbance, entering through ``B``.
+        fu : ndarray, shape (n, 4)
+            Unmatched disturbance, added to the state derivative.
+        """
         idx = self._indices(t)
         return self.matched[idx], self.unmatched[idx]
 
@@ -121,6 +156,23 @@ def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDistu
     ``numpy.random.default_rng(seed)``; the matched pair is scaled by
     ``matched_std``, the unmatched four by ``unmatched_std``. Changing a standard
     deviation rescales the same sequence.
+
+    Parameters
+    ----------
+    settings : DisturbanceSettings
+        Standard deviations, hold period and seed.
+    t_final : float
+        Horizon to cover (non-dimensional time).
+
+    Returns
+    -------
+    HeldDisturbance
+        ``ceil(t_final / hold)`` hold intervals.
+
+    Raises
+    ------
+    ParameterError
+        If the horizon needs more than ``MAX_HOLDS`` hold intervals.
 
     Examples
     --------

@@ -37,7 +37,15 @@ class ParameterError(GyroctlError, ValueError):
 
 
 class ConfigError(ParameterError):
-    """A scenario file or preset is malformed (unknown key, wrong type or shape)."""
+    """A scenario file or preset is malformed (unknown key, wrong type or shape).
+
+    Parameters
+    ----------
+    field : str
+        The offending key (for example ``"adaptive.foo"``) or option.
+    message : str
+        What is wrong and what was expected.
+    """
 
 
 class DesignError(GyroctlError, ValueError):

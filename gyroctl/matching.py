@@ -48,13 +48,17 @@ def matching_gain(A: np.ndarray, B: np.ndarray, Am: np.ndarray) -> MatchingResul
 
     Parameters
     ----------
-    A : ndarray, shape (n, n)
-    B : ndarray, shape (n, m)
-    Am : ndarray, shape (n, n)
+    A : array_like, shape (n, n)
+        Plant matrix of eq (5).
+    B : array_like, shape (n, m)
+        Input matrix of eq (5).
+    Am : array_like, shape (n, n)
+        Reference-model matrix of eq (6).
 
     Returns
     -------
     MatchingResult
+        The least-squares ``K^T`` and the residual of the equation.
 
     Raises
     ------
@@ -89,6 +93,18 @@ def matching_gain(A: np.ndarray, B: np.ndarray, Am: np.ndarray) -> MatchingResul
 def ideal_gain(params: NondimensionalParameters, reference: ReferenceModel) -> np.ndarray:
     """``K*^T`` (2x4) of the plant ``params`` tracking ``reference``, in closed form.
 
+    Parameters
+    ----------
+    params : NondimensionalParameters
+        The plant.
+    reference : ReferenceModel
+        The reference model (its frequencies enter ``K*``).
+
+    Returns
+    -------
+    ndarray, shape (2, 4)
+        ``K*^T`` (rows: inputs ``ux, uy``; columns: states ``x, x', y, y'``).
+
     Examples
     --------
     >>> from gyroctl import NondimensionalParameters, ReferenceModel
@@ -113,6 +129,13 @@ def estimates_from_gain(K: np.ndarray, reference: ReferenceModel) -> dict[str, n
     No validation is applied, so a transient estimate that is not a physically valid
     plant (negative damping, say) is still returned.
 
+    Parameters
+    ----------
+    K : array_like, shape (2, 4) or (n, 2, 4)
+        One estimate ``K^T`` or a time series of them.
+    reference : ReferenceModel
+        The reference model whose frequencies ``K^T`` was estimated against.
+
     Returns
     -------
     dict
@@ -136,6 +159,18 @@ def estimates_from_gain(K: np.ndarray, reference: ReferenceModel) -> dict[str, n
 
 def parameters_from_gain(K: np.ndarray, reference: ReferenceModel) -> NondimensionalParameters:
     """The (validated) plant whose ideal gain is ``K^T``; the inverse of :func:`ideal_gain`.
+
+    Parameters
+    ----------
+    K : array_like, shape (2, 4)
+        A gain ``K^T``.
+    reference : ReferenceModel
+        The reference model the gain belongs to.
+
+    Returns
+    -------
+    NondimensionalParameters
+        The plant read back from ``K^T`` (``wxy`` is the mean of its two entries).
 
     Raises
     ------

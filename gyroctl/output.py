@@ -33,7 +33,22 @@ class OutputError(GyroctlError):
 
 
 def output_files(out: Path, controllers: list[str], plots: bool) -> list[Path]:
-    """The files :func:`write_outputs` writes for ``controllers``."""
+    """The files :func:`write_outputs` writes for ``controllers``.
+
+    Parameters
+    ----------
+    out : path
+        The output folder.
+    controllers : list of str
+        Controller names (``"adaptive"``, ``"sliding"``).
+    plots : bool
+        Whether the figures are written too.
+
+    Returns
+    -------
+    list of Path
+        Data, summary and scenario file (and the figures) of each controller.
+    """
     files = []
     for c in controllers:
         files += [out / f"{c}.npz", out / f"{c}_summary.json", out / f"{c}_scenario.toml"]
@@ -47,6 +62,23 @@ def check_writable(out: Path, controllers: list[str], plots: bool, force: bool) 
 
     ``out`` must be a folder or creatable as one, writable, and (without ``force``)
     hold none of the output files.
+
+    Parameters
+    ----------
+    out : path
+        The output folder.
+    controllers : list of str
+        Controller names whose outputs would be written.
+    plots : bool
+        Whether the figures would be written (an existing figure of the set counts
+        as an existing output either way).
+    force : bool
+        Whether existing outputs may be overwritten.
+
+    Raises
+    ------
+    OutputError
+        If ``out`` cannot be used.
     """
     out = Path(out)
     if str(out) == "":
@@ -89,6 +121,22 @@ def _umask() -> int:
 def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = True,
                   force: bool = False) -> list[Path]:
     """Write every output of ``results`` into ``out``; return the paths written.
+
+    Parameters
+    ----------
+    out : path
+        The output folder; created if needed.
+    results : list of SimulationResult
+        One result per controller.
+    plots : bool, optional
+        Whether to write the figures too (default True).
+    force : bool, optional
+        Whether to overwrite existing outputs (default False).
+
+    Returns
+    -------
+    list of Path
+        The files written.
 
     Raises
     ------

@@ -117,6 +117,20 @@ class NondimensionalParameters:
     def to_si(self, m: float, w0: float, q0: float = 1e-6) -> GyroParameters:
         """Undo the scaling: physical parameters for mass ``m`` [kg] and ``w0`` [rad/s].
 
+        Parameters
+        ----------
+        m : float
+            Proof mass [kg], ``> 0``.
+        w0 : float
+            Reference frequency of the scaling [rad/s], ``> 0``.
+        q0 : float, optional
+            Reference length of the scaling [m], ``> 0``.
+
+        Returns
+        -------
+        GyroParameters
+            The physical parameters.
+
         Examples
         --------
         >>> p = NondimensionalParameters(0.01, 0.01, 0.002, 355.3, 532.9, 70.99, 0.1)
@@ -139,7 +153,18 @@ class NondimensionalParameters:
         )
 
     def replace(self, **changes: float) -> NondimensionalParameters:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes : float
+            New values of fields, by name.
+
+        Returns
+        -------
+        NondimensionalParameters
+            The copy.
+        """
         return dataclasses.replace(self, **changes)
 
 
@@ -154,13 +179,15 @@ class GyroParameters:
     dxx, dyy : float
         Damping coefficients [N s/m], ``>= 0``.
     dxy : float
-        Cross damping [N s/m]; the damping matrix must stay positive semidefinite.
+        Cross damping [N s/m]; ``dxy**2 <= dxx * dyy`` (the damping matrix is
+        positive semidefinite).
     kxx, kyy : float
         Spring constants [N/m], ``> 0``.
     kxy : float
-        Cross stiffness [N/m]; the stiffness matrix must stay positive definite.
+        Cross stiffness [N/m]; ``kxy**2 < kxx * kyy`` (the stiffness matrix is
+        positive definite).
     omega_z : float
-        Angular rate about z [rad/s].
+        Angular rate about z [rad/s], finite, either sign.
     w0 : float
         Reference frequency of the scaling [rad/s], ``> 0``.
     q0 : float
@@ -222,12 +249,35 @@ class GyroParameters:
         return dataclasses.asdict(self)
 
     def replace(self, **changes: float) -> GyroParameters:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes : float
+            New values of fields, by name.
+
+        Returns
+        -------
+        GyroParameters
+            The copy.
+        """
         return dataclasses.replace(self, **changes)
 
 
 def plant_matrices(params: NondimensionalParameters) -> tuple[np.ndarray, np.ndarray]:
     """The matrices ``A`` (4x4) and ``B`` (4x2) of eq (5), ``X' = A X + B u``.
+
+    Parameters
+    ----------
+    params : NondimensionalParameters
+        The plant.
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+        State matrix, states ``[x, x', y, y']``.
+    B : ndarray, shape (4, 2)
+        Input matrix, inputs ``[ux, uy]``.
 
     Examples
     --------
@@ -253,6 +303,18 @@ def plant_state_space(params: NondimensionalParameters, name: str = "gyro") -> c
     """The plant as a python-control ``StateSpace`` with named states and inputs.
 
     The outputs are the full state ``X``.
+
+    Parameters
+    ----------
+    params : NondimensionalParameters
+        The plant.
+    name : str, optional
+        Name of the system (for ``control.interconnect``).
+
+    Returns
+    -------
+    control.StateSpace
+        States and outputs named :data:`STATE_NAMES`, inputs :data:`INPUT_NAMES`.
 
     Examples
     --------

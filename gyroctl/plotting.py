@@ -40,7 +40,20 @@ def _axes(ax, nrows: int = 1):
 
 
 def plot_tracking_error(result: SimulationResult, ax=None):
-    """Figs 4-5: tracking errors ``e1 = x - xm`` and ``e3 = y - ym`` (two axes)."""
+    """Figs 4-5: tracking errors ``e1 = x - xm`` and ``e3 = y - ym`` (two axes).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated run.
+    ax : Axes or array of Axes, optional
+        Where to draw: two axes, for ``e1`` and ``e3``. A new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+    """
     fig, axes = _axes(ax, 2)
     e = result.e
     for a, i, label in zip(axes, (0, 2), ("e1 = x - xm", "e3 = y - ym"), strict=True):
@@ -53,7 +66,20 @@ def plot_tracking_error(result: SimulationResult, ax=None):
 
 
 def plot_omega_estimate(result: SimulationResult, ax=None):
-    """Figs 6-7: the estimate of ``omega_z`` against the truth."""
+    """Figs 6-7: the estimate of ``omega_z`` against the truth.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated run.
+    ax : Axes or array of Axes, optional
+        Where to draw: one axes. A new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+    """
     fig, axes = _axes(ax, 1)
     a = axes[0]
     a.plot(result.t, result.estimates["omega_z"], lw=0.8, label="estimate")
@@ -70,7 +96,20 @@ def plot_parameters(result: SimulationResult, ax=None):
     """Figs 8-9: the eight controller parameters ``K^T(t)`` against ``K*`` (2x4 axes).
 
     The entries of ``K*`` span six decades, so each gets its own axis with the true
-    value as a dashed line. ``ax``, if given, must hold 8 axes (row = input).
+    value as a dashed line.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated run.
+    ax : Axes or array of Axes, optional
+        Where to draw: 8 axes, reshaped to 2x4 (row = input, column = state). A new
+        figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
     """
     if ax is None:
         from matplotlib.figure import Figure
@@ -96,7 +135,25 @@ def plot_parameters(result: SimulationResult, ax=None):
 
 
 def plot_sliding_surface(result: SimulationResult, ax=None):
-    """Fig 10: the sliding surface ``s(t)`` (sliding controller only)."""
+    """Fig 10: the sliding surface ``s(t)`` (sliding controller only).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated run.
+    ax : Axes or array of Axes, optional
+        Where to draw: one axes. A new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    ValueError
+        If ``result`` is not of the sliding controller.
+    """
     if result.s is None:
         raise ValueError("the sliding surface exists only for the sliding controller")
     fig, axes = _axes(ax, 1)
@@ -111,7 +168,20 @@ def plot_sliding_surface(result: SimulationResult, ax=None):
 
 
 def plot_control_input(result: SimulationResult, ax=None):
-    """Fig 11: the control input ``u(t)``."""
+    """Fig 11: the control input ``u(t)``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated run.
+    ax : Axes or array of Axes, optional
+        Where to draw: two axes, for ``ux`` and ``uy``. A new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+    """
     fig, axes = _axes(ax, 2)
     for i, a in enumerate(axes):
         a.plot(result.t, result.u[:, i], lw=0.8)
@@ -133,5 +203,21 @@ FIGURES = {
 
 
 def figures_for(controller: str) -> list[str]:
-    """Names of the figures drawn for ``controller``."""
+    """Names of the figures drawn for ``controller``.
+
+    Parameters
+    ----------
+    controller : str
+        ``"adaptive"`` or ``"sliding"``.
+
+    Returns
+    -------
+    list of str
+        Keys of :data:`FIGURES`; ``sliding_surface`` only for ``"sliding"``.
+
+    Examples
+    --------
+    >>> figures_for("adaptive")
+    ['tracking_error', 'omega_z', 'parameters', 'control_input']
+    """
     return [n for n in FIGURES if n != "sliding_surface" or controller == "sliding"]

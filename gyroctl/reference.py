@@ -26,9 +26,11 @@ class ReferenceModel:
     Parameters
     ----------
     x_amplitude, y_amplitude : float
-        Amplitudes of the x and y references (finite).
+        Amplitudes ``A1``, ``A2`` of the x and y references, in units of ``q0``;
+        finite (a zero amplitude fails the ``persistent_excitation`` check).
     x_frequency, y_frequency : float
-        Angular frequencies, ``> 0``.
+        Angular frequencies ``omega1``, ``omega2``, in units of ``w0``, ``> 0``
+        (equal frequencies fail the ``persistent_excitation`` check).
 
     Raises
     ------
@@ -68,7 +70,18 @@ class ReferenceModel:
         )
 
     def state_space(self, name: str = "reference") -> control.StateSpace:
-        """``Xm' = Am Xm`` as an autonomous ``StateSpace`` with named states (no inputs)."""
+        """``Xm' = Am Xm`` as an autonomous ``StateSpace`` with named states (no inputs).
+
+        Parameters
+        ----------
+        name : str, optional
+            Name of the system (for ``control.interconnect``).
+
+        Returns
+        -------
+        control.StateSpace
+            States and outputs named :data:`REFERENCE_STATE_NAMES`.
+        """
         return control.ss(
             self.Am,
             np.zeros((4, 0)),
@@ -84,7 +97,23 @@ class ReferenceModel:
         return self.state(0.0)
 
     def state(self, t: float | np.ndarray) -> np.ndarray:
-        """``Xm(t)`` from the closed form; shape (4,) for scalar ``t``, else (4, n)."""
+        """``Xm(t)`` from the closed form; shape (4,) for scalar ``t``, else (4, n).
+
+        Parameters
+        ----------
+        t : float or ndarray, shape (n,)
+            Non-dimensional time(s).
+
+        Returns
+        -------
+        ndarray, shape (4,) or (4, n)
+            ``[xm, xm', ym, ym']`` at ``t``.
+
+        Examples
+        --------
+        >>> ReferenceModel(1.0, 6.71, 1.2, 5.11).state([0.0, 1.0]).shape
+        (4, 2)
+        """
         t = np.asarray(t, dtype=float)
         a1, w1, a2, w2 = self.x_amplitude, self.x_frequency, self.y_amplitude, self.y_frequency
         return np.array(
@@ -105,6 +134,7 @@ class ReferenceModel:
         Returns
         -------
         passed : bool
+            Whether both amplitudes are non-zero and the frequencies differ.
         detail : str
             The condition and the numbers behind it.
         """

@@ -17,6 +17,23 @@ def si_scale(m: float, w0: float) -> dict[str, float]:
 
     Damping ``* m w0`` [N s/m], stiffness ``* m w0**2`` [N/m] (``wx2 -> kxx`` etc.),
     rate ``* w0`` [rad/s].
+
+    Parameters
+    ----------
+    m : float
+        Proof mass [kg].
+    w0 : float
+        Reference frequency of the scaling [rad/s].
+
+    Returns
+    -------
+    dict
+        Factor per name of :data:`~gyroctl.plant.PARAMETER_NAMES`.
+
+    Examples
+    --------
+    >>> si_scale(m=1.8e-7, w0=1000.0)["omega_z"]
+    1000.0
     """
     return {"dxx": m * w0, "dyy": m * w0, "dxy": m * w0, "wx2": m * w0**2,
             "wy2": m * w0**2, "wxy": m * w0**2, "omega_z": w0}
@@ -28,7 +45,29 @@ SI_UNITS = {"dxx": "N s/m", "dyy": "N s/m", "dxy": "N s/m", "wx2": "N/m (kxx)",
 
 
 def rms_tracking_error(t: np.ndarray, e: np.ndarray, fraction: float = 0.1) -> float:
-    """RMS of ``||e||`` over the last ``fraction`` of the horizon (uniform samples)."""
+    """RMS of ``||e||`` over the last ``fraction`` of the horizon (uniform samples).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Increasing sample times.
+    e : ndarray, shape (n, 4)
+        Tracking error ``X - Xm`` at those times.
+    fraction : float, optional
+        Share of the horizon, at its end, over which the RMS is taken (default 0.1).
+
+    Returns
+    -------
+    float
+        ``sqrt(mean ||e(t)||**2)`` over the window.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> e = np.zeros((11, 4)); e[:, 0] = 3.0; e[:, 2] = 4.0
+    >>> rms_tracking_error(t, e)
+    5.0
+    """
     start = t[-1] - fraction * (t[-1] - t[0])
     window = e[t >= start - 1e-12 * max(1.0, abs(t[-1]))]
     return float(np.sqrt(np.mean(np.sum(window**2, axis=1))))

@@ -56,6 +56,20 @@ def draw_true_plant(nominal: NondimensionalParameters,
                     settings: UncertaintySettings) -> NondimensionalParameters:
     """The true plant: ``nominal`` itself, or a seeded draw within ``fraction`` of it.
 
+    Parameters
+    ----------
+    nominal : NondimensionalParameters
+        The plant the controllers know.
+    settings : UncertaintySettings
+        Whether to perturb, by how much and with which seed.
+
+    Returns
+    -------
+    NondimensionalParameters
+        ``nominal`` when uncertainty is disabled; otherwise each of
+        :data:`UNCERTAIN_PARAMETERS` multiplied by a factor drawn uniformly from
+        ``[1 - fraction, 1 + fraction]`` (``omega_z`` is not perturbed).
+
     Raises
     ------
     ParameterError

@@ -66,7 +66,8 @@ def xref_aliases() -> dict[str, str]:
     """
     aliases = {"bool": "bool", "boolean": "bool", "iterable": "collections.abc.Iterable",
                "sequence": "collections.abc.Sequence", "generator": "collections.abc.Generator",
-               "path": "pathlib.Path", "Path": "pathlib.Path", "array_like": "numpy.typing.ArrayLike",
+               "path": "pathlib.Path", "Path": "pathlib.Path",
+               "array_like": "numpy.typing.ArrayLike",
                "Axes": "matplotlib.axes.Axes", "Figure": "matplotlib.figure.Figure"}
     for modname in public_modules():
         mod = importlib.import_module(modname)

@@ -11,11 +11,10 @@ from the code.
 
 from __future__ import annotations
 
+import gyroctl_config_schema as schema
 from docutils import nodes
 from sphinx.util import logging
 from sphinx.util.docutils import SphinxDirective
-
-import gyroctl_config_schema as schema
 
 logger = logging.getLogger(__name__)
 
