@@ -1,0 +1,469 @@
+"""Monte Carlo robustness: many seeded runs of the controllers, summarised.
+
+Run ``i`` draws its own true plant (the ``[uncertainty]`` seed) and its own held
+disturbance (the ``[disturbance]`` seed), both derived from ``(seed, i)`` alone, and
+every controller runs on the same draws (common random numbers, so the controllers
+are compared run by run). Runs are independent tasks handed to a
+:class:`concurrent.futures.Executor`: a local process pool by default, or any
+executor passed in (a thread pool, the executor of a Dask ``distributed.Client``
+from ``client.get_executor()``, ...). A task is the top-level function
+``_run_task`` of plain data (the run's scenario as its ``source`` dict, the
+controller, the metric options): it rebuilds the scenario on the worker, simulates,
+and sends back only the flat metrics of :func:`gyroctl.metrics.run_metrics`. Results
+are stored by run index, never in completion order, so they are identical whatever
+the executor and the number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _checks
+from .config import Scenario, scenario_from_dict
+from .errors import DivergenceError, GyroctlError, ParameterError
+from .metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
+from .metrics import _bands as _check_bands
+from .metrics import _window as _check_window
+from .simulation import CONTROLLERS, build_closed_loop, simulate
+from .uncertainty import draw_true_plant
+
+__all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
+
+#: Percentiles of the summary (``numpy.percentile``, default linear method).
+PERCENTILES = (5.0, 50.0, 95.0)
+
+#: Statistics of each summarised metric, in this order.
+STATISTICS = ("median", "p5", "p95", "n")
+
+
+def run_seeds(seed: int, index: int) -> tuple[int, int]:
+    """The ``(uncertainty_seed, disturbance_seed)`` of run ``index``.
+
+    The two 32-bit words of ``SeedSequence(seed, spawn_key=(index,)).generate_state(2)``:
+    the state of the ``index``-th child of ``numpy.random.SeedSequence(seed).spawn(n)``
+    for any ``n > index``. Run ``i``'s seeds depend on ``seed`` and ``i`` only (not
+    on the number of runs), and the children of a ``SeedSequence`` are designed to give
+    independent streams.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the study, ``>= 0``.
+    index : int
+        Run index, ``>= 0``.
+
+    Returns
+    -------
+    tuple of int
+        Two seeds in ``[0, 2**32)``.
+
+    Raises
+    ------
+    ParameterError
+        If ``seed`` or ``index`` is not an integer ``>= 0``.
+
+    Examples
+    --------
+    >>> run_seeds(0, 0) == run_seeds(0, 0) != run_seeds(0, 1)
+    True
+    >>> child = np.random.SeedSequence(7).spawn(3)[2]
+    >>> run_seeds(7, 2) == tuple(int(w) for w in child.generate_state(2))
+    True
+    """
+    seed = _checks.seed("seed", seed)
+    index = _checks.seed("index", index)
+    words = np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(2, dtype=np.uint32)
+    return int(words[0]), int(words[1])
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """The runs of a Monte Carlo study and their per-controller summary.
+
+    Attributes
+    ----------
+    scenario : str
+        Name of the scenario.
+    controllers : tuple of str
+    n_runs : int
+        Runs per controller.
+    seed : int
+    t_final : float
+        Horizon of every run.
+    uncertainty, disturbance : bool
+        Which sources were redrawn per run.
+    runs : list of dict
+        In the order (run index, then controller): ``run``, ``controller``,
+        ``uncertainty_seed`` and ``disturbance_seed`` (``None`` when that source is
+        not redrawn), ``diverged``, ``divergence`` (the message) and
+        ``divergence_time`` (``None`` unless diverged), and ``metrics``, the
+        :meth:`~gyroctl.metrics.RunMetrics.flat` row (``None`` if diverged).
+    summary : dict
+        Per controller: ``n_runs``, ``n_diverged``, ``n_low_excitation`` (runs whose
+        regressor was poorly exciting on the window) and ``metrics``: for every
+        numeric column of the flat row, ``{"median", "p5", "p95", "n"}`` over the runs
+        that did not diverge and where the value exists (``n`` of them; a settling
+        time is missing when the estimate never settles, so compare ``n`` with
+        ``n_runs``). Percentiles by ``numpy.percentile`` (linear interpolation);
+        ``None`` when ``n == 0``.
+    """
+
+    scenario: str
+    controllers: tuple[str, ...]
+    n_runs: int
+    seed: int
+    t_final: float
+    uncertainty: bool
+    disturbance: bool
+    runs: list[dict]
+    summary: dict[str, dict]
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dict of everything.
+
+        Examples
+        --------
+        >>> from concurrent.futures import ThreadPoolExecutor
+        >>> from gyroctl import load_scenario
+        >>> with ThreadPoolExecutor(1) as pool:
+        ...     mc = monte_carlo(load_scenario("benchmark"), "adaptive", 1, t_final=1.0,
+        ...                      window=(0.0, 1.0), executor=pool)
+        >>> d = mc.to_dict()
+        >>> sorted(d["summary"]["adaptive"]), len(d["runs"])
+        (['metrics', 'n_diverged', 'n_low_excitation', 'n_runs'], 1)
+        """
+        return {"scenario": self.scenario, "controllers": list(self.controllers),
+                "n_runs": self.n_runs, "seed": self.seed, "t_final": self.t_final,
+                "uncertainty": self.uncertainty, "disturbance": self.disturbance,
+                "runs": [dict(r) for r in self.runs], "summary": self.summary}
+
+    def summary_rows(self) -> list[dict]:
+        """One row per controller and metric: ``controller, metric, median, p5, p95, n``.
+
+        Examples
+        --------
+        >>> from concurrent.futures import ThreadPoolExecutor
+        >>> from gyroctl import load_scenario
+        >>> with ThreadPoolExecutor(1) as pool:
+        ...     mc = monte_carlo(load_scenario("benchmark"), "adaptive", 1, t_final=1.0,
+        ...                      window=(0.0, 1.0), executor=pool)
+        >>> row = mc.summary_rows()[0]
+        >>> list(row), row["metric"], row["n"]
+        (['controller', 'metric', 'median', 'p5', 'p95', 'n'], 'rms_e_x', 1)
+        """
+        return [{"controller": c, "metric": name, **stats}
+                for c in self.controllers
+                for name, stats in self.summary[c]["metrics"].items()]
+
+    def run_rows(self) -> list[dict]:
+        """One row per run and controller: identifiers, seeds, divergence, flat metrics.
+
+        Every row has the same columns (metrics ``None`` for a diverged run).
+
+        Examples
+        --------
+        >>> from concurrent.futures import ThreadPoolExecutor
+        >>> from gyroctl import load_scenario
+        >>> with ThreadPoolExecutor(1) as pool:
+        ...     mc = monte_carlo(load_scenario("benchmark"), "adaptive", 2, t_final=1.0,
+        ...                      window=(0.0, 1.0), executor=pool)
+        >>> [(r["run"], r["diverged"]) for r in mc.run_rows()]
+        [(0, False), (1, False)]
+        """
+        columns: list[str] = []
+        for r in self.runs:
+            if r["metrics"] is not None:
+                columns = [k for k in r["metrics"] if k != "controller"]
+                break
+        rows = []
+        for r in self.runs:
+            row = {k: r[k] for k in ("run", "controller", "uncertainty_seed",
+                                     "disturbance_seed", "diverged", "divergence")}
+            metrics = r["metrics"] or {}
+            row.update({k: metrics.get(k) for k in columns})
+            rows.append(row)
+        return rows
+
+
+def _positive_int(field: str, value: object) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ParameterError(field, f"expected an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _controllers(controllers: object) -> tuple[str, ...]:
+    if isinstance(controllers, str):
+        controllers = (controllers,)
+    try:
+        out = tuple(controllers)  # type: ignore[arg-type]
+    except TypeError:
+        raise ParameterError("controllers", f"expected controller names, got "
+                             f"{controllers!r}") from None
+    if not out:
+        raise ParameterError("controllers", "give at least one controller")
+    for c in out:
+        if c not in CONTROLLERS:
+            raise ParameterError("controllers", f"expected names from "
+                                 f"{', '.join(CONTROLLERS)}, got {c!r}")
+    if len(set(out)) != len(out):
+        raise ParameterError("controllers", f"each controller once, got {out!r}")
+    return out
+
+
+def _run_task(task: dict) -> dict:
+    """Simulate one run on a worker: plain data in, plain data out (picklable).
+
+    ``task`` holds ``source`` and ``name`` (the run's scenario, seeds applied),
+    ``controller`` and ``metrics`` (the keyword options of ``run_metrics``). Returns
+    ``{"diverged", "divergence", "divergence_time", "metrics", "error"}``; a
+    divergence is an outcome, any other gyroctl error is reported in ``error``
+    (gyroctl exceptions take several arguments and do not survive pickling).
+    """
+    out = {"diverged": False, "divergence": None, "divergence_time": None,
+           "metrics": None, "error": None}
+    try:
+        scenario = scenario_from_dict(task["source"], name=task["name"])
+        result = simulate(scenario, task["controller"])
+    except DivergenceError as exc:
+        out.update(diverged=True, divergence=str(exc), divergence_time=float(exc.time))
+        return out
+    except GyroctlError as exc:
+        out["error"] = f"{type(exc).__name__}: {exc}"
+        return out
+    # The low-excitation flag is in the metrics; the parent warns once for all runs
+    # (warnings.catch_warnings is not thread-safe, so the worker does not warn).
+    out["metrics"] = _run_metrics(result, warn=False, **task["metrics"]).flat()
+    return out
+
+
+def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecutor:
+    workers = max_workers or max(1, min(os.cpu_count() or 1, n_tasks))
+    # "spawn": a fresh interpreter per worker, the same on every platform, safe in a
+    # parent that has threads (fork there can deadlock); workers import gyroctl.
+    return ProcessPoolExecutor(max_workers=workers,
+                               mp_context=multiprocessing.get_context("spawn"))
+
+
+def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptive", "sliding"),
+                n_runs: int = 32, *, seed: int = 0, t_final: float | None = None,
+                uncertainty: bool = True, disturbance: bool = True,
+                executor: Executor | None = None, max_workers: int | None = None,
+                progress: Callable[[int, int], None] | None = None,
+                window: tuple[float, float] | None = None,
+                bands: Sequence[float] = (0.01, 0.05),
+                excitation_threshold: float = DEFAULT_EXCITATION_THRESHOLD
+                ) -> MonteCarloResult:
+    """Run every controller ``n_runs`` times over seeded draws and summarise.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The study's scenario; its other settings are the same in every run.
+    controllers : str or sequence of str
+        Controllers to run (each on the same draws).
+    n_runs : int
+        Runs per controller, ``>= 1``.
+    seed : int
+        Seed of the study, ``>= 0``; run ``i`` uses :func:`run_seeds` ``(seed, i)``.
+    t_final : float, optional
+        Horizon of every run; default ``scenario.simulation.t_final``.
+    uncertainty : bool
+        Redraw the true plant per run (``[uncertainty] enabled = true``, the
+        scenario's ``fraction``, the run's seed). ``False`` keeps the scenario's
+        ``[uncertainty]`` as it is, the same in every run.
+    disturbance : bool
+        Redraw the held disturbance per run (the run's ``[disturbance] seed``, the
+        scenario's standard deviations and hold). The scenario must then have a
+        disturbance (``matched_std`` or ``unmatched_std`` > 0): an undisturbed
+        scenario is refused rather than given an invented one (the paper's is
+        ``matched_std = 1.0``). ``False`` keeps the scenario's ``[disturbance]``.
+    executor : concurrent.futures.Executor, optional
+        Used as given and not shut down: a ``ThreadPoolExecutor``, a
+        ``ProcessPoolExecutor``, ``distributed.Client(...).get_executor()``, ... Its
+        workers must be able to import gyroctl. Default: a ``ProcessPoolExecutor``
+        (``spawn`` start method) of ``max_workers`` processes, shut down at the end;
+        a script using it needs the ``if __name__ == "__main__":`` guard.
+    max_workers : int, optional
+        Size of the default pool (default: the number of CPUs, at most one per task);
+        only without ``executor``.
+    progress : callable, optional
+        Called as ``progress(done, total)`` in the calling thread after each task
+        finishes (``total = n_runs * len(controllers)``).
+    window, bands, excitation_threshold
+        Passed to :func:`gyroctl.metrics.run_metrics` for every run; ``window``
+        within ``[0, t_final]``.
+
+    Returns
+    -------
+    MonteCarloResult
+        Identical, to the last bit, whatever the executor and number of workers.
+
+    Raises
+    ------
+    ParameterError
+        For a bad argument (naming it), ``uncertainty`` with ``fraction = 0``,
+        ``disturbance`` on an undisturbed scenario, or a drawn plant that is not valid
+        (raised before any run starts).
+    DesignError
+        If a controller's design cannot be used (checked before any run starts).
+    GyroctlError
+        If a run fails other than by diverging (diverged runs are recorded, not
+        raised, and left out of the statistics).
+
+    Warns
+    -----
+    LowExcitationWarning
+        Once, if the regressor excited poorly on the window in any run.
+
+    Examples
+    --------
+    Four runs of the adaptive controller, in a thread (fast to start); the default
+    process pool gives the same numbers.
+
+    >>> from concurrent.futures import ThreadPoolExecutor
+    >>> from gyroctl import load_scenario
+    >>> with ThreadPoolExecutor(max_workers=1) as pool:
+    ...     mc = monte_carlo(load_scenario("benchmark"), "adaptive", 4, t_final=1.0,
+    ...                      window=(0.0, 1.0), executor=pool)
+    >>> stats = mc.summary["adaptive"]["metrics"]["rms_e_norm"]
+    >>> stats["n"], stats["p5"] <= stats["median"] <= stats["p95"]
+    (4, True)
+    >>> len({r["uncertainty_seed"] for r in mc.runs})  # a plant per run
+    4
+    """
+    import warnings
+
+    if not isinstance(scenario, Scenario):
+        raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
+    controllers = _controllers(controllers)
+    n_runs = _positive_int("n_runs", n_runs)
+    seed = _checks.seed("seed", seed)
+    for name, flag in (("uncertainty", uncertainty), ("disturbance", disturbance)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise ParameterError(name, f"expected True or False, got {flag!r}")
+    if t_final is None:
+        t_final = scenario.simulation.t_final
+    t_final = _checks.positive("t_final", t_final)
+    if executor is not None and not isinstance(executor, Executor) \
+            and not callable(getattr(executor, "submit", None)):
+        raise ParameterError("executor", f"expected a concurrent.futures.Executor, got "
+                             f"{executor!r}")
+    if max_workers is not None:
+        if executor is not None:
+            raise ParameterError("max_workers", "sizes the default process pool only; "
+                                 "size the executor you pass yourself")
+        max_workers = _positive_int("max_workers", max_workers)
+    if progress is not None and not callable(progress):
+        raise ParameterError("progress", f"expected a callable, got {progress!r}")
+    options = {"window": None if window is None
+               else _check_window(np.array([0.0, t_final]), window),
+               "bands": _check_bands(bands),
+               "excitation_threshold": _checks.nonnegative("excitation_threshold",
+                                                           excitation_threshold)}
+    if options["excitation_threshold"] > 1.0:
+        raise ParameterError("excitation_threshold", f"must be <= 1, got "
+                             f"{excitation_threshold!r}")
+    if uncertainty and scenario.uncertainty.fraction == 0.0:
+        raise ParameterError("uncertainty.fraction", "is 0, so every drawn plant is the "
+                             "nominal one; set a fraction > 0 or pass uncertainty=False")
+    if disturbance and not scenario.disturbance.active:
+        raise ParameterError("disturbance.matched_std", "the scenario is undisturbed "
+                             "(matched_std = unmatched_std = 0), so there is nothing to "
+                             "draw; set one (the paper uses matched_std = 1.0) or pass "
+                             "disturbance=False")
+
+    base = scenario.with_overrides({"simulation": {"t_final": t_final}})
+    nominal = base.plant.nondimensional()
+    tasks, records = [], []
+    for i in range(n_runs):
+        u_seed, d_seed = run_seeds(seed, i)
+        overrides: dict[str, dict] = {}
+        if uncertainty:
+            overrides["uncertainty"] = {"enabled": True, "seed": u_seed}
+        if disturbance:
+            overrides["disturbance"] = {"seed": d_seed}
+        run = base.with_overrides(overrides) if overrides else base
+        try:
+            draw_true_plant(nominal, run.uncertainty)
+        except ParameterError as exc:
+            raise ParameterError("uncertainty", f"run {i} (seed {run.uncertainty.seed}) "
+                                 f"draws an invalid plant: {exc}; use a smaller fraction"
+                                 ) from None
+        for c in controllers:
+            tasks.append({"source": run.source, "name": run.name, "controller": c,
+                          "metrics": options})
+            records.append({"run": i, "controller": c,
+                            "uncertainty_seed": u_seed if uncertainty else None,
+                            "disturbance_seed": d_seed if disturbance else None})
+    for c in controllers:  # design errors surface now, not in a worker
+        build_closed_loop(base, c)
+
+    outcomes = _execute(tasks, executor, max_workers, progress)
+
+    runs = []
+    for record, task, outcome in zip(records, tasks, outcomes, strict=True):
+        if outcome["error"] is not None:
+            raise GyroctlError(f"run {record['run']} of the {task['controller']} "
+                               f"controller failed: {outcome['error']}")
+        runs.append({**record, "diverged": outcome["diverged"],
+                     "divergence": outcome["divergence"],
+                     "divergence_time": outcome["divergence_time"],
+                     "metrics": outcome["metrics"]})
+    summary = {c: _summarise([r for r in runs if r["controller"] == c]) for c in controllers}
+    low = sum(s["n_low_excitation"] for s in summary.values())
+    if low:
+        warnings.warn(f"{low} of {len(runs)} runs excite the parameters poorly on the "
+                      f"metrics window (see n_low_excitation in the summary)",
+                      LowExcitationWarning, stacklevel=2)
+    return MonteCarloResult(scenario=scenario.name, controllers=controllers, n_runs=n_runs,
+                            seed=seed, t_final=t_final, uncertainty=bool(uncertainty),
+                            disturbance=bool(disturbance), runs=runs, summary=summary)
+
+
+def _execute(tasks: list[dict], executor: Executor | None, max_workers: int | None,
+             progress: Callable[[int, int], None] | None) -> list[dict]:
+    """Outcomes of ``tasks``, in their order; the default pool is created and shut down."""
+    own = executor is None
+    pool = _default_executor(max_workers, len(tasks)) if own else executor
+    futures: dict[Future, int] = {}
+    outcomes: list[dict | None] = [None] * len(tasks)
+    try:
+        # Positional arguments only: some executors (Dask's) take keywords of their own.
+        for k, task in enumerate(tasks):
+            futures[pool.submit(_run_task, task)] = k
+        for done, future in enumerate(as_completed(futures), start=1):
+            outcomes[futures[future]] = future.result()
+            if progress is not None:
+                progress(done, len(tasks))
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        raise
+    finally:
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return outcomes  # type: ignore[return-value]
+
+
+def _summarise(runs: list[dict]) -> dict:
+    ok = [r["metrics"] for r in runs if not r["diverged"]]
+    columns = [] if not ok else [
+        k for k in ok[0]
+        if not any(isinstance(m[k], (str, bool)) for m in ok)]
+    metrics = {}
+    for k in columns:
+        values = np.array([m[k] for m in ok if m[k] is not None], dtype=float)
+        if values.size:
+            p5, p50, p95 = (float(v) for v in np.percentile(values, PERCENTILES))
+        else:
+            p5 = p50 = p95 = None
+        metrics[k] = {"median": p50, "p5": p5, "p95": p95, "n": int(values.size)}
+    return {"n_runs": len(runs), "n_diverged": len(runs) - len(ok),
+            "n_low_excitation": sum(bool(m.get("low_excitation")) for m in ok),
+            "metrics": metrics}
