@@ -60,11 +60,17 @@ def autosummary_context() -> dict[str, list[str]]:
 def xref_aliases() -> dict[str, str]:
     """numpydoc type aliases: each public gyroctl class by its short name, numpy types.
 
-    The Python aliases that numpydoc maps to ``:ref:`` or ``:term:`` roles are
-    replaced by plain object references: those roles warn when the Python
-    inventory is absent (an offline build), object references do not.
+    numpydoc's own Python aliases name the inventory (``:class:`python:float```),
+    which an offline build, without that inventory, shows as ``python:float``, and
+    some are ``:ref:`` or ``:term:`` roles, which warn when unresolved. They are
+    replaced by unprefixed object references, which intersphinx resolves in any
+    inventory when there is one and which are plain names otherwise.
     """
-    aliases = {"bool": "bool", "boolean": "bool", "iterable": "collections.abc.Iterable",
+    from numpydoc.xref import DEFAULT_LINKS
+
+    aliases = {k: v.replace("python:", "") for k, v in DEFAULT_LINKS.items()
+               if ":ref:" not in v and ":term:" not in v}
+    aliases |= {"bool": "bool", "boolean": "bool", "iterable": "collections.abc.Iterable",
                "sequence": "collections.abc.Sequence", "generator": "collections.abc.Generator",
                "path": "pathlib.Path", "Path": "pathlib.Path",
                "array_like": "numpy.typing.ArrayLike",
