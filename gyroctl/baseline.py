@@ -69,8 +69,22 @@ the same to 3 digits on the benchmark preset).
 simulation's own error, not by this method: on the benchmark preset (2 time units,
 adaptive controller) the relative error of ``omega_z`` is 1.7e-3 with the presets'
 solver tolerance ``rtol = 1e-6`` and 4e-8 with ``rtol = 1e-10``. The unknown
-disturbance stays in the equation error and biases the estimates in proportion to
-it; :attr:`LeastSquaresEstimate.residual_rms` shows its size.
+disturbance stays in the equation error and limits the estimates in proportion to
+it; :attr:`LeastSquaresEstimate.residual_rms` shows its size. Measured on 20 time
+units of closed-loop data (window 0.5 to 20, relative error of ``omega_z``):
+
+============================  ============  ============  ==========================
+preset, data                  adaptive      sliding       the adaptive law's own
+============================  ============  ============  ==========================
+benchmark, nominal            2.7e-5        3.6e-4        5.1e-2 (adaptive)
+benchmark, default            6.5e-2        6.4e-2        5.2e-2 (adaptive)
+fei2012, nominal              5.7e-4        3.4e-3        1.3 (adaptive)
+fei2012, default              1.2 (-0.0011) 1.2 (-0.0012) 5.8 (adaptive, -0.024)
+============================  ============  ============  ==========================
+
+"default" keeps the presets' unit-variance held disturbance and the drawn +-10 %
+plant. On fei2012 the Coriolis term ``2 omega_z y'`` is about 0.06 against a
+disturbance of RMS 1, and 20 time units do not average it out.
 """
 
 from __future__ import annotations
@@ -91,6 +105,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "DEFAULT_FILTER_POLE",
+    "MIN_SAMPLES",
     "LeastSquaresEstimate",
     "RecursiveEstimate",
     "filtered_regression",
