@@ -579,7 +579,7 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
                  warn: bool) -> RunMetrics:
     """:func:`run_metrics`; ``warn=False`` leaves the warning to the caller (thread-safe)."""
     t = _time(result.t, "result.t")
-    win = default_window(t) if window is None else _window(t, window)
+    win = _window(t, default_window(t) if window is None else window)
     bands = _bands(bands)
     threshold = _checks.nonnegative("excitation_threshold", excitation_threshold)
     if threshold > 1.0:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -337,8 +338,6 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
     >>> len({r["uncertainty_seed"] for r in mc.runs})  # a plant per run
     4
     """
-    import warnings
-
     if not isinstance(scenario, Scenario):
         raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
     controllers = _controllers(controllers)

@@ -244,7 +244,9 @@ def test_run_metrics_of_a_short_simulation(result):
 def test_default_window_is_the_last_tenth(result):
     with pytest.warns(LowExcitationWarning):  # 0.1 time units: under a period
         m = run_metrics(result)
-    assert m.window == default_window(result.t) == (0.9, 1.0)
+    assert default_window(result.t) == (0.9, 1.0)
+    assert m.window[0] in result.t and m.window[1] == 1.0  # snapped onto a sample
+    assert_allclose(m.window, (0.9, 1.0), rtol=0, atol=ROUNDOFF)
     assert m.low_excitation
 
 

@@ -251,3 +251,19 @@ def test_invalid_drawn_plant_is_refused_before_running(benchmark, raises_field):
         pytest.skip("no invalid draw found")
     with raises_field(ParameterError, "uncertainty"):
         monte_carlo(wide, "adaptive", 3, seed=seed)
+
+
+def test_design_errors_surface_before_any_run(benchmark):
+    # Acl with eigenvalues +-a has no unique P: the adaptive law is undefined.
+    broken = benchmark.with_overrides(
+        {"adaptive": {"Kf": [[100.0, 0.0, 0.0, 0.0], [0.0, 0.0, 100.0, 0.0]]}})
+    submitted = []
+
+    class Recording(ThreadPoolExecutor):
+        def submit(self, *args, **kwargs):
+            submitted.append(args)
+            return super().submit(*args, **kwargs)
+
+    with Recording(1) as pool, pytest.raises(gyroctl.DesignError, match="Lyapunov"):
+        monte_carlo(broken, "adaptive", 2, t_final=T_SHORT, executor=pool)
+    assert submitted == []
