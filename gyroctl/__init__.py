@@ -4,6 +4,16 @@ Implements and checks the model-reference adaptive controller and the adaptive
 sliding-mode controller of Fei & Yang (2012). The public API is re-exported here.
 """
 
+from .baseline import (
+    DEFAULT_FILTER_POLE,
+    LeastSquaresEstimate,
+    RecursiveEstimate,
+    filtered_regression,
+    identify_from_result,
+    least_squares_identify,
+    recursive_least_squares,
+)
+from .blocks import Block, FusedSystem, fuse
 from .check import Check, DesignReport, check_design
 from .config import PRESETS, Scenario, load_scenario, scenario_from_dict, scenario_to_toml
 from .design import (
@@ -34,6 +44,8 @@ from .matching import (
     matching_gain,
     parameters_from_gain,
 )
+from .metrics import LowExcitationWarning, RunMetrics, run_metrics
+from .montecarlo import MonteCarloResult, monte_carlo, run_seeds
 from .plant import (
     INPUT_NAMES,
     PARAMETER_NAMES,
@@ -45,13 +57,30 @@ from .plant import (
 )
 from .reference import ReferenceModel
 from .results import SimulationResult
-from .settings import SimulationSettings
+from .settings import ENGINES, SimulationSettings
 from .simulation import CONTROLLERS, ClosedLoop, build_closed_loop, run_closed_loop, simulate
 from .uncertainty import UncertaintySettings, draw_true_plant
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Block",
+    "DEFAULT_FILTER_POLE",
+    "ENGINES",
+    "FusedSystem",
+    "LeastSquaresEstimate",
+    "LowExcitationWarning",
+    "MonteCarloResult",
+    "RecursiveEstimate",
+    "RunMetrics",
+    "filtered_regression",
+    "fuse",
+    "identify_from_result",
+    "least_squares_identify",
+    "monte_carlo",
+    "recursive_least_squares",
+    "run_metrics",
+    "run_seeds",
     "AdaptiveDesign",
     "CONTROLLERS",
     "ClosedLoop",

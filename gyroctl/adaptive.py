@@ -10,13 +10,15 @@ from __future__ import annotations
 import control
 import numpy as np
 
+from .blocks import Block
 from .design import AdaptiveDesign
 from .errors import DesignError
 from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 from .reference import ReferenceModel
 from .systems import REFERENCE_NAMES
 
-__all__ = ["GAIN_STATE_NAMES", "ESTIMATE_NAMES", "adaptive_controller", "estimate_vector"]
+__all__ = ["GAIN_STATE_NAMES", "ESTIMATE_NAMES", "adaptive_block", "adaptive_controller",
+           "estimate_vector", "estimate_matrix"]
 
 #: Names of the 8 entries of ``K^T`` (row-major: row = input, column = state).
 GAIN_STATE_NAMES = tuple(f"K_{u}_{x}" for u in INPUT_NAMES for x in STATE_NAMES)
@@ -41,9 +43,61 @@ def estimate_vector(KT: np.ndarray, w1_sq: float, w2_sq: float) -> np.ndarray:
     ])
 
 
-def adaptive_controller(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
-                        name: str = "adaptive") -> control.NonlinearIOSystem:
-    """The adaptive controller as a ``NonlinearIOSystem``.
+def estimate_matrix(w1_sq: float, w2_sq: float) -> np.ndarray:
+    """The 7x8 matrix ``E`` with ``estimate_vector(K^T) = E k + c``, ``k = vec(K^T)``.
+
+    Built from :func:`estimate_vector` itself (the map is affine), so the two cannot
+    disagree.
+
+    Parameters
+    ----------
+    w1_sq, w2_sq : float
+        Squared reference frequencies.
+
+    Returns
+    -------
+    ndarray, shape (7, 8)
+    """
+    base = estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq)
+    return np.column_stack([estimate_vector(np.eye(8)[j].reshape(2, 4), w1_sq, w2_sq) - base
+                            for j in range(8)])
+
+
+def gain_law_jacobian(v: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of ``vec(-outer(v, X))`` (8) with respect to ``v`` (2) and ``X`` (4).
+
+    Parameters
+    ----------
+    v : ndarray, shape (2,)
+    X : ndarray, shape (4,)
+
+    Returns
+    -------
+    dv : ndarray, shape (8, 2)
+    dX : ndarray, shape (8, 4)
+    """
+    return -np.kron(np.eye(2), X[:, None]), -np.kron(v[:, None], np.eye(4))
+
+
+def control_gain_jacobian(KT: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of ``K^T X`` (2) with respect to ``vec(K^T)`` (8) and ``X`` (4).
+
+    Parameters
+    ----------
+    KT : ndarray, shape (2, 4)
+    X : ndarray, shape (4,)
+
+    Returns
+    -------
+    dk : ndarray, shape (2, 8)
+    dX : ndarray, shape (2, 4)
+    """
+    return np.kron(np.eye(2), X[None, :]), KT
+
+
+def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
+                   name: str = "adaptive") -> Block:
+    """The adaptive controller as a :class:`~gyroctl.blocks.Block`, with Jacobians.
 
     Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
     ``K^T`` (:data:`GAIN_STATE_NAMES`); outputs ``ux, uy`` and the estimates
@@ -54,8 +108,15 @@ def adaptive_controller(design: AdaptiveDesign, B: np.ndarray, reference: Refere
     design : AdaptiveDesign
         Must have a solution ``P`` of the Lyapunov equation.
     B : ndarray, shape (4, 2)
+        Input matrix of the nominal plant.
     reference : ReferenceModel
         Its frequencies turn ``K^T`` into stiffness estimates.
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    Block
 
     Raises
     ------
@@ -67,19 +128,62 @@ def adaptive_controller(design: AdaptiveDesign, B: np.ndarray, reference: Refere
     gain = design.M @ B.T @ design.P  # M B^T P, 2x4
     Kf = design.Kf
     w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
+    E = estimate_matrix(w1_sq, w2_sq)
+    zero_u = np.zeros((7, 8))
 
     def update(t, k, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]
         return -np.outer(gain @ e, X).reshape(8)
+
+    def update_jacobian(t, k, u, _params):
+        X, e = u[0:4], u[0:4] - u[4:8]
+        dv, dX = gain_law_jacobian(gain @ e, X)
+        d_e = dv @ gain  # e = X - Xm
+        return np.zeros((8, 8)), np.hstack([dX + d_e, -d_e])
 
     def output(t, k, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]
         KT = k.reshape(2, 4)
         return np.concatenate([KT @ X + Kf @ e, estimate_vector(KT, w1_sq, w2_sq)])
 
-    return control.nlsys(
-        update, output, name=name,
-        inputs=list(STATE_NAMES + REFERENCE_NAMES),
-        states=list(GAIN_STATE_NAMES),
-        outputs=list(INPUT_NAMES + ESTIMATE_NAMES),
-    )
+    def output_jacobian(t, k, u, _params):
+        dk, dX = control_gain_jacobian(k.reshape(2, 4), u[0:4])
+        gx = np.vstack([dk, E])
+        gu = np.vstack([np.hstack([dX + Kf, -Kf]), zero_u])
+        return gx, gu
+
+    return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES, states=GAIN_STATE_NAMES,
+                 outputs=INPUT_NAMES + ESTIMATE_NAMES, update=update, output=output,
+                 update_jacobian=update_jacobian, output_jacobian=output_jacobian,
+                 feedthrough=True)
+
+
+def adaptive_controller(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
+                        name: str = "adaptive") -> control.NonlinearIOSystem:
+    """The adaptive controller as a ``NonlinearIOSystem`` (:func:`adaptive_block`).
+
+    Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
+    ``K^T`` (:data:`GAIN_STATE_NAMES`); outputs ``ux, uy`` and the estimates
+    :data:`ESTIMATE_NAMES`.
+
+    Parameters
+    ----------
+    design : AdaptiveDesign
+        Must have a solution ``P`` of the Lyapunov equation.
+    B : ndarray, shape (4, 2)
+        Input matrix of the nominal plant.
+    reference : ReferenceModel
+        Its frequencies turn ``K^T`` into stiffness estimates.
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+
+    Raises
+    ------
+    DesignError
+        If the design has no ``P``.
+    """
+    return adaptive_block(design, B, reference, name).nlsys()

@@ -9,11 +9,13 @@ import numpy as np
 from . import _checks
 from .errors import ParameterError
 
-__all__ = ["SimulationSettings", "SOLVER_METHODS"]
+__all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES"]
 
 #: ``scipy.integrate.solve_ivp`` methods accepted for ``[simulation] method``.
 SOLVER_METHODS = ("BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853")
 
+#: How the closed loop is evaluated (``[simulation] engine``).
+ENGINES = ("fused", "interconnect")
 
 # solve_ivp raises any rtol below 100 eps to that value (with a warning).
 _MIN_RTOL = 100 * float(np.finfo(float).eps)
@@ -47,6 +49,13 @@ class SimulationSettings:
     divergence_bound : float
         A run stops with :class:`~gyroctl.errors.DivergenceError` when any plant
         state exceeds this in magnitude (or becomes NaN/inf), ``> 0``.
+    engine : str
+        How the closed loop's right-hand side is evaluated, one of :data:`ENGINES`.
+        ``"fused"`` (default) evaluates the same subsystem functions once each, in
+        dependency order, and hands implicit solvers the exact Jacobian chained from
+        the subsystems' Jacobians; ``"interconnect"`` integrates the
+        :func:`control.interconnect` system with :func:`control.input_output_response`
+        and finite-difference Jacobians. Both integrate the same equations.
     """
 
     t_final: float = 20.0
@@ -58,6 +67,7 @@ class SimulationSettings:
     max_step: float = 0.05
     n_points: int = 2001
     divergence_bound: float = 1e6
+    engine: str = "fused"
 
     def __post_init__(self) -> None:
         pre = "simulation."
@@ -68,6 +78,9 @@ class SimulationSettings:
             raise ParameterError(
                 pre + "method", f"expected one of {', '.join(SOLVER_METHODS)}, got {self.method!r}"
             )
+        if self.engine not in ENGINES:
+            raise ParameterError(
+                pre + "engine", f"expected one of {', '.join(ENGINES)}, got {self.engine!r}")
         for name in ("rtol", "atol", "divergence_bound"):
             object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
         if self.rtol < _MIN_RTOL:

@@ -18,8 +18,10 @@ from collections.abc import Callable
 
 import control
 import numpy as np
+from scipy.integrate import solve_ivp
 
-from .adaptive import ESTIMATE_NAMES, adaptive_controller
+from .adaptive import ESTIMATE_NAMES, adaptive_block
+from .blocks import fuse
 from .config import Scenario
 from .design import design_adaptive_gains, design_sliding_gains
 from .disturbance import HeldDisturbance, held_disturbance
@@ -27,8 +29,8 @@ from .errors import DivergenceError, ParameterError
 from .matching import ideal_gain
 from .plant import PARAMETER_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
-from .sliding import SURFACE_NAMES, sliding_controller
-from .systems import REFERENCE_NAMES, disturbance_system, plant_system, reference_system
+from .sliding import SURFACE_NAMES, sliding_block
+from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
 from .uncertainty import draw_true_plant
 
 __all__ = ["CONTROLLERS", "ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
@@ -47,6 +49,12 @@ class ClosedLoop:
     ----------
     system : control.InterconnectedSystem
         Plant, reference, disturbance and controller wired by signal name.
+    fused : FusedSystem
+        The same blocks joined into one right-hand side with its exact Jacobian
+        (:func:`gyroctl.blocks.fuse`).
+    engine : str
+        ``"fused"`` or ``"interconnect"``: which of the two :func:`run_closed_loop`
+        integrates (``[simulation] engine``).
     controller : str
     design : AdaptiveDesign or SlidingDesign
     truth, nominal : NondimensionalParameters
@@ -97,21 +105,26 @@ class ClosedLoop:
         K0 = sim.k0_scale * ideal_gain(self.nominal, ref)
         if controller == "adaptive":
             self.design = design_adaptive_gains(ref.Am, B, scenario.adaptive)
-            ctrl = adaptive_controller(self.design, B, ref, name="adaptive")
+            ctrl = adaptive_block(self.design, B, ref, name="adaptive")
             self.x0 = np.concatenate([sim.x0, K0.reshape(8)])
             extra: tuple[str, ...] = ()
         else:
             self.design = design_sliding_gains(ref.Am, B, scenario.sliding)
-            ctrl = sliding_controller(self.design, B, ref, name="sliding")
+            ctrl = sliding_block(self.design, B, ref, name="sliding")
             self.x0 = np.concatenate([sim.x0, K0.reshape(8), np.zeros(2)])
             extra = SURFACE_NAMES
         self.output_names = STATE_NAMES + REFERENCE_NAMES + ("ux", "uy") + extra \
             + ESTIMATE_NAMES
+        self.blocks = (
+            plant_block(self.truth, divergence_bound=sim.divergence_bound, label=controller),
+            reference_block(ref), disturbance_block(self.held), ctrl)
+        self.engine = sim.engine
+        #: The model of record: the subsystems wired by name with control.interconnect.
         self.system = control.interconnect(
-            [plant_system(self.truth, divergence_bound=sim.divergence_bound, label=controller),
-             reference_system(ref), disturbance_system(self.held), ctrl],
-            inplist=[], outlist=list(self.output_names), name=f"{controller}_loop",
-        )
+            [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
+            name=f"{controller}_loop")
+        #: The same blocks fused into one right-hand side with its exact Jacobian.
+        self.fused = fuse(self.blocks, self.output_names, name=f"{controller}_loop")
 
     def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
         """``(start, end, hold_index)`` of each integration segment."""
@@ -206,6 +219,7 @@ def run_closed_loop(loop: ClosedLoop, *,
     grid = np.linspace(0.0, T, sim.n_points)
     grid_set = set(grid.tolist())
     kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step}
+    step = _fused_segment if loop.engine == "fused" else _interconnect_segment
     x = loop.x0
     times, states, outputs = [], [], []
     start = time.perf_counter()
@@ -213,9 +227,7 @@ def run_closed_loop(loop: ClosedLoop, *,
         inner = grid[(grid > a) & (grid < b)]
         T_seg = np.concatenate([[a], inner, [b]])
         try:
-            resp = control.input_output_response(
-                loop.system, T_seg, 0.0, x, params={"hold_index": k}, return_x=True,
-                solve_ivp_method=sim.method, solve_ivp_kwargs=kwargs)
+            seg_x, seg_y = step(loop, T_seg, x, {"hold_index": k}, sim.method, kwargs)
         except DivergenceError:
             raise
         except RuntimeError as exc:  # solve_ivp failed (step size collapse etc.)
@@ -227,9 +239,9 @@ def run_closed_loop(loop: ClosedLoop, *,
                                   f"{reason} (in the segment [{a:.6g}, {b:.6g}])") from None
         keep = np.array([(j > 0 or i == 0) and t in grid_set for j, t in enumerate(T_seg)])
         times.append(T_seg[keep])
-        states.append(resp.states[:, keep])
-        outputs.append(resp.outputs[:, keep])
-        x = resp.states[:, -1]
+        states.append(seg_x[:, keep])
+        outputs.append(seg_y[:, keep])
+        x = seg_x[:, -1]
         if not np.all(np.isfinite(x)):
             raise DivergenceError(controller, float(b), "NaN or inf in the state")
         if progress is not None:
@@ -239,6 +251,28 @@ def run_closed_loop(loop: ClosedLoop, *,
     xs = np.concatenate(states, axis=1).T
     ys = np.concatenate(outputs, axis=1).T
     return _result(loop, t, xs, ys, wall)
+
+
+_IMPLICIT = ("BDF", "Radau", "LSODA")
+
+
+def _interconnect_segment(loop, T_seg, x, params, method, kwargs):
+    resp = control.input_output_response(
+        loop.system, T_seg, 0.0, x, params=params, return_x=True,
+        solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    return resp.states, resp.outputs
+
+
+def _fused_segment(loop, T_seg, x, params, method, kwargs):
+    fused = loop.fused
+    p = fused._params(params)
+    jac = {"jac": fused.jacobian} if method in _IMPLICIT else {}
+    sol = solve_ivp(fused.rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
+                    args=(p,), **jac, **kwargs)
+    if sol.status != 0 or sol.y.shape[1] != len(T_seg):
+        raise RuntimeError(f"solve_ivp ({method}) failed: {sol.message}")
+    ys = np.column_stack([fused.outputs(t, sol.y[:, j], p) for j, t in enumerate(T_seg)])
+    return sol.y, ys
 
 
 def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:

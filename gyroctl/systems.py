@@ -14,6 +14,7 @@ from __future__ import annotations
 import control
 import numpy as np
 
+from .blocks import Block
 from .disturbance import HeldDisturbance
 from .errors import DivergenceError
 from .plant import INPUT_NAMES, STATE_NAMES, NondimensionalParameters, plant_matrices
@@ -23,14 +24,56 @@ __all__ = [
     "MATCHED_NAMES",
     "UNMATCHED_NAMES",
     "REFERENCE_NAMES",
+    "plant_block",
     "plant_system",
+    "reference_block",
     "reference_system",
+    "disturbance_block",
     "disturbance_system",
 ]
 
 MATCHED_NAMES = ("fm1", "fm2")
 UNMATCHED_NAMES = ("fu1", "fu2", "fu3", "fu4")
 REFERENCE_NAMES = ("xm", "xm_dot", "ym", "ym_dot")
+
+
+def plant_block(params: NondimensionalParameters, *, divergence_bound: float = np.inf,
+                label: str = "closed loop", name: str = "gyro") -> Block:
+    """The gyroscope ``X' = A X + B (u + fm) + fu`` as a :class:`~gyroctl.blocks.Block`.
+
+    Parameters
+    ----------
+    params : NondimensionalParameters
+        The *true* plant.
+    divergence_bound : float
+        The right-hand side raises :class:`~gyroctl.errors.DivergenceError` when a
+        state is not finite or exceeds this in magnitude.
+    label : str
+        Name of the controller, for the divergence message.
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    Block
+        Inputs ``ux, uy, fm1, fm2, fu1 .. fu4``; states and outputs ``x, x_dot, y, y_dot``.
+    """
+    A, B = plant_matrices(params)
+    input_matrix = np.hstack([B, B, np.eye(4)])  # d f / d [u, fm, fu]
+
+    def update(t, x, u, _params):
+        if not np.all(np.abs(x) <= divergence_bound):  # also catches NaN
+            bad = "NaN or inf" if not np.all(np.isfinite(x)) else (
+                f"|state| = {np.max(np.abs(x)):.3g} > divergence_bound = {divergence_bound:g}")
+            raise DivergenceError(label, float(t), bad)
+        return A @ x + B @ (u[0:2] + u[2:4]) + u[4:8]
+
+    def update_jacobian(t, x, u, _params):
+        return A, input_matrix
+
+    return Block(name, inputs=INPUT_NAMES + MATCHED_NAMES + UNMATCHED_NAMES,
+                 states=STATE_NAMES, outputs=STATE_NAMES, update=update,
+                 update_jacobian=update_jacobian)
 
 
 def plant_system(params: NondimensionalParameters, *, divergence_bound: float = np.inf,
@@ -46,6 +89,13 @@ def plant_system(params: NondimensionalParameters, *, divergence_bound: float = 
         state is not finite or exceeds this in magnitude.
     label : str
         Name of the controller, for the divergence message.
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        :func:`plant_block` as a system.
 
     Examples
     --------
@@ -55,25 +105,24 @@ def plant_system(params: NondimensionalParameters, *, divergence_bound: float = 
     >>> sys.ninputs, sys.nstates, sys.noutputs
     (8, 4, 4)
     """
-    A, B = plant_matrices(params)
-
-    def update(t, x, u, _params):
-        if not np.all(np.abs(x) <= divergence_bound):  # also catches NaN
-            bad = "NaN or inf" if not np.all(np.isfinite(x)) else (
-                f"|state| = {np.max(np.abs(x)):.3g} > divergence_bound = {divergence_bound:g}")
-            raise DivergenceError(label, float(t), bad)
-        return A @ x + B @ (u[0:2] + u[2:4]) + u[4:8]
-
-    return control.nlsys(
-        update, None, name=name,
-        inputs=list(INPUT_NAMES + MATCHED_NAMES + UNMATCHED_NAMES),
-        states=list(STATE_NAMES), outputs=list(STATE_NAMES),
-    )
+    return plant_block(params, divergence_bound=divergence_bound, label=label,
+                       name=name).nlsys()
 
 
-def reference_system(reference: ReferenceModel,
-                     name: str = "reference") -> control.NonlinearIOSystem:
-    """A static system whose outputs are ``Xm(t)`` (closed form of eq 6)."""
+def reference_block(reference: ReferenceModel, name: str = "reference") -> Block:
+    """A static block whose outputs are ``Xm(t)`` (closed form of eq 6).
+
+    Parameters
+    ----------
+    reference : ReferenceModel
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    Block
+        No inputs or states; outputs ``xm, xm_dot, ym, ym_dot``.
+    """
     a1, w1 = reference.x_amplitude, reference.x_frequency
     a2, w2 = reference.y_amplitude, reference.y_frequency
 
@@ -82,18 +131,45 @@ def reference_system(reference: ReferenceModel,
         s2, c2 = np.sin(w2 * t), np.cos(w2 * t)
         return np.array([a1 * s1, a1 * w1 * c1, a2 * s2, a2 * w2 * c2])
 
-    return control.nlsys(None, output, name=name, inputs=[], outputs=list(REFERENCE_NAMES))
+    return Block(name, inputs=(), states=(), outputs=REFERENCE_NAMES, output=output)
 
 
-def disturbance_system(held: HeldDisturbance | None,
-                       name: str = "disturbance") -> control.NonlinearIOSystem:
-    """A static system whose outputs are ``fm (2), fu (4)`` of the held sequence.
+def reference_system(reference: ReferenceModel,
+                     name: str = "reference") -> control.NonlinearIOSystem:
+    """:func:`reference_block` as a ``NonlinearIOSystem``.
+
+    Parameters
+    ----------
+    reference : ReferenceModel
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
+    return reference_block(reference, name).nlsys()
+
+
+def disturbance_block(held: HeldDisturbance | None, name: str = "disturbance") -> Block:
+    """A static block whose outputs are ``fm (2), fu (4)`` of the held sequence.
 
     The value at time ``t`` is that of the hold interval containing ``t``. A
     simulation that restarts the solver at every hold boundary passes the interval's
     index as the parameter ``hold_index`` so that the value at the right end of an
-    interval is still that interval's (no step sees the jump). ``held=None`` gives a
-    zero disturbance.
+    interval is still that interval's (no step sees the jump).
+
+    Parameters
+    ----------
+    held : HeldDisturbance or None
+        ``None`` gives a zero disturbance.
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    Block
+        No inputs or states; outputs ``fm1, fm2, fu1 .. fu4``; parameter ``hold_index``.
     """
     if held is None:
         zeros = np.zeros(6)
@@ -107,6 +183,23 @@ def disturbance_system(held: HeldDisturbance | None,
             k = params.get("hold_index")
             return table[held.index(t) if k is None else k]
 
-    return control.nlsys(None, output, name=name, inputs=[],
-                         outputs=list(MATCHED_NAMES + UNMATCHED_NAMES),
-                         params={"hold_index": None})
+    return Block(name, inputs=(), states=(), outputs=MATCHED_NAMES + UNMATCHED_NAMES,
+                 output=output, params={"hold_index": None})
+
+
+def disturbance_system(held: HeldDisturbance | None,
+                       name: str = "disturbance") -> control.NonlinearIOSystem:
+    """:func:`disturbance_block` as a ``NonlinearIOSystem``.
+
+    Parameters
+    ----------
+    held : HeldDisturbance or None
+        ``None`` gives a zero disturbance.
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
+    return disturbance_block(held, name).nlsys()
