@@ -31,6 +31,24 @@ def estimate_vector(KT: np.ndarray, w1_sq: float, w2_sq: float) -> np.ndarray:
 
     The same map as :func:`gyroctl.matching.estimates_from_gain`, written for one
     ``K^T`` in the hot path of the simulation.
+
+    Parameters
+    ----------
+    KT : ndarray, shape (2, 4)
+        The adaptive gain ``K^T`` (row = input, column = state).
+    w1_sq, w2_sq : float
+        Squared reference frequencies (``x`` and ``y`` axes).
+
+    Returns
+    -------
+    ndarray, shape (7,)
+        The estimates, in the order of :data:`ESTIMATE_NAMES`.
+
+    Examples
+    --------
+    >>> KT = np.array([[-1.0, -2.0, 0.0, 4.0], [0.0, 2.0, -6.0, -3.0]])
+    >>> estimate_vector(KT, 45.0, 26.0)
+    array([-2. , -3. ,  3. , 44. , 20. ,  0. , -0.5])
     """
     return np.array([
         KT[0, 1],

@@ -110,6 +110,23 @@ class Scenario:
     def with_overrides(self, overrides: dict) -> Scenario:
         """A new scenario: this one with ``overrides`` (``{section: {key: value}}``) merged.
 
+        Parameters
+        ----------
+        overrides : dict
+            ``{section: {key: value}}``, any subset of the keys; each value replaces
+            this scenario's (nothing is merged inside a value).
+
+        Returns
+        -------
+        Scenario
+            A new scenario with the same name; this one is unchanged.
+
+        Raises
+        ------
+        ConfigError, ParameterError
+            For unknown sections or keys, wrong kinds of value or out-of-range values;
+            the message names the key.
+
         Examples
         --------
         >>> s = load_scenario("fei2012").with_overrides({"simulation": {"t_final": 1.0}})
@@ -205,6 +222,16 @@ def _read_toml(text: str, origin: str) -> dict:
 def preset_text(name: str) -> str:
     """The TOML text of a shipped preset.
 
+    Parameters
+    ----------
+    name : str
+        Name of the preset (a key of :data:`PRESETS`).
+
+    Returns
+    -------
+    str
+        The preset file's contents.
+
     Raises
     ------
     ConfigError
@@ -216,7 +243,28 @@ def preset_text(name: str) -> str:
 
 
 def preset_dict(name: str) -> dict:
-    """The parsed data of a shipped preset."""
+    """The parsed data of a shipped preset.
+
+    Parameters
+    ----------
+    name : str
+        Name of the preset (a key of :data:`PRESETS`).
+
+    Returns
+    -------
+    dict
+        ``{section: {key: value}}`` as read from the preset's TOML (not validated).
+
+    Raises
+    ------
+    ConfigError
+        If there is no preset of that name.
+
+    Examples
+    --------
+    >>> preset_dict("fei2012")["simulation"]["method"]
+    'BDF'
+    """
     return _read_toml(preset_text(name), f"preset {name}")
 
 
@@ -230,6 +278,18 @@ def _build(section: str, factory, data: dict, rename: dict[str, str] | None = No
 
 def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     """Validate merged scenario data (every section present) and build a :class:`Scenario`.
+
+    Parameters
+    ----------
+    data : dict
+        ``{section: {key: value}}`` with every section (e.g. a preset's data merged
+        with overrides); it is copied, not kept.
+    name : str
+        Name of the scenario (shown in reports and written by :func:`scenario_to_toml`).
+
+    Returns
+    -------
+    Scenario
 
     Raises
     ------
@@ -312,6 +372,17 @@ def _toml_value(v: Any) -> str:
 
 def scenario_to_toml(scenario: Scenario) -> str:
     """The scenario as a complete TOML document; loading it gives an equal scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its source data (every section and key) is written, preceded by a comment
+        with its name.
+
+    Returns
+    -------
+    str
+        The TOML text.
 
     Examples
     --------

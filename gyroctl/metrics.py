@@ -222,7 +222,24 @@ def rms(t: object, y: object, window: tuple[float, float] | None = None) -> floa
 def peak(t: object, y: object, window: tuple[float, float] | None = None) -> float | np.ndarray:
     """Largest ``|y|`` on the window (of the piecewise-linear interpolant of the samples).
 
-    Parameters and errors as :func:`rms`.
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times (any spacing).
+    y : array_like, shape (n,) or (n, k)
+        Samples; a 2-D ``y`` gives one value per column.
+    window : (t_start, t_end), optional
+        Inside ``[t[0], t[-1]]``; default the whole record.
+
+    Returns
+    -------
+    float or ndarray of shape (k,)
+        The peak, per column for a 2-D ``y``.
+
+    Raises
+    ------
+    ParameterError
+        For bad times, samples or window (naming the argument).
 
     Examples
     --------
@@ -239,7 +256,25 @@ def total_variation_rate(t: object, y: object, window: tuple[float, float] | Non
 
     A smooth signal of amplitude ``A`` and frequency ``w`` scores ``2 A w / pi``;
     a chattering one scores its switching amplitude times its switching rate.
-    Parameters and errors as :func:`rms`.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times (any spacing).
+    y : array_like, shape (n,) or (n, k)
+        Samples; a 2-D ``y`` gives one value per column.
+    window : (t_start, t_end), optional
+        Inside ``[t[0], t[-1]]``; default the whole record.
+
+    Returns
+    -------
+    float or ndarray of shape (k,)
+        The rate (units of ``y`` per unit time), per column for a 2-D ``y``.
+
+    Raises
+    ------
+    ParameterError
+        For bad times, samples or window (naming the argument).
 
     Examples
     --------
@@ -298,6 +333,23 @@ def settling_time(t: object, y: object, target: float, tolerance: float) -> floa
 def relative_error(estimate: float, truth: float) -> float | None:
     """``|estimate - truth| / |truth|``; ``None`` when ``truth == 0`` (undefined).
 
+    Parameters
+    ----------
+    estimate : float
+        The estimated value (finite).
+    truth : float
+        The true value (finite).
+
+    Returns
+    -------
+    float or None
+        The relative error, or ``None`` when ``truth == 0``.
+
+    Raises
+    ------
+    ParameterError
+        If either value is not a finite number.
+
     Examples
     --------
     >>> relative_error(1.1, 1.0) < 0.1 + 1e-15, relative_error(0.5, 0.0)
@@ -349,6 +401,25 @@ def excitation_gram(t: object, X: object, window: tuple[float, float] | None = N
 def excitation_eigenvalues(t: object, X: object, window: tuple[float, float] | None = None
                            ) -> np.ndarray:
     """Eigenvalues of :func:`excitation_gram`, ascending (negative round-off clipped to 0).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    X : array_like, shape (n, k)
+        The regressor (the plant state for the gyroscope, ``k = 4``).
+    window : (t_start, t_end), optional
+        Default the whole record.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        Non-negative, ascending.
+
+    Raises
+    ------
+    ParameterError
+        For bad times, regressor or window.
 
     Examples
     --------
@@ -533,6 +604,7 @@ def run_metrics(result: SimulationResult, *, window: tuple[float, float] | None 
     Parameters
     ----------
     result : SimulationResult
+        The run (from :func:`gyroctl.simulate` or a loaded result file).
     window : (t_start, t_end), optional
         Default :func:`default_window`: the last 10 % of the horizon, as
         :func:`gyroctl.results.rms_tracking_error`.

@@ -296,9 +296,16 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
     progress : callable, optional
         Called as ``progress(done, total)`` in the calling thread after each task
         finishes (``total = n_runs * len(controllers)``).
-    window, bands, excitation_threshold
-        Passed to :func:`gyroctl.metrics.run_metrics` for every run; ``window``
-        within ``[0, t_final]``.
+    window : (t_start, t_end), optional
+        Window of the time-domain metrics of every run, within ``[0, t_final]``;
+        default :func:`gyroctl.metrics.default_window` (as
+        :func:`gyroctl.metrics.run_metrics`).
+    bands : sequence of float
+        Relative bands of the settling times, each in ``(0, 1)`` (as
+        :func:`gyroctl.metrics.run_metrics`).
+    excitation_threshold : float
+        In ``[0, 1]``: the smallest accepted ``lambda_min / lambda_max`` of the
+        regressor Gram matrix (as :func:`gyroctl.metrics.run_metrics`).
 
     Returns
     -------

@@ -43,6 +43,18 @@ SURFACE_NAMES = ("s1", "s2")
 def switching_direction(s: np.ndarray, epsilon: float) -> np.ndarray:
     """``s / (||s|| + epsilon)``; for ``epsilon = 0``, ``s / ||s||`` and 0 at ``s = 0``.
 
+    Parameters
+    ----------
+    s : ndarray, shape (2,)
+        The sliding surface ``s = lambda e - z``.
+    epsilon : float
+        Width of the boundary layer, ``>= 0`` (0: the discontinuous law, eq 24).
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        The switching direction, of norm ``< 1`` (``1`` for ``epsilon = 0``, ``s != 0``).
+
     Examples
     --------
     >>> switching_direction(np.array([3.0, 4.0]), 0.0)
@@ -64,11 +76,14 @@ def switching_direction_jacobian(s: np.ndarray, epsilon: float) -> np.ndarray:
     Parameters
     ----------
     s : ndarray, shape (2,)
+        The sliding surface ``s = lambda e - z``.
     epsilon : float
+        Width of the boundary layer, ``>= 0``.
 
     Returns
     -------
     ndarray, shape (2, 2)
+        Symmetric.
 
     Examples
     --------

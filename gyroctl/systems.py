@@ -115,6 +115,7 @@ def reference_block(reference: ReferenceModel, name: str = "reference") -> Block
     Parameters
     ----------
     reference : ReferenceModel
+        Amplitudes and frequencies of the reference trajectory.
     name : str
         Name of the subsystem.
 
@@ -141,6 +142,7 @@ def reference_system(reference: ReferenceModel,
     Parameters
     ----------
     reference : ReferenceModel
+        Amplitudes and frequencies of the reference trajectory.
     name : str
         Name of the subsystem.
 

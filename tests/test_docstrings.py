@@ -31,40 +31,18 @@ CHECKED = {"GL08", "PR01", "PR02", "PR04", "PR07"}
 # as a listed object passes or disappears from an existing module, so the list can
 # only shrink. Do not add names to it.
 ALLOWED_FAILURES: set[str] = {
-    # gyroctl/adaptive.py
-    "gyroctl.adaptive.estimate_vector",
     # gyroctl/blocks.py
     "gyroctl.blocks.FusedSystem",
     "gyroctl.blocks.FusedSystem.jacobian",
     "gyroctl.blocks.FusedSystem.outputs",
     "gyroctl.blocks.FusedSystem.rhs",
     "gyroctl.blocks.fuse",
-    # gyroctl/config.py
-    "gyroctl.config.Scenario.with_overrides",
-    "gyroctl.config.preset_dict",
-    "gyroctl.config.preset_text",
-    "gyroctl.config.scenario_from_dict",
-    "gyroctl.config.scenario_to_toml",
-    # gyroctl/metrics.py
-    "gyroctl.metrics.excitation_eigenvalues",
-    "gyroctl.metrics.peak",
-    "gyroctl.metrics.relative_error",
-    "gyroctl.metrics.run_metrics",
-    "gyroctl.metrics.total_variation_rate",
-    # gyroctl/montecarlo.py
-    "gyroctl.montecarlo.monte_carlo",
     # gyroctl/simulation.py
     "gyroctl.simulation.ClosedLoop",
     "gyroctl.simulation.ClosedLoop.segments",
     "gyroctl.simulation.build_closed_loop",
     "gyroctl.simulation.run_closed_loop",
     "gyroctl.simulation.simulate",
-    # gyroctl/sliding.py
-    "gyroctl.sliding.switching_direction",
-    "gyroctl.sliding.switching_direction_jacobian",
-    # gyroctl/systems.py
-    "gyroctl.systems.reference_block",
-    "gyroctl.systems.reference_system",
 }
 
 
