@@ -1,7 +1,8 @@
 """The ``gyroctl`` command line: a thin layer over the library.
 
 Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error;
-3 a simulation diverged.
+3 a simulation diverged (``simulate``; the studies ``compare`` and ``monte-carlo``
+record a diverged run in their tables, warn, and exit 0).
 """
 
 from __future__ import annotations
@@ -19,6 +20,10 @@ EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 EXIT_DIVERGED = 3
+
+# gyroctl.study.CONDITIONS, spelled out so that --help does not import the library
+# (tests/test_compare_cli.py checks that they agree).
+_CONDITIONS = ("nominal", "uncertain", "disturbed", "both")
 
 
 class _UsageError(Exception):
@@ -59,6 +64,38 @@ def _parser() -> _Parser:
     sm.add_argument("--out", required=True, metavar="DIR", help="output folder")
     sm.add_argument("--no-plots", action="store_true", help="write data and summaries only")
     sm.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
+    cp = sub.add_parser("compare", help="both controllers under the paper's four conditions, "
+                        "tabulated with a least-squares baseline")
+    _add_scenario_options(cp)
+    cp.add_argument("--scenarios", default=",".join(_CONDITIONS), metavar="LIST",
+                    help="comma-separated conditions from " + ", ".join(_CONDITIONS)
+                    + " (default: all four)")
+    cp.add_argument("--t-final", type=float, metavar="T",
+                    help="horizon (non-dimensional), overriding [simulation] t_final")
+    cp.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    cp.add_argument("--no-plots", action="store_true", help="write the tables only")
+    cp.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    cp.add_argument("--json", action="store_true",
+                    help="print the JSON of comparison.json instead of the table")
+
+    mc = sub.add_parser("monte-carlo", help="seeded Monte Carlo runs of the controllers, "
+                        "summarised (median, 5th and 95th percentiles)")
+    _add_scenario_options(mc)
+    mc.add_argument("--controller", choices=["adaptive", "sliding", "both"], default="both",
+                    help="controller(s) to run (default: both)")
+    mc.add_argument("--runs", type=int, default=32, metavar="N",
+                    help="runs per controller (default: 32)")
+    mc.add_argument("--seed", type=int, default=0, metavar="S",
+                    help="seed of the study (default: 0)")
+    mc.add_argument("--vary", choices=["both", "uncertainty", "disturbance"], default="both",
+                    help="what is redrawn per run (default: both)")
+    mc.add_argument("--workers", type=int, metavar="W",
+                    help="worker processes (default: one per CPU; 1 runs in this process)")
+    mc.add_argument("--t-final", type=float, metavar="T",
+                    help="horizon (non-dimensional), overriding [simulation] t_final")
+    mc.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    mc.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
     pr = sub.add_parser("presets", help="list the shipped presets, or show one as TOML")
     pr.add_argument("action", nargs="?", choices=["list", "show"], default="list")
@@ -113,21 +150,33 @@ class _Progress:
         print(f"  {self.label}: simulated in {seconds:.1f} s", file=sys.stderr)
 
 
-def _cmd_simulate(args) -> int:
+def _check_t_final(args) -> None:
     import math
-    from pathlib import Path
 
-    from .check import check_design
-    from .config import load_scenario
     from .errors import ParameterError
-    from .output import check_writable, write_outputs
-    from .simulation import build_closed_loop, run_closed_loop
 
     if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
         raise ParameterError("--t-final", f"must be a finite number > 0, got {args.t_final}")
+
+
+def _scenario(args):
+    from .config import load_scenario
+
     scenario = load_scenario(args.preset, args.config)
     if args.t_final is not None:  # the run's horizon, also for the rho bound's alpha_m, alpha_u
         scenario = scenario.with_overrides({"simulation": {"t_final": args.t_final}})
+    return scenario
+
+
+def _cmd_simulate(args) -> int:
+    from pathlib import Path
+
+    from .check import check_design
+    from .output import check_writable, write_outputs
+    from .simulation import build_closed_loop, run_closed_loop
+
+    _check_t_final(args)
+    scenario = _scenario(args)
     controllers = ["adaptive", "sliding"] if args.controller == "both" else [args.controller]
     out = Path(args.out)
     check_writable(out, controllers, not args.no_plots, args.force)
@@ -156,7 +205,137 @@ def _cmd_simulate(args) -> int:
     return EXIT_OK
 
 
+class _StudyProgress:
+    """One progress line on a terminal for a study's many runs (nothing off a tty)."""
+
+    def __init__(self, label: str) -> None:
+        self.label = label
+        self.enabled = sys.stderr.isatty()
+        self.shown = False
+
+    def show(self, text: str) -> None:
+        if self.enabled:
+            sys.stderr.write(f"\r  {self.label}: {text:<60}")
+            sys.stderr.flush()
+            self.shown = True
+
+    def clear(self) -> None:
+        if self.shown:
+            sys.stderr.write("\r" + " " * (len(self.label) + 64) + "\r")
+            sys.stderr.flush()
+            self.shown = False
+
+
+def _warn(message: str) -> None:
+    print(f"gyroctl: warning: {message}", file=sys.stderr)
+
+
+def _report_warnings(caught) -> None:
+    """Library warnings (low excitation) as one-line CLI warnings."""
+    for w in caught:
+        _warn(str(w.message))
+
+
+def _cmd_compare(args) -> int:
+    import warnings
+    from pathlib import Path
+
+    from .study import check_outputs, compare, comparison_files, parse_conditions, write_comparison
+
+    _check_t_final(args)
+    conditions = parse_conditions(args.scenarios, "--scenarios")
+    scenario = _scenario(args)
+    out = Path(args.out)
+    check_outputs(out, comparison_files(out, conditions, plots=True), args.force)
+    progress = _StudyProgress("compare")
+    order = {c: i for i, c in enumerate(conditions)}
+
+    def report(condition: str, controller: str, t: float, t_final: float) -> None:
+        run = 2 * order[condition] + (controller == "sliding") + 1
+        progress.show(f"{condition}/{controller} {100.0 * t / t_final:5.1f} %  "
+                      f"(run {run} of {2 * len(conditions)})")
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            comparison = compare(scenario, conditions, progress=report)
+        finally:
+            progress.clear()
+    _report_warnings(caught)
+    for (condition, controller), message in comparison.divergences.items():
+        _warn(f"{condition}/{controller}: {message}; recorded as diverged in the table")
+    written = write_comparison(out, comparison, scenario, plots=not args.no_plots,
+                               force=args.force)
+    if args.json:
+        sys.stdout.write(comparison.to_json())
+    else:
+        sys.stdout.write(comparison.to_text())
+        print(f"wrote {len(written)} files to {out}/")
+    return EXIT_OK
+
+
+def _cmd_monte_carlo(args) -> int:
+    import warnings
+    from concurrent.futures import ThreadPoolExecutor
+    from pathlib import Path
+
+    from .errors import ParameterError
+    from .montecarlo import monte_carlo
+    from .study import check_outputs, monte_carlo_files, monte_carlo_text, write_monte_carlo
+
+    _check_t_final(args)
+    if args.runs < 1:
+        raise ParameterError("--runs", f"must be an integer >= 1, got {args.runs}")
+    if args.seed < 0:
+        raise ParameterError("--seed", f"must be an integer >= 0, got {args.seed}")
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", f"must be an integer >= 1, got {args.workers}")
+    scenario = _scenario(args)
+    out = Path(args.out)
+    check_outputs(out, monte_carlo_files(out), args.force)
+    controllers = ("adaptive", "sliding") if args.controller == "both" else (args.controller,)
+    progress = _StudyProgress("monte-carlo")
+    # One worker: the runs go in this process (a thread), without starting a pool.
+    executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                mc = monte_carlo(
+                    scenario, controllers, args.runs, seed=args.seed,
+                    uncertainty=args.vary in ("both", "uncertainty"),
+                    disturbance=args.vary in ("both", "disturbance"), executor=executor,
+                    max_workers=None if executor is not None else args.workers,
+                    progress=lambda done, total: progress.show(f"{done} / {total} runs"))
+            except ParameterError as exc:
+                if exc.field == "disturbance.matched_std":
+                    raise ParameterError(exc.field, "the scenario is undisturbed, so there "
+                                         "is nothing to redraw; set one in the config or "
+                                         "use --vary uncertainty") from None
+                if exc.field == "uncertainty.fraction":
+                    raise ParameterError(exc.field, "is 0, so every drawn plant is the "
+                                         "nominal one; set one in the config or use --vary "
+                                         "disturbance") from None
+                raise
+            finally:
+                progress.clear()
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
+    _report_warnings(caught)
+    for c in mc.controllers:
+        n = mc.summary[c]["n_diverged"]
+        if n:
+            _warn(f"{n} of {mc.n_runs} runs of the {c} controller diverged; recorded in the "
+                  "runs table, left out of the statistics")
+    written = write_monte_carlo(out, mc, scenario, force=args.force)
+    sys.stdout.write(monte_carlo_text(mc))
+    print(f"wrote {len(written)} files to {out}/")
+    return EXIT_OK
+
+
 _COMMANDS = {"design-check": _cmd_design_check, "simulate": _cmd_simulate,
+             "compare": _cmd_compare, "monte-carlo": _cmd_monte_carlo,
              "presets": _cmd_presets}
 
 

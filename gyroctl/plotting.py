@@ -6,11 +6,12 @@ creates a figure) and returns the figure.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plant import INPUT_NAMES, STATE_NAMES
+from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
     from .results import SimulationResult
@@ -23,6 +24,10 @@ __all__ = [
     "plot_control_input",
     "FIGURES",
     "figures_for",
+    "plot_tracking_comparison",
+    "plot_omega_comparison",
+    "plot_parameter_error_comparison",
+    "COMPARISON_FIGURES",
 ]
 
 _TITLES = {"adaptive": "adaptive control", "sliding": "adaptive sliding mode control"}
@@ -221,3 +226,157 @@ def figures_for(controller: str) -> list[str]:
     ['tracking_error', 'omega_z', 'parameters', 'control_input']
     """
     return [n for n in FIGURES if n != "sliding_surface" or controller == "sliding"]
+
+
+# ------------------------------------------------------------------ comparisons
+# Overlays of several runs (one per controller, same condition) on shared axes, for
+# ``gyroctl compare``. Each run is labelled by its controller.
+
+
+def _runs(results: Sequence[SimulationResult]) -> list[SimulationResult]:
+    runs = list(results)
+    if not runs:
+        raise ValueError("give at least one simulation result to compare")
+    return runs
+
+
+def plot_tracking_comparison(results: Sequence[SimulationResult], ax=None, *,
+                             title: str | None = None):
+    """Tracking errors ``e1 = x - xm`` and ``e3 = y - ym`` of several runs, overlaid.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        The runs (e.g. both controllers under one condition), labelled by controller.
+    ax : array of Axes, optional
+        Two axes, for ``e1`` and ``e3``. A new figure when omitted.
+    title : str, optional
+        Appended to the figure's title (e.g. the condition).
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    ValueError
+        If ``results`` is empty.
+    """
+    runs = _runs(results)
+    fig, axes = _axes(ax, 2)
+    for a, i, label in zip(axes, (0, 2), ("e1 = x - xm", "e3 = y - ym"), strict=True):
+        for r in runs:
+            a.plot(r.t, r.e[:, i], lw=0.8, label=r.controller)
+        a.set_ylabel(label)
+        a.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize="small")
+    axes[0].set_title("Tracking error" + (f": {title}" if title else ""))
+    axes[-1].set_xlabel("time (non-dimensional)")
+    return fig
+
+
+def plot_omega_comparison(results: Sequence[SimulationResult], ax=None, *,
+                          title: str | None = None):
+    """The ``omega_z`` estimates of several runs, overlaid, with the truth.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        The runs, labelled by controller; the truth is drawn for each distinct value.
+    ax : Axes, optional
+        One axes. A new figure when omitted.
+    title : str, optional
+        Appended to the figure's title.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    ValueError
+        If ``results`` is empty.
+    """
+    runs = _runs(results)
+    fig, axes = _axes(ax, 1)
+    a = axes[0]
+    for r in runs:
+        a.plot(r.t, r.estimates["omega_z"], lw=0.8, label=f"{r.controller} estimate")
+    for value in sorted({r.truth.omega_z for r in runs}):
+        a.axhline(value, color="k", ls="--", lw=0.8, label="truth")
+    a.set_ylabel("omega_z (non-dimensional)")
+    a.set_xlabel("time (non-dimensional)")
+    a.set_title("Estimate of the angular velocity" + (f": {title}" if title else ""))
+    a.legend(loc="best", fontsize="small")
+    a.grid(True, alpha=0.3)
+    return fig
+
+
+def plot_parameter_error_comparison(results: Sequence[SimulationResult], ax=None, *,
+                                    title: str | None = None):
+    """Relative errors ``|p_hat - p| / |p|`` of the seven parameters over time (log scale).
+
+    One axes per parameter of :data:`~gyroctl.plant.PARAMETER_NAMES`, every run on
+    each; a parameter whose truth is 0 has no relative error and is left empty,
+    as are exact zeros of the error (a log scale has no 0).
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+        The runs, labelled by controller.
+    ax : array of Axes, optional
+        Eight axes, reshaped to 2x4 (the eighth holds the legend). A new figure
+        when omitted.
+    title : str, optional
+        Appended to the figure's title.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    ValueError
+        If ``results`` is empty.
+    """
+    runs = _runs(results)
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(11, 5), layout="tight")
+        axes = fig.subplots(2, 4, sharex=True)
+    else:
+        axes = np.asarray(ax).reshape(2, 4)
+        fig = axes[0, 0].figure
+    flat = axes.ravel()
+    for a, p in zip(flat, PARAMETER_NAMES, strict=False):
+        for r in runs:
+            truth = getattr(r.truth, p)
+            if truth == 0.0:
+                continue
+            err = np.abs(np.asarray(r.estimates[p]) - truth) / abs(truth)
+            a.plot(r.t, np.where(err > 0.0, err, np.nan), lw=0.8, label=r.controller)
+        a.set_yscale("log")
+        a.set_title(p, fontsize="small")
+        a.tick_params(which="both", labelsize="x-small")
+        a.grid(True, alpha=0.3)
+    handles, labels = flat[0].get_legend_handles_labels()
+    flat[-1].axis("off")
+    if handles:
+        flat[-1].legend(handles, labels, loc="center")
+    for a in axes[1]:
+        a.set_xlabel("time", fontsize="small")
+    fig.suptitle("Relative parameter errors |p_hat - p| / |p|"
+                 + (f": {title}" if title else ""), fontsize="medium")
+    return fig
+
+
+#: Comparison figure file stem -> plotting function (each takes a sequence of runs).
+COMPARISON_FIGURES = {
+    "tracking_error": plot_tracking_comparison,
+    "omega_z": plot_omega_comparison,
+    "parameter_errors": plot_parameter_error_comparison,
+}

@@ -1,0 +1,957 @@
+"""Comparative study: both controllers under the paper's four conditions, side by side.
+
+Fei & Yang (2012, Section 5) compare the adaptive and the adaptive sliding mode
+controllers on one plant under four conditions. :func:`compare` runs each
+``(condition, controller)`` pair with :func:`gyroctl.simulate`, measures it with
+:func:`gyroctl.metrics.run_metrics` and, as a classical reference, identifies the
+plant from the same closed-loop data by least squares
+(:func:`gyroctl.baseline.identify_from_result`). The conditions are fixed overrides
+of the user's scenario (:func:`condition_overrides`):
+
+``nominal``
+    ``[uncertainty] enabled = false`` and ``[disturbance] matched_std =
+    unmatched_std = 0``: the true plant is the nominal one, nothing disturbs it.
+``uncertain``
+    The true plant drawn within ``+-fraction`` of the nominal one (``[uncertainty]
+    enabled = true``, the scenario's ``fraction`` and ``seed``; a scenario whose
+    ``fraction`` is 0 gets the paper's 0.1), undisturbed.
+``disturbed``
+    The scenario's held disturbance (standard deviations, hold, seed); a scenario
+    without one gets the paper's unit-variance matched disturbance
+    (``matched_std = 1``); the true plant is the nominal one.
+``both``
+    The ``uncertain`` plant and the ``disturbed`` disturbance together.
+
+Everything else (gains, reference, solver, seeds) is the scenario's, the same in
+every condition, so the conditions differ only as listed. A controller that
+diverges in a condition is recorded as ``diverged`` in the table (robustness is
+what the study measures) rather than stopping the study; a design that cannot be
+built at all stops it before any run.
+
+The module also writes the study's files, and those of a Monte Carlo study
+(:func:`gyroctl.montecarlo.monte_carlo`), atomically: every file is rendered in
+memory first, then written to a temporary file and renamed into place, as
+:mod:`gyroctl.output` does for single runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .baseline import identify_from_result
+from .config import Scenario, scenario_to_toml
+from .errors import DivergenceError, ParameterError
+from .metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
+from .plant import PARAMETER_NAMES, NondimensionalParameters
+from .simulation import CONTROLLERS, build_closed_loop, run_closed_loop
+from .uncertainty import draw_true_plant
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .montecarlo import MonteCarloResult
+    from .results import SimulationResult
+
+__all__ = [
+    "CONDITIONS",
+    "COLUMNS",
+    "LEAST_SQUARES",
+    "MONTE_CARLO_KEY_METRICS",
+    "PAPER_FRACTION",
+    "PAPER_MATCHED_STD",
+    "Comparison",
+    "compare",
+    "condition_overrides",
+    "parse_conditions",
+    "comparison_files",
+    "check_outputs",
+    "write_comparison",
+    "monte_carlo_text",
+    "monte_carlo_files",
+    "write_monte_carlo",
+]
+
+#: The paper's four conditions, in the order of its comparison.
+CONDITIONS = ("nominal", "uncertain", "disturbed", "both")
+
+#: Uncertainty fraction used when the scenario's is 0 (the paper's +-10 %).
+PAPER_FRACTION = 0.1
+
+#: Matched disturbance standard deviation used when the scenario has no disturbance
+#: (the paper's unit-variance random signal).
+PAPER_MATCHED_STD = 1.0
+
+#: Method name of the least-squares rows (the ``data`` column names the run).
+LEAST_SQUARES = "least-squares"
+
+_OTHER_PARAMETERS = tuple(p for p in PARAMETER_NAMES if p != "omega_z")
+
+#: Columns of :meth:`Comparison.rows`, in order.
+COLUMNS = (
+    "condition", "method", "data", "status",
+    "rms_e_x", "rms_e_x_dot", "rms_e_y", "rms_e_y_dot", "rms_e_norm", "max_e_norm",
+    "omega_z_estimate", "omega_z_truth",
+    *(f"final_rel_err_{p}" for p in PARAMETER_NAMES),
+    "settle_1pct_omega_z", "settle_5pct_omega_z",
+    "rms_u_ux", "rms_u_uy", "rms_u_norm", "peak_u_ux", "peak_u_uy", "peak_u_norm",
+    "tv_rate_ux", "tv_rate_uy", "excitation_ratio", "low_excitation",
+    "alpha_m", "alpha_u", "ls_residual_rms", "ls_condition_number",
+    "wall_time_s", "divergence_time", "note",
+)
+
+# Metric columns copied from RunMetrics.flat() for a controller row.
+_FLAT_COLUMNS = tuple(c for c in COLUMNS[4:] if c not in (
+    "omega_z_estimate", "omega_z_truth", "alpha_m", "alpha_u", "ls_residual_rms",
+    "ls_condition_number", "wall_time_s", "divergence_time", "note"))
+
+# Verdict criteria: name -> (column, what it measures).
+_CRITERIA = {"tracking": "rms_e_norm", "omega_z": "final_rel_err_omega_z"}
+
+
+# ------------------------------------------------------------------ conditions
+
+def parse_conditions(text: str, option: str = "--scenarios") -> tuple[str, ...]:
+    """Conditions from a comma-separated list (``"nominal,both"``).
+
+    Parameters
+    ----------
+    text : str
+        Names from :data:`CONDITIONS`, separated by commas, each at most once.
+    option : str
+        Name of the option or argument, for the error message.
+
+    Returns
+    -------
+    tuple of str
+        The names, in the order given.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``option``, for an empty list, an unknown or a repeated name.
+
+    Examples
+    --------
+    >>> parse_conditions("nominal, both")
+    ('nominal', 'both')
+    """
+    names = tuple(n.strip() for n in str(text).split(","))
+    return _conditions(names, option)
+
+
+def _conditions(conditions: object, field: str = "conditions") -> tuple[str, ...]:
+    if isinstance(conditions, str):
+        conditions = (conditions,)
+    try:
+        names = tuple(conditions)  # type: ignore[arg-type]
+    except TypeError:
+        raise ParameterError(field, f"expected condition names, got {conditions!r}") from None
+    if not names or names == ("",):
+        raise ParameterError(field, "give at least one of " + ", ".join(CONDITIONS))
+    for n in names:
+        if n not in CONDITIONS:
+            raise ParameterError(field, f"unknown condition {n!r}; expected names from "
+                                 + ", ".join(CONDITIONS))
+    if len(set(names)) != len(names):
+        raise ParameterError(field, f"each condition once, got {', '.join(names)}")
+    return names
+
+
+def condition_overrides(scenario: Scenario, condition: str) -> dict[str, dict]:
+    """The overrides that turn ``scenario`` into ``condition`` (see the module notes).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The study's scenario; its fraction, seeds and disturbance are kept where
+        the condition uses them.
+    condition : str
+        One of :data:`CONDITIONS`.
+
+    Returns
+    -------
+    dict
+        ``{"uncertainty": {...}, "disturbance": {...}}`` for
+        :meth:`Scenario.with_overrides`.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown condition.
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario
+    >>> condition_overrides(load_scenario("fei2012"), "nominal")
+    {'uncertainty': {'enabled': False}, 'disturbance': {'matched_std': 0.0, 'unmatched_std': 0.0}}
+    """
+    (condition,) = _conditions((condition,), "condition")
+    uncertain = condition in ("uncertain", "both")
+    disturbed = condition in ("disturbed", "both")
+    unc: dict = {"enabled": uncertain}
+    if uncertain and scenario.uncertainty.fraction == 0.0:
+        unc["fraction"] = PAPER_FRACTION
+    if not disturbed:
+        dist: dict = {"matched_std": 0.0, "unmatched_std": 0.0}
+    elif scenario.disturbance.active:
+        dist = {}
+    else:
+        dist = {"matched_std": PAPER_MATCHED_STD}
+    return {"uncertainty": unc, "disturbance": dist} if dist else {"uncertainty": unc}
+
+
+# ------------------------------------------------------------------ the study
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """Both controllers (and the least-squares baseline) under several conditions.
+
+    Attributes
+    ----------
+    scenario : str
+        Name of the study's scenario.
+    t_final : float
+        Horizon of every run.
+    conditions : tuple of str
+        The conditions, in order.
+    controllers : tuple of str
+        The controllers, in order.
+    overrides : dict of str to dict
+        Per condition, the :func:`condition_overrides` applied.
+    scenarios : dict of str to Scenario
+        Per condition, the scenario that ran.
+    truth : dict of str to NondimensionalParameters
+        Per condition, the true plant.
+    results : dict of (str, str) to SimulationResult
+        Per ``(condition, controller)`` that did not diverge, the run.
+    metrics : dict of (str, str) to RunMetrics
+        The :func:`~gyroctl.metrics.run_metrics` of each run in ``results``.
+    divergences : dict of (str, str) to str
+        Per ``(condition, controller)`` that diverged, the message.
+    table : list of dict
+        The rows (see :meth:`rows`).
+    """
+
+    scenario: str
+    t_final: float
+    conditions: tuple[str, ...]
+    controllers: tuple[str, ...]
+    overrides: dict[str, dict]
+    scenarios: dict[str, Scenario]
+    truth: dict[str, NondimensionalParameters]
+    results: dict[tuple[str, str], SimulationResult]
+    metrics: dict[tuple[str, str], RunMetrics]
+    divergences: dict[tuple[str, str], str]
+    table: list[dict]
+
+    def rows(self) -> list[dict]:
+        """The comparison table: one flat dict per condition and method.
+
+        Per condition, one row per controller (``method`` = ``data`` = the
+        controller) and, with the baseline, one least-squares row per controller's
+        data (``method = "least-squares"``, ``data`` = the controller whose run it
+        identifies; estimates only, so tracking, control and settling columns are
+        ``None``). Every row has the keys of :data:`COLUMNS`, in that order:
+        ``status`` (``"ok"``, ``"diverged"`` or ``"failed"``), RMS tracking error
+        per state and of ``||e||`` on the metrics window (the last 10 %), final
+        estimate and truth of ``omega_z``, final relative error of every parameter,
+        settling times of ``omega_z`` into 1 % and 5 %, control RMS and peak,
+        chattering (``tv_rate``), excitation, realised disturbance bounds, the
+        least-squares residual RMS and condition number, wall time and, for a
+        diverged or failed row, ``divergence_time`` and ``note``. Missing values
+        are ``None``; numbers are finite floats.
+
+        Returns
+        -------
+        list of dict
+            A copy; changing it does not change the comparison.
+        """
+        return [dict(r) for r in self.table]
+
+    def verdicts(self) -> list[dict]:
+        """Which controller is better, per condition, on tracking and on ``omega_z``.
+
+        Returns
+        -------
+        list of dict
+            Per condition and criterion (``"tracking"``: ``rms_e_norm``;
+            ``"omega_z"``: ``final_rel_err_omega_z``): ``condition``, ``criterion``,
+            ``metric``, ``values`` (controller -> value, ``None`` if diverged),
+            ``best`` (the controller with the smallest value; ``None`` if fewer
+            than one has a value or they tie) and ``ratio`` (the largest value over
+            the smallest, ``None`` unless both exist and the smallest is > 0).
+            Least-squares rows do not compete.
+        """
+        out = []
+        by_key = {(r["condition"], r["method"]): r for r in self.table}
+        for cond in self.conditions:
+            for criterion, column in _CRITERIA.items():
+                values = {c: by_key[(cond, c)][column] for c in self.controllers}
+                known = {c: v for c, v in values.items() if v is not None}
+                best = ratio = None
+                if known:
+                    lo = min(known.values())
+                    winners = [c for c, v in known.items() if v == lo]
+                    best = winners[0] if len(winners) == 1 else None
+                    if len(known) == len(values) > 1 and lo > 0.0:
+                        ratio = max(known.values()) / lo
+                out.append({"condition": cond, "criterion": criterion, "metric": column,
+                            "values": values, "best": best, "ratio": ratio})
+        return out
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dict: settings, conditions, truths, rows and verdicts.
+
+        Returns
+        -------
+        dict
+            ``scenario``, ``t_final``, ``controllers``, ``conditions`` (condition ->
+            its overrides), ``truth`` (condition -> non-dimensional parameters),
+            ``rows`` (:meth:`rows`) and ``verdicts`` (:meth:`verdicts`).
+        """
+        return {"scenario": self.scenario, "t_final": self.t_final,
+                "controllers": list(self.controllers),
+                "conditions": {c: self.overrides[c] for c in self.conditions},
+                "truth": {c: self.truth[c].as_dict() for c in self.conditions},
+                "rows": self.rows(), "verdicts": self.verdicts()}
+
+    def to_json(self) -> str:
+        """:meth:`to_dict` as indented JSON (no NaN or infinity), ending in a newline.
+
+        Returns
+        -------
+        str
+            ``json.loads(c.to_json())["rows"] == c.rows()``.
+        """
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    def to_csv(self) -> str:
+        """The rows as CSV: a header of :data:`COLUMNS`, one line per row.
+
+        Numbers are written with ``repr`` (so they read back exactly), ``None`` as an
+        empty field and booleans as ``true``/``false``.
+
+        Returns
+        -------
+        str
+            CSV text (``\\n`` line ends).
+        """
+        return _csv_text(self.table, COLUMNS)
+
+    def to_markdown(self) -> str:
+        """A Markdown report: settings, the conditions, the full table, the verdicts.
+
+        Returns
+        -------
+        str
+            Markdown text; numbers in the table to 4 significant digits, ``n/a``
+            for missing values.
+        """
+        lines = [f"# gyroctl compare: {self.scenario}", "",
+                 f"Horizon t_final = {self.t_final:g} (non-dimensional); controllers: "
+                 f"{', '.join(self.controllers)}; least-squares rows identify the plant "
+                 "from each controller's closed-loop data.", "", "## Conditions", ""]
+        lines += _markdown_table([_condition_summary(c, self.scenarios[c])
+                                  for c in self.conditions])
+        lines += ["", "## Results", ""]
+        lines += _markdown_table(self.table, COLUMNS)
+        lines += ["", "## Verdicts", ""]
+        lines += _markdown_table(
+            [{"condition": v["condition"], "criterion": v["criterion"],
+              "metric": v["metric"], **v["values"], "best": v["best"], "ratio": v["ratio"]}
+             for v in self.verdicts()])
+        return "\n".join(lines) + "\n"
+
+    def to_text(self) -> str:
+        """The table printed by ``gyroctl compare``: a compact subset, within 100 columns.
+
+        Returns
+        -------
+        str
+            A header, one line per row, the verdicts, and a legend of the columns.
+        """
+        head = (f"{'condition':<9} {'method':<12} {'rms e_x':>9} {'rms e_y':>9} "
+                f"{'wz est.':>10} {'err wz':>8} {'t5% wz':>7} {'err p max':>9} "
+                f"{'rms |u|':>9} {'wall s':>6}")
+        lines = [f"gyroctl compare: {self.scenario}, t_final = {self.t_final:g}", head,
+                 "-" * len(head)]
+        for r in self.table:
+            method = r["method"] if r["method"] != LEAST_SQUARES else f"LS({r['data']})"
+            if r["status"] != "ok":
+                when = ("" if r["divergence_time"] is None
+                        else f" at t = {r['divergence_time']:.4g}")
+                lines.append(f"{r['condition']:<9} {method:<12} {r['status']}{when}")
+                continue
+            others = [r[f"final_rel_err_{p}"] for p in _OTHER_PARAMETERS]
+            others = [v for v in others if v is not None]
+            lines.append(
+                f"{r['condition']:<9} {method:<12} {_g(r['rms_e_x'], 9)} "
+                f"{_g(r['rms_e_y'], 9)} {_g(r['omega_z_estimate'], 10, 5)} "
+                f"{_g(r['final_rel_err_omega_z'], 8, 2)} {_g(r['settle_5pct_omega_z'], 7)} "
+                f"{_g(max(others) if others else None, 9, 2)} {_g(r['rms_u_norm'], 9)} "
+                f"{_g(r['wall_time_s'], 6, 2)}")
+        lines += ["", "better (smaller) per condition:"]
+        for v in self.verdicts():
+            ratio = "" if v["ratio"] is None else f" (x {v['ratio']:.3g})"
+            lines.append(f"  {v['condition']:<9} {v['criterion']:<8} "
+                         f"{v['best'] or 'n/a'}{ratio}")
+        omega = self.truth[self.conditions[0]].omega_z  # never perturbed (uncertainty)
+        lines += ["",
+                  "rms e_x, e_y: RMS tracking error on the last 10 % of the horizon; "
+                  "wz est.: final omega_z",
+                  f"estimate (truth {omega:.5g}); err wz, err p max: final relative error "
+                  "of omega_z and the",
+                  "largest of the other six; t5% wz: time omega_z settles into 5 %; "
+                  "-: never or n/a;",
+                  "LS(c): least squares on c's closed-loop data. Every column is in "
+                  "comparison.csv."]
+        return "\n".join(lines) + "\n"
+
+
+def _condition_summary(condition: str, scenario: Scenario) -> dict:
+    u, d = scenario.uncertainty, scenario.disturbance
+    return {"condition": condition,
+            "true plant": (f"drawn within +-{100 * u.fraction:g} % (seed {u.seed})"
+                           if u.enabled and u.fraction > 0.0 else "nominal"),
+            "disturbance": (f"held, matched std {d.matched_std:g}, unmatched std "
+                            f"{d.unmatched_std:g}, hold {d.hold:g} (seed {d.seed})"
+                            if d.active else "none")}
+
+
+def _g(v: float | None, width: int, digits: int = 3) -> str:
+    if v is None:
+        return f"{'-':>{width}}"
+    return f"{v:>{width}.{digits}g}"
+
+
+def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
+            t_final: float | None = None,
+            controllers: Sequence[str] = ("adaptive", "sliding"),
+            progress: Callable[[str, str, float, float], None] | None = None,
+            baseline: bool = True) -> Comparison:
+    """Run every controller under every condition and tabulate the comparison.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The study's scenario; each condition overrides only its uncertainty and
+        disturbance (:func:`condition_overrides`).
+    conditions : sequence of str
+        Names from :data:`CONDITIONS` (default all four, in the paper's order).
+    t_final : float, optional
+        Horizon of every run; default ``scenario.simulation.t_final``.
+    controllers : sequence of str
+        Controllers to compare (default both).
+    progress : callable, optional
+        Called as ``progress(condition, controller, t_done, t_final)`` during each run.
+    baseline : bool
+        Whether to add the least-squares rows (default True).
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    ParameterError
+        For an unknown condition or controller, a bad horizon, or a condition whose
+        drawn plant is not valid (before any run).
+    DesignError
+        If a design cannot be used (before any run).
+
+    Warns
+    -----
+    LowExcitationWarning
+        Once, if the state excited the parameters poorly on the metrics window of
+        any run (short horizons do).
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from gyroctl import load_scenario
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("ignore")  # 0.1 time units excite poorly
+    ...     c = compare(load_scenario("benchmark"), ["nominal"], t_final=0.1,
+    ...                 controllers=["adaptive"])
+    >>> [(r["condition"], r["method"], r["status"]) for r in c.rows()]
+    [('nominal', 'adaptive', 'ok'), ('nominal', 'least-squares', 'ok')]
+    """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
+    conditions = _conditions(conditions)
+    controllers = _controllers(controllers)
+    if t_final is not None:
+        if isinstance(t_final, bool) or not isinstance(t_final, (int, float)) \
+                or not math.isfinite(t_final) or t_final <= 0.0:
+            raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
+        scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
+    if progress is not None and not callable(progress):
+        raise ParameterError("progress", f"expected a callable, got {progress!r}")
+    overrides = {c: condition_overrides(scenario, c) for c in conditions}
+    scenarios = {c: scenario.with_overrides(overrides[c]) for c in conditions}
+    nominal = scenario.plant.nondimensional()
+    truth = {}
+    for c in conditions:
+        try:
+            truth[c] = draw_true_plant(nominal, scenarios[c].uncertainty)
+        except ParameterError as exc:
+            raise ParameterError("uncertainty", f"condition {c!r} draws an invalid plant: "
+                                 f"{exc}; use a smaller fraction or another seed") from None
+    # Built before any run, so design errors surface first.
+    loops = {(c, k): build_closed_loop(scenarios[c], k) for c in conditions for k in controllers}
+
+    results, metrics, divergences, table = {}, {}, {}, []
+    low = []
+    for cond in conditions:
+        rows, ls_rows = [], []
+        for ctrl in controllers:
+            key = (cond, ctrl)
+            report = None if progress is None else (
+                lambda t, T, cond=cond, ctrl=ctrl: progress(cond, ctrl, t, T))
+            try:
+                result = run_closed_loop(loops[key], progress=report)
+            except DivergenceError as exc:
+                divergences[key] = str(exc)
+                rows.append(_failed_row(cond, ctrl, ctrl, "diverged", str(exc),
+                                        float(exc.time), truth[cond]))
+                if baseline:
+                    ls_rows.append(_failed_row(cond, LEAST_SQUARES, ctrl, "diverged",
+                                               f"no data: {exc}", None, truth[cond]))
+                continue
+            results[key] = result
+            m = _run_metrics(result, window=None, bands=(0.01, 0.05),
+                             excitation_threshold=DEFAULT_EXCITATION_THRESHOLD, warn=False)
+            metrics[key] = m
+            if m.low_excitation:
+                low.append(key)
+            rows.append(_controller_row(cond, result, m))
+            if baseline:
+                ls_rows.append(_baseline_row(cond, result))
+        table += rows + ls_rows
+    if low:
+        warnings.warn(f"{len(low)} of {len(results)} runs excite the parameters poorly on "
+                      "the metrics window (see low_excitation in the table)",
+                      LowExcitationWarning, stacklevel=2)
+    return Comparison(scenario=scenario.name, t_final=scenario.simulation.t_final,
+                      conditions=conditions, controllers=controllers, overrides=overrides,
+                      scenarios=scenarios, truth=truth, results=results, metrics=metrics,
+                      divergences=divergences, table=table)
+
+
+def _controllers(controllers: object) -> tuple[str, ...]:
+    if isinstance(controllers, str):
+        controllers = (controllers,)
+    try:
+        out = tuple(controllers)  # type: ignore[arg-type]
+    except TypeError:
+        raise ParameterError("controllers", f"expected controller names, got "
+                             f"{controllers!r}") from None
+    if not out:
+        raise ParameterError("controllers", "give at least one controller")
+    for c in out:
+        if c not in CONTROLLERS:
+            raise ParameterError("controllers", f"expected names from "
+                                 f"{', '.join(CONTROLLERS)}, got {c!r}")
+    if len(set(out)) != len(out):
+        raise ParameterError("controllers", f"each controller once, got {out!r}")
+    return out
+
+
+def _finite(v: object) -> float | None:
+    if v is None:
+        return None
+    v = float(v)  # type: ignore[arg-type]
+    return v if math.isfinite(v) else None
+
+
+def _empty_row(condition: str, method: str, data: str, truth: NondimensionalParameters
+               ) -> dict:
+    row: dict = dict.fromkeys(COLUMNS)
+    row.update(condition=condition, method=method, data=data, status="ok",
+               omega_z_truth=float(truth.omega_z))
+    return row
+
+
+def _failed_row(condition: str, method: str, data: str, status: str, note: str,
+                when: float | None, truth: NondimensionalParameters) -> dict:
+    row = _empty_row(condition, method, data, truth)
+    row.update(status=status, note=note, divergence_time=when)
+    return row
+
+
+def _controller_row(condition: str, result: SimulationResult, m: RunMetrics) -> dict:
+    row = _empty_row(condition, result.controller, result.controller, result.truth)
+    flat = m.flat()
+    row.update({k: flat[k] for k in _FLAT_COLUMNS})
+    row.update(omega_z_estimate=_finite(result.estimates["omega_z"][-1]),
+               alpha_m=_finite(result.alpha_m), alpha_u=_finite(result.alpha_u),
+               wall_time_s=_finite(result.wall_time))
+    return row
+
+
+def _baseline_row(condition: str, result: SimulationResult) -> dict:
+    row = _empty_row(condition, LEAST_SQUARES, result.controller, result.truth)
+    start = time.perf_counter()
+    try:
+        est = identify_from_result(result)
+    except ParameterError as exc:  # too few samples, rank-deficient regression
+        row.update(status="failed", note=str(exc))
+        return row
+    wall = time.perf_counter() - start
+    rel = est.relative_errors(result.truth)
+    row.update({f"final_rel_err_{p}": _finite(rel[p]) for p in PARAMETER_NAMES})
+    row.update(omega_z_estimate=_finite(est.estimates["omega_z"]),
+               ls_residual_rms=_finite(est.residual_rms),
+               ls_condition_number=_finite(est.condition_number), wall_time_s=wall)
+    return row
+
+
+# ------------------------------------------------------------------ tables
+
+def _csv_cell(v: object) -> object:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return v
+
+
+def _csv_text(rows: Sequence[dict], columns: Sequence[str] | None = None) -> str:
+    columns = list(columns if columns is not None else (rows[0] if rows else []))
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: _csv_cell(r.get(k)) for k in columns})
+    return buf.getvalue()
+
+
+def _md_cell(v: object) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v).replace("|", "\\|").replace("\n", " ")
+
+
+def _markdown_table(rows: Sequence[dict], columns: Sequence[str] | None = None) -> list[str]:
+    columns = list(columns if columns is not None else (rows[0] if rows else []))
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for r in rows:
+        lines.append("| " + " | ".join(_md_cell(r.get(k)) for k in columns) + " |")
+    return lines
+
+
+# ------------------------------------------------------------------ Monte Carlo tables
+
+#: Metrics of the printed Monte Carlo summary (all of them are in the files).
+MONTE_CARLO_KEY_METRICS = (
+    "rms_e_x", "rms_e_y", "rms_e_norm",
+    *(f"final_rel_err_{p}" for p in PARAMETER_NAMES),
+    "settle_1pct_omega_z", "settle_5pct_omega_z",
+    "rms_u_norm", "peak_u_norm", "tv_rate_ux", "tv_rate_uy", "excitation_ratio",
+)
+
+
+def _mc_header(mc: MonteCarloResult) -> dict:
+    return {"scenario": mc.scenario, "controllers": list(mc.controllers),
+            "n_runs": mc.n_runs, "seed": mc.seed, "t_final": mc.t_final,
+            "uncertainty": mc.uncertainty, "disturbance": mc.disturbance}
+
+
+def monte_carlo_text(mc: MonteCarloResult) -> str:
+    """The summary printed by ``gyroctl monte-carlo``: key metrics, within 100 columns.
+
+    Parameters
+    ----------
+    mc : MonteCarloResult
+        The study (:func:`gyroctl.montecarlo.monte_carlo`).
+
+    Returns
+    -------
+    str
+        A header, divergence counts, and per metric of
+        :data:`MONTE_CARLO_KEY_METRICS` the median, 5th and 95th percentiles and
+        the number of runs with a value, per controller.
+    """
+    varied = [n for n, on in (("uncertainty", mc.uncertainty),
+                              ("disturbance", mc.disturbance)) if on]
+    lines = [f"gyroctl monte-carlo: {mc.scenario}, {mc.n_runs} runs x "
+             f"{len(mc.controllers)} controller(s), seed {mc.seed}, t_final = "
+             f"{mc.t_final:g}, redrawn per run: {', '.join(varied) or 'nothing'}"]
+    lines.append("  " + "; ".join(
+        f"{c}: {mc.summary[c]['n_diverged']} diverged, "
+        f"{mc.summary[c]['n_low_excitation']} low excitation" for c in mc.controllers))
+    group = f"{'median':>9} {'p5':>9} {'p95':>9} {'n':>4}"
+    width = len(group)
+    lines.append(f"{'':<22}" + "".join(f"  {c:^{width}}" for c in mc.controllers))
+    lines.append(f"{'metric':<22}" + "".join(f"  {group}" for _ in mc.controllers))
+    for name in MONTE_CARLO_KEY_METRICS:
+        cells = []
+        for c in mc.controllers:
+            s = mc.summary[c]["metrics"].get(name)
+            if s is None:
+                cells.append(f"{'-':>9} {'-':>9} {'-':>9} {0:>4}")
+            else:
+                cells.append(f"{_g(s['median'], 9)} {_g(s['p5'], 9)} {_g(s['p95'], 9)} "
+                             f"{s['n']:>4}")
+        lines.append(f"{name:<22}" + "".join(f"  {cell}" for cell in cells))
+    lines.append("(settling times: over the runs whose estimate settles, n of them; all "
+                 "metrics in the files)")
+    return "\n".join(lines) + "\n"
+
+
+def _mc_markdown(mc: MonteCarloResult, title: str, rows: list[dict]) -> str:
+    h = _mc_header(mc)
+    lines = [f"# gyroctl monte-carlo: {title}", "",
+             f"Scenario {h['scenario']}; {h['n_runs']} runs of "
+             f"{', '.join(h['controllers'])}; seed {h['seed']}; t_final = {h['t_final']:g}; "
+             f"uncertainty redrawn: {str(h['uncertainty']).lower()}; disturbance redrawn: "
+             f"{str(h['disturbance']).lower()}.", ""]
+    lines += _markdown_table(rows)
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------ files
+
+def comparison_files(out: str | os.PathLike, conditions: Sequence[str] = CONDITIONS,
+                     plots: bool = True) -> list[Path]:
+    """Every file :func:`write_comparison` may write for ``conditions``.
+
+    Parameters
+    ----------
+    out : path
+        The output folder.
+    conditions : sequence of str
+        The study's conditions.
+    plots : bool
+        Whether the figures are included.
+
+    Returns
+    -------
+    list of Path
+        ``comparison.md``, ``.csv``, ``.json``, ``comparison_scenario.toml`` and,
+        with ``plots``, ``compare_<condition>_<figure>.png`` for each figure of
+        :data:`gyroctl.plotting.COMPARISON_FIGURES`.
+
+    Examples
+    --------
+    >>> [p.name for p in comparison_files("out", ["nominal"], plots=False)]
+    ['comparison.md', 'comparison.csv', 'comparison.json', 'comparison_scenario.toml']
+    """
+    from .plotting import COMPARISON_FIGURES
+
+    out = Path(out)
+    files = [out / "comparison.md", out / "comparison.csv", out / "comparison.json",
+             out / "comparison_scenario.toml"]
+    if plots:
+        files += [out / f"compare_{c}_{name}.png" for c in conditions
+                  for name in COMPARISON_FIGURES]
+    return files
+
+
+def monte_carlo_files(out: str | os.PathLike) -> list[Path]:
+    """Every file :func:`write_monte_carlo` writes.
+
+    Parameters
+    ----------
+    out : path
+        The output folder.
+
+    Returns
+    -------
+    list of Path
+        ``montecarlo_summary`` and ``montecarlo_runs``, each as ``.md``, ``.csv``
+        and ``.json``, and ``montecarlo_scenario.toml``.
+    """
+    out = Path(out)
+    return [out / f"montecarlo_{part}.{ext}" for part in ("summary", "runs")
+            for ext in ("md", "csv", "json")] + [out / "montecarlo_scenario.toml"]
+
+
+def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) -> None:
+    """Raise before any work if ``out`` cannot take ``files``.
+
+    Parameters
+    ----------
+    out : path
+        The output folder: a folder or creatable as one, and writable.
+    files : sequence of Path
+        The files that would be written.
+    force : bool
+        Whether existing files may be overwritten.
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable, or (without ``force``) one of ``files`` exists.
+    """
+    from .output import OutputError, check_writable
+
+    out = Path(out)
+    check_writable(out, [], False, force)  # the folder checks alone
+    existing = [p for p in files if p.exists()]
+    if existing and not force:
+        raise OutputError(f"--out: {existing[0]} exists ({len(existing)} output file(s) in "
+                          f"{out}); use --force to overwrite")
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: Scenario, *,
+                     plots: bool = True, force: bool = False) -> list[Path]:
+    """Write the comparison's tables (and figures) into ``out``; return the paths.
+
+    Parameters
+    ----------
+    out : path
+        The output folder; created if needed.
+    comparison : Comparison
+        The study.
+    scenario : Scenario
+        The study's scenario, written as ``comparison_scenario.toml`` (with the
+        study's horizon, so ``--config`` on it reproduces the study).
+    plots : bool
+        Whether to draw the overlay figures: per condition, one PNG per figure of
+        :data:`gyroctl.plotting.COMPARISON_FIGURES` with every controller that did
+        not diverge (none if all diverged).
+    force : bool
+        Whether existing outputs may be overwritten; with it, files of the set that
+        this study does not write (figures of a condition not run, or after
+        ``plots=False``) are removed, so the folder never mixes two studies.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable or (without ``force``) an output exists.
+    """
+    from .plotting import COMPARISON_FIGURES
+
+    out = Path(out)
+    check_outputs(out, _every_comparison_file(out), force)
+    if scenario.simulation.t_final != comparison.t_final:
+        scenario = scenario.with_overrides({"simulation": {"t_final": comparison.t_final}})
+    rendered = [(out / "comparison.md", comparison.to_markdown().encode("utf-8")),
+                (out / "comparison.csv", comparison.to_csv().encode("utf-8")),
+                (out / "comparison.json", comparison.to_json().encode("utf-8")),
+                (out / "comparison_scenario.toml", scenario_to_toml(scenario).encode("utf-8"))]
+    if plots:
+        for cond in comparison.conditions:
+            runs = [comparison.results[(cond, c)] for c in comparison.controllers
+                    if (cond, c) in comparison.results]
+            if not runs:
+                continue
+            for name, plot in COMPARISON_FIGURES.items():
+                fig = plot(runs, title=f"{comparison.scenario}, condition {cond}")
+                rendered.append((out / f"compare_{cond}_{name}.png", _png(fig)))
+    stale = [p for p in _every_comparison_file(out) if p not in {q for q, _ in rendered}]
+    return _write_atomic(out, rendered, stale)
+
+
+def _every_comparison_file(out: Path) -> list[Path]:
+    return comparison_files(out, CONDITIONS, plots=True)
+
+
+def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Scenario, *,
+                      force: bool = False) -> list[Path]:
+    """Write a Monte Carlo study's summary and runs (Markdown, CSV, JSON) into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        The output folder; created if needed.
+    mc : MonteCarloResult
+        The study.
+    scenario : Scenario
+        Its scenario, written as ``montecarlo_scenario.toml`` with the study's
+        horizon.
+    force : bool
+        Whether existing outputs may be overwritten.
+
+    Returns
+    -------
+    list of Path
+        The files written (:func:`monte_carlo_files`).
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable or (without ``force``) an output exists.
+    """
+    out = Path(out)
+    check_outputs(out, monte_carlo_files(out), force)
+    if scenario.simulation.t_final != mc.t_final:
+        scenario = scenario.with_overrides({"simulation": {"t_final": mc.t_final}})
+    summary, runs = mc.summary_rows(), mc.run_rows()
+    header = _mc_header(mc)
+    texts = {
+        "summary.md": _mc_markdown(mc, "summary (median, 5th and 95th percentiles)", summary),
+        "summary.csv": _csv_text(summary),
+        "summary.json": json.dumps({**header, "summary": mc.summary}, indent=2,
+                                   allow_nan=False) + "\n",
+        "runs.md": _mc_markdown(mc, "runs", runs),
+        "runs.csv": _csv_text(runs),
+        "runs.json": json.dumps({**header, "runs": mc.runs}, indent=2, allow_nan=False) + "\n",
+        "scenario.toml": scenario_to_toml(scenario),
+    }
+    rendered = [(out / f"montecarlo_{k}", v.encode("utf-8")) for k, v in texts.items()]
+    return _write_atomic(out, rendered, [])
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _write_atomic(out: Path, rendered: list[tuple[Path, bytes]], stale: Sequence[Path]
+                  ) -> list[Path]:
+    """Temporary files renamed into place (as :func:`gyroctl.output.write_outputs`)."""
+    from .output import OutputError
+
+    mode = 0o666 & ~_umask()
+    temps: list[tuple[str, Path]] = []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for path, data in rendered:
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=out)
+            temps.append((tmp, path))
+            with os.fdopen(fd, "wb") as fh:
+                os.fchmod(fh.fileno(), mode)  # mkstemp creates 0600
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        for tmp, path in temps:
+            os.replace(tmp, path)
+        for path in stale:
+            if path.exists():
+                path.unlink()
+    except OSError as exc:
+        raise OutputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
+    finally:
+        for tmp, _ in temps:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    return [path for path, _ in rendered]
