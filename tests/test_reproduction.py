@@ -1,0 +1,193 @@
+"""The reproduction report: one verdict per claim, numbers that match the runs, valid outputs.
+
+Most tests use the literal ``fei2012`` preset on a horizon of one time unit (the
+verdicts there mean nothing; the bookkeeping is what is tested). One test rebuilds
+the committed page ``docs/reproduction_report.rst`` at the preset's own horizon
+(about 10 s) and requires it to be unchanged: a change that moves the numbers must
+come with the regenerated page.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import io
+import json
+from pathlib import Path
+
+import docutils.core
+import numpy as np
+import pytest
+import scipy.integrate
+from numpy.testing import assert_allclose
+
+import gyroctl
+from gyroctl import load_scenario
+from gyroctl.reproduction import (
+    CONDITIONS,
+    VERDICTS,
+    Claim,
+    nominal_scenario,
+    overshoot,
+    reproduction_report,
+    rise_time,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+KEYS = ("tracking", "transient", "parameters", "identification", "omega_z", "surface",
+        "chattering", "robustness")
+
+
+@pytest.fixture(scope="module")
+def report():
+    return reproduction_report(load_scenario("fei2012"), t_final=1.0)
+
+
+def _rst_problems(text: str) -> list[str]:
+    """Messages of level >= 2 (warning) that docutils reports when parsing ``text``."""
+    doc = docutils.core.publish_doctree(
+        text, settings_overrides={"report_level": 5, "halt_level": 5,
+                                  "warning_stream": io.StringIO()})
+    return [m.astext() for m in doc.findall(
+        lambda n: n.tagname == "system_message" and n["level"] >= 2)]
+
+
+def _load_script():
+    path = ROOT / "scripts" / "make_reproduction_report.py"
+    spec = importlib.util.spec_from_file_location("make_reproduction_report", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_one_claim_each_with_a_verdict(report):
+    assert tuple(c.key for c in report.claims) == KEYS
+    for c in report.claims:
+        assert c.verdict in VERDICTS
+        assert c.claim and c.criterion and c.reason and c.source
+    assert set(report.results) == set(CONDITIONS)
+
+
+def test_claim_rejects_an_unknown_verdict():
+    with pytest.raises(ValueError, match="verdict"):
+        Claim("k", "s", "c", "crit", {}, "sum", "maybe", "r")
+
+
+def test_tracking_rms_matches_the_arrays(report):
+    # Independent: sample mean of ||e||^2 over the last 10 % of the samples' span.
+    measured = {c.key: c.measured for c in report.claims}
+    for cond in CONDITIONS:
+        for ctrl in ("adaptive", "sliding"):
+            r = report.results[cond][ctrl]
+            e = r.X - r.Xm
+            sel = r.t >= r.t[-1] - 0.1 * (r.t[-1] - r.t[0]) - 1e-12
+            expected = np.sqrt(np.mean(np.sum(e[sel] ** 2, axis=1)))
+            assert_allclose(measured["robustness"][f"{ctrl}, {cond}: RMS ||e||, last 10 %"],
+                            expected, rtol=1e-12)  # same samples, same formula: round-off
+            if cond == "paper":
+                assert_allclose(measured["tracking"][f"{ctrl}: RMS ||e||, last 10 %"],
+                                expected, rtol=1e-12)
+                ref = np.sqrt(np.mean(np.sum(r.Xm[sel] ** 2, axis=1)))
+                assert_allclose(measured["tracking"][f"{ctrl}: relative to RMS ||Xm||"],
+                                expected / ref, rtol=1e-12)
+
+
+def test_omega_z_final_error_matches_the_arrays(report):
+    # Independent: omega_z read off K^T and K*^T directly, (K[1,1] - K[0,3]) / 4.
+    measured = {c.key: c.measured for c in report.claims}
+    for ctrl in ("adaptive", "sliding"):
+        r = report.results["paper"][ctrl]
+        w_hat = (r.K[-1, 1, 1] - r.K[-1, 0, 3]) / 4.0
+        w_true = (r.K_star[1, 1] - r.K_star[0, 3]) / 4.0
+        expected = abs(w_hat - w_true) / abs(w_true)
+        # the matching identity holds to round-off of entries of order 1e4 and 1e-2
+        assert_allclose(measured["parameters"][f"{ctrl}: final relative error of omega_z"],
+                        expected, rtol=1e-9, atol=1e-12)
+        assert_allclose(measured["identification"][f"{ctrl}: final relative error of omega_z"],
+                        expected, rtol=1e-9, atol=1e-12)
+
+
+def test_transient_numbers_match_the_arrays(report):
+    measured = next(c for c in report.claims if c.key == "transient").measured
+    for ctrl in ("adaptive", "sliding"):
+        r = report.results["paper"][ctrl]
+        enorm = np.linalg.norm(r.X - r.Xm, axis=1)
+        assert_allclose(measured[f"{ctrl}: peak ||e||"], enorm.max(), rtol=1e-15)
+        sel = r.t <= 0.1 * r.t[-1] + 1e-12
+        iae = scipy.integrate.trapezoid(enorm[sel], r.t[sel])
+        assert_allclose(measured[f"{ctrl}: integral of ||e|| over [0, 0.1]"], iae, rtol=1e-12)
+
+
+def test_outputs_contain_every_claim(report):
+    md, rst, js = report.to_markdown(), report.to_rst(), json.loads(report.to_json())
+    rst_text = docutils.core.publish_doctree(
+        rst, settings_overrides={"report_level": 5}).astext()
+    assert [c["key"] for c in js["claims"]] == list(KEYS)
+    for c, jc in zip(report.claims, js["claims"], strict=True):
+        assert c.claim in md
+        assert c.claim in rst_text and c.criterion in rst_text and c.verdict in rst_text
+        assert jc["verdict"] == c.verdict and jc["claim"] == c.claim
+    for text in (md, rst_text):
+        assert "gyroctl " + gyroctl.__version__ in text
+        assert "make_reproduction_report.py" in text
+    assert js["version"] == gyroctl.__version__
+    assert js["settings"]["t_final"] == 1.0
+    assert js["settings"]["disturbance"]["seed"] == 2012
+
+
+def test_rst_parses_without_warnings(report):
+    assert _rst_problems(report.to_rst()) == []
+
+
+def test_overshoot_and_rise_time():
+    t = np.arange(5.0)
+    assert_allclose(overshoot(np.array([0.0, 0.5, 1.2, 1.0, 1.0]), 1.0), 0.2, rtol=1e-12)
+    assert overshoot(np.array([0.0, 0.5, 0.9]), 1.0) == 0.0
+    # from above: the excursion below the truth counts
+    assert_allclose(overshoot(np.array([2.0, 0.5, 1.0]), 1.0), 0.5, rtol=1e-12)
+    assert overshoot(np.array([1.0, 2.0]), 1.0) is None
+    assert rise_time(t, np.array([0.0, 0.5, 0.9, 1.0, 1.0]), 1.0) == 2.0
+    assert rise_time(t, np.array([2.0, 1.5, 1.05, 1.0, 1.0]), 1.0) == 2.0
+    assert rise_time(t, np.array([0.0, 0.5, 0.8, 0.8, 0.8]), 1.0) is None
+    assert rise_time(t, np.ones(5), 1.0) is None
+
+
+def test_no_perturbation_makes_robustness_not_measurable():
+    rep = reproduction_report(nominal_scenario(load_scenario("fei2012")), t_final=0.5)
+    verdicts = rep.verdicts()
+    assert verdicts["robustness"] == "not measurable"
+    assert rep.results["nominal"]["sliding"] is rep.results["paper"]["sliding"]
+
+
+def test_a_diverged_run_makes_its_claims_not_measurable():
+    # a divergence bound below the reference amplitude stops every run at once
+    s = load_scenario("fei2012").with_overrides({"simulation": {"divergence_bound": 0.5}})
+    rep = reproduction_report(s, t_final=0.5)
+    assert set(rep.verdicts().values()) == {"not measurable"}
+    assert all("failed" in c.reason for c in rep.claims)
+    assert _rst_problems(rep.to_rst()) == []
+
+
+def test_script_writes_the_page_and_figures(tmp_path):
+    script = _load_script()
+    out_json, out_md = tmp_path / "r.json", tmp_path / "r.md"
+    assert script.main(["--t-final", "0.5", "--docs", str(tmp_path), "--quiet",
+                        "--json", str(out_json), "--markdown", str(out_md)]) == 0
+    page = (tmp_path / "reproduction_report.rst").read_text()
+    assert page == reproduction_report(load_scenario("fei2012"), t_final=0.5).to_rst()
+    for name in ("tracking_error.png", "omega_z.png"):
+        assert (tmp_path / "_static" / "reproduction" / name).read_bytes()[:8] \
+            == b"\x89PNG\r\n\x1a\n"
+    assert [c["key"] for c in json.loads(out_json.read_text())["claims"]] == list(KEYS)
+    assert out_md.read_text().startswith("# Reproduction report: fei2012")
+    assert not list(tmp_path.rglob("*.tmp"))  # atomic writes leave no temporary files
+
+
+def test_committed_page_is_current():
+    committed = (ROOT / "docs" / "reproduction_report.rst").read_text()
+    assert "python scripts/make_reproduction_report.py" in committed
+    assert f"gyroctl {gyroctl.__version__}" in committed
+    assert _rst_problems(committed) == []
+    fresh = reproduction_report().to_rst()
+    assert committed == fresh, (
+        "docs/reproduction_report.rst is out of date: run "
+        "`python scripts/make_reproduction_report.py` and commit the result")
