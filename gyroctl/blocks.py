@@ -114,7 +114,8 @@ class FusedSystem:
             self._state_slices.append(slice(offset, offset + len(b.states)))
             offset += len(b.states)
         self.nstates = offset
-        self.state_names = tuple(f"{b.name}.{s}" for b in self.blocks for s in b.states)
+        # Named as control.interconnect names them.
+        self.state_names = tuple(f"{b.name}_{s}" for b in self.blocks for s in b.states)
         self._in_idx, self._out_idx = [], []
         for b in self.blocks:
             missing = [u for u in b.inputs if u not in signal]
@@ -171,6 +172,24 @@ class FusedSystem:
         merged.update(params)
         return merged
 
+    def bind(self, params: dict | None = None):
+        """``(rhs(t, q), jacobian(t, q), outputs(t, q))`` with ``params`` fixed.
+
+        The solver's hot path: the parameters are merged once, not at every call.
+
+        Parameters
+        ----------
+        params : dict, optional
+            Passed to every block (merged over the blocks' defaults).
+
+        Returns
+        -------
+        tuple of callable
+        """
+        p = self._params(params)
+        return (lambda t, q: self._rhs(t, q, p), lambda t, q: self._jacobian(t, q, p),
+                lambda t, q: self._signals(t, q, p)[self._outlist])
+
     def rhs(self, t: float, q: np.ndarray, params: dict | None = None) -> np.ndarray:
         """``dq/dt`` of the closed loop.
 
@@ -185,8 +204,10 @@ class FusedSystem:
         -------
         ndarray, shape (nstates,)
         """
+        return self._rhs(t, q, self._params(params))
+
+    def _rhs(self, t: float, q: np.ndarray, p: dict) -> np.ndarray:
         self.n_rhs += 1
-        p = self._params(params)
         sig = self._signals(t, q, p)
         dq = np.empty(self.nstates)
         for i, b in enumerate(self.blocks):
@@ -223,8 +244,10 @@ class FusedSystem:
         -------
         ndarray, shape (nstates, nstates)
         """
+        return self._jacobian(t, q, self._params(params))
+
+    def _jacobian(self, t: float, q: np.ndarray, p: dict) -> np.ndarray:
         self.n_jac += 1
-        p = self._params(params)
         sig = self._signals(t, q, p)
         n = self.nstates
         D = np.zeros((self._n_signals, n))  # d signal / d q

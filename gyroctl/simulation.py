@@ -60,7 +60,8 @@ class ClosedLoop:
     truth, nominal : NondimensionalParameters
     held : HeldDisturbance or None
     x0 : ndarray
-        Initial state of the interconnection (plant, ``K^T``, and ``z`` for sliding).
+        Initial state of the interconnection: plant ``X``, reference ``Xm``, ``K^T``,
+        and ``z`` for sliding.
     t_final : float
     """
 
@@ -106,12 +107,12 @@ class ClosedLoop:
         if controller == "adaptive":
             self.design = design_adaptive_gains(ref.Am, B, scenario.adaptive)
             ctrl = adaptive_block(self.design, B, ref, name="adaptive")
-            self.x0 = np.concatenate([sim.x0, K0.reshape(8)])
+            self.x0 = np.concatenate([sim.x0, ref.state(0.0), K0.reshape(8)])
             extra: tuple[str, ...] = ()
         else:
             self.design = design_sliding_gains(ref.Am, B, scenario.sliding)
             ctrl = sliding_block(self.design, B, ref, name="sliding")
-            self.x0 = np.concatenate([sim.x0, K0.reshape(8), np.zeros(2)])
+            self.x0 = np.concatenate([sim.x0, ref.state(0.0), K0.reshape(8), np.zeros(2)])
             extra = SURFACE_NAMES
         self.output_names = STATE_NAMES + REFERENCE_NAMES + ("ux", "uy") + extra \
             + ESTIMATE_NAMES
@@ -122,14 +123,29 @@ class ClosedLoop:
         #: The model of record: the subsystems wired by name with control.interconnect.
         self.system = control.interconnect(
             [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
-            name=f"{controller}_loop")
+            outputs=list(self.output_names), name=f"{controller}_loop")
         #: The same blocks fused into one right-hand side with its exact Jacobian.
         self.fused = fuse(self.blocks, self.output_names, name=f"{controller}_loop")
 
     def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
-        """``(start, end, hold_index)`` of each integration segment."""
+        """``(start, end, hold_index)`` of each integration segment.
+
+        Segments end at every hold boundary of the disturbance; the interconnect
+        engine also ends one at each of 50 progress points (the fused engine reports
+        progress from its right-hand side, so it needs no restarts for it).
+
+        Parameters
+        ----------
+        grid : ndarray
+            The output times; a cut within round-off of one is put exactly on it.
+
+        Returns
+        -------
+        list of tuple
+        """
         T = self.t_final
-        cuts = set(np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1].tolist())
+        cuts = set() if self.engine == "fused" else set(
+            np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1].tolist())
         if self.held is not None:
             cuts.update(self.held.boundaries(T)[1:-1].tolist())
         n = len(grid) - 1
@@ -227,7 +243,8 @@ def run_closed_loop(loop: ClosedLoop, *,
         inner = grid[(grid > a) & (grid < b)]
         T_seg = np.concatenate([[a], inner, [b]])
         try:
-            seg_x, seg_y = step(loop, T_seg, x, {"hold_index": k}, sim.method, kwargs)
+            seg_x, seg_y = step(loop, T_seg, x, {"hold_index": k}, sim.method, kwargs,
+                                progress)
         except DivergenceError:
             raise
         except RuntimeError as exc:  # solve_ivp failed (step size collapse etc.)
@@ -256,23 +273,37 @@ def run_closed_loop(loop: ClosedLoop, *,
 _IMPLICIT = ("BDF", "Radau", "LSODA")
 
 
-def _interconnect_segment(loop, T_seg, x, params, method, kwargs):
+def _interconnect_segment(loop, T_seg, x, params, method, kwargs, progress):
     resp = control.input_output_response(
         loop.system, T_seg, 0.0, x, params=params, return_x=True,
         solve_ivp_method=method, solve_ivp_kwargs=kwargs)
     return resp.states, resp.outputs
 
 
-def _fused_segment(loop, T_seg, x, params, method, kwargs):
-    fused = loop.fused
-    p = fused._params(params)
-    jac = {"jac": fused.jacobian} if method in _IMPLICIT else {}
-    sol = solve_ivp(fused.rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
-                    args=(p,), **jac, **kwargs)
+def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
+    rhs, jac, outputs = loop.fused.bind(params)
+    if progress is not None:  # report as the solver passes each 2 % of the horizon
+        rhs = _reporting(rhs, progress, T_seg[0], loop.t_final)
+    jac_kw = {"jac": jac} if method in _IMPLICIT else {}
+    sol = solve_ivp(rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
+                    **jac_kw, **kwargs)
     if sol.status != 0 or sol.y.shape[1] != len(T_seg):
         raise RuntimeError(f"solve_ivp ({method}) failed: {sol.message}")
-    ys = np.column_stack([fused.outputs(t, sol.y[:, j], p) for j, t in enumerate(T_seg)])
+    ys = np.column_stack([outputs(t, sol.y[:, j]) for j, t in enumerate(T_seg)])
     return sol.y, ys
+
+
+def _reporting(rhs, progress, t0, t_final):
+    step = t_final / _PROGRESS_SEGMENTS
+    next_report = [(np.floor(t0 / step) + 1) * step]
+
+    def wrapped(t, q):
+        if t >= next_report[0] and t < t_final:
+            progress(float(t), t_final)
+            next_report[0] = (np.floor(t / step) + 1) * step
+        return rhs(t, q)
+
+    return wrapped
 
 
 def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
@@ -281,7 +312,7 @@ def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
     X = xs[:, 0:4]
     Xm = ys[:, [col[n] for n in REFERENCE_NAMES]]
     u = ys[:, [col["ux"], col["uy"]]]
-    K = xs[:, 4:12].reshape(-1, 2, 4)
+    K = xs[:, 8:16].reshape(-1, 2, 4)
     s = ys[:, [col[n] for n in SURFACE_NAMES]] if loop.controller == "sliding" else None
     estimates = {p: ys[:, col[f"{p}_hat"]] for p in PARAMETER_NAMES}
     K_star = ideal_gain(loop.truth, loop.scenario.reference)
