@@ -690,8 +690,8 @@ def monte_carlo_text(mc: MonteCarloResult) -> str:
     varied = [n for n, on in (("uncertainty", mc.uncertainty),
                               ("disturbance", mc.disturbance)) if on]
     lines = [f"gyroctl monte-carlo: {mc.scenario}, {mc.n_runs} runs x "
-             f"{len(mc.controllers)} controller(s), seed {mc.seed}, t_final = "
-             f"{mc.t_final:g}, redrawn per run: {', '.join(varied) or 'nothing'}"]
+             f"{len(mc.controllers)} controller(s), seed {mc.seed}, t_final = {mc.t_final:g}",
+             f"  redrawn per run: {', '.join(varied) or 'nothing'}"]
     lines.append("  " + "; ".join(
         f"{c}: {mc.summary[c]['n_diverged']} diverged, "
         f"{mc.summary[c]['n_low_excitation']} low excitation" for c in mc.controllers))
@@ -711,7 +711,7 @@ def monte_carlo_text(mc: MonteCarloResult) -> str:
         lines.append(f"{name:<22}" + "".join(f"  {cell}" for cell in cells))
     lines.append("(settling times: over the runs whose estimate settles, n of them; all "
                  "metrics in the files)")
-    return "\n".join(lines) + "\n"
+    return "\n".join(line.rstrip() for line in lines) + "\n"
 
 
 def _mc_markdown(mc: MonteCarloResult, title: str, rows: list[dict]) -> str:
