@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import Scenario, load_scenario
-from .errors import DivergenceError
+from .errors import DivergenceError, ParameterError
 from .metrics import settling_time, total_variation_rate
 from .plant import PARAMETER_NAMES
 from .results import SimulationResult, rms_tracking_error
@@ -169,6 +169,11 @@ class Claim:
         One of :data:`VERDICTS`.
     reason : str
         Why the verdict, in a sentence (the reason for ``"not measurable"``).
+
+    Raises
+    ------
+    ParameterError
+        If ``verdict`` is not one of :data:`VERDICTS`.
     """
 
     key: str
@@ -182,7 +187,8 @@ class Claim:
 
     def __post_init__(self) -> None:
         if self.verdict not in VERDICTS:
-            raise ValueError(f"verdict must be one of {VERDICTS}, got {self.verdict!r}")
+            raise ParameterError("verdict", f"expected one of {', '.join(VERDICTS)}, got "
+                                 f"{self.verdict!r}")
 
     def to_dict(self) -> dict:
         """The claim as a JSON-ready dict.
@@ -448,7 +454,7 @@ def _rel(estimate: float, truth: float) -> float | None:
     return None if truth == 0.0 else abs(estimate - truth) / abs(truth)
 
 
-def _not_measurable(key: str, results: dict, needed: tuple[tuple[str, str], ...]
+def _not_measurable(results: dict, needed: tuple[tuple[str, str], ...]
                     ) -> str | None:
     """The reason a claim cannot be measured (a needed run diverged), or ``None``."""
     bad = [f"{c} ({cond}): {results[cond][c]}" for cond, c in needed
@@ -471,7 +477,7 @@ def _tracking_numbers(r: SimulationResult) -> dict:
 
 
 def _claim_tracking(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable("tracking", results, tuple(("paper", c) for c in CONTROLLERS))
+    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
     if why:
         return {}, "a run failed", "not measurable", why
     measured, parts, failing = {}, [], []
@@ -520,7 +526,7 @@ def _earlier(a: float | None, b: float | None) -> bool:
 
 
 def _claim_transient(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable("transient", results, tuple(("paper", c) for c in CONTROLLERS))
+    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
     if why:
         return {}, "a run failed", "not measurable", why
     a = _transient_numbers(results["paper"]["adaptive"])
@@ -568,7 +574,7 @@ def _excitation_ratio(r: SimulationResult) -> float:
 
 
 def _claim_parameters(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable("parameters", results, tuple(("paper", c) for c in CONTROLLERS))
+    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
     if why:
         return {}, "a run failed", "not measurable", why
     measured, parts, failing = {}, [], []
@@ -602,7 +608,7 @@ def _geomean(values: list[float | None]) -> float | None:
 
 
 def _claim_identification(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable("identification", results,
+    why = _not_measurable(results,
                           tuple(("paper", c) for c in CONTROLLERS))
     if why:
         return {}, "a run failed", "not measurable", why
@@ -631,7 +637,7 @@ def _claim_identification(results: dict) -> tuple[dict, str, str, str]:
 
 
 def _claim_omega(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable("omega_z", results, tuple(("paper", c) for c in CONTROLLERS))
+    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
     if why:
         return {}, "a run failed", "not measurable", why
     measured, os_, rt = {}, {}, {}
@@ -674,7 +680,7 @@ def _claim_omega(results: dict) -> tuple[dict, str, str, str]:
 
 
 def _claim_surface(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable("surface", results, (("paper", "sliding"),))
+    why = _not_measurable(results, (("paper", "sliding"),))
     if why:
         return {}, "a run failed", "not measurable", why
     r = results["paper"]["sliding"]
@@ -699,7 +705,7 @@ def _claim_surface(results: dict) -> tuple[dict, str, str, str]:
 
 
 def _claim_chattering(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable("chattering", results, (("paper", "sliding"),))
+    why = _not_measurable(results, (("paper", "sliding"),))
     if why:
         return {}, "a run failed", "not measurable", why
     r = results["paper"]["sliding"]
@@ -727,7 +733,7 @@ def _claim_robustness(results: dict, perturbed: bool) -> tuple[dict, str, str, s
         return {}, "no uncertainty or disturbance", "not measurable", \
             "the scenario has neither uncertainty nor disturbance, so there is nothing to " \
             "be robust to"
-    why = _not_measurable("robustness", results,
+    why = _not_measurable(results,
                           tuple((cond, c) for cond in CONDITIONS for c in CONTROLLERS))
     if why:
         return {}, "a run failed", "not measurable", why
@@ -793,6 +799,11 @@ def reproduction_report(scenario: Scenario | None = None, *, t_final: float | No
     -------
     ReproductionReport
         One :class:`Claim` per claim, with the run settings and the gyroctl version.
+
+    Raises
+    ------
+    ConfigError, ParameterError
+        For a bad ``t_final`` (a run that diverges does not raise: see above).
 
     Examples
     --------

@@ -21,7 +21,7 @@ import scipy.integrate
 from numpy.testing import assert_allclose
 
 import gyroctl
-from gyroctl import load_scenario
+from gyroctl import ParameterError, load_scenario
 from gyroctl.reproduction import (
     CONDITIONS,
     VERDICTS,
@@ -68,7 +68,7 @@ def test_one_claim_each_with_a_verdict(report):
 
 
 def test_claim_rejects_an_unknown_verdict():
-    with pytest.raises(ValueError, match="verdict"):
+    with pytest.raises(ParameterError, match="verdict"):
         Claim("k", "s", "c", "crit", {}, "sum", "maybe", "r")
 
 
