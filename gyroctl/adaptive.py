@@ -147,6 +147,7 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
     Kf = design.Kf
     w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
     E = estimate_matrix(w1_sq, w2_sq)
+    E_offset = estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq)  # estimates = E k + offset
     zero_u = np.zeros((7, 8))
 
     def update(t, k, u, _params):
@@ -162,7 +163,7 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
     def output(t, k, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]
         KT = k.reshape(2, 4)
-        return np.concatenate([KT @ X + Kf @ e, estimate_vector(KT, w1_sq, w2_sq)])
+        return np.concatenate([KT @ X + Kf @ e, E @ k + E_offset])
 
     def output_jacobian(t, k, u, _params):
         dk, dX = control_gain_jacobian(k.reshape(2, 4), u[0:4])

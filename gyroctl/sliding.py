@@ -131,6 +131,7 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
     lam_acl = lam @ design.Acl     # lambda (Am + B Ke), 2x4
     w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
     E = estimate_matrix(w1_sq, w2_sq)
+    E_offset = estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq)  # estimates = E k + offset
     # s = lam e - z: d s / d [X, Xm] and d s / d z
     ds_du = np.hstack([lam, -lam])
     ds_dz = -np.eye(2)
@@ -156,7 +157,7 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
         KT = q[0:8].reshape(2, 4)
         s = lam @ e - q[8:10]
         control_u = KT @ X + Ke @ e - switching @ switching_direction(s, eps)
-        return np.concatenate([control_u, s, estimate_vector(KT, w1_sq, w2_sq)])
+        return np.concatenate([control_u, s, E @ q[0:8] + E_offset])
 
     def output_jacobian(t, q, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]

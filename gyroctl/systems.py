@@ -4,8 +4,8 @@ Signals are named so that :func:`control.interconnect` wires them by name:
 
 - plant ``gyro``: inputs ``ux, uy`` (control), ``fm1, fm2`` (matched disturbance),
   ``fu1 .. fu4`` (unmatched disturbance); states and outputs ``x, x_dot, y, y_dot``;
-- reference ``reference``: no inputs or states, outputs ``xm, xm_dot, ym, ym_dot``
-  from the closed form of eq (6) (exact, so it adds no integration error);
+- reference ``reference``: no inputs, outputs ``xm, xm_dot, ym, ym_dot``; integrated
+  along with the plant (states ``xm ..``) or the closed form of eq (6);
 - disturbance ``disturbance``: outputs ``fm1, fm2, fu1 .. fu4``, the held sequence.
 """
 
@@ -62,11 +62,11 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float = n
     input_matrix = np.hstack([B, B, np.eye(4)])  # d f / d [u, fm, fu]
 
     def update(t, x, u, _params):
-        if not np.all(np.abs(x) <= divergence_bound):  # also catches NaN
+        if not np.abs(x).max() <= divergence_bound:  # also catches NaN
             bad = "NaN or inf" if not np.all(np.isfinite(x)) else (
                 f"|state| = {np.max(np.abs(x)):.3g} > divergence_bound = {divergence_bound:g}")
             raise DivergenceError(label, float(t), bad)
-        return A @ x + B @ (u[0:2] + u[2:4]) + u[4:8]
+        return A @ x + input_matrix @ u  # A X + B (u + fm) + fu
 
     def update_jacobian(t, x, u, _params):
         return A, input_matrix
@@ -109,21 +109,45 @@ def plant_system(params: NondimensionalParameters, *, divergence_bound: float = 
                        name=name).nlsys()
 
 
-def reference_block(reference: ReferenceModel, name: str = "reference") -> Block:
-    """A static block whose outputs are ``Xm(t)`` (closed form of eq 6).
+def reference_block(reference: ReferenceModel, name: str = "reference", *,
+                    integrated: bool = True) -> Block:
+    """The reference model (eq 6) as a block with outputs ``xm, xm_dot, ym, ym_dot``.
 
     Parameters
     ----------
     reference : ReferenceModel
-        Amplitudes and frequencies of the reference trajectory.
+        The reference trajectory's amplitudes and frequencies.
     name : str
         Name of the subsystem.
+    integrated : bool
+        ``True`` (default): a linear block with states ``Xm``, ``Xm' = Am Xm``, to be
+        started at ``Xm(0)`` and integrated along with the plant. ``False``: a
+        static block giving the closed form ``Xm(t)``. Both are eq (6); the
+        integrated one is what the simulations use, because the solver then makes
+        the same discretisation error in ``X`` and ``Xm``, which cancels in
+        ``e = X - Xm``. Against the exact closed form, the solver's error in ``X``
+        (about ``rtol |X|``) is as large as the tiny tracking error of the sliding
+        controller, whose boundary-layer gain ``rho / epsilon`` then forces very
+        small steps (measured: LSODA needs 50x more right-hand-side evaluations on
+        ``fei2012``).
 
     Returns
     -------
     Block
-        No inputs or states; outputs ``xm, xm_dot, ym, ym_dot``.
+        No inputs; outputs ``xm, xm_dot, ym, ym_dot``.
     """
+    if integrated:
+        Am = reference.Am
+        no_inputs = np.zeros((4, 0))
+
+        def update(t, x, u, _params):
+            return Am @ x
+
+        def update_jacobian(t, x, u, _params):
+            return Am, no_inputs
+
+        return Block(name, inputs=(), states=REFERENCE_NAMES, outputs=REFERENCE_NAMES,
+                     update=update, update_jacobian=update_jacobian)
     a1, w1 = reference.x_amplitude, reference.x_frequency
     a2, w2 = reference.y_amplitude, reference.y_frequency
 
@@ -135,22 +159,24 @@ def reference_block(reference: ReferenceModel, name: str = "reference") -> Block
     return Block(name, inputs=(), states=(), outputs=REFERENCE_NAMES, output=output)
 
 
-def reference_system(reference: ReferenceModel,
-                     name: str = "reference") -> control.NonlinearIOSystem:
-    """:func:`reference_block` as a ``NonlinearIOSystem``.
+def reference_system(reference: ReferenceModel, name: str = "reference", *,
+                     integrated: bool = False) -> control.NonlinearIOSystem:
+    """:func:`reference_block` as a ``NonlinearIOSystem`` (closed form by default).
 
     Parameters
     ----------
     reference : ReferenceModel
-        Amplitudes and frequencies of the reference trajectory.
+        The reference trajectory's amplitudes and frequencies.
     name : str
         Name of the subsystem.
+    integrated : bool
+        See :func:`reference_block`.
 
     Returns
     -------
     control.NonlinearIOSystem
     """
-    return reference_block(reference, name).nlsys()
+    return reference_block(reference, name, integrated=integrated).nlsys()
 
 
 def disturbance_block(held: HeldDisturbance | None, name: str = "disturbance") -> Block:
