@@ -85,6 +85,15 @@ class FusedSystem:
     Built by :func:`fuse`. The state is the blocks' states concatenated in the order
     the blocks were given (as :func:`control.interconnect` orders them).
 
+    Parameters
+    ----------
+    blocks : sequence of Block
+        The subsystems; every input is wired to the output of the same name.
+    outputs : sequence of str
+        Signals returned by :meth:`outputs`.
+    name : str
+        Name of the closed loop.
+
     Attributes
     ----------
     blocks : tuple of Block
@@ -126,6 +135,12 @@ class FusedSystem:
             self._in_idx.append(np.array([signal[u] for u in b.inputs], dtype=int))
             self._out_idx.append(np.array([signal[y] for y in b.outputs], dtype=int))
         self._order = self._evaluation_order()
+        # d signal / d q of the blocks whose output is their state (constant rows).
+        self._D_const = np.zeros((self._n_signals, self.nstates))
+        for i, b in enumerate(self.blocks):
+            if b.output is None:
+                sl = self._state_slices[i]
+                self._D_const[self._out_idx[i], sl] = np.eye(sl.stop - sl.start)
         self.output_names = tuple(outputs)
         self._outlist = np.array([signal[y] for y in outputs], dtype=int)
         self.n_rhs = 0
@@ -196,7 +211,9 @@ class FusedSystem:
         Parameters
         ----------
         t : float
+            Time.
         q : ndarray, shape (nstates,)
+            Closed-loop state (the blocks' states in order).
         params : dict, optional
             Passed to every block (merged over the blocks' defaults).
 
@@ -222,8 +239,11 @@ class FusedSystem:
         Parameters
         ----------
         t : float
+            Time.
         q : ndarray, shape (nstates,)
+            Closed-loop state (the blocks' states in order).
         params : dict, optional
+            Passed to every block (merged over the blocks' defaults).
 
         Returns
         -------
@@ -237,8 +257,11 @@ class FusedSystem:
         Parameters
         ----------
         t : float
+            Time.
         q : ndarray, shape (nstates,)
+            Closed-loop state (the blocks' states in order).
         params : dict, optional
+            Passed to every block (merged over the blocks' defaults).
 
         Returns
         -------
@@ -250,13 +273,11 @@ class FusedSystem:
         self.n_jac += 1
         sig = self._signals(t, q, p)
         n = self.nstates
-        D = np.zeros((self._n_signals, n))  # d signal / d q
+        D = self._D_const.copy()  # d signal / d q
         for i in self._order:
             b = self.blocks[i]
             sl = self._state_slices[i]
-            if b.output is None:
-                D[self._out_idx[i], sl] = np.eye(sl.stop - sl.start)
-            elif b.output_jacobian is not None:
+            if b.output is not None and b.output_jacobian is not None:
                 gx, gu = b.output_jacobian(t, q[sl], sig[self._in_idx[i]], p)
                 row = gu @ D[self._in_idx[i]]
                 if sl.stop > sl.start:
@@ -296,6 +317,7 @@ def fuse(blocks: Sequence[Block], outputs: Sequence[str], name: str = "loop") ->
     outputs : sequence of str
         Signals returned by :meth:`FusedSystem.outputs`.
     name : str
+        Name of the closed loop (of its ``nlsys``).
 
     Returns
     -------

@@ -45,6 +45,17 @@ _PROGRESS_SEGMENTS = 50
 class ClosedLoop:
     """A built closed loop: the interconnected system and what is needed to run it.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate (plant, reference, gains, solver, disturbance, uncertainty).
+    controller : {"adaptive", "sliding"}
+        Which controller closes the loop.
+    t_final : float, optional
+        Horizon (non-dimensional); default ``scenario.simulation.t_final``.
+    allow_discontinuous : bool
+        Build the sliding loop even with ``epsilon = 0`` (see :func:`build_closed_loop`).
+
     Attributes
     ----------
     system : control.InterconnectedSystem
@@ -176,6 +187,21 @@ def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None
     :func:`simulate` refuses it by default, because no ``solve_ivp`` method
     integrates the chattering faithfully.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate (plant, reference, gains, solver, disturbance, uncertainty).
+    controller : {"adaptive", "sliding"}
+        Which controller closes the loop.
+    t_final : float, optional
+        Horizon (non-dimensional); default ``scenario.simulation.t_final``.
+    allow_discontinuous : bool
+        Build the sliding loop even with ``epsilon = 0`` (see :func:`build_closed_loop`).
+
+    Returns
+    -------
+    ClosedLoop
+
     Raises
     ------
     ParameterError
@@ -194,7 +220,9 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
     Parameters
     ----------
     scenario : Scenario
+        What to simulate (plant, reference, gains, solver, disturbance, uncertainty).
     controller : {"adaptive", "sliding"}
+        Which controller closes the loop.
     t_final : float, optional
         Horizon (non-dimensional); default ``scenario.simulation.t_final``.
     progress : callable, optional
@@ -223,6 +251,17 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
 def run_closed_loop(loop: ClosedLoop, *,
                     progress: Callable[[float, float], None] | None = None) -> SimulationResult:
     """Simulate a loop built by :func:`build_closed_loop` (see :func:`simulate`).
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The built loop; ``loop.engine`` decides how it is integrated.
+    progress : callable, optional
+        Called as ``progress(t_done, t_final)`` as the integration advances.
+
+    Returns
+    -------
+    SimulationResult
 
     Raises
     ------

@@ -30,20 +30,7 @@ CHECKED = {"GL08", "PR01", "PR02", "PR04", "PR07"}
 # Fix the docstring, then delete the name: test_allow_list_is_current fails as soon
 # as a listed object passes or disappears from an existing module, so the list can
 # only shrink. Do not add names to it.
-ALLOWED_FAILURES: set[str] = {
-    # gyroctl/blocks.py
-    "gyroctl.blocks.FusedSystem",
-    "gyroctl.blocks.FusedSystem.jacobian",
-    "gyroctl.blocks.FusedSystem.outputs",
-    "gyroctl.blocks.FusedSystem.rhs",
-    "gyroctl.blocks.fuse",
-    # gyroctl/simulation.py
-    "gyroctl.simulation.ClosedLoop",
-    "gyroctl.simulation.ClosedLoop.segments",
-    "gyroctl.simulation.build_closed_loop",
-    "gyroctl.simulation.run_closed_loop",
-    "gyroctl.simulation.simulate",
-}
+ALLOWED_FAILURES: set[str] = set()
 
 
 def _module_names() -> list[str]:
