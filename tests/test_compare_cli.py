@@ -222,3 +222,22 @@ def test_monte_carlo_existing_outputs_need_force(tmp_path, capsys):
     assert code == EXIT_USAGE
     assert_one_line_error(err, "--force")
     assert (out / "montecarlo_runs.csv").read_text() == "keep me\n"
+
+
+def test_progress_lines_on_a_terminal_only(tmp_path, fast, capsys, monkeypatch):
+    import sys
+
+    compare = ["compare", "--preset", "benchmark", "--config", fast, "--scenarios", "nominal",
+               "--no-plots"]
+    mc = ["monte-carlo", "--preset", "benchmark", "--runs", "1", "--t-final", "0.1",
+          "--controller", "adaptive", "--workers", "1"]
+    assert run(capsys, *compare, "--out", tmp_path / "a")[0] == EXIT_OK
+    assert run(capsys, *mc, "--out", tmp_path / "b")[0] == EXIT_OK
+    assert "\r" not in capsys.readouterr().err  # not a terminal: no progress line
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    code, stdout, err = run(capsys, *compare, "--out", tmp_path / "c")
+    assert code == EXIT_OK and "\r" not in stdout
+    assert "nominal/sliding 100.0 %  (run 2 of 2)" in err
+    assert err.rstrip(" \r").count("\r") >= 2 and "\r" + " " * 20 in err  # cleared at the end
+    code, _, err = run(capsys, *mc, "--out", tmp_path / "d")
+    assert code == EXIT_OK and "1 / 1 runs" in err
