@@ -18,7 +18,7 @@ from .reference import ReferenceModel
 from .systems import REFERENCE_NAMES
 
 __all__ = ["GAIN_STATE_NAMES", "ESTIMATE_NAMES", "adaptive_block", "adaptive_controller",
-           "estimate_vector", "estimate_matrix"]
+           "estimate_vector", "estimate_matrix", "leakage"]
 
 #: Names of the 8 entries of ``K^T`` (row-major: row = input, column = state).
 GAIN_STATE_NAMES = tuple(f"K_{u}_{x}" for u in INPUT_NAMES for x in STATE_NAMES)
@@ -81,6 +81,34 @@ def estimate_matrix(w1_sq: float, w2_sq: float) -> np.ndarray:
                             for j in range(8)])
 
 
+def leakage(M: np.ndarray, sigma: float, K_prior: np.ndarray | None):
+    """The sigma-modification term ``sigma M (K^T - K_prior)`` in ``vec(K^T)`` form.
+
+    Parameters
+    ----------
+    M : ndarray, shape (2, 2)
+        Adaptation gain.
+    sigma : float
+        Leakage, ``>= 0``.
+    K_prior : ndarray, shape (2, 4) or None
+        Where the leakage pulls ``K^T``; ``None`` for zero.
+
+    Returns
+    -------
+    L : ndarray, shape (8, 8) or None
+        ``sigma kron(M, I4)`` (``None`` when ``sigma = 0``).
+    jacobian : ndarray, shape (8, 8)
+        ``-L`` (zeros when ``sigma = 0``).
+    k_prior : ndarray, shape (8,)
+        ``vec(K_prior)``.
+    """
+    k_prior = np.zeros(8) if K_prior is None else np.asarray(K_prior, float).reshape(8)
+    if sigma == 0.0:
+        return None, np.zeros((8, 8)), k_prior
+    L = sigma * np.kron(M, np.eye(4))
+    return L, -L, k_prior
+
+
 def gain_law_jacobian(v: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Jacobians of ``vec(-outer(v, X))`` (8) with respect to ``v`` (2) and ``X`` (4).
 
@@ -114,7 +142,8 @@ def control_gain_jacobian(KT: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np
 
 
 def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
-                   name: str = "adaptive") -> Block:
+                   name: str = "adaptive", *, sigma: float = 0.0,
+                   K_prior: np.ndarray | None = None) -> Block:
     """The adaptive controller as a :class:`~gyroctl.blocks.Block`, with Jacobians.
 
     Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
@@ -131,6 +160,11 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
         Its frequencies turn ``K^T`` into stiffness estimates.
     name : str
         Name of the subsystem.
+    sigma : float
+        Leakage of the sigma-modification, ``K^T' = ... - sigma M (K^T - K_prior)``
+        (0, the default, is the paper's law (16)).
+    K_prior : ndarray, shape (2, 4), optional
+        What the leakage pulls ``K^T`` towards; default zero.
 
     Returns
     -------
@@ -149,16 +183,18 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
     E = estimate_matrix(w1_sq, w2_sq)
     E_offset = estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq)  # estimates = E k + offset
     zero_u = np.zeros((7, 8))
+    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
 
     def update(t, k, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]
-        return -np.outer(gain @ e, X).reshape(8)
+        dk = -np.outer(gain @ e, X).reshape(8)
+        return dk if leak is None else dk - leak @ (k - k_prior)
 
     def update_jacobian(t, k, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]
         dv, dX = gain_law_jacobian(gain @ e, X)
         d_e = dv @ gain  # e = X - Xm
-        return np.zeros((8, 8)), np.hstack([dX + d_e, -d_e])
+        return leak_jacobian, np.hstack([dX + d_e, -d_e])
 
     def output(t, k, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]

@@ -73,14 +73,14 @@ disturbance stays in the equation error and limits the estimates in proportion t
 it; :attr:`LeastSquaresEstimate.residual_rms` shows its size. Measured on 20 time
 units of closed-loop data (window 0.5 to 20, relative error of ``omega_z``):
 
-============================  ============  ============  ==========================
-preset, data                  adaptive      sliding       the adaptive law's own
-============================  ============  ============  ==========================
-benchmark, nominal            2.7e-5        3.6e-4        5.1e-2 (adaptive)
-benchmark, default            6.5e-2        6.4e-2        5.2e-2 (adaptive)
-fei2012, nominal              5.7e-4        3.4e-3        1.3 (adaptive)
-fei2012, default              1.2 (-0.0011) 1.2 (-0.0012) 5.8 (adaptive, -0.024)
-============================  ============  ============  ==========================
+====================  ===============  ===============  ========================
+preset, data          adaptive         sliding          the adaptive law's own
+====================  ===============  ===============  ========================
+benchmark, nominal    2.7e-5           3.6e-4           5.1e-2 (adaptive)
+benchmark, default    6.5e-2           6.4e-2           5.2e-2 (adaptive)
+fei2012, nominal      5.7e-4           3.4e-3           1.3 (adaptive)
+fei2012, default      1.2 (-0.0011)    1.2 (-0.0012)    5.8 (adaptive, -0.024)
+====================  ===============  ===============  ========================
 
 "default" keeps the presets' unit-variance held disturbance and the drawn +-10 %
 plant. On fei2012 the Coriolis term ``2 omega_z y'`` is about 0.06 against a

@@ -5,8 +5,8 @@ Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
 
 ``[plant]`` m dxx dyy dxy kxx kyy kxy omega_z w0 q0;
 ``[reference]`` x_amplitude x_frequency y_amplitude y_frequency;
-``[adaptive]`` Kf | poles, Q, M;
-``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta;
+``[adaptive]`` Kf | poles, Q, M, sigma;
+``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta, sigma;
 ``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
 engine;
 ``[disturbance]`` matched_std unmatched_std hold seed;
@@ -64,9 +64,9 @@ _SCHEMA: dict[str, dict[str, str]] = {
                             "w0", "q0"), _NUM),
     "reference": dict.fromkeys(("x_amplitude", "x_frequency", "y_amplitude", "y_frequency"),
                                _NUM),
-    "adaptive": {"Kf": _ARRAY, "poles": _ARRAY, "Q": _GAIN, "M": _GAIN},
+    "adaptive": {"Kf": _ARRAY, "poles": _ARRAY, "Q": _GAIN, "M": _GAIN, "sigma": _NUM},
     "sliding": {"Ke": _ARRAY, "poles": _ARRAY, "lambda": _ARRAY, "rho": _GAIN,
-                "epsilon": _NUM, "M": _GAIN, "eta": _NUM},
+                "epsilon": _NUM, "M": _GAIN, "eta": _NUM, "sigma": _NUM},
     "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
                    "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
                    "divergence_bound": _NUM, "engine": _STR},

@@ -87,6 +87,12 @@ class AdaptiveSettings:
     M : float or array_like
         Adaptation gain ``M = M^T >= 0`` (scalar, 2 diagonal entries or 2x2).
         ``M = 0`` switches adaptation off (and fails the design check ``M > 0``).
+    sigma : float
+        Leakage ``sigma >= 0`` of the sigma-modification (a robust variant beyond
+        the paper): ``K^T' = -M (B^T P e X^T + sigma (K^T - K^T(0)))``, pulling the
+        estimate towards its initial value ``K(0)`` (the nominal plant's ``K*``
+        scaled by ``k0_scale``) so that a disturbance cannot make it drift without
+        bound, at the price of a bias of order ``sigma``. Default 0: the paper's law.
 
     Raises
     ------
@@ -98,6 +104,7 @@ class AdaptiveSettings:
     poles: tuple[complex, ...] | None = None
     Q: np.ndarray = field(default_factory=lambda: np.eye(4))
     M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
+    sigma: float = 0.0
     section = "adaptive"
     gain_name = "Kf"
 
@@ -109,6 +116,8 @@ class AdaptiveSettings:
         M = _checks.square_gain(f"{self.section}.M", self.M, 2)
         _checks.symmetric_psd(f"{self.section}.M", M, strict=False)
         object.__setattr__(self, "M", M)
+        object.__setattr__(self, "sigma", _checks.nonnegative(f"{self.section}.sigma",
+                                                              self.sigma))
 
 
 def _gain_or_poles(settings) -> None:
@@ -145,6 +154,9 @@ class SlidingSettings:
         Adaptation gain ``M = M^T >= 0``.
     eta : float
         Margin ``eta > 0`` of Theorem 2's bound on ``rho``.
+    sigma : float
+        Leakage ``sigma >= 0`` of the sigma-modification of eq (29), beyond the
+        paper: ``K^T' = -M (B^T lambda^T s X^T + sigma (K^T - K^T(0)))``. Default 0.
 
     Raises
     ------
@@ -161,6 +173,7 @@ class SlidingSettings:
     epsilon: float = 0.01
     M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
     eta: float = 1.0
+    sigma: float = 0.0
     section = "sliding"
     gain_name = "Ke"
 
@@ -176,6 +189,7 @@ class SlidingSettings:
         _checks.symmetric_psd(f"{sec}.M", M, strict=False)
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "eta", _checks.positive(f"{sec}.eta", self.eta))
+        object.__setattr__(self, "sigma", _checks.nonnegative(f"{sec}.sigma", self.sigma))
 
 
 def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles") -> np.ndarray:

@@ -117,12 +117,14 @@ class ClosedLoop:
         K0 = sim.k0_scale * ideal_gain(self.nominal, ref)
         if controller == "adaptive":
             self.design = design_adaptive_gains(ref.Am, B, scenario.adaptive)
-            ctrl = adaptive_block(self.design, B, ref, name="adaptive")
+            ctrl = adaptive_block(self.design, B, ref, name="adaptive",
+                                  sigma=scenario.adaptive.sigma, K_prior=K0)
             self.x0 = np.concatenate([sim.x0, ref.state(0.0), K0.reshape(8)])
             extra: tuple[str, ...] = ()
         else:
             self.design = design_sliding_gains(ref.Am, B, scenario.sliding)
-            ctrl = sliding_block(self.design, B, ref, name="sliding")
+            ctrl = sliding_block(self.design, B, ref, name="sliding",
+                                 sigma=scenario.sliding.sigma, K_prior=K0)
             self.x0 = np.concatenate([sim.x0, ref.state(0.0), K0.reshape(8), np.zeros(2)])
             extra = SURFACE_NAMES
         self.output_names = STATE_NAMES + REFERENCE_NAMES + ("ux", "uy") + extra \

@@ -24,6 +24,7 @@ from .adaptive import (
     estimate_matrix,
     estimate_vector,
     gain_law_jacobian,
+    leakage,
 )
 from .blocks import Block
 from .design import SlidingDesign
@@ -99,7 +100,8 @@ def switching_direction_jacobian(s: np.ndarray, epsilon: float) -> np.ndarray:
 
 
 def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceModel,
-                  name: str = "sliding") -> Block:
+                  name: str = "sliding", *, sigma: float = 0.0,
+                  K_prior: np.ndarray | None = None) -> Block:
     """The adaptive sliding-mode controller as a :class:`~gyroctl.blocks.Block`.
 
     Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
@@ -115,6 +117,11 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
         Its frequencies turn ``K^T`` into stiffness estimates.
     name : str
         Name of the subsystem.
+    sigma : float
+        Leakage of the sigma-modification, ``K^T' = ... - sigma M (K^T - K_prior)``
+        (0, the default, is the paper's law (29)).
+    K_prior : ndarray, shape (2, 4), optional
+        What the leakage pulls ``K^T`` towards; default zero.
 
     Returns
     -------
@@ -136,17 +143,22 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
     ds_du = np.hstack([lam, -lam])
     ds_dz = -np.eye(2)
     dz_du = np.hstack([lam_acl, -lam_acl])
+    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
 
     def update(t, q, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]
         s = lam @ e - q[8:10]
-        return np.concatenate([-np.outer(gain @ s, X).reshape(8), lam_acl @ e])
+        dk = -np.outer(gain @ s, X).reshape(8)
+        if leak is not None:
+            dk = dk - leak @ (q[0:8] - k_prior)
+        return np.concatenate([dk, lam_acl @ e])
 
     def update_jacobian(t, q, u, _params):
         X, e = u[0:4], u[0:4] - u[4:8]
         s = lam @ e - q[8:10]
         dv, dX = gain_law_jacobian(gain @ s, X)
         fx = np.zeros((10, 10))
+        fx[0:8, 0:8] = leak_jacobian
         fx[0:8, 8:10] = dv @ gain @ ds_dz
         fu = np.vstack([dv @ gain @ ds_du, dz_du])
         fu[0:8, 0:4] += dX

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy.testing import assert_allclose
 
 from gyroctl import ParameterError, load_scenario, scenario_from_dict, scenario_to_toml
 from gyroctl.blocks import Block, fuse
@@ -103,7 +104,7 @@ def random_block_point(rng, loop, s_norm: float | None = None):
     """``(t, x, u)`` of the controller block: ``K`` within 10 % of ``x0``, ``X, Xm`` of
     order 1, ``z`` small or, for the sliding block with ``s_norm``, such that
     ``||s|| = s_norm``."""
-    K = loop.x0[4:12] * (1.0 + 0.1 * rng.standard_normal(8))
+    K = loop.x0[8:16] * (1.0 + 0.1 * rng.standard_normal(8))
     X, Xm = rng.standard_normal(4), rng.standard_normal(4)
     t = float(rng.uniform(0.0, 1.0))
     if loop.controller == "adaptive":
@@ -121,13 +122,11 @@ def random_state(rng, loop, s_norm: float | None = None, t: float | None = None)
     """``(t, q)`` of the closed loop, as :func:`random_block_point`."""
     t0, x, u = random_block_point(rng, loop, s_norm)
     t = t0 if t is None else t
-    X = u[0:4]
+    X, Xm = u[0:4], u[4:8]  # the closed loop integrates the reference: Xm is a state
     if loop.controller == "sliding" and s_norm is not None:
-        # s = lam (X - Xm(t)) - z with the reference's Xm at this t.
-        Xm = loop.blocks[1].output(t, np.zeros(0), np.zeros(0), {})
         d = rng.standard_normal(2)
         x[8:10] = loop.design.lambda_ @ (X - Xm) - s_norm * d / np.linalg.norm(d)
-    return t, np.concatenate([X, x])
+    return t, np.concatenate([X, Xm, x])
 
 
 # ------------------------------------------------------------- block Jacobians
@@ -194,12 +193,11 @@ def _fused_truncation(loop, q, t):
         return None
     d = loop.design
     lam = d.lambda_
-    Xm = loop.blocks[1].output(t, np.zeros(0), np.zeros(0), {})
-    s = lam @ (q[0:4] - Xm) - q[12:14]
+    s = lam @ (q[0:4] - q[4:8]) - q[16:18]
     _, B = plant_matrices(loop.truth)
     P = np.zeros((loop.fused.nstates, 2))
     P[0:4] = -B @ d.switching_matrix()
-    C = np.hstack([lam, np.zeros((2, 8)), -np.eye(2)])  # ds/dq
+    C = np.hstack([lam, -lam, np.zeros((2, 8)), -np.eye(2)])  # ds/dq, q = [X, Xm, K, z]
     return lambda h: switching_truncation(P, C, s, d.epsilon, h)
 
 
@@ -250,7 +248,7 @@ def test_fused_equals_interconnect(preset, controller):
     assert not np.allclose(loop.fused.rhs(t, q, {"hold_index": 0}),
                            loop.fused.rhs(t, q, {"hold_index": 5}))
     # Same states in the same order (python-control joins block and state with "_").
-    assert [n.replace(".", "_") for n in loop.fused.state_names] == loop.system.state_labels
+    assert list(loop.fused.state_names) == loop.system.state_labels
     # The interconnection's outputs are the outlist, in this order (it leaves them
     # unnamed, y[i]).
     assert loop.fused.output_names == loop.output_names
@@ -315,7 +313,7 @@ def test_fuse_small_loop():
     np.testing.assert_array_equal(loop.rhs(0.0, q), [-3.0])
     np.testing.assert_array_equal(loop.outputs(0.0, q), [1.5, -3.0])
     np.testing.assert_array_equal(loop.jacobian(0.0, q), [[-2.0]])
-    assert loop.state_names == ("integ.x",)
+    assert loop.state_names == ("integ_x",)
 
 
 def test_fuse_unconnected_input():
@@ -378,3 +376,48 @@ def test_engine_round_trips(benchmark, engine):
 def test_engine_default_is_fused(benchmark):
     assert benchmark.simulation.engine == "fused"
     assert build_closed_loop(benchmark, "adaptive", 0.1).engine == "fused"
+
+
+# ------------------------------------------------------------- sigma-modification
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_sigma_modification_leaks_towards_the_initial_gain(controller):
+    # With e = 0 and s = 0 the gain law's gradient term vanishes, so
+    # vec(K^T)' = -sigma kron(M, I4) (k - k0) exactly (one matrix product: round-off).
+    sigma = 0.3
+    loop = _loop("benchmark", controller, {controller: {"sigma": sigma}})
+    block = loop.blocks[3]
+    k0 = loop.x0[8:16]
+    k = k0 + np.linspace(-1.0, 1.0, 8)
+    X = np.array([0.3, -1.2, 0.5, 2.0])
+    u = np.concatenate([X, X])  # Xm = X: e = 0
+    x = k if controller == "adaptive" else np.concatenate([k, np.zeros(2)])  # z = 0: s = 0
+    dk = block.update(0.0, x, u, {})[0:8]
+    expected = -sigma * np.kron(loop.design.M, np.eye(4)) @ (k - k0)
+    assert_allclose(dk, expected, rtol=1e-12, atol=1e-12 * np.max(np.abs(expected)))
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_sigma_modification_jacobian_matches_central_differences(controller):
+    loop = _loop("benchmark", controller, {controller: {"sigma": 0.5}})
+    rng = np.random.default_rng(7)
+    t, q = random_state(rng, loop)
+    fused = loop.fused
+    J = fused.jacobian(t, q)
+    fd = np.zeros_like(J)
+    for j in range(len(q)):
+        h = 1e-6 * max(1.0, abs(q[j]))
+        qp, qm = q.copy(), q.copy()
+        qp[j] += h
+        qm[j] -= h
+        fd[:, j] = (fused.rhs(t, qp) - fused.rhs(t, qm)) / (2 * h)
+    # The leakage is linear in K, so it adds no truncation error; the tolerance is the
+    # round-off of a central difference, eps |f| / h with |f| <= 1e4 and h >= 1e-6,
+    # i.e. about 1e-6 of max|J| with a generous margin.
+    assert_allclose(J, fd, rtol=0, atol=1e-6 * np.max(np.abs(J)))
+
+
+def test_sigma_must_be_nonnegative():
+    with pytest.raises(ParameterError) as info:
+        _loop("benchmark", "adaptive", {"adaptive": {"sigma": -1.0}})
+    assert info.value.field == "adaptive.sigma"

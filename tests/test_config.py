@@ -29,10 +29,10 @@ except ModuleNotFoundError:  # Python 3.10
 DOCUMENTED_KEYS = {
     "plant": {"m", "dxx", "dyy", "dxy", "kxx", "kyy", "kxy", "omega_z", "w0", "q0"},
     "reference": {"x_amplitude", "x_frequency", "y_amplitude", "y_frequency"},
-    "adaptive": {"Kf", "Q", "M"},  # or poles instead of Kf
-    "sliding": {"Ke", "lambda", "rho", "epsilon", "M", "eta"},  # or poles instead of Ke
+    "adaptive": {"Kf", "Q", "M", "sigma"},  # or poles instead of Kf
+    "sliding": {"Ke", "lambda", "rho", "epsilon", "M", "eta", "sigma"},  # or poles instead of Ke
     "simulation": {"t_final", "x0", "k0_scale", "method", "rtol", "atol", "max_step",
-                   "n_points", "divergence_bound"},
+                   "n_points", "divergence_bound", "engine"},
     "disturbance": {"matched_std", "unmatched_std", "hold", "seed"},
     "uncertainty": {"enabled", "fraction", "seed"},
 }
@@ -355,7 +355,7 @@ def test_scenario_from_dict_checks_types_too(raises_field):
 
 def test_simulation_settings_of_the_presets(preset):
     sim = preset.simulation
-    assert (sim.t_final, sim.k0_scale, sim.method, sim.n_points) == (20.0, 0.95, "BDF", 2001)
+    assert (sim.t_final, sim.k0_scale, sim.method, sim.n_points) == (20.0, 0.95, "LSODA", 2001)
     assert_array_equal(sim.x0, np.zeros(4))
 
 
