@@ -56,15 +56,21 @@ from .plant import (
     plant_state_space,
 )
 from .reference import ReferenceModel
+from .reproduction import ReproductionReport, reproduction_report
 from .results import SimulationResult
 from .settings import ENGINES, SimulationSettings
 from .simulation import CONTROLLERS, ClosedLoop, build_closed_loop, run_closed_loop, simulate
+from .study import Comparison, compare
 from .uncertainty import UncertaintySettings, draw_true_plant
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Block",
+    "Comparison",
+    "ReproductionReport",
+    "compare",
+    "reproduction_report",
     "DEFAULT_FILTER_POLE",
     "ENGINES",
     "FusedSystem",
