@@ -7,7 +7,7 @@ horizon; prints every candidate's final relative errors, its identification time
 parameters) and the RMS tracking error and peak control over the last 10 %; picks,
 per preset and controller, the fastest identifier that passes design-check and is
 inside every band from 0.8 T on (ties: smaller peak control). Then runs the chosen
-designs under the four conditions (nominal, uncertainty, disturbance, both), prints
+designs under the four conditions (nominal, uncertain, disturbed, both), prints
 the chosen tables as TOML and saves a figure of the search.
 
     python examples/design_identifying_gains.py                 # the documented search
@@ -24,34 +24,14 @@ from pathlib import Path
 
 from gyroctl import PARAMETER_NAMES
 from gyroctl.designsearch import (
-    CONDITIONS,
+    QUICK_GRID,
+    SEARCH_GRID,
     TARGET,
-    adaptive_candidates,
     evaluate,
     pick,
-    sliding_candidates,
+    search_candidates,
 )
-
-#: The documented grid (docs/identification.rst explains the ranges).
-ADAPTIVE_BANDWIDTHS = (1.0, 2.0, 4.0, 6.0, 8.0)
-ADAPTIVE_GAINS = (100.0, 300.0, 1000.0, 3000.0, 10000.0)
-SLIDING_GAINS = (100.0, 300.0, 1000.0)
-SLIDING_RHOS = (10.0, 30.0, 100.0, 300.0)
-SLIDING_EPSILONS = (0.3, 1.0, 3.0)
-SLIDING_BANDWIDTH = 2.0
-
-QUICK = {"adaptive": ((2.0, 4.0), (300.0, 1000.0)),
-         "sliding": ((300.0,), (30.0, 100.0), (1.0,))}
-
-
-def candidates(quick: bool):
-    if quick:
-        (ab, am), (sm, sr, se) = QUICK["adaptive"], QUICK["sliding"]
-    else:
-        ab, am = ADAPTIVE_BANDWIDTHS, ADAPTIVE_GAINS
-        sm, sr, se = SLIDING_GAINS, SLIDING_RHOS, SLIDING_EPSILONS
-    return {"adaptive": adaptive_candidates(ab, am),
-            "sliding": sliding_candidates(sm, sr, se, bandwidth=SLIDING_BANDWIDTH)}
+from gyroctl.study import CONDITIONS
 
 
 def _run(job):
@@ -60,10 +40,25 @@ def _run(job):
 
 
 def run_all(jobs, n_jobs):
-    if n_jobs <= 1:
-        return [_run(j) for j in jobs]
-    with ProcessPoolExecutor(max_workers=n_jobs) as pool:
-        return list(pool.map(_run, jobs))
+    out = []
+    with ProcessPoolExecutor(max_workers=n_jobs) if n_jobs > 1 else _Serial() as pool:
+        for i, ev in enumerate(pool.map(_run, jobs), 1):
+            out.append(ev)
+            print(f"  {i}/{len(jobs)} {ev.preset} {ev.condition} {ev.candidate.controller} "
+                  f"{ev.candidate.label}: {'meets' if ev.meets_target else 'misses'} "
+                  f"({ev.wall_time:.1f} s)", flush=True)
+    return out
+
+
+class _Serial:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def map(self, fn, items):
+        return map(fn, items)
 
 
 def _fmt(v, spec=".1e"):
@@ -130,7 +125,7 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     presets = args.preset or ["fei2012", "benchmark"]
     controllers = args.controller or ["adaptive", "sliding"]
-    grid = candidates(args.quick)
+    grid = search_candidates(QUICK_GRID if args.quick else SEARCH_GRID)
 
     jobs = [(p, c, "nominal", args.t_final) for p in presets for ctl in controllers
             for c in grid[ctl]]

@@ -2,10 +2,11 @@
 
 A *candidate* is one ``[adaptive]`` or ``[sliding]`` table built from a few design
 numbers (pole bandwidth, ``M``, ``rho``, ``epsilon``) through the toolkit's pole
-placement; :func:`evaluate` runs it on a shipped preset under one of the
-:data:`CONDITIONS` and measures how fast every estimate enters its :data:`TARGET`
-band; :func:`pick` applies the selection rule. ``examples/design_identifying_gains.py``
-runs the documented search and ``docs/identification.rst`` explains the method.
+placement; :func:`evaluate` runs it on a shipped preset under one of the study's
+conditions (:data:`gyroctl.study.CONDITIONS`: nominal, uncertain, disturbed, both)
+and measures how fast every estimate enters its :data:`TARGET` band; :func:`pick`
+applies the selection rule. ``examples/design_identifying_gains.py`` runs the
+documented search and ``docs/identification.rst`` explains the method.
 
 The identification target of the ``*-identify`` presets: at the horizon, and from
 :data:`SETTLED_FRACTION` of it on, ``omega_z`` within 1 % and every other plant
@@ -14,11 +15,12 @@ parameter within 5 % of the truth.
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from .check import check_design
 from .config import load_scenario
@@ -26,10 +28,10 @@ from .errors import DivergenceError
 from .metrics import LowExcitationWarning, run_metrics, settling_time
 from .plant import PARAMETER_NAMES
 from .simulation import CONTROLLERS, simulate
+from .study import CONDITIONS, condition_overrides
 
 __all__ = [
     "TARGET",
-    "CONDITIONS",
     "SETTLED_FRACTION",
     "POLE_SHAPE",
     "SLIDING_LAMBDA",
@@ -41,21 +43,13 @@ __all__ = [
     "evaluate",
     "pick",
     "candidate_from_section",
+    "SEARCH_GRID",
+    "QUICK_GRID",
+    "search_candidates",
 ]
 
 #: Relative band of each parameter's estimate that counts as identified.
 TARGET: dict[str, float] = {p: 0.05 for p in PARAMETER_NAMES} | {"omega_z": 0.01}
-
-#: Overrides that turn a preset into each condition of a study. ``nominal``: the
-#: true plant is the nominal one and there is no disturbance; ``both`` is the preset
-#: as shipped (the paper's +-10 % uncertainty and unit-variance matched disturbance).
-CONDITIONS: dict[str, dict] = {
-    "nominal": {"uncertainty": {"enabled": False},
-                "disturbance": {"matched_std": 0.0, "unmatched_std": 0.0}},
-    "uncertainty": {"disturbance": {"matched_std": 0.0, "unmatched_std": 0.0}},
-    "disturbance": {"uncertainty": {"enabled": False}},
-    "both": {},
-}
 
 #: Every estimate must be inside its band from this fraction of the horizon on.
 SETTLED_FRACTION = 0.8
@@ -222,7 +216,7 @@ class Evaluation:
     preset : str
         The preset the candidate was applied to.
     condition : str
-        A key of :data:`CONDITIONS`.
+        One of :data:`gyroctl.study.CONDITIONS`.
     candidate : Candidate
         The design.
     t_final : float
@@ -317,7 +311,8 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
     candidate : Candidate
         The design.
     condition : str, optional
-        A key of :data:`CONDITIONS` (default ``"nominal"``).
+        One of :data:`gyroctl.study.CONDITIONS` (default ``"nominal"``), applied by
+        :func:`gyroctl.study.condition_overrides`.
     t_final : float, optional
         Horizon (default 100).
 
@@ -334,12 +329,11 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
     (True, False)
     """
     if condition not in CONDITIONS:
-        raise ValueError(f"condition must be one of {list(CONDITIONS)}, got {condition!r}")
+        raise ValueError(f"condition must be one of {CONDITIONS}, got {condition!r}")
     shipped = load_scenario(preset).with_overrides(
         candidate.overrides() | {"simulation": {"t_final": float(t_final)}})
     check_passed = check_design(shipped).passed
-    scenario = shipped.with_overrides(CONDITIONS[condition]) if CONDITIONS[condition] \
-        else shipped
+    scenario = shipped.with_overrides(condition_overrides(shipped, condition))
     start = time.perf_counter()
     nan = float("nan")
     try:
@@ -365,7 +359,8 @@ def pick(evaluations: Sequence[Evaluation]) -> Evaluation | None:
 
     Among the evaluations that :attr:`~Evaluation.meets_target`, the one with the
     smallest :attr:`~Evaluation.identification_time`; ties (within 1 % of the horizon)
-    go to the smaller peak control input, then to the earlier candidate.
+    go to the smaller adaptation gain ``M`` (the lesser amplifier of regression
+    noise), then to the earlier candidate.
 
     Parameters
     ----------
@@ -383,8 +378,50 @@ def pick(evaluations: Sequence[Evaluation]) -> Evaluation | None:
     best = min(ev.identification_time for ev in ok)
     tol = 0.01 * ok[0].t_final
     close = [ev for ev in ok if ev.identification_time <= best + tol]
-    return min(close, key=lambda ev: ev.peak_control if math.isfinite(ev.peak_control)
-               else math.inf)
+    return min(close, key=lambda ev: float(np.max(np.abs(ev.candidate.section()["M"]))))
+
+
+#: The documented search (``docs/identification.rst`` explains the ranges): adaptive
+#: pole bandwidths and gains ``M``; sliding gains ``M``, switching gains ``rho`` and
+#: boundary layers ``epsilon`` at one pole bandwidth.
+SEARCH_GRID: dict[str, dict] = {
+    "adaptive": {"bandwidths": (1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0),
+                 "gains": (100.0, 300.0, 1000.0, 3000.0, 10000.0)},
+    "sliding": {"gains": (100.0, 300.0, 1000.0), "rhos": (10.0, 30.0, 100.0, 300.0),
+                "epsilons": (0.3, 1.0, 3.0), "bandwidth": 2.0},
+}
+
+#: A small grid around the chosen designs, for a quick check of the search.
+QUICK_GRID: dict[str, dict] = {
+    "adaptive": {"bandwidths": (2.0, 4.0), "gains": (300.0, 1000.0)},
+    "sliding": {"gains": (300.0,), "rhos": (30.0, 100.0), "epsilons": (1.0,),
+                "bandwidth": 2.0},
+}
+
+
+def search_candidates(grid: dict | None = None) -> dict[str, list[Candidate]]:
+    """The candidates of a grid, per controller.
+
+    Parameters
+    ----------
+    grid : dict, optional
+        Shaped like :data:`SEARCH_GRID` (the default).
+
+    Returns
+    -------
+    dict of str to list of Candidate
+        ``{"adaptive": [...], "sliding": [...]}``.
+
+    Examples
+    --------
+    >>> {k: len(v) for k, v in search_candidates().items()}
+    {'adaptive': 35, 'sliding': 36}
+    """
+    g = SEARCH_GRID if grid is None else grid
+    a, s = g["adaptive"], g["sliding"]
+    return {"adaptive": adaptive_candidates(a["bandwidths"], a["gains"]),
+            "sliding": sliding_candidates(s["gains"], s["rhos"], s["epsilons"],
+                                          bandwidth=s["bandwidth"])}
 
 
 def candidate_from_section(controller: str, section: dict, label: str = "") -> Candidate:
