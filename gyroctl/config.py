@@ -263,7 +263,7 @@ def preset_dict(name: str) -> dict:
     Examples
     --------
     >>> preset_dict("fei2012")["simulation"]["method"]
-    'BDF'
+    'LSODA'
     """
     return _read_toml(preset_text(name), f"preset {name}")
 

@@ -172,7 +172,10 @@ def test_reference_and_error_arrays(run):
     t = r.t
     Xm = np.column_stack([a1 * np.sin(w1 * t), a1 * w1 * np.cos(w1 * t),
                           a2 * np.sin(w2 * t), a2 * w2 * np.cos(w2 * t)])
-    assert_allclose(r.Xm, Xm, rtol=0, atol=ROUNDOFF * np.abs(Xm).max())
+    # The reference model is integrated with the plant, so Xm carries the solver's
+    # error: controlled to rtol = 1e-6 per step, and over this half period it stays of
+    # that order (measured 3.5e-8 of max|Xm|; rtol * max|Xm| is a 30x margin).
+    assert_allclose(r.Xm, Xm, rtol=0, atol=scenario.simulation.rtol * np.abs(Xm).max())
     assert_array_equal(r.e, r.X - r.Xm)
     assert_array_equal(r.X[0], scenario.simulation.x0)
 
