@@ -36,10 +36,13 @@ class SimulationSettings:
     k0_scale : float
         ``K(0) = k0_scale * K*`` of the *nominal* plant.
     method : str
-        ``solve_ivp`` method, one of :data:`SOLVER_METHODS`. Default ``"BDF"``: the
+        ``solve_ivp`` method, one of :data:`SOLVER_METHODS`. Default ``"LSODA"``: the
         loops are stiff (closed-loop eigenvalues spread over four decades and the
         boundary layer of the smooth sliding law adds a time constant of
-        ``epsilon / rho``), and an explicit method would need millions of steps.
+        ``epsilon / rho``), so an explicit method would need millions of steps; of
+        the implicit ones, LSODA with the fused engine's exact Jacobian was the
+        fastest on both presets (``benchmarks/bench_engines.py``; BDF 1.2-1.5x and
+        Radau 2-3x slower on ``fei2012``).
     rtol, atol : float
         Solver tolerances, ``> 0``.
     max_step : float
@@ -61,7 +64,7 @@ class SimulationSettings:
     t_final: float = 20.0
     x0: np.ndarray = field(default_factory=lambda: np.zeros(4))
     k0_scale: float = 0.95
-    method: str = "BDF"
+    method: str = "LSODA"
     rtol: float = 1e-6
     atol: float = 1e-9
     max_step: float = 0.05

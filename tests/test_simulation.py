@@ -214,8 +214,9 @@ def agreement(request):
 def test_interconnection_matches_hand_written_closed_loop(agreement):
     scenario, result, loop, Y, _ = agreement
     t = result.t
-    # The reference is a closed form on both sides: equal to round-off.
-    assert_allclose(result.Xm, reference_state(loop.ref, t).T, rtol=0, atol=1e-12 * max_abs(result.Xm))
+    # gyroctl integrates the reference model with the plant (Xm' = Am Xm), the hand
+    # loop uses its closed form: the solver's global error, as for X below.
+    assert_allclose(result.Xm, reference_state(loop.ref, t).T, rtol=0, atol=1e-6 * max_abs(result.Xm))
     # gyroctl's global error (at TIGHT or TIGHTER) was <= 3e-8 of max|X| in these runs:
     # 1e-6 of the signal range is a 30x margin.
     assert_allclose(result.X, Y[:, :4], rtol=0, atol=1e-6 * max_abs(Y[:, :4]))
