@@ -1,0 +1,177 @@
+"""Regenerate the comparative-study page of the docs from ``gyroctl compare``.
+
+Usage (from the repository root)::
+
+    python scripts/make_comparison_page.py [--presets fei2012,fei2012-identify,...]
+
+runs :func:`gyroctl.compare` (both controllers and the least-squares baseline under
+the four conditions: nominal, uncertain, disturbed, both) on each preset at its own
+horizon, and writes
+
+* ``docs/comparison_report.rst``: per preset, the conditions, a compact table (the
+  full one is what ``gyroctl compare`` writes as CSV/JSON) and which controller is
+  better per condition;
+* ``docs/_static/comparison/<preset>_<condition>_<figure>.png``: the overlay figures
+  of the nominal and "both" conditions.
+
+Every file goes to a temporary file next to it and is moved into place, so an
+interrupted run leaves the previous version. The numbers are the toolkit's own
+output; nothing on the page is typed by hand.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import gyroctl
+from gyroctl import load_scenario
+from gyroctl.plotting import COMPARISON_FIGURES
+from gyroctl.study import compare
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGE = "comparison_report.rst"
+FIGURES = "_static/comparison"
+DEFAULT_PRESETS = ("fei2012", "fei2012-identify", "benchmark-identify")
+FIGURE_CONDITIONS = ("nominal", "both")
+
+#: (column, header, format) of the compact table.
+COLUMNS = (
+    ("condition", "condition", "{}"),
+    ("method", "method", "{}"),
+    ("rms_e_norm", "RMS ‖e‖", "{:.3g}"),
+    ("omega_z_estimate", "omega_z estimate", "{:.5g}"),
+    ("final_rel_err_omega_z", "omega_z rel. error", "{:.2g}"),
+    ("worst_other", "worst other rel. error", "{:.2g}"),
+    ("settle_1pct_omega_z", "omega_z within 1 % from t =", "{:.3g}"),
+    ("rms_u_norm", "RMS ‖u‖", "{:.3g}"),
+    ("tv_rate_ux", "chattering (TV/time, ux)", "{:.3g}"),
+)
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _label(row: dict) -> str:
+    if row["method"] == "least-squares":
+        return f"least squares on {row['data']} data"
+    return row["method"]
+
+
+def _cell(row: dict, column: str, fmt: str) -> str:
+    if column == "method":
+        return _label(row)
+    if row.get("status") not in (None, "ok") and column not in ("condition",):
+        return row["status"] if column == "rms_e_norm" else "-"
+    if column == "worst_other":
+        errs = [row[f"final_rel_err_{p}"] for p in gyroctl.PARAMETER_NAMES if p != "omega_z"]
+        errs = [e for e in errs if e is not None]
+        return fmt.format(max(errs)) if errs else "-"
+    value = row.get(column)
+    return "-" if value is None else fmt.format(value)
+
+
+def _table(rows: list[dict]) -> list[str]:
+    out = [".. list-table::", "   :header-rows: 1", ""]
+    out.append("   * - " + "\n     - ".join(h for _, h, _ in COLUMNS))
+    for row in rows:
+        out.append("   * - " + "\n     - ".join(_cell(row, c, f) for c, _, f in COLUMNS))
+    return out + [""]
+
+
+def _section(preset: str, comparison, figures: list[str]) -> list[str]:
+    title = f"``{preset}``"
+    lines = [title, "-" * len(title), "",
+             f"{gyroctl.PRESETS[preset]}. Horizon {comparison.t_final:g} time units.", ""]
+    lines += ["Conditions (overrides of the preset):", ""]
+    for cond in comparison.conditions:
+        lines.append(f"* **{cond}**: ``{comparison.overrides[cond]}``")
+    lines.append("")
+    lines += _table(comparison.rows())
+    lines += ["Better (smaller) per condition:", ""]
+    for v in comparison.verdicts():
+        ratio = "" if v["ratio"] is None else f" (by a factor {v['ratio']:.3g})"
+        lines.append(f"* {v['condition']}, {v['criterion']} (``{v['metric']}``): "
+                     f"{v['best'] or 'neither'}{ratio}")
+    lines.append("")
+    for fig in figures:
+        lines += [f".. image:: {fig}", "   :width: 90%", ""]
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--presets", default=",".join(DEFAULT_PRESETS))
+    p.add_argument("--t-final", type=float, default=None,
+                   help="horizon override (for trying the command; the page uses each preset's)")
+    p.add_argument("--docs", type=Path, default=ROOT / "docs")
+    args = p.parse_args(argv)
+    presets = [x for x in args.presets.split(",") if x]
+    unknown = [x for x in presets if x not in gyroctl.PRESETS]
+    if unknown:
+        p.error(f"unknown presets {unknown}; available: {', '.join(gyroctl.PRESETS)}")
+    rendered: list[tuple[Path, bytes]] = []
+    lines = [
+        "..  Generated by scripts/make_comparison_page.py; do not edit by hand.",
+        "",
+        "Comparative study",
+        "=================",
+        "",
+        "Both controllers of the paper, and a classical least-squares identification of",
+        "the same closed-loop data (:mod:`gyroctl.baseline`, from ``X`` and ``u`` only), under",
+        "the paper's four conditions. Produced by ``gyroctl compare`` (the same numbers,",
+        "with every column, are in the ``comparison.csv`` and ``comparison.json`` it",
+        "writes) and regenerated with::",
+        "",
+        "    python scripts/make_comparison_page.py",
+        "",
+        f"gyroctl {gyroctl.__version__}. Relative errors are final values at the horizon;",
+        "\"worst other\" is the largest final relative error of the six parameters other",
+        "than omega_z; the settling time is the first time after which the estimate stays",
+        "within 1 % of the truth (\"-\": never within the horizon).",
+        "",
+    ]
+    for preset in presets:
+        scenario = load_scenario(preset)
+        t0 = time.perf_counter()
+        comparison = compare(scenario, t_final=args.t_final)
+        wall = time.perf_counter() - t0
+        figures = []
+        for cond in FIGURE_CONDITIONS:
+            runs = [comparison.results[(cond, c)] for c in comparison.controllers
+                    if (cond, c) in comparison.results]
+            for name, plot in COMPARISON_FIGURES.items():
+                if not runs:
+                    continue
+                fig = plot(runs, title=f"{preset}, condition {cond}")
+                rel = f"{FIGURES}/{preset}_{cond}_{name}.png"
+                buf = io.BytesIO()
+                fig.savefig(buf, format="png", dpi=90)
+                rendered.append((args.docs / rel, buf.getvalue()))
+                figures.append(rel)
+        lines += _section(preset, comparison, figures)
+        print(f"{preset}: {wall:.1f} s", file=sys.stderr)
+    rendered.append((args.docs / PAGE, ("\n".join(lines) + "\n").encode()))
+    for path, data in rendered:
+        _atomic_write(path, data)
+    print(args.docs / PAGE)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
