@@ -193,6 +193,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--straight-runs", type=int, default=2,
                    help="straightforward runs timed for the Monte Carlo baseline")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--accuracy", action="store_true",
+                   help="also compare both final X with a default-path run at rtol 1e-10, "
+                        "atol 1e-13 (which of the two is off when they disagree)")
     args = p.parse_args(argv)
     # The estimates are outputs nobody reads in the straightforward loop.
     warnings.filterwarnings("ignore", message="Unused output")
@@ -214,6 +217,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{case:<19} {ws:>10.2f} {wd:>10.2f} {ws / wd:>6.1f} {ns:>12d} {nd:>11d} "
               f"{ms / 1e6:>11.1f} {md / 1e6:>10.1f} {rel(xd[:4], xs[:4]):>10.1e} "
               f"{rel(xd[4:], xs[4:]):>10.1e}", flush=True)
+        if args.accuracy:
+            tight = scenario.with_overrides({"simulation": {"rtol": 1e-10, "atol": 1e-13}})
+            xt, _ = default(tight, controller)
+            print(f"{'':<19} error of X against rtol 1e-10: straightforward "
+                  f"{rel(xs[:4], xt[:4]):.1e}, default {rel(xd[:4], xt[:4]):.1e}", flush=True)
     if args.monte_carlo:
         monte_carlo_throughput(args.monte_carlo, args.hold, args.t_final, args.straight_runs,
                                args.workers)
