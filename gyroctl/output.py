@@ -15,7 +15,7 @@ import io
 import json
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +25,7 @@ from .errors import GyroctlError
 from .plotting import FIGURES, figures_for
 from .results import SimulationResult
 
-__all__ = ["OutputError", "output_files", "check_writable", "write_outputs"]
+__all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically"]
 
 
 class OutputError(GyroctlError):
@@ -161,12 +161,46 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
     # Render everything first: a failure here writes nothing.
     rendered = [(path, make()) for path, make in contents]
     stale = set(output_files(out, controllers, True)) - {p for p, _ in rendered}
+    return write_atomically(out, rendered, stale)
+
+
+def write_atomically(out: Path, rendered: Sequence[tuple[Path, bytes]],
+                     stale: Iterable[Path] = ()) -> list[Path]:
+    """Write rendered files into ``out`` all or nothing, as far as the OS allows.
+
+    Every file is first written to a temporary file next to it (with the mode the
+    umask gives, synced to disk), then all are renamed into place, then the
+    ``stale`` files of an earlier run are removed. A failure before the renames
+    leaves every existing file untouched and removes the temporary files.
+
+    Parameters
+    ----------
+    out : path
+        The folder; created if needed.
+    rendered : sequence of (Path, bytes)
+        Each file's path (inside ``out``) and its complete content.
+    stale : iterable of Path
+        Files to remove once the new ones are in place (if they exist).
+
+    Returns
+    -------
+    list of Path
+        The paths written.
+
+    Raises
+    ------
+    OutputError
+        If the folder or a file cannot be written.
+    """
+    out = Path(out)
     mode = 0o666 & ~_umask()
     temps: list[tuple[str, Path]] = []
     try:
         out.mkdir(parents=True, exist_ok=True)
         for path, data in rendered:
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=out)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                       dir=path.parent)
             temps.append((tmp, path))
             with os.fdopen(fd, "wb") as fh:
                 os.fchmod(fh.fileno(), mode)  # mkstemp creates 0600

@@ -41,7 +41,6 @@ import io
 import json
 import math
 import os
-import tempfile
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -53,8 +52,10 @@ from .baseline import identify_from_result
 from .config import Scenario, scenario_to_toml
 from .errors import DivergenceError, ParameterError
 from .metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
+from .montecarlo import _controllers
+from .output import write_atomically
 from .plant import PARAMETER_NAMES, NondimensionalParameters
-from .simulation import CONTROLLERS, build_closed_loop, run_closed_loop
+from .simulation import build_closed_loop, run_closed_loop
 from .uncertainty import draw_true_plant
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -547,25 +548,6 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
                       divergences=divergences, table=table)
 
 
-def _controllers(controllers: object) -> tuple[str, ...]:
-    if isinstance(controllers, str):
-        controllers = (controllers,)
-    try:
-        out = tuple(controllers)  # type: ignore[arg-type]
-    except TypeError:
-        raise ParameterError("controllers", f"expected controller names, got "
-                             f"{controllers!r}") from None
-    if not out:
-        raise ParameterError("controllers", "give at least one controller")
-    for c in out:
-        if c not in CONTROLLERS:
-            raise ParameterError("controllers", f"expected names from "
-                                 f"{', '.join(CONTROLLERS)}, got {c!r}")
-    if len(set(out)) != len(out):
-        raise ParameterError("controllers", f"each controller once, got {out!r}")
-    return out
-
-
 def _finite(v: object) -> float | None:
     if v is None:
         return None
@@ -867,7 +849,7 @@ def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: S
                 fig = plot(runs, title=f"{comparison.scenario}, condition {cond}")
                 rendered.append((out / f"compare_{cond}_{name}.png", _png(fig)))
     stale = [p for p in _every_comparison_file(out) if p not in {q for q, _ in rendered}]
-    return _write_atomic(out, rendered, stale)
+    return write_atomically(out, rendered, stale)
 
 
 def _every_comparison_file(out: Path) -> list[Path]:
@@ -917,41 +899,5 @@ def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Sc
         "scenario.toml": scenario_to_toml(scenario),
     }
     rendered = [(out / f"montecarlo_{k}", v.encode("utf-8")) for k, v in texts.items()]
-    return _write_atomic(out, rendered, [])
+    return write_atomically(out, rendered)
 
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _write_atomic(out: Path, rendered: list[tuple[Path, bytes]], stale: Sequence[Path]
-                  ) -> list[Path]:
-    """Temporary files renamed into place (as :func:`gyroctl.output.write_outputs`)."""
-    from .output import OutputError
-
-    mode = 0o666 & ~_umask()
-    temps: list[tuple[str, Path]] = []
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for path, data in rendered:
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=out)
-            temps.append((tmp, path))
-            with os.fdopen(fd, "wb") as fh:
-                os.fchmod(fh.fileno(), mode)  # mkstemp creates 0600
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-        for tmp, path in temps:
-            os.replace(tmp, path)
-        for path in stale:
-            if path.exists():
-                path.unlink()
-    except OSError as exc:
-        raise OutputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
-    finally:
-        for tmp, _ in temps:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-    return [path for path, _ in rendered]

@@ -23,14 +23,13 @@ from __future__ import annotations
 
 import argparse
 import io
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import gyroctl
 from gyroctl import load_scenario
+from gyroctl.output import write_atomically
 from gyroctl.plotting import COMPARISON_FIGURES
 from gyroctl.study import compare
 
@@ -55,16 +54,7 @@ COLUMNS = (
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomically(path.parent, [(path, data)])
 
 
 def _label(row: dict) -> str:

@@ -23,15 +23,14 @@ the default run, and ``tests/test_reproduction.py`` checks that it is current.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from gyroctl import load_scenario
+from gyroctl.output import write_atomically
 from gyroctl.reproduction import ReproductionReport, reproduction_report
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,16 +44,7 @@ _CONDITIONS = (("paper", "paper's conditions (uncertainty and disturbance)"),
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)  # mkstemp creates it private; these are published files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomically(path.parent, [(path, data)])
 
 
 def _figure(nrows: int):
