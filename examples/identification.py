@@ -1,7 +1,10 @@
-"""Beyond the paper: a gain design under which both controllers identify omega_z.
+"""Beyond the paper: the ``*-identify`` presets, whose designs identify the plant.
 
-Simulates ``identifying_design.toml`` (next to this script) on a preset and prints
-the relative error of every final estimate against the truth; saves the omega_z
+Simulates ``<preset>-identify`` (the literal preset's plant with the gains of
+``examples/design_identifying_gains.py``, docs/identification.rst) under one of the
+study's conditions (default nominal: no uncertainty, no disturbance), prints the
+relative error of every final estimate against the truth and the time from which
+each stays in its band (1 % for omega_z, 5 % for the others), and saves the omega_z
 estimate of each controller as a figure.
 """
 
@@ -11,26 +14,38 @@ import argparse
 from pathlib import Path
 
 import gyroctl
+from gyroctl.designsearch import TARGET
+from gyroctl.metrics import settling_time
 from gyroctl.plotting import plot_omega_estimate
-
-DESIGN = Path(__file__).with_name("identifying_design.toml")
+from gyroctl.study import CONDITIONS, condition_overrides
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--preset", default="benchmark", help="scenario preset (default benchmark)")
+    parser.add_argument("--preset", default="benchmark", choices=["benchmark", "fei2012"],
+                        help="plant; runs the preset <plant>-identify (default benchmark)")
+    parser.add_argument("--condition", default="nominal", choices=CONDITIONS,
+                        help="study condition (default nominal)")
     parser.add_argument("--t-final", type=float, default=None, help="horizon (default 100)")
     parser.add_argument("--out", type=Path, default=Path("."), help="folder for the PNGs")
     args = parser.parse_args(argv)
-    scenario = gyroctl.load_scenario(args.preset, DESIGN)
-    report = gyroctl.check_design(scenario)
-    print(f"design-check: {'all checks passed' if report.passed else 'FAILED'}")
+    shipped = gyroctl.load_scenario(f"{args.preset}-identify")
+    report = gyroctl.check_design(shipped)
+    print(f"design-check of {shipped.name}: "
+          f"{'all checks passed' if report.passed else 'FAILED'}")
+    scenario = shipped.with_overrides(condition_overrides(shipped, args.condition))
     args.out.mkdir(parents=True, exist_ok=True)
     for controller in gyroctl.CONTROLLERS:
         result = gyroctl.simulate(scenario, controller, t_final=args.t_final)
         errors = result.summary()["relative_estimate_error"]
-        print(f"{controller:>9} at t = {result.t[-1]:g}: relative errors "
+        truth = result.truth.as_dict()
+        settle = {p: settling_time(result.t, result.estimates[p], truth[p],
+                                   TARGET[p] * abs(truth[p])) for p in TARGET}
+        print(f"{controller:>9} ({args.condition}) at t = {result.t[-1]:g}: relative errors "
               + ", ".join(f"{k} {v:.1e}" for k, v in errors.items()))
+        print(" " * 10 + "in band from t = "
+              + ", ".join(f"{k} {'-' if v is None else format(v, '.1f')}"
+                          for k, v in settle.items()))
         path = args.out / f"identification_{controller}.png"
         plot_omega_estimate(result).savefig(path, dpi=110)
 

@@ -53,6 +53,10 @@ PRESETS = {
     "fei2012": "Fei & Yang (2012) as printed, w0 = 1000 rad/s, Q = I, K(0) = 0.95 K*",
     "benchmark": "the widely used second device (wx2 = 355.3, wy2 = 532.9, omega_z = 0.1) "
                  "with the fei2012 reference model and gains",
+    "fei2012-identify": "fei2012 with pole-placed gains that identify the plant (nominal, "
+                        "t = 100; docs/identification)",
+    "benchmark-identify": "benchmark with pole-placed gains that identify the plant "
+                          "(nominal, t = 100; docs/identification)",
 }
 
 _NUM, _INT, _BOOL, _STR, _ARRAY, _GAIN = "number", "integer", "boolean", "string", "array", "gain"
