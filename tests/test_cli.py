@@ -198,7 +198,8 @@ def test_no_command_prints_help_and_exits_2(capsys):
 def test_presets_lists_both(capsys, argv):
     code, out, err = run(capsys, *argv)
     assert code == EXIT_OK and err == ""
-    assert [line.split()[0] for line in out.splitlines()] == ["fei2012", "benchmark"]
+    assert [line.split()[0] for line in out.splitlines()] == [
+        "fei2012", "benchmark", "fei2012-identify", "benchmark-identify"]
 
 
 @pytest.mark.parametrize("name", ["fei2012", "benchmark"])

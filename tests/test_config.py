@@ -40,7 +40,7 @@ POLES = "poles = [-1.0, -2.0, [-3.0, 1.0], [-3.0, -1.0]]\n"
 
 
 def test_presets_are_listed_and_load(preset):
-    assert set(PRESETS) == {"fei2012", "benchmark"}
+    assert set(PRESETS) == {"fei2012", "benchmark", "fei2012-identify", "benchmark-identify"}
     assert isinstance(preset, Scenario)
     assert preset.name in PRESETS
 
