@@ -123,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
         "=================",
         "",
         "Both controllers of the paper, and a classical least-squares identification of",
-        "the same closed-loop data (:mod:`gyroctl.baseline`, from ``X`` and ``u`` only), under",
+        "the same closed-loop data (``gyroctl.baseline``, from ``X`` and ``u`` only), under",
         "the paper's four conditions. Produced by ``gyroctl compare`` (the same numbers,",
         "with every column, are in the ``comparison.csv`` and ``comparison.json`` it",
         "writes) and regenerated with::",
