@@ -35,6 +35,7 @@ extensions = [
     "numpydoc",
     "gyroctl_config_reference",  # docs/_ext: the configuration tables, from the schema
     "gyroctl_cli_output",  # docs/_ext: real CLI output, run at build time
+    "gyroctl_examples",  # docs/_ext: the examples page, from the scripts
 ]
 
 # intersphinx without network: CI reaches only the package registries, and Sphinx
