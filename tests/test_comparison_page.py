@@ -12,6 +12,7 @@ import io
 from pathlib import Path
 
 import docutils.core
+import pytest
 
 import gyroctl
 from gyroctl import load_scenario
@@ -36,6 +37,8 @@ def _rst_problems(text: str) -> list[str]:
         lambda n: n.tagname == "system_message" and n["level"] >= 2)]
 
 
+# 0.2 time units excite the parameters poorly, as the study warns; expected here.
+@pytest.mark.filterwarnings("ignore::gyroctl.LowExcitationWarning")
 def test_script_writes_a_page_of_the_comparison(tmp_path):
     script = _script()
     assert script.main(["--presets", "benchmark", "--t-final", "0.2",
