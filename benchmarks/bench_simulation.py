@@ -1,10 +1,12 @@
-"""Benchmark: gyroctl's interconnected simulation against a plain-numpy baseline.
+"""Benchmark: gyroctl's default simulation path against a plain-numpy baseline.
 
 Both integrate the same closed loop with the same solver, tolerances and segments
 (``solve_ivp``, restarted at the same points); the baseline calls a hand-written
-right-hand side directly, gyroctl goes through ``control.interconnect`` and
-``control.input_output_response``. The ratio is the cost of the python-control
-backbone. Run: ``python benchmarks/bench_simulation.py [--t-final T] [--repeat N]``.
+right-hand side directly (finite-difference Jacobians), gyroctl runs its default
+path (the fused blocks with their exact Jacobian). The ratio is what the block
+machinery and the exact Jacobian cost or save against bare numpy. For the
+comparison with the straightforward python-control path see ``bench_engines.py``.
+Run: ``python benchmarks/bench_simulation.py [--t-final T] [--repeat N]``.
 """
 
 from __future__ import annotations
@@ -36,19 +38,21 @@ def baseline(loop, grid):
         lam_acl = d.lambda_ @ d.Acl
 
     def rhs(t, q, f):
-        X = q[:4]
-        K = q[4:12].reshape(2, 4)
-        e = X - ref.state(t)
+        # The state is gyroctl's: [X, Xm, K^T, z], the reference integrated with the plant.
+        X, Xm = q[0:4], q[4:8]
+        K = q[8:16].reshape(2, 4)
+        e = X - Xm
         if loop.controller == "adaptive":
             u = K @ X + d.Kf @ e
             dK = -np.outer(gain @ e, X)
             extra = ()
         else:
-            s = d.lambda_ @ e - q[12:14]
+            s = d.lambda_ @ e - q[16:18]
             u = K @ X + d.Ke @ e - W @ switching_direction(s, d.epsilon)
             dK = -np.outer(gain @ s, X)
             extra = (lam_acl @ e,)
-        return np.concatenate([A @ X + B @ (u + f[:2]) + f[2:], dK.reshape(8), *extra])
+        return np.concatenate([A @ X + B @ (u + f[:2]) + f[2:], ref.Am @ Xm, dK.reshape(8),
+                               *extra])
 
     x = loop.x0
     for a, b, k in loop.segments(grid):
@@ -80,7 +84,8 @@ def main() -> None:
                 r = gyroctl.simulate(scenario, controller, t_final=args.t_final)
                 tg.append(time.perf_counter() - t0)
             xg = np.concatenate([r.X[-1], r.K[-1].reshape(8)])
-            diff = np.max(np.abs(xg[:12] - xb[:12]) / np.maximum(1.0, np.abs(xb[:12])))
+            xb = np.concatenate([xb[0:4], xb[8:16]])  # X and K^T of [X, Xm, K^T, z]
+            diff = np.max(np.abs(xg - xb) / np.maximum(1.0, np.abs(xb)))
             print(f"{preset:<10} {controller:<9} {min(tb):>10.2f} {min(tg):>10.2f} "
                   f"{min(tg) / min(tb):>6.2f}  {diff:>16.2e}")
 
