@@ -53,9 +53,11 @@ def test_seeds_are_the_spawned_children_and_independent_of_n_runs():
 # ----------------------------------------------------------- executor independence
 
 
-def test_same_numbers_with_one_thread_and_two_processes(benchmark):
-    one = threaded(benchmark, n_runs=4, seed=3)
-    two = monte_carlo(benchmark, "adaptive", 4, seed=3, t_final=T_SHORT, max_workers=2)
+def test_same_numbers_with_one_and_two_worker_processes(benchmark):
+    # 32 runs, as the done-when asks, on a short horizon to stay cheap.
+    one = monte_carlo(benchmark, "adaptive", 32, seed=3, t_final=0.1, max_workers=1)
+    two = monte_carlo(benchmark, "adaptive", 32, seed=3, t_final=0.1, max_workers=2)
+    assert len(one.runs) == 32
     # Exact equality of every float: each run is a deterministic function of its
     # plain-data task, and results are stored by run index.
     assert one.runs == two.runs
