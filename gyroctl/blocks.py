@@ -132,6 +132,10 @@ class FusedSystem:
                 raise ValueError(f"block {b.name!r}: inputs {missing} are nobody's output")
             if b.states and b.update is not None and b.update_jacobian is None:
                 raise ValueError(f"block {b.name!r} has states but no update_jacobian")
+            if b.output is not None and b.output_jacobian is None and (b.feedthrough
+                                                                       or b.states):
+                raise ValueError(f"block {b.name!r}: its output depends on its inputs or "
+                                 "states but it has no output_jacobian")
             self._in_idx.append(np.array([signal[u] for u in b.inputs], dtype=int))
             self._out_idx.append(np.array([signal[y] for y in b.outputs], dtype=int))
         self._order = self._evaluation_order()

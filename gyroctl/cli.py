@@ -240,13 +240,22 @@ def _cmd_compare(args) -> int:
     import warnings
     from pathlib import Path
 
-    from .study import check_outputs, compare, comparison_files, parse_conditions, write_comparison
+    from .study import (
+        CONDITIONS,
+        check_outputs,
+        compare,
+        comparison_files,
+        parse_conditions,
+        write_comparison,
+    )
 
     _check_t_final(args)
     conditions = parse_conditions(args.scenarios, "--scenarios")
     scenario = _scenario(args)
     out = Path(args.out)
-    check_outputs(out, comparison_files(out, conditions, plots=True), args.force)
+    # Every condition's files, as write_comparison checks: a figure left by a study of
+    # other conditions must stop us before the runs, not after.
+    check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
     progress = _StudyProgress("compare")
     order = {c: i for i, c in enumerate(conditions)}
 

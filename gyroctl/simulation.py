@@ -293,7 +293,8 @@ def run_closed_loop(loop: ClosedLoop, *,
             # NaN never equals itself, so NaN signals surface as an "algebraic loop".
             reason = ("NaN or inf in the signals" if "algebraic loop" in str(exc)
                       else str(exc))
-            raise DivergenceError(controller, float(a),
+            when = getattr(exc, "time", float(a))  # the fused engine knows where it stopped
+            raise DivergenceError(controller, when,
                                   f"{reason} (in the segment [{a:.6g}, {b:.6g}])") from None
         keep = np.array([(j > 0 or i == 0) and t in grid_set for j, t in enumerate(T_seg)])
         times.append(T_seg[keep])
@@ -314,6 +315,14 @@ def run_closed_loop(loop: ClosedLoop, *,
 _IMPLICIT = ("BDF", "Radau", "LSODA")
 
 
+class _SolverFailure(RuntimeError):
+    """``solve_ivp`` stopped early; ``time`` is the last time it reached."""
+
+    def __init__(self, message: str, time: float):
+        super().__init__(message)
+        self.time = time
+
+
 def _interconnect_segment(loop, T_seg, x, params, method, kwargs, progress):
     resp = control.input_output_response(
         loop.system, T_seg, 0.0, x, params=params, return_x=True,
@@ -329,7 +338,8 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
     sol = solve_ivp(rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
                     **jac_kw, **kwargs)
     if sol.status != 0 or sol.y.shape[1] != len(T_seg):
-        raise RuntimeError(f"solve_ivp ({method}) failed: {sol.message}")
+        raise _SolverFailure(f"solve_ivp ({method}) failed: {sol.message}",
+                             float(sol.t[-1]) if len(sol.t) else float(T_seg[0]))
     ys = np.column_stack([outputs(t, sol.y[:, j]) for j, t in enumerate(T_seg)])
     return sol.y, ys
 

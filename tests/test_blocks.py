@@ -237,12 +237,11 @@ def test_fused_equals_interconnect(preset, controller):
         params = {"hold_index": k}
         for _ in range(3):
             t, q = random_state(rng, loop)
-            dq = loop.fused.rhs(t, q, params)
-            np.testing.assert_allclose(dq, loop.system.dynamics(t, q, [], params),
-                                       rtol=1e-12, atol=1e-12 * np.max(np.abs(dq)))
-            y = loop.fused.outputs(t, q, params)
-            np.testing.assert_allclose(y, loop.system.output(t, q, [], params),
-                                       rtol=1e-12, atol=1e-12 * np.max(np.abs(y)))
+            # The same functions on the same numbers: bit for bit.
+            np.testing.assert_array_equal(loop.fused.rhs(t, q, params),
+                                          loop.system.dynamics(t, q, [], params))
+            np.testing.assert_array_equal(loop.fused.outputs(t, q, params),
+                                          loop.system.output(t, q, [], params))
     # The disturbance reaches the right-hand side (the comparison is not vacuous).
     t, q = random_state(rng, loop)
     assert not np.allclose(loop.fused.rhs(t, q, {"hold_index": 0}),
@@ -256,13 +255,16 @@ def test_fused_equals_interconnect(preset, controller):
 
 
 # Relative difference (to max|X|, max|K|) of the fused and interconnect trajectories.
-# Each run's global error is a few local tolerances (rtol 1e-6, atol 1e-9) times the
-# error growth; the two runs take different steps (exact against finite-difference
-# Jacobians in BDF), so they differ by about that. Measured (max over the variants
-# below): X 1.7e-6 adaptive, 1.05e-5 sliding (benchmark, no disturbance: the boundary
-# layer's stiff mode amplifies); K 2.3e-12 adaptive, 4.7e-6 sliding. The tolerances are
-# about 10x over the measured X differences (at most 1e-4, against solver tolerances).
-TRAJECTORY_TOL = {"adaptive": 2e-5, "sliding": 1e-4}
+# Both integrate the same ODE with LSODA at rtol 1e-6, atol 1e-9, but take different
+# steps (exact against finite-difference Jacobians), so they differ by about each
+# run's own global error: a few local tolerances times the error growth (against an
+# rtol 1e-10 run, each path's final X is off by 1e-5 to 1.3e-4 over 20 time units;
+# benchmarks/bench_engines.py --accuracy). Measured here, max over the variants:
+# X 1.7e-5 adaptive, 1.1e-5 sliding; K 1.7e-11 adaptive (the literal M barely moves
+# K), 1.9e-7 sliding. X: 1e-4, the solver-accuracy bound above (6x and 9x margins).
+# K: about 10x over the measured values, so a wrong gain law still fails.
+TRAJECTORY_TOL = {"adaptive": 1e-4, "sliding": 1e-4}
+GAIN_TOL = {"adaptive": 2e-10, "sliding": 2e-6}
 VARIANTS = {
     "default": None,
     "undisturbed": {"disturbance": {"matched_std": 0.0}},
@@ -288,7 +290,8 @@ def test_fused_and_interconnect_trajectories_agree(preset, controller, variant):
     tol = TRAJECTORY_TOL[controller]
     np.testing.assert_array_equal(a.t, b.t)
     np.testing.assert_allclose(a.X, b.X, rtol=0, atol=tol * np.max(np.abs(a.X)))
-    np.testing.assert_allclose(a.K, b.K, rtol=0, atol=tol * np.max(np.abs(a.K)))
+    np.testing.assert_allclose(a.K, b.K, rtol=0,
+                               atol=GAIN_TOL[controller] * np.max(np.abs(a.K)))
 
 
 # ------------------------------------------------------------ Block and fuse
@@ -421,3 +424,10 @@ def test_sigma_must_be_nonnegative():
     with pytest.raises(ParameterError) as info:
         _loop("benchmark", "adaptive", {"adaptive": {"sigma": -1.0}})
     assert info.value.field == "adaptive.sigma"
+
+
+def test_a_feedthrough_block_needs_an_output_jacobian():
+    gain = Block("gain", inputs=("x",), states=(), outputs=("u",),
+                 output=lambda t, x, u, p: -2.0 * u, feedthrough=True)
+    with pytest.raises(ValueError, match="'gain'.*no output_jacobian"):
+        fuse([_integrator(), gain], outputs=["x"])

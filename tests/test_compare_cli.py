@@ -135,6 +135,7 @@ def test_existing_outputs_need_force_and_stay_untouched(tmp_path, fast, capsys):
     assert run(capsys, *base)[0] == EXIT_OK
     assert len(list(out.glob("*.png"))) == 3
     before = snapshot(out)
+    inode = (out / "comparison.csv").stat().st_ino
     code, stdout, err = run(capsys, *base, "--no-plots")
     assert code == EXIT_USAGE and stdout == ""
     assert_one_line_error(err, "--out", "--force")
@@ -142,7 +143,8 @@ def test_existing_outputs_need_force_and_stay_untouched(tmp_path, fast, capsys):
     # with --force the set is replaced as a whole: the old figures go
     assert run(capsys, *base, "--no-plots", "--force")[0] == EXIT_OK
     assert not list(out.glob("*.png"))
-    assert (out / "comparison.csv").read_bytes() != before["comparison.csv"][0]  # wall times
+    # rewritten: a new file renamed into place (a new inode), not the old one kept
+    assert (out / "comparison.csv").stat().st_ino != inode
     assert not list(out.glob(".*.tmp"))
 
 
@@ -241,3 +243,18 @@ def test_progress_lines_on_a_terminal_only(tmp_path, fast, capsys, monkeypatch):
     assert err.rstrip(" \r").count("\r") >= 2 and "\r" + " " * 20 in err  # cleared at the end
     code, _, err = run(capsys, *mc, "--out", tmp_path / "d")
     assert code == EXIT_OK and "1 / 1 runs" in err
+
+
+def test_a_file_of_another_condition_is_refused_before_any_run(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "study"
+    out.mkdir()
+    (out / "compare_disturbed_tracking_error.png").write_bytes(b"keep me")
+    ran = []
+    import gyroctl.study
+
+    monkeypatch.setattr(gyroctl.study, "compare", lambda *a, **k: ran.append(1))
+    code, stdout, err = run(capsys, "compare", "--preset", "benchmark", "--scenarios",
+                            "nominal", "--t-final", "0.2", "--no-plots", "--out", out)
+    assert code == EXIT_USAGE and ran == []
+    assert_one_line_error(err, "--out", "--force")
+    assert (out / "compare_disturbed_tracking_error.png").read_bytes() == b"keep me"

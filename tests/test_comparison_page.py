@@ -61,10 +61,9 @@ def test_script_writes_a_page_of_the_comparison(tmp_path):
 
 def test_unknown_preset_is_refused_before_anything_runs(tmp_path, capsys):
     script = _script()
-    try:
+    with pytest.raises(SystemExit) as exc:
         script.main(["--presets", "nope", "--docs", str(tmp_path)])
-    except SystemExit as exc:
-        assert exc.code == 2
+    assert exc.value.code == 2
     assert "unknown presets" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
 
