@@ -25,6 +25,8 @@ from gyroctl.sliding import switching_direction
 def baseline(loop, grid):
     """The same loop with a numpy right-hand side, the same segments and solver."""
     sim = loop.scenario.simulation
+    if getattr(loop.scenario, loop.controller).sigma != 0.0:
+        raise SystemExit("bench_simulation's baseline has no sigma-modification")
     A, B = gyroctl.plant_matrices(loop.truth)
     ref = loop.scenario.reference
     d = loop.design

@@ -1,4 +1,4 @@
-"""Beyond the paper: the sigma-modification keeps the estimates bounded where the plain law drifts.
+"""Beyond the paper: the sigma-modification bounds the estimates where the plain law wanders.
 
 Parameter drift needs a disturbance and a regressor that is not persistently exciting.
 Here the reference moves only the x axis (``y_amplitude = 0``), so the y directions of
@@ -9,10 +9,13 @@ estimate back towards its initial value, so it stays bounded, at the price of a 
 towards ``K(0)``.
 
 Measured (benchmark device, examples/identifying_design.toml, 400 time units; run with
-``--preset benchmark --t-final 400``): ``||K - K*|| / ||K*||`` grows from 0.044 at
-t = 100 to 0.051 at t = 400 with the plain law, and stays at 0.050 (the 5 % offset of
-K(0) = 0.95 K*) with sigma = 0.1; the largest omega_z error over the run is 14.9x the
-truth with the plain law and 1.2x with sigma = 0.1.
+``--preset benchmark --t-final 400``): the largest omega_z error over the run is 14.9x
+the truth with the plain law, 3.3x with sigma = 0.01 and 1.2x with sigma = 0.1. The
+gain as a whole drifts only slowly: ``||K - K*|| / ||K*||`` creeps from 0.044 at
+t = 100 to 0.051 at t = 400 with the plain law and stays at 0.050 (the 5 % offset of
+K(0) = 0.95 K*, the bias the leakage pulls towards) with sigma = 0.1. With the paper's
+two-frequency reference (persistently exciting) the plain law does not drift, and
+sigma only adds that bias.
 
 Run: ``python examples/sigma_modification.py [--preset P] [--t-final T] [--out DIR]``.
 """

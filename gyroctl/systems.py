@@ -128,8 +128,9 @@ def reference_block(reference: ReferenceModel, name: str = "reference", *,
         ``e = X - Xm``. Against the exact closed form, the solver's error in ``X``
         (about ``rtol |X|``) is as large as the tiny tracking error of the sliding
         controller, whose boundary-layer gain ``rho / epsilon`` then forces very
-        small steps (measured: LSODA needs 50x more right-hand-side evaluations on
-        ``fei2012``).
+        small steps (measured on ``fei2012`` over 2 time units: 16x more
+        right-hand-side evaluations for the sliding loop without disturbance, 2.2x
+        with the paper's conditions; ``benchmarks/bench_reference_form.py``).
 
     Returns
     -------
