@@ -120,9 +120,31 @@ def gain_law_jacobian(v: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndar
     Returns
     -------
     dv : ndarray, shape (8, 2)
+        ``-kron(I2, X[:, None])``.
     dX : ndarray, shape (8, 4)
+        ``-kron(v[:, None], I4)``.
+
+    Examples
+    --------
+    >>> v, X = np.array([2.0, -1.0]), np.array([1.0, 2.0, 3.0, 4.0])
+    >>> dv, dX = gain_law_jacobian(v, X)
+    >>> bool(np.array_equal(dv, -np.kron(np.eye(2), X[:, None])))
+    True
+    >>> bool(np.array_equal(dX, -np.kron(v[:, None], np.eye(4))))
+    True
     """
-    return -np.kron(np.eye(2), X[:, None]), -np.kron(v[:, None], np.eye(4))
+    # Built by slicing: np.kron costs ~40 us a call, and this is in every Jacobian.
+    dv = np.zeros((8, 2))
+    dv[0:4, 0] = -X
+    dv[4:8, 1] = -X
+    dX = np.zeros((8, 4))
+    dX[_DIAG_ROWS[0], _DIAG_COLS] = -v[0]
+    dX[_DIAG_ROWS[1], _DIAG_COLS] = -v[1]
+    return dv, dX
+
+
+_DIAG_ROWS = (np.arange(4), np.arange(4, 8))
+_DIAG_COLS = np.arange(4)
 
 
 def control_gain_jacobian(KT: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -136,9 +158,21 @@ def control_gain_jacobian(KT: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np
     Returns
     -------
     dk : ndarray, shape (2, 8)
+        ``kron(I2, X[None, :])``.
     dX : ndarray, shape (2, 4)
+        ``K^T``.
+
+    Examples
+    --------
+    >>> X = np.array([1.0, 2.0, 3.0, 4.0])
+    >>> dk, _ = control_gain_jacobian(np.zeros((2, 4)), X)
+    >>> bool(np.array_equal(dk, np.kron(np.eye(2), X[None, :])))
+    True
     """
-    return np.kron(np.eye(2), X[None, :]), KT
+    dk = np.zeros((2, 8))
+    dk[0, 0:4] = X
+    dk[1, 4:8] = X
+    return dk, KT
 
 
 def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
