@@ -7,12 +7,10 @@ the comparison it came from, and the committed page is checked for what it must 
 
 from __future__ import annotations
 
-import importlib.util
-import io
 from pathlib import Path
 
-import docutils.core
 import pytest
+from scripts_and_rst import load_script, rst_problems
 
 import gyroctl
 from gyroctl import load_scenario
@@ -22,19 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _script():
-    path = ROOT / "scripts" / "make_comparison_page.py"
-    spec = importlib.util.spec_from_file_location("make_comparison_page", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def _rst_problems(text: str) -> list[str]:
-    doc = docutils.core.publish_doctree(
-        text, settings_overrides={"report_level": 5, "halt_level": 5,
-                                  "warning_stream": io.StringIO()})
-    return [m.astext() for m in doc.findall(
-        lambda n: n.tagname == "system_message" and n["level"] >= 2)]
+    return load_script("make_comparison_page")
 
 
 # 0.2 time units excite the parameters poorly, as the study warns; expected here.
@@ -44,7 +30,7 @@ def test_script_writes_a_page_of_the_comparison(tmp_path):
     assert script.main(["--presets", "benchmark", "--t-final", "0.2",
                         "--docs", str(tmp_path)]) == 0
     page = (tmp_path / "comparison_report.rst").read_text()
-    assert _rst_problems(page) == []
+    assert rst_problems(page) == []
     comparison = compare(load_scenario("benchmark"), t_final=0.2)
     # Every row of the comparison is on the page, with its numbers as the script
     # formats them (the same deterministic run: equal digits).
@@ -73,7 +59,7 @@ def test_committed_page_covers_every_preset_and_condition():
     script = _script()
     assert "python scripts/make_comparison_page.py" in page
     assert f"gyroctl {gyroctl.__version__}" in page
-    assert _rst_problems(page) == []
+    assert rst_problems(page) == []
     for preset in script.DEFAULT_PRESETS:
         assert f"``{preset}``" in page
         for cond in script.FIGURE_CONDITIONS:

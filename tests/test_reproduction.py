@@ -9,8 +9,6 @@ come with the regenerated page.
 
 from __future__ import annotations
 
-import importlib.util
-import io
 import json
 from pathlib import Path
 
@@ -19,6 +17,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 from numpy.testing import assert_allclose
+from scripts_and_rst import load_script, rst_problems
 
 import gyroctl
 from gyroctl import ParameterError, load_scenario
@@ -42,21 +41,8 @@ def report():
     return reproduction_report(load_scenario("fei2012"), t_final=1.0)
 
 
-def _rst_problems(text: str) -> list[str]:
-    """Messages of level >= 2 (warning) that docutils reports when parsing ``text``."""
-    doc = docutils.core.publish_doctree(
-        text, settings_overrides={"report_level": 5, "halt_level": 5,
-                                  "warning_stream": io.StringIO()})
-    return [m.astext() for m in doc.findall(
-        lambda n: n.tagname == "system_message" and n["level"] >= 2)]
-
-
 def _load_script():
-    path = ROOT / "scripts" / "make_reproduction_report.py"
-    spec = importlib.util.spec_from_file_location("make_reproduction_report", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("make_reproduction_report")
 
 
 def test_one_claim_each_with_a_verdict(report):
@@ -135,7 +121,7 @@ def test_outputs_contain_every_claim(report):
 
 
 def test_rst_parses_without_warnings(report):
-    assert _rst_problems(report.to_rst()) == []
+    assert rst_problems(report.to_rst()) == []
 
 
 def test_overshoot_and_rise_time():
@@ -164,7 +150,7 @@ def test_a_diverged_run_makes_its_claims_not_measurable():
     rep = reproduction_report(s, t_final=0.5)
     assert set(rep.verdicts().values()) == {"not measurable"}
     assert all("failed" in c.reason for c in rep.claims)
-    assert _rst_problems(rep.to_rst()) == []
+    assert rst_problems(rep.to_rst()) == []
 
 
 def test_script_writes_the_page_and_figures(tmp_path):
@@ -186,7 +172,7 @@ def test_committed_page_is_current():
     committed = (ROOT / "docs" / "reproduction_report.rst").read_text()
     assert "python scripts/make_reproduction_report.py" in committed
     assert f"gyroctl {gyroctl.__version__}" in committed
-    assert _rst_problems(committed) == []
+    assert rst_problems(committed) == []
     fresh = reproduction_report().to_rst()
     assert committed == fresh, (
         "docs/reproduction_report.rst is out of date: run "
