@@ -39,12 +39,12 @@ import control
 import numpy as np
 
 import gyroctl
-from gyroctl.adaptive import adaptive_controller
+from gyroctl.controllers.adaptive import adaptive_controller
+from gyroctl.controllers.sliding import sliding_controller
 from gyroctl.design import design_adaptive_gains, design_sliding_gains
 from gyroctl.disturbance import held_disturbance
 from gyroctl.matching import ideal_gain
 from gyroctl.simulation import build_closed_loop, run_closed_loop
-from gyroctl.sliding import sliding_controller
 from gyroctl.systems import disturbance_system
 
 CASES = ("adaptive-nominal", "adaptive-disturbed", "sliding-nominal", "sliding-disturbed")

@@ -18,8 +18,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import gyroctl
+from gyroctl.controllers.sliding import switching_direction
 from gyroctl.simulation import build_closed_loop
-from gyroctl.sliding import switching_direction
 
 
 def baseline(loop, grid):

@@ -1,6 +1,6 @@
 """The search behind the ``*-identify`` presets: gain designs that identify the plant.
 
-Evaluates a grid of pole-placed designs of each controller (``gyroctl.designsearch``)
+Evaluates a grid of pole-placed designs of each controller (``gyroctl.studies.designsearch``)
 on the literal presets' plants, nominal (no uncertainty, no disturbance), at the
 horizon; prints every candidate's final relative errors, its identification time
 (from when on every estimate stays in its band: 1 % for omega_z, 5 % for the other
@@ -23,7 +23,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from gyroctl import PARAMETER_NAMES
-from gyroctl.designsearch import (
+from gyroctl.studies.compare import CONDITIONS
+from gyroctl.studies.designsearch import (
     QUICK_GRID,
     SEARCH_GRID,
     TARGET,
@@ -31,7 +32,6 @@ from gyroctl.designsearch import (
     pick,
     search_candidates,
 )
-from gyroctl.study import CONDITIONS
 
 
 def _run(job):

@@ -2,7 +2,7 @@
 
 from _common import run
 
-from gyroctl.plotting import plot_tracking_error
+from gyroctl.report.figures import plot_tracking_error
 
 if __name__ == "__main__":
     run(__doc__, ("adaptive", "sliding"), plot_tracking_error, "fig04_05_tracking_error")

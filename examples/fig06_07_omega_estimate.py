@@ -2,7 +2,7 @@
 
 from _common import run
 
-from gyroctl.plotting import plot_omega_estimate
+from gyroctl.report.figures import plot_omega_estimate
 
 if __name__ == "__main__":
     run(__doc__, ("adaptive", "sliding"), plot_omega_estimate, "fig06_07_omega_z")

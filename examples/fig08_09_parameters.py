@@ -2,7 +2,7 @@
 
 from _common import run
 
-from gyroctl.plotting import plot_parameters
+from gyroctl.report.figures import plot_parameters
 
 if __name__ == "__main__":
     run(__doc__, ("adaptive", "sliding"), plot_parameters, "fig08_09_parameters")

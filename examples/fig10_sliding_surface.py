@@ -2,7 +2,7 @@
 
 from _common import run
 
-from gyroctl.plotting import plot_sliding_surface
+from gyroctl.report.figures import plot_sliding_surface
 
 if __name__ == "__main__":
     run(__doc__, ("sliding",), plot_sliding_surface, "fig10_sliding_surface")

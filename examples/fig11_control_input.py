@@ -2,7 +2,7 @@
 
 from _common import run
 
-from gyroctl.plotting import plot_control_input
+from gyroctl.report.figures import plot_control_input
 
 if __name__ == "__main__":
     run(__doc__, ("sliding",), plot_control_input, "fig11_control_input")

@@ -14,10 +14,10 @@ import argparse
 from pathlib import Path
 
 import gyroctl
-from gyroctl.designsearch import TARGET
 from gyroctl.metrics import settling_time
-from gyroctl.plotting import plot_omega_estimate
-from gyroctl.study import CONDITIONS, condition_overrides
+from gyroctl.report.figures import plot_omega_estimate
+from gyroctl.studies.compare import CONDITIONS, condition_overrides
+from gyroctl.studies.designsearch import TARGET
 
 
 def main(argv=None) -> None:

@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 import gyroctl
-from gyroctl.montecarlo import MonteCarloResult, monte_carlo
+from gyroctl.studies.montecarlo import MonteCarloResult, monte_carlo
 
 SHOWN = ("rms_e_norm", "rms_u_norm", "tv_rate_ux", "final_rel_err_omega_z")
 PLOTTED = ("rms_e_norm", "final_rel_err_omega_z")

@@ -45,7 +45,6 @@ from .matching import (
     parameters_from_gain,
 )
 from .metrics import LowExcitationWarning, RunMetrics, run_metrics
-from .montecarlo import MonteCarloResult, monte_carlo, run_seeds
 from .plant import (
     INPUT_NAMES,
     PARAMETER_NAMES,
@@ -56,11 +55,12 @@ from .plant import (
     plant_state_space,
 )
 from .reference import ReferenceModel
-from .reproduction import ReproductionReport, reproduction_report
 from .results import SimulationResult
 from .settings import ENGINES, SimulationSettings
 from .simulation import CONTROLLERS, ClosedLoop, build_closed_loop, run_closed_loop, simulate
-from .study import Comparison, compare
+from .studies.compare import Comparison, compare
+from .studies.montecarlo import MonteCarloResult, monte_carlo, run_seeds
+from .studies.reproduction import ReproductionReport, reproduction_report
 from .uncertainty import UncertaintySettings, draw_true_plant
 
 __version__ = "0.1.0"

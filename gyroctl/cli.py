@@ -172,7 +172,7 @@ def _cmd_simulate(args) -> int:
     from pathlib import Path
 
     from .check import check_design
-    from .output import check_writable, write_outputs
+    from .report.files import check_writable, write_outputs
     from .simulation import build_closed_loop, run_closed_loop
 
     _check_t_final(args)
@@ -240,7 +240,7 @@ def _cmd_compare(args) -> int:
     import warnings
     from pathlib import Path
 
-    from .study import (
+    from .studies.compare import (
         CONDITIONS,
         check_outputs,
         compare,
@@ -289,8 +289,13 @@ def _cmd_monte_carlo(args) -> int:
     from pathlib import Path
 
     from .errors import ParameterError
-    from .montecarlo import monte_carlo
-    from .study import check_outputs, monte_carlo_files, monte_carlo_text, write_monte_carlo
+    from .studies.compare import (
+        check_outputs,
+        monte_carlo_files,
+        monte_carlo_text,
+        write_monte_carlo,
+    )
+    from .studies.montecarlo import monte_carlo
 
     _check_t_final(args)
     if args.runs < 1:

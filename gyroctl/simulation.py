@@ -20,16 +20,16 @@ import control
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .adaptive import ESTIMATE_NAMES, adaptive_block
 from .blocks import fuse
 from .config import Scenario
+from .controllers.adaptive import ESTIMATE_NAMES, adaptive_block
+from .controllers.sliding import SURFACE_NAMES, sliding_block
 from .design import design_adaptive_gains, design_sliding_gains
 from .disturbance import HeldDisturbance, held_disturbance
 from .errors import DivergenceError, ParameterError
 from .matching import ideal_gain
 from .plant import PARAMETER_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
-from .sliding import SURFACE_NAMES, sliding_block
 from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
 from .uncertainty import draw_true_plant
 

@@ -29,9 +29,9 @@ from pathlib import Path
 
 import gyroctl
 from gyroctl import load_scenario
-from gyroctl.output import write_atomically
-from gyroctl.plotting import COMPARISON_FIGURES
-from gyroctl.study import compare
+from gyroctl.report.figures import COMPARISON_FIGURES
+from gyroctl.report.files import write_atomically
+from gyroctl.studies.compare import compare
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = "comparison_report.rst"

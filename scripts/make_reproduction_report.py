@@ -4,7 +4,7 @@ Usage (from the repository root)::
 
     python scripts/make_reproduction_report.py
 
-runs :func:`gyroctl.reproduction.reproduction_report` on the ``fei2012`` preset at
+runs :func:`gyroctl.studies.reproduction.reproduction_report` on the ``fei2012`` preset at
 its own horizon and writes
 
 * ``docs/reproduction_report.rst``: the page (run settings, the table "the paper
@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from gyroctl import load_scenario
-from gyroctl.output import write_atomically
-from gyroctl.reproduction import ReproductionReport, reproduction_report
+from gyroctl.report.files import write_atomically
+from gyroctl.studies.reproduction import ReproductionReport, reproduction_report
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGE = "reproduction_report.rst"

@@ -15,7 +15,7 @@ import pytest
 from gyroctl import cli
 from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.config import PRESETS
-from gyroctl.study import COLUMNS, CONDITIONS, comparison_files, monte_carlo_files
+from gyroctl.studies.compare import COLUMNS, CONDITIONS, comparison_files, monte_carlo_files
 
 FAST = "[simulation]\nt_final = 0.3\nn_points = 301\n"
 DIVERGING = FAST + "divergence_bound = 100.0\n[sliding]\npoles = [50.0, 60.0, 70.0, 80.0]\n"
@@ -250,9 +250,9 @@ def test_a_file_of_another_condition_is_refused_before_any_run(tmp_path, capsys,
     out.mkdir()
     (out / "compare_disturbed_tracking_error.png").write_bytes(b"keep me")
     ran = []
-    import gyroctl.study
+    import gyroctl.studies.compare
 
-    monkeypatch.setattr(gyroctl.study, "compare", lambda *a, **k: ran.append(1))
+    monkeypatch.setattr(gyroctl.studies.compare, "compare", lambda *a, **k: ran.append(1))
     code, stdout, err = run(capsys, "compare", "--preset", "benchmark", "--scenarios",
                             "nominal", "--t-final", "0.2", "--no-plots", "--out", out)
     assert code == EXIT_USAGE and ran == []

@@ -14,7 +14,7 @@ from scripts_and_rst import load_script, rst_problems
 
 import gyroctl
 from gyroctl import load_scenario
-from gyroctl.study import CONDITIONS, compare
+from gyroctl.studies.compare import CONDITIONS, compare
 
 ROOT = Path(__file__).resolve().parent.parent
 

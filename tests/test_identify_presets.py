@@ -2,7 +2,7 @@
 
 Each is its literal preset (same plant, reference, simulation settings, disturbance and
 uncertainty) with pole-placed gains chosen by ``examples/design_identifying_gains.py``
-(``gyroctl.designsearch``) and a longer horizon. The claim checked at the full horizon:
+(``gyroctl.studies.designsearch``) and a longer horizon. The claim checked at the full horizon:
 in the nominal condition (no uncertainty, no disturbance) both controllers keep
 omega_z within 1 % and every other parameter within 5 % of the truth from 0.8 T on.
 The bands are the claim itself; measured errors at T are 1e-5 or below
@@ -17,13 +17,13 @@ from numpy.testing import assert_allclose
 
 import gyroctl
 from gyroctl.config import PRESETS, preset_dict
-from gyroctl.designsearch import (
+from gyroctl.studies.compare import condition_overrides
+from gyroctl.studies.designsearch import (
     SEARCH_GRID,
     SETTLED_FRACTION,
     TARGET,
     search_candidates,
 )
-from gyroctl.study import condition_overrides
 
 #: identify preset -> the literal preset it is built on.
 IDENTIFY = {"fei2012-identify": "fei2012", "benchmark-identify": "benchmark"}

@@ -1,4 +1,4 @@
-"""Tests of :mod:`gyroctl.montecarlo`: seeds, executor independence, divergence,
+"""Tests of :mod:`gyroctl.studies.montecarlo`: seeds, executor independence, divergence,
 summary statistics and validation, on short horizons of the benchmark preset.
 """
 
@@ -13,9 +13,9 @@ import pytest
 
 import gyroctl
 from gyroctl import DivergenceError, GyroctlError, ParameterError
-from gyroctl import montecarlo as mc_module
 from gyroctl.metrics import LowExcitationWarning, run_metrics
-from gyroctl.montecarlo import MonteCarloResult, monte_carlo, run_seeds
+from gyroctl.studies import montecarlo as mc_module
+from gyroctl.studies.montecarlo import MonteCarloResult, monte_carlo, run_seeds
 
 T_SHORT = 0.5  # horizons stay short: the suite checks bookkeeping, not control quality
 NEGATIVE_DAMPING = [[0.0, 5.0, 0.0, 0.0], [0.0, 0.0, 0.0, 5.0]]  # Acl eigenvalues 2.5 +- ...

@@ -21,7 +21,7 @@ from scripts_and_rst import load_script, rst_problems
 
 import gyroctl
 from gyroctl import ParameterError, load_scenario
-from gyroctl.reproduction import (
+from gyroctl.studies.reproduction import (
     CONDITIONS,
     VERDICTS,
     Claim,

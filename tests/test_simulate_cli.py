@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from gyroctl import output as output_module
 from gyroctl.cli import EXIT_DIVERGED, EXIT_OK, EXIT_USAGE, main
+from gyroctl.report import files as output_module
 
 # Short horizon and coarse output grid keep each run to about a second.
 FAST = "[simulation]\nt_final = 0.2\nn_points = 41\n"

@@ -1,4 +1,4 @@
-"""gyroctl.study: the four conditions, the comparison table and its three formats.
+"""gyroctl.studies.compare: the four conditions, the comparison table and its three formats.
 
 Every run is short (0.3 time units on a 301-point grid) and the study of the benchmark
 preset is computed once per module; what is checked is the study's bookkeeping (the
@@ -20,13 +20,13 @@ from gyroctl import LowExcitationWarning, ParameterError, UncertaintySettings, l
 from gyroctl.baseline import identify_from_result
 from gyroctl.metrics import run_metrics
 from gyroctl.plant import PARAMETER_NAMES
-from gyroctl.plotting import (
+from gyroctl.report.figures import (
     COMPARISON_FIGURES,
     plot_omega_comparison,
     plot_parameter_error_comparison,
     plot_tracking_comparison,
 )
-from gyroctl.study import (
+from gyroctl.studies.compare import (
     COLUMNS,
     CONDITIONS,
     LEAST_SQUARES,

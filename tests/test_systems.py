@@ -3,7 +3,7 @@
 (Fixtures ``benchmark`` and ``benchmark_plant`` come from conftest.py.)
 
 :mod:`gyroctl.systems` (plant, reference, held disturbance) and the controller
-subsystems of :mod:`gyroctl.adaptive` and :mod:`gyroctl.sliding`, each evaluated at
+subsystems of :mod:`gyroctl.controllers.adaptive` and :mod:`gyroctl.controllers.sliding`, each evaluated at
 fixed points and compared with the equations of docs/paper-notes.md written here.
 """
 
@@ -15,14 +15,14 @@ from handwritten import estimates_from, plant_matrix, reference_state
 from numpy.testing import assert_allclose, assert_array_equal
 
 import gyroctl
-from gyroctl.adaptive import ESTIMATE_NAMES, GAIN_STATE_NAMES, adaptive_controller
-from gyroctl.errors import DesignError, DivergenceError
-from gyroctl.sliding import (
+from gyroctl.controllers.adaptive import ESTIMATE_NAMES, GAIN_STATE_NAMES, adaptive_controller
+from gyroctl.controllers.sliding import (
     INTEGRAL_STATE_NAMES,
     SURFACE_NAMES,
     sliding_controller,
     switching_direction,
 )
+from gyroctl.errors import DesignError, DivergenceError
 from gyroctl.systems import (
     MATCHED_NAMES,
     REFERENCE_NAMES,

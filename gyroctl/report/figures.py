@@ -11,10 +11,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
+from ..plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .results import SimulationResult
+    from ..results import SimulationResult
 
 __all__ = [
     "plot_tracking_error",

@@ -10,12 +10,12 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from .blocks import Block
-from .design import AdaptiveDesign
-from .errors import DesignError
-from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
-from .reference import ReferenceModel
-from .systems import REFERENCE_NAMES
+from ..blocks import Block
+from ..design import AdaptiveDesign
+from ..errors import DesignError
+from ..plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
+from ..reference import ReferenceModel
+from ..systems import REFERENCE_NAMES
 
 __all__ = ["GAIN_STATE_NAMES", "ESTIMATE_NAMES", "adaptive_block", "adaptive_controller",
            "estimate_vector", "estimate_matrix", "leakage"]

@@ -48,19 +48,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .baseline import identify_from_result
-from .config import Scenario, scenario_to_toml
-from .errors import DivergenceError, ParameterError
-from .metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
+from ..baseline import identify_from_result
+from ..config import Scenario, scenario_to_toml
+from ..errors import DivergenceError, ParameterError
+from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
+from ..plant import PARAMETER_NAMES, NondimensionalParameters
+from ..report.files import write_atomically
+from ..simulation import build_closed_loop, run_closed_loop
+from ..uncertainty import draw_true_plant
 from .montecarlo import _controllers
-from .output import write_atomically
-from .plant import PARAMETER_NAMES, NondimensionalParameters
-from .simulation import build_closed_loop, run_closed_loop
-from .uncertainty import draw_true_plant
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ..results import SimulationResult
     from .montecarlo import MonteCarloResult
-    from .results import SimulationResult
 
 __all__ = [
     "CONDITIONS",
@@ -734,7 +734,7 @@ def comparison_files(out: str | os.PathLike, conditions: Sequence[str] = CONDITI
     >>> [p.name for p in comparison_files("out", ["nominal"], plots=False)]
     ['comparison.md', 'comparison.csv', 'comparison.json', 'comparison_scenario.toml']
     """
-    from .plotting import COMPARISON_FIGURES
+    from ..report.figures import COMPARISON_FIGURES
 
     out = Path(out)
     files = [out / "comparison.md", out / "comparison.csv", out / "comparison.json",
@@ -781,7 +781,7 @@ def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) ->
     OutputError
         If ``out`` is unusable, or (without ``force``) one of ``files`` exists.
     """
-    from .output import OutputError, check_writable
+    from ..report.files import OutputError, check_writable
 
     out = Path(out)
     check_writable(out, [], False, force)  # the folder checks alone
@@ -829,7 +829,7 @@ def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: S
     OutputError
         If ``out`` is unusable or (without ``force``) an output exists.
     """
-    from .plotting import COMPARISON_FIGURES
+    from ..report.figures import COMPARISON_FIGURES
 
     out = Path(out)
     check_outputs(out, _every_comparison_file(out), force)

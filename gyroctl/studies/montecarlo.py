@@ -25,14 +25,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _checks
-from .config import Scenario, scenario_from_dict
-from .errors import DivergenceError, GyroctlError, ParameterError
-from .metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
-from .metrics import _bands as _check_bands
-from .metrics import _window as _check_window
-from .simulation import CONTROLLERS, build_closed_loop, simulate
-from .uncertainty import draw_true_plant
+from .. import _checks
+from ..config import Scenario, scenario_from_dict
+from ..errors import DivergenceError, GyroctlError, ParameterError
+from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
+from ..metrics import _bands as _check_bands
+from ..metrics import _window as _check_window
+from ..simulation import CONTROLLERS, build_closed_loop, simulate
+from ..uncertainty import draw_true_plant
 
 __all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
 

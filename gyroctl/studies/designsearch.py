@@ -22,13 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .check import check_design
-from .config import load_scenario
-from .errors import DivergenceError
-from .metrics import LowExcitationWarning, run_metrics, settling_time
-from .plant import PARAMETER_NAMES
-from .simulation import CONTROLLERS, simulate
-from .study import CONDITIONS, condition_overrides
+from ..check import check_design
+from ..config import load_scenario
+from ..errors import DivergenceError
+from ..metrics import LowExcitationWarning, run_metrics, settling_time
+from ..plant import PARAMETER_NAMES
+from ..simulation import CONTROLLERS, simulate
+from .compare import CONDITIONS, condition_overrides
 
 __all__ = [
     "TARGET",

@@ -17,6 +17,11 @@ import math
 import control
 import numpy as np
 
+from ..blocks import Block
+from ..design import SlidingDesign
+from ..plant import INPUT_NAMES, STATE_NAMES
+from ..reference import ReferenceModel
+from ..systems import REFERENCE_NAMES
 from .adaptive import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,
@@ -26,11 +31,6 @@ from .adaptive import (
     gain_law_jacobian,
     leakage,
 )
-from .blocks import Block
-from .design import SlidingDesign
-from .plant import INPUT_NAMES, STATE_NAMES
-from .reference import ReferenceModel
-from .systems import REFERENCE_NAMES
 
 __all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "sliding_block", "sliding_controller",
            "switching_direction", "switching_direction_jacobian"]

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import scenario_to_toml
-from .errors import GyroctlError
-from .plotting import FIGURES, figures_for
-from .results import SimulationResult
+from ..config import scenario_to_toml
+from ..errors import GyroctlError
+from ..results import SimulationResult
+from .figures import FIGURES, figures_for
 
 __all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically"]
 

@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import Scenario, load_scenario
-from .errors import DivergenceError, ParameterError
-from .metrics import settling_time, total_variation_rate
-from .plant import PARAMETER_NAMES
-from .results import SimulationResult, rms_tracking_error
-from .simulation import CONTROLLERS, simulate
+from ..config import Scenario, load_scenario
+from ..errors import DivergenceError, ParameterError
+from ..metrics import settling_time, total_variation_rate
+from ..plant import PARAMETER_NAMES
+from ..results import SimulationResult, rms_tracking_error
+from ..simulation import CONTROLLERS, simulate
 
 __all__ = ["CONDITIONS", "CRITERIA", "VERDICTS", "Claim", "ReproductionReport",
            "reproduction_report", "nominal_scenario", "overshoot", "rise_time"]
