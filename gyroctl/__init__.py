@@ -1,8 +1,13 @@
 """gyroctl: adaptive tracking and identification of a z-axis MEMS vibratory gyroscope.
 
 Implements and checks the model-reference adaptive controller and the adaptive
-sliding-mode controller of Fei & Yang (2012). The public API is re-exported here.
+sliding-mode controller of Fei & Yang (2012), and any identification law registered
+through :mod:`gyroctl.controllers`. The public API is re-exported here, grouped by
+task in ``__all__``.
 """
+
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _version
 
 from .baseline import (
     DEFAULT_FILTER_POLE,
@@ -16,18 +21,21 @@ from .baseline import (
 from .blocks import Block, FusedSystem, fuse
 from .check import Check, DesignReport, check_design
 from .config import PRESETS, Scenario, load_scenario, scenario_from_dict, scenario_to_toml
-from .design import (
-    AdaptiveDesign,
-    AdaptiveSettings,
-    SlidingDesign,
-    SlidingSettings,
-    design_adaptive_gains,
-    design_sliding_gains,
-    is_hurwitz,
-    place_gain,
-    rho_bound,
-    solve_lyapunov,
+from .controllers import (
+    Controller,
+    DesignContext,
+    SectionKey,
+    controller_names,
+    get_controller,
+    load_plugin,
+    register_controller,
+    resolve_controllers,
+    unregister_controller,
 )
+from .controllers.adaptive import AdaptiveDesign, AdaptiveSettings, design_adaptive_gains
+from .controllers.composite import CompositeDesign, CompositeSettings
+from .controllers.sliding import SlidingDesign, SlidingSettings, design_sliding_gains
+from .design import is_hurwitz, place_gain, rho_bound, solve_lyapunov
 from .disturbance import DisturbanceSettings, HeldDisturbance, held_disturbance
 from .errors import (
     ConfigError,
@@ -44,7 +52,7 @@ from .matching import (
     matching_gain,
     parameters_from_gain,
 )
-from .metrics import LowExcitationWarning, RunMetrics, run_metrics
+from .metrics import Estimates, LowExcitationWarning, RunMetrics, rms_tracking_error, run_metrics
 from .plant import (
     INPUT_NAMES,
     PARAMETER_NAMES,
@@ -56,85 +64,51 @@ from .plant import (
 )
 from .reference import ReferenceModel
 from .results import SimulationResult
-from .settings import ENGINES, SimulationSettings
-from .simulation import CONTROLLERS, ClosedLoop, build_closed_loop, run_closed_loop, simulate
+from .settings import ENGINES, SOLVER_METHODS, SimulationSettings
+from .simulation import ClosedLoop, build_closed_loop, run_closed_loop, simulate
 from .studies.compare import Comparison, compare
 from .studies.montecarlo import MonteCarloResult, monte_carlo, run_seeds
 from .studies.reproduction import ReproductionReport, reproduction_report
 from .uncertainty import UncertaintySettings, draw_true_plant
 
-__version__ = "0.1.0"
+try:  # the version is defined once, in pyproject.toml
+    __version__ = _version("gyroctl")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
 
 __all__ = [
-    "Block",
-    "Comparison",
-    "ReproductionReport",
-    "compare",
-    "reproduction_report",
-    "DEFAULT_FILTER_POLE",
-    "ENGINES",
-    "FusedSystem",
-    "LeastSquaresEstimate",
-    "LowExcitationWarning",
-    "MonteCarloResult",
-    "RecursiveEstimate",
-    "RunMetrics",
-    "filtered_regression",
-    "fuse",
-    "identify_from_result",
-    "least_squares_identify",
-    "monte_carlo",
-    "recursive_least_squares",
-    "run_metrics",
-    "run_seeds",
-    "AdaptiveDesign",
-    "CONTROLLERS",
-    "ClosedLoop",
-    "SimulationResult",
-    "build_closed_loop",
-    "run_closed_loop",
-    "simulate",
-    "AdaptiveSettings",
-    "Check",
-    "ConfigError",
-    "DesignError",
-    "DesignReport",
-    "DisturbanceSettings",
-    "DivergenceError",
-    "GyroParameters",
-    "GyroctlError",
-    "HeldDisturbance",
-    "INPUT_NAMES",
-    "MatchingError",
-    "MatchingResult",
-    "NondimensionalParameters",
-    "PARAMETER_NAMES",
-    "PRESETS",
-    "ParameterError",
-    "ReferenceModel",
-    "STATE_NAMES",
-    "Scenario",
-    "SimulationSettings",
-    "SlidingDesign",
-    "SlidingSettings",
-    "UncertaintySettings",
-    "check_design",
-    "design_adaptive_gains",
-    "design_sliding_gains",
-    "draw_true_plant",
-    "estimates_from_gain",
-    "held_disturbance",
-    "ideal_gain",
-    "is_hurwitz",
-    "load_scenario",
-    "matching_gain",
+    # the model: plant, reference, matching
+    "GyroParameters", "NondimensionalParameters", "ReferenceModel", "STATE_NAMES",
+    "INPUT_NAMES", "PARAMETER_NAMES", "plant_matrices", "plant_state_space",
+    "MatchingResult", "matching_gain", "ideal_gain", "estimates_from_gain",
     "parameters_from_gain",
-    "place_gain",
-    "plant_matrices",
-    "plant_state_space",
-    "rho_bound",
-    "scenario_from_dict",
-    "scenario_to_toml",
-    "solve_lyapunov",
+    # design
+    "place_gain", "solve_lyapunov", "is_hurwitz", "rho_bound", "Check", "DesignReport",
+    "check_design",
+    # identification laws (controllers)
+    "Controller", "DesignContext", "SectionKey", "register_controller",
+    "unregister_controller", "get_controller", "controller_names", "resolve_controllers",
+    "load_plugin", "AdaptiveSettings", "AdaptiveDesign", "design_adaptive_gains",
+    "SlidingSettings", "SlidingDesign", "design_sliding_gains", "CompositeSettings",
+    "CompositeDesign",
+    # simulation
+    "Block", "FusedSystem", "fuse", "ClosedLoop", "build_closed_loop", "run_closed_loop",
+    "simulate", "SimulationSettings", "SOLVER_METHODS", "ENGINES", "DisturbanceSettings",
+    "HeldDisturbance", "held_disturbance", "UncertaintySettings", "draw_true_plant",
+    # results and metrics
+    "SimulationResult", "Estimates", "RunMetrics", "run_metrics", "rms_tracking_error",
+    "LowExcitationWarning",
+    # baseline
+    "DEFAULT_FILTER_POLE", "LeastSquaresEstimate", "RecursiveEstimate",
+    "filtered_regression", "identify_from_result", "least_squares_identify",
+    "recursive_least_squares",
+    # studies
+    "Comparison", "compare", "MonteCarloResult", "monte_carlo", "run_seeds",
+    "ReproductionReport", "reproduction_report",
+    # configuration
+    "Scenario", "PRESETS", "load_scenario", "scenario_from_dict", "scenario_to_toml",
+    # errors
+    "GyroctlError", "ConfigError", "ParameterError", "DesignError", "MatchingError",
+    "DivergenceError",
     "__version__",
 ]

@@ -6,22 +6,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Scenario
-from .design import (
-    LYAPUNOV_RTOL,
-    AdaptiveDesign,
-    SlidingDesign,
-    design_adaptive_gains,
-    design_sliding_gains,
-    rho_bound,
-)
+from typing import TYPE_CHECKING
+
 from .disturbance import held_disturbance
 from .errors import ParameterError
 from .matching import MatchingResult, matching_gain
 from .plant import NondimensionalParameters, plant_matrices
 from .uncertainty import draw_true_plant
 
-__all__ = ["Check", "DesignReport", "check_design"]
+if TYPE_CHECKING:  # pragma: no cover
+    from .config import Scenario
+    from .controllers import DesignContext
+
+__all__ = ["Check", "DesignReport", "check_design", "design_context", "json_ready"]
 
 
 @dataclass(frozen=True)
@@ -56,13 +53,13 @@ class DesignReport:
     A, B, Am : ndarray
     matching : MatchingResult
         ``K*^T`` of the nominal plant and its residual.
-    adaptive : AdaptiveDesign
-    sliding : SlidingDesign
-    alpha_m, alpha_u : float
-        Realised disturbance bounds over the horizon (see
-        :func:`~gyroctl.disturbance.held_disturbance`).
-    rho_bound : float
-        ``||lambda B|| alpha_m + ||lambda|| alpha_u + eta``.
+    context : DesignContext
+        What every law's design step saw (plant, reference, disturbance bounds).
+    designs : dict
+        Law name -> its design (``report.designs["adaptive"]``, also
+        ``report.adaptive``), for every law checked.
+    descriptions : dict
+        Law name -> ``(text lines, JSON object)`` of its design.
     checks : tuple of Check
     """
 
@@ -72,12 +69,26 @@ class DesignReport:
     B: np.ndarray
     Am: np.ndarray
     matching: MatchingResult
-    adaptive: AdaptiveDesign
-    sliding: SlidingDesign
-    alpha_m: float
-    alpha_u: float
-    rho_bound: float
+    context: DesignContext
+    designs: dict
+    descriptions: dict
     checks: tuple[Check, ...]
+
+    def __getattr__(self, name: str):
+        designs = self.__dict__.get("designs") or {}
+        if name in designs:
+            return designs[name]
+        raise AttributeError(name)
+
+    @property
+    def alpha_m(self) -> float:
+        """Realised matched-disturbance bound over the horizon."""
+        return self.context.alpha_m
+
+    @property
+    def alpha_u(self) -> float:
+        """Realised unmatched-disturbance bound over the horizon."""
+        return self.context.alpha_u
 
     @property
     def passed(self) -> bool:
@@ -95,9 +106,8 @@ class DesignReport:
         return [c for c in self.checks if not c.passed]
 
     def to_dict(self) -> dict:
-        """A JSON-ready dict (the ``--json`` output)."""
-        a, s = self.adaptive, self.sliding
-        return {
+        """A JSON-ready dict (the ``--json`` output; non-finite numbers are null)."""
+        out = {
             "scenario": self.scenario.name,
             "passed": self.passed,
             "checks": [{"name": c.name, "passed": c.passed, "detail": c.detail}
@@ -109,34 +119,15 @@ class DesignReport:
             "Am": self.Am.tolist(),
             "K_star": self.matching.K_star.tolist(),
             "matching_residual": self.matching.residual,
-            "adaptive": {
-                "Kf": a.Kf.tolist(),
-                "eigenvalues": _eig_list(a.eigenvalues),
-                "Q": a.Q.tolist(),
-                "P": None if a.P is None else a.P.tolist(),
-                "P_eigenvalues": None if a.P is None else a.P_eigenvalues.tolist(),
-                "lyapunov_residual": None if a.P is None else a.lyapunov_residual,
-                "M": a.M.tolist(),
-            },
-            "sliding": {
-                "Ke": s.Ke.tolist(),
-                "eigenvalues": _eig_list(s.eigenvalues),
-                "lambda": s.lambda_.tolist(),
-                "lambda_B": s.lambda_B.tolist(),
-                "lambda_B_condition": _finite_or_none(s.lambda_B_condition),
-                "rho": s.rho.tolist(),
-                "rho_bound": self.rho_bound,
-                "alpha_m": self.alpha_m,
-                "alpha_u": self.alpha_u,
-                "eta": s.eta,
-                "epsilon": s.epsilon,
-                "M": s.M.tolist(),
-            },
+            "alpha_m": self.alpha_m,
+            "alpha_u": self.alpha_u,
         }
+        for name, (_, data) in self.descriptions.items():
+            out[name] = data
+        return json_ready(out)
 
     def to_text(self) -> str:
         """The human-readable report."""
-        a, s = self.adaptive, self.sliding
         out = [f"gyroctl design-check: {self.scenario.name}", ""]
         nd = self.nominal.as_dict()
         out.append("plant (non-dimensional): "
@@ -144,28 +135,11 @@ class DesignReport:
         out += _block("A", self.A) + _block("B", self.B) + _block("Am", self.Am)
         out += _block("K*^T (rows ux, uy)", self.matching.K_star)
         out.append(f"matching residual ||A + B K*^T - Am|| = {self.matching.residual:.3e}")
-        out += ["", "adaptive controller"]
-        out += _block("Kf", a.Kf)
-        out.append("eig(Am + B Kf) = " + _eig_text(a.eigenvalues))
-        out += _block("Q", a.Q)
-        if a.P is not None:
-            out += _block("P", a.P)
-            out.append("eig(P) = " + np.array2string(a.P_eigenvalues, precision=6))
-            out.append(f"Lyapunov relative residual = {a.lyapunov_residual:.3e}")
-        else:
-            out.append(f"P: {a.lyapunov_error}")
-        out += _block("M", a.M)
-        out += ["", "sliding-mode controller"]
-        out += _block("Ke", s.Ke)
-        out.append("eig(Am + B Ke) = " + _eig_text(s.eigenvalues))
-        out += _block("lambda", s.lambda_) + _block("lambda B", s.lambda_B)
-        out.append(f"cond(lambda B) = {s.lambda_B_condition:.6g}")
-        out += _block("rho", s.rho)
-        out.append(f"rho bound = ||lambda B|| alpha_m + ||lambda|| alpha_u + eta = "
-                   f"{self.rho_bound:.6g} (alpha_m = {self.alpha_m:.6g}, "
-                   f"alpha_u = {self.alpha_u:.6g}, eta = {s.eta:.6g})")
-        out.append(f"epsilon = {s.epsilon:.6g}")
-        out += _block("M", s.M)
+        from .controllers import get_controller
+
+        for name, (lines, _) in self.descriptions.items():
+            out += ["", f"{name}: {get_controller(name).description}"]
+            out += lines
         out += ["", "checks"]
         width = max(len(c.name) for c in self.checks)
         for c in self.checks:
@@ -175,41 +149,82 @@ class DesignReport:
         return "\n".join(out)
 
 
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if np.isfinite(x) else None
+def json_ready(value: object) -> object:
+    """``value`` with arrays as lists, complex eigenvalues as sorted ``[re, im]`` pairs
+    and non-finite numbers as ``None`` (strict JSON).
 
+    Parameters
+    ----------
+    value : object
+        Nested dicts, lists, tuples, arrays and numbers.
 
-def _eig_list(eig: np.ndarray) -> list[list[float]]:
-    eig = np.sort_complex(np.asarray(eig, dtype=complex))
-    return [[float(z.real), float(z.imag)] for z in eig]
-
-
-def _eig_text(eig: np.ndarray) -> str:
-    eig = np.sort_complex(np.asarray(eig, dtype=complex))
-    return ", ".join(f"{z.real:.6g}{z.imag:+.6g}j" if z.imag else f"{z.real:.6g}" for z in eig)
+    Returns
+    -------
+    object
+    """
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        if np.iscomplexobj(value):
+            eig = np.sort_complex(value.astype(complex).ravel())
+            return [[json_ready(float(z.real)), json_ready(float(z.imag))] for z in eig]
+        return json_ready(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
 
 
 def _block(label: str, m: np.ndarray) -> list[str]:
-    text = np.array2string(np.asarray(m), precision=6, max_line_width=100, suppress_small=False)
-    lines = text.splitlines()
-    return [f"{label} ="] + ["    " + line for line in lines]
+    from .controllers.checks import describe_matrix
+
+    return describe_matrix(label, m)
 
 
-def _m_check(name: str, M: np.ndarray) -> Check:
-    eig = np.linalg.eigvalsh(M)
-    ok = bool(eig.min() > 0.0)
-    return Check(name, ok, f"eig(M) = {np.array2string(eig, precision=6)}"
-                 + ("" if ok else "; M must be positive definite (M = 0 switches adaptation "
-                    "off, so the parameters are not identified)"))
+def design_context(scenario: Scenario, t_final: float | None = None) -> DesignContext:
+    """What every law's design step sees for ``scenario`` (the nominal plant's view).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    t_final : float, optional
+        Horizon of the disturbance bounds; default ``scenario.simulation.t_final``.
+
+    Returns
+    -------
+    DesignContext
+    """
+    from .controllers import DesignContext
+    from .matching import ideal_gain
+
+    nominal = scenario.plant.nondimensional()
+    A, B = plant_matrices(nominal)
+    T = scenario.simulation.t_final if t_final is None else t_final
+    if scenario.disturbance.active:
+        dist = held_disturbance(scenario.disturbance, T)
+        alpha_m, alpha_u = dist.alpha_m, dist.alpha_u
+    else:
+        alpha_m = alpha_u = 0.0
+    K0 = scenario.simulation.k0_scale * ideal_gain(nominal, scenario.reference)
+    return DesignContext(scenario=scenario, nominal=nominal, A=A, B=B,
+                         reference=scenario.reference, alpha_m=alpha_m, alpha_u=alpha_u,
+                         K0=K0)
 
 
-def check_design(scenario: Scenario) -> DesignReport:
-    """Compute the designs of ``scenario`` and check every condition of the paper.
+def check_design(scenario: Scenario, controllers: object = "all") -> DesignReport:
+    """Compute the designs of ``scenario`` and check every condition of every law.
 
     Parameters
     ----------
     scenario : Scenario
         The scenario to check; nothing is simulated.
+    controllers : str or sequence of str
+        The laws to design and check (default every registered law).
 
     Returns
     -------
@@ -229,18 +244,16 @@ def check_design(scenario: Scenario) -> DesignReport:
     >>> report.passed, [c.name for c in report.checks][:2]
     (True, ['persistent_excitation', 'matching'])
     """
-    nominal = scenario.plant.nondimensional()
-    A, B = plant_matrices(nominal)
-    Am = scenario.reference.Am
+    from .config import Scenario as _Scenario
+    from .controllers import get_controller, resolve_controllers
+
+    if not isinstance(scenario, _Scenario):
+        raise ParameterError("scenario", f"expected a Scenario (gyroctl.load_scenario), got "
+                             f"{type(scenario).__name__}")
+    names = resolve_controllers(controllers)
+    context = design_context(scenario)
+    nominal, A, B, Am = context.nominal, context.A, context.B, context.Am
     matching = matching_gain(A, B, Am)
-    adaptive = design_adaptive_gains(Am, B, scenario.adaptive)
-    sliding = design_sliding_gains(Am, B, scenario.sliding)
-    if scenario.disturbance.active:
-        dist = held_disturbance(scenario.disturbance, scenario.simulation.t_final)
-        alpha_m, alpha_u = dist.alpha_m, dist.alpha_u
-    else:
-        alpha_m = alpha_u = 0.0
-    bound = rho_bound(sliding.lambda_B, sliding.lambda_, alpha_m, alpha_u, sliding.eta)
 
     checks = []
     pe_ok, pe_detail = scenario.reference.persistent_excitation()
@@ -249,32 +262,17 @@ def check_design(scenario: Scenario) -> DesignReport:
     checks.append(Check("matching", True,
                         f"||A + B K*^T - Am|| = {matching.residual:.3e} "
                         f"(relative {matching.residual / scale:.1e})"))
-    checks.append(_hurwitz_check("adaptive_hurwitz", "Am + B Kf", adaptive.eigenvalues))
-    if adaptive.P is None:
-        checks.append(Check("adaptive_lyapunov", False, adaptive.lyapunov_error or "no P"))
-    else:
-        res_ok = adaptive.lyapunov_residual <= LYAPUNOV_RTOL
-        pd = adaptive.P_positive_definite
-        checks.append(Check(
-            "adaptive_lyapunov", bool(res_ok and pd),
-            f"min eig(P) = {adaptive.P_eigenvalues.min():.6g} ({'> 0' if pd else '<= 0'}), "
-            f"relative residual {adaptive.lyapunov_residual:.2e} "
-            f"({'<=' if res_ok else '>'} {LYAPUNOV_RTOL:g})"))
-    checks.append(_m_check("adaptive_M_positive", adaptive.M))
-    checks.append(_hurwitz_check("sliding_hurwitz", "Am + B Ke", sliding.eigenvalues))
-    invertible = sliding.lambda_B_inv is not None
-    checks.append(Check("sliding_lambda_B_nonsingular", invertible,
-                        f"cond(lambda B) = {sliding.lambda_B_condition:.6g}"
-                        + ("" if invertible else "; lambda B must be invertible")))
-    ok = sliding.rho_min >= bound
-    checks.append(Check("sliding_rho_bound", bool(ok),
-                        f"min eig(rho) = {sliding.rho_min:.6g} {'>=' if ok else '<'} "
-                        f"{bound:.6g} = ||lambda B|| alpha_m + ||lambda|| alpha_u + eta"))
-    checks.append(_m_check("sliding_M_positive", sliding.M))
+    designs, descriptions = {}, {}
+    for name in names:
+        law = get_controller(name)
+        design = law.design(context, scenario.settings(name))
+        designs[name] = design
+        descriptions[name] = law.describe(context, design)
+        checks += law.checks(context, design)
     checks.append(_true_plant_check(scenario, nominal))
     return DesignReport(scenario=scenario, nominal=nominal, A=A, B=B, Am=Am, matching=matching,
-                        adaptive=adaptive, sliding=sliding, alpha_m=alpha_m,
-                        alpha_u=alpha_u, rho_bound=bound, checks=tuple(checks))
+                        context=context, designs=designs, descriptions=descriptions,
+                        checks=tuple(checks))
 
 
 def _true_plant_check(scenario: Scenario, nominal: NondimensionalParameters) -> Check:
@@ -289,10 +287,3 @@ def _true_plant_check(scenario: Scenario, nominal: NondimensionalParameters) -> 
                      f"valid: {exc}")
     return Check("true_plant_valid", True,
                  f"the plant drawn within +-{unc.fraction:g} (seed {unc.seed}) is valid")
-
-
-def _hurwitz_check(name: str, what: str, eig: np.ndarray) -> Check:
-    worst = float(np.max(np.real(eig)))
-    ok = worst < 0.0
-    return Check(name, ok, f"max Re eig({what}) = {worst:.6g}"
-                 + (" < 0" if ok else " >= 0: not Hurwitz"))

@@ -5,17 +5,22 @@ Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
 
 ``[plant]`` m dxx dyy dxy kxx kyy kxy omega_z w0 q0;
 ``[reference]`` x_amplitude x_frequency y_amplitude y_frequency;
-``[adaptive]`` Kf | poles, Q, M, sigma;
-``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta, sigma;
 ``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
 engine;
 ``[disturbance]`` matched_std unmatched_std hold seed;
-``[uncertainty]`` enabled fraction seed.
+``[uncertainty]`` enabled fraction seed;
+and one section per registered identification law, named after it, with the keys
+its settings declare (:mod:`gyroctl.controllers`): ``[adaptive]`` Kf | poles, Q, M,
+sigma; ``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta, sigma; ...
+
+A :class:`Scenario` holds its settings once, typed; its dict and TOML forms are
+derived from them (:meth:`Scenario.to_dict`, :func:`scenario_to_toml`).
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -30,9 +35,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from .design import AdaptiveSettings, SlidingSettings
 from .disturbance import DisturbanceSettings
-from .errors import ConfigError
+from .errors import ConfigError, ParameterError
 from .plant import GyroParameters
 from .reference import ReferenceModel
 from .settings import SimulationSettings
@@ -40,6 +44,7 @@ from .uncertainty import UncertaintySettings
 
 __all__ = [
     "Scenario",
+    "schema",
     "PRESETS",
     "load_scenario",
     "scenario_from_dict",
@@ -61,55 +66,195 @@ PRESETS = {
 
 _NUM, _INT, _BOOL, _STR, _ARRAY, _GAIN = "number", "integer", "boolean", "string", "array", "gain"
 
-# section -> key -> expected kind; "array" and "gain" leaves must be numbers
-# (a gain may also be a single number).
-_SCHEMA: dict[str, dict[str, str]] = {
+# section -> key -> expected kind, for the sections every scenario has; "array" and
+# "gain" leaves must be numbers (a gain may also be a single number). The laws'
+# sections come from the registry (:func:`schema`).
+_CORE_SCHEMA: dict[str, dict[str, str]] = {
     "plant": dict.fromkeys(("m", "dxx", "dyy", "dxy", "kxx", "kyy", "kxy", "omega_z",
                             "w0", "q0"), _NUM),
     "reference": dict.fromkeys(("x_amplitude", "x_frequency", "y_amplitude", "y_frequency"),
                                _NUM),
-    "adaptive": {"Kf": _ARRAY, "poles": _ARRAY, "Q": _GAIN, "M": _GAIN, "sigma": _NUM},
-    "sliding": {"Ke": _ARRAY, "poles": _ARRAY, "lambda": _ARRAY, "rho": _GAIN,
-                "epsilon": _NUM, "M": _GAIN, "eta": _NUM, "sigma": _NUM},
     "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
                    "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
                    "divergence_bound": _NUM, "engine": _STR},
     "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT},
     "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
 }
-# Keys that replace each other when a config overrides a preset.
-_ALTERNATIVES = {"adaptive": ("Kf", "poles"), "sliding": ("Ke", "poles")}
+_CORE_TYPES = {"plant": GyroParameters, "reference": ReferenceModel,
+               "simulation": SimulationSettings, "disturbance": DisturbanceSettings,
+               "uncertainty": UncertaintySettings}
+# The order of the sections in a written scenario (the laws' sections come after
+# reference, in registry order).
+_HEAD, _TAIL = ("plant", "reference"), ("simulation", "disturbance", "uncertainty")
 
 
-@dataclass(frozen=True)
+def schema() -> dict[str, dict[str, str]]:
+    """Every section and key a scenario file may set, with its kind.
+
+    Returns
+    -------
+    dict
+        ``{section: {key: kind}}``: the core sections and one per registered law.
+
+    Examples
+    --------
+    >>> schema()["sliding"]["lambda"]
+    'array'
+    """
+    from .controllers import controller_names, get_controller
+
+    out = {s: dict(_CORE_SCHEMA[s]) for s in _HEAD}
+    for name in controller_names():
+        out[name] = {k: v.kind for k, v in get_controller(name).section_keys().items()}
+    out.update({s: dict(_CORE_SCHEMA[s]) for s in _TAIL})
+    return out
+
+
+def _alternatives(section: str) -> tuple[str, ...]:
+    if section in _CORE_SCHEMA:
+        return ()
+    from .controllers import controller_names, get_controller
+
+    return get_controller(section).alternatives if section in controller_names() else ()
+
+
+@dataclass(frozen=True, init=False, eq=False)
 class Scenario:
-    """A complete, validated scenario.
+    """A complete, validated scenario, holding each setting once.
 
-    Attributes
+    Parameters
     ----------
     plant : GyroParameters
         The nominal plant (SI), the one the controllers know.
     reference : ReferenceModel
-    adaptive : AdaptiveSettings
-    sliding : SlidingSettings
     simulation : SimulationSettings
     disturbance : DisturbanceSettings
     uncertainty : UncertaintySettings
-    source : dict
-        The merged TOML data it was built from (for :func:`scenario_to_toml`).
+    controllers : dict, optional
+        Law name -> its settings (e.g. ``{"adaptive": AdaptiveSettings(...)}``); a
+        registered law without an entry uses its settings' defaults.
     name : str
         Where it came from (preset and config file).
+    **sections
+        A law's settings by its name (``adaptive=AdaptiveSettings(...)``), so that
+        ``dataclasses.replace(s, adaptive=...)`` replaces that law's settings.
+
+    Attributes
+    ----------
+    <law> : settings
+        Each registered law's settings, by its name (``scenario.adaptive``).
+
+    Raises
+    ------
+    ParameterError
+        For a section of an unknown law or settings of the wrong type.
     """
 
     plant: GyroParameters
     reference: ReferenceModel
-    adaptive: AdaptiveSettings
-    sliding: SlidingSettings
     simulation: SimulationSettings
     disturbance: DisturbanceSettings
     uncertainty: UncertaintySettings
-    source: dict
-    name: str = "scenario"
+    controllers: dict
+    name: str
+
+    def __init__(self, plant: GyroParameters, reference: ReferenceModel,
+                 simulation: SimulationSettings, disturbance: DisturbanceSettings,
+                 uncertainty: UncertaintySettings, controllers: dict | None = None,
+                 name: str = "scenario", **sections: Any) -> None:
+        from .controllers import get_controller
+
+        for section, value in (("plant", plant), ("reference", reference),
+                               ("simulation", simulation), ("disturbance", disturbance),
+                               ("uncertainty", uncertainty)):
+            if not isinstance(value, _CORE_TYPES[section]):
+                raise ParameterError(section, f"expected {_CORE_TYPES[section].__name__}, "
+                                     f"got {type(value).__name__}")
+            object.__setattr__(self, section, value)
+        merged = dict(controllers or {})
+        merged.update(sections)
+        for law, settings in merged.items():
+            expected = get_controller(law, "scenario section").Settings
+            if not isinstance(settings, expected):
+                raise ParameterError(law, f"expected {expected.__name__}, got "
+                                     f"{type(settings).__name__}")
+        object.__setattr__(self, "controllers", merged)
+        if not isinstance(name, str):
+            raise ParameterError("name", f"expected a string, got {type(name).__name__}")
+        object.__setattr__(self, "name", name)
+
+    def __getattr__(self, attr: str) -> Any:
+        # A law's settings by its name; dunders and the fields themselves never get here
+        # once the instance is built (unpickling looks up __setstate__ before that).
+        if attr.startswith("__") or "controllers" not in self.__dict__:
+            raise AttributeError(attr)
+        from .controllers import controller_names
+
+        if attr in self.__dict__["controllers"] or attr in controller_names():
+            return self.settings(attr)
+        raise AttributeError(f"{type(self).__name__!r} has no attribute {attr!r}")
+
+    def settings(self, law: str) -> Any:
+        """The settings of the law called ``law`` (its defaults when the scenario has none).
+
+        Parameters
+        ----------
+        law : str
+            A registered law's name.
+
+        Returns
+        -------
+        settings
+            An instance of that law's ``Settings``.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown law, or a law whose settings have no defaults and that the
+            scenario does not set.
+        """
+        from .controllers import get_controller
+
+        if law in self.controllers:
+            return self.controllers[law]
+        controller = get_controller(law)
+        try:
+            return controller.Settings()
+        except (TypeError, ParameterError) as exc:
+            raise ParameterError(law, f"the scenario has no [{law}] section and its "
+                                 f"settings have no defaults ({exc})") from None
+
+    def to_dict(self) -> dict:
+        """The scenario as ``{section: {key: value}}``, derived from its settings.
+
+        Every core section and one per law the scenario sets; loading it
+        (:func:`scenario_from_dict`) gives an equal scenario.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> load_scenario("fei2012").to_dict()["adaptive"]["M"]
+        20.0
+        """
+        from .controllers import controller_names, get_controller
+
+        out = {s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _HEAD}
+        laws = [c for c in controller_names() if c in self.controllers]
+        laws += [c for c in self.controllers if c not in laws]
+        for law in laws:
+            keys = get_controller(law).section_keys()
+            out[law] = _section_dict(self.controllers[law], {k: v.kind for k, v in keys.items()},
+                                     {k: v.attribute for k, v in keys.items() if v.attribute})
+        out.update({s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _TAIL})
+        return out
+
+    @property
+    def source(self) -> dict:
+        """Deprecated alias of :meth:`to_dict`."""
+        return self.to_dict()
 
     def with_overrides(self, overrides: dict) -> Scenario:
         """A new scenario: this one with ``overrides`` (``{section: {key: value}}``) merged.
@@ -138,12 +283,48 @@ class Scenario:
         1.0
         """
         _check_types(overrides, "overrides")
-        return scenario_from_dict(_merge(self.source, overrides), name=self.name)
+        return scenario_from_dict(_merge(self.to_dict(), overrides), name=self.name)
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Scenario) and _canonical(self.source) == _canonical(other.source)
+        return isinstance(other, Scenario) and \
+            _canonical(self.to_dict()) == _canonical(other.to_dict())
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def _toml_ready(value: Any, kind: str) -> Any:
+    """A settings value as the TOML value that builds it again."""
+    if value is None:
+        return None
+    if kind == _GAIN:
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim == 2 and arr.shape[0] == arr.shape[1]:
+            d = np.diag(arr)
+            if np.array_equal(arr, np.diag(d)):  # diagonal: its entries, or one number
+                return float(d[0]) if np.all(d == d[0]) else d.tolist()
+        return arr.tolist()
+    if kind == _ARRAY:
+        if isinstance(value, tuple) and value and all(isinstance(v, complex) for v in value):
+            return [v.real if v.imag == 0.0 else [v.real, v.imag] for v in value]
+        return np.asarray(value, dtype=float).tolist()
+    if kind == _NUM:
+        return float(value)
+    if kind == _INT:
+        return int(value)
+    return value
+
+
+def _section_dict(settings: Any, kinds: dict[str, str],
+                  attributes: dict[str, str] | None = None) -> dict:
+    out = {}
+    for key, kind in kinds.items():
+        attr = (attributes or {}).get(key, key)
+        if not hasattr(settings, attr):
+            continue
+        value = _toml_ready(getattr(settings, attr), kind)
+        if value is not None:
+            out[key] = value
+    return out
 
 
 def _canonical(d: dict) -> str:
@@ -151,7 +332,8 @@ def _canonical(d: dict) -> str:
     def num(v: Any) -> Any:
         return [num(x) for x in v] if isinstance(v, list) else float(v) if _is_number(v) else v
 
-    norm = {sec: {k: v if _SCHEMA.get(sec, {}).get(k) == _INT else num(v)
+    kinds = schema()
+    norm = {sec: {k: v if kinds.get(sec, {}).get(k) == _INT else num(v)
                   for k, v in table.items()} if isinstance(table, dict) else table
             for sec, table in d.items()}
     return json.dumps(norm, sort_keys=True, default=float)
@@ -173,10 +355,13 @@ def _check_types(data: dict, origin: str) -> None:
     """Unknown sections/keys and wrong kinds of value are errors naming the key."""
     if not isinstance(data, dict):
         raise ConfigError(origin, "a scenario must be a TOML table")
+    _SCHEMA = schema()
     for section, table in data.items():
         if section not in _SCHEMA:
             raise ConfigError(section, f"unknown section in {origin}; known sections: "
-                              + ", ".join(f"[{s}]" for s in _SCHEMA))
+                              + ", ".join(f"[{s}]" for s in _SCHEMA)
+                              + " (a plug-in law's section needs the law registered first, "
+                              "e.g. with --plugin)")
         if not isinstance(table, dict):
             raise ConfigError(section, f"expected a [{section}] table, got {table!r}")
         for key, value in table.items():
@@ -199,7 +384,7 @@ def _check_types(data: dict, origin: str) -> None:
                 _check_leaves(name, value)
             if kind == _GAIN:
                 _check_leaves(name, value)
-        a, b = _ALTERNATIVES.get(section, (None, None))
+        a, b = _alternatives(section) or (None, None)
         if a in table and b in table:
             raise ConfigError(f"{section}.{a}", f"give either {a} or {b}, not both "
                               f"(in {origin})")
@@ -209,8 +394,8 @@ def _merge(base: dict, override: dict) -> dict:
     merged = copy.deepcopy(base)
     for section, table in override.items():
         target = merged.setdefault(section, {})
-        for alternative in _ALTERNATIVES.get(section, ()):
-            if any(k in table for k in _ALTERNATIVES[section]):
+        for alternative in _alternatives(section):
+            if any(k in table for k in _alternatives(section)):
                 target.pop(alternative, None)
         target.update(copy.deepcopy(table))
     return merged
@@ -300,21 +485,16 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     ConfigError, ParameterError
         Naming the offending key.
     """
+    from .controllers import get_controller
+
     _check_types(data, name)
-    for section in _SCHEMA:
+    for section in _CORE_SCHEMA:
         if section not in data:
             raise ConfigError(section, f"missing section [{section}]")
-    return Scenario(
-        plant=_build("plant", GyroParameters, data),
-        reference=_build("reference", ReferenceModel, data),
-        adaptive=_build("adaptive", AdaptiveSettings, data),
-        sliding=_build("sliding", SlidingSettings, data, {"lambda": "lambda_"}),
-        simulation=_build("simulation", SimulationSettings, data),
-        disturbance=_build("disturbance", DisturbanceSettings, data),
-        uncertainty=_build("uncertainty", UncertaintySettings, data),
-        source=copy.deepcopy(data),
-        name=name,
-    )
+    core = {s: _build(s, _CORE_TYPES[s], data) for s in _CORE_SCHEMA}
+    laws = {s: get_controller(s).settings_from_section(table)
+            for s, table in data.items() if s not in _CORE_SCHEMA}
+    return Scenario(**core, controllers=laws, name=name)
 
 
 def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> Scenario:
@@ -380,8 +560,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
     Parameters
     ----------
     scenario : Scenario
-        Its source data (every section and key) is written, preceded by a comment
-        with its name.
+        Every section and key (:meth:`Scenario.to_dict`) is written, preceded by a
+        comment with its name.
 
     Returns
     -------
@@ -395,8 +575,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
     True
     """
     lines = [f"# gyroctl scenario: {scenario.name}"]
-    for section in _SCHEMA:
+    for section, table in scenario.to_dict().items():
         lines.append(f"\n[{section}]")
-        for key, value in scenario.source[section].items():
+        for key, value in table.items():
             lines.append(f"{key} = {_toml_value(value)}")
     return "\n".join(lines) + "\n"

@@ -1,13 +1,10 @@
-"""Gain design and the paper's design conditions.
+"""Gain design: the algebra every identification law's design step uses.
 
-The adaptive controller (Section 3) needs ``Am + B Kf`` Hurwitz, ``Q = Q^T > 0`` and
-``P = P^T > 0`` from the Lyapunov equation ``P Acl + Acl^T P = -Q``, and ``M > 0``.
-The sliding-mode controller (Section 4) needs ``Am + B Ke`` Hurwitz, ``lambda B``
-nonsingular, ``M > 0`` and, for Theorem 2, the switching gain bound
-``rho >= ||lambda B|| alpha_m + ||lambda|| alpha_u + eta``.
-
-What the user specifies (:class:`AdaptiveSettings`, :class:`SlidingSettings`) is kept
-apart from what is computed from it (:class:`AdaptiveDesign`, :class:`SlidingDesign`).
+Pole placement (:func:`place_gain`, by ``control.place``), the Lyapunov equation
+(:func:`solve_lyapunov`, by ``control.lyap``), the Hurwitz test and Theorem 2's
+switching-gain bound. Each law's own settings and design live in its module of
+:mod:`gyroctl.controllers`; what the user specifies is kept apart from what is
+computed from it.
 """
 
 from __future__ import annotations
@@ -21,16 +18,13 @@ from . import _checks
 from .errors import DesignError, ParameterError
 
 __all__ = [
-    "AdaptiveSettings",
-    "SlidingSettings",
-    "AdaptiveDesign",
-    "SlidingDesign",
+    "LYAPUNOV_RTOL",
+    "SINGULAR_CONDITION",
+    "gain_or_poles",
     "place_gain",
     "solve_lyapunov",
     "is_hurwitz",
     "rho_bound",
-    "design_adaptive_gains",
-    "design_sliding_gains",
 ]
 
 # A backward-stable Lyapunov solver leaves a residual of a few n * eps relative to
@@ -70,57 +64,22 @@ def _poles(fieldname: str, poles) -> tuple[complex, ...]:
     return tuple(out)
 
 
-@dataclass(frozen=True)
-class AdaptiveSettings:
-    """What the user specifies for the adaptive controller (eqs 12, 16).
+def gain_or_poles(settings) -> None:
+    """Validate the ``<gain> | poles`` pair of a law's settings (exactly one given).
+
+    The settings class names its section (``section``) and its gain field
+    (``gain_name``); the given one is stored validated (a 2x4 array, or poles).
 
     Parameters
     ----------
-    Kf : array_like, shape (2, 4), optional
-        Feedback gain of ``u = K^T X + Kf e``. Exactly one of ``Kf`` and ``poles``.
-    poles : sequence, optional
-        Four requested eigenvalues of ``Am + B Kf`` (numbers, complex numbers or
-        ``[real, imag]`` pairs, complex ones in conjugate pairs); ``Kf`` is then placed.
-    Q : float or array_like
-        ``Q = Q^T > 0`` of the Lyapunov equation: a scalar (times I), 4 diagonal
-        entries or a 4x4 matrix. Default 1.
-    M : float or array_like
-        Adaptation gain ``M = M^T >= 0`` (scalar, 2 diagonal entries or 2x2).
-        ``M = 0`` switches adaptation off (and fails the design check ``M > 0``).
-    sigma : float
-        Leakage ``sigma >= 0`` of the sigma-modification (a robust variant beyond
-        the paper): ``K^T' = -M (B^T P e X^T + sigma (K^T - K^T(0)))``, pulling the
-        estimate towards its initial value ``K(0)`` (the nominal plant's ``K*``
-        scaled by ``k0_scale``) so that a disturbance cannot make it drift without
-        bound, at the price of a bias of order ``sigma``. Default 0: the paper's law.
+    settings : dataclass instance
+        Frozen settings with ``section``, ``gain_name``, that gain and ``poles``.
 
     Raises
     ------
     ParameterError
-        Naming the offending field.
+        Naming the key, when both or neither are given or either is malformed.
     """
-
-    Kf: np.ndarray | None = None
-    poles: tuple[complex, ...] | None = None
-    Q: np.ndarray = field(default_factory=lambda: np.eye(4))
-    M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
-    sigma: float = 0.0
-    section = "adaptive"
-    gain_name = "Kf"
-
-    def __post_init__(self) -> None:
-        _gain_or_poles(self)
-        Q = _checks.square_gain(f"{self.section}.Q", self.Q, 4)
-        _checks.symmetric_psd(f"{self.section}.Q", Q, strict=True)
-        object.__setattr__(self, "Q", Q)
-        M = _checks.square_gain(f"{self.section}.M", self.M, 2)
-        _checks.symmetric_psd(f"{self.section}.M", M, strict=False)
-        object.__setattr__(self, "M", M)
-        object.__setattr__(self, "sigma", _checks.nonnegative(f"{self.section}.sigma",
-                                                              self.sigma))
-
-
-def _gain_or_poles(settings) -> None:
     sec, gname = settings.section, settings.gain_name
     gain, poles = getattr(settings, gname), settings.poles
     if gain is not None and poles is not None:
@@ -131,65 +90,6 @@ def _gain_or_poles(settings) -> None:
         object.__setattr__(settings, gname, _checks.matrix(f"{sec}.{gname}", gain, (2, 4)))
     else:
         object.__setattr__(settings, "poles", _poles(f"{sec}.poles", poles))
-
-
-@dataclass(frozen=True)
-class SlidingSettings:
-    """What the user specifies for the adaptive sliding-mode controller (eqs 21-33).
-
-    Parameters
-    ----------
-    Ke : array_like, shape (2, 4), optional
-        Gain of ``u = K^T X + Ke e - (lambda B)^-1 rho s / (||s|| + epsilon)``.
-        Exactly one of ``Ke`` and ``poles``.
-    poles : sequence, optional
-        Four requested eigenvalues of ``Am + B Ke``.
-    lambda_ : array_like, shape (2, 4)
-        Sliding-surface gain ``lambda`` of eq (21) (``lambda`` in a config file).
-    rho : float or array_like
-        Switching gain: scalar, 2 diagonal entries or 2x2, symmetric ``>= 0``.
-    epsilon : float
-        Boundary layer of eq (33), ``>= 0``; ``0`` gives the discontinuous law (24).
-    M : float or array_like
-        Adaptation gain ``M = M^T >= 0``.
-    eta : float
-        Margin ``eta > 0`` of Theorem 2's bound on ``rho``.
-    sigma : float
-        Leakage ``sigma >= 0`` of the sigma-modification of eq (29), beyond the
-        paper: ``K^T' = -M (B^T lambda^T s X^T + sigma (K^T - K^T(0)))``. Default 0.
-
-    Raises
-    ------
-    ParameterError
-        Naming the offending field.
-    """
-
-    Ke: np.ndarray | None = None
-    poles: tuple[complex, ...] | None = None
-    lambda_: np.ndarray = field(
-        default_factory=lambda: np.array([[0.0, 10.0, 0.0, 0.0], [0.0, 0.0, 0.0, 10.0]])
-    )
-    rho: np.ndarray = field(default_factory=lambda: 1e4 * np.eye(2))
-    epsilon: float = 0.01
-    M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
-    eta: float = 1.0
-    sigma: float = 0.0
-    section = "sliding"
-    gain_name = "Ke"
-
-    def __post_init__(self) -> None:
-        sec = self.section
-        _gain_or_poles(self)
-        object.__setattr__(self, "lambda_", _checks.matrix(f"{sec}.lambda", self.lambda_, (2, 4)))
-        rho = _checks.square_gain(f"{sec}.rho", self.rho, 2)
-        _checks.symmetric_psd(f"{sec}.rho", rho, strict=False)
-        object.__setattr__(self, "rho", rho)
-        object.__setattr__(self, "epsilon", _checks.nonnegative(f"{sec}.epsilon", self.epsilon))
-        M = _checks.square_gain(f"{sec}.M", self.M, 2)
-        _checks.symmetric_psd(f"{sec}.M", M, strict=False)
-        object.__setattr__(self, "M", M)
-        object.__setattr__(self, "eta", _checks.positive(f"{sec}.eta", self.eta))
-        object.__setattr__(self, "sigma", _checks.nonnegative(f"{sec}.sigma", self.sigma))
 
 
 def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles") -> np.ndarray:
@@ -346,195 +246,8 @@ def rho_bound(lambda_B: np.ndarray, lam: np.ndarray, alpha_m: float, alpha_u: fl
     )
 
 
-@dataclass(frozen=True)
-class AdaptiveDesign:
-    """The computed adaptive design: the settings plus everything derived from them.
-
-    Attributes
-    ----------
-    Kf, Q, M : ndarray
-        Gains actually used (``Kf`` placed if poles were requested).
-    Acl : ndarray
-        ``Am + B Kf``.
-    eigenvalues : ndarray
-        Eigenvalues of ``Acl``.
-    P : ndarray or None
-        Solution of the Lyapunov equation (None if it has none).
-    P_eigenvalues : ndarray or None
-    lyapunov_residual : float
-        Relative residual (see :func:`solve_lyapunov`); nan without P.
-    lyapunov_error : str or None
-        Why the Lyapunov equation has no solution (None when it has one).
-    """
-
-    Kf: np.ndarray
-    Q: np.ndarray
-    M: np.ndarray
-    Acl: np.ndarray
-    eigenvalues: np.ndarray
-    P: np.ndarray | None
-    P_eigenvalues: np.ndarray | None
-    lyapunov_residual: float
-    lyapunov_error: str | None = None
-
-    @property
-    def hurwitz(self) -> bool:
-        return is_hurwitz(self.eigenvalues)
-
-    @property
-    def P_positive_definite(self) -> bool:
-        return self.P is not None and bool(self.P_eigenvalues.min() > 0.0)
+#: A matrix such as ``lambda B`` counts as singular when its condition number
+#: exceeds ``1 / (100 eps)``.
+SINGULAR_CONDITION = 1.0 / (100.0 * np.finfo(float).eps)
 
 
-@dataclass(frozen=True)
-class SlidingDesign:
-    """The computed sliding-mode design.
-
-    Attributes
-    ----------
-    Ke, lambda_, rho, M : ndarray
-    epsilon, eta : float
-    Acl : ndarray
-        ``Am + B Ke``.
-    eigenvalues : ndarray
-    lambda_B : ndarray
-        ``lambda B`` (2x2).
-    lambda_B_condition : float
-        2-norm condition number of ``lambda B`` (inf if singular).
-    lambda_B_inv : ndarray or None
-        Its inverse, None if singular.
-    """
-
-    Ke: np.ndarray
-    lambda_: np.ndarray
-    rho: np.ndarray
-    epsilon: float
-    M: np.ndarray
-    eta: float
-    Acl: np.ndarray
-    eigenvalues: np.ndarray
-    lambda_B: np.ndarray
-    lambda_B_condition: float
-    lambda_B_inv: np.ndarray | None
-
-    @property
-    def hurwitz(self) -> bool:
-        return is_hurwitz(self.eigenvalues)
-
-    @property
-    def rho_min(self) -> float:
-        """Smallest eigenvalue of ``rho``: the gain guaranteed in every direction of s."""
-        return float(np.linalg.eigvalsh(self.rho).min())
-
-    def switching_matrix(self) -> np.ndarray:
-        """``(lambda B)^-1 rho``, the matrix of the switching term.
-
-        Raises
-        ------
-        DesignError
-            If ``lambda B`` is singular.
-        """
-        if self.lambda_B_inv is None:
-            raise DesignError(
-                f"sliding.lambda: lambda B is singular (condition number "
-                f"{self.lambda_B_condition:.3g}); the sliding controller needs it invertible"
-            )
-        return self.lambda_B_inv @ self.rho
-
-
-# lambda B counts as singular when its condition number exceeds 1 / (100 eps).
-_SINGULAR_CONDITION = 1.0 / (100.0 * np.finfo(float).eps)
-
-
-def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
-                          settings: AdaptiveSettings) -> AdaptiveDesign:
-    """Compute ``Kf`` (given or placed), ``Acl``, its eigenvalues and ``P``.
-
-    Parameters
-    ----------
-    Am : array_like, shape (4, 4)
-        Reference-model matrix of eq (6).
-    B : array_like, shape (4, 2)
-        Input matrix of eq (5).
-    settings : AdaptiveSettings
-        What the user specified.
-
-    Returns
-    -------
-    AdaptiveDesign
-        The gains and everything computed from them. A Lyapunov equation without a
-        solution is recorded (``P = None``, ``lyapunov_error``), not raised.
-
-    Raises
-    ------
-    ParameterError
-        If requested poles cannot be placed.
-
-    Examples
-    --------
-    >>> from gyroctl import ReferenceModel
-    >>> Am = ReferenceModel(1.0, 6.71, 1.2, 5.11).Am
-    >>> B = np.array([[0, 0], [1, 0], [0, 0], [0, 1.0]])
-    >>> d = design_adaptive_gains(Am, B, AdaptiveSettings(poles=[-1, -2, -3, -4]))
-    >>> d.hurwitz, d.P_positive_definite, d.lyapunov_residual < 1e-12
-    (True, True, True)
-    """
-    s = settings
-    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles, fieldname="adaptive.poles")
-    Acl = Am + B @ Kf
-    eig = np.linalg.eigvals(Acl)
-    try:
-        P, res = solve_lyapunov(Acl, s.Q)
-        Peig = np.linalg.eigvalsh(P)
-        err = None
-    except DesignError as exc:
-        P, res, Peig, err = None, float("nan"), None, str(exc)
-    return AdaptiveDesign(Kf=Kf, Q=s.Q, M=s.M, Acl=Acl, eigenvalues=eig, P=P,
-                          P_eigenvalues=Peig, lyapunov_residual=res, lyapunov_error=err)
-
-
-def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
-                         settings: SlidingSettings) -> SlidingDesign:
-    """Compute ``Ke`` (given or placed), ``Acl``, its eigenvalues and ``lambda B``.
-
-    Parameters
-    ----------
-    Am : array_like, shape (4, 4)
-        Reference-model matrix of eq (6).
-    B : array_like, shape (4, 2)
-        Input matrix of eq (5).
-    settings : SlidingSettings
-        What the user specified.
-
-    Returns
-    -------
-    SlidingDesign
-        The gains and everything computed from them. A singular ``lambda B`` is
-        recorded (``lambda_B_inv = None``), not raised.
-
-    Raises
-    ------
-    ParameterError
-        If requested poles cannot be placed.
-
-    Examples
-    --------
-    >>> from gyroctl import ReferenceModel
-    >>> Am = ReferenceModel(1.0, 6.71, 1.2, 5.11).Am
-    >>> B = np.array([[0, 0], [1, 0], [0, 0], [0, 1.0]])
-    >>> d = design_sliding_gains(Am, B, SlidingSettings(poles=[-1, -2, -3, -4]))
-    >>> d.lambda_B, d.lambda_B_condition
-    (array([[10.,  0.],
-           [ 0., 10.]]), 1.0)
-    """
-    s = settings
-    Ke = s.Ke if s.Ke is not None else place_gain(Am, B, s.poles, fieldname="sliding.poles")
-    Acl = Am + B @ Ke
-    lam_B = s.lambda_ @ B
-    cond = float(np.linalg.cond(lam_B, 2))
-    inv = np.linalg.inv(lam_B) if np.isfinite(cond) and cond < _SINGULAR_CONDITION else None
-    if inv is None:
-        cond = float("inf") if not np.isfinite(cond) else cond
-    return SlidingDesign(Ke=Ke, lambda_=s.lambda_, rho=s.rho, epsilon=s.epsilon, M=s.M,
-                         eta=s.eta, Acl=Acl, eigenvalues=np.linalg.eigvals(Acl),
-                         lambda_B=lam_B, lambda_B_condition=cond, lambda_B_inv=inv)

@@ -23,15 +23,21 @@ import numpy as np
 from . import _checks
 from .errors import ParameterError
 from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
-from .results import SimulationResult
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .results import SimulationResult
 
 __all__ = [
     "DEFAULT_EXCITATION_THRESHOLD",
+    "Estimates",
     "LowExcitationWarning",
     "RunMetrics",
+    "rms_tracking_error",
     "default_window",
     "excitation_eigenvalues",
     "excitation_gram",
+    "excitation_ratio",
     "peak",
     "relative_error",
     "rms",
@@ -360,6 +366,118 @@ def relative_error(estimate: float, truth: float) -> float | None:
     return None if truth == 0.0 else abs(estimate - truth) / abs(truth)
 
 
+def _tracking_columns(e: object) -> np.ndarray:
+    """``[e, ||e||]``: the columns of every tracking-error metric."""
+    e = np.asarray(e, dtype=float)
+    return np.column_stack([e, np.linalg.norm(e, axis=1)])
+
+
+def rms_tracking_error(t: object, e: object, window: tuple[float, float] | None = None
+                       ) -> float:
+    """RMS of ``||e(t)||`` over ``window`` (default :func:`default_window`).
+
+    The one definition of "the RMS tracking error": the ``rms_tracking_error`` of a
+    run's summary, ``rms_e_norm`` of :func:`run_metrics` and of ``gyroctl compare``,
+    and the reproduction report's are this number.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    e : array_like, shape (n, 4)
+        Tracking error ``X - Xm``.
+    window : (t_start, t_end), optional
+        Default the last 10 % of the record.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> e = np.zeros((11, 4)); e[:, 0] = 3.0; e[:, 2] = 4.0
+    >>> round(rms_tracking_error(t, e), 12)
+    5.0
+    """
+    tt = _time(t)
+    win = _window(tt, default_window(tt) if window is None else window)
+    return float(rms(tt, _tracking_columns(e), win)[-1])
+
+
+@dataclass(frozen=True, eq=False)
+class Estimates:
+    """Parameter estimates over time, from any estimator, with the truth they estimate.
+
+    Every estimator returns (or converts to) this type: a closed-loop law
+    (:meth:`gyroctl.SimulationResult.estimate_history`) and the least-squares
+    baseline (:meth:`gyroctl.LeastSquaresEstimate.estimates`), so final values,
+    relative errors and settling times are computed one way for all of them.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Times of the estimates (one time for a batch estimate).
+    values : dict of str to ndarray
+        Per parameter of :data:`~gyroctl.plant.PARAMETER_NAMES`, shape ``(n,)``.
+    truth : dict of str to float
+        The true value of each parameter.
+    method : str
+        Who estimated (a law's name, ``"least-squares"``).
+    """
+
+    t: np.ndarray
+    values: dict
+    truth: dict
+    method: str = ""
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The parameter names."""
+        return tuple(self.values)
+
+    def final(self) -> dict[str, float]:
+        """The last estimate of each parameter.
+
+        Returns
+        -------
+        dict of str to float
+        """
+        return {p: float(np.asarray(v)[-1]) for p, v in self.values.items()}
+
+    def relative_errors(self) -> dict[str, float | None]:
+        """:func:`relative_error` of each final estimate (None for a zero truth or a
+        non-finite estimate).
+
+        Returns
+        -------
+        dict of str to (float or None)
+        """
+        out = {}
+        for p, v in self.final().items():
+            out[p] = relative_error(v, self.truth[p]) if math.isfinite(v) else None
+        return out
+
+    def settling_times(self, band: float) -> dict[str, float | None]:
+        """:func:`settling_time` of each estimate into ``band * |truth|``.
+
+        Parameters
+        ----------
+        band : float
+            Relative band in ``(0, 1)``.
+
+        Returns
+        -------
+        dict of str to (float or None)
+            None for a zero truth or an estimate that never settles.
+        """
+        (band,) = _bands((band,))
+        return {p: None if self.truth[p] == 0.0 else
+                settling_time(self.t, np.asarray(v, float), self.truth[p],
+                              band * abs(self.truth[p]))
+                for p, v in self.values.items()}
+
+
 def excitation_gram(t: object, X: object, window: tuple[float, float] | None = None
                     ) -> np.ndarray:
     """The regressor Gram matrix ``(1/T_w) int_w X X^T dt`` by the trapezoid rule.
@@ -434,6 +552,43 @@ def excitation_eigenvalues(t: object, X: object, window: tuple[float, float] | N
 
 _STATE_KEYS = (*STATE_NAMES, "norm")
 _INPUT_KEYS = (*INPUT_NAMES, "norm")
+
+
+def _eigenvalue_ratio(eig: np.ndarray) -> tuple[float, float, float]:
+    lo, hi = float(eig[0]), float(eig[-1])
+    return lo, hi, (lo / hi if hi > 0.0 else 0.0)
+
+
+def excitation_ratio(t: object, X: object, window: tuple[float, float] | None = None
+                     ) -> float:
+    """``lambda_min / lambda_max`` of the Gram matrix of ``X`` on ``window``.
+
+    The one definition of "the excitation ratio": ``excitation_ratio`` of
+    :func:`run_metrics`, of ``gyroctl compare`` and of the reproduction report.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    X : array_like, shape (n, k)
+        The regressor (the plant state).
+    window : (t_start, t_end), optional
+        Default :func:`default_window` (the last 10 %).
+
+    Returns
+    -------
+    float
+        In ``[0, 1]``; 0 when ``X`` vanishes on the window.
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 2 * np.pi, 2001)
+    >>> round(excitation_ratio(t, np.column_stack([np.sin(t), np.cos(t)]), (0, 2 * np.pi)), 6)
+    1.0
+    """
+    tt = _time(t)
+    win = _window(tt, default_window(tt) if window is None else window)
+    return _eigenvalue_ratio(excitation_eigenvalues(tt, X, win))[2]
 
 
 def _band_label(band: float) -> str:
@@ -607,7 +762,7 @@ def run_metrics(result: SimulationResult, *, window: tuple[float, float] | None 
         The run (from :func:`gyroctl.simulate` or a loaded result file).
     window : (t_start, t_end), optional
         Default :func:`default_window`: the last 10 % of the horizon, as
-        :func:`gyroctl.results.rms_tracking_error`.
+        :func:`rms_tracking_error`.
     bands : sequence of float
         Relative bands of the settling times, each in ``(0, 1)``: the estimate of
         ``p`` has settled when ``|p_hat - p| <= band * |p|`` holds to the end. A
@@ -660,7 +815,7 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
                              f"{threshold!r}")
     e = result.e
     u = result.u
-    e_all = np.column_stack([e, np.linalg.norm(e, axis=1)])
+    e_all = _tracking_columns(e)
     u_all = np.column_stack([u, np.linalg.norm(u, axis=1)])
     tracking_rms, tracking_max = rms(t, e_all, win), peak(t, e_all, win)
     control_rms, control_peak = rms(t, u_all, win), peak(t, u_all, win)
@@ -681,9 +836,7 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
             settling[b][p] = (None if truth[p] == 0.0
                               else settling_time(t, est, truth[p], b * abs(truth[p])))
 
-    eig = excitation_eigenvalues(t, result.X, win)
-    lo, hi = float(eig[0]), float(eig[-1])
-    ratio = lo / hi if hi > 0.0 else 0.0
+    lo, hi, ratio = _eigenvalue_ratio(excitation_eigenvalues(t, result.X, win))
     low = ratio < threshold
     if low and warn:
         warnings.warn(_excitation_message(result.controller, win, ratio, threshold),

@@ -7,9 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Scenario
-from .plant import PARAMETER_NAMES, NondimensionalParameters
+from .controllers.gainlaw import GAIN_STATE_NAMES
+from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES, NondimensionalParameters
+from .systems import REFERENCE_NAMES
 
-__all__ = ["SimulationResult", "si_scale", "rms_tracking_error"]
+__all__ = ["SimulationResult", "SI_UNITS", "si_scale"]
 
 
 def si_scale(m: float, w0: float) -> dict[str, float]:
@@ -44,60 +46,26 @@ SI_UNITS = {"dxx": "N s/m", "dyy": "N s/m", "dxy": "N s/m", "wx2": "N/m (kxx)",
             "wy2": "N/m (kyy)", "wxy": "N/m (kxy)", "omega_z": "rad/s"}
 
 
-def rms_tracking_error(t: np.ndarray, e: np.ndarray, fraction: float = 0.1) -> float:
-    """RMS of ``||e||`` over the last ``fraction`` of the horizon (uniform samples).
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-        Increasing sample times.
-    e : ndarray, shape (n, 4)
-        Tracking error ``X - Xm`` at those times.
-    fraction : float, optional
-        Share of the horizon, at its end, over which the RMS is taken (default 0.1).
-
-    Returns
-    -------
-    float
-        ``sqrt(mean ||e(t)||**2)`` over the window.
-
-    Examples
-    --------
-    >>> t = np.linspace(0.0, 1.0, 11)
-    >>> e = np.zeros((11, 4)); e[:, 0] = 3.0; e[:, 2] = 4.0
-    >>> rms_tracking_error(t, e)
-    5.0
-    """
-    start = t[-1] - fraction * (t[-1] - t[0])
-    window = e[t >= start - 1e-12 * max(1.0, abs(t[-1]))]
-    return float(np.sqrt(np.mean(np.sum(window**2, axis=1))))
-
-
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """Everything one simulation produced (all arrays indexed by time first).
+    """Everything one simulation produced, every signal by name (time first).
 
     Attributes
     ----------
     controller : str
-        ``"adaptive"`` or ``"sliding"``.
+        The registered law that closed the loop.
     scenario : Scenario
         The scenario that produced it.
     t : ndarray, shape (n,)
         Non-dimensional time.
-    X, Xm, e : ndarray, shape (n, 4)
-        Plant state, reference state and tracking error ``e = X - Xm``.
-    u : ndarray, shape (n, 2)
-        Control input.
-    K : ndarray, shape (n, 2, 4)
-        The estimate ``K^T(t)``.
-    s : ndarray, shape (n, 2) or None
-        Sliding surface (sliding controller only).
-    estimates : dict of str to ndarray
-        Non-dimensional estimates over time, keyed by
-        :data:`~gyroctl.plant.PARAMETER_NAMES`.
-    V : ndarray, shape (n,)
-        The Lyapunov function of the controller's theorem (nan if ``M`` is singular).
+    signals : dict of str to ndarray
+        Every recorded signal of the loop, shape ``(n,)`` each: the plant state
+        ``x, x_dot, y, y_dot``, the reference ``xm ..``, the control ``ux, uy``, the
+        law's own signals (``s1, s2`` for sliding) and the estimates
+        ``<parameter>_hat``.
+    states : dict of str to ndarray
+        Every state of the closed loop, named ``<block>_<state>`` as
+        :func:`control.interconnect` names them (``adaptive_K_ux_x``, ``sliding_z1``).
     truth : NondimensionalParameters
         The true (possibly drawn) plant.
     nominal : NondimensionalParameters
@@ -108,24 +76,67 @@ class SimulationResult:
         Realised disturbance bounds.
     wall_time : float
         Seconds spent integrating.
+    design : object
+        The law's design (``None`` for a result loaded from a file).
+    V : ndarray, shape (n,)
+        The Lyapunov function of the law's stability proof (nan when it has none).
     """
 
     controller: str
     scenario: Scenario
     t: np.ndarray
-    X: np.ndarray
-    Xm: np.ndarray
-    u: np.ndarray
-    K: np.ndarray
-    s: np.ndarray | None
-    estimates: dict[str, np.ndarray]
-    V: np.ndarray
+    signals: dict[str, np.ndarray]
+    states: dict[str, np.ndarray]
     truth: NondimensionalParameters
     nominal: NondimensionalParameters
     K_star: np.ndarray
     alpha_m: float
     alpha_u: float
     wall_time: float
+    design: object = None
+    V: np.ndarray | None = None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A signal or a state by name (``result["omega_z_hat"]``, ``result["adaptive_K_ux_x"]``)."""
+        if name in self.signals:
+            return self.signals[name]
+        if name in self.states:
+            return self.states[name]
+        raise KeyError(f"{name!r} is neither a signal nor a state of this run; signals: "
+                       f"{', '.join(self.signals)}")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Every signal and state name of the run."""
+        return tuple(self.signals) + tuple(self.states)
+
+    def stack(self, names) -> np.ndarray:
+        """The named signals side by side, shape ``(n, len(names))``.
+
+        Parameters
+        ----------
+        names : sequence of str
+
+        Returns
+        -------
+        ndarray
+        """
+        return np.column_stack([self[n] for n in names])
+
+    @property
+    def X(self) -> np.ndarray:
+        """Plant state ``[x, x_dot, y, y_dot]``, shape ``(n, 4)``."""
+        return self.stack(STATE_NAMES)
+
+    @property
+    def Xm(self) -> np.ndarray:
+        """Reference state, shape ``(n, 4)``."""
+        return self.stack(REFERENCE_NAMES)
+
+    @property
+    def u(self) -> np.ndarray:
+        """Control input ``[ux, uy]``, shape ``(n, 2)``."""
+        return self.stack(INPUT_NAMES)
 
     @property
     def e(self) -> np.ndarray:
@@ -133,10 +144,42 @@ class SimulationResult:
         return self.X - self.Xm
 
     @property
+    def K(self) -> np.ndarray | None:
+        """The estimate ``K^T(t)``, shape ``(n, 2, 4)``; None for a law without ``K`` states."""
+        names = [f"{self.controller}_{k}" for k in GAIN_STATE_NAMES]
+        if not all(n in self.states for n in names):
+            return None
+        return self.stack(names).reshape(-1, 2, 4)
+
+    @property
+    def s(self) -> np.ndarray | None:
+        """The sliding surface ``[s1, s2]`` where the law records one, else None."""
+        if "s1" in self.signals and "s2" in self.signals:
+            return self.stack(("s1", "s2"))
+        return None
+
+    @property
+    def estimates(self) -> dict[str, np.ndarray]:
+        """Non-dimensional estimates over time, keyed by :data:`~gyroctl.plant.PARAMETER_NAMES`."""
+        return {p: self.signals[f"{p}_hat"] for p in PARAMETER_NAMES}
+
+    @property
     def estimates_si(self) -> dict[str, np.ndarray]:
         """The estimates in SI (see :func:`si_scale`)."""
         scale = si_scale(self.scenario.plant.m, self.scenario.plant.w0)
         return {k: v * scale[k] for k, v in self.estimates.items()}
+
+    def estimate_history(self):
+        """The estimates as an :class:`~gyroctl.metrics.Estimates` (times, values, truth).
+
+        Returns
+        -------
+        Estimates
+        """
+        from .metrics import Estimates
+
+        return Estimates(t=self.t, values=self.estimates, truth=self.truth.as_dict(),
+                         method=self.controller)
 
     def final_estimates(self) -> dict[str, dict[str, float]]:
         """``{"nondimensional": {...}, "si": {...}}`` at the final time."""
@@ -149,12 +192,20 @@ class SimulationResult:
         return {"nondimensional": nd, "si": _to_si(nd, self.scenario)}
 
     def summary(self) -> dict:
-        """The JSON summary written by ``gyroctl simulate``."""
+        """The JSON summary written by ``gyroctl simulate`` (non-finite numbers are null).
+
+        ``rms_tracking_error`` is :func:`gyroctl.metrics.rms_tracking_error` on the
+        default window, the same number as the ``rms_e_norm`` of
+        :func:`gyroctl.metrics.run_metrics` and ``gyroctl compare``.
+        """
+        from .check import json_ready
+        from .metrics import relative_error, rms_tracking_error
+
         final = self.final_estimates()
         truth = self.truth_dict()
-        rel = {k: _relative_error(final["nondimensional"][k], truth["nondimensional"][k])
+        rel = {k: relative_error(final["nondimensional"][k], truth["nondimensional"][k])
                for k in PARAMETER_NAMES}
-        return {
+        return json_ready({
             "controller": self.controller,
             "scenario": self.scenario.name,
             "t_final": float(self.t[-1]),
@@ -167,24 +218,24 @@ class SimulationResult:
             "alpha_m": self.alpha_m,
             "alpha_u": self.alpha_u,
             "wall_time_s": self.wall_time,
-        }
+        })
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The arrays written to ``<controller>.npz``."""
+        """The arrays written to ``<controller>.npz``: every signal and state by name,
+        and the composite arrays ``t, X, Xm, e, u, K, V, K_star`` (``s`` where recorded)."""
         out = {"t": self.t, "X": self.X, "Xm": self.Xm, "e": self.e, "u": self.u,
-               "K": self.K, "V": self.V, "K_star": self.K_star,
-               "omega_z_hat": self.estimates["omega_z"]}
+               "V": self.V, "K_star": self.K_star}
+        if self.K is not None:
+            out["K"] = self.K
         for k in PARAMETER_NAMES:
             out[f"{k}_hat"] = self.estimates[k]
         if self.s is not None:
             out["s"] = self.s
+        for name, v in {**self.signals, **self.states}.items():
+            out.setdefault(name, v)
         return out
 
 
 def _to_si(nd: dict[str, float], scenario: Scenario) -> dict[str, float]:
     scale = si_scale(scenario.plant.m, scenario.plant.w0)
     return {k: v * scale[k] for k, v in nd.items()}
-
-
-def _relative_error(estimate: float, truth: float) -> float | None:
-    return None if truth == 0.0 else abs(estimate - truth) / abs(truth)

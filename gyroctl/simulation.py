@@ -22,21 +22,17 @@ from scipy.integrate import solve_ivp
 
 from .blocks import fuse
 from .config import Scenario
-from .controllers.adaptive import ESTIMATE_NAMES, adaptive_block
-from .controllers.sliding import SURFACE_NAMES, sliding_block
-from .design import design_adaptive_gains, design_sliding_gains
+from .controllers import DesignContext, get_controller
+from .controllers.gainlaw import ESTIMATE_NAMES
 from .disturbance import HeldDisturbance, held_disturbance
 from .errors import DivergenceError, ParameterError
 from .matching import ideal_gain
-from .plant import PARAMETER_NAMES, STATE_NAMES, plant_matrices
+from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
 from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
 from .uncertainty import draw_true_plant
 
-__all__ = ["CONTROLLERS", "ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
-
-#: Controllers that can be simulated.
-CONTROLLERS = ("adaptive", "sliding")
+__all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
 
 # Progress points per run (also solver restarts); harmless for accuracy.
 _PROGRESS_SEGMENTS = 50
@@ -49,12 +45,13 @@ class ClosedLoop:
     ----------
     scenario : Scenario
         What to simulate (plant, reference, gains, solver, disturbance, uncertainty).
-    controller : {"adaptive", "sliding"}
-        Which controller closes the loop.
+    controller : str
+        The registered law that closes the loop (:func:`gyroctl.controller_names`).
     t_final : float, optional
         Horizon (non-dimensional); default ``scenario.simulation.t_final``.
     allow_discontinuous : bool
-        Build the sliding loop even with ``epsilon = 0`` (see :func:`build_closed_loop`).
+        Skip the law's refusal of settings the solvers cannot integrate faithfully
+        (the sliding law's ``epsilon = 0``), for use with a solver of your own.
 
     Attributes
     ----------
@@ -67,25 +64,36 @@ class ClosedLoop:
         ``"fused"`` or ``"interconnect"``: which of the two :func:`run_closed_loop`
         integrates (``[simulation] engine``).
     controller : str
-    design : AdaptiveDesign or SlidingDesign
+    law : Controller
+        The registered law.
+    context : DesignContext
+        What the law's design step saw.
+    design : object
+        The law's design (e.g. ``AdaptiveDesign``).
     truth, nominal : NondimensionalParameters
     held : HeldDisturbance or None
     x0 : ndarray
-        Initial state of the interconnection: plant ``X``, reference ``Xm``, ``K^T``,
-        and ``z`` for sliding.
+        Initial state of the interconnection: plant ``X``, reference ``Xm``, then the
+        law's states (``K^T`` first for the built-in laws).
+    state_names, output_names : tuple of str
+        Names of the closed loop's states (``<block>_<state>``) and recorded signals.
     t_final : float
     """
 
     def __init__(self, scenario: Scenario, controller: str, t_final: float | None = None, *,
                  allow_discontinuous: bool = False):
-        if controller not in CONTROLLERS:
-            raise ParameterError("controller", f"expected one of {', '.join(CONTROLLERS)}, "
-                                 f"got {controller!r}")
+        from .config import Scenario as _Scenario
+
+        if not isinstance(scenario, _Scenario):
+            raise ParameterError("scenario", "expected a Scenario (gyroctl.load_scenario), "
+                                 f"got {type(scenario).__name__}")
+        law = get_controller(controller, "controller")
+        self.law = law
         self.scenario = scenario
-        self.controller = controller
+        self.controller = law.name
         sim = scenario.simulation
         if t_final is not None and t_final != sim.t_final:
-            if isinstance(t_final, bool) or not isinstance(t_final, (int, float)) \
+            if isinstance(t_final, bool) or not isinstance(t_final, (int, float, np.number)) \
                     or not np.isfinite(t_final) or t_final <= 0.0:
                 raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
             # The result's scenario is the one that ran, horizon included.
@@ -93,14 +101,9 @@ class ClosedLoop:
             self.scenario = scenario
             sim = scenario.simulation
         self.t_final = sim.t_final
-        if controller == "sliding" and scenario.sliding.epsilon == 0.0 \
-                and not allow_discontinuous:
-            raise ParameterError(
-                "sliding.epsilon",
-                "epsilon = 0 (the discontinuous law, eq 24) cannot be integrated faithfully by "
-                "the variable-step solvers: BDF returns spurious results and the others stall "
-                "in the chattering; simulate its limit with a thin boundary layer instead "
-                "(e.g. epsilon = 1e-4), whose results converge as epsilon -> 0")
+        settings = scenario.settings(law.name)
+        if not allow_discontinuous:
+            law.check_simulation(settings)
         ref = scenario.reference
         self.nominal = scenario.plant.nondimensional()
         try:
@@ -110,35 +113,37 @@ class ClosedLoop:
                 "uncertainty", f"the drawn true plant (fraction "
                 f"{scenario.uncertainty.fraction:g}, seed {scenario.uncertainty.seed}) is not a "
                 f"valid plant: {exc}; use a smaller fraction or another seed") from None
-        _, B = plant_matrices(self.nominal)
+        A, B = plant_matrices(self.nominal)
         self.held: HeldDisturbance | None = (
             held_disturbance(scenario.disturbance, self.t_final)
             if scenario.disturbance.active else None)
         K0 = sim.k0_scale * ideal_gain(self.nominal, ref)
-        if controller == "adaptive":
-            self.design = design_adaptive_gains(ref.Am, B, scenario.adaptive)
-            ctrl = adaptive_block(self.design, B, ref, name="adaptive",
-                                  sigma=scenario.adaptive.sigma, K_prior=K0)
-            self.x0 = np.concatenate([sim.x0, ref.state(0.0), K0.reshape(8)])
-            extra: tuple[str, ...] = ()
-        else:
-            self.design = design_sliding_gains(ref.Am, B, scenario.sliding)
-            ctrl = sliding_block(self.design, B, ref, name="sliding",
-                                 sigma=scenario.sliding.sigma, K_prior=K0)
-            self.x0 = np.concatenate([sim.x0, ref.state(0.0), K0.reshape(8), np.zeros(2)])
-            extra = SURFACE_NAMES
-        self.output_names = STATE_NAMES + REFERENCE_NAMES + ("ux", "uy") + extra \
+        self.context = DesignContext(
+            scenario=scenario, nominal=self.nominal, A=A, B=B, reference=ref,
+            alpha_m=0.0 if self.held is None else self.held.alpha_m,
+            alpha_u=0.0 if self.held is None else self.held.alpha_u, K0=K0)
+        self.design = law.design(self.context, settings)
+        ctrl = law.block(self.context, self.design, settings)
+        _check_law_block(law, ctrl)
+        self.x0 = np.concatenate([sim.x0, ref.state(0.0),
+                                  np.asarray(law.initial_state(self.context, ctrl), float)])
+        self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES + tuple(law.signals) \
             + ESTIMATE_NAMES
         self.blocks = (
-            plant_block(self.truth, divergence_bound=sim.divergence_bound, label=controller),
+            plant_block(self.truth, divergence_bound=sim.divergence_bound, label=law.name),
             reference_block(ref), disturbance_block(self.held), ctrl)
         self.engine = sim.engine
         #: The model of record: the subsystems wired by name with control.interconnect.
         self.system = control.interconnect(
             [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
-            outputs=list(self.output_names), name=f"{controller}_loop")
+            outputs=list(self.output_names), name=f"{law.name}_loop")
         #: The same blocks fused into one right-hand side with its exact Jacobian.
-        self.fused = fuse(self.blocks, self.output_names, name=f"{controller}_loop")
+        self.fused = fuse(self.blocks, self.output_names, name=f"{law.name}_loop")
+        self.state_names = self.fused.state_names
+        if len(self.x0) != self.fused.nstates:
+            raise ParameterError(f"{law.name}.initial_state",
+                                 f"expected {self.fused.nstates - 8} values, got "
+                                 f"{len(self.x0) - 8}")
 
     def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
         """``(start, end, hold_index)`` of each integration segment.
@@ -182,19 +187,18 @@ class ClosedLoop:
 
 def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None = None, *,
                       allow_discontinuous: bool = False) -> ClosedLoop:
-    """Build the closed loop of ``controller`` (``"adaptive"`` or ``"sliding"``).
+    """Build the closed loop of the registered law ``controller``.
 
-    ``allow_discontinuous=True`` builds the sliding loop even with ``epsilon = 0``
-    (the discontinuous law of eq 24), for use with a solver of your own:
-    :func:`simulate` refuses it by default, because no ``solve_ivp`` method
-    integrates the chattering faithfully.
+    ``allow_discontinuous=True`` skips the law's refusal of settings that the
+    solvers cannot integrate faithfully (the sliding law with ``epsilon = 0``, the
+    discontinuous law of eq 24), for use with a solver of your own.
 
     Parameters
     ----------
     scenario : Scenario
         What to simulate (plant, reference, gains, solver, disturbance, uncertainty).
-    controller : {"adaptive", "sliding"}
-        Which controller closes the loop.
+    controller : str
+        The registered law that closes the loop (:func:`gyroctl.controller_names`).
     t_final : float, optional
         Horizon (non-dimensional); default ``scenario.simulation.t_final``.
     allow_discontinuous : bool
@@ -223,8 +227,8 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
     ----------
     scenario : Scenario
         What to simulate (plant, reference, gains, solver, disturbance, uncertainty).
-    controller : {"adaptive", "sliding"}
-        Which controller closes the loop.
+    controller : str
+        The registered law that closes the loop (:func:`gyroctl.controller_names`).
     t_final : float, optional
         Horizon (non-dimensional); default ``scenario.simulation.t_final``.
     progress : callable, optional
@@ -357,38 +361,33 @@ def _reporting(rhs, progress, t0, t_final):
     return wrapped
 
 
+def _check_law_block(law, block) -> None:
+    """A law's block must be named after it and produce the signals the loop records."""
+    if block.name != law.name:
+        raise ParameterError(f"{law.name}.block", f"the block must be named {law.name!r}, "
+                             f"got {block.name!r}")
+    missing = [s for s in INPUT_NAMES + ESTIMATE_NAMES + tuple(law.signals)
+               if s not in block.outputs]
+    if missing:
+        raise ParameterError(f"{law.name}.block", f"the block has no outputs {missing}")
+    allowed = set(STATE_NAMES + REFERENCE_NAMES)
+    extra = [u for u in block.inputs if u not in allowed]
+    if extra:
+        raise ParameterError(f"{law.name}.block", f"inputs {extra} are not signals of the "
+                             f"loop (allowed: {', '.join(sorted(allowed))})")
+
+
 def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
-    names = loop.output_names
-    col = {n: i for i, n in enumerate(names)}
-    X = xs[:, 0:4]
-    Xm = ys[:, [col[n] for n in REFERENCE_NAMES]]
-    u = ys[:, [col["ux"], col["uy"]]]
-    K = xs[:, 8:16].reshape(-1, 2, 4)
-    s = ys[:, [col[n] for n in SURFACE_NAMES]] if loop.controller == "sliding" else None
-    estimates = {p: ys[:, col[f"{p}_hat"]] for p in PARAMETER_NAMES}
+    signals = {n: ys[:, i] for i, n in enumerate(loop.output_names)}
+    states = {n: xs[:, i] for i, n in enumerate(loop.state_names)}
     K_star = ideal_gain(loop.truth, loop.scenario.reference)
-    V = lyapunov_function(loop, X - Xm, K - K_star, s)
     held = loop.held
-    return SimulationResult(
-        controller=loop.controller, scenario=loop.scenario, t=t, X=X, Xm=Xm, u=u, K=K, s=s,
-        estimates=estimates, V=V, truth=loop.truth, nominal=loop.nominal, K_star=K_star,
+    result = SimulationResult(
+        controller=loop.controller, scenario=loop.scenario, t=t, signals=signals,
+        states=states, truth=loop.truth, nominal=loop.nominal, K_star=K_star,
         alpha_m=0.0 if held is None else held.alpha_m,
-        alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall)
-
-
-def lyapunov_function(loop: ClosedLoop, e: np.ndarray, K_tilde: np.ndarray,
-                      s: np.ndarray | None) -> np.ndarray:
-    """``V(t)`` of Theorem 1 (adaptive) or Theorem 2 (sliding).
-
-    Adaptive: ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2``; sliding:
-    ``V = s^T s / 2 + tr(K~ M^-1 K~^T) / 2``, with ``K~ = K - K*`` of the true plant.
-    nan when ``M`` is singular.
-    """
-    M = loop.design.M
-    if np.linalg.matrix_rank(M) < 2:
-        return np.full(len(e), np.nan)
-    Minv = np.linalg.inv(M)
-    gain_term = 0.5 * np.einsum("nij,ik,nkj->n", K_tilde, Minv, K_tilde)
-    if loop.controller == "adaptive":
-        return 0.5 * np.einsum("ni,ij,nj->n", e, loop.design.P, e) + gain_term
-    return 0.5 * np.sum(s**2, axis=1) + gain_term
+        alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall, design=loop.design)
+    K = result.K
+    V = loop.law.lyapunov(loop.design, result.e, None if K is None else K - K_star, signals)
+    object.__setattr__(result, "V", np.full(len(t), np.nan) if V is None else np.asarray(V))
+    return result

@@ -3,176 +3,175 @@
 .. math::
 
     u = K^T(t) X + K_f e, \\qquad \\dot K^T = -M B^T P e X^T, \\qquad e = X - X_m
+
+It needs ``Am + B Kf`` Hurwitz, ``Q = Q^T > 0`` and ``P = P^T > 0`` from the
+Lyapunov equation ``P Acl + Acl^T P = -Q``, and ``M > 0`` (Theorem 1).
 """
 
 from __future__ import annotations
 
-import control
+from dataclasses import dataclass, field
+
 import numpy as np
 
+from .. import _checks
 from ..blocks import Block
-from ..design import AdaptiveDesign
+from ..design import LYAPUNOV_RTOL, gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
-from ..plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
+from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
+from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
+from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_check, m_check
+from .gainlaw import (
+    ESTIMATE_NAMES,
+    GAIN_STATE_NAMES,
+    control_gain_jacobian,
+    estimate_matrix,
+    estimate_vector,
+    gain_law_jacobian,
+    leakage,
+)
 
-__all__ = ["GAIN_STATE_NAMES", "ESTIMATE_NAMES", "adaptive_block", "adaptive_controller",
-           "estimate_vector", "estimate_matrix", "leakage"]
-
-#: Names of the 8 entries of ``K^T`` (row-major: row = input, column = state).
-GAIN_STATE_NAMES = tuple(f"K_{u}_{x}" for u in INPUT_NAMES for x in STATE_NAMES)
-#: Names of the parameter-estimate outputs.
-ESTIMATE_NAMES = tuple(f"{p}_hat" for p in PARAMETER_NAMES)
-
-
-def estimate_vector(KT: np.ndarray, w1_sq: float, w2_sq: float) -> np.ndarray:
-    """``[dxx, dyy, dxy, wx2, wy2, wxy, omega_z]`` read from ``K^T`` (2x4).
-
-    The same map as :func:`gyroctl.matching.estimates_from_gain`, written for one
-    ``K^T`` in the hot path of the simulation.
-
-    Parameters
-    ----------
-    KT : ndarray, shape (2, 4)
-        The adaptive gain ``K^T`` (row = input, column = state).
-    w1_sq, w2_sq : float
-        Squared reference frequencies (``x`` and ``y`` axes).
-
-    Returns
-    -------
-    ndarray, shape (7,)
-        The estimates, in the order of :data:`ESTIMATE_NAMES`.
-
-    Examples
-    --------
-    >>> KT = np.array([[-1.0, -2.0, 0.0, 4.0], [0.0, 2.0, -6.0, -3.0]])
-    >>> estimate_vector(KT, 45.0, 26.0)
-    array([-2. , -3. ,  3. , 44. , 20. ,  0. , -0.5])
-    """
-    return np.array([
-        KT[0, 1],
-        KT[1, 3],
-        0.5 * (KT[1, 1] + KT[0, 3]),
-        KT[0, 0] + w1_sq,
-        KT[1, 2] + w2_sq,
-        0.5 * (KT[0, 2] + KT[1, 0]),
-        0.25 * (KT[1, 1] - KT[0, 3]),
-    ])
+__all__ = ["AdaptiveSettings", "AdaptiveDesign", "AdaptiveController", "design_adaptive_gains",
+           "adaptive_block"]
 
 
-def estimate_matrix(w1_sq: float, w2_sq: float) -> np.ndarray:
-    """The 7x8 matrix ``E`` with ``estimate_vector(K^T) = E k + c``, ``k = vec(K^T)``.
-
-    Built from :func:`estimate_vector` itself (the map is affine), so the two cannot
-    disagree.
+@dataclass(frozen=True)
+class AdaptiveSettings:
+    """What the user specifies for the adaptive controller (eqs 12, 16).
 
     Parameters
     ----------
-    w1_sq, w2_sq : float
-        Squared reference frequencies.
-
-    Returns
-    -------
-    ndarray, shape (7, 8)
-    """
-    base = estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq)
-    return np.column_stack([estimate_vector(np.eye(8)[j].reshape(2, 4), w1_sq, w2_sq) - base
-                            for j in range(8)])
-
-
-def leakage(M: np.ndarray, sigma: float, K_prior: np.ndarray | None):
-    """The sigma-modification term ``sigma M (K^T - K_prior)`` in ``vec(K^T)`` form.
-
-    Parameters
-    ----------
-    M : ndarray, shape (2, 2)
-        Adaptation gain.
+    Kf : array_like, shape (2, 4), optional
+        Feedback gain of ``u = K^T X + Kf e``. Exactly one of ``Kf`` and ``poles``.
+    poles : sequence, optional
+        Four requested eigenvalues of ``Am + B Kf`` (numbers, complex numbers or
+        ``[real, imag]`` pairs, complex ones in conjugate pairs); ``Kf`` is then placed.
+    Q : float or array_like
+        ``Q = Q^T > 0`` of the Lyapunov equation: a scalar (times I), 4 diagonal
+        entries or a 4x4 matrix. Default 1.
+    M : float or array_like
+        Adaptation gain ``M = M^T >= 0`` (scalar, 2 diagonal entries or 2x2).
+        ``M = 0`` switches adaptation off (and fails the design check ``M > 0``).
     sigma : float
-        Leakage, ``>= 0``.
-    K_prior : ndarray, shape (2, 4) or None
-        Where the leakage pulls ``K^T``; ``None`` for zero.
+        Leakage ``sigma >= 0`` of the sigma-modification (a robust variant beyond
+        the paper): ``K^T' = -M (B^T P e X^T + sigma (K^T - K^T(0)))``, pulling the
+        estimate towards its initial value ``K(0)`` (the nominal plant's ``K*``
+        scaled by ``k0_scale``) so that a disturbance cannot make it drift without
+        bound, at the price of a bias of order ``sigma``. Default 0: the paper's law.
 
-    Returns
-    -------
-    L : ndarray, shape (8, 8) or None
-        ``sigma kron(M, I4)`` (``None`` when ``sigma = 0``).
-    jacobian : ndarray, shape (8, 8)
-        ``-L`` (zeros when ``sigma = 0``).
-    k_prior : ndarray, shape (8,)
-        ``vec(K_prior)``.
+    Raises
+    ------
+    ParameterError
+        Naming the offending field.
     """
-    k_prior = np.zeros(8) if K_prior is None else np.asarray(K_prior, float).reshape(8)
-    if sigma == 0.0:
-        return None, np.zeros((8, 8)), k_prior
-    L = sigma * np.kron(M, np.eye(4))
-    return L, -L, k_prior
+
+    Kf: np.ndarray | None = None
+    poles: tuple[complex, ...] | None = None
+    Q: np.ndarray = field(default_factory=lambda: np.eye(4))
+    M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
+    sigma: float = 0.0
+    section = "adaptive"
+    gain_name = "Kf"
+
+    def __post_init__(self) -> None:
+        gain_or_poles(self)
+        Q = _checks.square_gain(f"{self.section}.Q", self.Q, 4)
+        _checks.symmetric_psd(f"{self.section}.Q", Q, strict=True)
+        object.__setattr__(self, "Q", Q)
+        M = _checks.square_gain(f"{self.section}.M", self.M, 2)
+        _checks.symmetric_psd(f"{self.section}.M", M, strict=False)
+        object.__setattr__(self, "M", M)
+        object.__setattr__(self, "sigma", _checks.nonnegative(f"{self.section}.sigma",
+                                                              self.sigma))
 
 
-def gain_law_jacobian(v: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of ``vec(-outer(v, X))`` (8) with respect to ``v`` (2) and ``X`` (4).
+@dataclass(frozen=True)
+class AdaptiveDesign:
+    """The computed adaptive design: the settings plus everything derived from them.
+
+    Attributes
+    ----------
+    Kf, Q, M : ndarray
+        Gains actually used (``Kf`` placed if poles were requested).
+    Acl : ndarray
+        ``Am + B Kf``.
+    eigenvalues : ndarray
+        Eigenvalues of ``Acl``.
+    P : ndarray or None
+        Solution of the Lyapunov equation (None if it has none).
+    P_eigenvalues : ndarray or None
+    lyapunov_residual : float
+        Relative residual (see :func:`solve_lyapunov`); nan without P.
+    lyapunov_error : str or None
+        Why the Lyapunov equation has no solution (None when it has one).
+    """
+
+    Kf: np.ndarray
+    Q: np.ndarray
+    M: np.ndarray
+    Acl: np.ndarray
+    eigenvalues: np.ndarray
+    P: np.ndarray | None
+    P_eigenvalues: np.ndarray | None
+    lyapunov_residual: float
+    lyapunov_error: str | None = None
+
+    @property
+    def hurwitz(self) -> bool:
+        return is_hurwitz(self.eigenvalues)
+
+    @property
+    def P_positive_definite(self) -> bool:
+        return self.P is not None and bool(self.P_eigenvalues.min() > 0.0)
+
+
+def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
+                          settings: AdaptiveSettings) -> AdaptiveDesign:
+    """Compute ``Kf`` (given or placed), ``Acl``, its eigenvalues and ``P``.
 
     Parameters
     ----------
-    v : ndarray, shape (2,)
-    X : ndarray, shape (4,)
+    Am : array_like, shape (4, 4)
+        Reference-model matrix of eq (6).
+    B : array_like, shape (4, 2)
+        Input matrix of eq (5).
+    settings : AdaptiveSettings
+        What the user specified.
 
     Returns
     -------
-    dv : ndarray, shape (8, 2)
-        ``-kron(I2, X[:, None])``.
-    dX : ndarray, shape (8, 4)
-        ``-kron(v[:, None], I4)``.
+    AdaptiveDesign
+        The gains and everything computed from them. A Lyapunov equation without a
+        solution is recorded (``P = None``, ``lyapunov_error``), not raised.
+
+    Raises
+    ------
+    ParameterError
+        If requested poles cannot be placed.
 
     Examples
     --------
-    >>> v, X = np.array([2.0, -1.0]), np.array([1.0, 2.0, 3.0, 4.0])
-    >>> dv, dX = gain_law_jacobian(v, X)
-    >>> bool(np.array_equal(dv, -np.kron(np.eye(2), X[:, None])))
-    True
-    >>> bool(np.array_equal(dX, -np.kron(v[:, None], np.eye(4))))
-    True
+    >>> from gyroctl import ReferenceModel
+    >>> Am = ReferenceModel(1.0, 6.71, 1.2, 5.11).Am
+    >>> B = np.array([[0, 0], [1, 0], [0, 0], [0, 1.0]])
+    >>> d = design_adaptive_gains(Am, B, AdaptiveSettings(poles=[-1, -2, -3, -4]))
+    >>> d.hurwitz, d.P_positive_definite, d.lyapunov_residual < 1e-12
+    (True, True, True)
     """
-    # Built by slicing: np.kron costs ~40 us a call, and this is in every Jacobian.
-    dv = np.zeros((8, 2))
-    dv[0:4, 0] = -X
-    dv[4:8, 1] = -X
-    dX = np.zeros((8, 4))
-    dX[_DIAG_ROWS[0], _DIAG_COLS] = -v[0]
-    dX[_DIAG_ROWS[1], _DIAG_COLS] = -v[1]
-    return dv, dX
-
-
-_DIAG_ROWS = (np.arange(4), np.arange(4, 8))
-_DIAG_COLS = np.arange(4)
-
-
-def control_gain_jacobian(KT: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of ``K^T X`` (2) with respect to ``vec(K^T)`` (8) and ``X`` (4).
-
-    Parameters
-    ----------
-    KT : ndarray, shape (2, 4)
-    X : ndarray, shape (4,)
-
-    Returns
-    -------
-    dk : ndarray, shape (2, 8)
-        ``kron(I2, X[None, :])``.
-    dX : ndarray, shape (2, 4)
-        ``K^T``.
-
-    Examples
-    --------
-    >>> X = np.array([1.0, 2.0, 3.0, 4.0])
-    >>> dk, _ = control_gain_jacobian(np.zeros((2, 4)), X)
-    >>> bool(np.array_equal(dk, np.kron(np.eye(2), X[None, :])))
-    True
-    """
-    dk = np.zeros((2, 8))
-    dk[0, 0:4] = X
-    dk[1, 4:8] = X
-    return dk, KT
+    s = settings
+    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles, fieldname="adaptive.poles")
+    Acl = Am + B @ Kf
+    eig = np.linalg.eigvals(Acl)
+    try:
+        P, res = solve_lyapunov(Acl, s.Q)
+        Peig = np.linalg.eigvalsh(P)
+        err = None
+    except DesignError as exc:
+        P, res, Peig, err = None, float("nan"), None, str(exc)
+    return AdaptiveDesign(Kf=Kf, Q=s.Q, M=s.M, Acl=Acl, eigenvalues=eig, P=P,
+                          P_eigenvalues=Peig, lyapunov_residual=res, lyapunov_error=err)
 
 
 def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
@@ -247,32 +246,52 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
                  feedthrough=True)
 
 
-def adaptive_controller(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
-                        name: str = "adaptive") -> control.NonlinearIOSystem:
-    """The adaptive controller as a ``NonlinearIOSystem`` (:func:`adaptive_block`).
+class AdaptiveController(Controller):
+    """The paper's model-reference adaptive law (Section 3) as a registered controller."""
 
-    Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
-    ``K^T`` (:data:`GAIN_STATE_NAMES`); outputs ``ux, uy`` and the estimates
-    :data:`ESTIMATE_NAMES`.
+    name = "adaptive"
+    description = "model-reference adaptive control, gradient law (Fei & Yang 2012, Sec. 3)"
+    title = "adaptive control"
+    Settings = AdaptiveSettings
+    section = {"Kf": SectionKey("array"), "poles": SectionKey("array"),
+               "Q": SectionKey("gain"), "M": SectionKey("gain"), "sigma": SectionKey("number")}
+    alternatives = ("Kf", "poles")
 
-    Parameters
-    ----------
-    design : AdaptiveDesign
-        Must have a solution ``P`` of the Lyapunov equation.
-    B : ndarray, shape (4, 2)
-        Input matrix of the nominal plant.
-    reference : ReferenceModel
-        Its frequencies turn ``K^T`` into stiffness estimates.
-    name : str
-        Name of the subsystem.
+    def design(self, context: DesignContext, settings: AdaptiveSettings) -> AdaptiveDesign:
+        return design_adaptive_gains(context.Am, context.B, settings)
 
-    Returns
-    -------
-    control.NonlinearIOSystem
+    def checks(self, context, design):
+        return [hurwitz_check("adaptive_hurwitz", "Am + B Kf", design.eigenvalues),
+                lyapunov_check("adaptive_lyapunov", design.P, design.P_eigenvalues,
+                               design.lyapunov_residual, design.lyapunov_error),
+                m_check("adaptive_M_positive", design.M)]
 
-    Raises
-    ------
-    DesignError
-        If the design has no ``P``.
-    """
-    return adaptive_block(design, B, reference, name).nlsys()
+    def describe(self, context, design):
+        a = design
+        lines = describe_matrix("Kf", a.Kf)
+        lines.append("eig(Am + B Kf) = " + eigenvalue_text(a.eigenvalues))
+        lines += describe_matrix("Q", a.Q)
+        if a.P is not None:
+            lines += describe_matrix("P", a.P)
+            lines.append("eig(P) = " + np.array2string(a.P_eigenvalues, precision=6))
+            lines.append(f"Lyapunov relative residual = {a.lyapunov_residual:.3e}")
+        else:
+            lines.append(f"P: {a.lyapunov_error}")
+        lines += describe_matrix("M", a.M)
+        data = {"Kf": a.Kf.tolist(), "eigenvalues": np.asarray(a.eigenvalues, complex), "Q": a.Q.tolist(),
+                "P": None if a.P is None else a.P.tolist(),
+                "P_eigenvalues": None if a.P_eigenvalues is None else a.P_eigenvalues.tolist(),
+                "lyapunov_residual": a.lyapunov_residual, "lyapunov_error": a.lyapunov_error,
+                "M": a.M.tolist()}
+        return lines, data
+
+    def block(self, context, design, settings):
+        return adaptive_block(design, context.B, context.reference, name=self.name,
+                              sigma=settings.sigma, K_prior=context.K0)
+
+    def lyapunov(self, design, e, K_tilde, signals):
+        """``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 1); nan for singular M."""
+        gain_term = gain_lyapunov_term(design.M, K_tilde)
+        if gain_term is None or design.P is None:
+            return np.full(len(e), np.nan)
+        return 0.5 * np.einsum("ni,ij,nj->n", e, design.P, e) + gain_term

@@ -7,22 +7,29 @@
     \\qquad \\dot K^T = -M B^T \\lambda^T s X^T
 
 With ``epsilon = 0`` the discontinuous law (24) is used, with ``s / ||s|| = 0`` at
-``s = 0``.
+``s = 0``. It needs ``Am + B Ke`` Hurwitz, ``lambda B`` nonsingular, ``M > 0`` and,
+for Theorem 2, the switching gain bound
+``rho >= ||lambda B|| alpha_m + ||lambda|| alpha_u + eta``.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
-import control
 import numpy as np
 
+from .. import _checks
 from ..blocks import Block
-from ..design import SlidingDesign
+from ..check import Check
+from ..design import SINGULAR_CONDITION, gain_or_poles, is_hurwitz, place_gain, rho_bound
+from ..errors import DesignError, ParameterError
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
-from .adaptive import (
+from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
+from .checks import describe_matrix, eigenvalue_text, hurwitz_check, m_check
+from .gainlaw import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,
     control_gain_jacobian,
@@ -32,13 +39,176 @@ from .adaptive import (
     leakage,
 )
 
-__all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "sliding_block", "sliding_controller",
+__all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "SlidingSettings", "SlidingDesign",
+           "SlidingController", "design_sliding_gains", "sliding_block",
            "switching_direction", "switching_direction_jacobian"]
 
 #: Names of the integral term ``z`` of the surface.
 INTEGRAL_STATE_NAMES = ("z1", "z2")
 #: Names of the sliding-surface outputs.
 SURFACE_NAMES = ("s1", "s2")
+
+
+@dataclass(frozen=True)
+class SlidingSettings:
+    """What the user specifies for the adaptive sliding-mode controller (eqs 21-33).
+
+    Parameters
+    ----------
+    Ke : array_like, shape (2, 4), optional
+        Gain of ``u = K^T X + Ke e - (lambda B)^-1 rho s / (||s|| + epsilon)``.
+        Exactly one of ``Ke`` and ``poles``.
+    poles : sequence, optional
+        Four requested eigenvalues of ``Am + B Ke``.
+    lambda_ : array_like, shape (2, 4)
+        Sliding-surface gain ``lambda`` of eq (21) (``lambda`` in a config file).
+    rho : float or array_like
+        Switching gain: scalar, 2 diagonal entries or 2x2, symmetric ``>= 0``.
+    epsilon : float
+        Boundary layer of eq (33), ``>= 0``; ``0`` gives the discontinuous law (24).
+    M : float or array_like
+        Adaptation gain ``M = M^T >= 0``.
+    eta : float
+        Margin ``eta > 0`` of Theorem 2's bound on ``rho``.
+    sigma : float
+        Leakage ``sigma >= 0`` of the sigma-modification of eq (29), beyond the
+        paper: ``K^T' = -M (B^T lambda^T s X^T + sigma (K^T - K^T(0)))``. Default 0.
+
+    Raises
+    ------
+    ParameterError
+        Naming the offending field.
+    """
+
+    Ke: np.ndarray | None = None
+    poles: tuple[complex, ...] | None = None
+    lambda_: np.ndarray = field(
+        default_factory=lambda: np.array([[0.0, 10.0, 0.0, 0.0], [0.0, 0.0, 0.0, 10.0]])
+    )
+    rho: np.ndarray = field(default_factory=lambda: 1e4 * np.eye(2))
+    epsilon: float = 0.01
+    M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
+    eta: float = 1.0
+    sigma: float = 0.0
+    section = "sliding"
+    gain_name = "Ke"
+
+    def __post_init__(self) -> None:
+        sec = self.section
+        gain_or_poles(self)
+        object.__setattr__(self, "lambda_", _checks.matrix(f"{sec}.lambda", self.lambda_, (2, 4)))
+        rho = _checks.square_gain(f"{sec}.rho", self.rho, 2)
+        _checks.symmetric_psd(f"{sec}.rho", rho, strict=False)
+        object.__setattr__(self, "rho", rho)
+        object.__setattr__(self, "epsilon", _checks.nonnegative(f"{sec}.epsilon", self.epsilon))
+        M = _checks.square_gain(f"{sec}.M", self.M, 2)
+        _checks.symmetric_psd(f"{sec}.M", M, strict=False)
+        object.__setattr__(self, "M", M)
+        object.__setattr__(self, "eta", _checks.positive(f"{sec}.eta", self.eta))
+        object.__setattr__(self, "sigma", _checks.nonnegative(f"{sec}.sigma", self.sigma))
+
+
+@dataclass(frozen=True)
+class SlidingDesign:
+    """The computed sliding-mode design.
+
+    Attributes
+    ----------
+    Ke, lambda_, rho, M : ndarray
+    epsilon, eta : float
+    Acl : ndarray
+        ``Am + B Ke``.
+    eigenvalues : ndarray
+    lambda_B : ndarray
+        ``lambda B`` (2x2).
+    lambda_B_condition : float
+        2-norm condition number of ``lambda B`` (inf if singular).
+    lambda_B_inv : ndarray or None
+        Its inverse, None if singular.
+    """
+
+    Ke: np.ndarray
+    lambda_: np.ndarray
+    rho: np.ndarray
+    epsilon: float
+    M: np.ndarray
+    eta: float
+    Acl: np.ndarray
+    eigenvalues: np.ndarray
+    lambda_B: np.ndarray
+    lambda_B_condition: float
+    lambda_B_inv: np.ndarray | None
+
+    @property
+    def hurwitz(self) -> bool:
+        return is_hurwitz(self.eigenvalues)
+
+    @property
+    def rho_min(self) -> float:
+        """Smallest eigenvalue of ``rho``: the gain guaranteed in every direction of s."""
+        return float(np.linalg.eigvalsh(self.rho).min())
+
+    def switching_matrix(self) -> np.ndarray:
+        """``(lambda B)^-1 rho``, the matrix of the switching term.
+
+        Raises
+        ------
+        DesignError
+            If ``lambda B`` is singular.
+        """
+        if self.lambda_B_inv is None:
+            raise DesignError(
+                f"sliding.lambda: lambda B is singular (condition number "
+                f"{self.lambda_B_condition:.3g}); the sliding controller needs it invertible"
+            )
+        return self.lambda_B_inv @ self.rho
+
+
+def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
+                         settings: SlidingSettings) -> SlidingDesign:
+    """Compute ``Ke`` (given or placed), ``Acl``, its eigenvalues and ``lambda B``.
+
+    Parameters
+    ----------
+    Am : array_like, shape (4, 4)
+        Reference-model matrix of eq (6).
+    B : array_like, shape (4, 2)
+        Input matrix of eq (5).
+    settings : SlidingSettings
+        What the user specified.
+
+    Returns
+    -------
+    SlidingDesign
+        The gains and everything computed from them. A singular ``lambda B`` is
+        recorded (``lambda_B_inv = None``), not raised.
+
+    Raises
+    ------
+    ParameterError
+        If requested poles cannot be placed.
+
+    Examples
+    --------
+    >>> from gyroctl import ReferenceModel
+    >>> Am = ReferenceModel(1.0, 6.71, 1.2, 5.11).Am
+    >>> B = np.array([[0, 0], [1, 0], [0, 0], [0, 1.0]])
+    >>> d = design_sliding_gains(Am, B, SlidingSettings(poles=[-1, -2, -3, -4]))
+    >>> d.lambda_B, d.lambda_B_condition
+    (array([[10.,  0.],
+           [ 0., 10.]]), 1.0)
+    """
+    s = settings
+    Ke = s.Ke if s.Ke is not None else place_gain(Am, B, s.poles, fieldname="sliding.poles")
+    Acl = Am + B @ Ke
+    lam_B = s.lambda_ @ B
+    cond = float(np.linalg.cond(lam_B, 2))
+    inv = np.linalg.inv(lam_B) if np.isfinite(cond) and cond < SINGULAR_CONDITION else None
+    if inv is None:
+        cond = float("inf") if not np.isfinite(cond) else cond
+    return SlidingDesign(Ke=Ke, lambda_=s.lambda_, rho=s.rho, epsilon=s.epsilon, M=s.M,
+                         eta=s.eta, Acl=Acl, eigenvalues=np.linalg.eigvals(Acl),
+                         lambda_B=lam_B, lambda_B_condition=cond, lambda_B_inv=inv)
 
 
 def switching_direction(s: np.ndarray, epsilon: float) -> np.ndarray:
@@ -194,31 +364,75 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
                  output_jacobian=output_jacobian, feedthrough=True)
 
 
-def sliding_controller(design: SlidingDesign, B: np.ndarray, reference: ReferenceModel,
-                       name: str = "sliding") -> control.NonlinearIOSystem:
-    """The adaptive sliding-mode controller as a ``NonlinearIOSystem`` (:func:`sliding_block`).
+class SlidingController(Controller):
+    """The paper's adaptive sliding-mode law with a PI surface (Section 4), registered."""
 
-    Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
-    ``K^T`` then ``z1, z2``; outputs ``ux, uy``, ``s1, s2`` and the estimates.
+    name = "sliding"
+    description = ("adaptive sliding mode control, PI sliding surface (Fei & Yang 2012, "
+                   "Sec. 4)")
+    title = "adaptive sliding mode control"
+    Settings = SlidingSettings
+    section = {"Ke": SectionKey("array"), "poles": SectionKey("array"),
+               "lambda": SectionKey("array", "lambda_"), "rho": SectionKey("gain"),
+               "epsilon": SectionKey("number"), "M": SectionKey("gain"),
+               "eta": SectionKey("number"), "sigma": SectionKey("number")}
+    alternatives = ("Ke", "poles")
+    signals = SURFACE_NAMES
+    figures = {"sliding_surface": (SURFACE_NAMES, "Convergence of the sliding surface s(t)")}
 
-    Parameters
-    ----------
-    design : SlidingDesign
-        ``lambda B`` must be nonsingular.
-    B : ndarray, shape (4, 2)
-        Input matrix of the nominal plant.
-    reference : ReferenceModel
-        Its frequencies turn ``K^T`` into stiffness estimates.
-    name : str
-        Name of the subsystem.
+    def design(self, context: DesignContext, settings: SlidingSettings) -> SlidingDesign:
+        return design_sliding_gains(context.Am, context.B, settings)
 
-    Returns
-    -------
-    control.NonlinearIOSystem
+    def checks(self, context, design):
+        bound = rho_bound(design.lambda_B, design.lambda_, context.alpha_m, context.alpha_u,
+                          design.eta)
+        invertible = design.lambda_B_inv is not None
+        ok = design.rho_min >= bound
+        return [hurwitz_check("sliding_hurwitz", "Am + B Ke", design.eigenvalues),
+                Check("sliding_lambda_B_nonsingular", invertible,
+                      f"cond(lambda B) = {design.lambda_B_condition:.6g}"
+                      + ("" if invertible else "; lambda B must be invertible")),
+                Check("sliding_rho_bound", bool(ok),
+                      f"min eig(rho) = {design.rho_min:.6g} {'>=' if ok else '<'} "
+                      f"{bound:.6g} = ||lambda B|| alpha_m + ||lambda|| alpha_u + eta"),
+                m_check("sliding_M_positive", design.M)]
 
-    Raises
-    ------
-    DesignError
-        If ``lambda B`` is singular.
-    """
-    return sliding_block(design, B, reference, name).nlsys()
+    def describe(self, context, design):
+        s = design
+        bound = rho_bound(s.lambda_B, s.lambda_, context.alpha_m, context.alpha_u, s.eta)
+        lines = describe_matrix("Ke", s.Ke)
+        lines.append("eig(Am + B Ke) = " + eigenvalue_text(s.eigenvalues))
+        lines += describe_matrix("lambda", s.lambda_) + describe_matrix("lambda B", s.lambda_B)
+        lines.append(f"cond(lambda B) = {s.lambda_B_condition:.6g}")
+        lines += describe_matrix("rho", s.rho)
+        lines.append(f"rho bound = ||lambda B|| alpha_m + ||lambda|| alpha_u + eta = "
+                     f"{bound:.6g} (alpha_m = {context.alpha_m:.6g}, "
+                     f"alpha_u = {context.alpha_u:.6g}, eta = {s.eta:.6g})")
+        lines.append(f"epsilon = {s.epsilon:.6g}")
+        lines += describe_matrix("M", s.M)
+        data = {"Ke": s.Ke.tolist(), "eigenvalues": np.asarray(s.eigenvalues, complex), "lambda": s.lambda_.tolist(),
+                "lambda_B": s.lambda_B.tolist(), "lambda_B_condition": s.lambda_B_condition,
+                "rho": s.rho.tolist(), "rho_bound": bound, "alpha_m": context.alpha_m,
+                "alpha_u": context.alpha_u, "eta": s.eta, "epsilon": s.epsilon,
+                "M": s.M.tolist()}
+        return lines, data
+
+    def check_simulation(self, settings: SlidingSettings) -> None:
+        if settings.epsilon == 0.0:
+            raise ParameterError(
+                "sliding.epsilon",
+                "epsilon = 0 (the discontinuous law, eq 24) cannot be integrated faithfully "
+                "by the variable-step solvers: BDF returns spurious results and the others "
+                "stall in the chattering; simulate its limit with a thin boundary layer "
+                "instead (e.g. epsilon = 1e-4), whose results converge as epsilon -> 0")
+
+    def block(self, context, design, settings):
+        return sliding_block(design, context.B, context.reference, name=self.name,
+                             sigma=settings.sigma, K_prior=context.K0)
+
+    def lyapunov(self, design, e, K_tilde, signals):
+        """``V = s^T s / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 2); nan for singular M."""
+        gain_term = gain_lyapunov_term(design.M, K_tilde)
+        if gain_term is None:
+            return np.full(len(e), np.nan)
+        return 0.5 * (signals["s1"] ** 2 + signals["s2"] ** 2) + gain_term

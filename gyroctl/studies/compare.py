@@ -49,6 +49,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..baseline import identify_from_result
+from ..controllers import resolve_controllers
 from ..config import Scenario, scenario_to_toml
 from ..errors import DivergenceError, ParameterError
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
@@ -56,7 +57,6 @@ from ..plant import PARAMETER_NAMES, NondimensionalParameters
 from ..report.files import write_atomically
 from ..simulation import build_closed_loop, run_closed_loop
 from ..uncertainty import draw_true_plant
-from .montecarlo import _controllers
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..results import SimulationResult
@@ -436,7 +436,7 @@ def _g(v: float | None, width: int, digits: int = 3) -> str:
 
 def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
             t_final: float | None = None,
-            controllers: Sequence[str] = ("adaptive", "sliding"),
+            controllers: str | Sequence[str] = "all",
             progress: Callable[[str, str, float, float], None] | None = None,
             baseline: bool = True) -> Comparison:
     """Run every controller under every condition and tabulate the comparison.
@@ -450,8 +450,8 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
         Names from :data:`CONDITIONS` (default all four, in the paper's order).
     t_final : float, optional
         Horizon of every run; default ``scenario.simulation.t_final``.
-    controllers : sequence of str
-        Controllers to compare (default both).
+    controllers : str or sequence of str
+        Registered laws to compare (default ``"all"``).
     progress : callable, optional
         Called as ``progress(condition, controller, t_done, t_final)`` during each run.
     baseline : bool
@@ -489,7 +489,7 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     if not isinstance(scenario, Scenario):
         raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
     conditions = _conditions(conditions)
-    controllers = _controllers(controllers)
+    controllers = resolve_controllers(controllers)
     if t_final is not None:
         if isinstance(t_final, bool) or not isinstance(t_final, (int, float)) \
                 or not math.isfinite(t_final) or t_final <= 0.0:

@@ -31,7 +31,8 @@ from ..errors import DivergenceError, GyroctlError, ParameterError
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
 from ..metrics import _bands as _check_bands
 from ..metrics import _window as _check_window
-from ..simulation import CONTROLLERS, build_closed_loop, simulate
+from ..controllers import ensure_registered, get_controller, plugin_files, resolve_controllers
+from ..simulation import build_closed_loop, simulate
 from ..uncertainty import draw_true_plant
 
 __all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
@@ -198,25 +199,6 @@ def _positive_int(field: str, value: object) -> int:
     return int(value)
 
 
-def _controllers(controllers: object) -> tuple[str, ...]:
-    if isinstance(controllers, str):
-        controllers = (controllers,)
-    try:
-        out = tuple(controllers)  # type: ignore[arg-type]
-    except TypeError:
-        raise ParameterError("controllers", f"expected controller names, got "
-                             f"{controllers!r}") from None
-    if not out:
-        raise ParameterError("controllers", "give at least one controller")
-    for c in out:
-        if c not in CONTROLLERS:
-            raise ParameterError("controllers", f"expected names from "
-                                 f"{', '.join(CONTROLLERS)}, got {c!r}")
-    if len(set(out)) != len(out):
-        raise ParameterError("controllers", f"each controller once, got {out!r}")
-    return out
-
-
 def _run_task(task: dict) -> dict:
     """Simulate one run on a worker: plain data in, plain data out (picklable).
 
@@ -229,6 +211,8 @@ def _run_task(task: dict) -> dict:
     out = {"diverged": False, "divergence": None, "divergence_time": None,
            "metrics": None, "error": None}
     try:
+        # A worker process knows the laws its parent registered (plug-ins included).
+        ensure_registered(task.get("plugins", ()), task.get("laws", ()))
         scenario = scenario_from_dict(task["source"], name=task["name"])
         result = simulate(scenario, task["controller"])
     except DivergenceError as exc:
@@ -248,10 +232,11 @@ def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecu
     # "spawn": a fresh interpreter per worker, the same on every platform, safe in a
     # parent that has threads (fork there can deadlock); workers import gyroctl.
     return ProcessPoolExecutor(max_workers=workers,
-                               mp_context=multiprocessing.get_context("spawn"))
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=ensure_registered, initargs=(plugin_files(), ()))
 
 
-def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptive", "sliding"),
+def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
                 n_runs: int = 32, *, seed: int = 0, t_final: float | None = None,
                 uncertainty: bool = True, disturbance: bool = True,
                 executor: Executor | None = None, max_workers: int | None = None,
@@ -347,7 +332,7 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
     """
     if not isinstance(scenario, Scenario):
         raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
-    controllers = _controllers(controllers)
+    controllers = resolve_controllers(controllers)
     n_runs = _positive_int("n_runs", n_runs)
     seed = _checks.seed("seed", seed)
     for name, flag in (("uncertainty", uncertainty), ("disturbance", disturbance)):
@@ -386,6 +371,11 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
 
     base = scenario.with_overrides({"simulation": {"t_final": t_final}})
     nominal = base.plant.nondimensional()
+    plugins = plugin_files()
+    # Laws travel with the tasks so that a worker knows them; a plug-in file's laws are
+    # loaded from the file instead (its module cannot be imported by name there).
+    laws = tuple(law for law in (get_controller(c) for c in controllers)
+                 if not type(law).__module__.startswith("gyroctl_plugin_"))
     tasks, records = [], []
     for i in range(n_runs):
         u_seed, d_seed = run_seeds(seed, i)
@@ -401,9 +391,10 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
             raise ParameterError("uncertainty", f"run {i} (seed {run.uncertainty.seed}) "
                                  f"draws an invalid plant: {exc}; use a smaller fraction"
                                  ) from None
+        source = run.to_dict()
         for c in controllers:
-            tasks.append({"source": run.source, "name": run.name, "controller": c,
-                          "metrics": options})
+            tasks.append({"source": source, "name": run.name, "controller": c,
+                          "metrics": options, "plugins": plugins, "laws": laws})
             records.append({"run": i, "controller": c,
                             "uncertainty_seed": u_seed if uncertainty else None,
                             "disturbance_seed": d_seed if disturbance else None})

@@ -31,8 +31,9 @@ from ..config import Scenario, load_scenario
 from ..errors import DivergenceError, ParameterError
 from ..metrics import settling_time, total_variation_rate
 from ..plant import PARAMETER_NAMES
-from ..results import SimulationResult, rms_tracking_error
-from ..simulation import CONTROLLERS, simulate
+from ..metrics import DEFAULT_WINDOW_FRACTION, excitation_ratio, rms, rms_tracking_error
+from ..results import SimulationResult
+from ..simulation import simulate
 
 __all__ = ["CONDITIONS", "CRITERIA", "VERDICTS", "Claim", "ReproductionReport",
            "reproduction_report", "nominal_scenario", "overshoot", "rise_time"]
@@ -59,7 +60,9 @@ TRANSIENT_FRACTION = 0.1       # integral of ||e|| over the first 10 % of the ho
 RISE_FRACTION = 0.9            # rise time: 90 % of the way to the truth
 MUCH_SMALLER = 0.5             # "much smaller rise time": at most half
 CHATTER_RATIO = 1.1            # total variation of u at most 10 % above the ideal one
-WINDOW_FRACTION = 0.1          # the last window (as rms_tracking_error)
+#: The paper's two laws, whose claims the report checks.
+CONTROLLERS = ("adaptive", "sliding")
+WINDOW_FRACTION = DEFAULT_WINDOW_FRACTION  # the last window (as rms_tracking_error)
 TREND_WINDOWS = 5              # windows of 10 % over the second half of the horizon
 TREND_FACTOR = 0.5             # "still decreasing": by at least this factor over the half
 
@@ -411,10 +414,8 @@ def rise_time(t: np.ndarray, estimate: np.ndarray, truth: float,
 
 
 def _window_rms(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
-    """RMS of the samples with ``a <= t <= b`` (edges with round-off slack)."""
-    tol = 1e-12 * max(1.0, abs(t[-1]))
-    sel = (t >= a - tol) & (t <= b + tol)
-    return float(np.sqrt(np.mean(y[sel] ** 2)))
+    """:func:`gyroctl.metrics.rms` of ``y`` on ``[a, b]`` (clipped to the record)."""
+    return float(rms(t, y, (max(a, float(t[0])), min(b, float(t[-1])))))
 
 
 def _trend(t: np.ndarray, y: np.ndarray) -> tuple[list[float], float]:
@@ -470,7 +471,7 @@ def _tracking_numbers(r: SimulationResult) -> dict:
     enorm = np.linalg.norm(r.e, axis=1)
     ref = _window_rms(t, np.linalg.norm(r.Xm, axis=1), t[-1] - WINDOW_FRACTION * (t[-1] - t[0]),
                       t[-1])
-    rms_last = rms_tracking_error(t, r.e, WINDOW_FRACTION)
+    rms_last = rms_tracking_error(t, r.e)
     windows, factor = _trend(t, enorm)
     return {"rms_e_last": rms_last, "rms_xm_last": ref, "relative_rms": rms_last / ref,
             "window_rms": windows, "trend_factor": factor}
@@ -567,10 +568,7 @@ def _parameter_numbers(r: SimulationResult) -> dict:
 
 
 def _excitation_ratio(r: SimulationResult) -> float:
-    X = r.X
-    G = X.T @ X / X.shape[0]
-    eig = np.linalg.eigvalsh(0.5 * (G + G.T))
-    return float(max(eig[0], 0.0) / eig[-1]) if eig[-1] > 0.0 else 0.0
+    return excitation_ratio(r.t, r.X)
 
 
 def _claim_parameters(results: dict) -> tuple[dict, str, str, str]:
@@ -742,7 +740,7 @@ def _claim_robustness(results: dict, perturbed: bool) -> tuple[dict, str, str, s
         vals = {}
         for cond in CONDITIONS:
             r = results[cond][c]
-            vals[cond] = (rms_tracking_error(r.t, r.e, WINDOW_FRACTION),
+            vals[cond] = (rms_tracking_error(r.t, r.e),
                           _rel(float(r.estimates["omega_z"][-1]), r.truth.omega_z))
             measured[f"{c}, {cond}: RMS ||e||, last 10 %"] = _num(vals[cond][0])
             measured[f"{c}, {cond}: final relative error of omega_z"] = _num(vals[cond][1])

@@ -1,0 +1,310 @@
+"""The interface of an identification law: everything gyroctl needs to know of it.
+
+A law is a :class:`Controller`: one object that declares, in one place, its name
+and description, its settings (a frozen dataclass that is its own TOML section),
+its design step and the checks it adds to ``design-check``, the
+:class:`~gyroctl.blocks.Block` that computes it, its initial state and, optionally,
+its Lyapunov function and the extra signals to record and plot. The simulation,
+the results, the metrics, the figures, ``compare``, ``monte_carlo``, the design
+search, the configuration reference and the command line read all of it from the
+registry (:mod:`gyroctl.controllers.registry`), so a law registered with
+:func:`~gyroctl.controllers.register_controller` works everywhere the built-in
+ones do.
+
+The contract of the block
+-------------------------
+- inputs: any of the plant's measured state ``x, x_dot, y, y_dot``
+  (:data:`~gyroctl.plant.STATE_NAMES`) and the reference state
+  ``xm, xm_dot, ym, ym_dot`` (:data:`~gyroctl.systems.REFERENCE_NAMES`);
+- outputs: the control ``ux, uy`` (:data:`~gyroctl.plant.INPUT_NAMES`), the seven
+  estimates ``<parameter>_hat`` (:data:`~gyroctl.controllers.gainlaw.ESTIMATE_NAMES`)
+  and the law's own :attr:`Controller.signals`;
+- the block's name is the law's name (the closed loop names its states
+  ``<name>_<state>``); Jacobians are optional: without them the fused engine
+  differentiates the block numerically (:func:`~gyroctl.blocks.fuse`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from ..errors import ParameterError
+from .gainlaw import GAIN_STATE_NAMES
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..blocks import Block
+    from ..check import Check
+    from ..config import Scenario
+    from ..plant import NondimensionalParameters
+    from ..reference import ReferenceModel
+
+__all__ = ["Controller", "DesignContext", "SectionKey"]
+
+
+@dataclass(frozen=True)
+class SectionKey:
+    """One key of a law's TOML section: its kind and the settings field it fills.
+
+    Parameters
+    ----------
+    kind : str
+        ``"number"``, ``"integer"``, ``"boolean"``, ``"string"``, ``"array"`` (numbers,
+        possibly nested) or ``"gain"`` (a number, a list of diagonal entries or a
+        matrix).
+    attribute : str, optional
+        The settings field, when it differs from the key (``lambda`` is
+        ``lambda_``).
+    """
+
+    kind: str
+    attribute: str | None = None
+
+
+@dataclass(frozen=True)
+class DesignContext:
+    """What a law's design step may use: the nominal plant, the reference, the bounds.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The whole scenario (for settings other laws do not need).
+    nominal : NondimensionalParameters
+        The plant the controller knows.
+    A, B : ndarray
+        The nominal plant's matrices (eq 5).
+    reference : ReferenceModel
+        The reference model; ``reference.Am`` is eq (6).
+    alpha_m, alpha_u : float
+        Realised bounds of the matched and unmatched disturbance (0 without one).
+    K0 : ndarray, shape (2, 4)
+        The initial estimate ``K^T(0)`` (``k0_scale`` times the nominal ``K*``).
+    """
+
+    scenario: Scenario
+    nominal: NondimensionalParameters
+    A: np.ndarray
+    B: np.ndarray
+    reference: ReferenceModel
+    alpha_m: float
+    alpha_u: float
+    K0: np.ndarray
+
+    @property
+    def Am(self) -> np.ndarray:
+        """The reference-model matrix of eq (6)."""
+        return self.reference.Am
+
+
+class Controller:
+    """Base class of an identification law (see the module notes).
+
+    Subclass it, set the class attributes, implement :meth:`design`,
+    :meth:`block` and (optionally) :meth:`checks`, :meth:`describe`,
+    :meth:`lyapunov`, :meth:`check_simulation`, then register an instance with
+    :func:`~gyroctl.controllers.register_controller`.
+
+    Attributes
+    ----------
+    name : str
+        Registry name, TOML section, block name and file prefix (lowercase letters,
+        digits, ``_`` and ``-``).
+    description : str
+        One line, shown by ``gyroctl controllers``.
+    title : str
+        Figure titles ("Control input using <title>").
+    Settings : type
+        A frozen dataclass whose fields are the TOML section's keys; every field has
+        a default or the section must give it.
+    section : dict of str to SectionKey
+        The section's keys (derived from ``Settings`` when empty: numbers, with
+        array-valued defaults as arrays).
+    alternatives : tuple of str
+        Two keys of which a file gives one (a later file's one replaces the other),
+        e.g. ``("Kf", "poles")``.
+    signals : tuple of str
+        Extra outputs of the block to record (e.g. ``("s1", "s2")``).
+    figures : dict
+        Extra figures: file stem -> ``(signal names, title)``.
+    """
+
+    name: ClassVar[str] = ""
+    description: ClassVar[str] = ""
+    title: ClassVar[str] = ""
+    Settings: ClassVar[type] = type(None)
+    section: ClassVar[dict[str, SectionKey]] = {}
+    alternatives: ClassVar[tuple[str, ...]] = ()
+    signals: ClassVar[tuple[str, ...]] = ()
+    figures: ClassVar[dict[str, tuple[tuple[str, ...], str]]] = {}
+
+    # --------------------------------------------------------------- settings
+    def section_keys(self) -> dict[str, SectionKey]:
+        """The keys of this law's TOML section (:attr:`section`, or from ``Settings``).
+
+        Returns
+        -------
+        dict of str to SectionKey
+        """
+        if self.section:
+            return dict(self.section)
+        keys = {}
+        default = self.Settings()
+        for f in fields(self.Settings):
+            v = getattr(default, f.name)
+            kind = "array" if isinstance(v, (np.ndarray, list, tuple)) else \
+                "boolean" if isinstance(v, bool) else \
+                "integer" if isinstance(v, int) else \
+                "string" if isinstance(v, str) else "number"
+            keys[f.name] = SectionKey(kind)
+        return keys
+
+    def settings_from_section(self, table: dict) -> Any:
+        """Build the settings from a TOML table (validated by ``Settings`` itself).
+
+        Parameters
+        ----------
+        table : dict
+            ``{key: value}`` as read from the law's section.
+
+        Returns
+        -------
+        Settings
+        """
+        keys = self.section_keys()
+        kwargs = {(keys[k].attribute or k) if k in keys else k: v for k, v in table.items()}
+        try:
+            return self.Settings(**kwargs)
+        except TypeError as exc:  # a required key is missing
+            raise ParameterError(self.name, f"incomplete section: {exc}") from None
+
+    # ----------------------------------------------------------------- design
+    def design(self, context: DesignContext, settings: Any) -> Any:
+        """Compute the law's design (gains, P, lambda B, ...) from its settings.
+
+        Parameters
+        ----------
+        context : DesignContext
+            The nominal plant, the reference and the disturbance bounds.
+        settings : Settings
+            The law's section.
+
+        Returns
+        -------
+        object
+            Whatever :meth:`block` and :meth:`checks` need; recorded, not raised:
+            a design that fails a condition is reported by :meth:`checks`.
+        """
+        return settings
+
+    def checks(self, context: DesignContext, design: Any) -> list[Check]:
+        """The PASS/FAIL conditions this law adds to ``design-check``.
+
+        Parameters
+        ----------
+        context : DesignContext
+        design : object
+            The result of :meth:`design`.
+
+        Returns
+        -------
+        list of Check
+            Named ``<name>_<condition>``.
+        """
+        return []
+
+    def describe(self, context: DesignContext, design: Any) -> tuple[list[str], dict]:
+        """The design's numbers for ``design-check``: text lines and a JSON object.
+
+        Parameters
+        ----------
+        context : DesignContext
+        design : object
+
+        Returns
+        -------
+        lines : list of str
+        data : dict
+        """
+        return [], {}
+
+    def check_simulation(self, settings: Any) -> None:
+        """Refuse settings that cannot be simulated faithfully (raise ParameterError).
+
+        Parameters
+        ----------
+        settings : Settings
+        """
+
+    # ------------------------------------------------------------- simulation
+    def block(self, context: DesignContext, design: Any, settings: Any) -> Block:
+        """The law as a :class:`~gyroctl.blocks.Block` (see the module notes).
+
+        Parameters
+        ----------
+        context : DesignContext
+        design : object
+        settings : Settings
+
+        Returns
+        -------
+        Block
+        """
+        raise NotImplementedError(f"controller {self.name!r} has no block")
+
+    def initial_state(self, context: DesignContext, block: Block) -> np.ndarray:
+        """The block's initial state: ``K^T(0)`` in the gain states, zero elsewhere.
+
+        Parameters
+        ----------
+        context : DesignContext
+        block : Block
+
+        Returns
+        -------
+        ndarray, shape (len(block.states),)
+        """
+        k0 = dict(zip(GAIN_STATE_NAMES, context.K0.reshape(8), strict=True))
+        return np.array([k0.get(s, 0.0) for s in block.states], dtype=float)
+
+    def lyapunov(self, design: Any, e: np.ndarray, K_tilde: np.ndarray | None,
+                 signals: dict[str, np.ndarray]) -> np.ndarray | None:
+        """The Lyapunov function of the law's stability proof along a run, if any.
+
+        Parameters
+        ----------
+        design : object
+        e : ndarray, shape (n, 4)
+            Tracking error.
+        K_tilde : ndarray, shape (n, 2, 4) or None
+            ``K^T - K*^T`` of the true plant (None when the law has no ``K`` states).
+        signals : dict of str to ndarray
+            Every recorded signal by name.
+
+        Returns
+        -------
+        ndarray, shape (n,) or None
+        """
+        return None
+
+    def __repr__(self) -> str:
+        return f"<controller {self.name!r}: {self.description}>"
+
+
+def gain_lyapunov_term(M: np.ndarray, K_tilde: np.ndarray) -> np.ndarray | None:
+    """``tr(K~ M^-1 K~^T) / 2`` along a run; None when ``M`` is singular.
+
+    Parameters
+    ----------
+    M : ndarray, shape (2, 2)
+    K_tilde : ndarray, shape (n, 2, 4)
+
+    Returns
+    -------
+    ndarray, shape (n,) or None
+    """
+    if np.linalg.matrix_rank(M) < 2:
+        return None
+    Minv = np.linalg.inv(M)
+    return 0.5 * np.einsum("nij,ik,nkj->n", K_tilde, Minv, K_tilde)

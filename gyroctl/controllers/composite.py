@@ -1,0 +1,345 @@
+"""Composite model-reference adaptive control with filtered regressors (beyond the paper).
+
+The gradient laws of the paper adapt ``K^T`` only through the tracking error ``e``:
+once the loop tracks, ``e`` is small and the estimates all but stop, which is why
+their parameters converge slowly (docs/theory, "A third law"). The composite law of
+Slotine & Li (1989; *Applied Nonlinear Control*, 1991, Sec. 8.8) adds a second,
+direct source of adaptation: the *prediction error* of a filtered model of the
+plant. With the first-order filter ``a / (s + a)`` applied to the state and to the
+control,
+
+.. math::
+
+    \\dot X_f = a (X - X_f), \\qquad \\dot u_f = a (u - u_f), \\qquad
+    \\varepsilon = B^+ \\big(a (X - X_f) - A_m X_f\\big) - u_f + K^T X_f ,
+
+and by the matching condition ``A = Am - B K*^T`` the prediction error of the exact
+plant is ``varepsilon = (K^T - K*^T) X_f`` (after a transient ``exp(-a t)`` of the
+filters' initial mismatch, zero for ``X(0) = 0``). The law is
+
+.. math::
+
+    u = K^T X + K_f e, \\qquad
+    \\dot K^T = -M \\left(B^T P e X^T + \\gamma\\, \\varepsilon X_f^T\\right)
+
+and along it ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2`` has
+``V' = -e^T Q e / 2 - gamma ||varepsilon||^2 <= 0``. With ``gamma = 0`` it is the
+paper's adaptive law (16) exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import _checks
+from ..blocks import Block
+from ..check import Check
+from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
+from ..errors import DesignError
+from ..plant import INPUT_NAMES, STATE_NAMES
+from ..systems import REFERENCE_NAMES
+from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
+from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_check, m_check
+from .gainlaw import (
+    ESTIMATE_NAMES,
+    GAIN_STATE_NAMES,
+    control_gain_jacobian,
+    estimate_matrix,
+    estimate_vector,
+    gain_law_jacobian,
+    leakage,
+)
+
+__all__ = ["CompositeSettings", "CompositeDesign", "CompositeController", "composite_block",
+           "FILTER_STATE_NAMES", "PREDICTION_ERROR_NAMES"]
+
+#: States of the regressor filters: the filtered plant state, then the filtered control.
+FILTER_STATE_NAMES = ("xf", "xf_dot", "yf", "yf_dot", "uxf", "uyf")
+#: The prediction-error outputs.
+PREDICTION_ERROR_NAMES = ("eps1", "eps2")
+
+
+@dataclass(frozen=True)
+class CompositeSettings:
+    """What the user specifies for the composite law (section ``[composite]``).
+
+    Parameters
+    ----------
+    Kf : array_like, shape (2, 4), optional
+        Feedback gain of ``u = K^T X + Kf e``. Exactly one of ``Kf`` and ``poles``.
+    poles : sequence, optional
+        Four requested eigenvalues of ``Am + B Kf``; default ``[-1, -2, -3, -4]``
+        when neither is given.
+    Q : float or array_like
+        ``Q = Q^T > 0`` of the Lyapunov equation (scalar, 4 diagonal entries or 4x4).
+    M : float or array_like
+        Adaptation gain ``M = M^T >= 0`` (scalar, 2 diagonal entries or 2x2).
+    gamma : float
+        Weight ``>= 0`` of the prediction error in the law (non-dimensional); 0 gives
+        the paper's gradient law (16).
+    filter_pole : float
+        Pole ``a > 0`` of the regressor filters ``a / (s + a)`` (non-dimensional
+        frequency, in units of ``w0``). Faster than the reference frequencies keeps
+        the filtered regressor persistently exciting with little phase loss.
+    sigma : float
+        Leakage ``>= 0`` of the sigma-modification (as for ``[adaptive] sigma``).
+
+    Raises
+    ------
+    ParameterError
+        Naming the offending field.
+    """
+
+    Kf: np.ndarray | None = None
+    poles: tuple[complex, ...] | None = None
+    Q: np.ndarray = field(default_factory=lambda: np.eye(4))
+    M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
+    gamma: float = 1.0
+    filter_pole: float = 20.0
+    sigma: float = 0.0
+    section = "composite"
+    gain_name = "Kf"
+
+    def __post_init__(self) -> None:
+        sec = self.section
+        if self.Kf is None and self.poles is None:
+            object.__setattr__(self, "poles", (-1.0, -2.0, -3.0, -4.0))
+        gain_or_poles(self)
+        Q = _checks.square_gain(f"{sec}.Q", self.Q, 4)
+        _checks.symmetric_psd(f"{sec}.Q", Q, strict=True)
+        object.__setattr__(self, "Q", Q)
+        M = _checks.square_gain(f"{sec}.M", self.M, 2)
+        _checks.symmetric_psd(f"{sec}.M", M, strict=False)
+        object.__setattr__(self, "M", M)
+        object.__setattr__(self, "gamma", _checks.nonnegative(f"{sec}.gamma", self.gamma))
+        object.__setattr__(self, "filter_pole",
+                           _checks.positive(f"{sec}.filter_pole", self.filter_pole))
+        object.__setattr__(self, "sigma", _checks.nonnegative(f"{sec}.sigma", self.sigma))
+
+
+@dataclass(frozen=True)
+class CompositeDesign:
+    """The computed composite design.
+
+    Attributes
+    ----------
+    Kf, Q, M : ndarray
+    Acl, eigenvalues : ndarray
+        ``Am + B Kf`` and its eigenvalues.
+    P, P_eigenvalues : ndarray or None
+        Solution of ``P Acl + Acl^T P = -Q`` (None if it has none).
+    lyapunov_residual : float
+    lyapunov_error : str or None
+    gamma, filter_pole : float
+    B_pinv : ndarray, shape (2, 4)
+        The left inverse ``B^+`` of the nominal input matrix.
+    """
+
+    Kf: np.ndarray
+    Q: np.ndarray
+    M: np.ndarray
+    Acl: np.ndarray
+    eigenvalues: np.ndarray
+    P: np.ndarray | None
+    P_eigenvalues: np.ndarray | None
+    lyapunov_residual: float
+    lyapunov_error: str | None
+    gamma: float
+    filter_pole: float
+    B_pinv: np.ndarray
+
+    @property
+    def hurwitz(self) -> bool:
+        """``Am + B Kf`` is Hurwitz."""
+        return is_hurwitz(self.eigenvalues)
+
+
+def design_composite_gains(context: DesignContext, settings: CompositeSettings
+                           ) -> CompositeDesign:
+    """``Kf`` (given or placed), ``Acl``, ``P`` and ``B^+`` of the composite law.
+
+    Parameters
+    ----------
+    context : DesignContext
+    settings : CompositeSettings
+
+    Returns
+    -------
+    CompositeDesign
+        A Lyapunov equation without a solution is recorded (``P = None``).
+    """
+    s, Am, B = settings, context.Am, context.B
+    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles, fieldname="composite.poles")
+    Acl = Am + B @ Kf
+    try:
+        P, res = solve_lyapunov(Acl, s.Q)
+        Peig, err = np.linalg.eigvalsh(P), None
+    except DesignError as exc:
+        P, res, Peig, err = None, float("nan"), None, str(exc)
+    return CompositeDesign(Kf=Kf, Q=s.Q, M=s.M, Acl=Acl, eigenvalues=np.linalg.eigvals(Acl),
+                           P=P, P_eigenvalues=Peig, lyapunov_residual=res,
+                           lyapunov_error=err, gamma=s.gamma, filter_pole=s.filter_pole,
+                           B_pinv=np.linalg.pinv(B))
+
+
+def composite_block(design: CompositeDesign, context: DesignContext, name: str = "composite",
+                    *, sigma: float = 0.0) -> Block:
+    """The composite law as a :class:`~gyroctl.blocks.Block`, with exact Jacobians.
+
+    States ``K^T`` (8), the filtered state (4) and the filtered control (2); inputs
+    ``X`` and ``Xm``; outputs ``ux, uy``, the estimates and ``eps1, eps2``.
+
+    Parameters
+    ----------
+    design : CompositeDesign
+        Must have a Lyapunov solution ``P``.
+    context : DesignContext
+    name : str
+    sigma : float
+        Leakage towards ``K(0)``.
+
+    Returns
+    -------
+    Block
+
+    Raises
+    ------
+    DesignError
+        If the design has no ``P``.
+    """
+    if design.P is None:
+        raise DesignError(f"composite: no Lyapunov solution P ({design.lyapunov_error})")
+    B, Am, M = context.B, context.Am, design.M
+    G = M @ B.T @ design.P                        # M B^T P
+    Kf, a, gamma, Bp = design.Kf, design.filter_pole, design.gamma, design.B_pinv
+    ref = context.reference
+    E = estimate_matrix(ref.x_frequency**2, ref.y_frequency**2)
+    E_offset = estimate_vector(np.zeros((2, 4)), ref.x_frequency**2, ref.y_frequency**2)
+    leak, leak_jacobian, k_prior = leakage(M, sigma, context.K0)
+    deps_dxf_const = -Bp @ (a * np.eye(4) + Am)   # d eps / d xf without the K^T part
+    deps_dX = a * Bp
+    I2, I4 = np.eye(2), np.eye(4)
+
+    def parts(q, u):
+        X, e = u[0:4], u[0:4] - u[4:8]
+        KT, xf, uf = q[0:8].reshape(2, 4), q[8:12], q[12:14]
+        control = KT @ X + Kf @ e
+        eps = Bp @ (a * (X - xf) - Am @ xf) - uf + KT @ xf
+        return X, e, KT, xf, uf, control, eps
+
+    def update(t, q, u, _params):
+        X, e, KT, xf, uf, control, eps = parts(q, u)
+        dk = -np.outer(G @ e, X).reshape(8) - gamma * np.outer(M @ eps, xf).reshape(8)
+        if leak is not None:
+            dk = dk - leak @ (q[0:8] - k_prior)
+        return np.concatenate([dk, a * (X - xf), a * (control - uf)])
+
+    def update_jacobian(t, q, u, _params):
+        X, e, KT, xf, uf, control, eps = parts(q, u)
+        dv, dXg = gain_law_jacobian(G @ e, X)          # gradient term
+        dve, dxfp = gain_law_jacobian(M @ eps, xf)     # prediction term (times gamma)
+        dk_eps = gamma * dve                           # d dk / d eps, 8x2
+        deps_dk, _ = control_gain_jacobian(KT, xf)
+        du_dk, _ = control_gain_jacobian(KT, X)
+        fx = np.zeros((14, 14))
+        fx[0:8, 0:8] = leak_jacobian + dk_eps @ deps_dk
+        fx[0:8, 8:12] = dk_eps @ (deps_dxf_const + KT) + gamma * dxfp
+        fx[0:8, 12:14] = -dk_eps
+        fx[8:12, 8:12] = -a * I4
+        fx[12:14, 0:8] = a * du_dk
+        fx[12:14, 12:14] = -a * I2
+        d_e = dv @ G
+        fu = np.zeros((14, 8))
+        fu[0:8, 0:4] = dXg + d_e + dk_eps @ deps_dX
+        fu[0:8, 4:8] = -d_e
+        fu[8:12, 0:4] = a * I4
+        fu[12:14, 0:4] = a * (KT + Kf)
+        fu[12:14, 4:8] = -a * Kf
+        return fx, fu
+
+    def output(t, q, u, _params):
+        _, _, _, _, _, control, eps = parts(q, u)
+        return np.concatenate([control, E @ q[0:8] + E_offset, eps])
+
+    def output_jacobian(t, q, u, _params):
+        X, e, KT, xf, uf, control, eps = parts(q, u)
+        du_dk, _ = control_gain_jacobian(KT, X)
+        deps_dk, _ = control_gain_jacobian(KT, xf)
+        gx = np.zeros((11, 14))
+        gx[0:2, 0:8] = du_dk
+        gx[2:9, 0:8] = E
+        gx[9:11, 0:8] = deps_dk
+        gx[9:11, 8:12] = deps_dxf_const + KT
+        gx[9:11, 12:14] = -I2
+        gu = np.zeros((11, 8))
+        gu[0:2, 0:4] = KT + Kf
+        gu[0:2, 4:8] = -Kf
+        gu[9:11, 0:4] = deps_dX
+        return gx, gu
+
+    return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES,
+                 states=GAIN_STATE_NAMES + FILTER_STATE_NAMES,
+                 outputs=INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
+                 update=update, output=output, update_jacobian=update_jacobian,
+                 output_jacobian=output_jacobian, feedthrough=True)
+
+
+class CompositeController(Controller):
+    """Composite (tracking + prediction error) MRAC with filtered regressors, registered."""
+
+    name = "composite"
+    description = ("composite MRAC: tracking + prediction error, filtered regressors "
+                   "(Slotine & Li 1989)")
+    title = "composite adaptive control"
+    Settings = CompositeSettings
+    section = {"Kf": SectionKey("array"), "poles": SectionKey("array"),
+               "Q": SectionKey("gain"), "M": SectionKey("gain"),
+               "gamma": SectionKey("number"), "filter_pole": SectionKey("number"),
+               "sigma": SectionKey("number")}
+    alternatives = ("Kf", "poles")
+    signals = PREDICTION_ERROR_NAMES
+    figures = {"prediction_error": (PREDICTION_ERROR_NAMES,
+                                    "Prediction error eps(t) = (K - K*)^T X_f")}
+
+    def design(self, context, settings):
+        return design_composite_gains(context, settings)
+
+    def checks(self, context, design):
+        ok = design.gamma > 0.0
+        return [hurwitz_check("composite_hurwitz", "Am + B Kf", design.eigenvalues),
+                lyapunov_check("composite_lyapunov", design.P, design.P_eigenvalues,
+                               design.lyapunov_residual, design.lyapunov_error),
+                m_check("composite_M_positive", design.M),
+                Check("composite_prediction_gain", ok,
+                      f"gamma = {design.gamma:.6g}" + (" > 0" if ok else
+                                                       " = 0: the paper's gradient law"))]
+
+    def describe(self, context, design):
+        d = design
+        lines = describe_matrix("Kf", d.Kf)
+        lines.append("eig(Am + B Kf) = " + eigenvalue_text(d.eigenvalues))
+        lines += describe_matrix("Q", d.Q)
+        if d.P is not None:
+            lines += describe_matrix("P", d.P)
+            lines.append(f"Lyapunov relative residual = {d.lyapunov_residual:.3e}")
+        else:
+            lines.append(f"P: {d.lyapunov_error}")
+        lines += describe_matrix("M", d.M)
+        lines.append(f"gamma = {d.gamma:.6g}, filter pole a = {d.filter_pole:.6g}")
+        data = {"Kf": d.Kf.tolist(), "eigenvalues": np.asarray(d.eigenvalues, complex), "Q": d.Q.tolist(),
+                "P": None if d.P is None else d.P.tolist(),
+                "lyapunov_residual": d.lyapunov_residual, "M": d.M.tolist(),
+                "gamma": d.gamma, "filter_pole": d.filter_pole}
+        return lines, data
+
+    def block(self, context, design, settings):
+        return composite_block(design, context, name=self.name, sigma=settings.sigma)
+
+    def lyapunov(self, design, e, K_tilde, signals):
+        """``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2``; nan for singular M or no P."""
+        gain_term = gain_lyapunov_term(design.M, K_tilde)
+        if gain_term is None or design.P is None:
+            return np.full(len(e), np.nan)
+        return 0.5 * np.einsum("ni,ij,nj->n", e, design.P, e) + gain_term

@@ -1,0 +1,256 @@
+"""The registry of identification laws.
+
+The built-in laws register themselves when :mod:`gyroctl.controllers` is imported;
+third-party laws register with :func:`register_controller`, or are found through
+the entry-point group ``gyroctl.controllers`` (the packaging convention for
+plug-ins: ``[project.entry-points."gyroctl.controllers"] mylaw = "mypkg:MyLaw"``,
+loaded on the first look-up), or are loaded from a Python file with
+:func:`load_plugin` (``gyroctl --plugin FILE``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+import sys
+from collections.abc import Iterable
+from importlib.metadata import entry_points
+from pathlib import Path
+
+from ..errors import ParameterError
+from .base import Controller
+
+__all__ = ["ENTRY_POINT_GROUP", "register_controller", "unregister_controller",
+           "get_controller", "controller_names", "resolve_controllers", "load_plugin",
+           "plugin_files", "ensure_registered"]
+
+#: Entry-point group through which installed packages provide laws.
+ENTRY_POINT_GROUP = "gyroctl.controllers"
+
+_REGISTRY: dict[str, Controller] = {}
+_PLUGIN_FILES: list[str] = []
+_ENTRY_POINTS_LOADED = [False]
+_NAME = re.compile(r"^[a-z][a-z0-9_-]*$")
+# Names with another meaning where a law is named.
+_RESERVED = {"all", "both", "plant", "reference", "simulation", "disturbance",
+             "uncertainty", "least-squares"}
+
+
+def register_controller(controller: Controller | type, *, replace: bool = False) -> Controller:
+    """Register an identification law so that every command and study can use it.
+
+    Parameters
+    ----------
+    controller : Controller or Controller subclass
+        The law (a subclass is instantiated without arguments).
+    replace : bool
+        Replace a law already registered under the same name.
+
+    Returns
+    -------
+    Controller
+        The registered instance.
+
+    Raises
+    ------
+    ParameterError
+        For a name that is not a valid identifier, is reserved, or is taken.
+    """
+    if isinstance(controller, type):
+        if not issubclass(controller, Controller):
+            raise ParameterError("controller", f"expected a Controller subclass, got "
+                                 f"{controller.__name__}")
+        controller = controller()
+    if not isinstance(controller, Controller):
+        raise ParameterError("controller", f"expected a gyroctl Controller, got "
+                             f"{type(controller).__name__}")
+    name = controller.name
+    if not isinstance(name, str) or not _NAME.match(name) or name in _RESERVED:
+        raise ParameterError("controller.name", f"{name!r} is not a usable law name "
+                             "(lowercase letters, digits, '_' and '-', starting with a "
+                             f"letter; not one of {', '.join(sorted(_RESERVED))})")
+    if name in _REGISTRY and not replace and _REGISTRY[name] is not controller:
+        raise ParameterError("controller.name", f"a controller named {name!r} is already "
+                             "registered (pass replace=True to replace it)")
+    _REGISTRY[name] = controller
+    return controller
+
+
+def unregister_controller(name: str) -> None:
+    """Remove a registered law (for tests and interactive sessions).
+
+    Parameters
+    ----------
+    name : str
+    """
+    _REGISTRY.pop(name, None)
+
+
+def _load_entry_points() -> None:
+    if _ENTRY_POINTS_LOADED[0]:
+        return
+    _ENTRY_POINTS_LOADED[0] = True
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in _REGISTRY:
+            continue
+        try:
+            register_controller(ep.load())
+        except Exception as exc:  # a broken plug-in must not break gyroctl
+            import warnings
+            warnings.warn(f"gyroctl: cannot load controller plug-in {ep.name!r} "
+                          f"({ep.value}): {exc}", RuntimeWarning, stacklevel=2)
+
+
+def controller_names() -> tuple[str, ...]:
+    """Names of the registered laws, built-in ones first, in registration order.
+
+    Returns
+    -------
+    tuple of str
+
+    Examples
+    --------
+    >>> controller_names()[:3]
+    ('adaptive', 'sliding', 'composite')
+    """
+    _load_entry_points()
+    return tuple(_REGISTRY)
+
+
+def get_controller(name: object, field: str = "controller") -> Controller:
+    """The registered law called ``name``.
+
+    Parameters
+    ----------
+    name : str or Controller
+        A registered name (a registered instance is returned as it is).
+    field : str
+        The argument or key named in the error message.
+
+    Returns
+    -------
+    Controller
+
+    Raises
+    ------
+    ParameterError
+        Naming ``field``, for an unknown name.
+    """
+    if isinstance(name, Controller) and _REGISTRY.get(name.name) is name:
+        return name
+    _load_entry_points()
+    if not isinstance(name, str) or name not in _REGISTRY:
+        raise ParameterError(field, f"expected one of {', '.join(_REGISTRY)}, got {name!r}")
+    return _REGISTRY[name]
+
+
+def resolve_controllers(names: object, field: str = "controllers") -> tuple[str, ...]:
+    """Law names from ``"all"``, one name, a comma-separated list or a sequence.
+
+    Parameters
+    ----------
+    names : str or sequence of str
+        ``"all"`` (every registered law), ``"both"`` (the paper's two laws),
+        a name, ``"a,b"`` or a sequence of names; each name at most once.
+    field : str
+        The argument or key named in error messages.
+
+    Returns
+    -------
+    tuple of str
+
+    Raises
+    ------
+    ParameterError
+        For an empty list, an unknown or a repeated name.
+
+    Examples
+    --------
+    >>> resolve_controllers("adaptive, sliding")
+    ('adaptive', 'sliding')
+    """
+    if isinstance(names, str):
+        items: Iterable = [n.strip() for n in names.split(",")]
+    elif isinstance(names, Controller):
+        items = [names.name]
+    else:
+        try:
+            items = list(names)  # type: ignore[call-overload]
+        except TypeError:
+            raise ParameterError(field, f"expected controller names, got {names!r}") from None
+    out: list[str] = []
+    for n in items:
+        if isinstance(n, Controller):
+            n = get_controller(n, field).name
+        if n == "all":
+            out += [c for c in controller_names() if c not in out]
+            continue
+        if n == "both":  # the paper's two laws (kept from the first releases)
+            out += [c for c in ("adaptive", "sliding") if c not in out]
+            continue
+        if n in out:
+            raise ParameterError(field, f"each controller once, got {n!r} twice")
+        out.append(get_controller(n, field).name)
+    if not out:
+        raise ParameterError(field, "give at least one of " + ", ".join(controller_names()))
+    return tuple(out)
+
+
+def load_plugin(path: str | Path) -> None:
+    """Import a Python file that registers laws (``gyroctl --plugin FILE``).
+
+    Parameters
+    ----------
+    path : path
+        A ``.py`` file; importing it must call :func:`register_controller`.
+
+    Raises
+    ------
+    ParameterError
+        If the file cannot be read or fails on import (naming ``--plugin``).
+    """
+    p = Path(path).resolve()
+    if str(p) in _PLUGIN_FILES:
+        return
+    if not p.is_file():
+        raise ParameterError("--plugin", f"no such file: {p}")
+    name = f"gyroctl_plugin_{re.sub(r'[^0-9a-zA-Z_]', '_', p.stem)}"
+    spec = importlib.util.spec_from_file_location(name, p)
+    if spec is None or spec.loader is None:
+        raise ParameterError("--plugin", f"cannot import {p} (not a Python file?)")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # so its classes pickle into worker processes
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:
+        sys.modules.pop(name, None)
+        raise ParameterError("--plugin", f"{p} failed on import: "
+                             f"{type(exc).__name__}: {exc}") from None
+    _PLUGIN_FILES.append(str(p))
+
+
+def plugin_files() -> tuple[str, ...]:
+    """The plug-in files loaded so far (worker processes load them too).
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(_PLUGIN_FILES)
+
+
+def ensure_registered(plugins: Iterable[str], controllers: Iterable[Controller]) -> None:
+    """Make a worker process know the laws of its parent.
+
+    Parameters
+    ----------
+    plugins : iterable of str
+        Plug-in files to load (:func:`plugin_files` of the parent).
+    controllers : iterable of Controller
+        Laws to register when no law of that name is known yet.
+    """
+    for f in plugins:
+        load_plugin(f)
+    for c in controllers:
+        if c.name not in _REGISTRY:
+            register_controller(c)
