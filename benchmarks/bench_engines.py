@@ -39,9 +39,8 @@ import control
 import numpy as np
 
 import gyroctl
-from gyroctl.controllers.adaptive import adaptive_controller
-from gyroctl.controllers.sliding import sliding_controller
-from gyroctl.design import design_adaptive_gains, design_sliding_gains
+from gyroctl.controllers.adaptive import adaptive_block, design_adaptive_gains
+from gyroctl.controllers.sliding import design_sliding_gains, sliding_block
 from gyroctl.disturbance import held_disturbance
 from gyroctl.matching import ideal_gain
 from gyroctl.simulation import build_closed_loop, run_closed_loop
@@ -86,10 +85,10 @@ def straightforward(scenario: gyroctl.Scenario, controller: str):
         if scenario.disturbance.active else None
     K0 = sim.k0_scale * ideal_gain(plant, ref)
     if controller == "adaptive":
-        ctrl = adaptive_controller(design_adaptive_gains(ref.Am, B, scenario.adaptive), B, ref)
+        ctrl = adaptive_block(design_adaptive_gains(ref.Am, B, scenario.adaptive), B, ref).nlsys()
         xc = K0.reshape(8)
     else:
-        ctrl = sliding_controller(design_sliding_gains(ref.Am, B, scenario.sliding), B, ref)
+        ctrl = sliding_block(design_sliding_gains(ref.Am, B, scenario.sliding), B, ref).nlsys()
         xc = np.concatenate([K0.reshape(8), np.zeros(2)])
     counter = [0]
     _counted(ctrl, counter)

@@ -53,7 +53,7 @@ def main(argv=None) -> None:
     print(f"fei2012, {args.t_final:g} time units, fused engine, LSODA with the exact Jacobian")
     print(f"{'controller':<9} {'condition':<19} {'integrated rhs':>14} {'closed-form rhs':>15} "
           f"{'ratio':>6} {'integrated s':>12} {'closed-form s':>13}")
-    for controller in gyroctl.CONTROLLERS:
+    for controller in ("adaptive", "sliding"):
         for name, overrides in CASES.items():
             scenario = gyroctl.load_scenario("fei2012").with_overrides(
                 {**overrides, "simulation": {"t_final": args.t_final}})

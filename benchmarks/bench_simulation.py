@@ -74,7 +74,7 @@ def main() -> None:
           f"  {'max |state diff|':>16}")
     for preset in ("fei2012", "benchmark"):
         scenario = gyroctl.load_scenario(preset)
-        for controller in gyroctl.CONTROLLERS:
+        for controller in ("adaptive", "sliding"):
             tb, tg = [], []
             for _ in range(args.repeat):
                 loop = build_closed_loop(scenario, controller, args.t_final)

@@ -35,7 +35,7 @@ def main(argv=None) -> None:
           f"{'all checks passed' if report.passed else 'FAILED'}")
     scenario = shipped.with_overrides(condition_overrides(shipped, args.condition))
     args.out.mkdir(parents=True, exist_ok=True)
-    for controller in gyroctl.CONTROLLERS:
+    for controller in gyroctl.controller_names():
         result = gyroctl.simulate(scenario, controller, t_final=args.t_final)
         errors = result.summary()["relative_estimate_error"]
         truth = result.truth.as_dict()

@@ -28,8 +28,8 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, default=Path("."), help="folder for the PNGs")
     parser.add_argument("--disturbed", action="store_true",
                         help="keep the preset's disturbance and uncertainty")
-    parser.add_argument("--controllers", nargs="+", default=list(gyroctl.CONTROLLERS),
-                        choices=gyroctl.CONTROLLERS, help="controllers to simulate")
+    parser.add_argument("--controllers", nargs="+", default=list(gyroctl.controller_names()),
+                        choices=gyroctl.controller_names(), help="controllers to simulate")
     args = parser.parse_args(argv)
     scenario = gyroctl.load_scenario(args.preset)
     if not args.disturbed:

@@ -85,7 +85,7 @@ def main(argv=None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
 
     print(f"local process pool: {args.n_runs} runs per controller, t_final = {args.t_final:g}")
-    local = monte_carlo(scenario, gyroctl.CONTROLLERS, args.n_runs, seed=args.seed,
+    local = monte_carlo(scenario, "all", args.n_runs, seed=args.seed,
                         t_final=args.t_final, max_workers=args.workers,
                         progress=show_progress)
     print_summary(local)
@@ -105,7 +105,7 @@ def main(argv=None) -> None:
     # leaves it open: closing it is the owner's business (here the with-block).
     with LocalCluster(n_workers=2, threads_per_worker=1) as cluster, Client(cluster) as client:
         print(f"Dask: {client}")
-        on_dask = monte_carlo(scenario, gyroctl.CONTROLLERS, args.n_runs, seed=args.seed,
+        on_dask = monte_carlo(scenario, "all", args.n_runs, seed=args.seed,
                               t_final=args.t_final, executor=client.get_executor(),
                               progress=show_progress)
     same = on_dask.runs == local.runs and on_dask.summary == local.summary

@@ -18,7 +18,7 @@ from .baseline import (
     least_squares_identify,
     recursive_least_squares,
 )
-from .blocks import Block, FusedSystem, fuse
+from .blocks import Block, FusedSystem, NumericalJacobianWarning, fuse
 from .check import Check, DesignReport, check_design
 from .config import PRESETS, Scenario, load_scenario, scenario_from_dict, scenario_to_toml
 from .controllers import (
@@ -92,7 +92,7 @@ __all__ = [
     "SlidingSettings", "SlidingDesign", "design_sliding_gains", "CompositeSettings",
     "CompositeDesign",
     # simulation
-    "Block", "FusedSystem", "fuse", "ClosedLoop", "build_closed_loop", "run_closed_loop",
+    "Block", "FusedSystem", "fuse", "NumericalJacobianWarning", "ClosedLoop", "build_closed_loop", "run_closed_loop",
     "simulate", "SimulationSettings", "SOLVER_METHODS", "ENGINES", "DisturbanceSettings",
     "HeldDisturbance", "held_disturbance", "UncertaintySettings", "draw_true_plant",
     # results and metrics

@@ -200,6 +200,25 @@ class LeastSquaresEstimate:
         """
         return _relative_errors(self.estimates, truth)
 
+    def to_estimates(self, truth: NondimensionalParameters | Mapping[str, float]):
+        """This estimate as a :class:`gyroctl.Estimates` at the window's end.
+
+        Parameters
+        ----------
+        truth : NondimensionalParameters or mapping of str to float
+            The true plant.
+
+        Returns
+        -------
+        Estimates
+            One time (the end of the fitted window), method ``"least-squares"``.
+        """
+        from .metrics import Estimates
+
+        return Estimates(t=np.array([self.window[1]]),
+                         values={k: np.array([v]) for k, v in self.estimates.items()},
+                         truth=_truth_dict(truth), method="least-squares")
+
 
 @dataclass(frozen=True, eq=False)
 class RecursiveEstimate:
@@ -279,22 +298,31 @@ class RecursiveEstimate:
         >>> rls.settling_time(r.truth)["omega_z"] < 1.0
         True
         """
+        from .metrics import settling_time
+
         rtol = _checks.positive("rtol", rtol)
         truth_d = _truth_dict(truth)
-        out: dict[str, float | None] = {}
-        for name in PARAMETER_NAMES:
-            ref = truth_d[name]
-            if ref == 0.0:
-                out[name] = None
-                continue
-            outside = np.abs(self.estimates[name] - ref) > rtol * abs(ref)
-            if outside[-1]:
-                out[name] = None
-            elif not outside.any():
-                out[name] = float(self.t[0])
-            else:
-                out[name] = float(self.t[np.flatnonzero(outside)[-1] + 1])
-        return out
+        return {name: None if truth_d[name] == 0.0 else
+                settling_time(self.t, self.estimates[name], truth_d[name],
+                              rtol * abs(truth_d[name]))
+                for name in PARAMETER_NAMES}
+
+    def to_estimates(self, truth: NondimensionalParameters | Mapping[str, float]):
+        """These estimates as a :class:`gyroctl.Estimates` (the type every estimator gives).
+
+        Parameters
+        ----------
+        truth : NondimensionalParameters or mapping of str to float
+            The true plant.
+
+        Returns
+        -------
+        Estimates
+        """
+        from .metrics import Estimates
+
+        return Estimates(t=self.t, values=dict(self.estimates), truth=_truth_dict(truth),
+                         method="recursive-least-squares")
 
 
 # --------------------------------------------------------------------------- filtering
@@ -476,9 +504,11 @@ def _truth_dict(truth: NondimensionalParameters | Mapping[str, float]) -> dict[s
 def _relative_errors(estimates: Mapping[str, float],
                      truth: NondimensionalParameters | Mapping[str, float]
                      ) -> dict[str, float | None]:
+    from .metrics import Estimates
+
     ref = _truth_dict(truth)
-    return {k: None if ref[k] == 0.0 else abs(estimates[k] - ref[k]) / abs(ref[k])
-            for k in PARAMETER_NAMES}
+    values = {k: np.array([float(estimates[k])]) for k in PARAMETER_NAMES}
+    return Estimates(t=np.zeros(1), values=values, truth=ref).relative_errors()
 
 
 # --------------------------------------------------------------------------- estimators

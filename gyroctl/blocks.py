@@ -16,13 +16,88 @@ convention, and their Jacobians. From it come
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import control
 import numpy as np
 
-__all__ = ["Block", "FusedSystem", "fuse"]
+__all__ = ["Block", "FusedSystem", "fuse", "with_jacobians", "NumericalJacobianWarning"]
+
+
+class NumericalJacobianWarning(UserWarning):
+    """A block has no Jacobian: the fused engine differentiates it numerically."""
+
+
+_WARNED: set[str] = set()
+# Central differences: the step balancing truncation (h^2) against round-off (eps / h).
+_FD_STEP = float(np.finfo(float).eps) ** (1.0 / 3.0)
+
+
+def _central(fun, z: np.ndarray, n_out: int) -> np.ndarray:
+    """``d fun / d z`` by central differences, a step per entry from its scale."""
+    J = np.empty((n_out, z.size))
+    for j in range(z.size):
+        h = _FD_STEP * max(1.0, abs(z[j]))
+        zp, zm = z.copy(), z.copy()
+        zp[j] += h
+        zm[j] -= h
+        J[:, j] = (np.asarray(fun(zp), float) - np.asarray(fun(zm), float)) / (zp[j] - zm[j])
+    return J
+
+
+def with_jacobians(block: Block) -> Block:
+    """``block``, with central-difference Jacobians where it has none of its own.
+
+    A block with states needs ``update_jacobian`` and one whose output depends on
+    its states or inputs needs ``output_jacobian`` for the implicit solvers; where
+    one is missing it is computed by central differences (step
+    ``eps**(1/3) * max(1, |z_j|)`` per entry), and a
+    :class:`NumericalJacobianWarning` says once per block name that the run will be
+    slower. The right-hand side itself is untouched.
+
+    Parameters
+    ----------
+    block : Block
+        The subsystem.
+
+    Returns
+    -------
+    Block
+        ``block`` itself when nothing is missing.
+    """
+    needs_f = bool(block.states) and block.update is not None and block.update_jacobian is None
+    needs_g = block.output is not None and block.output_jacobian is None \
+        and (block.feedthrough or bool(block.states))
+    if not (needs_f or needs_g):
+        return block
+    if block.name not in _WARNED:
+        _WARNED.add(block.name)
+        warnings.warn(f"block {block.name!r} has no Jacobian of its own: the fused engine "
+                      "differentiates it numerically (central differences), so the run is "
+                      "slower", NumericalJacobianWarning, stacklevel=3)
+    changes = {}
+    nx, nu = len(block.states), len(block.inputs)
+    if needs_f:
+        f = block.update
+
+        def update_jacobian(t, x, u, p, f=f):
+            return (_central(lambda z: f(t, z, u, p), np.asarray(x, float), nx),
+                    _central(lambda z: f(t, x, z, p), np.asarray(u, float), nx))
+
+        changes["update_jacobian"] = update_jacobian
+    if needs_g:
+        g, ny = block.output, len(block.outputs)
+
+        def output_jacobian(t, x, u, p, g=g):
+            gx = _central(lambda z: g(t, z, u, p), np.asarray(x, float), ny) if nx \
+                else np.zeros((ny, 0))
+            return gx, _central(lambda z: g(t, x, z, p), np.asarray(u, float), ny)
+
+        changes["output_jacobian"] = output_jacobian
+    return dataclasses.replace(block, **changes)
 
 Function = Callable[[float, np.ndarray, np.ndarray, dict], np.ndarray]
 Jacobian = Callable[[float, np.ndarray, np.ndarray, dict], tuple[np.ndarray, np.ndarray]]
@@ -43,8 +118,8 @@ class Block:
     output : callable or None
         ``output(t, x, u, params) -> y``; ``None`` means ``y = x``.
     update_jacobian : callable or None
-        ``(t, x, u, params) -> (df/dx, df/du)``; required by :func:`fuse` for a
-        block with states.
+        ``(t, x, u, params) -> (df/dx, df/du)``; without it :func:`fuse`
+        differentiates the block numerically (:func:`with_jacobians`).
     output_jacobian : callable or None
         ``(t, x, u, params) -> (dg/dx, dg/du)``; ``None`` means the output depends
         on neither (a source such as a function of time) or, with ``output=None``,
@@ -105,7 +180,7 @@ class FusedSystem:
 
     def __init__(self, blocks: Sequence[Block], outputs: Sequence[str], name: str):
         self.name = name
-        self.blocks = tuple(blocks)
+        self.blocks = tuple(with_jacobians(b) for b in blocks)
         self.params: dict = {}
         for b in self.blocks:
             self.params.update(b.params)
@@ -130,12 +205,6 @@ class FusedSystem:
             missing = [u for u in b.inputs if u not in signal]
             if missing:
                 raise ValueError(f"block {b.name!r}: inputs {missing} are nobody's output")
-            if b.states and b.update is not None and b.update_jacobian is None:
-                raise ValueError(f"block {b.name!r} has states but no update_jacobian")
-            if b.output is not None and b.output_jacobian is None and (b.feedthrough
-                                                                       or b.states):
-                raise ValueError(f"block {b.name!r}: its output depends on its inputs or "
-                                 "states but it has no output_jacobian")
             self._in_idx.append(np.array([signal[u] for u in b.inputs], dtype=int))
             self._out_idx.append(np.array([signal[y] for y in b.outputs], dtype=int))
         self._order = self._evaluation_order()
@@ -330,8 +399,9 @@ def fuse(blocks: Sequence[Block], outputs: Sequence[str], name: str = "loop") ->
     Raises
     ------
     ValueError
-        If a signal is unconnected or produced twice, a block with states has no
-        Jacobian, or the feedthrough blocks form an algebraic loop.
+        If a signal is unconnected or produced twice, or the feedthrough blocks form
+        an algebraic loop. A block without Jacobians is differentiated numerically
+        (:func:`with_jacobians`, with a :class:`NumericalJacobianWarning`).
 
     Examples
     --------

@@ -192,6 +192,7 @@ def design_context(scenario: Scenario, t_final: float | None = None) -> DesignCo
     Parameters
     ----------
     scenario : Scenario
+        The scenario.
     t_final : float, optional
         Horizon of the disturbance bounds; default ``scenario.simulation.t_final``.
 

@@ -49,6 +49,9 @@ def _parser() -> _Parser:
                      "controllers of a z-axis MEMS vibratory gyroscope (Fei & Yang 2012).")
     from . import __version__
     parser.add_argument("--version", action="version", version=f"gyroctl {__version__}")
+    parser.add_argument("--plugin", action="append", default=[], metavar="FILE",
+                        help="a Python file that registers identification laws "
+                        "(gyroctl.register_controller); may be repeated")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     dc = sub.add_parser("design-check", help="eigenvalues, P, Q and the paper's conditions")
@@ -57,17 +60,21 @@ def _parser() -> _Parser:
 
     sm = sub.add_parser("simulate", help="simulate the closed loop(s), write data and figures")
     _add_scenario_options(sm)
-    sm.add_argument("--controller", choices=["adaptive", "sliding", "both"], default="both",
-                    help="controller(s) to simulate (default: both)")
+    sm.add_argument("--controller", default="all", metavar="NAMES",
+                    help="identification law(s): a registered name, a comma-separated list, "
+                    "'all' (default) or 'both' (the paper's two); see 'gyroctl controllers'")
     sm.add_argument("--t-final", type=float, metavar="T",
                     help="horizon (non-dimensional), overriding [simulation] t_final")
     sm.add_argument("--out", required=True, metavar="DIR", help="output folder")
     sm.add_argument("--no-plots", action="store_true", help="write data and summaries only")
     sm.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
-    cp = sub.add_parser("compare", help="both controllers under the paper's four conditions, "
-                        "tabulated with a least-squares baseline")
+    cp = sub.add_parser("compare", help="the identification laws under the paper's four "
+                        "conditions, tabulated with a least-squares baseline")
     _add_scenario_options(cp)
+    cp.add_argument("--controller", default="all", metavar="NAMES",
+                    help="identification law(s): a registered name, a comma-separated list, "
+                    "'all' (default) or 'both' (the paper's two); see 'gyroctl controllers'")
     cp.add_argument("--scenarios", default=",".join(_CONDITIONS), metavar="LIST",
                     help="comma-separated conditions from " + ", ".join(_CONDITIONS)
                     + " (default: all four)")
@@ -82,8 +89,9 @@ def _parser() -> _Parser:
     mc = sub.add_parser("monte-carlo", help="seeded Monte Carlo runs of the controllers, "
                         "summarised (median, 5th and 95th percentiles)")
     _add_scenario_options(mc)
-    mc.add_argument("--controller", choices=["adaptive", "sliding", "both"], default="both",
-                    help="controller(s) to run (default: both)")
+    mc.add_argument("--controller", default="all", metavar="NAMES",
+                    help="identification law(s): a registered name, a comma-separated list, "
+                    "'all' (default) or 'both' (the paper's two); see 'gyroctl controllers'")
     mc.add_argument("--runs", type=int, default=32, metavar="N",
                     help="runs per controller (default: 32)")
     mc.add_argument("--seed", type=int, default=0, metavar="S",
@@ -96,6 +104,8 @@ def _parser() -> _Parser:
                     help="horizon (non-dimensional), overriding [simulation] t_final")
     mc.add_argument("--out", required=True, metavar="DIR", help="output folder")
     mc.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
+    sub.add_parser("controllers", help="list the registered identification laws")
 
     pr = sub.add_parser("presets", help="list the shipped presets, or show one as TOML")
     pr.add_argument("action", nargs="?", choices=["list", "show"], default="list")
@@ -171,21 +181,30 @@ def _scenario(args):
 def _cmd_simulate(args) -> int:
     from pathlib import Path
 
+    import warnings
+
+    from .blocks import NumericalJacobianWarning
     from .check import check_design
+    from .controllers import resolve_controllers
     from .report.files import check_writable, write_outputs
     from .simulation import build_closed_loop, run_closed_loop
 
     _check_t_final(args)
     scenario = _scenario(args)
-    controllers = ["adaptive", "sliding"] if args.controller == "both" else [args.controller]
+    controllers = list(resolve_controllers(args.controller, "--controller"))
     out = Path(args.out)
     check_writable(out, controllers, not args.no_plots, args.force)
     # Built once, before any long run, so design errors surface first.
-    loops = [build_closed_loop(scenario, controller) for controller in controllers]
-    report = check_design(scenario)
-    for c in report.failed():
-        if c.name.startswith(tuple(controllers)) or not c.name.startswith(("adaptive", "sliding")):
-            print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NumericalJacobianWarning)
+        loops = [build_closed_loop(scenario, controller) for controller in controllers]
+    for w in caught:
+        if issubclass(w.category, NumericalJacobianWarning):
+            print(f"gyroctl: note: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    for c in check_design(scenario, controllers).failed():
+        print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
     results = []
     for loop in loops:
         progress = _Progress(loop.controller)
@@ -240,6 +259,7 @@ def _cmd_compare(args) -> int:
     import warnings
     from pathlib import Path
 
+    from .controllers import resolve_controllers
     from .studies.compare import (
         CONDITIONS,
         check_outputs,
@@ -256,18 +276,20 @@ def _cmd_compare(args) -> int:
     # Every condition's files, as write_comparison checks: a figure left by a study of
     # other conditions must stop us before the runs, not after.
     check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
+    controllers = resolve_controllers(args.controller, "--controller")
     progress = _StudyProgress("compare")
-    order = {c: i for i, c in enumerate(conditions)}
+    order = {(c, k): i for i, (c, k) in enumerate(
+        (c, k) for c in conditions for k in controllers)}
 
     def report(condition: str, controller: str, t: float, t_final: float) -> None:
-        run = 2 * order[condition] + (controller == "sliding") + 1
         progress.show(f"{condition}/{controller} {100.0 * t / t_final:5.1f} %  "
-                      f"(run {run} of {2 * len(conditions)})")
+                      f"(run {order[condition, controller] + 1} of {len(order)})")
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            comparison = compare(scenario, conditions, progress=report)
+            comparison = compare(scenario, conditions, controllers=controllers,
+                                 progress=report)
         finally:
             progress.clear()
     _report_warnings(caught)
@@ -295,6 +317,7 @@ def _cmd_monte_carlo(args) -> int:
         monte_carlo_text,
         write_monte_carlo,
     )
+    from .controllers import resolve_controllers
     from .studies.montecarlo import monte_carlo
 
     _check_t_final(args)
@@ -307,7 +330,7 @@ def _cmd_monte_carlo(args) -> int:
     scenario = _scenario(args)
     out = Path(args.out)
     check_outputs(out, monte_carlo_files(out), args.force)
-    controllers = ("adaptive", "sliding") if args.controller == "both" else (args.controller,)
+    controllers = resolve_controllers(args.controller, "--controller")
     progress = _StudyProgress("monte-carlo")
     # One worker: the runs go in this process (a thread), without starting a pool.
     executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
@@ -348,9 +371,19 @@ def _cmd_monte_carlo(args) -> int:
     return EXIT_OK
 
 
+def _cmd_controllers(args) -> int:
+    from .controllers import controller_names, get_controller
+
+    names = controller_names()
+    width = max(len(n) for n in names)
+    for name in names:
+        print(f"{name:<{width}}  {get_controller(name).description}")
+    return EXIT_OK
+
+
 _COMMANDS = {"design-check": _cmd_design_check, "simulate": _cmd_simulate,
              "compare": _cmd_compare, "monte-carlo": _cmd_monte_carlo,
-             "presets": _cmd_presets}
+             "controllers": _cmd_controllers, "presets": _cmd_presets}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -381,6 +414,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             parser.print_help()
             return EXIT_USAGE
+        from .controllers import load_plugin
+
+        for plugin in args.plugin:
+            load_plugin(plugin)
         return _COMMANDS[args.command](args)
     except _UsageError as exc:
         print(f"gyroctl: error: {exc}", file=sys.stderr)

@@ -127,9 +127,13 @@ class Scenario:
     plant : GyroParameters
         The nominal plant (SI), the one the controllers know.
     reference : ReferenceModel
+        The reference model (``[reference]``).
     simulation : SimulationSettings
+        How to simulate (``[simulation]``).
     disturbance : DisturbanceSettings
+        The held disturbance (``[disturbance]``).
     uncertainty : UncertaintySettings
+        The drawn true plant (``[uncertainty]``).
     controllers : dict, optional
         Law name -> its settings (e.g. ``{"adaptive": AdaptiveSettings(...)}``); a
         registered law without an entry uses its settings' defaults.

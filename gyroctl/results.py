@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,6 +106,29 @@ class SimulationResult:
         raise KeyError(f"{name!r} is neither a signal nor a state of this run; signals: "
                        f"{', '.join(self.signals)}")
 
+    def with_signals(self, **signals: np.ndarray) -> SimulationResult:
+        """A copy with the named signals replaced (e.g. to test a metric on other data).
+
+        Parameters
+        ----------
+        **signals : ndarray
+            New values of existing signals, shape ``(n,)`` each.
+
+        Returns
+        -------
+        SimulationResult
+
+        Raises
+        ------
+        KeyError
+            For a name that is not a signal of this run.
+        """
+        unknown = [n for n in signals if n not in self.signals]
+        if unknown:
+            raise KeyError(f"not signals of this run: {unknown}")
+        merged = {**self.signals, **{k: np.asarray(v, float) for k, v in signals.items()}}
+        return dataclasses.replace(self, signals=merged)
+
     @property
     def names(self) -> tuple[str, ...]:
         """Every signal and state name of the run."""
@@ -116,6 +140,7 @@ class SimulationResult:
         Parameters
         ----------
         names : sequence of str
+            Signal or state names.
 
         Returns
         -------

@@ -12,7 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from gyroctl import ParameterError, load_scenario, scenario_from_dict, scenario_to_toml
-from gyroctl.blocks import Block, fuse
+from gyroctl.blocks import Block, NumericalJacobianWarning, fuse
 from gyroctl.config import tomllib
 from gyroctl.plant import plant_matrices
 from gyroctl.simulation import build_closed_loop, run_closed_loop
@@ -329,9 +329,11 @@ def test_fuse_duplicate_output():
         fuse([_integrator(), _integrator("other"), _gain()], outputs=["x"])
 
 
-def test_fuse_missing_jacobian():
-    with pytest.raises(ValueError, match="block 'integ' has states but no update_jacobian"):
-        fuse([_integrator(jac=False), _gain()], outputs=["x"])
+def test_fuse_differentiates_a_block_without_jacobian():
+    # x' = u, u = -2 x: the numerical Jacobian of the integrator is exact here (linear).
+    with pytest.warns(NumericalJacobianWarning, match="'integ'"):
+        loop = fuse([_integrator(jac=False), _gain()], outputs=["x"])
+    np.testing.assert_allclose(loop.jacobian(0.0, np.array([1.5])), [[-2.0]], rtol=1e-12)
 
 
 def test_fuse_algebraic_loop():
@@ -426,8 +428,9 @@ def test_sigma_must_be_nonnegative():
     assert info.value.field == "adaptive.sigma"
 
 
-def test_a_feedthrough_block_needs_an_output_jacobian():
-    gain = Block("gain", inputs=("x",), states=(), outputs=("u",),
+def test_a_feedthrough_block_without_output_jacobian_is_differentiated():
+    gain = Block("gain_fd", inputs=("x",), states=(), outputs=("u",),
                  output=lambda t, x, u, p: -2.0 * u, feedthrough=True)
-    with pytest.raises(ValueError, match="'gain'.*no output_jacobian"):
-        fuse([_integrator(), gain], outputs=["x"])
+    with pytest.warns(NumericalJacobianWarning, match="'gain_fd'"):
+        loop = fuse([_integrator(), gain], outputs=["x"])
+    np.testing.assert_allclose(loop.jacobian(0.0, np.array([1.5])), [[-2.0]], rtol=1e-12)

@@ -30,6 +30,10 @@ CHECK_NAMES = [
     "sliding_lambda_B_nonsingular",
     "sliding_rho_bound",
     "sliding_M_positive",
+    "composite_hurwitz",
+    "composite_lyapunov",
+    "composite_M_positive",
+    "composite_prediction_gain",
     "true_plant_valid",
 ]
 ZERO_GAIN = "[[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]"
@@ -98,10 +102,11 @@ def test_report_numbers(preset):
     assert report.adaptive.lyapunov_residual <= LYAPUNOV_RTOL
     dist = held_disturbance(preset.disturbance, preset.simulation.t_final)
     assert report.alpha_m == dist.alpha_m and report.alpha_u == dist.alpha_u == 0.0
-    assert report.rho_bound == rho_bound(report.sliding.lambda_B, report.sliding.lambda_,
-                                         dist.alpha_m, dist.alpha_u, 1.0)
+    bound = report.to_dict()["sliding"]["rho_bound"]
+    assert bound == rho_bound(report.sliding.lambda_B, report.sliding.lambda_,
+                              dist.alpha_m, dist.alpha_u, 1.0)
     # ||lambda B|| = 10, alpha_u = 0, eta = 1; the 2-norm via SVD is good to a few eps.
-    assert_allclose(report.rho_bound, 10.0 * dist.alpha_m + 1.0, rtol=1e-14)
+    assert_allclose(bound, 10.0 * dist.alpha_m + 1.0, rtol=1e-14)
 
 
 def test_report_is_json_ready_even_when_failing(write_config):

@@ -16,7 +16,8 @@ from gyroctl.design import LYAPUNOV_RTOL
 CHECK_NAMES = {
     "persistent_excitation", "matching", "adaptive_hurwitz", "adaptive_lyapunov",
     "adaptive_M_positive", "sliding_hurwitz", "sliding_lambda_B_nonsingular",
-    "sliding_rho_bound", "sliding_M_positive", "true_plant_valid",
+    "sliding_rho_bound", "sliding_M_positive", "composite_hurwitz", "composite_lyapunov",
+    "composite_M_positive", "composite_prediction_gain", "true_plant_valid",
 }
 NON_HURWITZ = "[adaptive]\nKf = [[0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]\n"
 

@@ -51,7 +51,7 @@ def test_the_cli_spells_the_conditions_of_the_library():
 
 def test_compare_writes_every_file_and_prints_the_table(tmp_path, fast, capsys):
     out = tmp_path / "cmp"
-    code, stdout, err = run(capsys, "compare", "--preset", "benchmark", "--config", fast,
+    code, stdout, err = run(capsys, "compare", "--controller", "both", "--preset", "benchmark", "--config", fast,
                             "--out", out)
     assert code == EXIT_OK
     expected = comparison_files(out, CONDITIONS, plots=True)
@@ -88,7 +88,7 @@ def test_compare_writes_every_file_and_prints_the_table(tmp_path, fast, capsys):
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_compare_runs_on_every_preset(tmp_path, capsys, preset):
     out = tmp_path / preset
-    code, stdout, err = run(capsys, "compare", "--preset", preset, "--t-final", "0.2",
+    code, stdout, err = run(capsys, "compare", "--controller", "both", "--preset", preset, "--t-final", "0.2",
                             "--no-plots", "--out", out)
     assert code == EXIT_OK, err
     assert sorted(p.name for p in out.iterdir()) == sorted(
@@ -99,7 +99,7 @@ def test_compare_runs_on_every_preset(tmp_path, capsys, preset):
 
 def test_compare_json_prints_the_written_json(tmp_path, fast, capsys):
     out = tmp_path / "cmp"
-    code, stdout, _ = run(capsys, "compare", "--preset", "benchmark", "--config", fast,
+    code, stdout, _ = run(capsys, "compare", "--controller", "both", "--preset", "benchmark", "--config", fast,
                           "--scenarios", "both", "--no-plots", "--json", "--out", out)
     assert code == EXIT_OK
     assert stdout == (out / "comparison.json").read_text()
@@ -109,7 +109,7 @@ def test_compare_json_prints_the_written_json(tmp_path, fast, capsys):
 @pytest.mark.parametrize("value", ["nominal,bogus", "", "both,both"])
 def test_bad_scenarios_exit_2_naming_the_option(tmp_path, capsys, value):
     out = tmp_path / "cmp"
-    code, stdout, err = run(capsys, "compare", "--scenarios", value, "--out", out)
+    code, stdout, err = run(capsys, "compare", "--controller", "both", "--scenarios", value, "--out", out)
     assert code == EXIT_USAGE and stdout == ""
     assert_one_line_error(err, "--scenarios")
     assert not out.exists()
@@ -122,7 +122,7 @@ def test_bad_scenarios_exit_2_naming_the_option(tmp_path, capsys, value):
 ])
 def test_bad_scenario_options_exit_2(tmp_path, capsys, argv, needle):
     out = tmp_path / "cmp"
-    code, _, err = run(capsys, "compare", *argv, "--out", out)
+    code, _, err = run(capsys, "compare", "--controller", "both", *argv, "--out", out)
     assert code == EXIT_USAGE
     assert_one_line_error(err, needle)
     assert not out.exists()
@@ -130,7 +130,7 @@ def test_bad_scenario_options_exit_2(tmp_path, capsys, argv, needle):
 
 def test_existing_outputs_need_force_and_stay_untouched(tmp_path, fast, capsys):
     out = tmp_path / "cmp"
-    base = ["compare", "--preset", "benchmark", "--config", fast, "--scenarios", "nominal",
+    base = ["compare", "--controller", "both", "--preset", "benchmark", "--config", fast, "--scenarios", "nominal",
             "--out", out]
     assert run(capsys, *base)[0] == EXIT_OK
     assert len(list(out.glob("*.png"))) == 3
@@ -151,7 +151,7 @@ def test_existing_outputs_need_force_and_stay_untouched(tmp_path, fast, capsys):
 def test_a_diverging_controller_is_a_warning_and_a_row(tmp_path, write_config, capsys):
     config = write_config(DIVERGING, "diverging.toml")
     out = tmp_path / "cmp"
-    code, stdout, err = run(capsys, "compare", "--preset", "benchmark", "--config", config,
+    code, stdout, err = run(capsys, "compare", "--controller", "both", "--preset", "benchmark", "--config", config,
                             "--scenarios", "nominal,disturbed", "--no-plots", "--out", out)
     assert code == EXIT_OK
     warnings = [line for line in err.splitlines() if "recorded as diverged" in line]
@@ -169,7 +169,7 @@ def test_monte_carlo_is_the_same_with_one_and_two_workers(tmp_path, capsys):
     outs = {}
     for workers in (1, 2):
         out = tmp_path / f"mc{workers}"
-        code, stdout, err = run(capsys, "monte-carlo", "--preset", "benchmark", "--runs", "4",
+        code, stdout, err = run(capsys, "monte-carlo", "--controller", "both", "--preset", "benchmark", "--runs", "4",
                                 "--t-final", "0.2", "--workers", workers, "--out", out)
         assert code == EXIT_OK, err
         outs[workers] = (out, stdout)
@@ -200,7 +200,7 @@ def test_monte_carlo_is_the_same_with_one_and_two_workers(tmp_path, capsys):
 ])
 def test_monte_carlo_bad_options_exit_2(tmp_path, capsys, argv, needle):
     out = tmp_path / "mc"
-    code, _, err = run(capsys, "monte-carlo", *argv, "--out", out)
+    code, _, err = run(capsys, "monte-carlo", "--controller", "both", *argv, "--out", out)
     assert code == EXIT_USAGE
     assert_one_line_error(err, needle)
     assert not out.exists()
@@ -209,7 +209,7 @@ def test_monte_carlo_bad_options_exit_2(tmp_path, capsys, argv, needle):
 def test_monte_carlo_of_an_undisturbed_scenario_points_to_vary(tmp_path, write_config,
                                                                capsys):
     config = write_config("[disturbance]\nmatched_std = 0.0\n")
-    code, _, err = run(capsys, "monte-carlo", "--config", config, "--runs", "1",
+    code, _, err = run(capsys, "monte-carlo", "--controller", "both", "--config", config, "--runs", "1",
                        "--t-final", "0.1", "--out", tmp_path / "mc")
     assert code == EXIT_USAGE
     assert_one_line_error(err, "disturbance.matched_std", "--vary uncertainty")
@@ -219,7 +219,7 @@ def test_monte_carlo_existing_outputs_need_force(tmp_path, capsys):
     out = tmp_path / "mc"
     out.mkdir()
     (out / "montecarlo_runs.csv").write_text("keep me\n")
-    code, _, err = run(capsys, "monte-carlo", "--preset", "benchmark", "--runs", "1",
+    code, _, err = run(capsys, "monte-carlo", "--controller", "both", "--preset", "benchmark", "--runs", "1",
                        "--out", out)
     assert code == EXIT_USAGE
     assert_one_line_error(err, "--force")
@@ -229,9 +229,9 @@ def test_monte_carlo_existing_outputs_need_force(tmp_path, capsys):
 def test_progress_lines_on_a_terminal_only(tmp_path, fast, capsys, monkeypatch):
     import sys
 
-    compare = ["compare", "--preset", "benchmark", "--config", fast, "--scenarios", "nominal",
+    compare = ["compare", "--controller", "both", "--preset", "benchmark", "--config", fast, "--scenarios", "nominal",
                "--no-plots"]
-    mc = ["monte-carlo", "--preset", "benchmark", "--runs", "1", "--t-final", "0.1",
+    mc = ["monte-carlo", "--controller", "both", "--preset", "benchmark", "--runs", "1", "--t-final", "0.1",
           "--controller", "adaptive", "--workers", "1"]
     assert run(capsys, *compare, "--out", tmp_path / "a")[0] == EXIT_OK
     assert run(capsys, *mc, "--out", tmp_path / "b")[0] == EXIT_OK
@@ -253,7 +253,7 @@ def test_a_file_of_another_condition_is_refused_before_any_run(tmp_path, capsys,
     import gyroctl.studies.compare
 
     monkeypatch.setattr(gyroctl.studies.compare, "compare", lambda *a, **k: ran.append(1))
-    code, stdout, err = run(capsys, "compare", "--preset", "benchmark", "--scenarios",
+    code, stdout, err = run(capsys, "compare", "--controller", "both", "--preset", "benchmark", "--scenarios",
                             "nominal", "--t-final", "0.2", "--no-plots", "--out", out)
     assert code == EXIT_USAGE and ran == []
     assert_one_line_error(err, "--out", "--force")

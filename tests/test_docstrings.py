@@ -92,7 +92,7 @@ def docstring_errors(obj: object) -> list[tuple[str, str]]:
 def test_objects_found():
     # The walk must see the package's main entry points, or it checks nothing.
     for name in ("gyroctl.config.load_scenario", "gyroctl.plant.GyroParameters",
-                 "gyroctl.design.design_adaptive_gains"):
+                 "gyroctl.controllers.adaptive.design_adaptive_gains"):
         assert name in PUBLIC
 
 

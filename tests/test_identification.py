@@ -16,6 +16,8 @@ import pytest
 
 import gyroctl
 
+PAPER_CONTROLLERS = ("adaptive", "sliding")
+
 DESIGN = Path(__file__).parent.parent / "examples" / "identifying_design.toml"
 
 
@@ -28,7 +30,7 @@ def test_design_passes_every_check(scenario):
     assert gyroctl.check_design(scenario).passed
 
 
-@pytest.mark.parametrize("controller", gyroctl.CONTROLLERS)
+@pytest.mark.parametrize("controller", PAPER_CONTROLLERS)
 def test_omega_z_is_identified_to_one_percent(scenario, controller):
     result = gyroctl.simulate(scenario, controller)
     assert result.t[-1] == 100.0

@@ -16,6 +16,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 import gyroctl
+
+PAPER_CONTROLLERS = ("adaptive", "sliding")
 from gyroctl.config import PRESETS, preset_dict
 from gyroctl.studies.compare import condition_overrides
 from gyroctl.studies.designsearch import (
@@ -56,7 +58,7 @@ def test_equal_to_the_literal_preset_but_gains_and_horizon(name):
     assert sim == {k: v for k, v in literal["simulation"].items() if k != "t_final"}
 
 
-@pytest.mark.parametrize("controller", gyroctl.CONTROLLERS)
+@pytest.mark.parametrize("controller", PAPER_CONTROLLERS)
 def test_gains_are_a_candidate_of_the_documented_search(name, controller):
     # Placed from poles (no literal Kf/Ke), exactly one design of SEARCH_GRID, and
     # every key the search does not set (sigma) as in the literal preset.
@@ -86,7 +88,7 @@ def test_design_check_passes_as_shipped(scenario):
     assert report.passed, [c.detail for c in report.failed()]
 
 
-@pytest.mark.parametrize("controller", gyroctl.CONTROLLERS)
+@pytest.mark.parametrize("controller", PAPER_CONTROLLERS)
 def test_nominal_identification_at_the_full_horizon(scenario, controller):
     nominal = scenario.with_overrides(condition_overrides(scenario, "nominal"))
     result = gyroctl.simulate(nominal, controller)

@@ -143,7 +143,7 @@ def test_omega_z_reads_back_from_the_k_entries(fei2012_plant):
 def test_hot_path_estimates_agree_with_the_library_map():
     # Two forms of one map (adaptive.estimate_vector in the simulation's hot path,
     # matching.estimates_from_gain for arrays): identical arithmetic, so equal to round-off.
-    from gyroctl.controllers.adaptive import estimate_vector
+    from gyroctl.controllers.gainlaw import estimate_vector
     from gyroctl.plant import PARAMETER_NAMES
     from gyroctl.reference import ReferenceModel
 

@@ -24,11 +24,12 @@ from gyroctl.metrics import (
     peak,
     relative_error,
     rms,
+    rms_tracking_error,
     run_metrics,
     settling_time,
     total_variation_rate,
 )
-from gyroctl.results import rms_tracking_error
+from gyroctl.plant import STATE_NAMES
 
 PARAMS = gyroctl.PARAMETER_NAMES
 # Trapezoid sums of O(1) terms over a few hundred samples: 1e-12 is far above their
@@ -273,7 +274,7 @@ def test_to_dict_is_json_and_flat_is_ordered(result):
 
 @pytest.mark.parametrize("X", [np.ones, np.zeros], ids=["constant", "zero"])
 def test_low_excitation_warns_and_flags(result, X):
-    poor = dataclasses.replace(result, X=X(result.X.shape))
+    poor = result.with_signals(**dict(zip(STATE_NAMES, X(result.X.shape).T, strict=True)))
     with pytest.warns(LowExcitationWarning, match="excites the parameters poorly"):
         m = run_metrics(poor, window=(0.0, T_FINAL))
     assert m.low_excitation and m.excitation_ratio <= ROUNDOFF
@@ -281,7 +282,7 @@ def test_low_excitation_warns_and_flags(result, X):
 
 
 def test_threshold_zero_never_warns(result):
-    poor = dataclasses.replace(result, X=np.zeros(result.X.shape))
+    poor = result.with_signals(**dict.fromkeys(STATE_NAMES, np.zeros(len(result.t))))
     with warnings.catch_warnings():
         warnings.simplefilter("error", LowExcitationWarning)
         assert not run_metrics(poor, window=(0.0, T_FINAL), excitation_threshold=0.0)\

@@ -59,20 +59,26 @@ def test_claim_rejects_an_unknown_verdict():
 
 
 def test_tracking_rms_matches_the_arrays(report):
-    # Independent: sample mean of ||e||^2 over the last 10 % of the samples' span.
+    # Independent: the trapezoid rule (numpy) on ||e||^2 over the last 10 % of the span,
+    # the definition of gyroctl.metrics.rms_tracking_error.
     measured = {c.key: c.measured for c in report.claims}
     for cond in CONDITIONS:
         for ctrl in ("adaptive", "sliding"):
             r = report.results[cond][ctrl]
             e = r.X - r.Xm
             sel = r.t >= r.t[-1] - 0.1 * (r.t[-1] - r.t[0]) - 1e-12
-            expected = np.sqrt(np.mean(np.sum(e[sel] ** 2, axis=1)))
+            tw = r.t[sel]
+
+            def rms(y, tw=tw, sel=sel):
+                return np.sqrt(np.trapezoid(y[sel] ** 2, tw) / (tw[-1] - tw[0]))
+
+            expected = rms(np.linalg.norm(e, axis=1))
             assert_allclose(measured["robustness"][f"{ctrl}, {cond}: RMS ||e||, last 10 %"],
                             expected, rtol=1e-12)  # same samples, same formula: round-off
             if cond == "paper":
                 assert_allclose(measured["tracking"][f"{ctrl}: RMS ||e||, last 10 %"],
                                 expected, rtol=1e-12)
-                ref = np.sqrt(np.mean(np.sum(r.Xm[sel] ** 2, axis=1)))
+                ref = rms(np.linalg.norm(r.Xm, axis=1))
                 assert_allclose(measured["tracking"][f"{ctrl}: relative to RMS ||Xm||"],
                                 expected / ref, rtol=1e-12)
 

@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.linalg import solve_continuous_lyapunov
 
 import gyroctl
-from gyroctl.results import rms_tracking_error
+from gyroctl.metrics import rms_tracking_error
 from gyroctl.simulation import simulate
 
 B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
@@ -80,6 +80,7 @@ def test_arrays_written_to_npz(run):
     arrays = r.arrays()
     expected = {"t", "X", "Xm", "e", "u", "K", "V", "K_star", "omega_z_hat",
                 *(f"{p}_hat" for p in PARAMS)}
+    expected |= set(r.signals) | set(r.states)  # every signal and state by name
     assert set(arrays) == expected | ({"s"} if r.controller == "sliding" else set())
     assert_array_equal(arrays["omega_z_hat"], r.estimates["omega_z"])
 
@@ -99,8 +100,11 @@ def test_summary_keys_and_values(run):
     json.dumps(summary)  # the CLI writes it as JSON
     assert summary["max_abs_tracking_error_final"] == np.max(np.abs(r.X[-1] - r.Xm[-1]))
     # RMS of |e| over the last 10 % of the horizon (the documented window).
+    # The window holds output times only (0.9 T is one), so the trapezoid rule on its
+    # samples is the definition of gyroctl.metrics.rms; computed here with numpy.
     window = r.t >= 0.9 * T_FINAL - 1e-12
-    rms = np.sqrt(np.mean(np.sum((r.X - r.Xm)[window] ** 2, axis=1)))
+    tw, e2 = r.t[window], np.sum((r.X - r.Xm)[window] ** 2, axis=1)
+    rms = np.sqrt(np.trapezoid(e2, tw) / (tw[-1] - tw[0]))
     assert_allclose(summary["rms_tracking_error"], rms, rtol=ROUNDOFF)
     assert_allclose(rms_tracking_error(r.t, r.e), rms, rtol=ROUNDOFF)
     for p in PARAMS:

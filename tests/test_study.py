@@ -16,6 +16,7 @@ import warnings
 import numpy as np
 import pytest
 
+import gyroctl
 from gyroctl import LowExcitationWarning, ParameterError, UncertaintySettings, load_scenario
 from gyroctl.baseline import identify_from_result
 from gyroctl.metrics import run_metrics
@@ -44,6 +45,17 @@ DIVERGING_SLIDING = {"sliding": {"poles": [50.0, 60.0, 70.0, 80.0]},
                      "simulation": {"divergence_bound": 100.0}}
 
 
+PAPER = ("adaptive", "sliding")
+
+
+def test_default_compares_every_registered_law(scenario):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LowExcitationWarning)
+        study = compare(scenario, ["nominal"], t_final=0.05, baseline=False)
+    assert study.controllers == gyroctl.controller_names()
+    assert [r["method"] for r in study.rows()] == list(gyroctl.controller_names())
+
+
 @pytest.fixture(scope="module")
 def scenario():
     return load_scenario("benchmark").with_overrides({"simulation": {"n_points": 301}})
@@ -52,7 +64,7 @@ def scenario():
 @pytest.fixture(scope="module")
 def study(scenario):
     with pytest.warns(LowExcitationWarning, match="8 of 8 runs"):  # 0.3 time units
-        return compare(scenario, t_final=T)
+        return compare(scenario, t_final=T, controllers=PAPER)
 
 
 def parse_csv_value(column: str, text: str):
@@ -260,7 +272,7 @@ def test_a_diverging_controller_is_recorded_not_raised(scenario):
     sc = scenario.with_overrides(DIVERGING_SLIDING)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LowExcitationWarning)
-        study = compare(sc, ["nominal", "disturbed"], t_final=T)
+        study = compare(sc, ["nominal", "disturbed"], t_final=T, controllers=PAPER)
     assert set(study.results) == {("nominal", "adaptive"), ("disturbed", "adaptive")}
     assert set(study.divergences) == {("nominal", "sliding"), ("disturbed", "sliding")}
     rows = {(r["condition"], r["method"], r["data"]): r for r in study.rows()}

@@ -15,11 +15,12 @@ from handwritten import estimates_from, plant_matrix, reference_state
 from numpy.testing import assert_allclose, assert_array_equal
 
 import gyroctl
-from gyroctl.controllers.adaptive import ESTIMATE_NAMES, GAIN_STATE_NAMES, adaptive_controller
+from gyroctl.controllers.adaptive import adaptive_block
+from gyroctl.controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
 from gyroctl.controllers.sliding import (
     INTEGRAL_STATE_NAMES,
     SURFACE_NAMES,
-    sliding_controller,
+    sliding_block,
     switching_direction,
 )
 from gyroctl.errors import DesignError, DivergenceError
@@ -166,7 +167,7 @@ def sliding_design(benchmark):
 
 
 def test_adaptive_signal_names(benchmark, adaptive_design):
-    sys = adaptive_controller(adaptive_design, B, benchmark.reference)
+    sys = adaptive_block(adaptive_design, B, benchmark.reference).nlsys()
     assert sys.input_labels == STATES + list(REFERENCE_NAMES)
     assert sys.state_labels == list(GAIN_STATE_NAMES)
     assert sys.output_labels == ["ux", "uy", *ESTIMATE_NAMES]
@@ -176,7 +177,7 @@ def test_adaptive_signal_names(benchmark, adaptive_design):
 @pytest.mark.parametrize("t, x, k", POINTS)
 def test_adaptive_controller_is_eqs_12_and_16(benchmark, adaptive_design, t, x, k):
     ref = benchmark.reference
-    sys = adaptive_controller(adaptive_design, B, ref)
+    sys = adaptive_block(adaptive_design, B, ref).nlsys()
     Xm = reference_state(ref, t)
     KT = gyroctl.ideal_gain(benchmark.plant.nondimensional(), ref) + k.reshape(2, 4)
     e, d = x - Xm, adaptive_design
@@ -200,11 +201,11 @@ def test_adaptive_controller_needs_P(benchmark):
     design = gyroctl.design_adaptive_gains(benchmark.reference.Am, B, bad)
     assert design.P is None
     with pytest.raises(DesignError, match="Lyapunov"):
-        adaptive_controller(design, B, benchmark.reference)
+        adaptive_block(design, B, benchmark.reference).nlsys()
 
 
 def test_sliding_signal_names(benchmark, sliding_design):
-    sys = sliding_controller(sliding_design, B, benchmark.reference)
+    sys = sliding_block(sliding_design, B, benchmark.reference).nlsys()
     assert sys.input_labels == STATES + list(REFERENCE_NAMES)
     assert sys.state_labels == list(GAIN_STATE_NAMES + INTEGRAL_STATE_NAMES)
     assert sys.output_labels == ["ux", "uy", *SURFACE_NAMES, *ESTIMATE_NAMES]
@@ -217,7 +218,7 @@ def test_sliding_controller_is_eqs_21_24_29_33(benchmark, t, x, k, epsilon):
     settings = gyroctl.SlidingSettings(Ke=benchmark.sliding.Ke, lambda_=benchmark.sliding.lambda_,
                                        rho=[3.0, 7.0], epsilon=epsilon, M=[2.0, 5.0])
     d = gyroctl.design_sliding_gains(ref.Am, B, settings)
-    sys = sliding_controller(d, B, ref)
+    sys = sliding_block(d, B, ref).nlsys()
     Xm = reference_state(ref, t)
     KT = gyroctl.ideal_gain(benchmark.plant.nondimensional(), ref) + k.reshape(2, 4)
     z = k[:2] * 3.0
@@ -257,4 +258,4 @@ def test_sliding_controller_needs_invertible_lambda_B(benchmark):
                                        lambda_=[[1.0, 0, 0, 0], [0, 0, 1.0, 0]])  # lambda B = 0
     design = gyroctl.design_sliding_gains(benchmark.reference.Am, B, settings)
     with pytest.raises(DesignError, match="singular"):
-        sliding_controller(design, B, benchmark.reference)
+        sliding_block(design, B, benchmark.reference).nlsys()

@@ -1,7 +1,7 @@
 """``.. gyroctl-config-reference:: SECTION``: the key table of a configuration section.
 
 The table is generated from the code (:mod:`gyroctl_config_schema`): one row per key
-of ``gyroctl.config._SCHEMA``, its kind, its value in each shipped preset and the
+of ``gyroctl.config.schema()``, its kind, its value in each shipped preset and the
 description of its parameter in the settings class's numpydoc docstring. A key
 added to the schema appears without editing the docs; a key whose parameter has no
 description, a section no directive renders and an unknown section are build
@@ -67,9 +67,9 @@ class ConfigReference(SphinxDirective):
 
 def _check_all_rendered(app, env) -> None:
     rendered = getattr(env, "gyroctl_config_sections", {})
-    for section in schema.config._SCHEMA:
+    for section in schema.config.schema():
         if section not in rendered:
-            logger.warning("configuration reference: section [%s] is in gyroctl.config._SCHEMA "
+            logger.warning("configuration reference: section [%s] is in gyroctl.config.schema() "
                            "but no '.. gyroctl-config-reference:: %s' renders it",
                            section, section, type="gyroctl", subtype="config")
 

@@ -3,7 +3,8 @@
 Pure Python (gyroctl and ``numpydoc.docscrape``, no Sphinx), so that both the
 ``gyroctl-config-reference`` directive and the test suite can use it.
 
-* The sections and keys, and the kind of each value, are ``gyroctl.config._SCHEMA``.
+* The sections and keys, and the kind of each value, are ``gyroctl.config.schema()``
+  (the core sections and one per registered identification law).
 * The settings class of a section is the type of the :class:`gyroctl.config.Scenario`
   field of the same name.
 * A key's description is the entry of its parameter in the Parameters (or
@@ -17,7 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import keyword
-import typing
 
 from numpydoc.docscrape import NumpyDocString
 
@@ -41,9 +41,12 @@ class KeyDoc:
 
 
 def section_classes() -> dict[str, type]:
-    """Section name -> settings class, from the annotations of ``Scenario``."""
-    hints = typing.get_type_hints(config.Scenario)
-    return {section: hints[section] for section in config._SCHEMA}
+    """Section name -> settings class: the core sections' and each registered law's."""
+    from gyroctl.controllers import controller_names, get_controller
+
+    out = dict(config._CORE_TYPES)
+    out.update({name: get_controller(name).Settings for name in controller_names()})
+    return {section: out[section] for section in config.schema()}
 
 
 def parameter_name(key: str) -> str:
@@ -68,7 +71,7 @@ def config_reference() -> tuple[dict[str, list[KeyDoc]], list[str]]:
     classes = section_classes()
     sections: dict[str, list[KeyDoc]] = {}
     problems: list[str] = []
-    for section, keys in config._SCHEMA.items():
+    for section, keys in config.schema().items():
         cls = classes[section]
         params = documented_parameters(cls)
         rows = []

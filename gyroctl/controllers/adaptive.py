@@ -290,7 +290,7 @@ class AdaptiveController(Controller):
                               sigma=settings.sigma, K_prior=context.K0)
 
     def lyapunov(self, design, e, K_tilde, signals):
-        """``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 1); nan for singular M."""
+        # ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 1); nan for singular M.
         gain_term = gain_lyapunov_term(design.M, K_tilde)
         if gain_term is None or design.P is None:
             return np.full(len(e), np.nan)

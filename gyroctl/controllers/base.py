@@ -204,6 +204,7 @@ class Controller:
         Parameters
         ----------
         context : DesignContext
+            What the design step saw.
         design : object
             The result of :meth:`design`.
 
@@ -220,12 +221,17 @@ class Controller:
         Parameters
         ----------
         context : DesignContext
+            What the design step saw.
         design : object
+            The result of :meth:`design`.
 
         Returns
         -------
         lines : list of str
+            Text lines for the human-readable report.
         data : dict
+            The JSON object of ``design-check --json`` (arrays allowed; non-finite
+            numbers become null).
         """
         return [], {}
 
@@ -235,6 +241,7 @@ class Controller:
         Parameters
         ----------
         settings : Settings
+            The law's section.
         """
 
     # ------------------------------------------------------------- simulation
@@ -244,8 +251,11 @@ class Controller:
         Parameters
         ----------
         context : DesignContext
+            The nominal plant, the reference, ``K(0)``.
         design : object
+            The result of :meth:`design`.
         settings : Settings
+            The law's section.
 
         Returns
         -------
@@ -259,7 +269,9 @@ class Controller:
         Parameters
         ----------
         context : DesignContext
+            Holds ``K0``, the initial estimate.
         block : Block
+            The law's block (its state names).
 
         Returns
         -------
@@ -275,6 +287,7 @@ class Controller:
         Parameters
         ----------
         design : object
+            The result of :meth:`design`.
         e : ndarray, shape (n, 4)
             Tracking error.
         K_tilde : ndarray, shape (n, 2, 4) or None
@@ -291,6 +304,14 @@ class Controller:
     def __repr__(self) -> str:
         return f"<controller {self.name!r}: {self.description}>"
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        # An override without a docstring documents itself by the base method's.
+        super().__init_subclass__(**kwargs)
+        for attr, value in vars(cls).items():
+            base = getattr(Controller, attr, None)
+            if callable(value) and base is not None and not getattr(value, "__doc__", None):
+                value.__doc__ = base.__doc__
+
 
 def gain_lyapunov_term(M: np.ndarray, K_tilde: np.ndarray) -> np.ndarray | None:
     """``tr(K~ M^-1 K~^T) / 2`` along a run; None when ``M`` is singular.
@@ -298,7 +319,9 @@ def gain_lyapunov_term(M: np.ndarray, K_tilde: np.ndarray) -> np.ndarray | None:
     Parameters
     ----------
     M : ndarray, shape (2, 2)
+        Adaptation gain.
     K_tilde : ndarray, shape (n, 2, 4)
+        ``K^T - K*^T`` along the run.
 
     Returns
     -------

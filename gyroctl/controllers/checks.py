@@ -74,6 +74,7 @@ def m_check(name: str, M: np.ndarray) -> Check:
     name : str
         The check's name.
     M : ndarray, shape (2, 2)
+        The adaptation gain.
 
     Returns
     -------
@@ -92,7 +93,9 @@ def describe_matrix(label: str, m: np.ndarray) -> list[str]:
     Parameters
     ----------
     label : str
+        Name shown before the matrix.
     m : array_like
+        The matrix.
 
     Returns
     -------
@@ -108,6 +111,7 @@ def eigenvalue_text(eig: np.ndarray) -> str:
     Parameters
     ----------
     eig : array_like
+        Eigenvalues.
 
     Returns
     -------

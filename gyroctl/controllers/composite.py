@@ -163,7 +163,9 @@ def design_composite_gains(context: DesignContext, settings: CompositeSettings
     Parameters
     ----------
     context : DesignContext
+        The nominal plant and the reference.
     settings : CompositeSettings
+        What the user specified.
 
     Returns
     -------
@@ -196,7 +198,9 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     design : CompositeDesign
         Must have a Lyapunov solution ``P``.
     context : DesignContext
+        The nominal plant (``B``, ``Am``), the reference and ``K(0)``.
     name : str
+        Name of the block (the law's name).
     sigma : float
         Leakage towards ``K(0)``.
 
@@ -240,7 +244,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
         X, e, KT, xf, uf, control, eps = parts(q, u)
         dv, dXg = gain_law_jacobian(G @ e, X)          # gradient term
         dve, dxfp = gain_law_jacobian(M @ eps, xf)     # prediction term (times gamma)
-        dk_eps = gamma * dve                           # d dk / d eps, 8x2
+        dk_eps = gamma * dve @ M                       # d dk / d eps, 8x2 (v = M eps)
         deps_dk, _ = control_gain_jacobian(KT, xf)
         du_dk, _ = control_gain_jacobian(KT, X)
         fx = np.zeros((14, 14))
@@ -338,7 +342,7 @@ class CompositeController(Controller):
         return composite_block(design, context, name=self.name, sigma=settings.sigma)
 
     def lyapunov(self, design, e, K_tilde, signals):
-        """``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2``; nan for singular M or no P."""
+        # ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2``; nan for singular M or no P.
         gain_term = gain_lyapunov_term(design.M, K_tilde)
         if gain_term is None or design.P is None:
             return np.full(len(e), np.nan)

@@ -111,7 +111,9 @@ def gain_law_jacobian(v: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndar
     Parameters
     ----------
     v : ndarray, shape (2,)
+        The gain-law vector (e.g. ``M B^T P e``).
     X : ndarray, shape (4,)
+        The regressor.
 
     Returns
     -------
@@ -149,7 +151,9 @@ def control_gain_jacobian(KT: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np
     Parameters
     ----------
     KT : ndarray, shape (2, 4)
+        The gain ``K^T``.
     X : ndarray, shape (4,)
+        The regressor.
 
     Returns
     -------

@@ -82,6 +82,7 @@ def unregister_controller(name: str) -> None:
     Parameters
     ----------
     name : str
+        A registered name (unknown names are ignored).
     """
     _REGISTRY.pop(name, None)
 

@@ -431,7 +431,7 @@ class SlidingController(Controller):
                              sigma=settings.sigma, K_prior=context.K0)
 
     def lyapunov(self, design, e, K_tilde, signals):
-        """``V = s^T s / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 2); nan for singular M."""
+        # ``V = s^T s / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 2); nan for singular M.
         gain_term = gain_lyapunov_term(design.M, K_tilde)
         if gain_term is None:
             return np.full(len(e), np.nan)

@@ -21,16 +21,25 @@ __all__ = [
     "plot_omega_estimate",
     "plot_parameters",
     "plot_sliding_surface",
+    "plot_signals",
     "plot_control_input",
     "FIGURES",
     "figures_for",
+    "draw_figure",
     "plot_tracking_comparison",
     "plot_omega_comparison",
     "plot_parameter_error_comparison",
     "COMPARISON_FIGURES",
 ]
 
-_TITLES = {"adaptive": "adaptive control", "sliding": "adaptive sliding mode control"}
+def _title(result: SimulationResult) -> str:
+    """The law's figure title ("adaptive control"), from the registry."""
+    from ..controllers import get_controller
+
+    try:
+        return get_controller(result.controller).title or result.controller
+    except Exception:  # a result of a law that is not registered in this process
+        return result.controller
 
 
 def _axes(ax, nrows: int = 1):
@@ -65,7 +74,7 @@ def plot_tracking_error(result: SimulationResult, ax=None):
         a.plot(result.t, e[:, i], lw=0.8)
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
-    axes[0].set_title(f"Tracking error using {_TITLES[result.controller]}")
+    axes[0].set_title(f"Tracking error using {_title(result)}")
     axes[-1].set_xlabel("time (non-dimensional)")
     return fig
 
@@ -91,7 +100,7 @@ def plot_omega_estimate(result: SimulationResult, ax=None):
     a.axhline(result.truth.omega_z, color="k", ls="--", lw=0.8, label="truth")
     a.set_ylabel("omega_z (non-dimensional)")
     a.set_xlabel("time (non-dimensional)")
-    a.set_title(f"Adaptation of angular velocity using {_TITLES[result.controller]}")
+    a.set_title(f"Adaptation of angular velocity using {_title(result)}")
     a.legend(loc="best")
     a.grid(True, alpha=0.3)
     return fig
@@ -134,8 +143,43 @@ def plot_parameters(result: SimulationResult, ax=None):
             a.grid(True, alpha=0.3)
     for a in axes[1]:
         a.set_xlabel("time", fontsize="small")
-    fig.suptitle(f"Adaptation of control parameters using {_TITLES[result.controller]} "
+    fig.suptitle(f"Adaptation of control parameters using {_title(result)} "
                  "(dashed: K* of the true plant)", fontsize="medium")
+    return fig
+
+
+def plot_signals(result: SimulationResult, names, title: str, ax=None):
+    """A law's own signals over time (e.g. Fig 10, the sliding surface ``s1, s2``).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated run.
+    names : sequence of str
+        Signals of the run to draw on one axes.
+    title : str
+        The axes' title.
+    ax : Axes, optional
+        Where to draw. A new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    KeyError
+        If a signal is not recorded in ``result``.
+    """
+    fig, axes = _axes(ax, 1)
+    a = axes[0]
+    for name in names:
+        a.plot(result.t, result[name], lw=0.8, label=name)
+    a.set_title(title)
+    a.set_xlabel("time (non-dimensional)")
+    a.legend(loc="best")
+    a.grid(True, alpha=0.3)
     return fig
 
 
@@ -157,19 +201,11 @@ def plot_sliding_surface(result: SimulationResult, ax=None):
     Raises
     ------
     ValueError
-        If ``result`` is not of the sliding controller.
+        If ``result`` records no sliding surface.
     """
     if result.s is None:
         raise ValueError("the sliding surface exists only for the sliding controller")
-    fig, axes = _axes(ax, 1)
-    a = axes[0]
-    for i in range(2):
-        a.plot(result.t, result.s[:, i], lw=0.8, label=f"s{i + 1}")
-    a.set_title("Convergence of the sliding surface s(t)")
-    a.set_xlabel("time (non-dimensional)")
-    a.legend(loc="best")
-    a.grid(True, alpha=0.3)
-    return fig
+    return plot_signals(result, ("s1", "s2"), "Convergence of the sliding surface s(t)", ax)
 
 
 def plot_control_input(result: SimulationResult, ax=None):
@@ -192,40 +228,64 @@ def plot_control_input(result: SimulationResult, ax=None):
         a.plot(result.t, result.u[:, i], lw=0.8)
         a.set_ylabel(INPUT_NAMES[i])
         a.grid(True, alpha=0.3)
-    axes[0].set_title(f"Control input using {_TITLES[result.controller]}")
+    axes[0].set_title(f"Control input using {_title(result)}")
     axes[-1].set_xlabel("time (non-dimensional)")
     return fig
 
 
-#: Figure file stem -> plotting function, per controller.
+#: Figure file stem -> plotting function, drawn for every law.
 FIGURES = {
     "tracking_error": plot_tracking_error,
     "omega_z": plot_omega_estimate,
     "parameters": plot_parameters,
-    "sliding_surface": plot_sliding_surface,
     "control_input": plot_control_input,
 }
 
 
 def figures_for(controller: str) -> list[str]:
-    """Names of the figures drawn for ``controller``.
+    """Names of the figures drawn for ``controller``: :data:`FIGURES` and the law's own.
 
     Parameters
     ----------
     controller : str
-        ``"adaptive"`` or ``"sliding"``.
+        A registered law's name.
 
     Returns
     -------
     list of str
-        Keys of :data:`FIGURES`; ``sliding_surface`` only for ``"sliding"``.
+        :data:`FIGURES`' keys, then the keys of the law's ``figures``
+        (``sliding_surface`` for ``"sliding"``).
 
     Examples
     --------
     >>> figures_for("adaptive")
     ['tracking_error', 'omega_z', 'parameters', 'control_input']
     """
-    return [n for n in FIGURES if n != "sliding_surface" or controller == "sliding"]
+    from ..controllers import get_controller
+
+    return list(FIGURES) + list(get_controller(controller).figures)
+
+
+def draw_figure(result: SimulationResult, name: str):
+    """Draw the figure ``name`` of :func:`figures_for` for ``result``.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A simulated run.
+    name : str
+        A key of :data:`FIGURES` or of the law's ``figures``.
+
+    Returns
+    -------
+    Figure
+    """
+    if name in FIGURES:
+        return FIGURES[name](result)
+    from ..controllers import get_controller
+
+    signals, title = get_controller(result.controller).figures[name]
+    return plot_signals(result, signals, title)
 
 
 # ------------------------------------------------------------------ comparisons

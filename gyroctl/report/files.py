@@ -23,7 +23,7 @@ import numpy as np
 from ..config import scenario_to_toml
 from ..errors import GyroctlError
 from ..results import SimulationResult
-from .figures import FIGURES, figures_for
+from .figures import draw_figure, figures_for
 
 __all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically"]
 
@@ -106,7 +106,7 @@ def _render_npz(result: SimulationResult) -> bytes:
 
 
 def _render_png(result: SimulationResult, name: str) -> bytes:
-    fig = FIGURES[name](result)
+    fig = draw_figure(result, name)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     return buf.getvalue()

@@ -27,7 +27,8 @@ from ..config import load_scenario
 from ..errors import DivergenceError
 from ..metrics import LowExcitationWarning, run_metrics, settling_time
 from ..plant import PARAMETER_NAMES
-from ..simulation import CONTROLLERS, simulate
+from ..controllers import get_controller
+from ..simulation import simulate
 from .compare import CONDITIONS, condition_overrides
 
 __all__ = [
@@ -107,9 +108,7 @@ class Candidate:
     label: str
 
     def __post_init__(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {CONTROLLERS}, got "
-                             f"{self.controller!r}")
+        get_controller(self.controller, "candidate.controller")
 
     def section(self) -> dict:
         """The section as a scenario-file table (tuples as lists).

@@ -31,7 +31,13 @@ from ..config import Scenario, load_scenario
 from ..errors import DivergenceError, ParameterError
 from ..metrics import settling_time, total_variation_rate
 from ..plant import PARAMETER_NAMES
-from ..metrics import DEFAULT_WINDOW_FRACTION, excitation_ratio, rms, rms_tracking_error
+from ..metrics import (
+    DEFAULT_WINDOW_FRACTION,
+    excitation_ratio,
+    relative_error,
+    rms,
+    rms_tracking_error,
+)
 from ..results import SimulationResult
 from ..simulation import simulate
 
@@ -452,7 +458,7 @@ def _num(x: float | None) -> float | None:
 
 
 def _rel(estimate: float, truth: float) -> float | None:
-    return None if truth == 0.0 else abs(estimate - truth) / abs(truth)
+    return relative_error(estimate, truth) if math.isfinite(estimate) else None
 
 
 def _not_measurable(results: dict, needed: tuple[tuple[str, str], ...]

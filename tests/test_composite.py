@@ -1,0 +1,342 @@
+"""Tests of :mod:`gyroctl.controllers.composite`: the composite MRAC law (docs/theory.rst,
+"A third law").
+
+- the block's Jacobians against central differences, to a bound derived from
+  round-off (the law is a polynomial of degree <= 2 along each coordinate, so the
+  central difference has no truncation error);
+- ``gamma = 0`` is the paper's adaptive law (16): same trajectory to the solvers'
+  accuracy;
+- the prediction error of the exact plant is ``eps = (K - K*)^T X_f`` (nominal,
+  ``X(0) = 0``) and ``V(T) - V(0) = -int (e^T Q e / 2 + gamma ||eps||^2) dt``;
+- a right-hand side written here from the equations, integrated by ``solve_ivp``,
+  agrees with ``gyroctl.simulate``;
+- design-check of the composite law on every shipped preset.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from handwritten import ideal_gain_T, plant_matrix, reference_matrix, reference_state
+from numpy.testing import assert_allclose
+from scipy.integrate import simpson, solve_ivp
+from scipy.linalg import solve_continuous_lyapunov
+
+import gyroctl
+from gyroctl.config import PRESETS
+from gyroctl.controllers.composite import FILTER_STATE_NAMES, PREDICTION_ERROR_NAMES
+from gyroctl.design import place_gain
+from gyroctl.simulation import build_closed_loop, simulate
+
+EPS = float(np.finfo(float).eps)
+B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
+# A moderate design (non-stiff) and the two conditions the hand-written model covers.
+MODERATE = {"poles": [-2.0, -2.5, -3.0, -3.5], "Q": 1.0, "M": 300.0, "gamma": 0.01,
+            "filter_pole": 20.0}
+NOMINAL = {"disturbance": {"matched_std": 0.0, "unmatched_std": 0.0},
+           "uncertainty": {"enabled": False}}
+PAPER_CONDITIONS = {"disturbance": {"matched_std": 1.0, "unmatched_std": 0.5, "hold": 0.07},
+                    "uncertainty": {"enabled": True}}
+TIGHTER = {"rtol": 1e-10, "atol": 1e-13}
+COMPOSITE_CHECKS = ("composite_hurwitz", "composite_lyapunov", "composite_M_positive",
+                    "composite_prediction_gain")
+
+
+def scenario_with(preset: str, composite: dict | None = None, **sections: dict):
+    s = gyroctl.load_scenario(preset)
+    overrides = dict(sections)
+    if composite is not None:
+        overrides["composite"] = composite
+    return s.with_overrides(overrides)
+
+
+def states(result, names):
+    return result.stack([f"composite_{n}" for n in names])
+
+
+def max_abs(a) -> float:
+    return float(np.max(np.abs(a)))
+
+
+# ----------------------------------------------------------------- Jacobians
+
+# Round-off of one evaluation of an entry f_i: at most ROUND_OFF_OPS * eps * S_i, with
+# S_i the size of the terms summed into it (the prediction error sums 4 + 4 + 2 + 4
+# products, and the update multiplies it by X_f once more: <= 16 terms as in
+# tests/test_blocks.py). A factor 2 covers the crude estimate of S.
+ROUND_OFF_OPS = 16
+
+
+def central_difference(f, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Central differences with steps ``h_j = 1e-6 max(1, |v_j|)`` (as represented)."""
+    h = 1e-6 * np.maximum(1.0, np.abs(v))
+    cols = []
+    for j in range(v.size):
+        vp, vm = v.copy(), v.copy()
+        vp[j] += h[j]
+        vm[j] -= h[j]
+        cols.append((f(vp) - f(vm)) / (vp[j] - vm[j]))
+    return np.column_stack(cols), h
+
+
+def assert_jacobian(f, J: np.ndarray, v: np.ndarray) -> float:
+    """``|central difference - J| <= 2 ROUND_OFF_OPS eps S_i / h_j`` entry by entry.
+
+    ``S = |J| |v| + |f - J v|`` (linear terms and the rest); no truncation term: along
+    each coordinate the composite law is a polynomial of degree <= 2 (``K^T X_f X_f^T``
+    is linear in ``K`` and quadratic in ``X_f``), where the central difference is exact.
+    """
+    fd, h = central_difference(f, v)
+    S = np.abs(J) @ np.abs(v) + np.abs(f(v) - J @ v)
+    tol = 2.0 * ROUND_OFF_OPS * EPS * S[:, None] / h[None, :]
+    err = np.abs(fd - J)
+    worst = np.unravel_index(np.argmax(err / tol), err.shape)
+    assert np.all(err <= tol), (f"entry {worst}: |fd - J| = {err[worst]:.3g} > "
+                                f"{tol[worst]:.3g} (J = {J[worst]:.6g})")
+    return float(np.max(err / tol))
+
+
+def random_point(rng, loop):
+    """``(t, q, u)``: ``K`` within 10 % of ``K(0)``, ``X, Xm`` of order 1, ``X_f`` near
+    ``X`` and ``u_f`` near ``K^T X_f`` (the sizes of a run: ``|u_f| ~ |K*| ~ 1e4`` on fei2012)."""
+    K = loop.context.K0.reshape(8) * (1.0 + 0.1 * rng.standard_normal(8))
+    X, Xm = rng.standard_normal(4), rng.standard_normal(4)
+    xf = X + 0.1 * rng.standard_normal(4)
+    uf = K.reshape(2, 4) @ xf * (1.0 + 0.01 * rng.standard_normal(2))
+    return float(rng.uniform()), np.concatenate([K, xf, uf]), np.concatenate([X, Xm])
+
+
+@pytest.mark.parametrize("preset", ["fei2012", "benchmark-identify"])
+@pytest.mark.parametrize("sigma", [0.0, 0.1])
+def test_block_jacobians_match_central_differences(preset, sigma):
+    loop = build_closed_loop(scenario_with(preset, dict(MODERATE, sigma=sigma)), "composite",
+                             1.0)
+    block = loop.blocks[3]
+    assert block.name == "composite" and len(block.states) == 14
+    n = len(block.states)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        t, q, u = random_point(rng, loop)
+        v = np.concatenate([q, u])
+        for f, jac in ((block.update, block.update_jacobian),
+                       (block.output, block.output_jacobian)):
+            fx, fu = jac(t, q, u, {})
+            assert_jacobian(lambda w, f=f, t=t: f(t, w[:n], w[n:], {}), np.hstack([fx, fu]), v)
+
+
+def test_jacobian_check_detects_a_wrong_entry():
+    # The bound is sharp enough to reject a Jacobian with one entry 1e-6 off.
+    loop = build_closed_loop(scenario_with("benchmark", MODERATE), "composite", 1.0)
+    block, n = loop.blocks[3], 14
+    t, q, u = random_point(np.random.default_rng(4), loop)
+    fx, fu = block.update_jacobian(t, q, u, {})
+    J = np.hstack([fx, fu])
+    J[0, 8] *= 1.0 + 1e-6
+    with pytest.raises(AssertionError):
+        assert_jacobian(lambda w: block.update(t, w[:n], w[n:], {}), J, np.concatenate([q, u]))
+
+
+# ------------------------------------------------------------ gamma = 0 is (16)
+
+@pytest.mark.parametrize("preset", ["fei2012-identify", "benchmark-identify"])
+def test_gamma_zero_is_the_adaptive_law(preset):
+    base = gyroctl.load_scenario(preset)
+    adaptive = base.source["adaptive"]
+    sections = dict(NOMINAL, simulation=dict(TIGHTER, t_final=2.0, n_points=201))
+    composite = {"poles": adaptive["poles"], "Q": adaptive["Q"], "M": adaptive["M"],
+                 "gamma": 0.0, "filter_pole": 20.0}
+    s = scenario_with(preset, composite, **sections)
+    a, c = simulate(s, "adaptive"), simulate(s, "composite")
+    # Same equations for X and K; the two solvers differ only through the six passive
+    # filter states in the step-size control. Their global errors (rtol 1e-10) stay
+    # below 1e-8 of each signal's range (measured <= 1e-9): the bound is 1e-7 of it.
+    assert_allclose(c.X, a.X, rtol=0, atol=1e-7 * max_abs(a.X))
+    dK_a, dK_c = a.K - a.K[0], c.K - c.K[0]
+    assert max_abs(dK_a) > 0.0
+    assert_allclose(dK_c, dK_a, rtol=0, atol=1e-7 * max_abs(dK_a))
+    for p in gyroctl.PARAMETER_NAMES:
+        ea, ec = a.estimates[p], c.estimates[p]
+        assert_allclose(ec - ec[0], ea - ea[0], rtol=0, atol=1e-7 * max_abs(ea - ea[0]) + 1e-300)
+
+
+# ----------------------------------------------- prediction error and Lyapunov
+
+@functools.cache
+def nominal_run(preset: str = "benchmark-identify", t_final: float = 3.0):
+    s = scenario_with(preset, MODERATE, **NOMINAL,
+                      simulation=dict(TIGHTER, t_final=t_final, n_points=3001))
+    return s, simulate(s, "composite")
+
+
+def test_prediction_error_is_the_gain_error_on_the_filtered_state():
+    # Exact plant, X(0) = 0, filters from 0: eps = (K - K*)^T X_f from t = 0 on.
+    s, r = nominal_run()
+    assert np.all(s.simulation.x0 == 0.0)
+    eps = r.stack(PREDICTION_ERROR_NAMES)
+    xf = states(r, FILTER_STATE_NAMES[:4])
+    K_tilde = r.K - r.K_star
+    predicted = np.einsum("nij,nj->ni", K_tilde, xf)
+    assert max_abs(eps) > 1e-2
+    # eps is computed as B^+(a(X - xf) - Am xf) - uf + K^T xf: a cancellation of terms of
+    # size |u_f| ~ |K*| |X_f|, each known to the solver's accuracy rtol |.| (rtol 1e-10);
+    # 1e3 rtol of that size is a wide margin, and a wrong sign or term misses by O(1).
+    scale = max_abs(r.K) * max_abs(xf)
+    assert_allclose(eps, predicted, rtol=0, atol=1e3 * s.simulation.rtol * scale)
+
+
+def test_lyapunov_derivative_is_tracking_plus_prediction_error():
+    """``V(T) - V(0) = -int (e^T Q e / 2 + gamma ||eps||^2) dt`` (docs/theory.rst)."""
+    s, r = nominal_run()
+    t, V = r.t, r.V
+    assert np.all(np.isfinite(V))
+    Q, gamma = r.design.Q, r.design.gamma
+    eps = r.stack(PREDICTION_ERROR_NAMES)
+    tracking = -0.5 * np.einsum("ni,ij,nj->n", r.e, Q, r.e)
+    prediction = -gamma * np.sum(eps**2, axis=1)
+    rate = tracking + prediction
+    integral = simpson(rate, x=t)
+    # Quadrature error (Simpson against itself on every other sample) plus the
+    # solver's relative accuracy on V; 10x both.
+    quadrature = abs(integral - simpson(rate[::2], x=t[::2]))
+    tol = 10.0 * (quadrature + s.simulation.rtol * V[0])
+    assert tol < 0.01 * abs(simpson(prediction, x=t))  # the prediction term is resolved
+    assert_allclose(V[-1] - V[0], integral, rtol=0, atol=tol)
+    # and V never increases (beyond the solver's accuracy on it)
+    assert np.max(np.diff(V)) <= 10.0 * s.simulation.rtol * V[0]
+
+
+# -------------------------------------------------- the hand-written closed loop
+
+class HandComposite:
+    """Plant + reference + composite law written from docs/theory.rst, in numpy.
+
+    State ``q = [X (4), K^T row-major (8), X_f (4), u_f (2)]``; the reference in
+    closed form. gyroctl supplies the settings, the placed ``Kf``, the drawn true plant
+    and the held disturbance; none of the composite law's code is called.
+    """
+
+    def __init__(self, scenario, truth):
+        c, ref, sim = scenario.settings("composite"), scenario.reference, scenario.simulation
+        nominal = scenario.plant.nondimensional()
+        self.ref, self.A = ref, plant_matrix(truth)
+        self.Am = reference_matrix(ref)
+        self.Kf = place_gain(self.Am, B, c.poles)
+        P = solve_continuous_lyapunov((self.Am + B @ self.Kf).T, -c.Q)
+        self.G = c.M @ B.T @ P                   # the gradient term's M B^T P
+        self.M, self.gamma, self.a = c.M, c.gamma, c.filter_pole
+        self.q0 = np.concatenate([sim.x0, sim.k0_scale * ideal_gain_T(nominal, ref).ravel(),
+                                  np.zeros(6)])
+
+    def split(self, t, q):
+        X, KT, xf, uf = q[:4], q[4:12].reshape(2, 4), q[12:16], q[16:18]
+        return X, KT, xf, uf, X - reference_state(self.ref, t)
+
+    def control(self, t, q):
+        X, KT, _, _, e = self.split(t, q)
+        return KT @ X + self.Kf @ e
+
+    def prediction_error(self, t, q):
+        X, KT, xf, uf, _ = self.split(t, q)
+        # rows x_dot and y_dot of the filtered model  d/dt X_f = Am X_f + B (u_f - K*^T X_f)
+        dxf = self.a * (X - xf) - self.Am @ xf
+        return np.array([dxf[1], dxf[3]]) - uf + KT @ xf
+
+    def rhs(self, t, q, fm, fu):
+        X, KT, xf, uf, e = self.split(t, q)
+        u = self.control(t, q)
+        eps = self.prediction_error(t, q)
+        dX = self.A @ X + B @ (u + fm) + fu
+        dK = -np.outer(self.G @ e, X) - self.gamma * np.outer(self.M @ eps, xf)
+        return np.concatenate([dX, dK.ravel(), self.a * (X - xf), self.a * (u - uf)])
+
+
+def integrate_hand(loop, scenario, held, times, tightening=100.0):
+    """``q`` at ``times``, piecewise over the hold intervals, ``tightening`` x tighter."""
+    sim = scenario.simulation
+    T = float(times[-1])
+    if held is None:
+        pieces = [(0.0, T, np.zeros(2), np.zeros(4))]
+    else:
+        edges = list(held.boundaries(T))
+        pieces = [(a, b, held.matched[held.index(0.5 * (a + b))],
+                   held.unmatched[held.index(0.5 * (a + b))])
+                  for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    Y = np.full((len(times), len(loop.q0)), np.nan)
+    Y[0] = q = loop.q0
+    for a, b, fm, fu in pieces:
+        mask = (times > a) & (times <= b)
+        t_eval = np.append(times[mask], b) if not mask.any() or times[mask][-1] < b \
+            else times[mask]
+        sol = solve_ivp(loop.rhs, (a, b), q, method="DOP853", t_eval=t_eval,
+                        rtol=sim.rtol / tightening, atol=sim.atol / tightening, args=(fm, fu))
+        assert sol.success, sol.message
+        Y[mask] = sol.y.T[:mask.sum()]
+        q = sol.y[:, -1]
+    assert np.all(np.isfinite(Y))
+    return Y
+
+
+@pytest.mark.parametrize("condition", ["nominal", "uncertain+disturbed"])
+def test_simulation_matches_hand_written_composite_loop(condition):
+    sections = NOMINAL if condition == "nominal" else PAPER_CONDITIONS
+    s = scenario_with("benchmark", MODERATE, **sections,
+                      simulation=dict(TIGHTER, t_final=1.0, n_points=21))
+    loop = build_closed_loop(s, "composite")
+    r = simulate(s, "composite")
+    hand = HandComposite(s, loop.truth)
+    assert (loop.held is None) == (condition == "nominal")
+    Y = integrate_hand(hand, s, loop.held, r.t)
+    # gyroctl's global error at rtol 1e-10 is far below 1e-6 of each signal's range
+    # (as in tests/test_simulation.py); the comparisons are relative to that range
+    # (for K, to what adaptation changed, since K itself is ~1e2 and moves by less).
+    assert_allclose(r.X, Y[:, :4], rtol=0, atol=1e-6 * max_abs(Y[:, :4]))
+    dK_hand = Y[:, 4:12] - Y[0, 4:12]
+    assert max_abs(dK_hand) > 0.0
+    assert_allclose(r.K.reshape(-1, 8) - r.K.reshape(-1, 8)[0], dK_hand, rtol=0,
+                    atol=1e-6 * max_abs(dK_hand))
+    assert_allclose(states(r, FILTER_STATE_NAMES), Y[:, 12:18], rtol=0,
+                    atol=1e-6 * max_abs(Y[:, 12:18]))
+    eps_hand = np.array([hand.prediction_error(tk, q) for tk, q in zip(r.t, Y, strict=True)])
+    # eps cancels terms of size |u_f|: its tolerance is that of u_f and K^T X_f.
+    tol_eps = 1e-6 * (max_abs(Y[:, 16:18]) + max_abs(Y[:, 4:12]) * max_abs(Y[:, 12:16]))
+    assert_allclose(r.stack(PREDICTION_ERROR_NAMES), eps_hand, rtol=0, atol=tol_eps)
+    u_hand = np.array([hand.control(tk, q) for tk, q in zip(r.t, Y, strict=True)])
+    assert_allclose(r.u, u_hand, rtol=0, atol=1e-6 * max_abs(u_hand))
+
+
+def test_hand_written_comparison_detects_a_wrong_law():
+    # The same comparison with the prediction term's sign flipped misses by far more.
+    s = scenario_with("benchmark", MODERATE, **NOMINAL,
+                      simulation=dict(TIGHTER, t_final=1.0, n_points=21))
+    loop = build_closed_loop(s, "composite")
+    r = simulate(s, "composite")
+    wrong = HandComposite(s, loop.truth)
+    wrong.gamma = -wrong.gamma
+    Y = integrate_hand(wrong, s, None, r.t)
+    dK_hand = Y[:, 4:12] - Y[0, 4:12]
+    miss = max_abs(r.K.reshape(-1, 8) - r.K.reshape(-1, 8)[0] - dK_hand)
+    assert miss > 100.0 * 1e-6 * max_abs(dK_hand)
+
+
+# ------------------------------------------------------------- design-check
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_design_check_of_the_composite_law_passes_on_every_preset(preset):
+    s = gyroctl.load_scenario(preset)
+    report = gyroctl.check_design(s, "composite")
+    checks = {c.name: c for c in report.checks if c.name.startswith("composite_")}
+    assert tuple(checks) == COMPOSITE_CHECKS
+    assert all(c.passed for c in checks.values()), [c.detail for c in checks.values()]
+    d, settings = report.designs["composite"], s.settings("composite")
+    # control.place is exact to round-off relative to the gain.
+    assert_allclose(np.sort(d.eigenvalues.real), np.sort(np.real(settings.poles)), rtol=1e-8)
+    assert_allclose(d.eigenvalues.imag, 0.0, atol=1e-8)
+
+
+def test_gamma_zero_fails_the_prediction_gain_check():
+    s = scenario_with("benchmark", dict(MODERATE, gamma=0.0))
+    check = {c.name: c for c in gyroctl.check_design(s, "composite").checks}
+    assert not check["composite_prediction_gain"].passed
+    assert "gradient law" in check["composite_prediction_gain"].detail

@@ -1,0 +1,157 @@
+"""The open architecture: the registry, plug-in laws, numerical Jacobians, one source of truth."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import gyroctl
+from gyroctl.blocks import NumericalJacobianWarning, fuse
+from gyroctl.cli import main
+from gyroctl.config import scenario_from_dict
+from gyroctl.controllers import load_plugin
+from gyroctl.metrics import LowExcitationWarning
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "custom_controller.py"
+
+
+@pytest.fixture(scope="module")
+def plugin():
+    load_plugin(EXAMPLE)  # registers "normalised"
+    yield gyroctl.get_controller("normalised")
+    # The registry is per process: leave the rest of the suite the built-in laws only.
+    gyroctl.unregister_controller("normalised")
+
+
+def test_three_built_in_laws_listed_name_first(capsys):
+    assert main(["controllers"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines][:3] == ["adaptive", "sliding", "composite"]
+    assert gyroctl.controller_names()[:3] == ("adaptive", "sliding", "composite")
+
+
+def test_registry_refuses_bad_names_and_duplicates():
+    class Bad(gyroctl.Controller):
+        name = "all"
+    with pytest.raises(gyroctl.ParameterError, match="controller.name"):
+        gyroctl.register_controller(Bad)
+
+    class Twin(gyroctl.Controller):
+        name = "adaptive"
+    with pytest.raises(gyroctl.ParameterError, match="already registered"):
+        gyroctl.register_controller(Twin)
+    with pytest.raises(gyroctl.ParameterError, match="controller"):
+        gyroctl.simulate(gyroctl.load_scenario("benchmark"), "pid", t_final=0.1)
+
+
+def test_resolve_all_and_lists():
+    assert gyroctl.resolve_controllers("all") == gyroctl.controller_names()
+    assert gyroctl.resolve_controllers("both") == ("adaptive", "sliding")
+    assert gyroctl.resolve_controllers(["sliding", "composite"]) == ("sliding", "composite")
+    with pytest.raises(gyroctl.ParameterError, match="twice"):
+        gyroctl.resolve_controllers("adaptive,adaptive")
+
+
+def test_plugin_law_runs_through_the_api_compare_and_cli(plugin, tmp_path, capsys):
+    scenario = gyroctl.load_scenario("benchmark-identify")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumericalJacobianWarning)
+        r = gyroctl.simulate(scenario, "normalised", t_final=1.0)
+        assert r.controller == "normalised" and np.all(np.isfinite(r.X))
+        assert set(r.estimates) == set(gyroctl.PARAMETER_NAMES)
+        warnings.simplefilter("ignore", LowExcitationWarning)
+        study = gyroctl.compare(scenario, ["nominal"], t_final=0.5,
+                                controllers=["adaptive", "normalised"], baseline=False)
+    assert [row["method"] for row in study.rows()] == ["adaptive", "normalised"]
+    out = tmp_path / "run"
+    code = main(["--plugin", str(EXAMPLE), "simulate", "--preset", "benchmark-identify",
+                 "--controller", "normalised", "--t-final", "0.5", "--no-plots",
+                 "--out", str(out)])
+    assert code == 0
+    summary = json.loads((out / "normalised_summary.json").read_text())
+    assert summary["controller"] == "normalised"
+
+
+def test_plugin_law_runs_in_worker_processes(plugin):
+    scenario = gyroctl.load_scenario("benchmark")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        mc = gyroctl.monte_carlo(scenario, "normalised", 2, t_final=0.3, max_workers=2,
+                                 window=(0.0, 0.3))
+    assert mc.summary["normalised"]["n_runs"] == 2
+
+
+def test_numerical_jacobian_gives_the_same_trajectory():
+    # The adaptive law with its Jacobians removed: the fused engine differentiates it
+    # numerically. LSODA's Jacobian only steers Newton's iteration, so both runs meet
+    # rtol 1e-6 and agree to a few times that of max|X| (measured 4e-7).
+    scenario = gyroctl.load_scenario("benchmark")
+    exact = gyroctl.build_closed_loop(scenario, "adaptive", 2.0)
+    numeric = gyroctl.build_closed_loop(scenario, "adaptive", 2.0)
+    ctrl = dataclasses.replace(numeric.blocks[-1], name="adaptive_fd", update_jacobian=None,
+                               output_jacobian=None)
+    with pytest.warns(NumericalJacobianWarning, match="adaptive_fd"):
+        numeric.fused = fuse(numeric.blocks[:-1] + (ctrl,), numeric.output_names)
+    J_exact = exact.fused.jacobian(0.3, exact.x0 + 0.1)
+    J_fd = numeric.fused.jacobian(0.3, exact.x0 + 0.1)
+    # central differences: truncation ~ h^2 f''' with h = eps^(1/3) ~ 6e-6, relative
+    assert_allclose(J_fd, J_exact, rtol=1e-6, atol=1e-6 * np.abs(J_exact).max())
+    a = gyroctl.run_closed_loop(exact)
+    b = gyroctl.run_closed_loop(numeric)
+    assert_allclose(b.X[-1], a.X[-1], rtol=0, atol=1e-4 * np.abs(a.X).max())
+
+
+def test_replace_edits_survive_everywhere():
+    s = gyroctl.load_scenario("fei2012")
+    s2 = dataclasses.replace(s, adaptive=dataclasses.replace(s.adaptive, M=5.0))
+    assert np.array_equal(s2.adaptive.M, 5.0 * np.eye(2))
+    assert s2 != s
+    assert np.array_equal(gyroctl.build_closed_loop(s2, "adaptive").design.M, 5.0 * np.eye(2))
+    assert np.array_equal(gyroctl.build_closed_loop(s2, "adaptive", t_final=1.0).design.M,
+                          5.0 * np.eye(2))
+    again = gyroctl.config.tomllib.loads(gyroctl.scenario_to_toml(s2))
+    assert scenario_from_dict(again) == s2
+    assert s2.with_overrides({"simulation": {"t_final": 1.0}}).adaptive.M[0, 0] == 5.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LowExcitationWarning)
+        study = gyroctl.compare(s2, ["nominal"], t_final=0.2, controllers=["adaptive"],
+                                baseline=False)
+    assert study.results[("nominal", "adaptive")].scenario.adaptive.M[0, 0] == 5.0
+
+
+def test_summary_and_csv_rms_tracking_error_agree(tmp_path):
+    out = tmp_path / "study"
+    assert main(["compare", "--preset", "benchmark", "--controller", "adaptive",
+                 "--scenarios", "nominal", "--t-final", "1", "--no-plots",
+                 "--out", str(out)]) == 0
+    rows = list(csv.DictReader((out / "comparison.csv").open()))
+    csv_rms = float(next(r for r in rows if r["method"] == "adaptive")["rms_e_norm"])
+    run = tmp_path / "run"
+    assert main(["simulate", "--preset", "benchmark", "--controller", "adaptive",
+                 "--config", str(_nominal(tmp_path)), "--t-final", "1", "--no-plots",
+                 "--out", str(run)]) == 0
+    summary = json.loads((run / "adaptive_summary.json").read_text())
+    assert summary["rms_tracking_error"] == pytest.approx(csv_rms, rel=1e-12, abs=0)
+
+
+def _nominal(tmp_path):
+    path = tmp_path / "nominal.toml"
+    path.write_text("[uncertainty]\nenabled = false\n"
+                    "[disturbance]\nmatched_std = 0.0\nunmatched_std = 0.0\n")
+    return path
+
+
+def test_custom_controller_example_runs_as_a_script():
+    done = subprocess.run([sys.executable, str(EXAMPLE), "--t-final", "0.5"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "normalised: omega_z estimate" in done.stdout
