@@ -65,8 +65,11 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--preset", default="benchmark-identify")
     parser.add_argument("--t-final", type=float, default=20.0)
-    parser.add_argument("--out", help="unused: the script only prints")
+    parser.add_argument("--out", default=".", help="folder for the figure")
     args = parser.parse_args()
     r = gyroctl.simulate(gyroctl.load_scenario(args.preset), "normalised", t_final=args.t_final)
     print(f"normalised: omega_z estimate {r.estimates['omega_z'][-1]:.5g} (truth "
           f"{r.truth.omega_z:.5g}), rms tracking error {r.summary()['rms_tracking_error']:.3g}")
+    from gyroctl.report.figures import plot_omega_estimate
+
+    plot_omega_estimate(r).savefig(f"{args.out}/custom_controller_omega_z.png", dpi=150)
