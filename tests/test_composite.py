@@ -149,16 +149,18 @@ def test_gamma_zero_is_the_adaptive_law(preset):
                  "gamma": 0.0, "filter_pole": 20.0}
     s = scenario_with(preset, composite, **sections)
     a, c = simulate(s, "adaptive"), simulate(s, "composite")
-    # Same equations for X and K; the two solvers differ only through the six passive
-    # filter states in the step-size control. Their global errors (rtol 1e-10) stay
-    # below 1e-8 of each signal's range (measured <= 1e-9): the bound is 1e-7 of it.
-    assert_allclose(c.X, a.X, rtol=0, atol=1e-7 * max_abs(a.X))
+    # Same equations for X and K; the two runs differ only through the six passive
+    # filter states in the solver's step-size control, so they agree to the solvers'
+    # global error at rtol 1e-10: measured 2.7e-8 (fei2012, poles to -21, M = 1e4) and
+    # 3e-9 (benchmark) of each signal's range (of what adaptation changed, for K).
+    # The bound is 1e-6 of it; any gamma > 0 changes the run by O(1) of it.
+    assert_allclose(c.X, a.X, rtol=0, atol=1e-6 * max_abs(a.X))
     dK_a, dK_c = a.K - a.K[0], c.K - c.K[0]
     assert max_abs(dK_a) > 0.0
-    assert_allclose(dK_c, dK_a, rtol=0, atol=1e-7 * max_abs(dK_a))
+    assert_allclose(dK_c, dK_a, rtol=0, atol=1e-6 * max_abs(dK_a))
     for p in gyroctl.PARAMETER_NAMES:
         ea, ec = a.estimates[p], c.estimates[p]
-        assert_allclose(ec - ec[0], ea - ea[0], rtol=0, atol=1e-7 * max_abs(ea - ea[0]) + 1e-300)
+        assert_allclose(ec - ec[0], ea - ea[0], rtol=0, atol=1e-6 * max_abs(ea - ea[0]))
 
 
 # ----------------------------------------------- prediction error and Lyapunov
@@ -179,11 +181,12 @@ def test_prediction_error_is_the_gain_error_on_the_filtered_state():
     K_tilde = r.K - r.K_star
     predicted = np.einsum("nij,nj->ni", K_tilde, xf)
     assert max_abs(eps) > 1e-2
-    # eps is computed as B^+(a(X - xf) - Am xf) - uf + K^T xf: a cancellation of terms of
-    # size |u_f| ~ |K*| |X_f|, each known to the solver's accuracy rtol |.| (rtol 1e-10);
-    # 1e3 rtol of that size is a wide margin, and a wrong sign or term misses by O(1).
+    # The defect eps - (K - K*)^T X_f is a linear function L q of the loop's state with
+    # d(L q)/dt = -a L q (exact plant), an invariant that Runge-Kutta and BDF steps keep
+    # exactly: only round-off remains, in a cancellation of terms of size |K| |X_f|
+    # (measured 7e-16 of it). 1e-12 of that size; a wrong term misses by O(1).
     scale = max_abs(r.K) * max_abs(xf)
-    assert_allclose(eps, predicted, rtol=0, atol=1e3 * s.simulation.rtol * scale)
+    assert_allclose(eps, predicted, rtol=0, atol=1e-12 * scale)
 
 
 def test_lyapunov_derivative_is_tracking_plus_prediction_error():
@@ -289,8 +292,8 @@ def test_simulation_matches_hand_written_composite_loop(condition):
     assert (loop.held is None) == (condition == "nominal")
     Y = integrate_hand(hand, s, loop.held, r.t)
     # gyroctl's global error at rtol 1e-10 is far below 1e-6 of each signal's range
-    # (as in tests/test_simulation.py); the comparisons are relative to that range
-    # (for K, to what adaptation changed, since K itself is ~1e2 and moves by less).
+    # (measured <= 5e-10, as in tests/test_simulation.py); the comparisons are relative
+    # to that range (for K, to what adaptation changed: K is ~1e2 and moves by less).
     assert_allclose(r.X, Y[:, :4], rtol=0, atol=1e-6 * max_abs(Y[:, :4]))
     dK_hand = Y[:, 4:12] - Y[0, 4:12]
     assert max_abs(dK_hand) > 0.0
@@ -307,13 +310,14 @@ def test_simulation_matches_hand_written_composite_loop(condition):
 
 
 def test_hand_written_comparison_detects_a_wrong_law():
-    # The same comparison with the prediction term's sign flipped misses by far more.
+    # The same comparison against the loop without the prediction term (the paper's
+    # law) misses by far more than its tolerance.
     s = scenario_with("benchmark", MODERATE, **NOMINAL,
                       simulation=dict(TIGHTER, t_final=1.0, n_points=21))
     loop = build_closed_loop(s, "composite")
     r = simulate(s, "composite")
     wrong = HandComposite(s, loop.truth)
-    wrong.gamma = -wrong.gamma
+    wrong.gamma = 0.0
     Y = integrate_hand(wrong, s, None, r.t)
     dK_hand = Y[:, 4:12] - Y[0, 4:12]
     miss = max_abs(r.K.reshape(-1, 8) - r.K.reshape(-1, 8)[0] - dK_hand)

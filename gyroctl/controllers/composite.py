@@ -332,7 +332,8 @@ class CompositeController(Controller):
             lines.append(f"P: {d.lyapunov_error}")
         lines += describe_matrix("M", d.M)
         lines.append(f"gamma = {d.gamma:.6g}, filter pole a = {d.filter_pole:.6g}")
-        data = {"Kf": d.Kf.tolist(), "eigenvalues": np.asarray(d.eigenvalues, complex), "Q": d.Q.tolist(),
+        data = {"Kf": d.Kf.tolist(), "eigenvalues": np.asarray(d.eigenvalues, complex),
+                "Q": d.Q.tolist(),
                 "P": None if d.P is None else d.P.tolist(),
                 "lyapunov_residual": d.lyapunov_residual, "M": d.M.tolist(),
                 "gamma": d.gamma, "filter_pole": d.filter_pole}
