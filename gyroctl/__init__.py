@@ -92,7 +92,8 @@ __all__ = [
     "SlidingSettings", "SlidingDesign", "design_sliding_gains", "CompositeSettings",
     "CompositeDesign",
     # simulation
-    "Block", "FusedSystem", "fuse", "NumericalJacobianWarning", "ClosedLoop", "build_closed_loop", "run_closed_loop",
+    "Block", "FusedSystem", "fuse", "NumericalJacobianWarning", "ClosedLoop",
+    "build_closed_loop", "run_closed_loop",
     "simulate", "SimulationSettings", "SOLVER_METHODS", "ENGINES", "DisturbanceSettings",
     "HeldDisturbance", "held_disturbance", "UncertaintySettings", "draw_true_plant",
     # results and metrics

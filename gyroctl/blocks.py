@@ -79,7 +79,7 @@ def with_jacobians(block: Block) -> Block:
                       "differentiates it numerically (central differences), so the run is "
                       "slower", NumericalJacobianWarning, stacklevel=3)
     changes = {}
-    nx, nu = len(block.states), len(block.inputs)
+    nx = len(block.states)
     if needs_f:
         f = block.update
 

@@ -126,7 +126,7 @@ def _cmd_design_check(args) -> int:
 
 
 def _cmd_presets(args) -> int:
-    from .config import PRESETS, preset_text
+    from .config import PRESETS, preset_text, unset_law_sections
 
     if args.action == "list":
         if args.name is not None:
@@ -138,6 +138,7 @@ def _cmd_presets(args) -> int:
     if args.name is None:
         raise _UsageError("'presets show' needs a preset name: " + ", ".join(PRESETS))
     sys.stdout.write(preset_text(args.name))
+    sys.stdout.write(unset_law_sections(args.name))
     return EXIT_OK
 
 
@@ -179,9 +180,8 @@ def _scenario(args):
 
 
 def _cmd_simulate(args) -> int:
-    from pathlib import Path
-
     import warnings
+    from pathlib import Path
 
     from .blocks import NumericalJacobianWarning
     from .check import check_design
@@ -278,12 +278,13 @@ def _cmd_compare(args) -> int:
     check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
     progress = _StudyProgress("compare")
-    order = {(c, k): i for i, (c, k) in enumerate(
-        (c, k) for c in conditions for k in controllers)}
+    runs = [(c, k) for c in conditions for k in controllers]
 
-    def report(condition: str, controller: str, t: float, t_final: float) -> None:
-        progress.show(f"{condition}/{controller} {100.0 * t / t_final:5.1f} %  "
-                      f"(run {order[condition, controller] + 1} of {len(order)})")
+    def report(done: float, total: float) -> None:
+        T = total / len(runs)
+        i = min(int(done // T), len(runs) - 1)
+        progress.show(f"{runs[i][0]}/{runs[i][1]} {100.0 * (done - i * T) / T:5.1f} %  "
+                      f"(run {i + 1} of {len(runs)})")
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -310,6 +311,7 @@ def _cmd_monte_carlo(args) -> int:
     from concurrent.futures import ThreadPoolExecutor
     from pathlib import Path
 
+    from .controllers import resolve_controllers
     from .errors import ParameterError
     from .studies.compare import (
         check_outputs,
@@ -317,7 +319,6 @@ def _cmd_monte_carlo(args) -> int:
         monte_carlo_text,
         write_monte_carlo,
     )
-    from .controllers import resolve_controllers
     from .studies.montecarlo import monte_carlo
 
     _check_t_final(args)

@@ -50,6 +50,7 @@ __all__ = [
     "scenario_from_dict",
     "scenario_to_toml",
     "preset_text",
+    "unset_law_sections",
     "preset_dict",
 ]
 
@@ -182,7 +183,7 @@ class Scenario:
             if not isinstance(settings, expected):
                 raise ParameterError(law, f"expected {expected.__name__}, got "
                                      f"{type(settings).__name__}")
-        object.__setattr__(self, "controllers", merged)
+        object.__setattr__(self, "controllers", _with_defaults(merged))
         if not isinstance(name, str):
             raise ParameterError("name", f"expected a string, got {type(name).__name__}")
         object.__setattr__(self, "name", name)
@@ -290,10 +291,28 @@ class Scenario:
         return scenario_from_dict(_merge(self.to_dict(), overrides), name=self.name)
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Scenario) and \
-            _canonical(self.to_dict()) == _canonical(other.to_dict())
+        # A law a scenario does not set runs with its defaults: equal to setting them.
+        if not isinstance(other, Scenario):
+            return False
+        a, b = (dataclasses.replace(s, controllers=_with_defaults(s.controllers))
+                for s in (self, other))
+        return _canonical(a.to_dict()) == _canonical(b.to_dict())
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def _with_defaults(controllers: dict) -> dict:
+    """``controllers`` and, for every other registered law, its default settings."""
+    from .controllers import controller_names, get_controller
+
+    out = dict(controllers)
+    for law in controller_names():
+        if law not in out:
+            try:
+                out[law] = get_controller(law).Settings()
+            except (TypeError, ParameterError):
+                continue  # a law whose settings have no defaults: nothing to fill in
+    return out
 
 
 def _toml_ready(value: Any, kind: str) -> Any:
@@ -459,6 +478,43 @@ def preset_dict(name: str) -> dict:
     'LSODA'
     """
     return _read_toml(preset_text(name), f"preset {name}")
+
+
+def unset_law_sections(name: str) -> str:
+    """TOML of the registered laws a preset does not set: the defaults it runs them with.
+
+    Parameters
+    ----------
+    name : str
+        Name of the preset (a key of :data:`PRESETS`).
+
+    Returns
+    -------
+    str
+        One commented section per such law (empty when the preset sets them all).
+
+    Examples
+    --------
+    >>> print(unset_law_sections("fei2012").splitlines()[1])
+    # [composite] is not set by this preset; it runs with the law's defaults:
+    """
+    from .controllers import controller_names, get_controller
+
+    data = preset_dict(name)
+    out = []
+    for law in controller_names():
+        if law in data:
+            continue
+        try:
+            settings = get_controller(law).Settings()
+        except (TypeError, ParameterError):
+            continue
+        keys = get_controller(law).section_keys()
+        table = _section_dict(settings, {k: v.kind for k, v in keys.items()},
+                              {k: v.attribute for k, v in keys.items() if v.attribute})
+        out += ["", f"# [{law}] is not set by this preset; it runs with the law's defaults:",
+                f"[{law}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
+    return "\n".join(out) + "\n" if out else ""
 
 
 def _build(section: str, factory, data: dict, rename: dict[str, str] | None = None):

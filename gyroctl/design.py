@@ -9,8 +9,6 @@ computed from it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import control
 import numpy as np
 
@@ -25,6 +23,8 @@ __all__ = [
     "solve_lyapunov",
     "is_hurwitz",
     "rho_bound",
+    "POLE_SHAPE",
+    "bandwidth_poles",
 ]
 
 # A backward-stable Lyapunov solver leaves a residual of a few n * eps relative to
@@ -136,6 +136,39 @@ def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles"
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ParameterError(fieldname, f"cannot place poles {list(p)}: {exc}") from None
     return -np.asarray(K, dtype=float)
+
+
+#: Shape of four real closed-loop poles of bandwidth ``a``: ``-a * POLE_SHAPE``
+#: (distinct, since ``rank B = 2`` allows a pole at most twice).
+POLE_SHAPE = (1.0, 1.25, 1.5, 1.75)
+
+
+def bandwidth_poles(bandwidth: float) -> list[float]:
+    """Four real poles ``-bandwidth * POLE_SHAPE``, for designs of one bandwidth number.
+
+    Parameters
+    ----------
+    bandwidth : float
+        The slowest pole's magnitude, ``> 0``.
+
+    Returns
+    -------
+    list of float
+        The poles, slowest first.
+
+    Raises
+    ------
+    ValueError
+        For a bandwidth that is not ``> 0``.
+
+    Examples
+    --------
+    >>> bandwidth_poles(4.0)
+    [-4.0, -5.0, -6.0, -7.0]
+    """
+    if not bandwidth > 0.0:
+        raise ValueError(f"bandwidth must be > 0, got {bandwidth!r}")
+    return [-bandwidth * k for k in POLE_SHAPE]
 
 
 def is_hurwitz(eigenvalues: np.ndarray) -> bool:

@@ -17,13 +17,13 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _checks
 from .errors import ParameterError
 from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
-from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
     from .results import SimulationResult

@@ -98,7 +98,7 @@ class SimulationResult:
     V: np.ndarray | None = None
 
     def __getitem__(self, name: str) -> np.ndarray:
-        """A signal or a state by name (``result["omega_z_hat"]``, ``result["adaptive_K_ux_x"]``)."""
+        """A signal or a state by name (``result["omega_z_hat"]``, ``result["sliding_z1"]``)."""
         if name in self.signals:
             return self.signals[name]
         if name in self.states:

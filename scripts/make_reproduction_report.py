@@ -146,9 +146,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
     args = parser.parse_args(argv)
 
-    def progress(run: str, done: float, total: float) -> None:
-        if done >= total:
-            print(f"  {run}: done", file=sys.stderr)
+    runs = ("paper/adaptive", "paper/sliding", "nominal/adaptive", "nominal/sliding")
+
+    def progress(done: float, total: float) -> None:
+        k = round(4 * done / total)  # a run ends at a multiple of total / 4
+        if abs(4 * done / total - k) < 1e-9 and k > 0:
+            print(f"  {runs[k - 1]}: done", file=sys.stderr)
 
     start = time.perf_counter()
     report = reproduction_report(load_scenario(args.preset), t_final=args.t_final,

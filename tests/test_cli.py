@@ -10,7 +10,8 @@ from numpy.testing import assert_allclose
 
 from gyroctl import check_design, load_scenario
 from gyroctl.cli import EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, main
-from gyroctl.config import preset_text
+from gyroctl.config import preset_text, scenario_from_dict, tomllib, unset_law_sections
+from gyroctl.controllers import controller_names
 from gyroctl.design import LYAPUNOV_RTOL
 
 CHECK_NAMES = {
@@ -207,8 +208,14 @@ def test_presets_lists_both(capsys, argv):
 def test_presets_show_prints_the_toml(capsys, name):
     code, out, err = run(capsys, "presets", "show", name)
     assert code == EXIT_OK and err == ""
-    assert out == preset_text(name)
+    # The preset file, then the registered laws it does not set, with the defaults
+    # it runs them with: loading what is shown gives the preset's scenario.
+    assert out == preset_text(name) + unset_law_sections(name)
     assert "[plant]" in out and "# kg" in out
+    shown = scenario_from_dict(tomllib.loads(out))
+    assert shown == load_scenario(name)
+    assert {law: shown.settings(law) for law in controller_names()}.keys() == set(
+        controller_names())
 
 
 def test_presets_show_unknown_exits_2(capsys):

@@ -150,8 +150,27 @@ def _nominal(tmp_path):
     return path
 
 
-def test_custom_controller_example_runs_as_a_script():
-    done = subprocess.run([sys.executable, str(EXAMPLE), "--t-final", "0.5"], capture_output=True,
+def test_custom_controller_example_runs_as_a_script(tmp_path):
+    done = subprocess.run([sys.executable, str(EXAMPLE), "--t-final", "0.5", "--out",
+                           str(tmp_path)], capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "normalised: omega_z estimate" in done.stdout
+
+
+def test_every_study_reports_progress_as_done_and_total():
+    # One signature, progress(done, total), for simulate, compare and Monte Carlo.
+    scenario = gyroctl.load_scenario("benchmark")
+    calls = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LowExcitationWarning)
+        gyroctl.compare(scenario, ["nominal", "both"], t_final=0.2, baseline=False,
+                        controllers=["adaptive", "sliding"],
+                        progress=lambda done, total: calls.append((done, total)))
+    assert calls and all(total == pytest.approx(4 * 0.2) for _, total in calls)
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and 0.0 < done[-1] <= 4 * 0.2
+    steps = []
+    gyroctl.simulate(scenario, "adaptive", t_final=0.2,
+                     progress=lambda done, total: steps.append((done, total)))
+    assert steps[-1] == (0.2, 0.2)

@@ -10,7 +10,9 @@
   design conditions they share.
 """
 
+from .adaptive import AdaptiveController
 from .base import Controller, DesignContext, SectionKey
+from .composite import CompositeController
 from .registry import (
     ENTRY_POINT_GROUP,
     controller_names,
@@ -22,10 +24,9 @@ from .registry import (
     resolve_controllers,
     unregister_controller,
 )
-from .adaptive import AdaptiveController  # noqa: E402  (registered below, in this order)
-from .sliding import SlidingController  # noqa: E402
-from .composite import CompositeController  # noqa: E402
+from .sliding import SlidingController
 
+# The built-in laws, in the order they are listed and run.
 register_controller(AdaptiveController())
 register_controller(SlidingController())
 register_controller(CompositeController())

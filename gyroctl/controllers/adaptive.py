@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import _checks
 from ..blocks import Block
-from ..design import LYAPUNOV_RTOL, gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
+from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
@@ -278,7 +278,8 @@ class AdaptiveController(Controller):
         else:
             lines.append(f"P: {a.lyapunov_error}")
         lines += describe_matrix("M", a.M)
-        data = {"Kf": a.Kf.tolist(), "eigenvalues": np.asarray(a.eigenvalues, complex), "Q": a.Q.tolist(),
+        data = {"Kf": a.Kf.tolist(), "eigenvalues": np.asarray(a.eigenvalues, complex),
+                "Q": a.Q.tolist(),
                 "P": None if a.P is None else a.P.tolist(),
                 "P_eigenvalues": None if a.P_eigenvalues is None else a.P_eigenvalues.tolist(),
                 "lyapunov_residual": a.lyapunov_residual, "lyapunov_error": a.lyapunov_error,
@@ -295,3 +296,52 @@ class AdaptiveController(Controller):
         if gain_term is None or design.P is None:
             return np.full(len(e), np.nan)
         return 0.5 * np.einsum("ni,ij,nj->n", e, design.P, e) + gain_term
+
+    def search_grid(self, quick: bool = False) -> dict:
+        """The design search's grid for this law (:mod:`gyroctl.studies.designsearch`).
+
+        Pole bandwidths ``a`` (poles :func:`~gyroctl.design.bandwidth_poles`) and
+        adaptation gains ``M = m I``; ``Q`` stays ``I``, since scaling ``Q`` scales
+        ``P`` and so acts on the update law (16) like scaling ``M``.
+
+        Parameters
+        ----------
+        quick : bool
+            The small grid around the chosen designs instead of the documented one.
+
+        Returns
+        -------
+        dict
+            ``{"bandwidths": (...), "gains": (...)}``.
+        """
+        if quick:
+            return {"bandwidths": (2.0, 4.0), "gains": (300.0, 1000.0)}
+        return {"bandwidths": (1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0),
+                "gains": (100.0, 300.0, 1000.0, 3000.0, 10000.0)}
+
+    def candidates(self, grid: dict | None = None) -> list[tuple[str, dict]]:
+        """The design search's candidates: ``[adaptive]`` tables and their labels.
+
+        Parameters
+        ----------
+        grid : dict, optional
+            Shaped like :meth:`search_grid` (its documented grid by default).
+
+        Returns
+        -------
+        list of (str, dict)
+            ``(label, table)`` for every combination, bandwidth-major; a table sets
+            ``poles``, ``Q = 1`` and ``M``.
+
+        Examples
+        --------
+        >>> [label for label, _ in AdaptiveController().candidates(
+        ...     {"bandwidths": [4.0], "gains": [1000.0]})]
+        ['a=4 M=1000']
+        """
+        from ..design import bandwidth_poles
+
+        g = self.search_grid() if grid is None else grid
+        gains = [float(m) for m in g["gains"]]
+        return [(f"a={a:g} M={m:g}", {"poles": bandwidth_poles(a), "Q": 1.0, "M": m})
+                for a in g["bandwidths"] for m in gains]

@@ -410,7 +410,8 @@ class SlidingController(Controller):
                      f"alpha_u = {context.alpha_u:.6g}, eta = {s.eta:.6g})")
         lines.append(f"epsilon = {s.epsilon:.6g}")
         lines += describe_matrix("M", s.M)
-        data = {"Ke": s.Ke.tolist(), "eigenvalues": np.asarray(s.eigenvalues, complex), "lambda": s.lambda_.tolist(),
+        data = {"Ke": s.Ke.tolist(), "eigenvalues": np.asarray(s.eigenvalues, complex),
+                "lambda": s.lambda_.tolist(),
                 "lambda_B": s.lambda_B.tolist(), "lambda_B_condition": s.lambda_B_condition,
                 "rho": s.rho.tolist(), "rho_bound": bound, "alpha_m": context.alpha_m,
                 "alpha_u": context.alpha_u, "eta": s.eta, "epsilon": s.epsilon,
@@ -436,3 +437,60 @@ class SlidingController(Controller):
         if gain_term is None:
             return np.full(len(e), np.nan)
         return 0.5 * (signals["s1"] ** 2 + signals["s2"] ** 2) + gain_term
+
+    def search_grid(self, quick: bool = False) -> dict:
+        """The design search's grid for this law (:mod:`gyroctl.studies.designsearch`).
+
+        Adaptation gains ``M = m I``, switching gains ``rho`` and boundary layers
+        ``epsilon`` at one pole bandwidth of ``Ke``; ``lambda`` is ``((1, 1, 0, 0),
+        (0, 0, 1, 1))`` unless the grid gives one: ``lambda B = I``. Only ``lambda B``
+        enters the surface dynamics and the update law (29), so this normalises it
+        and leaves the scale of the identifier to ``M epsilon / rho``.
+
+        Parameters
+        ----------
+        quick : bool
+            The small grid around the chosen designs instead of the documented one.
+
+        Returns
+        -------
+        dict
+            ``{"gains", "rhos", "epsilons", "bandwidth"}`` (optionally ``"lambda"``
+            and ``"eta"``, default 1).
+        """
+        if quick:
+            return {"gains": (300.0,), "rhos": (30.0, 100.0), "epsilons": (1.0,),
+                    "bandwidth": 2.0}
+        return {"gains": (100.0, 300.0, 1000.0), "rhos": (10.0, 30.0, 100.0, 300.0),
+                "epsilons": (0.3, 1.0, 3.0), "bandwidth": 2.0}
+
+    def candidates(self, grid: dict | None = None) -> list[tuple[str, dict]]:
+        """The design search's candidates: ``[sliding]`` tables and their labels.
+
+        Parameters
+        ----------
+        grid : dict, optional
+            Shaped like :meth:`search_grid` (its documented grid by default).
+
+        Returns
+        -------
+        list of (str, dict)
+            ``(label, table)`` for every combination, ``M``-major; a table sets
+            ``poles, lambda, rho, epsilon, M, eta``.
+
+        Examples
+        --------
+        >>> [label for label, _ in SlidingController().candidates(
+        ...     {"gains": [300.0], "rhos": [100.0], "epsilons": [1.0], "bandwidth": 2.0})]
+        ['M=300 rho=100 eps=1']
+        """
+        from ..design import bandwidth_poles
+
+        g = self.search_grid() if grid is None else grid
+        lam = g.get("lambda", ((1.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 1.0)))
+        poles, eta = bandwidth_poles(g["bandwidth"]), float(g.get("eta", 1.0))
+        rhos, epsilons = [float(r) for r in g["rhos"]], [float(e) for e in g["epsilons"]]
+        return [(f"M={m:g} rho={r:g} eps={e:g}",
+                 {"poles": poles, "lambda": lam, "rho": r, "epsilon": e, "M": float(m),
+                  "eta": eta})
+                for m in g["gains"] for r in rhos for e in epsilons]

@@ -49,8 +49,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..baseline import identify_from_result
-from ..controllers import resolve_controllers
 from ..config import Scenario, scenario_to_toml
+from ..controllers import resolve_controllers
 from ..errors import DivergenceError, ParameterError
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
@@ -437,7 +437,7 @@ def _g(v: float | None, width: int, digits: int = 3) -> str:
 def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
             t_final: float | None = None,
             controllers: str | Sequence[str] = "all",
-            progress: Callable[[str, str, float, float], None] | None = None,
+            progress: Callable[[float, float], None] | None = None,
             baseline: bool = True) -> Comparison:
     """Run every controller under every condition and tabulate the comparison.
 
@@ -453,7 +453,10 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     controllers : str or sequence of str
         Registered laws to compare (default ``"all"``).
     progress : callable, optional
-        Called as ``progress(condition, controller, t_done, t_final)`` during each run.
+        Called as ``progress(done, total)`` as the study advances, the signature of
+        every progress callback in gyroctl: ``done`` is the simulated time of the
+        runs so far (run ``k``, 0-based, in the order condition-major then
+        controller, covers ``[k T, (k + 1) T)``) and ``total = n_runs * T``.
     baseline : bool
         Whether to add the least-squares rows (default True).
 
@@ -512,12 +515,15 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
 
     results, metrics, divergences, table = {}, {}, {}, []
     low = []
-    for cond in conditions:
+    T = scenario.simulation.t_final
+    total = T * len(conditions) * len(controllers)
+    for i_cond, cond in enumerate(conditions):
         rows, ls_rows = [], []
-        for ctrl in controllers:
+        for i_ctrl, ctrl in enumerate(controllers):
             key = (cond, ctrl)
+            offset = T * (i_cond * len(controllers) + i_ctrl)
             report = None if progress is None else (
-                lambda t, T, cond=cond, ctrl=ctrl: progress(cond, ctrl, t, T))
+                lambda t, _T, offset=offset: progress(offset + t, total))
             try:
                 result = run_closed_loop(loops[key], progress=report)
             except DivergenceError as exc:

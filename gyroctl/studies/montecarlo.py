@@ -27,11 +27,11 @@ import numpy as np
 
 from .. import _checks
 from ..config import Scenario, scenario_from_dict
+from ..controllers import ensure_registered, get_controller, plugin_files, resolve_controllers
 from ..errors import DivergenceError, GyroctlError, ParameterError
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
 from ..metrics import _bands as _check_bands
 from ..metrics import _window as _check_window
-from ..controllers import ensure_registered, get_controller, plugin_files, resolve_controllers
 from ..simulation import build_closed_loop, simulate
 from ..uncertainty import draw_true_plant
 

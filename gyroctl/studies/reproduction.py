@@ -29,15 +29,16 @@ import numpy as np
 
 from ..config import Scenario, load_scenario
 from ..errors import DivergenceError, ParameterError
-from ..metrics import settling_time, total_variation_rate
-from ..plant import PARAMETER_NAMES
 from ..metrics import (
     DEFAULT_WINDOW_FRACTION,
     excitation_ratio,
     relative_error,
     rms,
     rms_tracking_error,
+    settling_time,
+    total_variation_rate,
 )
+from ..plant import PARAMETER_NAMES
 from ..results import SimulationResult
 from ..simulation import simulate
 
@@ -780,7 +781,7 @@ def _claim_robustness(results: dict, perturbed: bool) -> tuple[dict, str, str, s
 
 
 def reproduction_report(scenario: Scenario | None = None, *, t_final: float | None = None,
-                        progress: Callable[[str, float, float], None] | None = None
+                        progress: Callable[[float, float], None] | None = None
                         ) -> ReproductionReport:
     """Run what each claim of the paper's Section 5 needs and decide it.
 
@@ -796,8 +797,10 @@ def reproduction_report(scenario: Scenario | None = None, *, t_final: float | No
     t_final : float, optional
         Horizon of every run; default ``scenario.simulation.t_final``.
     progress : callable, optional
-        Called as ``progress(run, t_done, t_final)`` during each run, ``run`` being
-        ``"<condition>/<controller>"``.
+        Called as ``progress(done, total)``, gyroctl's one progress signature:
+        ``done`` is the simulated time of the runs so far (four runs of ``T``: the
+        paper's conditions, then nominal, adaptive before sliding) and
+        ``total = 4 T``.
 
     Returns
     -------
@@ -825,14 +828,17 @@ def reproduction_report(scenario: Scenario | None = None, *, t_final: float | No
         or scenario.disturbance.active
     results: dict = {cond: {} for cond in CONDITIONS}
     wall: dict = {cond: {} for cond in CONDITIONS}
-    for cond, sc in (("paper", scenario), ("nominal", nominal)):
-        for c in CONTROLLERS:
+    T = scenario.simulation.t_final
+    for i_cond, (cond, sc) in enumerate((("paper", scenario), ("nominal", nominal))):
+        for i_ctrl, c in enumerate(CONTROLLERS):
+            offset = T * (i_cond * len(CONTROLLERS) + i_ctrl)
             if cond == "nominal" and not perturbed:
                 results[cond][c], wall[cond][c] = results["paper"][c], 0.0
+                if progress is not None:
+                    progress(offset + T, 4 * T)
                 continue
-            label = f"{cond}/{c}"
             cb = None if progress is None else (
-                lambda done, total, _label=label: progress(_label, done, total))
+                lambda done, total, offset=offset: progress(offset + done, 4 * T))
             try:
                 r = simulate(sc, c, progress=cb)
             except DivergenceError as exc:
