@@ -16,7 +16,7 @@ from pathlib import Path
 import gyroctl
 from gyroctl.metrics import settling_time
 from gyroctl.report.figures import plot_omega_estimate
-from gyroctl.studies.compare import CONDITIONS, condition_overrides
+from gyroctl.studies.conditions import CONDITIONS, condition_overrides
 from gyroctl.studies.designsearch import TARGET
 
 

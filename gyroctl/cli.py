@@ -21,7 +21,7 @@ EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 EXIT_DIVERGED = 3
 
-# gyroctl.study.CONDITIONS, spelled out so that --help does not import the library
+# gyroctl.studies.conditions.CONDITIONS, spelled out so that --help does not import the library
 # (tests/test_compare_cli.py checks that they agree).
 _CONDITIONS = ("nominal", "uncertain", "disturbed", "both")
 

@@ -31,7 +31,7 @@ def _case_id(preset: str, controller: str, condition: str) -> str:
 def measure(preset: str, controller: str, condition: str) -> dict[str, list[str]]:
     """Final values of one run, as hex floats."""
     import gyroctl
-    from gyroctl.studies.compare import condition_overrides
+    from gyroctl.studies.conditions import condition_overrides
 
     base = gyroctl.load_scenario(preset)
     scenario = base.with_overrides(condition_overrides(base, condition))

@@ -1,26 +1,13 @@
-"""Comparative study: both controllers under the paper's four conditions, side by side.
+"""Comparative study: the identification laws under the paper's four conditions.
 
 Fei & Yang (2012, Section 5) compare the adaptive and the adaptive sliding mode
-controllers on one plant under four conditions. :func:`compare` runs each
+controllers on one plant under four conditions; gyroctl compares every registered
+law the same way. :func:`compare` runs each
 ``(condition, controller)`` pair with :func:`gyroctl.simulate`, measures it with
 :func:`gyroctl.metrics.run_metrics` and, as a classical reference, identifies the
 plant from the same closed-loop data by least squares
 (:func:`gyroctl.baseline.identify_from_result`). The conditions are fixed overrides
-of the user's scenario (:func:`condition_overrides`):
-
-``nominal``
-    ``[uncertainty] enabled = false`` and ``[disturbance] matched_std =
-    unmatched_std = 0``: the true plant is the nominal one, nothing disturbs it.
-``uncertain``
-    The true plant drawn within ``+-fraction`` of the nominal one (``[uncertainty]
-    enabled = true``, the scenario's ``fraction`` and ``seed``; a scenario whose
-    ``fraction`` is 0 gets the paper's 0.1), undisturbed.
-``disturbed``
-    The scenario's held disturbance (standard deviations, hold, seed); a scenario
-    without one gets the paper's unit-variance matched disturbance
-    (``matched_std = 1``); the true plant is the nominal one.
-``both``
-    The ``uncertain`` plant and the ``disturbed`` disturbance together.
+of the user's scenario (:mod:`gyroctl.studies.conditions`).
 
 Everything else (gains, reference, solver, seeds) is the scenario's, the same in
 every condition, so the conditions differ only as listed. A controller that
@@ -29,9 +16,9 @@ what the study measures) rather than stopping the study; a design that cannot be
 built at all stops it before any run.
 
 The module also writes the study's files, and those of a Monte Carlo study
-(:func:`gyroctl.montecarlo.monte_carlo`), atomically: every file is rendered in
+(:func:`gyroctl.studies.montecarlo.monte_carlo`), atomically: every file is rendered in
 memory first, then written to a temporary file and renamed into place, as
-:mod:`gyroctl.output` does for single runs.
+:mod:`gyroctl.report.files` does for single runs.
 """
 
 from __future__ import annotations
@@ -57,22 +44,25 @@ from ..plant import PARAMETER_NAMES, NondimensionalParameters
 from ..report.files import write_atomically
 from ..simulation import build_closed_loop, run_closed_loop
 from ..uncertainty import draw_true_plant
+from .conditions import (
+    CONDITIONS,
+    PAPER_FRACTION,
+    PAPER_MATCHED_STD,
+    _conditions,
+    condition_overrides,
+    parse_conditions,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..results import SimulationResult
     from .montecarlo import MonteCarloResult
 
 __all__ = [
-    "CONDITIONS",
     "COLUMNS",
     "LEAST_SQUARES",
     "MONTE_CARLO_KEY_METRICS",
-    "PAPER_FRACTION",
-    "PAPER_MATCHED_STD",
     "Comparison",
     "compare",
-    "condition_overrides",
-    "parse_conditions",
     "comparison_files",
     "check_outputs",
     "write_comparison",
@@ -80,16 +70,6 @@ __all__ = [
     "monte_carlo_files",
     "write_monte_carlo",
 ]
-
-#: The paper's four conditions, in the order of its comparison.
-CONDITIONS = ("nominal", "uncertain", "disturbed", "both")
-
-#: Uncertainty fraction used when the scenario's is 0 (the paper's +-10 %).
-PAPER_FRACTION = 0.1
-
-#: Matched disturbance standard deviation used when the scenario has no disturbance
-#: (the paper's unit-variance random signal).
-PAPER_MATCHED_STD = 1.0
 
 #: Method name of the least-squares rows (the ``data`` column names the run).
 LEAST_SQUARES = "least-squares"
@@ -116,98 +96,6 @@ _FLAT_COLUMNS = tuple(c for c in COLUMNS[4:] if c not in (
 
 # Verdict criteria: name -> (column, what it measures).
 _CRITERIA = {"tracking": "rms_e_norm", "omega_z": "final_rel_err_omega_z"}
-
-
-# ------------------------------------------------------------------ conditions
-
-def parse_conditions(text: str, option: str = "--scenarios") -> tuple[str, ...]:
-    """Conditions from a comma-separated list (``"nominal,both"``).
-
-    Parameters
-    ----------
-    text : str
-        Names from :data:`CONDITIONS`, separated by commas, each at most once.
-    option : str
-        Name of the option or argument, for the error message.
-
-    Returns
-    -------
-    tuple of str
-        The names, in the order given.
-
-    Raises
-    ------
-    ParameterError
-        Naming ``option``, for an empty list, an unknown or a repeated name.
-
-    Examples
-    --------
-    >>> parse_conditions("nominal, both")
-    ('nominal', 'both')
-    """
-    names = tuple(n.strip() for n in str(text).split(","))
-    return _conditions(names, option)
-
-
-def _conditions(conditions: object, field: str = "conditions") -> tuple[str, ...]:
-    if isinstance(conditions, str):
-        conditions = (conditions,)
-    try:
-        names = tuple(conditions)  # type: ignore[arg-type]
-    except TypeError:
-        raise ParameterError(field, f"expected condition names, got {conditions!r}") from None
-    if not names or names == ("",):
-        raise ParameterError(field, "give at least one of " + ", ".join(CONDITIONS))
-    for n in names:
-        if n not in CONDITIONS:
-            raise ParameterError(field, f"unknown condition {n!r}; expected names from "
-                                 + ", ".join(CONDITIONS))
-    if len(set(names)) != len(names):
-        raise ParameterError(field, f"each condition once, got {', '.join(names)}")
-    return names
-
-
-def condition_overrides(scenario: Scenario, condition: str) -> dict[str, dict]:
-    """The overrides that turn ``scenario`` into ``condition`` (see the module notes).
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The study's scenario; its fraction, seeds and disturbance are kept where
-        the condition uses them.
-    condition : str
-        One of :data:`CONDITIONS`.
-
-    Returns
-    -------
-    dict
-        ``{"uncertainty": {...}, "disturbance": {...}}`` for
-        :meth:`Scenario.with_overrides`.
-
-    Raises
-    ------
-    ParameterError
-        For an unknown condition.
-
-    Examples
-    --------
-    >>> from gyroctl import load_scenario
-    >>> condition_overrides(load_scenario("fei2012"), "nominal")
-    {'uncertainty': {'enabled': False}, 'disturbance': {'matched_std': 0.0, 'unmatched_std': 0.0}}
-    """
-    (condition,) = _conditions((condition,), "condition")
-    uncertain = condition in ("uncertain", "both")
-    disturbed = condition in ("disturbed", "both")
-    unc: dict = {"enabled": uncertain}
-    if uncertain and scenario.uncertainty.fraction == 0.0:
-        unc["fraction"] = PAPER_FRACTION
-    if not disturbed:
-        dist: dict = {"matched_std": 0.0, "unmatched_std": 0.0}
-    elif scenario.disturbance.active:
-        dist = {}
-    else:
-        dist = {"matched_std": PAPER_MATCHED_STD}
-    return {"uncertainty": unc, "disturbance": dist} if dist else {"uncertainty": unc}
 
 
 # ------------------------------------------------------------------ the study
@@ -666,7 +554,7 @@ def monte_carlo_text(mc: MonteCarloResult) -> str:
     Parameters
     ----------
     mc : MonteCarloResult
-        The study (:func:`gyroctl.montecarlo.monte_carlo`).
+        The study (:func:`gyroctl.studies.montecarlo.monte_carlo`).
 
     Returns
     -------
@@ -733,7 +621,7 @@ def comparison_files(out: str | os.PathLike, conditions: Sequence[str] = CONDITI
     list of Path
         ``comparison.md``, ``.csv``, ``.json``, ``comparison_scenario.toml`` and,
         with ``plots``, ``compare_<condition>_<figure>.png`` for each figure of
-        :data:`gyroctl.plotting.COMPARISON_FIGURES`.
+        :data:`gyroctl.report.figures.COMPARISON_FIGURES`.
 
     Examples
     --------
@@ -818,7 +706,7 @@ def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: S
         study's horizon, so ``--config`` on it reproduces the study).
     plots : bool
         Whether to draw the overlay figures: per condition, one PNG per figure of
-        :data:`gyroctl.plotting.COMPARISON_FIGURES` with every controller that did
+        :data:`gyroctl.report.figures.COMPARISON_FIGURES` with every controller that did
         not diverge (none if all diverged).
     force : bool
         Whether existing outputs may be overwritten; with it, files of the set that
