@@ -31,6 +31,12 @@ def positive(field: str, value: object) -> float:
     return value
 
 
+def horizon(field: str, value: object) -> float:
+    """A simulation horizon: the one rule for ``[simulation] t_final`` and every
+    ``t_final`` argument (``simulate``, ``compare``, ``monte_carlo``, ``--t-final``)."""
+    return positive(field, value)
+
+
 def nonnegative(field: str, value: object) -> float:
     value = finite(field, value)
     if value < 0.0:

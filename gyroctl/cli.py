@@ -162,12 +162,10 @@ class _Progress:
 
 
 def _check_t_final(args) -> None:
-    import math
+    from ._checks import horizon
 
-    from .errors import ParameterError
-
-    if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
-        raise ParameterError("--t-final", f"must be a finite number > 0, got {args.t_final}")
+    if args.t_final is not None:
+        horizon("--t-final", args.t_final)
 
 
 def _scenario(args):
@@ -260,14 +258,8 @@ def _cmd_compare(args) -> int:
     from pathlib import Path
 
     from .controllers import resolve_controllers
-    from .studies.compare import (
-        CONDITIONS,
-        check_outputs,
-        compare,
-        comparison_files,
-        parse_conditions,
-        write_comparison,
-    )
+    from .studies.compare import check_outputs, compare, comparison_files, write_comparison
+    from .studies.conditions import CONDITIONS, parse_conditions
 
     _check_t_final(args)
     conditions = parse_conditions(args.scenarios, "--scenarios")

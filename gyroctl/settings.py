@@ -74,7 +74,7 @@ class SimulationSettings:
 
     def __post_init__(self) -> None:
         pre = "simulation."
-        object.__setattr__(self, "t_final", _checks.positive(pre + "t_final", self.t_final))
+        object.__setattr__(self, "t_final", _checks.horizon(pre + "t_final", self.t_final))
         object.__setattr__(self, "x0", _checks.matrix(pre + "x0", self.x0, (4,)))
         object.__setattr__(self, "k0_scale", _checks.finite(pre + "k0_scale", self.k0_scale))
         if self.method not in SOLVER_METHODS:

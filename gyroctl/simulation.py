@@ -20,6 +20,7 @@ import control
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import _checks
 from .blocks import fuse
 from .config import Scenario
 from .controllers import DesignContext, get_controller
@@ -93,9 +94,7 @@ class ClosedLoop:
         self.controller = law.name
         sim = scenario.simulation
         if t_final is not None and t_final != sim.t_final:
-            if isinstance(t_final, bool) or not isinstance(t_final, (int, float, np.number)) \
-                    or not np.isfinite(t_final) or t_final <= 0.0:
-                raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
+            t_final = _checks.horizon("t_final", t_final)
             # The result's scenario is the one that ran, horizon included.
             scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
             self.scenario = scenario

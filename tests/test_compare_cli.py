@@ -15,7 +15,8 @@ import pytest
 from gyroctl import cli
 from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.config import PRESETS
-from gyroctl.studies.compare import COLUMNS, CONDITIONS, comparison_files, monte_carlo_files
+from gyroctl.studies.compare import COLUMNS, comparison_files, monte_carlo_files
+from gyroctl.studies.conditions import CONDITIONS
 
 FAST = "[simulation]\nt_final = 0.3\nn_points = 301\n"
 DIVERGING = FAST + "divergence_bound = 100.0\n[sliding]\npoles = [50.0, 60.0, 70.0, 80.0]\n"

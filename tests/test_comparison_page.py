@@ -14,7 +14,8 @@ from scripts_and_rst import load_script, rst_problems
 
 import gyroctl
 from gyroctl import load_scenario
-from gyroctl.studies.compare import CONDITIONS, compare
+from gyroctl.studies.compare import compare
+from gyroctl.studies.conditions import CONDITIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 

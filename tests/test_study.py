@@ -27,14 +27,8 @@ from gyroctl.report.figures import (
     plot_parameter_error_comparison,
     plot_tracking_comparison,
 )
-from gyroctl.studies.compare import (
-    COLUMNS,
-    CONDITIONS,
-    LEAST_SQUARES,
-    compare,
-    condition_overrides,
-    parse_conditions,
-)
+from gyroctl.studies.compare import COLUMNS, LEAST_SQUARES, compare
+from gyroctl.studies.conditions import CONDITIONS, condition_overrides, parse_conditions
 from gyroctl.uncertainty import draw_true_plant
 
 T = 0.3

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .. import _checks
 from ..baseline import identify_from_result
 from ..config import Scenario, scenario_to_toml
 from ..controllers import resolve_controllers
@@ -46,11 +47,8 @@ from ..simulation import build_closed_loop, run_closed_loop
 from ..uncertainty import draw_true_plant
 from .conditions import (
     CONDITIONS,
-    PAPER_FRACTION,
-    PAPER_MATCHED_STD,
     _conditions,
     condition_overrides,
-    parse_conditions,
 )
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -382,9 +380,7 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     conditions = _conditions(conditions)
     controllers = resolve_controllers(controllers)
     if t_final is not None:
-        if isinstance(t_final, bool) or not isinstance(t_final, (int, float)) \
-                or not math.isfinite(t_final) or t_final <= 0.0:
-            raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
+        t_final = _checks.horizon("t_final", t_final)
         scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
     if progress is not None and not callable(progress):
         raise ParameterError("progress", f"expected a callable, got {progress!r}")

@@ -340,7 +340,7 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
             raise ParameterError(name, f"expected True or False, got {flag!r}")
     if t_final is None:
         t_final = scenario.simulation.t_final
-    t_final = _checks.positive("t_final", t_final)
+    t_final = _checks.horizon("t_final", t_final)
     if executor is not None and not isinstance(executor, Executor) \
             and not callable(getattr(executor, "submit", None)):
         raise ParameterError("executor", f"expected a concurrent.futures.Executor, got "
