@@ -36,6 +36,7 @@ from .errors import (
     GyroctlError,
     MatchingError,
     ParameterError,
+    WorkBudgetError,
 )
 from .matching import (
     MatchingResult,
@@ -101,6 +102,7 @@ __all__ = [
     "DesignReport",
     "DisturbanceSettings",
     "DivergenceError",
+    "WorkBudgetError",
     "GyroParameters",
     "GyroctlError",
     "HeldDisturbance",

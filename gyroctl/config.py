@@ -8,7 +8,7 @@ Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
 ``[adaptive]`` Kf | poles, Q, M, sigma;
 ``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta, sigma;
 ``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
-engine;
+engine max_evaluations;
 ``[disturbance]`` matched_std unmatched_std hold seed;
 ``[uncertainty]`` enabled fraction seed.
 """
@@ -73,7 +73,7 @@ _SCHEMA: dict[str, dict[str, str]] = {
                 "epsilon": _NUM, "M": _GAIN, "eta": _NUM, "sigma": _NUM},
     "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
                    "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
-                   "divergence_bound": _NUM, "engine": _STR},
+                   "divergence_bound": _NUM, "engine": _STR, "max_evaluations": _INT},
     "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT},
     "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
 }

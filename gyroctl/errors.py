@@ -13,6 +13,7 @@ __all__ = [
     "DesignError",
     "MatchingError",
     "DivergenceError",
+    "WorkBudgetError",
 ]
 
 
@@ -76,3 +77,39 @@ class DivergenceError(GyroctlError, RuntimeError):
         super().__init__(
             f"simulation of the {controller} controller diverged at t = {time:.6g}: {reason}"
         )
+
+    def __reduce__(self):  # picklable across process pools
+        return (type(self), (self.controller, self.time, self.reason))
+
+
+class WorkBudgetError(GyroctlError, RuntimeError):
+    """A simulation used up its work budget before reaching its horizon.
+
+    Raised when the closed loop's right-hand side has been evaluated more than
+    ``[simulation] max_evaluations`` times: such a run (a stalled solver, a
+    tolerance or boundary layer too fine to resolve) would otherwise run without
+    an end. It is not a divergence; the command line exits with 3.
+
+    Parameters
+    ----------
+    controller : str
+        Name of the controller being simulated.
+    time : float
+        Non-dimensional time the solver had reached.
+    evaluations : int
+        The budget that was used up.
+    """
+
+    def __init__(self, controller: str, time: float, evaluations: int) -> None:
+        self.controller = controller
+        self.time = time
+        self.evaluations = evaluations
+        super().__init__(
+            f"simulation of the {controller} controller could not be completed: it used "
+            f"its work budget of {evaluations} right-hand-side evaluations "
+            f"([simulation] max_evaluations) and reached only t = {time:.6g}; loosen the "
+            "tolerances, widen the boundary layer or shorten the horizon, or raise "
+            "max_evaluations")
+
+    def __reduce__(self):  # picklable across process pools
+        return (type(self), (self.controller, self.time, self.evaluations))

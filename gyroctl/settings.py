@@ -21,6 +21,12 @@ ENGINES = ("fused", "interconnect")
 _MIN_RTOL = 100 * float(np.finfo(float).eps)
 #: Largest number of output times of a run.
 MAX_POINTS = 1_000_000
+#: Default work budget of a run (right-hand-side evaluations). The shipped presets
+#: need at most 161,686 (fei2012-identify, sliding, under the paper's conditions, t = 100),
+#: so the default is about 30 times that: a few minutes of work at most.
+DEFAULT_MAX_EVALUATIONS = 5_000_000
+#: Largest work budget that can be configured.
+MAX_EVALUATIONS = 10**12
 
 
 @dataclass(frozen=True)
@@ -51,7 +57,9 @@ class SimulationSettings:
         Number of equally spaced output times in ``[0, t_final]``, ``>= 2``.
     divergence_bound : float
         A run stops with :class:`~gyroctl.errors.DivergenceError` when any plant
-        state exceeds this in magnitude (or becomes NaN/inf), ``> 0``.
+        state exceeds this in magnitude (or becomes NaN/inf), ``> 0``. It is checked
+        on the states the solver accepts (a terminal event of ``solve_ivp``), never
+        on the trial stages of a step, which the solver may reject.
     engine : str
         How the closed loop's right-hand side is evaluated, one of :data:`ENGINES`.
         ``"fused"`` (default) evaluates the same subsystem functions once each, in
@@ -59,6 +67,12 @@ class SimulationSettings:
         the subsystems' Jacobians; ``"interconnect"`` integrates the
         :func:`control.interconnect` system with :func:`control.input_output_response`
         and finite-difference Jacobians. Both integrate the same equations.
+    max_evaluations : int
+        Work budget of one run: the most right-hand-side evaluations of the closed
+        loop before the run stops with :class:`~gyroctl.errors.WorkBudgetError`, so
+        that every run ends (a stalled solver would otherwise never return). The
+        default, :data:`DEFAULT_MAX_EVALUATIONS`, is far above what the shipped
+        presets need.
     """
 
     t_final: float = 20.0
@@ -71,6 +85,7 @@ class SimulationSettings:
     n_points: int = 2001
     divergence_bound: float = 1e6
     engine: str = "fused"
+    max_evaluations: int = DEFAULT_MAX_EVALUATIONS
 
     def __post_init__(self) -> None:
         pre = "simulation."
@@ -100,3 +115,10 @@ class SimulationSettings:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_POINTS:
             raise ParameterError(pre + "n_points",
                                  f"expected an integer from 2 to {MAX_POINTS:g}, got {n!r}")
+        object.__setattr__(self, "n_points", int(n))
+        budget = self.max_evaluations
+        if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) \
+                or not 1 <= budget <= MAX_EVALUATIONS:
+            raise ParameterError(pre + "max_evaluations", f"expected an integer from 1 to "
+                                 f"{MAX_EVALUATIONS:g}, got {budget!r}")
+        object.__setattr__(self, "max_evaluations", int(budget))

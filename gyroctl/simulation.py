@@ -25,7 +25,7 @@ from .blocks import fuse
 from .config import Scenario
 from .design import design_adaptive_gains, design_sliding_gains
 from .disturbance import HeldDisturbance, held_disturbance
-from .errors import DivergenceError, ParameterError
+from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .matching import ideal_gain
 from .plant import PARAMETER_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
@@ -129,8 +129,12 @@ class ClosedLoop:
             extra = SURFACE_NAMES
         self.output_names = STATE_NAMES + REFERENCE_NAMES + ("ux", "uy") + extra \
             + ESTIMATE_NAMES
+        # Divergence is judged on accepted states (_DivergenceEvent), not in the
+        # right-hand side, which the solver also evaluates at rejected trial stages.
+        self._evaluations = 0
         self.blocks = (
-            plant_block(self.truth, divergence_bound=sim.divergence_bound, label=controller),
+            plant_block(self.truth, divergence_bound=None, label=controller,
+                        on_evaluation=self._count_evaluation),
             reference_block(ref), disturbance_block(self.held), ctrl)
         self.engine = sim.engine
         #: The model of record: the subsystems wired by name with control.interconnect.
@@ -139,6 +143,13 @@ class ClosedLoop:
             outputs=list(self.output_names), name=f"{controller}_loop")
         #: The same blocks fused into one right-hand side with its exact Jacobian.
         self.fused = fuse(self.blocks, self.output_names, name=f"{controller}_loop")
+
+    def _count_evaluation(self, t: float) -> None:
+        # The work budget: every run ends, even one whose solver stalls.
+        self._evaluations += 1
+        if self._evaluations > self.scenario.simulation.max_evaluations:
+            raise WorkBudgetError(self.controller, float(t),
+                                  self.scenario.simulation.max_evaluations)
 
     def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
         """``(start, end, hold_index)`` of each integration segment.
@@ -238,7 +249,10 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
     Raises
     ------
     DivergenceError
-        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+        If a state the solver accepts is NaN/inf or exceeds ``divergence_bound``, or
+        the solver fails.
+    WorkBudgetError
+        If the run needs more than ``max_evaluations`` right-hand-side evaluations.
 
     Examples
     --------
@@ -268,14 +282,25 @@ def run_closed_loop(loop: ClosedLoop, *,
     Raises
     ------
     DivergenceError
-        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+        If a state the solver accepts is NaN/inf or exceeds ``divergence_bound``, or
+        the solver fails.
+    WorkBudgetError
+        If the run needs more than ``max_evaluations`` right-hand-side evaluations.
     """
+    if not isinstance(loop, ClosedLoop):
+        raise ParameterError("loop", f"expected a ClosedLoop from build_closed_loop, got "
+                             f"{type(loop).__name__}")
+    if progress is not None and not callable(progress):
+        raise ParameterError("progress", f"expected a callable, got {progress!r}")
     controller = loop.controller
     sim = loop.scenario.simulation
     T = loop.t_final
     grid = np.linspace(0.0, T, sim.n_points)
     grid_set = set(grid.tolist())
-    kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step}
+    event = _DivergenceEvent(sim.divergence_bound)
+    kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step,
+              "events": event}
+    loop._evaluations = 0
     step = _fused_segment if loop.engine == "fused" else _interconnect_segment
     x = loop.x0
     times, states, outputs = [], [], []
@@ -286,16 +311,13 @@ def run_closed_loop(loop: ClosedLoop, *,
         try:
             seg_x, seg_y = step(loop, T_seg, x, {"hold_index": k}, sim.method, kwargs,
                                 progress)
-        except DivergenceError:
-            raise
-        except RuntimeError as exc:  # solve_ivp failed (step size collapse etc.)
-            # python-control evaluates every output before any update function, and a
-            # NaN never equals itself, so NaN signals surface as an "algebraic loop".
-            reason = ("NaN or inf in the signals" if "algebraic loop" in str(exc)
-                      else str(exc))
-            when = getattr(exc, "time", float(a))  # the fused engine knows where it stopped
-            raise DivergenceError(controller, when,
-                                  f"{reason} (in the segment [{a:.6g}, {b:.6g}])") from None
+        except _SolverFailure as exc:  # solve_ivp failed (step size collapse etc.)
+            # Only the solver's own failures: an exception of a progress callback
+            # propagates as itself.
+            raise DivergenceError(controller, exc.time,
+                                  f"{exc} (in the segment [{a:.6g}, {b:.6g}])") from None
+        if event.reason is not None:
+            raise DivergenceError(controller, event.time, event.reason)
         keep = np.array([(j > 0 or i == 0) and t in grid_set for j, t in enumerate(T_seg)])
         times.append(T_seg[keep])
         states.append(seg_x[:, keep])
@@ -315,7 +337,7 @@ def run_closed_loop(loop: ClosedLoop, *,
 _IMPLICIT = ("BDF", "Radau", "LSODA")
 
 
-class _SolverFailure(RuntimeError):
+class _SolverFailure(Exception):
     """``solve_ivp`` stopped early; ``time`` is the last time it reached."""
 
     def __init__(self, message: str, time: float):
@@ -323,10 +345,45 @@ class _SolverFailure(RuntimeError):
         self.time = time
 
 
+class _DivergenceEvent:
+    """A terminal ``solve_ivp`` event: a plant state leaves ``divergence_bound``.
+
+    ``solve_ivp`` evaluates events on accepted steps only (and on their dense
+    output), so a trial stage that the solver rejects is never judged. Evaluating
+    it does not change the solution.
+    """
+
+    terminal = True
+    direction = 0.0
+
+    def __init__(self, bound: float):
+        self.bound = bound
+        self.reason: str | None = None
+        self.time = 0.0
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        size = float(np.max(np.abs(y[:4])))  # the plant's states come first
+        if size <= self.bound:
+            return self.bound - size
+        if self.reason is None:  # the first accepted state beyond the bound
+            self.time = float(t)
+            self.reason = ("NaN or inf in the state" if not np.isfinite(size) else
+                           f"|state| = {size:.3g} > divergence_bound = {self.bound:g}")
+        return -1.0
+
+
 def _interconnect_segment(loop, T_seg, x, params, method, kwargs, progress):
-    resp = control.input_output_response(
-        loop.system, T_seg, 0.0, x, params=params, return_x=True,
-        solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    try:
+        resp = control.input_output_response(
+            loop.system, T_seg, 0.0, x, params=params, return_x=True,
+            solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    except GyroctlError:
+        raise
+    except RuntimeError as exc:  # python-control's report of a failed solve_ivp
+        # python-control evaluates every output before any update function, and a
+        # NaN never equals itself, so NaN signals surface as an "algebraic loop".
+        reason = "NaN or inf in the signals" if "algebraic loop" in str(exc) else str(exc)
+        raise _SolverFailure(reason, float(T_seg[0])) from None
     return resp.states, resp.outputs
 
 
@@ -337,6 +394,8 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
     jac_kw = {"jac": jac} if method in _IMPLICIT else {}
     sol = solve_ivp(rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
                     **jac_kw, **kwargs)
+    if sol.status == 1:  # the divergence event stopped it
+        return sol.y, None
     if sol.status != 0 or sol.y.shape[1] != len(T_seg):
         raise _SolverFailure(f"solve_ivp ({method}) failed: {sol.message}",
                              float(sol.t[-1]) if len(sol.t) else float(T_seg[0]))

@@ -11,6 +11,8 @@ Signals are named so that :func:`control.interconnect` wires them by name:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import control
 import numpy as np
 
@@ -37,21 +39,28 @@ UNMATCHED_NAMES = ("fu1", "fu2", "fu3", "fu4")
 REFERENCE_NAMES = ("xm", "xm_dot", "ym", "ym_dot")
 
 
-def plant_block(params: NondimensionalParameters, *, divergence_bound: float = np.inf,
-                label: str = "closed loop", name: str = "gyro") -> Block:
+def plant_block(params: NondimensionalParameters, *, divergence_bound: float | None = np.inf,
+                label: str = "closed loop", name: str = "gyro",
+                on_evaluation: Callable[[float], None] | None = None) -> Block:
     """The gyroscope ``X' = A X + B (u + fm) + fu`` as a :class:`~gyroctl.blocks.Block`.
 
     Parameters
     ----------
     params : NondimensionalParameters
         The *true* plant.
-    divergence_bound : float
+    divergence_bound : float or None
         The right-hand side raises :class:`~gyroctl.errors.DivergenceError` when a
-        state is not finite or exceeds this in magnitude.
+        state is not finite or exceeds this in magnitude. ``None``: no check here (a
+        closed loop of :mod:`gyroctl.simulation` checks the states the solver
+        accepts instead, because a solver also evaluates trial stages that it then
+        rejects).
     label : str
         Name of the controller, for the divergence message.
     name : str
         Name of the subsystem.
+    on_evaluation : callable, optional
+        Called as ``on_evaluation(t)`` at every evaluation of the right-hand side
+        (the simulation's work budget counts them).
 
     Returns
     -------
@@ -62,8 +71,10 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float = n
     input_matrix = np.hstack([B, B, np.eye(4)])  # d f / d [u, fm, fu]
 
     def update(t, x, u, _params):
-        if not np.abs(x).max() <= divergence_bound:  # also catches NaN
-            bad = "NaN or inf" if not np.all(np.isfinite(x)) else (
+        if on_evaluation is not None:
+            on_evaluation(t)
+        if divergence_bound is not None and not np.abs(x).max() <= divergence_bound:
+            bad = "NaN or inf" if not np.all(np.isfinite(x)) else (  # also catches NaN
                 f"|state| = {np.max(np.abs(x)):.3g} > divergence_bound = {divergence_bound:g}")
             raise DivergenceError(label, float(t), bad)
         return A @ x + input_matrix @ u  # A X + B (u + fm) + fu

@@ -1,0 +1,85 @@
+"""Robustness of a simulation: verdicts on accepted states, callbacks, the work budget.
+
+Issue 14: divergence is judged on the states a solver accepts, never on the trial
+stages it rejects; an exception of a progress callback is not relabelled; every run
+ends within ``[simulation] max_evaluations`` right-hand-side evaluations.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from gyroctl import DivergenceError, WorkBudgetError, build_closed_loop, run_closed_loop
+from gyroctl.settings import SOLVER_METHODS
+from gyroctl.simulation import simulate
+
+
+@pytest.mark.parametrize("method", SOLVER_METHODS)
+def test_no_false_divergence_with_any_method(fei2012, method):
+    # DOP853 used to report "diverged at t = 0.126: |state| = 1.86e+10" here: a rejected
+    # trial stage had been judged. The loop does not diverge (max |X| about 7).
+    s = fei2012.with_overrides({"simulation": {"method": method}})
+    r = simulate(s, "adaptive", t_final=0.5)
+    assert r.t[-1] == 0.5
+    assert np.max(np.abs(r.X)) < 10.0
+
+
+@pytest.mark.parametrize("engine", ["fused", "interconnect"])
+def test_a_real_divergence_is_still_detected_on_accepted_states(fei2012, engine):
+    s = fei2012.with_overrides({"simulation": {"divergence_bound": 0.5, "engine": engine}})
+    with pytest.raises(DivergenceError, match="divergence_bound = 0.5") as info:
+        simulate(s, "adaptive", t_final=1.0)
+    assert 0.0 < info.value.time < 1.0
+
+
+@pytest.mark.parametrize("engine", ["fused", "interconnect"])
+def test_a_progress_callback_exception_propagates_as_itself(fei2012, engine):
+    s = fei2012.with_overrides({"simulation": {"engine": engine}})
+
+    def progress(t, t_final):
+        raise RuntimeError("from the callback")
+
+    with pytest.raises(RuntimeError, match="from the callback") as info:
+        simulate(s, "adaptive", t_final=0.5, progress=progress)
+    assert not isinstance(info.value, DivergenceError)
+
+
+@pytest.mark.parametrize("engine", ["fused", "interconnect"])
+def test_the_work_budget_ends_a_run(fei2012, engine):
+    s = fei2012.with_overrides({"simulation": {"max_evaluations": 200, "engine": engine}})
+    with pytest.raises(WorkBudgetError, match="max_evaluations") as info:
+        simulate(s, "sliding", t_final=2.0)
+    assert info.value.evaluations == 200
+    assert info.value.time < 2.0
+
+
+def test_the_budget_counts_each_evaluation_once(fei2012):
+    loop = build_closed_loop(fei2012, "adaptive", 0.2)
+    before = loop.fused.n_rhs
+    run_closed_loop(loop)
+    assert loop._evaluations == loop.fused.n_rhs - before
+
+
+@pytest.mark.parametrize("overrides", [
+    {"sliding": {"epsilon": 1e-12}},
+    {"simulation": {"atol": 1e-300, "rtol": 1e-13}},
+    {"sliding": {"rho": 1e140}},
+    {"reference": {"x_amplitude": 1e140}},
+])
+def test_extreme_but_valid_settings_end_in_bounded_time(fei2012, overrides):
+    # Each of these once ran for minutes or without end; with a small budget the run
+    # ends quickly, with a verdict or a WorkBudgetError.
+    merged = {"simulation": {"max_evaluations": 20_000}}
+    for sec, table in overrides.items():
+        merged.setdefault(sec, {}).update(table)
+    s = fei2012.with_overrides(merged)
+    start = time.perf_counter()
+    for controller in ("adaptive", "sliding"):
+        try:
+            simulate(s, controller, t_final=1.0)
+        except (WorkBudgetError, DivergenceError):
+            pass
+    assert time.perf_counter() - start < 60.0
