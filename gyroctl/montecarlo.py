@@ -18,16 +18,19 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import threading
+import time
 import warnings
-from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _checks
 from .config import Scenario, scenario_from_dict
-from .errors import DivergenceError, GyroctlError, ParameterError
+from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
 from .metrics import _bands as _check_bands
 from .metrics import _window as _check_window
@@ -38,6 +41,13 @@ __all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
 
 #: Percentiles of the summary (``numpy.percentile``, default linear method).
 PERCENTILES = (5.0, 50.0, 95.0)
+
+#: Most runs per controller of one study (the runs table holds a row per run).
+MAX_RUNS = 1_000_000
+
+# Tasks in flight per worker: enough to keep every worker busy, few enough that
+# memory does not grow with the number of runs (tasks are made as they are submitted).
+_IN_FLIGHT_PER_WORKER = 4
 
 #: Statistics of each summarised metric, in this order.
 STATISTICS = ("median", "p5", "p95", "n")
@@ -234,6 +244,8 @@ def _run_task(task: dict) -> dict:
     except DivergenceError as exc:
         out.update(diverged=True, divergence=str(exc), divergence_time=float(exc.time))
         return out
+    except WorkBudgetError:  # the run could not be completed: the study cannot be either
+        raise
     except GyroctlError as exc:
         out["error"] = f"{type(exc).__name__}: {exc}"
         return out
@@ -243,12 +255,41 @@ def _run_task(task: dict) -> dict:
     return out
 
 
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(0.2)
+        if os.getppid() != parent:  # re-parented: the study's process is gone
+            os._exit(1)
+
+
+def _worker_init(parent: int) -> None:
+    """Initializer of a default pool's worker: it ends when the parent process dies.
+
+    A watchdog thread polls the parent's pid, so a worker never outlives a parent
+    killed even by SIGKILL (no cleanup code of the parent runs then). Ctrl-C
+    reaches the whole process group: the parent handles it and ends the workers,
+    which therefore ignore SIGINT (no traceback of theirs is printed).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                     name="gyroctl-parent-watchdog").start()
+
+
 def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecutor:
     workers = max_workers or max(1, min(os.cpu_count() or 1, n_tasks))
     # "spawn": a fresh interpreter per worker, the same on every platform, safe in a
     # parent that has threads (fork there can deadlock); workers import gyroctl.
     return ProcessPoolExecutor(max_workers=workers,
-                               mp_context=multiprocessing.get_context("spawn"))
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+
+
+def _end_workers(pool: ProcessPoolExecutor) -> None:
+    # shutdown() waits for running tasks; after a failure or Ctrl-C, end them now.
+    processes = getattr(pool, "_processes", None) or {}
+    for process in list(processes.values()):
+        if process.is_alive():
+            process.terminate()
 
 
 def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptive", "sliding"),
@@ -349,6 +390,9 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
         raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
     controllers = _controllers(controllers)
     n_runs = _positive_int("n_runs", n_runs)
+    if n_runs > MAX_RUNS:
+        raise ParameterError("n_runs", f"at most {MAX_RUNS:,} runs per controller, got "
+                             f"{n_runs!r}")
     seed = _checks.seed("seed", seed)
     for name, flag in (("uncertainty", uncertainty), ("disturbance", disturbance)):
         if not isinstance(flag, (bool, np.bool_)):
@@ -386,36 +430,43 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
 
     base = scenario.with_overrides({"simulation": {"t_final": t_final}})
     nominal = base.plant.nondimensional()
-    tasks, records = [], []
+    records = []
     for i in range(n_runs):
         u_seed, d_seed = run_seeds(seed, i)
-        overrides: dict[str, dict] = {}
-        if uncertainty:
-            overrides["uncertainty"] = {"enabled": True, "seed": u_seed}
-        if disturbance:
-            overrides["disturbance"] = {"seed": d_seed}
-        run = base.with_overrides(overrides) if overrides else base
-        try:
-            draw_true_plant(nominal, run.uncertainty)
-        except ParameterError as exc:
-            raise ParameterError("uncertainty", f"run {i} (seed {run.uncertainty.seed}) "
-                                 f"draws an invalid plant: {exc}; use a smaller fraction"
-                                 ) from None
         for c in controllers:
-            tasks.append({"source": run.source, "name": run.name, "controller": c,
-                          "metrics": options})
             records.append({"run": i, "controller": c,
                             "uncertainty_seed": u_seed if uncertainty else None,
                             "disturbance_seed": d_seed if disturbance else None})
+
+    def tasks() -> Iterator[dict]:
+        # Made as they are submitted, so that memory does not grow with the runs.
+        for i in range(n_runs):
+            u_seed, d_seed = run_seeds(seed, i)
+            overrides: dict[str, dict] = {}
+            if uncertainty:
+                overrides["uncertainty"] = {"enabled": True, "seed": u_seed}
+            if disturbance:
+                overrides["disturbance"] = {"seed": d_seed}
+            run = base.with_overrides(overrides) if overrides else base
+            try:
+                draw_true_plant(nominal, run.uncertainty)
+            except ParameterError as exc:
+                raise ParameterError("uncertainty", f"run {i} (seed {run.uncertainty.seed}) "
+                                     f"draws an invalid plant: {exc}; use a smaller "
+                                     "fraction") from None
+            for c in controllers:
+                yield {"source": run.source, "name": run.name, "controller": c,
+                       "metrics": options}
+
     for c in controllers:  # design errors surface now, not in a worker
         build_closed_loop(base, c)
 
-    outcomes = _execute(tasks, executor, max_workers, progress)
+    outcomes = _execute(tasks(), len(records), executor, max_workers, progress)
 
     runs = []
-    for record, task, outcome in zip(records, tasks, outcomes, strict=True):
+    for record, outcome in zip(records, outcomes, strict=True):
         if outcome["error"] is not None:
-            raise GyroctlError(f"run {record['run']} of the {task['controller']} "
+            raise GyroctlError(f"run {record['run']} of the {record['controller']} "
                                f"controller failed: {outcome['error']}")
         runs.append({**record, "diverged": outcome["diverged"],
                      "divergence": outcome["divergence"],
@@ -432,27 +483,47 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
                             disturbance=bool(disturbance), runs=runs, summary=summary)
 
 
-def _execute(tasks: list[dict], executor: Executor | None, max_workers: int | None,
-             progress: Callable[[int, int], None] | None) -> list[dict]:
-    """Outcomes of ``tasks``, in their order; the default pool is created and shut down."""
+def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
+             max_workers: int | None, progress: Callable[[int, int], None] | None
+             ) -> list[dict]:
+    """Outcomes of ``tasks``, in their order; the default pool is created and shut down.
+
+    Tasks are submitted lazily, a bounded number in flight at a time.
+    """
     own = executor is None
-    pool = _default_executor(max_workers, len(tasks)) if own else executor
+    pool = _default_executor(max_workers, n_tasks) if own else executor
+    workers = getattr(pool, "_max_workers", None) or max_workers or (os.cpu_count() or 1)
+    limit = max(1, _IN_FLIGHT_PER_WORKER * int(workers))
     futures: dict[Future, int] = {}
-    outcomes: list[dict | None] = [None] * len(tasks)
+    outcomes: list[dict | None] = [None] * n_tasks
+    failed = True
     try:
-        # Positional arguments only: some executors (Dask's) take keywords of their own.
-        for k, task in enumerate(tasks):
-            futures[pool.submit(_run_task, task)] = k
-        for done, future in enumerate(as_completed(futures), start=1):
-            outcomes[futures[future]] = future.result()
-            if progress is not None:
-                progress(done, len(tasks))
-    except BaseException:
+        pending = enumerate(tasks)
+        exhausted = False
+        done = 0
+        while not exhausted or futures:
+            while not exhausted and len(futures) < limit:
+                item = next(pending, None)
+                if item is None:
+                    exhausted = True
+                    break
+                # Positional arguments only: some executors (Dask's) take keywords.
+                futures[pool.submit(_run_task, item[1])] = item[0]
+            if not futures:
+                break
+            finished, _ = wait(list(futures), return_when=FIRST_COMPLETED)
+            for future in finished:
+                outcomes[futures.pop(future)] = future.result()
+                done += 1
+                if progress is not None:
+                    progress(done, n_tasks)
+        failed = False
+    finally:
         for future in futures:
             future.cancel()
-        raise
-    finally:
         if own:
+            if failed:
+                _end_workers(pool)  # type: ignore[arg-type]
             pool.shutdown(wait=True, cancel_futures=True)
     return outcomes  # type: ignore[return-value]
 
