@@ -1,8 +1,10 @@
 """The ``gyroctl`` command line: a thin layer over the library.
 
 Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error;
-3 a simulation diverged (``simulate``; the studies ``compare`` and ``monte-carlo``
-record a diverged run in their tables, warn, and exit 0).
+3 a simulation diverged or could not be completed within its work budget
+(``simulate``; the studies ``compare`` and ``monte-carlo`` record a diverged run in
+their tables, warn, and exit 0); 4 an internal error (a bug: please report it; the
+traceback is printed with ``--debug``); 130 interrupted by Ctrl-C, 143 by SIGTERM.
 """
 
 from __future__ import annotations
@@ -12,14 +14,16 @@ import json
 import sys
 from collections.abc import Sequence
 
-from .errors import DivergenceError, GyroctlError
+from .errors import DivergenceError, GyroctlError, WorkBudgetError
 
-__all__ = ["main", "EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_USAGE", "EXIT_DIVERGED"]
+__all__ = ["main", "EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_USAGE", "EXIT_DIVERGED",
+           "EXIT_INTERNAL"]
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 EXIT_DIVERGED = 3
+EXIT_INTERNAL = 4
 
 # gyroctl.study.CONDITIONS, spelled out so that --help does not import the library
 # (tests/test_compare_cli.py checks that they agree).
@@ -49,6 +53,8 @@ def _parser() -> _Parser:
                      "controllers of a z-axis MEMS vibratory gyroscope (Fei & Yang 2012).")
     from . import __version__
     parser.add_argument("--version", action="version", version=f"gyroctl {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an internal error, and library warnings")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     dc = sub.add_parser("design-check", help="eigenvalues, P, Q and the paper's conditions")
@@ -159,6 +165,16 @@ def _check_t_final(args) -> None:
         raise ParameterError("--t-final", f"must be a finite number > 0, got {args.t_final}")
 
 
+def _out(args):
+    from pathlib import Path
+
+    from .errors import ParameterError
+
+    if args.out.strip() == "":  # Path("") is the current folder: never meant
+        raise ParameterError("--out", "an empty folder name; give the output folder")
+    return Path(args.out)
+
+
 def _scenario(args):
     from .config import load_scenario
 
@@ -169,16 +185,15 @@ def _scenario(args):
 
 
 def _cmd_simulate(args) -> int:
-    from pathlib import Path
 
     from .check import check_design
     from .output import check_writable, write_outputs
-    from .simulation import build_closed_loop, run_closed_loop
+    from .simulation import build_closed_loop, long_run_warning, run_closed_loop
 
     _check_t_final(args)
     scenario = _scenario(args)
     controllers = ["adaptive", "sliding"] if args.controller == "both" else [args.controller]
-    out = Path(args.out)
+    out = _out(args)
     check_writable(out, controllers, not args.no_plots, args.force)
     # Built once, before any long run, so design errors surface first.
     loops = [build_closed_loop(scenario, controller) for controller in controllers]
@@ -188,6 +203,9 @@ def _cmd_simulate(args) -> int:
             print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
     results = []
     for loop in loops:
+        long_run = long_run_warning(loop)
+        if long_run:
+            _warn(long_run)
         progress = _Progress(loop.controller)
         result = run_closed_loop(loop, progress=progress)
         progress.done(result.wall_time)
@@ -231,14 +249,19 @@ def _warn(message: str) -> None:
 
 
 def _report_warnings(caught) -> None:
-    """Library warnings (low excitation) as one-line CLI warnings."""
+    """gyroctl's own warnings (low excitation) as one-line CLI warnings.
+
+    Warnings of numpy, scipy and python-control are shown with ``--debug`` only.
+    """
+    from .metrics import LowExcitationWarning
+
     for w in caught:
-        _warn(str(w.message))
+        if issubclass(w.category, LowExcitationWarning) or _DEBUG[0]:
+            _warn(str(w.message))
 
 
 def _cmd_compare(args) -> int:
     import warnings
-    from pathlib import Path
 
     from .study import (
         CONDITIONS,
@@ -252,7 +275,7 @@ def _cmd_compare(args) -> int:
     _check_t_final(args)
     conditions = parse_conditions(args.scenarios, "--scenarios")
     scenario = _scenario(args)
-    out = Path(args.out)
+    out = _out(args)
     # Every condition's files, as write_comparison checks: a figure left by a study of
     # other conditions must stop us before the runs, not after.
     check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
@@ -286,10 +309,9 @@ def _cmd_compare(args) -> int:
 def _cmd_monte_carlo(args) -> int:
     import warnings
     from concurrent.futures import ThreadPoolExecutor
-    from pathlib import Path
 
     from .errors import ParameterError
-    from .montecarlo import monte_carlo
+    from .montecarlo import MAX_RUNS, monte_carlo
     from .study import check_outputs, monte_carlo_files, monte_carlo_text, write_monte_carlo
 
     _check_t_final(args)
@@ -299,8 +321,16 @@ def _cmd_monte_carlo(args) -> int:
         raise ParameterError("--seed", f"must be an integer >= 0, got {args.seed}")
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", f"must be an integer >= 1, got {args.workers}")
+    if args.runs > MAX_RUNS:
+        raise ParameterError("--runs", f"at most {MAX_RUNS:,} runs per controller, got "
+                             f"{args.runs}")
+    cpus = _cpu_count()
+    if args.workers is not None and args.workers > cpus:
+        _warn(f"--workers {args.workers} is more than the {cpus} CPU(s) available; "
+              f"using {cpus}")
+        args.workers = cpus
     scenario = _scenario(args)
-    out = Path(args.out)
+    out = _out(args)
     check_outputs(out, monte_carlo_files(out), args.force)
     controllers = ("adaptive", "sliding") if args.controller == "both" else (args.controller,)
     progress = _StudyProgress("monte-carlo")
@@ -343,6 +373,26 @@ def _cmd_monte_carlo(args) -> int:
     return EXIT_OK
 
 
+def _cpu_count() -> int:
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))  # the CPUs this process may use
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the same cleanup runs on the way out."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
+# --debug of the running command (library warnings and tracebacks shown).
+_DEBUG = [False]
+
 _COMMANDS = {"design-check": _cmd_design_check, "simulate": _cmd_simulate,
              "compare": _cmd_compare, "monte-carlo": _cmd_monte_carlo,
              "presets": _cmd_presets}
@@ -367,28 +417,60 @@ def main(argv: Sequence[str] | None = None) -> int:
     fei2012  ...
     0
     """
+    import signal
+    import threading
+    import warnings
+
+    debug = argv is not None and "--debug" in argv or argv is None and "--debug" in sys.argv
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    _DEBUG[0] = debug
     parser = _parser()
     try:
-        try:
-            args = parser.parse_args(argv)
-        except SystemExit as exc:  # --help and --version print and "exit" 0
-            return int(exc.code or 0)
-        if args.command is None:
-            parser.print_help()
-            return EXIT_USAGE
-        return _COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            if not debug:  # numpy/scipy/control chatter is not the user's business
+                warnings.simplefilter("ignore")
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help and --version print and "exit" 0
+                return int(exc.code or 0)
+            if args.command is None:
+                parser.print_help()
+                return EXIT_USAGE
+            return _COMMANDS[args.command](args)
     except _UsageError as exc:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except DivergenceError as exc:
+    except (DivergenceError, WorkBudgetError) as exc:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except GyroctlError as exc:
-        print(f"gyroctl: error: {exc}", file=sys.stderr)
+        print(f"gyroctl: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    except _Terminated:
+        print("gyroctl: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("gyroctl: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, never a verdict: not exit 1
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"gyroctl: internal error, please report: {type(exc).__name__}: "
+              f"{_one_line(exc)} (run with --debug for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
+    finally:
+        _DEBUG[0] = False
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 500 else text[:497] + "..."
 
 
 def console_main() -> None:  # pragma: no cover - thin wrapper for the console script

@@ -33,7 +33,8 @@ from .sliding import SURFACE_NAMES, sliding_block
 from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
 from .uncertainty import draw_true_plant
 
-__all__ = ["CONTROLLERS", "ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
+__all__ = ["CONTROLLERS", "ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
+           "long_run_warning"]
 
 #: Controllers that can be simulated.
 CONTROLLERS = ("adaptive", "sliding")
@@ -224,6 +225,47 @@ def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None
         If the design cannot be used (no ``P``; singular ``lambda B``).
     """
     return ClosedLoop(scenario, controller, t_final, allow_discontinuous=allow_discontinuous)
+
+
+# Measured (issue 14): fei2012's sliding loop, t_final * rho / epsilon = 2e7, runs in
+# 2.6 s; epsilon = 1e-6 (5e9 over t = 0.5) took 52 s.
+_LONG_BOUNDARY_LAYER = 1e9
+_LONG_STEPS = 2e6
+
+
+def long_run_warning(loop: ClosedLoop) -> str | None:
+    """A warning when the settings of ``loop`` imply a very long run, else ``None``.
+
+    The estimate is coarse: the number of steps that ``max_step`` forces, and for
+    the sliding controller the horizon in units of its boundary layer's time
+    constant ``epsilon / rho``, which the solver must resolve.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The built loop.
+
+    Returns
+    -------
+    str or None
+        What makes the run long and that ``max_evaluations`` bounds it.
+    """
+    if not isinstance(loop, ClosedLoop):
+        raise ParameterError("loop", f"expected a ClosedLoop, got {type(loop).__name__}")
+    sim = loop.scenario.simulation
+    budget = f"it stops after [simulation] max_evaluations = {sim.max_evaluations:,}"
+    steps = loop.t_final / sim.max_step
+    if steps > _LONG_STEPS:
+        return (f"{loop.controller}: t_final / max_step = {steps:.3g} solver steps at "
+                f"least; the run may take very long ({budget})")
+    if loop.controller == "sliding" and loop.scenario.sliding.epsilon > 0.0:
+        rho = float(np.max(np.abs(loop.scenario.sliding.rho)))
+        layers = loop.t_final * rho / loop.scenario.sliding.epsilon
+        if layers > _LONG_BOUNDARY_LAYER:
+            return (f"sliding: the horizon is {layers:.3g} boundary-layer time constants "
+                    f"(epsilon / rho = {loop.scenario.sliding.epsilon / rho:.3g}); the run "
+                    f"may take very long ({budget})")
+    return None
 
 
 def simulate(scenario: Scenario, controller: str, *, t_final: float | None = None,

@@ -151,9 +151,11 @@ def test_failed_render_leaves_nothing(tmp_path, fast_config, monkeypatch, capsys
 
     monkeypatch.setattr(output_module, "_render_png", boom)
     out = tmp_path / "out"
-    with pytest.raises(RuntimeError):
-        main(["simulate", "--preset", "benchmark", "--config", str(fast_config),
-              "--controller", "adaptive", "--out", str(out)])
+    # An internal error: exit 4 with a one-line report (issue 14), never a traceback.
+    code = main(["simulate", "--preset", "benchmark", "--config", str(fast_config),
+                 "--controller", "adaptive", "--out", str(out)])
+    assert code == 4
+    assert "internal error, please report" in capsys.readouterr().err
     assert not out.exists() or not any(out.iterdir())
 
 
