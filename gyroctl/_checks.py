@@ -94,3 +94,42 @@ def seed(field: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ParameterError(field, f"expected an integer >= 0, got {value!r}")
     return int(value)
+
+
+def strict_json(value: object, path: str = "") -> tuple[object, list[str]]:
+    """``value`` with every non-finite number replaced by ``None`` (JSON ``null``).
+
+    Returns the cleaned value and the paths (``"a.b[2]"``) of the numbers replaced,
+    so that a writer can flag them: strict JSON has no NaN or infinity.
+    """
+    replaced: list[str] = []
+
+    def clean(v: object, where: str) -> object:
+        if isinstance(v, dict):
+            return {k: clean(x, f"{where}.{k}" if where else str(k)) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x, f"{where}[{i}]") for i, x in enumerate(v)]
+        if isinstance(v, np.ndarray):
+            return clean(v.tolist(), where)
+        if isinstance(v, (bool, np.bool_)):
+            return bool(v)
+        if isinstance(v, (np.integer,)):
+            return int(v)
+        if isinstance(v, (float, np.floating)):
+            if not math.isfinite(float(v)):
+                replaced.append(where)
+                return None
+            return float(v)
+        return v
+
+    return clean(value, path), replaced
+
+
+def json_text(value: dict, *, indent: int | None = 2) -> str:
+    """Strict JSON of ``value``: non-finite numbers as ``null``, listed in ``"non_finite"``."""
+    import json
+
+    cleaned, replaced = strict_json(value)
+    if replaced:
+        cleaned = {**cleaned, "non_finite": replaced}  # type: ignore[dict-item]
+    return json.dumps(cleaned, indent=indent, allow_nan=False)

@@ -10,7 +10,6 @@ traceback is printed with ``--debug``); 130 interrupted by Ctrl-C, 143 by SIGTER
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 
@@ -110,12 +109,13 @@ def _parser() -> _Parser:
 
 
 def _cmd_design_check(args) -> int:
+    from ._checks import json_text
     from .check import check_design
     from .config import load_scenario
 
     report = check_design(load_scenario(args.preset, args.config))
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2))
+        print(json_text(report.to_dict()))  # non-finite numbers as null, flagged
     else:
         print(report.to_text())
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED

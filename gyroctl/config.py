@@ -394,7 +394,9 @@ def scenario_to_toml(scenario: Scenario) -> str:
     >>> scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
     True
     """
-    lines = [f"# gyroctl scenario: {scenario.name}"]
+    # The name may come from a file name: a newline in it must not end the comment.
+    name = "".join(c if c.isprintable() else repr(c)[1:-1] for c in scenario.name)
+    lines = [f"# gyroctl scenario: {name}"]
     for section in _SCHEMA:
         lines.append(f"\n[{section}]")
         for key, value in scenario.source[section].items():

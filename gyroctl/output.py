@@ -12,7 +12,6 @@ two runs.
 from __future__ import annotations
 
 import io
-import json
 import os
 import tempfile
 from collections.abc import Callable, Iterable, Sequence
@@ -20,12 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ._checks import json_text
 from .config import scenario_to_toml
 from .errors import GyroctlError
 from .plotting import FIGURES, figures_for
 from .results import SimulationResult
 
-__all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically"]
+__all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically",
+           "probe_writable", "sweep_stale_temporaries"]
 
 
 class OutputError(GyroctlError):
@@ -80,23 +81,133 @@ def check_writable(out: Path, controllers: list[str], plots: bool, force: bool) 
     OutputError
         If ``out`` cannot be used.
     """
-    out = Path(out)
     if str(out) == "":
         raise OutputError("--out: empty folder name")
-    if out.exists() and not out.is_dir():
-        raise OutputError(f"--out: {out} exists and is not a folder")
-    parent = out
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise OutputError(f"--out: cannot create {out}: {parent} is not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"--out: cannot write to {parent}")
-    existing = [p for p in output_files(out, controllers, True) if p.exists()]
+    out = Path(out)
+    try:
+        if out.exists() and not out.is_dir():
+            raise OutputError(f"--out: {out} exists and is not a folder")
+        parent = out
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise OutputError(f"--out: cannot create {out}: {parent} is not a folder")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise OutputError(f"--out: cannot write to {parent}")
+        probe_writable(out)
+        existing = [p for p in output_files(out, controllers, True) if p.exists()]
+    except OSError as exc:  # a name too long, a loop of links, ...
+        raise OutputError(f"--out: cannot use {out}: {exc.strerror or exc}") from None
     if existing and not force:
         raise OutputError(
             f"--out: {existing[0]} exists ({len(existing)} output file(s) in {out}); "
             "use --force to overwrite")
+
+
+def probe_writable(out: Path) -> None:
+    """Prove that files can be created in ``out``: create and remove a probe file.
+
+    Missing folders are created for the probe and removed again, so a later
+    failure leaves no empty folder behind. ``os.access`` alone is not proof
+    (``/proc``, ``/sys``, a dangling link, a read-only mount, an ACL).
+
+    Parameters
+    ----------
+    out : path
+        The output folder (it may not exist yet).
+
+    Raises
+    ------
+    OutputError
+        If the folder cannot be created or a file cannot be created in it.
+    """
+    out = Path(out)
+    created = []
+    try:
+        missing = []
+        folder = out
+        while not folder.exists() and folder != folder.parent:
+            missing.append(folder)
+            folder = folder.parent
+        for folder in reversed(missing):
+            folder.mkdir()
+            created.append(folder)
+        fd, probe = tempfile.mkstemp(prefix=".gyroctl-probe.", suffix=".tmp", dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise OutputError(f"--out: cannot write to {out}: {exc.strerror or exc}") from None
+    finally:
+        for folder in reversed(created):
+            try:
+                folder.rmdir()
+            except OSError:  # another writer put something there meanwhile
+                pass
+
+
+def _temp_prefix(path: Path) -> str:
+    # The writer's pid in the name: a later writer can tell a killed write's leftover
+    # (its pid no longer runs) from a concurrent writer's file in progress.
+    return f".{path.name}.{os.getpid()}."
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+# A temporary file without a pid (written by gyroctl before 0.2) is stale after this.
+_STALE_SECONDS = 600.0
+
+
+def sweep_stale_temporaries(folder: Path, names: Iterable[str]) -> list[Path]:
+    """Remove the temporary files ``.<name>.*.tmp`` that killed writes left in ``folder``.
+
+    A temporary file is stale when the process that wrote it no longer runs (its pid
+    is part of the name), or, for a name without a pid, when it is older than ten
+    minutes. Files of a concurrent writer are left alone.
+
+    Parameters
+    ----------
+    folder : path
+        The output folder.
+    names : iterable of str
+        Names of the output files whose temporaries are looked for.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    import time
+
+    folder = Path(folder)
+    removed = []
+    if not folder.is_dir():
+        return removed
+    wanted = set(names)
+    for entry in folder.iterdir():
+        name = entry.name
+        if not (name.startswith(".") and name.endswith(".tmp")):
+            continue
+        owner = next((n for n in wanted if name.startswith(f".{n}.")), None)
+        if owner is None:
+            continue
+        middle = name[len(owner) + 2:-4].split(".")
+        try:
+            stale = not _pid_alive(int(middle[0])) if len(middle) == 2 else (
+                time.time() - entry.stat().st_mtime > _STALE_SECONDS)
+            if stale:
+                entry.unlink()
+                removed.append(entry)
+        except (ValueError, OSError):
+            continue
+    return removed
 
 
 def _render_npz(result: SimulationResult) -> bytes:
@@ -151,7 +262,7 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
         c = r.controller
         contents.append((out / f"{c}.npz", lambda r=r: _render_npz(r)))
         contents.append((out / f"{c}_summary.json",
-                         lambda r=r: (json.dumps(r.summary(), indent=2) + "\n").encode()))
+                         lambda r=r: (json_text(r.summary()) + "\n").encode()))
         contents.append((out / f"{c}_scenario.toml",
                          lambda r=r: scenario_to_toml(r.scenario).encode("utf-8")))
         if plots:
@@ -195,11 +306,18 @@ def write_atomically(out: Path, rendered: Sequence[tuple[Path, bytes]],
     out = Path(out)
     mode = 0o666 & ~_umask()
     temps: list[tuple[str, Path]] = []
+    created: list[Path] = []
+    done = False
     try:
+        folder = out
+        while not folder.exists() and folder != folder.parent:
+            created.append(folder)
+            folder = folder.parent
         out.mkdir(parents=True, exist_ok=True)
         for path, data in rendered:
             path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+            sweep_stale_temporaries(path.parent, [path.name])
+            fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(path), suffix=".tmp",
                                        dir=path.parent)
             temps.append((tmp, path))
             with os.fdopen(fd, "wb") as fh:
@@ -212,10 +330,17 @@ def write_atomically(out: Path, rendered: Sequence[tuple[Path, bytes]],
         for path in stale:
             if path.exists():
                 path.unlink()
+        done = True
     except OSError as exc:
         raise OutputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
     finally:
         for tmp, _ in temps:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+        if not done:  # no empty folder left behind by a failed write
+            for folder in created:
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
     return [path for path, _ in rendered]

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 import time
@@ -48,6 +47,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from . import _checks
 from .baseline import identify_from_result
 from .config import Scenario, scenario_to_toml
 from .errors import DivergenceError, ParameterError
@@ -333,7 +333,7 @@ class Comparison:
         str
             ``json.loads(c.to_json())["rows"] == c.rows()``.
         """
-        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+        return _checks.json_text(self.to_dict()) + "\n"  # non-finite as null, flagged
 
     def to_csv(self) -> str:
         """The rows as CSV: a header of :data:`COLUMNS`, one line per row.
@@ -891,11 +891,10 @@ def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Sc
     texts = {
         "summary.md": _mc_markdown(mc, "summary (median, 5th and 95th percentiles)", summary),
         "summary.csv": _csv_text(summary),
-        "summary.json": json.dumps({**header, "summary": mc.summary}, indent=2,
-                                   allow_nan=False) + "\n",
+        "summary.json": _checks.json_text({**header, "summary": mc.summary}) + "\n",
         "runs.md": _mc_markdown(mc, "runs", runs),
         "runs.csv": _csv_text(runs),
-        "runs.json": json.dumps({**header, "runs": mc.runs}, indent=2, allow_nan=False) + "\n",
+        "runs.json": _checks.json_text({**header, "runs": mc.runs}) + "\n",
         "scenario.toml": scenario_to_toml(scenario),
     }
     rendered = [(out / f"montecarlo_{k}", v.encode("utf-8")) for k, v in texts.items()]
