@@ -40,6 +40,14 @@ INPUT_NAMES = ("ux", "uy")
 PARAMETER_NAMES = ("dxx", "dyy", "dxy", "wx2", "wy2", "wxy", "omega_z")
 
 
+# The SI key a scaled parameter comes from (errors name what the user wrote).
+_SI_KEY = {"dxx": "dxx", "dyy": "dyy", "dxy": "dxy", "wx2": "kxx", "wy2": "kyy",
+           "wxy": "kxy", "omega_z": "omega_z"}
+_SCALING = {"dxx": "dxx / (m w0)", "dyy": "dyy / (m w0)", "dxy": "dxy / (m w0)",
+            "kxx": "kxx / (m w0^2)", "kyy": "kyy / (m w0^2)", "kxy": "kxy / (m w0^2)",
+            "omega_z": "omega_z / w0", "w0": "m w0^2"}
+
+
 def _check_damping_stiffness(prefix: str, dxx, dyy, dxy, kxx, kyy, kxy, kname) -> None:
     """Stiffness must be positive definite, damping positive semidefinite."""
     if kxy * kxy >= kxx * kyy:
@@ -230,9 +238,21 @@ class GyroParameters:
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.kxx, self.kyy, self.kxy, ("kxx", "kyy", "kxy")
         )
+        self.nondimensional()  # the scaled model must exist; errors name the SI keys
 
     def nondimensional(self) -> NondimensionalParameters:
         """The scaled parameters of eqs (3)-(4)."""
+        try:
+            return self._scaled()
+        except (ArithmeticError, ParameterError) as exc:
+            derived = getattr(exc, "field", "").removeprefix("plant.")
+            key = _SI_KEY.get(derived, "w0")
+            raise ParameterError(
+                f"plant.{key}", f"with m = {self.m:g} and w0 = {self.w0:g} the scaled model "
+                f"of eqs (3)-(4) is not usable ({_SCALING[key]}): {exc}; choose w0 nearer "
+                "sqrt(kxx / m)") from None
+
+    def _scaled(self) -> NondimensionalParameters:
         m, w0 = self.m, self.w0
         return NondimensionalParameters(
             dxx=self.dxx / (m * w0),
