@@ -235,7 +235,21 @@ def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles"
         K = control.place(np.asarray(Am, float), np.asarray(B, float), np.array(p))
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ParameterError(fieldname, f"cannot place poles {list(p)}: {exc}") from None
-    return -np.asarray(K, dtype=float)
+    G = -np.asarray(K, dtype=float)
+    # control.place can return a gain that does not place the poles (ill-conditioned
+    # requests); a silent misplacement would only show later as a failed check.
+    placed = np.all(np.isfinite(G))
+    if placed:
+        achieved = list(np.linalg.eigvals(np.asarray(Am, float) + np.asarray(B, float) @ G))
+        scale = max(1.0, max(abs(q) for q in p))
+        for q in p:  # each requested pole matched to the nearest achieved one
+            j = int(np.argmin([abs(a - q) for a in achieved]))
+            placed = placed and abs(achieved.pop(j) - q) <= 1e-6 * scale
+    if not placed:
+        raise ParameterError(fieldname, f"cannot place poles {list(p)}: the placement is "
+                             "numerically inaccurate (choose poles of moderate size, not "
+                             "repeated more often than rank(B) = 2)")
+    return G
 
 
 def is_hurwitz(eigenvalues: np.ndarray) -> bool:
