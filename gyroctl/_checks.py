@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -12,11 +13,33 @@ from .errors import ParameterError
 MAX_MAGNITUDE = 1e150
 
 
+def show(value: object, limit: int = 60) -> str:
+    """A short, safe ``repr`` for messages (huge integers, deep or long arrays)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 200:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def to_float(field: str, value: object) -> float:
+    """``float(value)`` for any real number, or raise naming ``field`` (no OverflowError)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)):
+        raise ParameterError(field, f"expected a number, got {type(value).__name__} "
+                             f"{show(value)}")
+    try:
+        return float(value)
+    except OverflowError:
+        raise ParameterError(field, f"{show(value)} is too large for a floating-point "
+                             "number") from None
+
+
 def finite(field: str, value: object) -> float:
     """Return ``value`` as a finite float, or raise naming ``field``."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(field, f"expected a number, got {type(value).__name__} {value!r}")
-    value = float(value)
+    value = to_float(field, value)
     if not math.isfinite(value):
         raise ParameterError(field, f"expected a finite number, got {value!r}")
     if abs(value) > MAX_MAGNITUDE:
@@ -42,9 +65,9 @@ def matrix(field: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     """Return ``value`` as a read-only float array of ``shape``, or raise naming ``field``."""
     try:
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError, RecursionError):
         raise ParameterError(
-            field, f"expected a numeric array of shape {shape}, got {value!r}"
+            field, f"expected a numeric array of shape {shape}, got {show(value)}"
         ) from None
     if arr.shape != shape:
         raise ParameterError(field, f"expected shape {shape}, got shape {arr.shape}")
@@ -60,10 +83,10 @@ def square_gain(field: str, value: object, n: int) -> np.ndarray:
     """A scalar (times identity), a length-``n`` diagonal, or an ``n x n`` matrix."""
     try:
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError, RecursionError):
         raise ParameterError(
-            field, f"expected a number, a list of {n} numbers or a {n}x{n} matrix, got {value!r}"
-        ) from None
+            field, f"expected a number, a list of {n} numbers or a {n}x{n} matrix, got "
+            f"{show(value)}") from None
     if arr.ndim == 0:
         out = finite(field, float(arr)) * np.eye(n)
     elif arr.ndim == 1:
@@ -91,9 +114,181 @@ def symmetric_psd(field: str, value: np.ndarray, *, strict: bool) -> None:
 
 def seed(field: str, value: object) -> int:
     """Return ``value`` as a random seed (an integer >= 0), or raise naming ``field``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ParameterError(field, f"expected an integer >= 0, got {value!r}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+            or not 0 <= value <= MAX_SEED:
+        raise ParameterError(field, f"expected an integer >= 0 (and <= 2**64 - 1), got "
+                             f"{show(value)}")
     return int(value)
+
+
+#: Largest random seed (numpy's SeedSequence takes any; 64 bits are plenty).
+MAX_SEED = 2**64 - 1
+
+
+@dataclass(frozen=True)
+class Range:
+    """The admissible values of a numeric configuration key, and why.
+
+    For an array or gain key the range applies to each entry's magnitude: entries
+    are 0 or have ``low <= |v| <= high``. Declared once in :data:`RANGES`; the
+    configuration loader checks it and the configuration reference shows it.
+    """
+
+    low: float | None
+    high: float | None
+    reason: str
+    low_open: bool = False
+    entries: bool = False  # an array or gain: bounds on each entry's magnitude
+    high_open: bool = False
+
+    def text(self) -> str:
+        """The range as a formula, e.g. ``0 < v <= 1e+06`` or ``|v| <= 1e+06``."""
+        v = "|v|" if self.entries else "v"
+        lo = "" if self.low is None else f"{self.low:g} {'<' if self.low_open else '<='} "
+        hi = "" if self.high is None else f" {'<' if self.high_open else '<='} {self.high:g}"
+        text = f"{lo}{v}{hi}"
+        return f"v = 0 or {text}" if self.entries and self.low else text
+
+    def check(self, field: str, value: object) -> None:
+        """Raise :class:`ParameterError` naming ``field`` unless ``value`` is in range.
+
+        Parameters
+        ----------
+        field : str
+            The key as the user wrote it (``"plant.kxx"``, ``"adaptive.Q[1]"``).
+        value : number
+            The value (an entry of an array key).
+        """
+        x = to_float(field, value)
+        if math.isnan(x):
+            raise ParameterError(field, "NaN is not a value")
+        m = abs(x) if self.entries else x
+        if self.entries and m == 0.0:
+            return
+        low_bad = self.low is not None and (m <= self.low if self.low_open else m < self.low)
+        high_bad = self.high is not None and (m >= self.high if self.high_open else m > self.high)
+        if low_bad or high_bad:
+            raise ParameterError(field, f"{show(value)} is outside the admissible range "
+                                 f"{self.text()}: {self.reason}")
+
+
+_STIFF = "faster dynamics are too stiff to integrate within any work budget"
+_PRODUCT = ("products of such entries with the states overflow or underflow float64 "
+            "in the gain laws")
+_GAIN = Range(1e-12, 1e12, _PRODUCT, entries=True)
+
+#: Admissible range of every numeric key, ``"section.key" -> Range`` (one definition:
+#: the loader checks it, the configuration reference shows it).
+RANGES: dict[str, Range] = {
+    "plant.m": Range(1e-15, 1e3, "a proof mass in kg; beyond, the scaled stiffness "
+                     "k / (m w0^2) leaves float64's useful range", low_open=False),
+    "plant.dxx": Range(0.0, 1e6, "damping in N s/m; the scaled damping d / (m w0) must "
+                       "stay resolvable"),
+    "plant.dyy": Range(0.0, 1e6, "damping in N s/m; the scaled damping d / (m w0) must "
+                       "stay resolvable"),
+    "plant.dxy": Range(-1e6, 1e6, "cross damping in N s/m (|dxy| <= sqrt(dxx dyy))"),
+    "plant.kxx": Range(0.0, 1e12, "spring constant in N/m", low_open=True),
+    "plant.kyy": Range(0.0, 1e12, "spring constant in N/m", low_open=True),
+    "plant.kxy": Range(-1e12, 1e12, "cross stiffness in N/m (|kxy| < sqrt(kxx kyy))"),
+    "plant.omega_z": Range(-1e9, 1e9, "an angular rate in rad/s"),
+    "plant.w0": Range(1e-3, 1e9, "the scaling frequency in rad/s; w0^2 must not "
+                      "underflow or overflow"),
+    "plant.q0": Range(1e-15, 1e3, "the scaling length in m"),
+    "reference.x_amplitude": Range(0.0, 1e6, "non-dimensional; larger references leave "
+                                   "divergence_bound and overflow the gain laws"),
+    "reference.y_amplitude": Range(0.0, 1e6, "non-dimensional; larger references leave "
+                                   "divergence_bound and overflow the gain laws"),
+    "reference.x_frequency": Range(0.0, 1e4, "non-dimensional (units of w0); " + _STIFF,
+                                   low_open=True),
+    "reference.y_frequency": Range(0.0, 1e4, "non-dimensional (units of w0); " + _STIFF,
+                                   low_open=True),
+    "adaptive.Kf": Range(None, 1e8, _STIFF, entries=True),
+    "adaptive.poles": Range(None, 1e6, "real and imaginary parts; " + _STIFF
+                            + ", and placement loses its accuracy", entries=True),
+    "adaptive.Q": _GAIN,
+    "adaptive.M": _GAIN,
+    "adaptive.sigma": Range(0.0, 1e6, "a leakage rate; " + _STIFF),
+    "sliding.Ke": Range(None, 1e8, _STIFF, entries=True),
+    "sliding.poles": Range(None, 1e6, "real and imaginary parts; " + _STIFF
+                           + ", and placement loses its accuracy", entries=True),
+    "sliding.lambda": Range(None, 1e6, "the sliding surface's weights; " + _STIFF,
+                            entries=True),
+    "sliding.rho": Range(1e-12, 1e8, "the switching gain; larger gains make the boundary "
+                         "layer too thin to integrate", entries=True),
+    "sliding.epsilon": Range(0.0, 1e6, "the boundary layer's width (0: the discontinuous "
+                             "law); it must also be at least 1e-9 rho, see below"),
+    "sliding.M": _GAIN,
+    "sliding.eta": Range(0.0, 1e8, "the margin of Theorem 2's bound on rho", low_open=True),
+    "sliding.sigma": Range(0.0, 1e6, "a leakage rate; " + _STIFF),
+    "simulation.t_final": Range(1e-6, 1e7, "the horizon must span a few solver steps "
+                                "(shorter ones are below the step-size control's "
+                                "resolution) and end within the work budget"),
+    "simulation.x0": Range(None, 1e6, "an initial state beyond divergence_bound has "
+                           "diverged before it starts", entries=True),
+    "simulation.k0_scale": Range(-1e3, 1e3, "K(0) = k0_scale K*; larger initial gains "
+                                 "overflow the control"),
+    "simulation.rtol": Range(100 * float(np.finfo(float).eps), 0.1, "solve_ivp cannot "
+                             "resolve below 100 eps, and rtol near 1 or above controls no "
+                             "error at all"),
+    "simulation.atol": Range(1e-20, 1.0, "below 1e-20 the error test asks for digits the "
+                             "states (of order 1) do not have; above 1 it resolves nothing"),
+    "simulation.max_step": Range(0.0, None, "> 0 (inf for no limit), and at least 1e-9 "
+                                 "t_final", low_open=True),
+    "simulation.n_points": Range(2, 1_000_000, "output times, each stored"),
+    "simulation.divergence_bound": Range(1e-6, 1e100, "beyond 1e100, squares of the states "
+                                         "overflow float64 before the bound is reached"),
+    "simulation.max_evaluations": Range(1, 10**12, "right-hand-side evaluations of one run"),
+    "disturbance.matched_std": Range(0.0, 1e6, "larger disturbances overflow the gain laws"),
+    "disturbance.unmatched_std": Range(0.0, 1e6, "larger disturbances overflow the gain "
+                                       "laws"),
+    "disturbance.hold": Range(1e-6, 1e7, "each hold interval is a solver segment; at most "
+                              "1e6 of them per run (t_final / hold)"),
+    "disturbance.seed": Range(0, MAX_SEED, "a seed of numpy's generator"),
+    "uncertainty.fraction": Range(0.0, 1.0, "a relative perturbation of each parameter; "
+                                  "from 1 on a parameter may vanish or change sign",
+                                  high_open=True),
+    "uncertainty.seed": Range(0, MAX_SEED, "a seed of numpy's generator"),
+}
+
+#: Deepest nesting of an array in a configuration (a matrix of [real, imag] pairs).
+MAX_DEPTH = 3
+
+
+def leaves(field: str, value: object):
+    """``(field[i][j], number)`` of every leaf of a nested list, without recursion.
+
+    Raises :class:`ParameterError` for arrays nested deeper than :data:`MAX_DEPTH`.
+    """
+    stack = [(field, value, 0)]
+    while stack:
+        name, v, depth = stack.pop()
+        if isinstance(v, list):
+            if depth >= MAX_DEPTH:
+                raise ParameterError(field, f"arrays nested deeper than {MAX_DEPTH} levels")
+            stack.extend((f"{name}[{i}]", x, depth + 1) for i, x in reversed(list(enumerate(v))))
+        else:
+            yield name, v
+
+
+def check_range(key: str, value: object) -> None:
+    """Check ``value`` of config key ``key`` (``"section.key"``) against :data:`RANGES`.
+
+    Parameters
+    ----------
+    key : str
+        The key, ``"section.key"``.
+    value : number or nested list of numbers
+        Its value as read from the file.
+    """
+    rng = RANGES.get(key)
+    if rng is None:
+        return
+    for name, leaf in leaves(key, value):
+        if isinstance(leaf, bool) or not isinstance(leaf, (int, float)):
+            continue  # kinds are checked elsewhere
+        if key == "simulation.max_step" and leaf == math.inf:
+            continue
+        rng.check(name, leaf)
 
 
 def strict_json(value: object, path: str = "") -> tuple[object, list[str]]:

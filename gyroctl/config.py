@@ -30,9 +30,10 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+from . import _checks
 from .design import AdaptiveSettings, SlidingSettings
 from .disturbance import DisturbanceSettings
-from .errors import ConfigError
+from .errors import ConfigError, ParameterError
 from .plant import GyroParameters
 from .reference import ReferenceModel
 from .settings import SimulationSettings
@@ -162,11 +163,15 @@ def _is_number(v: Any) -> bool:
 
 
 def _check_leaves(key: str, value: Any) -> None:
-    if isinstance(value, list):
-        for i, item in enumerate(value):
-            _check_leaves(f"{key}[{i}]", item)
-    elif not _is_number(value):
-        raise ConfigError(key, f"expected numbers in the array, got {value!r}")
+    try:
+        for name, leaf in _checks.leaves(key, value):  # iterative: no RecursionError
+            if not _is_number(leaf):
+                raise ConfigError(name, f"expected numbers in the array, got "
+                                  f"{_checks.show(leaf)}")
+    except ParameterError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(exc.field, str(exc).split(": ", 1)[1]) from None
 
 
 def _check_types(data: dict, origin: str) -> None:
@@ -185,17 +190,18 @@ def _check_types(data: dict, origin: str) -> None:
             if kind is None:
                 raise ConfigError(name, f"unknown key in {origin}; known keys of [{section}]: "
                                   + ", ".join(_SCHEMA[section]))
+            shown = _checks.show(value)
             if kind == _NUM and not _is_number(value):
-                raise ConfigError(name, f"expected a number, got {value!r}")
+                raise ConfigError(name, f"expected a number, got {shown}")
             if kind == _INT and (isinstance(value, bool) or not isinstance(value, int)):
-                raise ConfigError(name, f"expected an integer, got {value!r}")
+                raise ConfigError(name, f"expected an integer, got {shown}")
             if kind == _BOOL and not isinstance(value, bool):
-                raise ConfigError(name, f"expected true or false, got {value!r}")
+                raise ConfigError(name, f"expected true or false, got {shown}")
             if kind == _STR and not isinstance(value, str):
-                raise ConfigError(name, f"expected a string, got {value!r}")
+                raise ConfigError(name, f"expected a string, got {shown}")
             if kind == _ARRAY:
                 if not isinstance(value, list):
-                    raise ConfigError(name, f"expected an array, got {value!r}")
+                    raise ConfigError(name, f"expected an array, got {shown}")
                 _check_leaves(name, value)
             if kind == _GAIN:
                 _check_leaves(name, value)
@@ -221,6 +227,11 @@ def _read_toml(text: str, origin: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(origin, f"not valid TOML: {exc}") from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        raise ConfigError(origin, f"not usable TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(origin, "not usable TOML: arrays or tables nested too deeply"
+                          ) from None
 
 
 def preset_text(name: str) -> str:
@@ -304,7 +315,7 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     for section in _SCHEMA:
         if section not in data:
             raise ConfigError(section, f"missing section [{section}]")
-    return Scenario(
+    scenario = Scenario(
         plant=_build("plant", GyroParameters, data),
         reference=_build("reference", ReferenceModel, data),
         adaptive=_build("adaptive", AdaptiveSettings, data),
@@ -315,6 +326,29 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
         source=copy.deepcopy(data),
         name=name,
     )
+    for section, table in data.items():  # the admissible ranges, with their reasons
+        for key, value in table.items():
+            _checks.check_range(f"{section}.{key}", value)
+    _check_combinations(scenario)
+    return scenario
+
+
+def _check_combinations(s: Scenario) -> None:
+    """Ranges that involve two keys, each error naming a key the user wrote."""
+    sim = s.simulation
+    if float(np.max(np.abs(sim.x0))) >= sim.divergence_bound:
+        raise ParameterError("simulation.x0", f"|x0| = {np.max(np.abs(sim.x0)):g} is not below "
+                             f"divergence_bound = {sim.divergence_bound:g}: the run would "
+                             "have diverged before it starts")
+    eps, rho = s.sliding.epsilon, float(np.max(np.abs(s.sliding.rho)))
+    if 0.0 < eps < 1e-9 * rho:
+        raise ParameterError("sliding.epsilon", f"{eps:g} is below 1e-9 rho = {1e-9 * rho:g}: "
+                             "a boundary layer that thin cannot be resolved by the solver "
+                             "(the law is then discontinuous in effect); widen it")
+    if s.disturbance.active and sim.t_final / s.disturbance.hold > 1e6:
+        raise ParameterError("disturbance.hold", f"t_final / hold = "
+                             f"{sim.t_final / s.disturbance.hold:.3g} hold intervals, more "
+                             "than 1e6 solver segments; use a longer hold")
 
 
 def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> Scenario:

@@ -12,7 +12,13 @@ import time
 import numpy as np
 import pytest
 
-from gyroctl import DivergenceError, WorkBudgetError, build_closed_loop, run_closed_loop
+from gyroctl import (
+    DivergenceError,
+    ParameterError,
+    WorkBudgetError,
+    build_closed_loop,
+    run_closed_loop,
+)
 from gyroctl.settings import SOLVER_METHODS
 from gyroctl.simulation import simulate
 
@@ -64,14 +70,17 @@ def test_the_budget_counts_each_evaluation_once(fei2012):
 
 
 @pytest.mark.parametrize("overrides", [
-    {"sliding": {"epsilon": 1e-12}},
-    {"simulation": {"atol": 1e-300, "rtol": 1e-13}},
-    {"sliding": {"rho": 1e140}},
-    {"reference": {"x_amplitude": 1e140}},
+    {"sliding": {"epsilon": 1e-5}},  # the thinnest layer admitted at rho = 1e4
+    {"simulation": {"atol": 1e-20, "rtol": 2.3e-14}},
+    {"sliding": {"rho": 1e8, "epsilon": 0.1}},
+    {"reference": {"x_amplitude": 1e6, "y_frequency": 1e4}},
+    {"plant": {"w0": 1e-3}},
+    {"disturbance": {"hold": 1e-4, "matched_std": 1e6}},
 ])
 def test_extreme_but_valid_settings_end_in_bounded_time(fei2012, overrides):
-    # Each of these once ran for minutes or without end; with a small budget the run
-    # ends quickly, with a verdict or a WorkBudgetError.
+    # Values at the edges of the admissible ranges (their extremes once ran for minutes
+    # or without end); with a small budget each run ends quickly, with a result, a
+    # verdict or a WorkBudgetError.
     merged = {"simulation": {"max_evaluations": 20_000}}
     for sec, table in overrides.items():
         merged.setdefault(sec, {}).update(table)
@@ -80,6 +89,8 @@ def test_extreme_but_valid_settings_end_in_bounded_time(fei2012, overrides):
     for controller in ("adaptive", "sliding"):
         try:
             simulate(s, controller, t_final=1.0)
+        except ParameterError:  # a design or derived-range refusal is also an end
+            pass
         except (WorkBudgetError, DivergenceError):
             pass
     assert time.perf_counter() - start < 60.0

@@ -1,8 +1,9 @@
 """``.. gyroctl-config-reference:: SECTION``: the key table of a configuration section.
 
 The table is generated from the code (:mod:`gyroctl_config_schema`): one row per key
-of ``gyroctl.config._SCHEMA``, its kind, its value in each shipped preset and the
-description of its parameter in the settings class's numpydoc docstring. A key
+of ``gyroctl.config._SCHEMA``, its kind, its value in each shipped preset, its
+admissible range with the reason (``gyroctl._checks.RANGES``, which the loader checks)
+and the description of its parameter in the settings class's numpydoc docstring. A key
 added to the schema appears without editing the docs; a key whose parameter has no
 description, a section no directive renders and an unknown section are build
 warnings (errors under ``-W``, as in CI), so the reference cannot silently drift
@@ -53,12 +54,14 @@ class ConfigReference(SphinxDirective):
         lines = [".. list-table::", "   :header-rows: 1", "   :class: gyroctl-config", "",
                  "   * - key", "     - kind"]
         lines += [f"     - {name}" for name in presets]
-        lines += ["     - description", ""]
+        lines += ["     - admissible range", "     - description", ""]
         for row in rows:
             lines.append(f"   * - ``{row.key}``")
             lines.append(f"     - {row.kind}")
             for name in presets:
                 lines.append(f"     - ``{schema.format_value(row.defaults[name])}``")
+            lines.append(f"     - ``{row.range}``: {row.range_reason}" if row.range
+                         else "     -")
             desc = row.description or ["**undocumented**"]
             lines.append("     - " + desc[0].strip())
             lines += _indent([line.strip() for line in desc[1:]], "       ")

@@ -11,6 +11,8 @@ Pure Python (gyroctl and ``numpydoc.docscrape``, no Sphinx), so that both the
   the key, or, for a key that is a Python keyword (``lambda``), the key followed by
   ``_``, as :func:`gyroctl.config.scenario_from_dict` passes it.
 * The defaults are the values of each shipped preset (:data:`gyroctl.config.PRESETS`).
+* The admissible range of a numeric key, and its reason, is its entry of
+  ``gyroctl._checks.RANGES``: the very declaration the loader checks.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import typing
 
 from numpydoc.docscrape import NumpyDocString
 
-from gyroctl import config
+from gyroctl import _checks, config
 
 #: Marks a key that is not set by a preset.
 NOT_SET = None
@@ -38,6 +40,8 @@ class KeyDoc:
     type: str
     description: list[str]
     defaults: dict[str, object]
+    range: str = ""
+    range_reason: str = ""
 
 
 def section_classes() -> dict[str, type]:
@@ -80,7 +84,13 @@ def config_reference() -> tuple[dict[str, list[KeyDoc]], list[str]]:
                                 f"in the docstring of {cls.__module__}.{cls.__qualname__}")
             defaults = {name: data.get(section, {}).get(key, NOT_SET)
                         for name, data in presets.items()}
-            rows.append(KeyDoc(section, key, pname, kind, type_, desc, defaults))
+            rng = _checks.RANGES.get(f"{section}.{key}")
+            if kind in ("number", "integer", "array", "gain") and rng is None:
+                problems.append(f"[{section}] {key}: no admissible range in "
+                                "gyroctl._checks.RANGES")
+            rows.append(KeyDoc(section, key, pname, kind, type_, desc, defaults,
+                               "" if rng is None else rng.text(),
+                               "" if rng is None else rng.reason))
         sections[section] = rows
     return sections, problems
 
