@@ -328,3 +328,28 @@ def json_text(value: dict, *, indent: int | None = 2) -> str:
     if replaced:
         cleaned = {**cleaned, "non_finite": replaced}  # type: ignore[dict-item]
     return json.dumps(cleaned, indent=indent, allow_nan=False)
+
+
+def instance(field: str, value: object, cls: type, what: str | None = None) -> None:
+    """Raise :class:`ParameterError` naming ``field`` unless ``value`` is a ``cls``."""
+    if not isinstance(value, cls):
+        raise ParameterError(field, f"expected {what or 'a ' + cls.__name__}, got "
+                             f"{type(value).__name__} {show(value)}")
+
+
+def array(field: str, value: object, *, shape: tuple[int, ...] | None = None,
+          ndim: int | None = None, dtype: type = float, finite_entries: bool = False
+          ) -> np.ndarray:
+    """``value`` as a numeric array (of ``shape`` or ``ndim``), or raise naming ``field``."""
+    try:
+        arr = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError, OverflowError, RecursionError):
+        raise ParameterError(field, f"expected a numeric array, got {type(value).__name__} "
+                             f"{show(value)}") from None
+    if shape is not None and arr.shape != shape:
+        raise ParameterError(field, f"expected shape {shape}, got shape {arr.shape}")
+    if ndim is not None and arr.ndim != ndim:
+        raise ParameterError(field, f"expected a {ndim}-d array, got shape {arr.shape}")
+    if finite_entries and not np.all(np.isfinite(arr)):
+        raise ParameterError(field, "entries must be finite")
+    return arr

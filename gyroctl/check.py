@@ -229,6 +229,9 @@ def check_design(scenario: Scenario) -> DesignReport:
     >>> report.passed, [c.name for c in report.checks][:2]
     (True, ['persistent_excitation', 'matching'])
     """
+    if not isinstance(scenario, Scenario):
+        raise ParameterError("scenario", f"expected a Scenario (load_scenario), got "
+                             f"{type(scenario).__name__}")
     nominal = scenario.plant.nondimensional()
     A, B = plant_matrices(nominal)
     Am = scenario.reference.Am

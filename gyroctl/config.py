@@ -252,8 +252,9 @@ def preset_text(name: str) -> str:
     ConfigError
         If there is no preset of that name.
     """
-    if name not in PRESETS:
-        raise ConfigError("preset", f"unknown preset {name!r}; available: {', '.join(PRESETS)}")
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ConfigError("preset", f"unknown preset {_checks.show(name)}; available: "
+                          f"{', '.join(PRESETS)}")
     return resources.files("gyroctl.presets").joinpath(f"{name}.toml").read_text("utf-8")
 
 
@@ -376,6 +377,9 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
     data = preset_dict(preset)
     name = preset
     if config is not None:
+        if not isinstance(config, (str, Path)) and not hasattr(config, "__fspath__"):
+            raise ConfigError("config", f"expected a path, got {type(config).__name__} "
+                              f"{_checks.show(config)}")
         path = Path(config)
         try:
             text = path.read_text("utf-8-sig")
@@ -383,6 +387,8 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
             raise ConfigError("--config", f"cannot read {path}: {exc.strerror}") from None
         except UnicodeDecodeError:
             raise ConfigError("--config", f"{path} is not UTF-8 text") from None
+        except ValueError as exc:  # an embedded NUL character in the name
+            raise ConfigError("--config", f"cannot read {path!r}: {exc}") from None
         user = _read_toml(text, str(path))
         _check_types(user, str(path))
         data = _merge(data, user)
@@ -428,6 +434,7 @@ def scenario_to_toml(scenario: Scenario) -> str:
     >>> scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
     True
     """
+    _checks.instance("scenario", scenario, Scenario)
     # The name may come from a file name: a newline in it must not end the comment.
     name = "".join(c if c.isprintable() else repr(c)[1:-1] for c in scenario.name)
     lines = [f"# gyroctl scenario: {name}"]

@@ -40,6 +40,8 @@ LYAPUNOV_RTOL = 1e-10
 
 def _poles(fieldname: str, poles) -> tuple[complex, ...]:
     """Validate requested closed-loop poles: 4 values, complex ones in conjugate pairs."""
+    if isinstance(poles, (str, bytes, dict)) or not hasattr(poles, "__iter__"):
+        raise ParameterError(fieldname, f"expected 4 poles, got {_checks.show(poles)}")
     out = []
     for i, p in enumerate(poles):
         if isinstance(p, complex):
@@ -231,8 +233,10 @@ def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles"
     array([-3.-1.j, -3.+1.j, -2.+0.j, -1.+0.j])
     """
     p = _poles(fieldname, poles)
+    Am = _checks.array("Am", Am, shape=(4, 4), finite_entries=True)
+    B = _checks.array("B", B, shape=(4, 2), finite_entries=True)
     try:
-        K = control.place(np.asarray(Am, float), np.asarray(B, float), np.array(p))
+        K = control.place(Am, B, np.array(p))
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ParameterError(fieldname, f"cannot place poles {list(p)}: {exc}") from None
     G = -np.asarray(K, dtype=float)
@@ -270,6 +274,7 @@ def is_hurwitz(eigenvalues: np.ndarray) -> bool:
     >>> is_hurwitz([-1.0, -2 + 3j, -2 - 3j]), is_hurwitz([-1.0, 0.0])
     (True, False)
     """
+    eigenvalues = _checks.array("eigenvalues", eigenvalues, dtype=complex)
     return bool(np.all(np.real(eigenvalues) < 0.0))
 
 
@@ -303,8 +308,10 @@ def solve_lyapunov(Acl: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, float]:
     (array([[0.5 , 0.  ],
            [0.  , 0.25]]), True)
     """
-    Acl = np.asarray(Acl, dtype=float)
-    Q = np.asarray(Q, dtype=float)
+    Acl = _checks.array("Acl", Acl, ndim=2, finite_entries=True)
+    Q = _checks.array("Q", Q, shape=Acl.shape, finite_entries=True)
+    if Acl.shape[0] != Acl.shape[1]:
+        raise ParameterError("Acl", f"expected a square matrix, got shape {Acl.shape}")
     # The equation is singular when two eigenvalues of Acl sum to zero; scipy would only
     # warn and return a meaningless P, so refuse at a round-off-relative margin.
     eig = np.linalg.eigvals(Acl)
@@ -355,6 +362,11 @@ def rho_bound(lambda_B: np.ndarray, lam: np.ndarray, alpha_m: float, alpha_u: fl
     >>> rho_bound(10.0 * np.eye(2), lam, alpha_m=2.0, alpha_u=0.0, eta=1.0)
     21.0
     """
+    lambda_B = _checks.array("lambda_B", lambda_B, shape=(2, 2), finite_entries=True)
+    lam = _checks.array("lambda", lam, shape=(2, 4), finite_entries=True)
+    alpha_m = _checks.nonnegative("alpha_m", alpha_m)
+    alpha_u = _checks.nonnegative("alpha_u", alpha_u)
+    eta = _checks.finite("eta", eta)
     return float(
         np.linalg.norm(lambda_B, 2) * alpha_m + np.linalg.norm(lam, 2) * alpha_u + eta
     )

@@ -180,6 +180,8 @@ def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDistu
     >>> d.n_holds, float(d.unmatched.max())
     (4, 0.0)
     """
+    _checks.instance("settings", settings, DisturbanceSettings)
+    t_final = _checks.positive("t_final", t_final)
     n = max(1, math.ceil(t_final / settings.hold - 1e-12))
     if n > MAX_HOLDS:
         raise ParameterError("disturbance.hold", f"t_final / hold = {n:g} hold intervals; "

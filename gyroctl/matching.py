@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _checks
 from .errors import MatchingError
 from .plant import NondimensionalParameters
 from .reference import ReferenceModel
@@ -75,9 +76,9 @@ def matching_gain(A: np.ndarray, B: np.ndarray, Am: np.ndarray) -> MatchingResul
     >>> res.K_star.shape, res.residual < 1e-9
     ((2, 4), True)
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
-    Am = np.asarray(Am, dtype=float)
+    A = _checks.array("A", A, shape=(4, 4), finite_entries=True)
+    B = _checks.array("B", B, shape=(4, 2), finite_entries=True)
+    Am = _checks.array("Am", Am, shape=(4, 4), finite_entries=True)
     K_star_T, *_ = np.linalg.lstsq(B, Am - A, rcond=None)
     residual = float(np.linalg.norm(A + B @ K_star_T - Am))
     scale = max(np.linalg.norm(A), np.linalg.norm(Am), 1.0)
@@ -112,6 +113,8 @@ def ideal_gain(params: NondimensionalParameters, reference: ReferenceModel) -> n
     >>> ideal_gain(p, ReferenceModel(1.0, 6.71, 1.2, 5.11)).round(3).tolist()
     [[310.276, 0.01, 70.99, -0.198], [70.99, 0.202, 506.788, 0.01]]
     """
+    _checks.instance("params", params, NondimensionalParameters)
+    _checks.instance("reference", reference, ReferenceModel)
     p = params
     w1s = reference.x_frequency**2
     w2s = reference.y_frequency**2

@@ -642,6 +642,7 @@ def run_metrics(result: SimulationResult, *, window: tuple[float, float] | None 
     >>> m.window, m.low_excitation, m.tracking_rms["x"] < 0.1
     ((0.0, 1.0), False, True)
     """
+    _checks.instance("result", result, SimulationResult)
     return _run_metrics(result, window=window, bands=bands,
                         excitation_threshold=excitation_threshold, warn=True)
 

@@ -306,6 +306,7 @@ def plant_matrices(params: NondimensionalParameters) -> tuple[np.ndarray, np.nda
     >>> A[1]
     array([-3.553e+02, -1.000e-02, -7.099e+01,  1.980e-01])
     """
+    _checks.instance("params", params, NondimensionalParameters)
     p = params
     A = np.array(
         [

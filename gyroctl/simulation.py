@@ -20,6 +20,7 @@ import control
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from . import _checks
 from .adaptive import ESTIMATE_NAMES, adaptive_block
 from .blocks import fuse
 from .config import Scenario
@@ -79,16 +80,18 @@ class ClosedLoop:
 
     def __init__(self, scenario: Scenario, controller: str, t_final: float | None = None, *,
                  allow_discontinuous: bool = False):
-        if controller not in CONTROLLERS:
+        if not isinstance(scenario, Scenario):
+            raise ParameterError("scenario", f"expected a Scenario (load_scenario), got "
+                                 f"{type(scenario).__name__}")
+        if not isinstance(controller, str) or controller not in CONTROLLERS:
             raise ParameterError("controller", f"expected one of {', '.join(CONTROLLERS)}, "
-                                 f"got {controller!r}")
+                                 f"got {_checks.show(controller)}")
         self.scenario = scenario
         self.controller = controller
         sim = scenario.simulation
+        if t_final is not None:  # numpy scalars of any precision are numbers
+            t_final = _checks.positive("t_final", t_final)
         if t_final is not None and t_final != sim.t_final:
-            if isinstance(t_final, bool) or not isinstance(t_final, (int, float)) \
-                    or not np.isfinite(t_final) or t_final <= 0.0:
-                raise ParameterError("t_final", f"must be a finite number > 0, got {t_final!r}")
             # The result's scenario is the one that ran, horizon included.
             scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
             self.scenario = scenario

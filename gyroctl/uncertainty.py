@@ -82,6 +82,8 @@ def draw_true_plant(nominal: NondimensionalParameters,
     >>> abs(q.wx2 / p.wx2 - 1) <= 0.1, q.omega_z == p.omega_z
     (True, True)
     """
+    _checks.instance("nominal", nominal, NondimensionalParameters)
+    _checks.instance("settings", settings, UncertaintySettings)
     if not settings.enabled or settings.fraction == 0.0:
         return nominal
     rng = np.random.default_rng(settings.seed)
