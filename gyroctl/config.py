@@ -336,6 +336,7 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
 
 def _check_combinations(s: Scenario) -> None:
     """Ranges that involve two keys, each error naming a key the user wrote."""
+    s.plant.nondimensional()  # the scaled model must be usable; errors name the SI keys
     sim = s.simulation
     if float(np.max(np.abs(sim.x0))) >= sim.divergence_bound:
         raise ParameterError("simulation.x0", f"|x0| = {np.max(np.abs(sim.x0)):g} is not below "

@@ -238,7 +238,6 @@ class GyroParameters:
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.kxx, self.kyy, self.kxy, ("kxx", "kyy", "kxy")
         )
-        self.nondimensional()  # the scaled model must exist; errors name the SI keys
 
     def nondimensional(self) -> NondimensionalParameters:
         """The scaled parameters of eqs (3)-(4)."""

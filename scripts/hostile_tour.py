@@ -361,7 +361,10 @@ def kill_case(command: list[str], sig: int, after: float, tmp: Path) -> dict:
         time.sleep(0.2)
         family = _descendants(proc.pid)
     family |= _descendants(proc.pid)
-    proc.send_signal(sig)
+    if sig == signal.SIGINT:  # Ctrl-C reaches the whole foreground process group
+        os.killpg(proc.pid, sig)
+    else:
+        proc.send_signal(sig)
     try:
         _, err = proc.communicate(timeout=30)
     except subprocess.TimeoutExpired:
