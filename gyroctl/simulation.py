@@ -26,14 +26,15 @@ from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.gainlaw import ESTIMATE_NAMES
 from .disturbance import HeldDisturbance, held_disturbance
-from .errors import DivergenceError, ParameterError
+from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
 from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
 from .uncertainty import draw_true_plant
 
-__all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
+__all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
+           "long_run_warning"]
 
 # Progress points per run (also solver restarts); harmless for accuracy.
 _PROGRESS_SEGMENTS = 50
@@ -93,8 +94,9 @@ class ClosedLoop:
         self.scenario = scenario
         self.controller = law.name
         sim = scenario.simulation
-        if t_final is not None and t_final != sim.t_final:
+        if t_final is not None:  # numpy scalars of any precision are numbers
             t_final = _checks.horizon("t_final", t_final)
+        if t_final is not None and t_final != sim.t_final:
             # The result's scenario is the one that ran, horizon included.
             scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
             self.scenario = scenario
@@ -128,8 +130,12 @@ class ClosedLoop:
                                   np.asarray(law.initial_state(self.context, ctrl), float)])
         self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES + tuple(law.signals) \
             + ESTIMATE_NAMES
+        # Divergence is judged on accepted states (_DivergenceEvent), not in the
+        # right-hand side, which the solver also evaluates at rejected trial stages.
+        self._evaluations = 0
         self.blocks = (
-            plant_block(self.truth, divergence_bound=sim.divergence_bound, label=law.name),
+            plant_block(self.truth, divergence_bound=None, label=law.name,
+                        on_evaluation=self._count_evaluation),
             reference_block(ref), disturbance_block(self.held), ctrl)
         self.engine = sim.engine
         #: The model of record: the subsystems wired by name with control.interconnect.
@@ -143,6 +149,13 @@ class ClosedLoop:
             raise ParameterError(f"{law.name}.initial_state",
                                  f"expected {self.fused.nstates - 8} values, got "
                                  f"{len(self.x0) - 8}")
+
+    def _count_evaluation(self, t: float) -> None:
+        # The work budget: every run ends, even one whose solver stalls.
+        self._evaluations += 1
+        if self._evaluations > self.scenario.simulation.max_evaluations:
+            raise WorkBudgetError(self.controller, float(t),
+                                  self.scenario.simulation.max_evaluations)
 
     def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
         """``(start, end, hold_index)`` of each integration segment.
@@ -218,6 +231,39 @@ def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None
     return ClosedLoop(scenario, controller, t_final, allow_discontinuous=allow_discontinuous)
 
 
+# A horizon that max_step cuts into more steps than this gets a warning.
+_LONG_STEPS = 2e6
+
+
+def long_run_warning(loop: ClosedLoop) -> str | None:
+    """A warning when the settings of ``loop`` imply a very long run, else ``None``.
+
+    The estimate is coarse: the number of steps that ``max_step`` forces, and for
+    the sliding controller the horizon in units of its boundary layer's time
+    constant ``epsilon / rho``, which the solver must resolve.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The built loop.
+
+    Returns
+    -------
+    str or None
+        What makes the run long and that ``max_evaluations`` bounds it.
+    """
+    if not isinstance(loop, ClosedLoop):
+        raise ParameterError("loop", f"expected a ClosedLoop, got {type(loop).__name__}")
+    sim = loop.scenario.simulation
+    budget = f"it stops after [simulation] max_evaluations = {sim.max_evaluations:,}"
+    steps = loop.t_final / sim.max_step
+    if steps > _LONG_STEPS:
+        return (f"{loop.controller}: t_final / max_step = {steps:.3g} solver steps at "
+                f"least; the run may take very long ({budget})")
+    return loop.law.long_run_warning(loop.scenario.settings(loop.controller), loop.t_final,
+                                     budget)
+
+
 def simulate(scenario: Scenario, controller: str, *, t_final: float | None = None,
              progress: Callable[[float, float], None] | None = None) -> SimulationResult:
     """Simulate one controller on ``scenario``.
@@ -241,7 +287,10 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
     Raises
     ------
     DivergenceError
-        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+        If a state the solver accepts is NaN/inf or exceeds ``divergence_bound``, or
+        the solver fails.
+    WorkBudgetError
+        If the run needs more than ``max_evaluations`` right-hand-side evaluations.
 
     Examples
     --------
@@ -271,14 +320,25 @@ def run_closed_loop(loop: ClosedLoop, *,
     Raises
     ------
     DivergenceError
-        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+        If a state the solver accepts is NaN/inf or exceeds ``divergence_bound``, or
+        the solver fails.
+    WorkBudgetError
+        If the run needs more than ``max_evaluations`` right-hand-side evaluations.
     """
+    if not isinstance(loop, ClosedLoop):
+        raise ParameterError("loop", f"expected a ClosedLoop from build_closed_loop, got "
+                             f"{type(loop).__name__}")
+    if progress is not None and not callable(progress):
+        raise ParameterError("progress", f"expected a callable, got {progress!r}")
     controller = loop.controller
     sim = loop.scenario.simulation
     T = loop.t_final
     grid = np.linspace(0.0, T, sim.n_points)
     grid_set = set(grid.tolist())
-    kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step}
+    event = _DivergenceEvent(sim.divergence_bound)
+    kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step,
+              "events": event}
+    loop._evaluations = 0
     step = _fused_segment if loop.engine == "fused" else _interconnect_segment
     x = loop.x0
     times, states, outputs = [], [], []
@@ -289,16 +349,13 @@ def run_closed_loop(loop: ClosedLoop, *,
         try:
             seg_x, seg_y = step(loop, T_seg, x, {"hold_index": k}, sim.method, kwargs,
                                 progress)
-        except DivergenceError:
-            raise
-        except RuntimeError as exc:  # solve_ivp failed (step size collapse etc.)
-            # python-control evaluates every output before any update function, and a
-            # NaN never equals itself, so NaN signals surface as an "algebraic loop".
-            reason = ("NaN or inf in the signals" if "algebraic loop" in str(exc)
-                      else str(exc))
-            when = getattr(exc, "time", float(a))  # the fused engine knows where it stopped
-            raise DivergenceError(controller, when,
-                                  f"{reason} (in the segment [{a:.6g}, {b:.6g}])") from None
+        except _SolverFailure as exc:  # solve_ivp failed (step size collapse etc.)
+            # Only the solver's own failures: an exception of a progress callback
+            # propagates as itself.
+            raise DivergenceError(controller, exc.time,
+                                  f"{exc} (in the segment [{a:.6g}, {b:.6g}])") from None
+        if event.reason is not None:
+            raise DivergenceError(controller, event.time, event.reason)
         keep = np.array([(j > 0 or i == 0) and t in grid_set for j, t in enumerate(T_seg)])
         times.append(T_seg[keep])
         states.append(seg_x[:, keep])
@@ -318,7 +375,7 @@ def run_closed_loop(loop: ClosedLoop, *,
 _IMPLICIT = ("BDF", "Radau", "LSODA")
 
 
-class _SolverFailure(RuntimeError):
+class _SolverFailure(Exception):
     """``solve_ivp`` stopped early; ``time`` is the last time it reached."""
 
     def __init__(self, message: str, time: float):
@@ -326,10 +383,45 @@ class _SolverFailure(RuntimeError):
         self.time = time
 
 
+class _DivergenceEvent:
+    """A terminal ``solve_ivp`` event: a plant state leaves ``divergence_bound``.
+
+    ``solve_ivp`` evaluates events on accepted steps only (and on their dense
+    output), so a trial stage that the solver rejects is never judged. Evaluating
+    it does not change the solution.
+    """
+
+    terminal = True
+    direction = 0.0
+
+    def __init__(self, bound: float):
+        self.bound = bound
+        self.reason: str | None = None
+        self.time = 0.0
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        size = float(np.max(np.abs(y[:4])))  # the plant's states come first
+        if size <= self.bound:
+            return self.bound - size
+        if self.reason is None:  # the first accepted state beyond the bound
+            self.time = float(t)
+            self.reason = ("NaN or inf in the state" if not np.isfinite(size) else
+                           f"|state| = {size:.3g} > divergence_bound = {self.bound:g}")
+        return -1.0
+
+
 def _interconnect_segment(loop, T_seg, x, params, method, kwargs, progress):
-    resp = control.input_output_response(
-        loop.system, T_seg, 0.0, x, params=params, return_x=True,
-        solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    try:
+        resp = control.input_output_response(
+            loop.system, T_seg, 0.0, x, params=params, return_x=True,
+            solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    except GyroctlError:
+        raise
+    except RuntimeError as exc:  # python-control's report of a failed solve_ivp
+        # python-control evaluates every output before any update function, and a
+        # NaN never equals itself, so NaN signals surface as an "algebraic loop".
+        reason = "NaN or inf in the signals" if "algebraic loop" in str(exc) else str(exc)
+        raise _SolverFailure(reason, float(T_seg[0])) from None
     return resp.states, resp.outputs
 
 
@@ -340,6 +432,8 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
     jac_kw = {"jac": jac} if method in _IMPLICIT else {}
     sol = solve_ivp(rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
                     **jac_kw, **kwargs)
+    if sol.status == 1:  # the divergence event stopped it
+        return sol.y, None
     if sol.status != 0 or sol.y.shape[1] != len(T_seg):
         raise _SolverFailure(f"solve_ivp ({method}) failed: {sol.message}",
                              float(sol.t[-1]) if len(sol.t) else float(T_seg[0]))

@@ -253,8 +253,11 @@ class AdaptiveController(Controller):
     description = "model-reference adaptive control, gradient law (Fei & Yang 2012, Sec. 3)"
     title = "adaptive control"
     Settings = AdaptiveSettings
-    section = {"Kf": SectionKey("array"), "poles": SectionKey("array"),
-               "Q": SectionKey("gain"), "M": SectionKey("gain"), "sigma": SectionKey("number")}
+    section = {"Kf": SectionKey("array", range=_checks.FEEDBACK_RANGE),
+               "poles": SectionKey("array", range=_checks.POLES_RANGE),
+               "Q": SectionKey("gain", range=_checks.GAIN_RANGE),
+               "M": SectionKey("gain", range=_checks.GAIN_RANGE),
+               "sigma": SectionKey("number", range=_checks.LEAKAGE_RANGE)}
     alternatives = ("Kf", "poles")
 
     def design(self, context: DesignContext, settings: AdaptiveSettings) -> AdaptiveDesign:

@@ -57,10 +57,14 @@ class SectionKey:
     attribute : str, optional
         The settings field, when it differs from the key (``lambda`` is
         ``lambda_``).
+    range : Range, optional
+        The admissible values and why (``gyroctl._checks.Range``), checked when a
+        file is read and shown in the configuration reference.
     """
 
     kind: str
     attribute: str | None = None
+    range: Any = None
 
 
 @dataclass(frozen=True)
@@ -243,6 +247,24 @@ class Controller:
         settings : Settings
             The law's section.
         """
+
+    def long_run_warning(self, settings: Any, t_final: float, budget: str) -> str | None:
+        """Why these settings make a run very long, if they do (shown before the run).
+
+        Parameters
+        ----------
+        settings : Settings
+            The law's section.
+        t_final : float
+            The horizon.
+        budget : str
+            How the work budget ends such a run, to quote in the message.
+
+        Returns
+        -------
+        str or None
+        """
+        return None
 
     # ------------------------------------------------------------- simulation
     def block(self, context: DesignContext, design: Any, settings: Any) -> Block:
