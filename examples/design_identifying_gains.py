@@ -1,17 +1,26 @@
 """The search behind the ``*-identify`` presets: gain designs that identify the plant.
 
-Evaluates a grid of pole-placed designs of each controller (``gyroctl.studies.designsearch``)
-on the literal presets' plants, nominal (no uncertainty, no disturbance), at the
-horizon; prints every candidate's final relative errors, its identification time
-(from when on every estimate stays in its band: 1 % for omega_z, 5 % for the other
-parameters) and the RMS tracking error and peak control over the last 10 %; picks,
-per preset and controller, the fastest identifier that passes design-check and is
-inside every band from 0.8 T on (ties: smaller peak control). Then runs the chosen
-designs under the four conditions (nominal, uncertain, disturbed, both), prints
-the chosen tables as TOML and saves a figure of the search.
+Evaluates a grid of pole-placed designs of each law that provides candidates
+(``gyroctl.studies.designsearch``: adaptive, sliding and composite, and any
+registered law with ``search_grid``/``candidates``) on the literal presets' plants,
+nominal (no uncertainty, no disturbance), at the horizon; prints every candidate's
+final relative errors, its identification time (from when on every estimate stays in
+its band: 1 % for omega_z, 5 % for the other parameters) and the RMS tracking error
+and peak control over the last 10 %; picks, per preset and law, the fastest
+identifier that passes design-check and is inside every band from 0.8 T on (ties
+within 1 % of T: the smaller M). Then runs the chosen designs under the four
+conditions (nominal, uncertain, disturbed, both), prints the chosen tables as TOML
+and saves a figure of the search.
 
     python examples/design_identifying_gains.py                 # the documented search
+    python examples/design_identifying_gains.py --controller composite --jobs 2
     python examples/design_identifying_gains.py --quick --jobs 2
+    python examples/design_identifying_gains.py --measure --jobs 2   # the shipped designs
+
+``--measure`` skips the search and measures the designs shipped in the ``*-identify``
+presets, for every law: the time each estimate enters its band for good (nominal)
+and the final relative errors under the paper's conditions (``both``: +-10 % plant
+and the unit-variance held disturbance), the table of docs/identification.rst.
 """
 
 from __future__ import annotations
@@ -23,14 +32,16 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from gyroctl import PARAMETER_NAMES
-from gyroctl.studies.compare import CONDITIONS
+from gyroctl.config import preset_dict
+from gyroctl.studies.conditions import CONDITIONS
 from gyroctl.studies.designsearch import (
-    QUICK_GRID,
-    SEARCH_GRID,
     TARGET,
+    candidate_from_section,
     evaluate,
     pick,
     search_candidates,
+    search_grids,
+    searchable_controllers,
 )
 
 
@@ -82,6 +93,11 @@ def print_table(rows, title):
         print(line + (f"  ({r['failure'][:60]})" if r["failure"] else ""))
 
 
+def _json_rows(rows):
+    return [{k: None if isinstance(v, float) and not math.isfinite(v) else v
+             for k, v in r.items()} for r in rows]
+
+
 def save_figure(search, path):
     import matplotlib
 
@@ -108,24 +124,58 @@ def save_figure(search, path):
     plt.close(fig)
 
 
+def measure_shipped(presets, controllers, t_final, n_jobs):
+    """The ``*-identify`` presets' own designs: nominal settling, errors under ``both``."""
+    order = ["omega_z"] + [p for p in PARAMETER_NAMES if p != "omega_z"]
+    jobs = [(f"{p}-identify", candidate_from_section(law, preset_dict(f"{p}-identify")[law],
+                                                     "shipped"), cond, t_final)
+            for p in presets for law in controllers for cond in ("nominal", "both")]
+    evs = {(ev.preset, ev.candidate.controller, ev.condition): ev
+           for ev in run_all(jobs, n_jobs)}
+    print(f"\nnominal: time from which each estimate stays in its band (omega_z 1 %, "
+          f"others 5 %), t_final = {t_final:g}")
+    print(f"{'preset':<20}{'law':<11}{'t_id':>7}" + "".join(f"{p:>9}" for p in order))
+    for (preset, law, cond), ev in evs.items():
+        if cond == "nominal":
+            print(f"{preset:<20}{law:<11}{_fmt(ev.identification_time, '.1f'):>7}"
+                  + "".join(f"{_fmt(ev.settling[p], '.1f'):>9}" for p in order))
+    print("\nboth (+-10 % plant, seed 2012; unit-variance matched disturbance, hold 0.1, "
+          "seed 2012): final relative errors")
+    print(f"{'preset':<20}{'law':<11}" + "".join(f"{p:>9}" for p in order))
+    for (preset, law, cond), ev in evs.items():
+        if cond == "both":
+            print(f"{preset:<20}{law:<11}"
+                  + "".join(f"{_fmt(ev.relative_error and ev.relative_error[p]):>9}"
+                            for p in order))
+    return [ev.row() for ev in evs.values()]
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", action="append", choices=["fei2012", "benchmark"],
                         help="plant(s) to design for (default both)")
-    parser.add_argument("--controller", action="append", choices=["adaptive", "sliding"],
-                        help="controller(s) (default both)")
+    parser.add_argument("--controller", action="append", choices=searchable_controllers(),
+                        help="law(s) to search (default every law with a grid)")
     parser.add_argument("--t-final", type=float, default=100.0, help="horizon (default 100)")
-    parser.add_argument("--quick", action="store_true", help="a 4 + 2 candidate grid")
+    parser.add_argument("--quick", action="store_true",
+                        help="each law's small grid around its chosen designs")
     parser.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
     parser.add_argument("--no-conditions", action="store_true",
                         help="skip running the chosen designs under the four conditions")
+    parser.add_argument("--measure", action="store_true",
+                        help="measure the designs shipped in the *-identify presets instead")
     parser.add_argument("--json", type=Path, help="write every evaluation row to this file")
     parser.add_argument("--out", type=Path, default=Path("."), help="folder for the PNG")
     args = parser.parse_args(argv)
     presets = args.preset or ["fei2012", "benchmark"]
-    controllers = args.controller or ["adaptive", "sliding"]
-    grid = search_candidates(QUICK_GRID if args.quick else SEARCH_GRID)
+    controllers = args.controller or list(searchable_controllers())
+    if args.measure:
+        rows = measure_shipped(presets, controllers, args.t_final, args.jobs)
+        if args.json:
+            args.json.write_text(json.dumps(_json_rows(rows), indent=1, allow_nan=False))
+        return
+    grid = search_candidates(search_grids(args.quick, controllers), controllers)
 
     jobs = [(p, c, "nominal", args.t_final) for p in presets for ctl in controllers
             for c in grid[ctl]]
@@ -167,9 +217,7 @@ def main(argv=None) -> None:
             for k, v in ev.candidate.section().items():
                 print(f"{k} = {json.dumps(v)}")
     if args.json:
-        clean = [{k: None if isinstance(v, float) and not math.isfinite(v) else v
-                  for k, v in r.items()} for r in rows]
-        args.json.write_text(json.dumps(clean, indent=1, allow_nan=False))
+        args.json.write_text(json.dumps(_json_rows(rows), indent=1, allow_nan=False))
     args.out.mkdir(parents=True, exist_ok=True)
     save_figure(search, args.out / "design_search.png")
 

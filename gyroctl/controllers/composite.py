@@ -162,7 +162,7 @@ def design_composite_gains(context: DesignContext, settings: CompositeSettings
 
     Parameters
     ----------
-    context : DesignContext
+    context : gyroctl.controllers.DesignContext
         The nominal plant and the reference.
     settings : CompositeSettings
         What the user specified.
@@ -197,7 +197,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     ----------
     design : CompositeDesign
         Must have a Lyapunov solution ``P``.
-    context : DesignContext
+    context : gyroctl.controllers.DesignContext
         The nominal plant (``B``, ``Am``), the reference and ``K(0)``.
     name : str
         Name of the block (the law's name).
@@ -348,3 +348,61 @@ class CompositeController(Controller):
         if gain_term is None or design.P is None:
             return np.full(len(e), np.nan)
         return 0.5 * np.einsum("ni,ij,nj->n", e, design.P, e) + gain_term
+
+    def search_grid(self, quick: bool = False) -> dict:
+        """The design search's grid for this law (:mod:`gyroctl.studies.designsearch`).
+
+        Pole bandwidths ``a`` of ``Kf`` (poles :func:`~gyroctl.design.bandwidth_poles`),
+        adaptation gains ``M = m I``, prediction weights ``gamma`` (the prediction
+        term adapts with gain ``gamma M``) and filter poles; ``Q = I`` (scaling ``Q``
+        acts like scaling the gradient part of ``M``). The filter pole stays at 20,
+        three times the fastest reference frequency (6.71): the filtered regressor
+        keeps the reference's excitation with a phase lag below 20 degrees
+        (docs/identification.rst shows the sensitivity to it).
+
+        Parameters
+        ----------
+        quick : bool
+            The small grid around the chosen designs instead of the documented one.
+
+        Returns
+        -------
+        dict
+            ``{"bandwidths", "gains", "gammas", "filter_poles"}``.
+        """
+        if quick:
+            return {"bandwidths": (2.0, 4.0), "gains": (1000.0, 30000.0),
+                    "gammas": (3e-4, 3e-2), "filter_poles": (20.0,)}
+        return {"bandwidths": (2.0, 4.0, 8.0), "gains": (1000.0, 3000.0, 10000.0, 30000.0),
+                "gammas": (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2), "filter_poles": (20.0,)}
+
+    def candidates(self, grid: dict | None = None) -> list[tuple[str, dict]]:
+        """The design search's candidates: ``[composite]`` tables and their labels.
+
+        Parameters
+        ----------
+        grid : dict, optional
+            Shaped like :meth:`search_grid` (its documented grid by default).
+
+        Returns
+        -------
+        list of (str, dict)
+            ``(label, table)`` for every combination, bandwidth-major, then ``M``,
+            ``gamma`` and the filter pole; a table sets ``poles, Q, M, gamma,
+            filter_pole``.
+
+        Examples
+        --------
+        >>> [label for label, _ in CompositeController().candidates(
+        ...     {"bandwidths": [4.0], "gains": [1000.0], "gammas": [0.01],
+        ...      "filter_poles": [20.0]})]
+        ['a=4 M=1000 gamma=0.01 af=20']
+        """
+        from ..design import bandwidth_poles
+
+        g = self.search_grid() if grid is None else grid
+        return [(f"a={a:g} M={m:g} gamma={gm:g} af={f:g}",
+                 {"poles": bandwidth_poles(a), "Q": 1.0, "M": float(m), "gamma": float(gm),
+                  "filter_pole": float(f)})
+                for a in g["bandwidths"] for m in g["gains"] for gm in g["gammas"]
+                for f in g["filter_poles"]]

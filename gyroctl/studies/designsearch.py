@@ -1,12 +1,21 @@
-"""Searching for gain designs that identify the plant.
+"""Searching for gain designs that identify the plant, for any registered law.
 
-A *candidate* is one ``[adaptive]`` or ``[sliding]`` table built from a few design
-numbers (pole bandwidth, ``M``, ``rho``, ``epsilon``) through the toolkit's pole
-placement; :func:`evaluate` runs it on a shipped preset under one of the study's
-conditions (:data:`gyroctl.study.CONDITIONS`: nominal, uncertain, disturbed, both)
-and measures how fast every estimate enters its :data:`TARGET` band; :func:`pick`
-applies the selection rule. ``examples/design_identifying_gains.py`` runs the
-documented search and ``docs/identification.rst`` explains the method.
+A *candidate* is one law's section table (``[adaptive]``, ``[sliding]``,
+``[composite]``, ...) built from a few design numbers (pole bandwidth, ``M``,
+``rho``, ``epsilon``, ``gamma``, ...) through the toolkit's pole placement. A law
+takes part in the search by providing, on its :class:`~gyroctl.controllers.Controller`,
+
+- ``search_grid(quick=False) -> dict``: its documented grid (``quick``: a small
+  grid around the chosen designs), and
+- ``candidates(grid=None) -> list of (label, table)``: the tables of a grid;
+
+a law without them is not searched (:func:`law_candidates` returns ``[]``).
+:func:`evaluate` runs a candidate on a shipped preset under one of the study's
+conditions (:data:`gyroctl.studies.conditions.CONDITIONS`: nominal, uncertain,
+disturbed, both) and measures how fast every estimate enters its :data:`TARGET`
+band (:func:`identification_times`); :func:`pick` applies the selection rule.
+``examples/design_identifying_gains.py`` runs the documented search and
+``docs/identification.rst`` explains the method.
 
 The identification target of the ``*-identify`` presets: at the horizon, and from
 :data:`SETTLED_FRACTION` of it on, ``omega_z`` within 1 % and every other plant
@@ -24,12 +33,13 @@ import numpy as np
 
 from ..check import check_design
 from ..config import load_scenario
-from ..errors import DivergenceError
-from ..metrics import LowExcitationWarning, run_metrics, settling_time
+from ..controllers import controller_names, get_controller, resolve_controllers
+from ..design import POLE_SHAPE, bandwidth_poles
+from ..errors import DivergenceError, ParameterError
+from ..metrics import LowExcitationWarning, run_metrics
 from ..plant import PARAMETER_NAMES
-from ..controllers import get_controller
 from ..simulation import simulate
-from .compare import CONDITIONS, condition_overrides
+from .conditions import CONDITIONS, condition_overrides
 
 __all__ = [
     "TARGET",
@@ -39,6 +49,10 @@ __all__ = [
     "Candidate",
     "Evaluation",
     "bandwidth_poles",
+    "identification_times",
+    "searchable_controllers",
+    "law_grid",
+    "law_candidates",
     "adaptive_candidates",
     "sliding_candidates",
     "evaluate",
@@ -46,6 +60,7 @@ __all__ = [
     "candidate_from_section",
     "SEARCH_GRID",
     "QUICK_GRID",
+    "search_grids",
     "search_candidates",
 ]
 
@@ -55,37 +70,28 @@ TARGET: dict[str, float] = {p: 0.05 for p in PARAMETER_NAMES} | {"omega_z": 0.01
 #: Every estimate must be inside its band from this fraction of the horizon on.
 SETTLED_FRACTION = 0.8
 
-#: Shape of the four real closed-loop poles: ``-a * POLE_SHAPE`` for bandwidth ``a``
-#: (distinct, since ``rank B = 2`` allows a pole at most twice).
-POLE_SHAPE = (1.0, 1.25, 1.5, 1.75)
 
-#: Sliding surface gain of every sliding candidate: ``lambda B = I``. Only ``lambda B``
-#: enters the surface dynamics and the update law (29), so this normalises it and
-#: leaves the scale of the identifier to ``M epsilon / rho``.
-SLIDING_LAMBDA = ((1.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 1.0))
+def identification_times(result) -> dict[str, float | None]:
+    """Per parameter, when its estimate enters its :data:`TARGET` band for good.
 
-
-def bandwidth_poles(bandwidth: float) -> list[float]:
-    """Four real poles ``-bandwidth * POLE_SHAPE``.
+    :meth:`gyroctl.metrics.Estimates.settling_times` of the run's estimates, each
+    parameter into its own band (1 % for ``omega_z``, 5 % for the others).
 
     Parameters
     ----------
-    bandwidth : float
-        The slowest pole's magnitude, ``> 0``.
+    result : SimulationResult
+        A run of any law.
 
     Returns
     -------
-    list of float
-        The poles, slowest first.
-
-    Examples
-    --------
-    >>> bandwidth_poles(4.0)
-    [-4.0, -5.0, -6.0, -7.0]
+    dict of str to (float or None)
+        None for an estimate outside its band at the end.
     """
-    if not bandwidth > 0.0:
-        raise ValueError(f"bandwidth must be > 0, got {bandwidth!r}")
-    return [-bandwidth * k for k in POLE_SHAPE]
+    estimates = result.estimate_history()
+    by_band: dict[float, dict] = {}
+    for band in set(TARGET.values()):
+        by_band[band] = estimates.settling_times(band)
+    return {p: by_band[TARGET[p]][p] for p in PARAMETER_NAMES}
 
 
 @dataclass(frozen=True)
@@ -94,11 +100,11 @@ class Candidate:
 
     Parameters
     ----------
-    controller : {"adaptive", "sliding"}
-        Which controller (and section) it designs.
+    controller : str
+        The registered law (and section) it designs.
     table : tuple of (str, object) pairs
-        The keys and values of the section (``poles``, ``Q``, ``M`` or ``poles``,
-        ``lambda``, ``rho``, ``epsilon``, ``M``, ``eta``), lists as tuples.
+        The keys and values of the section (for example ``poles``, ``Q``, ``M``),
+        lists as tuples.
     label : str
         Short description of the design numbers, for tables.
     """
@@ -139,12 +145,97 @@ def _tuples(v: object) -> object:
     return tuple(_tuples(x) for x in v) if isinstance(v, (tuple, list)) else v
 
 
+def searchable_controllers(controllers: object = "all") -> tuple[str, ...]:
+    """The laws (of ``controllers``) that provide design-search candidates.
+
+    Parameters
+    ----------
+    controllers : str or sequence of str
+        As :func:`gyroctl.resolve_controllers` (default every registered law).
+
+    Returns
+    -------
+    tuple of str
+        Those whose controller has ``candidates`` (the default of a law without
+        it is "no search").
+
+    Examples
+    --------
+    >>> searchable_controllers()[:3]
+    ('adaptive', 'sliding', 'composite')
+    """
+    return tuple(n for n in resolve_controllers(controllers)
+                 if callable(getattr(get_controller(n), "candidates", None)))
+
+
+def law_grid(controller: str, quick: bool = False) -> dict | None:
+    """A law's own search grid (``search_grid(quick)`` of its controller).
+
+    Parameters
+    ----------
+    controller : str
+        A registered law.
+    quick : bool
+        The small grid instead of the documented one.
+
+    Returns
+    -------
+    dict or None
+        None for a law that declares no grid.
+    """
+    fn = getattr(get_controller(controller, "controller"), "search_grid", None)
+    return None if fn is None else fn(quick)
+
+
+def law_candidates(controller: str, grid: dict | None = None) -> list[Candidate]:
+    """The candidates a law provides for ``grid`` (its documented grid by default).
+
+    Parameters
+    ----------
+    controller : str
+        A registered law.
+    grid : dict, optional
+        Shaped like the law's ``search_grid()``.
+
+    Returns
+    -------
+    list of Candidate
+        In the law's order; ``[]`` for a law without ``candidates``.
+
+    Raises
+    ------
+    ParameterError
+        If the law's ``candidates`` returns something other than
+        ``(label, table)`` pairs.
+
+    Examples
+    --------
+    >>> [c.label for c in law_candidates("adaptive", {"bandwidths": [4.0],
+    ...                                               "gains": [1000.0]})]
+    ['a=4 M=1000']
+    """
+    law = get_controller(controller, "controller")
+    fn = getattr(law, "candidates", None)
+    if fn is None:
+        return []
+    out = []
+    for item in fn(grid):
+        try:
+            label, table = item
+            pairs = tuple((str(k), _tuples(v)) for k, v in dict(table).items())
+        except (TypeError, ValueError):
+            raise ParameterError(f"{law.name}.candidates", "expected (label, table) pairs, "
+                                 f"got {item!r}") from None
+        out.append(Candidate(law.name, pairs, str(label)))
+    return out
+
+
 def adaptive_candidates(bandwidths: Iterable[float], gains: Iterable[float]
                         ) -> list[Candidate]:
     """Adaptive designs: poles ``bandwidth_poles(a)``, ``Q = I``, ``M = m I``.
 
-    ``Q`` stays ``I``: scaling ``Q`` scales ``P`` and so acts on the update law (16)
-    like scaling ``M``.
+    The adaptive law's own candidates (``law_candidates("adaptive", grid)``), kept
+    for the callers of the first releases.
 
     Parameters
     ----------
@@ -163,16 +254,16 @@ def adaptive_candidates(bandwidths: Iterable[float], gains: Iterable[float]
     >>> [c.label for c in adaptive_candidates([4.0], [1000.0])]
     ['a=4 M=1000']
     """
-    gains = list(gains)
-    return [Candidate("adaptive", (("poles", tuple(bandwidth_poles(a))), ("Q", 1.0),
-                                   ("M", float(m))), f"a={a:g} M={m:g}")
-            for a in bandwidths for m in gains]
+    return law_candidates("adaptive", {"bandwidths": list(bandwidths), "gains": list(gains)})
 
 
 def sliding_candidates(gains: Iterable[float], rhos: Iterable[float],
                        epsilons: Iterable[float], *, bandwidth: float = 2.0,
                        eta: float = 1.0) -> list[Candidate]:
     """Sliding designs: poles ``bandwidth_poles(bandwidth)``, ``lambda = SLIDING_LAMBDA``.
+
+    The sliding law's own candidates (``law_candidates("sliding", grid)``), kept
+    for the callers of the first releases.
 
     Parameters
     ----------
@@ -197,13 +288,9 @@ def sliding_candidates(gains: Iterable[float], rhos: Iterable[float],
     >>> [c.label for c in sliding_candidates([300.0], [100.0], [1.0])]
     ['M=300 rho=100 eps=1']
     """
-    rhos, epsilons = list(rhos), list(epsilons)
-    poles = tuple(bandwidth_poles(bandwidth))
-    return [Candidate("sliding", (("poles", poles), ("lambda", SLIDING_LAMBDA),
-                                  ("rho", float(r)), ("epsilon", float(e)),
-                                  ("M", float(m)), ("eta", float(eta))),
-                      f"M={m:g} rho={r:g} eps={e:g}")
-            for m in gains for r in rhos for e in epsilons]
+    return law_candidates("sliding", {"gains": list(gains), "rhos": list(rhos),
+                                      "epsilons": list(epsilons), "bandwidth": bandwidth,
+                                      "eta": eta})
 
 
 @dataclass(frozen=True)
@@ -215,7 +302,7 @@ class Evaluation:
     preset : str
         The preset the candidate was applied to.
     condition : str
-        One of :data:`gyroctl.study.CONDITIONS`.
+        One of :data:`gyroctl.studies.conditions.CONDITIONS`.
     candidate : Candidate
         The design.
     t_final : float
@@ -305,13 +392,13 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
     Parameters
     ----------
     preset : str
-        A shipped preset; its ``[adaptive]``/``[sliding]`` table is replaced by the
+        A shipped preset; its section of the candidate's law is replaced by the
         candidate's and its horizon by ``t_final``.
     candidate : Candidate
         The design.
     condition : str, optional
-        One of :data:`gyroctl.study.CONDITIONS` (default ``"nominal"``), applied by
-        :func:`gyroctl.study.condition_overrides`.
+        One of :data:`gyroctl.studies.conditions.CONDITIONS` (default ``"nominal"``), applied by
+        :func:`gyroctl.studies.conditions.condition_overrides`.
     t_final : float, optional
         Horizon (default 100).
 
@@ -331,7 +418,7 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
         raise ValueError(f"condition must be one of {CONDITIONS}, got {condition!r}")
     shipped = load_scenario(preset).with_overrides(
         candidate.overrides() | {"simulation": {"t_final": float(t_final)}})
-    check_passed = check_design(shipped).passed
+    check_passed = check_design(shipped, candidate.controller).passed
     scenario = shipped.with_overrides(condition_overrides(shipped, condition))
     start = time.perf_counter()
     nan = float("nan")
@@ -344,9 +431,7 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LowExcitationWarning)
         metrics = run_metrics(result)
-    truth = result.truth.as_dict()
-    settling = {p: settling_time(result.t, result.estimates[p], truth[p],
-                                 TARGET[p] * abs(truth[p])) for p in PARAMETER_NAMES}
+    settling = identification_times(result)
     rel = {p: float(metrics.final_relative_error[p]) for p in PARAMETER_NAMES}
     return Evaluation(preset, condition, candidate, float(t_final), check_passed, rel,
                       settling, metrics.tracking_rms["norm"], metrics.control_peak["norm"],
@@ -377,50 +462,71 @@ def pick(evaluations: Sequence[Evaluation]) -> Evaluation | None:
     best = min(ev.identification_time for ev in ok)
     tol = 0.01 * ok[0].t_final
     close = [ev for ev in ok if ev.identification_time <= best + tol]
-    return min(close, key=lambda ev: float(np.max(np.abs(ev.candidate.section()["M"]))))
+    return min(close, key=lambda ev: float(np.max(np.abs(ev.candidate.section().get("M",
+                                                                                0.0)))))
 
 
-#: The documented search (``docs/identification.rst`` explains the ranges): adaptive
-#: pole bandwidths and gains ``M``; sliding gains ``M``, switching gains ``rho`` and
-#: boundary layers ``epsilon`` at one pole bandwidth.
-SEARCH_GRID: dict[str, dict] = {
-    "adaptive": {"bandwidths": (1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0),
-                 "gains": (100.0, 300.0, 1000.0, 3000.0, 10000.0)},
-    "sliding": {"gains": (100.0, 300.0, 1000.0), "rhos": (10.0, 30.0, 100.0, 300.0),
-                "epsilons": (0.3, 1.0, 3.0), "bandwidth": 2.0},
-}
+def search_grids(quick: bool = False, controllers: object = "all") -> dict[str, dict]:
+    """Each searchable law's own grid, keyed by law name (asked of the registry).
+
+    Parameters
+    ----------
+    quick : bool
+        The small grids instead of the documented ones.
+    controllers : str or sequence of str
+        Which laws (default every registered law that declares a grid).
+
+    Returns
+    -------
+    dict of str to dict
+    """
+    grids = {n: law_grid(n, quick) for n in searchable_controllers(controllers)}
+    return {n: g for n, g in grids.items() if g is not None}
+
+
+#: The documented search (``docs/identification.rst`` explains the ranges), built from
+#: the built-in laws' own grids (``search_grid()`` of each): adaptive pole bandwidths and
+#: gains ``M``; sliding gains ``M``, switching gains ``rho`` and boundary layers
+#: ``epsilon`` at one pole bandwidth; composite pole bandwidths, ``M``, prediction
+#: weights ``gamma`` and filter poles. :func:`search_grids` asks the registry again,
+#: so it includes laws registered later.
+SEARCH_GRID: dict[str, dict] = search_grids(False, controller_names())
 
 #: A small grid around the chosen designs, for a quick check of the search.
-QUICK_GRID: dict[str, dict] = {
-    "adaptive": {"bandwidths": (2.0, 4.0), "gains": (300.0, 1000.0)},
-    "sliding": {"gains": (300.0,), "rhos": (30.0, 100.0), "epsilons": (1.0,),
-                "bandwidth": 2.0},
-}
+QUICK_GRID: dict[str, dict] = search_grids(True, controller_names())
+
+#: Sliding surface gain of every sliding candidate: ``lambda B = I`` (the sliding
+#: law's default, :meth:`gyroctl.controllers.sliding.SlidingController.search_grid`).
+SLIDING_LAMBDA = tuple(dict(law_candidates("sliding", QUICK_GRID["sliding"])[0].table)
+                       ["lambda"])
 
 
-def search_candidates(grid: dict | None = None) -> dict[str, list[Candidate]]:
-    """The candidates of a grid, per controller.
+def search_candidates(grid: dict | None = None, controllers: object = "all"
+                      ) -> dict[str, list[Candidate]]:
+    """The candidates of a grid, per law.
 
     Parameters
     ----------
     grid : dict, optional
-        Shaped like :data:`SEARCH_GRID` (the default).
+        ``{law: that law's grid}``, shaped like :data:`SEARCH_GRID`; a law missing
+        from it is not searched. Default: every searchable law's documented grid.
+    controllers : str or sequence of str
+        Restrict to these laws (default all).
 
     Returns
     -------
     dict of str to list of Candidate
-        ``{"adaptive": [...], "sliding": [...]}``.
+        ``{"adaptive": [...], "sliding": [...], "composite": [...]}``.
 
     Examples
     --------
     >>> {k: len(v) for k, v in search_candidates().items()}
-    {'adaptive': 35, 'sliding': 36}
+    {'adaptive': 35, 'sliding': 36, 'composite': 72}
     """
-    g = SEARCH_GRID if grid is None else grid
-    a, s = g["adaptive"], g["sliding"]
-    return {"adaptive": adaptive_candidates(a["bandwidths"], a["gains"]),
-            "sliding": sliding_candidates(s["gains"], s["rhos"], s["epsilons"],
-                                          bandwidth=s["bandwidth"])}
+    names = searchable_controllers(controllers)
+    if grid is None:
+        return {n: law_candidates(n) for n in names}
+    return {n: law_candidates(n, grid[n]) for n in names if n in grid}
 
 
 def candidate_from_section(controller: str, section: dict, label: str = "") -> Candidate:
@@ -428,8 +534,8 @@ def candidate_from_section(controller: str, section: dict, label: str = "") -> C
 
     Parameters
     ----------
-    controller : {"adaptive", "sliding"}
-        Which controller the table is for.
+    controller : str
+        The registered law the table is for.
     section : dict
         Its keys and values.
     label : str, optional
