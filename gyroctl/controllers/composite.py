@@ -298,10 +298,18 @@ class CompositeController(Controller):
                    "(Slotine & Li 1989)")
     title = "composite adaptive control"
     Settings = CompositeSettings
-    section = {"Kf": SectionKey("array"), "poles": SectionKey("array"),
-               "Q": SectionKey("gain"), "M": SectionKey("gain"),
-               "gamma": SectionKey("number"), "filter_pole": SectionKey("number"),
-               "sigma": SectionKey("number")}
+    section = {
+        "Kf": SectionKey("array", range=_checks.FEEDBACK_RANGE),
+        "poles": SectionKey("array", range=_checks.POLES_RANGE),
+        "Q": SectionKey("gain", range=_checks.GAIN_RANGE),
+        "M": SectionKey("gain", range=_checks.GAIN_RANGE),
+        "gamma": SectionKey("number", range=_checks.Range(
+            0.0, 1e12, "the prediction error's weight (0: the paper's gradient law); "
+            "products with M and X_f X_f^T overflow float64 beyond")),
+        "filter_pole": SectionKey("number", range=_checks.Range(
+            0.0, 1e6, "the regressor filters' pole a (units of w0); " + _checks.STIFF,
+            low_open=True)),
+        "sigma": SectionKey("number", range=_checks.LEAKAGE_RANGE)}
     alternatives = ("Kf", "poles")
     signals = PREDICTION_ERROR_NAMES
     figures = {"prediction_error": (PREDICTION_ERROR_NAMES,
