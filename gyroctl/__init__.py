@@ -34,6 +34,7 @@ from .controllers import (
 )
 from .controllers.adaptive import AdaptiveDesign, AdaptiveSettings, design_adaptive_gains
 from .controllers.composite import CompositeDesign, CompositeSettings
+from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, estimate_vector
 from .controllers.sliding import SlidingDesign, SlidingSettings, design_sliding_gains
 from .design import is_hurwitz, place_gain, rho_bound, solve_lyapunov
 from .disturbance import DisturbanceSettings, HeldDisturbance, held_disturbance
@@ -70,6 +71,7 @@ from .simulation import ClosedLoop, build_closed_loop, run_closed_loop, simulate
 from .studies.compare import Comparison, compare
 from .studies.montecarlo import MonteCarloResult, monte_carlo, run_seeds
 from .studies.reproduction import ReproductionReport, reproduction_report
+from .systems import REFERENCE_NAMES
 from .uncertainty import UncertaintySettings, draw_true_plant
 
 try:  # the version is defined once, in pyproject.toml
@@ -89,7 +91,8 @@ __all__ = [
     # identification laws (controllers)
     "Controller", "DesignContext", "SectionKey", "register_controller",
     "unregister_controller", "get_controller", "controller_names", "resolve_controllers",
-    "load_plugin", "AdaptiveSettings", "AdaptiveDesign", "design_adaptive_gains",
+    "load_plugin", "GAIN_STATE_NAMES", "ESTIMATE_NAMES", "REFERENCE_NAMES",
+    "estimate_vector", "AdaptiveSettings", "AdaptiveDesign", "design_adaptive_gains",
     "SlidingSettings", "SlidingDesign", "design_sliding_gains", "CompositeSettings",
     "CompositeDesign",
     # simulation

@@ -246,6 +246,7 @@ def check_design(scenario: Scenario, controllers: object = "all") -> DesignRepor
     """
     from .config import Scenario as _Scenario
     from .controllers import get_controller, resolve_controllers
+    from .controllers.base import law_call
 
     if not isinstance(scenario, _Scenario):
         raise ParameterError("scenario", f"expected a Scenario (gyroctl.load_scenario), got "
@@ -265,10 +266,10 @@ def check_design(scenario: Scenario, controllers: object = "all") -> DesignRepor
     designs, descriptions = {}, {}
     for name in names:
         law = get_controller(name)
-        design = law.design(context, scenario.settings(name))
+        design = law_call(law, "design", context, scenario.settings(name))
         designs[name] = design
-        descriptions[name] = law.describe(context, design)
-        checks += law.checks(context, design)
+        descriptions[name] = law_call(law, "describe", context, design)
+        checks += law_call(law, "checks", context, design)
     checks.append(_true_plant_check(scenario, nominal))
     return DesignReport(scenario=scenario, nominal=nominal, A=A, B=B, Am=Am, matching=matching,
                         context=context, designs=designs, descriptions=descriptions,

@@ -62,6 +62,8 @@ def _parser() -> _Parser:
     dc = sub.add_parser("design-check", help="eigenvalues, P, Q and the paper's conditions")
     _add_scenario_options(dc)
     dc.add_argument("--json", action="store_true", help="print one JSON object")
+    dc.add_argument("--controller", default="all", metavar="NAMES",
+                    help="the laws to design and check (default: all registered laws)")
 
     sm = sub.add_parser("simulate", help="simulate the closed loop(s), write data and figures")
     _add_scenario_options(sm)
@@ -123,7 +125,7 @@ def _cmd_design_check(args) -> int:
     from .check import check_design
     from .config import load_scenario
 
-    report = check_design(load_scenario(args.preset, args.config))
+    report = check_design(load_scenario(args.preset, args.config), args.controller)
     if args.json:
         print(json_text(report.to_dict()))  # non-finite numbers as null, flagged
     else:
@@ -481,7 +483,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except GyroctlError as exc:
-        print(f"gyroctl: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"gyroctl: error: {_cli_text(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except _Terminated:
         print("gyroctl: terminated", file=sys.stderr)
@@ -501,6 +503,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         _DEBUG[0] = False
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+# The library names its arguments; the command line says which option set them.
+_OPTIONS = {"config": "--config", "plugin": "--plugin", "out": "--out", "preset": "--preset"}
+
+
+def _cli_text(exc: BaseException) -> str:
+    text = _one_line(exc)
+    head, sep, rest = text.partition(": ")
+    return f"{_OPTIONS[head]}: {rest}" if sep and head in _OPTIONS else text
 
 
 def _one_line(exc: BaseException) -> str:

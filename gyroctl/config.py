@@ -23,6 +23,7 @@ import copy
 import dataclasses
 import json
 import math
+import types
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -184,7 +185,10 @@ class Scenario:
             if not isinstance(settings, expected):
                 raise ParameterError(law, f"expected {expected.__name__}, got "
                                      f"{type(settings).__name__}")
-        object.__setattr__(self, "controllers", _with_defaults(merged))
+        # Only the laws the scenario sets: a law it does not set runs with its defaults
+        # (settings()), and equals them (__eq__), so that a scenario does not depend on
+        # which plug-ins were registered when it was built.
+        object.__setattr__(self, "controllers", types.MappingProxyType(merged))
         if not isinstance(name, str):
             raise ParameterError("name", f"expected a string, got {type(name).__name__}")
         object.__setattr__(self, "name", name)
@@ -295,11 +299,23 @@ class Scenario:
         # A law a scenario does not set runs with its defaults: equal to setting them.
         if not isinstance(other, Scenario):
             return False
-        a, b = (dataclasses.replace(s, controllers=_with_defaults(s.controllers))
+        a, b = (dataclasses.replace(s, controllers=_with_defaults(dict(s.controllers)))
                 for s in (self, other))
         return _canonical(a.to_dict()) == _canonical(b.to_dict())
 
     __hash__ = None  # type: ignore[assignment]
+
+    def __reduce__(self):
+        # The read-only mapping of the laws' settings does not pickle; its dict does.
+        return (_rebuild_scenario, (self.plant, self.reference, self.simulation,
+                                    self.disturbance, self.uncertainty,
+                                    dict(self.controllers), self.name))
+
+
+def _rebuild_scenario(plant, reference, simulation, disturbance, uncertainty, controllers,
+                      name):
+    return Scenario(plant, reference, simulation, disturbance, uncertainty, controllers,
+                    name)
 
 
 def _with_defaults(controllers: dict) -> dict:
@@ -620,11 +636,11 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
         try:
             text = path.read_text("utf-8-sig")
         except OSError as exc:
-            raise ConfigError("--config", f"cannot read {path}: {exc.strerror}") from None
+            raise ConfigError("config", f"cannot read {path}: {exc.strerror}") from None
         except UnicodeDecodeError:
-            raise ConfigError("--config", f"{path} is not UTF-8 text") from None
+            raise ConfigError("config", f"{path} is not UTF-8 text") from None
         except ValueError as exc:  # an embedded NUL character in the name
-            raise ConfigError("--config", f"cannot read {path!r}: {exc}") from None
+            raise ConfigError("config", f"cannot read {path!r}: {exc}") from None
         user = _read_toml(text, str(path))
         _check_types(user, str(path))
         data = _merge(data, user)

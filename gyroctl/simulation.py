@@ -14,6 +14,7 @@ restarts the solver from the previous segment's final state.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 
 import control
@@ -24,7 +25,8 @@ from . import _checks
 from .blocks import fuse
 from .config import Scenario
 from .controllers import DesignContext, get_controller
-from .controllers.gainlaw import ESTIMATE_NAMES
+from .controllers.base import Controller, law_call
+from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
 from .disturbance import HeldDisturbance, held_disturbance
 from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .matching import ideal_gain
@@ -123,11 +125,12 @@ class ClosedLoop:
             scenario=scenario, nominal=self.nominal, A=A, B=B, reference=ref,
             alpha_m=0.0 if self.held is None else self.held.alpha_m,
             alpha_u=0.0 if self.held is None else self.held.alpha_u, K0=K0)
-        self.design = law.design(self.context, settings)
-        ctrl = law.block(self.context, self.design, settings)
+        self.design = law_call(law, "design", self.context, settings)
+        ctrl = law_call(law, "block", self.context, self.design, settings)
         _check_law_block(law, ctrl)
-        self.x0 = np.concatenate([sim.x0, ref.state(0.0),
-                                  np.asarray(law.initial_state(self.context, ctrl), float)])
+        x0_law = np.asarray(law_call(law, "initial_state", self.context, ctrl), float)
+        _check_law_state(law, ctrl, x0_law, self.context)
+        self.x0 = np.concatenate([sim.x0, ref.state(0.0), x0_law])
         self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES + tuple(law.signals) \
             + ESTIMATE_NAMES
         # Divergence is judged on accepted states (_DivergenceEvent), not in the
@@ -468,6 +471,39 @@ def _check_law_block(law, block) -> None:
     if extra:
         raise ParameterError(f"{law.name}.block", f"inputs {extra} are not signals of the "
                              f"loop (allowed: {', '.join(sorted(allowed))})")
+
+
+def _check_law_state(law, block, x0, context) -> None:
+    """The law's initial state fits its block, is finite, and its equations evaluate."""
+    field = f"{law.name}.block"
+    if len(set(block.states)) != len(block.states):
+        raise ParameterError(field, f"state names repeat: {list(block.states)}")
+    if x0.shape != (len(block.states),):
+        raise ParameterError(f"{law.name}.initial_state", f"expected {len(block.states)} "
+                             f"values, got shape {x0.shape}")
+    if not np.all(np.isfinite(x0)):
+        raise ParameterError(f"{law.name}.initial_state", "entries must be finite")
+    if block.states and not set(block.states) & set(GAIN_STATE_NAMES) \
+            and type(law).initial_state is Controller.initial_state:
+        warnings.warn(f"{law.name}: no state is named like K^T ({GAIN_STATE_NAMES[0]}, "
+                      "...), so every state starts at 0, not at K(0); override "
+                      "initial_state to start elsewhere", UserWarning, stacklevel=3)
+    u = np.concatenate([context.reference.state(0.0), context.reference.state(0.0)])
+    u = np.array([dict(zip(STATE_NAMES + REFERENCE_NAMES, u, strict=True))[n]
+                  for n in block.inputs])
+    for what, fn, n in (("update", block.update, len(block.states)),
+                        ("output", block.output, len(block.outputs))):
+        if fn is None or (what == "update" and not block.states):
+            continue
+        try:
+            value = np.asarray(fn(0.0, x0, u, dict(block.params)), dtype=float)
+        except Exception as exc:
+            raise ParameterError(field, f"its {what} function fails at the initial state: "
+                                 f"{type(exc).__name__}: {exc}") from None
+        if value.shape != (n,):
+            raise ParameterError(field, f"its {what} function returns shape {value.shape}, "
+                                 f"expected ({n},) (one value per "
+                                 f"{'state' if what == 'update' else 'output'})")
 
 
 def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:

@@ -73,3 +73,14 @@ def raises_field() -> Callable[[type[ParameterError], str], contextlib.AbstractC
         assert str(info.value).startswith(f"{field}: "), str(info.value)
 
     return check
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _only_built_in_laws():
+    """The suite tests the built-in laws: laws that installed packages provide through
+    the ``gyroctl.controllers`` entry points are not loaded (tests/test_controllers.py
+    tests that mechanism with an entry point of its own)."""
+    from gyroctl.controllers import registry
+
+    registry._ENTRY_POINTS_LOADED[0] = True
+    yield

@@ -303,21 +303,21 @@ def test_duplicate_key_is_invalid_toml(write_config):
 
 def test_missing_file(tmp_path, raises_field):
     path = tmp_path / "nope.toml"
-    with raises_field(ConfigError, "--config") as info:
+    with raises_field(ConfigError, "config") as info:
         load_scenario("fei2012", path)
     assert info.match("cannot read")
     assert str(path) in str(info.value)
 
 
 def test_directory_is_unreadable(tmp_path, raises_field):
-    with raises_field(ConfigError, "--config"):
+    with raises_field(ConfigError, "config"):
         load_scenario("fei2012", tmp_path)
 
 
 def test_non_utf8_file(tmp_path, raises_field):
     path = tmp_path / "latin1.toml"
     path.write_bytes("# \xe9t\xe9\n[plant]\nm = 1e-8\n".encode("latin-1"))
-    with raises_field(ConfigError, "--config") as info:
+    with raises_field(ConfigError, "config") as info:
         load_scenario("fei2012", path)
     assert info.match("UTF-8")
 

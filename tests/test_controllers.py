@@ -174,3 +174,155 @@ def test_every_study_reports_progress_as_done_and_total():
     gyroctl.simulate(scenario, "adaptive", t_final=0.2,
                      progress=lambda done, total: steps.append((done, total)))
     assert steps[-1] == (0.2, 0.2)
+
+
+# ----------------------------------------------------------- what a plug-in author hits
+
+def _law(name, **attrs):
+    """A minimal valid law (the adaptive law's block under another name), with changes."""
+    adaptive = gyroctl.get_controller("adaptive")
+
+    @dataclasses.dataclass(frozen=True)
+    class Settings:
+        """Settings.
+
+        Parameters
+        ----------
+        M : float
+            Adaptation gain.
+        """
+
+        M: float = 20.0
+
+    def block(self, context, design, settings):
+        s = gyroctl.AdaptiveSettings(poles=(-1.0, -2.0, -3.0, -4.0), M=settings.M)
+        d = gyroctl.design_adaptive_gains(context.Am, context.B, s)
+        b = adaptive.block(context, d, s)
+        return dataclasses.replace(b, name=self.name)
+
+    namespace = {"name": name, "description": "a test law", "Settings": Settings,
+                 "block": block}
+    namespace.update(attrs)
+    return type(f"Law_{name}", (gyroctl.Controller,), namespace)
+
+
+@pytest.fixture
+def registered():
+    names = []
+
+    def register(law):
+        names.append(law.name)
+        return gyroctl.register_controller(law)
+
+    yield register
+    for n in names:
+        gyroctl.unregister_controller(n)
+
+
+def test_a_scenario_does_not_carry_the_defaults_of_other_laws(registered):
+    registered(_law("extra_law"))
+    s = gyroctl.load_scenario("benchmark")
+    assert "extra_law" not in s.to_dict()  # written files reload without the plug-in
+    assert s.settings("extra_law").M == 20.0  # it runs with its defaults
+    gyroctl.unregister_controller("extra_law")
+    assert s == gyroctl.load_scenario("benchmark")
+    assert scenario_from_dict(s.to_dict()) == s
+
+
+def test_a_scenario_is_frozen_and_pickles():
+    import pickle
+
+    s = gyroctl.load_scenario("fei2012-identify")
+    with pytest.raises(TypeError):
+        s.controllers["adaptive"] = s.sliding
+    assert pickle.loads(pickle.dumps(s)) == s
+
+
+def test_section_kinds_come_from_the_annotations():
+    @dataclasses.dataclass(frozen=True)
+    class S:
+        gain: float = 1
+        poles: tuple | None = None
+        M: np.ndarray = dataclasses.field(default_factory=lambda: np.eye(2))
+        n: int = 3
+        required: float = dataclasses.field(default=0.0)
+
+    law = _law("kinds", Settings=S)()
+    kinds = {k: v.kind for k, v in law.section_keys().items()}
+    assert kinds == {"gain": "number", "poles": "array", "M": "gain", "n": "integer",
+                     "required": "number"}
+
+
+def test_incomplete_laws_are_refused_when_registered():
+    with pytest.raises(gyroctl.ParameterError, match="no_settings.Settings"):
+        gyroctl.register_controller(_law("no_settings", Settings=int))
+    with pytest.raises(gyroctl.ParameterError, match="no_block.block"):
+        gyroctl.register_controller(_law("no_block", block=gyroctl.Controller.block))
+    for name in ("gyro", "x", "settings", "ux"):
+        with pytest.raises(gyroctl.ParameterError, match="not a usable law name"):
+            gyroctl.register_controller(_law(name))
+    with pytest.raises(gyroctl.ParameterError, match="built-in"):
+        gyroctl.register_controller(_law("adaptive"), replace=True)
+
+
+def test_a_failing_law_is_one_line_error_naming_it(registered, capsys, tmp_path):
+    def design(self, context, settings):
+        raise ValueError("boom")
+    registered(_law("broken", design=design))
+    assert main(["design-check", "--preset", "benchmark", "--controller", "broken"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["gyroctl: error: broken.design: the law's design failed: ValueError: boom"]
+
+
+def test_a_malformed_block_is_refused_before_the_run(registered):
+    scenario = gyroctl.load_scenario("benchmark")
+
+    def short_output(self, context, design, settings):
+        b = _law("x").block(self, context, design, settings)
+        return dataclasses.replace(b, output=lambda t, x, u, p: np.zeros(3))
+    registered(_law("short", block=short_output))
+    with pytest.raises(gyroctl.ParameterError, match=r"short.block: its output function "
+                       r"returns shape \(3,\)"):
+        gyroctl.simulate(scenario, "short", t_final=0.1)
+
+
+def test_a_law_without_gain_states_warns_and_draws_its_estimates(registered, tmp_path):
+    def block(self, context, design, settings):
+        b = _law("x").block(self, context, design, settings)
+        return dataclasses.replace(b, states=tuple(f"theta{i}" for i in range(8)))
+    registered(_law("theta_law", block=block))
+    with pytest.warns(UserWarning, match="every state starts at 0"):
+        r = gyroctl.simulate(gyroctl.load_scenario("benchmark"), "theta_law", t_final=0.2)
+    assert r.K is None
+    from gyroctl.report.figures import draw_figure, figures_for
+
+    for name in figures_for("theta_law"):
+        assert draw_figure(r, name) is not None
+
+
+def test_a_plugin_file_that_registers_nothing_is_refused(tmp_path):
+    path = tmp_path / "empty_plugin.py"
+    path.write_text("x = 1\n")
+    with pytest.raises(gyroctl.ParameterError, match="registers no identification law"):
+        load_plugin(path)
+    bad = tmp_path / "exits.py"
+    bad.write_text("import sys\nsys.exit(3)\n")
+    with pytest.raises(gyroctl.ParameterError, match="failed on import: SystemExit"):
+        load_plugin(bad)
+
+
+def test_laws_of_installed_packages_load_through_entry_points(monkeypatch):
+    from importlib.metadata import EntryPoint
+
+    from gyroctl.controllers import registry
+
+    ep = EntryPoint(name="ep_law", value="tests_entry_law:Law", group=registry.ENTRY_POINT_GROUP)
+    module = type(sys)("tests_entry_law")
+    module.Law = _law("ep_law")
+    monkeypatch.setitem(sys.modules, "tests_entry_law", module)
+    monkeypatch.setattr(registry, "entry_points", lambda group: [ep])
+    monkeypatch.setattr(registry, "_ENTRY_POINTS_LOADED", [False])
+    try:
+        assert "ep_law" in gyroctl.controller_names()
+    finally:
+        gyroctl.unregister_controller("ep_law")

@@ -153,16 +153,7 @@ class Controller:
         """
         if self.section:
             return dict(self.section)
-        keys = {}
-        default = self.Settings()
-        for f in fields(self.Settings):
-            v = getattr(default, f.name)
-            kind = "array" if isinstance(v, (np.ndarray, list, tuple)) else \
-                "boolean" if isinstance(v, bool) else \
-                "integer" if isinstance(v, int) else \
-                "string" if isinstance(v, str) else "number"
-            keys[f.name] = SectionKey(kind)
-        return keys
+        return {f.name: SectionKey(_field_kind(self.Settings, f)) for f in fields(self.Settings)}
 
     def settings_from_section(self, table: dict) -> Any:
         """Build the settings from a TOML table (validated by ``Settings`` itself).
@@ -333,6 +324,80 @@ class Controller:
             base = getattr(Controller, attr, None)
             if callable(value) and base is not None and not getattr(value, "__doc__", None):
                 value.__doc__ = base.__doc__
+
+
+def law_call(law: Controller, method: str, *args: Any) -> Any:
+    """``law.<method>(*args)``, a failure of the law's own code reported as the law's.
+
+    gyroctl's errors pass through; any other exception (a plug-in's bug) becomes a
+    :class:`~gyroctl.errors.ParameterError` naming ``<law>.<method>``, so the command
+    line reports it in one line instead of a traceback.
+
+    Parameters
+    ----------
+    law : Controller
+        The law.
+    method : str
+        One of its methods (``"design"``, ``"block"``, ``"checks"``, ...).
+    *args
+        Its arguments.
+
+    Returns
+    -------
+    object
+        What the method returns.
+    """
+    from ..errors import GyroctlError
+
+    try:
+        return getattr(law, method)(*args)
+    except GyroctlError:
+        raise
+    except Exception as exc:
+        raise ParameterError(f"{law.name}.{method}", f"the law's {method} failed: "
+                             f"{type(exc).__name__}: {exc}") from None
+
+
+def _field_kind(cls: type, f) -> str:
+    """The TOML kind of a settings field, from its annotation, else from its default.
+
+    The settings are not built for this (a field may have no default). A float
+    field given an integer default is a number; a square matrix default is a gain (a
+    number, a diagonal or a matrix); ``X | None`` is the kind of ``X``.
+    """
+    import dataclasses
+    import typing
+
+    try:
+        hint = typing.get_type_hints(cls).get(f.name)
+    except Exception:  # unresolvable forward references: fall back on the default
+        hint = None
+    args = [a for a in typing.get_args(hint) if a is not type(None)] if hint is not None else []
+    base = args[0] if len(args) == 1 and typing.get_origin(hint) is not None else hint
+    base = typing.get_origin(base) or base
+    if base is bool:
+        return "boolean"
+    if base is int:
+        return "integer"
+    if base is float:
+        return "number"
+    if base is str:
+        return "string"
+    if f.default is not dataclasses.MISSING:
+        value = f.default
+    elif f.default_factory is not dataclasses.MISSING:
+        value = f.default_factory()
+    else:
+        value = None
+    if isinstance(value, np.ndarray) and value.ndim == 2 and value.shape[0] == value.shape[1]:
+        return "gain"
+    if base in (list, tuple, np.ndarray) or isinstance(value, (np.ndarray, list, tuple)):
+        return "array"
+    if isinstance(value, bool):
+        return "boolean"
+    if isinstance(value, str):
+        return "string"
+    return "number"
 
 
 def gain_lyapunov_term(M: np.ndarray, K_tilde: np.ndarray) -> np.ndarray | None:

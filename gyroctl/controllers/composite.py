@@ -325,8 +325,8 @@ class CompositeController(Controller):
                                design.lyapunov_residual, design.lyapunov_error),
                 m_check("composite_M_positive", design.M),
                 Check("composite_prediction_gain", ok,
-                      f"gamma = {design.gamma:.6g}" + (" > 0" if ok else
-                                                       " = 0: the paper's gradient law"))]
+                      f"gamma = {design.gamma:.6g} > 0" if ok else
+                      "gamma = 0: no prediction error, the paper's gradient law (16)")]
 
     def describe(self, context, design):
         d = design

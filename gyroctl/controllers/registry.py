@@ -30,10 +30,16 @@ ENTRY_POINT_GROUP = "gyroctl.controllers"
 _REGISTRY: dict[str, Controller] = {}
 _PLUGIN_FILES: list[str] = []
 _ENTRY_POINTS_LOADED = [False]
-_NAME = re.compile(r"^[a-z][a-z0-9_-]*$")
-# Names with another meaning where a law is named.
+_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+# Names with another meaning where a law is named: the choices "all" and "both", the
+# core sections, the other blocks of a loop and every signal, a scenario's own
+# attributes, and the baseline's method name.
 _RESERVED = {"all", "both", "plant", "reference", "simulation", "disturbance",
-             "uncertainty", "least-squares"}
+             "uncertainty", "least_squares", "gyro", "name", "settings", "controllers",
+             "x", "x_dot", "y", "y_dot", "xm", "xm_dot", "ym", "ym_dot", "ux", "uy",
+             "fm1", "fm2", "fu1", "fu2", "fu3", "fu4"}
+#: The built-in laws, which a plug-in may not replace.
+BUILT_IN = ("adaptive", "sliding", "composite")
 
 
 def register_controller(controller: Controller | type, *, replace: bool = False) -> Controller:
@@ -67,13 +73,36 @@ def register_controller(controller: Controller | type, *, replace: bool = False)
     name = controller.name
     if not isinstance(name, str) or not _NAME.match(name) or name in _RESERVED:
         raise ParameterError("controller.name", f"{name!r} is not a usable law name "
-                             "(lowercase letters, digits, '_' and '-', starting with a "
-                             f"letter; not one of {', '.join(sorted(_RESERVED))})")
-    if name in _REGISTRY and not replace and _REGISTRY[name] is not controller:
-        raise ParameterError("controller.name", f"a controller named {name!r} is already "
-                             "registered (pass replace=True to replace it)")
+                             "(lowercase letters, digits and '_', starting with a letter; "
+                             f"not one of {', '.join(sorted(_RESERVED))})")
+    if name in _REGISTRY and _REGISTRY[name] is not controller:
+        if not replace:
+            raise ParameterError("controller.name", f"a controller named {name!r} is "
+                                 "already registered (pass replace=True to replace it)")
+        if name in BUILT_IN:
+            raise ParameterError("controller.name", f"{name!r} is a built-in law; a "
+                                 "plug-in cannot replace it (choose another name)")
+    _check_law(controller)
     _REGISTRY[name] = controller
     return controller
+
+
+def _check_law(law: Controller) -> None:
+    """A law declares what every command needs: description, settings, a block."""
+    import dataclasses
+
+    name = law.name
+    if not isinstance(law.description, str) or not law.description:
+        raise ParameterError(f"{name}.description", "expected a one-line description")
+    if not (isinstance(law.Settings, type) and dataclasses.is_dataclass(law.Settings)):
+        raise ParameterError(f"{name}.Settings", "expected a dataclass (the law's TOML "
+                             f"section), got {law.Settings!r}")
+    if type(law).block is Controller.block:
+        raise ParameterError(f"{name}.block", "the law has no block: implement "
+                             "Controller.block")
+    for attr in ("signals", "alternatives"):
+        if not all(isinstance(s, str) for s in getattr(law, attr)):
+            raise ParameterError(f"{name}.{attr}", "expected a tuple of names")
 
 
 def unregister_controller(name: str) -> None:
@@ -208,25 +237,32 @@ def load_plugin(path: str | Path) -> None:
     Raises
     ------
     ParameterError
-        If the file cannot be read or fails on import (naming ``--plugin``).
+        Naming ``plugin``, if the file cannot be read, fails on import or registers
+        no law.
     """
     p = Path(path).resolve()
     if str(p) in _PLUGIN_FILES:
         return
     if not p.is_file():
-        raise ParameterError("--plugin", f"no such file: {p}")
+        raise ParameterError("plugin", f"no such file: {p}")
     name = f"gyroctl_plugin_{re.sub(r'[^0-9a-zA-Z_]', '_', p.stem)}"
     spec = importlib.util.spec_from_file_location(name, p)
     if spec is None or spec.loader is None:
-        raise ParameterError("--plugin", f"cannot import {p} (not a Python file?)")
+        raise ParameterError("plugin", f"cannot import {p} (not a Python file?)")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # so its classes pickle into worker processes
+    before = set(_REGISTRY)
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:
         sys.modules.pop(name, None)
-        raise ParameterError("--plugin", f"{p} failed on import: "
+        raise ParameterError("plugin", f"{p} failed on import: "
                              f"{type(exc).__name__}: {exc}") from None
+    if set(_REGISTRY) == before and not any(isinstance(v, type) and issubclass(v, Controller)
+                                            and v.__module__ == name
+                                            for v in vars(module).values()):
+        raise ParameterError("plugin", f"{p} registers no identification law (call "
+                             "gyroctl.register_controller in it)")
     _PLUGIN_FILES.append(str(p))
 
 

@@ -133,10 +133,23 @@ def plot_parameters(result: SimulationResult, ax=None):
     else:
         axes = np.asarray(ax).reshape(2, 4)
         fig = axes[0, 0].figure
+    if result.K is None:  # a law without K^T states: its seven estimates against the truth
+        truth = result.truth.as_dict()
+        for a, p in zip(axes.ravel(), PARAMETER_NAMES, strict=False):
+            a.plot(result.t, result.estimates[p], lw=0.8)
+            a.axhline(truth[p], color="k", ls="--", lw=0.7)
+            a.set_title(f"{p} estimate", fontsize="small")
+            a.tick_params(labelsize="x-small")
+            a.grid(True, alpha=0.3)
+        axes.ravel()[-1].set_axis_off()
+        fig.suptitle(f"Parameter estimates using {_title(result)} (dashed: the truth)",
+                     fontsize="medium")
+        return fig
+    K = result.K
     for row in range(2):
         for col, state in enumerate(STATE_NAMES):
             a = axes[row, col]
-            a.plot(result.t, result.K[:, row, col], lw=0.8)
+            a.plot(result.t, K[:, row, col], lw=0.8)
             a.axhline(result.K_star[row, col], color="k", ls="--", lw=0.7)
             a.set_title(f"K[{INPUT_NAMES[row]}, {state}]", fontsize="small")
             a.tick_params(labelsize="x-small")

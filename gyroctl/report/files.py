@@ -82,25 +82,25 @@ def check_writable(out: Path, controllers: list[str], plots: bool, force: bool) 
         If ``out`` cannot be used.
     """
     if str(out) == "":
-        raise OutputError("--out: empty folder name")
+        raise OutputError("out: empty folder name")
     out = Path(out)
     try:
         if out.exists() and not out.is_dir():
-            raise OutputError(f"--out: {out} exists and is not a folder")
+            raise OutputError(f"out: {out} exists and is not a folder")
         parent = out
         while not parent.exists():
             parent = parent.parent
         if not parent.is_dir():
-            raise OutputError(f"--out: cannot create {out}: {parent} is not a folder")
+            raise OutputError(f"out: cannot create {out}: {parent} is not a folder")
         if not os.access(parent, os.W_OK | os.X_OK):
-            raise OutputError(f"--out: cannot write to {parent}")
+            raise OutputError(f"out: cannot write to {parent}")
         probe_writable(out)
         existing = [p for p in output_files(out, controllers, True) if p.exists()]
     except OSError as exc:  # a name too long, a loop of links, ...
-        raise OutputError(f"--out: cannot use {out}: {exc.strerror or exc}") from None
+        raise OutputError(f"out: cannot use {out}: {exc.strerror or exc}") from None
     if existing and not force:
         raise OutputError(
-            f"--out: {existing[0]} exists ({len(existing)} output file(s) in {out}); "
+            f"out: {existing[0]} exists ({len(existing)} output file(s) in {out}); "
             "use --force to overwrite")
 
 
@@ -136,7 +136,7 @@ def probe_writable(out: Path) -> None:
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise OutputError(f"--out: cannot write to {out}: {exc.strerror or exc}") from None
+        raise OutputError(f"out: cannot write to {out}: {exc.strerror or exc}") from None
     finally:
         for folder in reversed(created):
             try:
@@ -332,7 +332,7 @@ def write_atomically(out: Path, rendered: Sequence[tuple[Path, bytes]],
                 path.unlink()
         done = True
     except OSError as exc:
-        raise OutputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
+        raise OutputError(f"out: cannot write {out}: {exc.strerror or exc}") from None
     finally:
         for tmp, _ in temps:
             if os.path.exists(tmp):

@@ -91,6 +91,10 @@ _FLAT_COLUMNS = tuple(c for c in COLUMNS[4:] if c not in (
     "omega_z_estimate", "omega_z_truth", "alpha_m", "alpha_u", "ls_residual_rms",
     "ls_condition_number", "wall_time_s", "divergence_time", "note"))
 
+# Values within this relative distance of the best tie (of the order of the solvers'
+# rtol: closer than that, two laws cannot be told apart).
+_TIE = 1e-6
+
 # Verdict criteria: name -> (column, what it measures).
 _CRITERIA = {"tracking": "rms_e_norm", "omega_z": "final_rel_err_omega_z"}
 
@@ -172,9 +176,10 @@ class Comparison:
             Per condition and criterion (``"tracking"``: ``rms_e_norm``;
             ``"omega_z"``: ``final_rel_err_omega_z``): ``condition``, ``criterion``,
             ``metric``, ``values`` (controller -> value, ``None`` if diverged),
-            ``best`` (the controller with the smallest value; ``None`` if fewer
-            than one has a value or they tie) and ``ratio`` (the largest value over
-            the smallest, ``None`` unless both exist and the smallest is > 0).
+            ``best`` (the controller with the smallest value; ``None`` if none has
+            a value or the best tie within a relative 1e-6) and ``ratio`` (the
+            runner-up's value over the best's, ``None`` without a best, a runner-up
+            or a best > 0).
             Least-squares rows do not compete.
         """
         out = []
@@ -185,11 +190,13 @@ class Comparison:
                 known = {c: v for c, v in values.items() if v is not None}
                 best = ratio = None
                 if known:
-                    lo = min(known.values())
-                    winners = [c for c, v in known.items() if v == lo]
+                    ranked = sorted(known.values())
+                    lo = ranked[0]
+                    # within a relative 1e-6 of the best is a tie (the solvers' rtol)
+                    winners = [c for c, v in known.items() if v <= lo + _TIE * abs(lo)]
                     best = winners[0] if len(winners) == 1 else None
-                    if len(known) == len(values) > 1 and lo > 0.0:
-                        ratio = max(known.values()) / lo
+                    if best is not None and len(ranked) > 1 and lo > 0.0:
+                        ratio = ranked[1] / lo  # the runner-up over the best
                 out.append({"condition": cond, "criterion": criterion, "metric": column,
                             "values": values, "best": best, "ratio": ratio})
         return out
@@ -676,7 +683,7 @@ def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) ->
     check_writable(out, [], False, force)  # the folder checks alone
     existing = [p for p in files if p.exists()]
     if existing and not force:
-        raise OutputError(f"--out: {existing[0]} exists ({len(existing)} output file(s) in "
+        raise OutputError(f"out: {existing[0]} exists ({len(existing)} output file(s) in "
                           f"{out}); use --force to overwrite")
 
 
