@@ -134,13 +134,16 @@ def test_summary_and_csv_rms_tracking_error_agree(tmp_path):
                  "--scenarios", "nominal", "--t-final", "1", "--no-plots",
                  "--out", str(out)]) == 0
     rows = list(csv.DictReader((out / "comparison.csv").open()))
-    csv_rms = float(next(r for r in rows if r["method"] == "adaptive")["rms_e_norm"])
+    row = next(r for r in rows if r["method"] == "adaptive")
+    csv_rms = float(row["rms_tracking_error"])
+    assert csv_rms == float(row["rms_e_norm"])
     run = tmp_path / "run"
     assert main(["simulate", "--preset", "benchmark", "--controller", "adaptive",
                  "--config", str(_nominal(tmp_path)), "--t-final", "1", "--no-plots",
                  "--out", str(run)]) == 0
     summary = json.loads((run / "adaptive_summary.json").read_text())
-    assert summary["rms_tracking_error"] == pytest.approx(csv_rms, rel=1e-12, abs=0)
+    # the same run, the same function: equal to the last bit the CSV writes (repr)
+    assert summary["rms_tracking_error"] == csv_rms
 
 
 def _nominal(tmp_path):

@@ -76,7 +76,8 @@ _OTHER_PARAMETERS = tuple(p for p in PARAMETER_NAMES if p != "omega_z")
 #: Columns of :meth:`Comparison.rows`, in order.
 COLUMNS = (
     "condition", "method", "data", "status",
-    "rms_e_x", "rms_e_x_dot", "rms_e_y", "rms_e_y_dot", "rms_e_norm", "max_e_norm",
+    "rms_e_x", "rms_e_x_dot", "rms_e_y", "rms_e_y_dot", "rms_e_norm", "rms_tracking_error",
+    "max_e_norm",
     "omega_z_estimate", "omega_z_truth",
     *(f"final_rel_err_{p}" for p in PARAMETER_NAMES),
     "settle_1pct_omega_z", "settle_5pct_omega_z",
@@ -88,8 +89,8 @@ COLUMNS = (
 
 # Metric columns copied from RunMetrics.flat() for a controller row.
 _FLAT_COLUMNS = tuple(c for c in COLUMNS[4:] if c not in (
-    "omega_z_estimate", "omega_z_truth", "alpha_m", "alpha_u", "ls_residual_rms",
-    "ls_condition_number", "wall_time_s", "divergence_time", "note"))
+    "rms_tracking_error", "omega_z_estimate", "omega_z_truth", "alpha_m", "alpha_u",
+    "ls_residual_rms", "ls_condition_number", "wall_time_s", "divergence_time", "note"))
 
 # Values within this relative distance of the best tie (of the order of the solvers'
 # rtol: closer than that, two laws cannot be told apart).
@@ -470,7 +471,9 @@ def _controller_row(condition: str, result: SimulationResult, m: RunMetrics) -> 
     row = _empty_row(condition, result.controller, result.controller, result.truth)
     flat = m.flat()
     row.update({k: flat[k] for k in _FLAT_COLUMNS})
-    row.update(omega_z_estimate=_finite(result.estimates["omega_z"][-1]),
+    # The summary's name for rms_e_norm: one number (metrics.rms_tracking_error).
+    row.update(rms_tracking_error=flat["rms_e_norm"],
+               omega_z_estimate=_finite(result.estimates["omega_z"][-1]),
                alpha_m=_finite(result.alpha_m), alpha_u=_finite(result.alpha_u),
                wall_time_s=_finite(result.wall_time))
     return row
