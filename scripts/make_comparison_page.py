@@ -23,9 +23,12 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 import sys
 import time
 from pathlib import Path
+
+import matplotlib
 
 import gyroctl
 from gyroctl import load_scenario
@@ -39,18 +42,56 @@ FIGURES = "_static/comparison"
 DEFAULT_PRESETS = ("fei2012", "fei2012-identify", "benchmark-identify")
 FIGURE_CONDITIONS = ("nominal", "both")
 
-#: (column, header, format) of the compact table.
-COLUMNS = (
-    ("condition", "condition", "{}"),
-    ("method", "method", "{}"),
-    ("rms_e_norm", "RMS ‖e‖", "{:.3g}"),
-    ("omega_z_estimate", "omega_z estimate", "{:.5g}"),
-    ("final_rel_err_omega_z", "omega_z rel. error", "{:.2g}"),
-    ("worst_other", "worst other rel. error", "{:.2g}"),
-    ("settle_1pct_omega_z", "omega_z within 1 % from t =", "{:.3g}"),
-    ("rms_u_norm", "RMS ‖u‖", "{:.3g}"),
-    ("tv_rate_ux", "chattering (TV/time, ux)", "{:.3g}"),
+#: The compact tables, (title, columns); each column is (key, header, format). Two
+#: tables of six columns rather than one of nine, so each fits the text column.
+TABLES = (
+    ("Tracking and control effort", (
+        ("condition", "condition", "{}"),
+        ("method", "method", "{}"),
+        ("rms_e_norm", "RMS ‖e‖", "{:.3g}"),
+        ("rms_u_norm", "RMS ‖u‖", "{:.3g}"),
+        ("tv_rate_ux", "chattering (TV/time, ux)", "{:.3g}"),
+    )),
+    ("Identification", (
+        ("condition", "condition", "{}"),
+        ("method", "method", "{}"),
+        ("omega_z_estimate", "omega_z estimate", "{:.5g}"),
+        ("final_rel_err_omega_z", "omega_z rel. error", "{:.2g}"),
+        ("worst_other", "worst other rel. error", "{:.2g}"),
+        ("settle_1pct_omega_z", "omega_z within 1 % from t =", "{:.3g}"),
+    )),
 )
+
+#: What a cell shows when it has no number: the least-squares rows have no
+#: tracking or control of their own ("n/a"), an estimate that never enters its
+#: band has no settling time ("never"). Words, not "-": a list-table cell "- -"
+#: is a bullet list.
+NOT_APPLICABLE = "n/a"
+NEVER = "never"
+
+
+def toml_value(v) -> str:
+    """A scalar as TOML writes it (``false``, ``0.0``, ``"text"``)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def toml_overrides(overrides: dict, prefix: str = "") -> list[str]:
+    """Nested overrides as TOML dotted keys: ``uncertainty.enabled = false``."""
+    lines = []
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            lines += toml_overrides(value, f"{prefix}{key}.")
+        else:
+            lines.append(f"{prefix}{key} = {toml_value(value)}")
+    return lines
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -67,20 +108,23 @@ def _cell(row: dict, column: str, fmt: str) -> str:
     if column == "method":
         return _label(row)
     if row.get("status") not in (None, "ok") and column not in ("condition",):
-        return row["status"] if column == "rms_e_norm" else "-"
+        return row["status"] if column in ("rms_e_norm", "omega_z_estimate") else \
+            NOT_APPLICABLE
     if column == "worst_other":
         errs = [row[f"final_rel_err_{p}"] for p in gyroctl.PARAMETER_NAMES if p != "omega_z"]
         errs = [e for e in errs if e is not None]
-        return fmt.format(max(errs)) if errs else "-"
+        return fmt.format(max(errs)) if errs else NOT_APPLICABLE
     value = row.get(column)
-    return "-" if value is None else fmt.format(value)
+    if value is None:
+        return NEVER if column.startswith("settle_") else NOT_APPLICABLE
+    return fmt.format(value)
 
 
-def _table(rows: list[dict]) -> list[str]:
-    out = [".. list-table::", "   :header-rows: 1", ""]
-    out.append("   * - " + "\n     - ".join(h for _, h, _ in COLUMNS))
+def _table(title: str, columns, rows: list[dict]) -> list[str]:
+    out = [f".. list-table:: {title}", "   :header-rows: 1", ""]
+    out.append("   * - " + "\n     - ".join(h for _, h, _ in columns))
     for row in rows:
-        out.append("   * - " + "\n     - ".join(_cell(row, c, f) for c, _, f in COLUMNS))
+        out.append("   * - " + "\n     - ".join(_cell(row, c, f) for c, _, f in columns))
     return out + [""]
 
 
@@ -88,20 +132,47 @@ def _section(preset: str, comparison, figures: list[str]) -> list[str]:
     title = f"``{preset}``"
     lines = [title, "-" * len(title), "",
              f"{gyroctl.PRESETS[preset]}. Horizon {comparison.t_final:g} time units.", ""]
-    lines += ["Conditions (overrides of the preset):", ""]
+    lines += ["Conditions (overrides of the preset, as TOML):", ""]
     for cond in comparison.conditions:
-        lines.append(f"* **{cond}**: ``{comparison.overrides[cond]}``")
+        keys = ", ".join(f"``{k}``" for k in toml_overrides(comparison.overrides[cond]))
+        lines.append(f"* **{cond}**: {keys or 'none'}")
     lines.append("")
-    lines += _table(comparison.rows())
+    for title, columns in TABLES:
+        lines += _table(f"{preset}: {title.lower()}", columns, comparison.rows())
     lines += ["Better (smaller) per condition:", ""]
     for v in comparison.verdicts():
         ratio = "" if v["ratio"] is None else f" (by a factor {v['ratio']:.3g})"
         lines.append(f"* {v['condition']}, {v['criterion']} (``{v['metric']}``): "
                      f"{v['best'] or 'neither'}{ratio}")
     lines.append("")
-    for fig in figures:
-        lines += [f".. image:: {fig}", "   :width: 90%", ""]
+    for fig, caption, alt in figures:
+        lines += [f".. figure:: {fig}", f"   :alt: {alt}", "   :width: 100%", "",
+                  f"   {caption}", ""]
     return lines
+
+
+#: The figures: 150 dpi, a base font large enough that the tick labels of the
+#: seven-panel figure stay legible when the figure fills the text column.
+FIGURE_DPI = 150
+FIGURE_STYLE = {"font.size": 12}
+FIGURE_WORDS = {"tracking_error": "Tracking errors e1 and e3",
+                "omega_z": "The omega_z estimate against its truth",
+                "parameter_errors": "Relative errors of the seven parameters (log scale)"}
+
+
+def _axes_for(name: str):
+    """Axes for one comparison figure; the seven-panel one as four rows of two.
+
+    ``plot_parameter_error_comparison`` takes any eight axes (the eighth holds the
+    legend); four rows of two, 8 inches wide, keep each panel's ticks readable in
+    the text column, where its own 2x4 layout at 11 inches does not.
+    """
+    if name != "parameter_errors":
+        return None
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 9.5), layout="tight")
+    return fig.subplots(4, 2, sharex=True).ravel()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -133,7 +204,8 @@ def main(argv: list[str] | None = None) -> int:
         f"gyroctl {gyroctl.__version__}. Relative errors are final values at the horizon;",
         "\"worst other\" is the largest final relative error of the six parameters other",
         "than omega_z; the settling time is the first time after which the estimate stays",
-        "within 1 % of the truth (\"-\": never within the horizon).",
+        "within 1 % of the truth (\"never\": not within the horizon); \"n/a\": the",
+        "least-squares rows have no tracking or control of their own.",
         "",
     ]
     for preset in presets:
@@ -148,12 +220,17 @@ def main(argv: list[str] | None = None) -> int:
             for name, plot in COMPARISON_FIGURES.items():
                 if not runs:
                     continue
-                fig = plot(runs, title=f"{preset}, condition {cond}")
-                rel = f"{FIGURES}/{preset}_{cond}_{name}.png"
                 buf = io.BytesIO()
-                fig.savefig(buf, format="png", dpi=90)
+                with matplotlib.rc_context(FIGURE_STYLE):
+                    fig = plot(runs, ax=_axes_for(name), title=f"{preset}, condition {cond}")
+                    fig.savefig(buf, format="png", dpi=FIGURE_DPI)
+                rel = f"{FIGURES}/{preset}_{cond}_{name}.png"
                 rendered.append((args.docs / rel, buf.getvalue()))
-                figures.append(rel)
+                what = FIGURE_WORDS[name]
+                names = ", ".join(r.controller for r in runs)
+                figures.append((rel, f"{what}, ``{preset}``, condition {cond} ({names}).",
+                                f"Line plot of {what.lower()} against time for "
+                                f"{names} on preset {preset}, condition {cond}"))
         lines += _section(preset, comparison, figures)
         print(f"{preset}: {wall:.1f} s", file=sys.stderr)
     rendered.append((args.docs / PAGE, ("\n".join(lines) + "\n").encode()))

@@ -35,8 +35,13 @@ def test_script_writes_a_page_of_the_comparison(tmp_path):
     # Every row of the comparison is on the page, with its numbers as the script
     # formats them (the same deterministic run: equal digits).
     for row in comparison.rows():
-        cells = [script._cell(row, c, f) for c, _, f in script.COLUMNS]
-        assert "\n     - ".join(cells) in page
+        for _, columns in script.TABLES:
+            cells = [script._cell(row, c, f) for c, _, f in columns]
+            assert "\n     - ".join(cells) in page
+    # A cell that reads "- -" in a list-table is a bullet list, not a dash.
+    assert "     - -\n" not in page
+    # Conditions are TOML (dotted keys), not Python dict reprs.
+    assert "{'" not in page and "``uncertainty.enabled = false``" in page
     for cond in script.FIGURE_CONDITIONS:
         for name in ("tracking_error", "omega_z", "parameter_errors"):
             png = tmp_path / "_static" / "comparison" / f"benchmark_{cond}_{name}.png"
@@ -67,3 +72,4 @@ def test_committed_page_covers_every_preset_and_condition():
                     f"{preset}_{cond}_omega_z.png").exists()
     for cond in CONDITIONS:
         assert f"* **{cond}**:" in page
+    assert "     - -\n" not in page and "{'" not in page
