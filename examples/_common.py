@@ -21,7 +21,7 @@ def run(doc: str, controllers, plot, stem: str, argv=None) -> list[Path]:
     for controller in controllers:
         result = gyroctl.simulate(scenario, controller, t_final=args.t_final)
         path = args.out / f"{stem}_{controller}.png"
-        plot(result).savefig(path, dpi=110)
+        plot(result).savefig(path, dpi=150)
         print(f"{path}: {controller}, t_final = {result.t[-1]:g}, "
               f"rms tracking error = {result.summary()['rms_tracking_error']:.3g}, "
               f"omega_z estimate = {result.estimates['omega_z'][-1]:.5g} "

@@ -104,7 +104,7 @@ def save_figure(search, path):
         ax.set_ylabel("worst err / band")
         ax.set_title(f"{key[0]}, {key[1]} (green: meets the target)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=150)
     plt.close(fig)
 
 

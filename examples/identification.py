@@ -47,7 +47,7 @@ def main(argv=None) -> None:
               + ", ".join(f"{k} {'-' if v is None else format(v, '.1f')}"
                           for k, v in settle.items()))
         path = args.out / f"identification_{controller}.png"
-        plot_omega_estimate(result).savefig(path, dpi=110)
+        plot_omega_estimate(result).savefig(path, dpi=150)
 
 
 if __name__ == "__main__":

@@ -67,7 +67,7 @@ def main(argv=None) -> None:
         ax.legend(loc="best", fontsize=8)
         ax.grid(True, alpha=0.3)
         path = args.out / f"least_squares_{controller}.png"
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=150)
         print(f"saved {path}")
 
 

@@ -68,7 +68,7 @@ def box_plot(mc: MonteCarloResult, path: Path) -> None:
         ax.grid(True, alpha=0.3)
     fig.suptitle(f"{mc.n_runs} runs on {mc.scenario}, t_final = {mc.t_final:g} "
                  f"(whiskers 5/95 %)")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=150)
 
 
 def main(argv=None) -> None:

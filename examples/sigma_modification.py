@@ -70,7 +70,7 @@ def main(argv=None) -> list[Path]:
     fig.suptitle("adaptive controller, x-only reference, unit-variance matched disturbance")
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "sigma_modification.png"
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=150)
     print(path)
     return [path]
 

@@ -82,3 +82,148 @@ def xref_aliases() -> dict[str, str]:
             if inspect.isclass(obj) and obj.__module__ == modname:
                 aliases[name] = f"{modname}.{name}"
     return aliases
+
+
+# --- References to gyroctl's re-exported names ------------------------------------
+#
+# The docs and the docstrings say ``gyroctl.simulate`` or, inside gyroctl, just
+# ``Scenario.with_overrides`` or ``ENGINES``: the public, re-exported names. Sphinx
+# knows each object only under its defining module (``gyroctl.simulation.simulate``),
+# so those references would not resolve. ``resolve_export`` maps them, using the
+# same table as the API pages (``exports()``), so it follows modules that move.
+
+
+def export_targets() -> dict[str, str]:
+    """Public short name -> full name where Sphinx documents it."""
+    return {full.rsplit(".", 1)[1]: full for full in exports()}
+
+
+def _candidates(target: str, targets: dict[str, str], module: str | None,
+                klass: str | None) -> list[str]:
+    """Full names a gyroctl reference may mean, most specific first."""
+    name = target.removeprefix("gyroctl.")
+    head, dot, rest = name.partition(".")
+    out = []
+    if module and klass:
+        out.append(f"{module}.{klass}.{target}")
+    if module:
+        out.append(f"{module}.{target}")
+    if head in targets:  # a re-exported name: gyroctl.simulate, Scenario.with_overrides
+        out.append(targets[head] + dot + rest)
+    out.append(target)
+    return out
+
+
+def _field_owner(domain, full: str):
+    """The documented class whose dataclass field (or Attributes entry) ``full`` names.
+
+    numpydoc lists a dataclass's fields in its Attributes section, which creates no
+    target; a reference to ``Class.field`` then links to the class.
+    """
+    import dataclasses
+
+    parent, _, field = full.rpartition(".")
+    entry = domain.objects.get(parent)
+    if entry is None or entry.objtype not in ("class", "exception"):
+        return None
+    modname, _, clsname = parent.rpartition(".")
+    try:
+        cls = getattr(importlib.import_module(modname), clsname)
+    except (ImportError, AttributeError):
+        return None
+    fields = {f.name for f in dataclasses.fields(cls)} if dataclasses.is_dataclass(cls) else set()
+    documented = field in fields or f"{field} :" in (inspect.getdoc(cls) or "")
+    return entry if documented else None
+
+
+def resolve_export(app, env, node, contnode):
+    """``missing-reference`` handler for references to gyroctl objects.
+
+    Resolves, in order: the name in the reference's module and class context; a
+    re-exported name (``gyroctl.simulate``, ``Scenario.with_overrides``, ``ENGINES``);
+    the only gyroctl object whose full name ends with ``.<target>``; a dataclass
+    field or Attributes entry, to its class. Whatever the role (``:attr:`` for a
+    method is fine). Anything else stays unresolved and fails a ``-n`` build.
+    """
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "").lstrip("~.")
+    if not target:
+        return None
+    domain = env.get_domain("py")
+    from sphinx.util.nodes import make_refnode
+
+    def link(full, entry):
+        return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id,
+                            contnode, full)
+
+    candidates = _candidates(target, _cached_targets(), node.get("py:module"),
+                             node.get("py:class"))
+    for full in candidates:
+        entry = domain.objects.get(full)
+        if entry is not None:
+            return link(full, entry)
+    suffix = "." + target
+    matches = [k for k in domain.objects if k.startswith("gyroctl.") and k.endswith(suffix)]
+    if len(matches) == 1:
+        return link(matches[0], domain.objects[matches[0]])
+    for full in candidates + matches:
+        entry = _field_owner(domain, full)
+        if entry is not None:
+            return link(full, entry)
+    return None
+
+
+_TARGETS: dict[str, str] | None = None
+
+
+def _cached_targets() -> dict[str, str]:
+    global _TARGETS
+    if _TARGETS is None:
+        _TARGETS = export_targets()
+    return _TARGETS
+
+
+# --- The task-grouped reference ------------------------------------------------------
+
+
+def listed_exports(text: str) -> set[str]:
+    """The ``gyroctl.<name>`` entries of the autosummary tables in an RST text."""
+    import re
+
+    return set(re.findall(r"^\s+gyroctl\.(\w+)\s*$", text, flags=re.MULTILINE))
+
+
+def setup(app):
+    from docutils.statemachine import StringList
+    from sphinx.util.docutils import SphinxDirective
+
+    class UngroupedExports(SphinxDirective):
+        """An autosummary of every export the page's task tables do not list.
+
+        A name added to ``gyroctl.__all__`` appears here until it is given a task,
+        so the reference never silently misses one.
+        """
+
+        has_content = False
+
+        def run(self):
+            from docutils import nodes
+
+            source = self.env.doc2path(self.env.docname)
+            listed = listed_exports(open(source, encoding="utf-8").read())
+            missing = sorted((n for n in gyroctl.__all__ if not n.startswith("_")
+                              and n not in listed), key=str.lower)
+            if not missing:
+                return [nodes.paragraph(text="Every public name has its task above.")]
+            lines = ["Names not yet given a task above:", "",
+                     ".. autosummary::", "   :nosignatures:", ""]
+            lines += [f"   gyroctl.{n}" for n in missing]
+            container = nodes.section()
+            self.state.nested_parse(StringList(lines, source="gyroctl-ungrouped"),
+                                    self.content_offset, container)
+            return container.children
+
+    app.add_directive("gyroctl-ungrouped-exports", UngroupedExports)
+    app.connect("missing-reference", resolve_export)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
