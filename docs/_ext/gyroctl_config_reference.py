@@ -49,16 +49,24 @@ class ConfigReference(SphinxDirective):
                 logger.warning("configuration reference: %s", problem,
                                location=self.get_location(), type="gyroctl", subtype="config")
         rows = sections[section]
-        presets = list(rows[0].defaults) if rows else []
-        lines = [".. list-table::", "   :header-rows: 1", "   :class: gyroctl-config", "",
-                 "   * - key", "     - kind"]
-        lines += [f"     - {name}" for name in presets]
-        lines += ["     - description", ""]
+        # Four columns, so the table fits the text column: the presets' values share
+        # one cell (one value when they agree, one line per preset when not).
+        lines = [".. list-table::", "   :header-rows: 1", "   :class: gyroctl-config",
+                 "   :widths: 20 12 26 42", "",
+                 "   * - key", "     - kind", "     - value in the presets",
+                 "     - description", ""]
         for row in rows:
             lines.append(f"   * - ``{row.key}``")
             lines.append(f"     - {row.kind}")
-            for name in presets:
-                lines.append(f"     - ``{schema.format_value(row.defaults[name])}``")
+            values = {name: schema.format_value(v) for name, v in row.defaults.items()}
+            if len(set(values.values())) == 1:
+                lines.append(f"     - ``{next(iter(values.values()))}`` (all)")
+            else:
+                first = True
+                for name, value in values.items():
+                    lines.append(("     - " if first else "       ")
+                                 + f"| {name}: ``{value}``")
+                    first = False
             desc = row.description or ["**undocumented**"]
             lines.append("     - " + desc[0].strip())
             lines += _indent([line.strip() for line in desc[1:]], "       ")
