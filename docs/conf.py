@@ -54,6 +54,7 @@ extensions = [
     "numpydoc",
     "gyroctl_config_reference",  # docs/_ext: the configuration tables, from the schema
     "gyroctl_cli_output",  # docs/_ext: real CLI output, run at build time
+    "gyroctl_gallery",  # docs/_ext: the examples gallery's sources, figures, alt texts
     "gyroctl_api",  # docs/_ext: gyroctl.<name> references, the task-grouped reference
     "gyroctl_docs_facts",  # docs/_ext: facts of the code and of measurements, not typed
 ]
@@ -198,5 +199,11 @@ html_theme_options = {
                    if repository_url else []),
     "logo": {"text": "gyroctl"},
 }
+# The left sidebar lists a section's pages; top-level pages without sub-pages get
+# none, so their text has the width.
 html_sidebars = {"**": ["sidebar-nav-bs"]}
+html_sidebars |= {page: [] for page in (
+    "index", "quickstart", "configuration", "cli", "theory", "decisions",
+    "identification", "comparison_report", "performance", "reference", "changelog",
+    "citing", "project")}
 html_show_sourcelink = False

@@ -42,17 +42,19 @@ FIGURES = "_static/comparison"
 DEFAULT_PRESETS = ("fei2012", "fei2012-identify", "benchmark-identify")
 FIGURE_CONDITIONS = ("nominal", "both")
 
-#: The compact tables, (title, columns); each column is (key, header, format). Two
-#: tables of six columns rather than one of nine, so each fits the text column.
+#: The compact tables, (title, baseline rows?, columns); each column is (key,
+#: header, format). Two tables of at most six columns rather than one of nine, so
+#: each fits the text column; the least-squares rows only in the identification
+#: table (they have no tracking or control of their own).
 TABLES = (
-    ("Tracking and control effort", (
+    ("Tracking and control effort", False, (
         ("condition", "condition", "{}"),
         ("method", "method", "{}"),
         ("rms_e_norm", "RMS ‖e‖", "{:.3g}"),
         ("rms_u_norm", "RMS ‖u‖", "{:.3g}"),
         ("tv_rate_ux", "chattering (TV/time, ux)", "{:.3g}"),
     )),
-    ("Identification", (
+    ("Identification", True, (
         ("condition", "condition", "{}"),
         ("method", "method", "{}"),
         ("omega_z_estimate", "omega_z estimate", "{:.5g}"),
@@ -137,8 +139,9 @@ def _section(preset: str, comparison, figures: list[str]) -> list[str]:
         keys = ", ".join(f"``{k}``" for k in toml_overrides(comparison.overrides[cond]))
         lines.append(f"* **{cond}**: {keys or 'none'}")
     lines.append("")
-    for title, columns in TABLES:
-        lines += _table(f"{preset}: {title.lower()}", columns, comparison.rows())
+    for title, baseline, columns in TABLES:
+        rows = [r for r in comparison.rows() if baseline or r["method"] != "least-squares"]
+        lines += _table(f"{preset}: {title.lower()}", columns, rows)
     lines += ["Better (smaller) per condition:", ""]
     for v in comparison.verdicts():
         ratio = "" if v["ratio"] is None else f" (by a factor {v['ratio']:.3g})"

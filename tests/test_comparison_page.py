@@ -35,7 +35,9 @@ def test_script_writes_a_page_of_the_comparison(tmp_path):
     # Every row of the comparison is on the page, with its numbers as the script
     # formats them (the same deterministic run: equal digits).
     for row in comparison.rows():
-        for _, columns in script.TABLES:
+        for _, baseline, columns in script.TABLES:
+            if row["method"] == "least-squares" and not baseline:
+                continue
             cells = [script._cell(row, c, f) for c, _, f in columns]
             assert "\n     - ".join(cells) in page
     # A cell that reads "- -" in a list-table is a bullet list, not a dash.

@@ -58,15 +58,15 @@ class ConfigReference(SphinxDirective):
         for row in rows:
             lines.append(f"   * - ``{row.key}``")
             lines.append(f"     - {row.kind}")
-            values = {name: schema.format_value(v) for name, v in row.defaults.items()}
-            if len(set(values.values())) == 1:
-                lines.append(f"     - ``{next(iter(values.values()))}`` (all)")
+            by_value: dict[str, list[str]] = {}
+            for name, v in row.defaults.items():
+                by_value.setdefault(schema.format_value(v), []).append(name)
+            if len(by_value) == 1:
+                lines.append(f"     - ``{next(iter(by_value))}`` (all)")
             else:
-                first = True
-                for name, value in values.items():
-                    lines.append(("     - " if first else "       ")
-                                 + f"| {name}: ``{value}``")
-                    first = False
+                for i, (value, names) in enumerate(by_value.items()):
+                    lines.append(("     - " if i == 0 else "       ")
+                                 + f"| ``{value}``: {', '.join(names)}")
             desc = row.description or ["**undocumented**"]
             lines.append("     - " + desc[0].strip())
             lines += _indent([line.strip() for line in desc[1:]], "       ")

@@ -247,8 +247,29 @@ def gallery_conf(*, examples: str, gallery: str, argv: dict[str, list[str]],
         "within_subsection_order": "FileNameSortKey",
         "show_memory": False,
         "min_reported_time": 1,
-        "write_computation_times": True,
+        # Off: the timing pages sphinx-gallery writes load jQuery and DataTables
+        # from CDNs, and the site must not (tests/test_docs_offline.py).
+        "write_computation_times": False,
         "plot_gallery": "True",
         "first_notebook_cell": None,
         "default_thumb_file": None,
     }
+
+
+def _thumbnail_alt(app, doctree):
+    """Give the gallery's thumbnails alt text (sphinx-gallery leaves it empty)."""
+    from docutils import nodes
+
+    for image in doctree.findall(nodes.image):
+        uri = image.get("uri", "")
+        match = re.search(r"sphx_glr_(\w+?)_thumb\.\w+$", uri)
+        if match and not image.get("alt"):
+            src = Path(app.config.sphinx_gallery_conf["examples_dirs"][0]) / \
+                f"{match.group(1)}.py"
+            title = _plain(_title(src)[0]) if src.is_file() else match.group(1)
+            image["alt"] = f"Thumbnail of the example: {title}"
+
+
+def setup(app):
+    app.connect("doctree-read", _thumbnail_alt)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
