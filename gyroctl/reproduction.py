@@ -301,10 +301,14 @@ class ReproductionReport:
                            for i, c in enumerate(self.claims, 1)], widths=(4, 38, 46, 12))
         out += ["Figures: the norm of the tracking error and the estimate of omega_z, both "
                 "controllers overlaid, under both conditions.", "",
-                ".. image:: _static/reproduction/tracking_error.png",
-                "   :alt: norm of the tracking error of both controllers", "",
-                ".. image:: _static/reproduction/omega_z.png",
-                "   :alt: estimate of omega_z of both controllers", ""]
+                ".. figure:: _static/reproduction/tracking_error.png",
+                "   :alt: norm of the tracking error of both controllers", "   :width: 100%", "",
+                "   The norm of the tracking error, both controllers, under both conditions.",
+                "",
+                ".. figure:: _static/reproduction/omega_z.png",
+                "   :alt: estimate of omega_z of both controllers", "   :width: 100%", "",
+                "   The estimate of omega_z against its truth, both controllers, under both "
+                "conditions.", ""]
         out += _rst_section("The numbers behind each verdict", "-")
         for i, c in enumerate(self.claims, 1):
             out += _rst_section(f"{i}. {c.key}: {c.verdict}", "~")

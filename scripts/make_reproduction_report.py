@@ -58,7 +58,7 @@ def _png(fig) -> bytes:
     import io
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=150, metadata={"Software": None})
     return buf.getvalue()
 
 

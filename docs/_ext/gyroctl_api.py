@@ -194,6 +194,34 @@ def listed_exports(text: str) -> set[str]:
     return set(re.findall(r"^\s+gyroctl\.(\w+)\s*$", text, flags=re.MULTILINE))
 
 
+def constant_doc(name: str) -> list[str] | None:
+    """The ``#:`` doc comment of an exported constant, from the module that defines it.
+
+    autosummary documents ``gyroctl.ENGINES`` through the package, whose
+    ``__init__`` has no comment for it, and falls back to the value's type
+    (a tuple's "Built-in immutable sequence."); the comment is in the defining module.
+    """
+    from sphinx.pycode import ModuleAnalyzer
+
+    full = _cached_targets().get(name.removeprefix("gyroctl."))
+    if full is None:
+        return None
+    module, _, attr = full.rpartition(".")
+    try:
+        docs = ModuleAnalyzer.for_module(module).find_attr_docs()
+    except Exception:  # noqa: BLE001 - no source: keep what autodoc found
+        return None
+    lines = docs.get(("", attr))
+    return list(lines) if lines else None
+
+
+def _constant_docstring(app, what, name, obj, options, lines):
+    if what in ("data", "attribute") and name.startswith("gyroctl.") and name.count(".") == 1:
+        doc = constant_doc(name)
+        if doc:
+            lines[:] = doc
+
+
 def setup(app):
     from docutils.statemachine import StringList
     from sphinx.util.docutils import SphinxDirective
@@ -226,4 +254,5 @@ def setup(app):
 
     app.add_directive("gyroctl-ungrouped-exports", UngroupedExports)
     app.connect("missing-reference", resolve_export)
+    app.connect("autodoc-process-docstring", _constant_docstring)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

@@ -242,6 +242,8 @@ def gallery_conf(*, examples: str, gallery: str, argv: dict[str, list[str]],
         "image_scrapers": (SavedFigures(),),
         "capture_repr": (),
         "download_all_examples": True,
+        # No notebooks: these are command-line scripts (argparse), not notebooks.
+        "notebook_extensions": set(),
         "remove_config_comments": True,
         "abort_on_example_error": True,
         "within_subsection_order": "FileNameSortKey",
