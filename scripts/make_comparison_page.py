@@ -225,7 +225,13 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 buf = io.BytesIO()
                 with matplotlib.rc_context(FIGURE_STYLE):
-                    fig = plot(runs, ax=_axes_for(name), title=f"{preset}, condition {cond}")
+                    axes = _axes_for(name)
+                    fig = plot(runs, ax=axes, title=f"{preset}, condition {cond}")
+                    if axes is not None:  # time axis under the last panel of each column
+                        for i, a in enumerate(axes[:7]):
+                            last = i >= 5
+                            a.set_xlabel("time" if last else "", fontsize="small")
+                            a.xaxis.set_tick_params(labelbottom=last)
                     fig.savefig(buf, format="png", dpi=FIGURE_DPI)
                 rel = f"{FIGURES}/{preset}_{cond}_{name}.png"
                 rendered.append((args.docs / rel, buf.getvalue()))

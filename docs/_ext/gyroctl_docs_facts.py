@@ -59,11 +59,12 @@ def _add_epilog(app, config):
     config.rst_epilog = (config.rst_epilog or "") + "\n" + "\n".join(lines) + "\n"
 
 
-def _table(title: str, header: list[str], rows: list[list[str]], widths=None) -> list[str]:
-    out = [f".. list-table:: {title}", "   :header-rows: 1", ""]
+def _table(title: str, header: list[str] | None, rows: list[list[str]],
+           widths=None) -> list[str]:
+    out = [f".. list-table:: {title}", f"   :header-rows: {1 if header else 0}", ""]
     if widths:
         out.insert(2, f"   :widths: {' '.join(map(str, widths))}")
-    for row in [header, *rows]:
+    for row in ([header] if header else []) + rows:
         out.append(f"   * - {row[0] or ' '}")
         out += [f"     - {cell}" if cell else "     - \\ " for cell in row[1:]]
     return out + [""]
@@ -109,7 +110,7 @@ def benchmark_lines(data: dict) -> list[str]:
     env = data["environment"]
     lines += _table(
         "How and where it was measured",
-        ["", ""],
+        None,
         [["command", f"``{data['command']}``"],
          ["measured", env["date"]],
          ["versions", f"gyroctl {env['gyroctl']}, python-control {env['control']}, "
