@@ -199,7 +199,8 @@ class Timing(SphinxDirective):
             raise self.error(f"gyroctl {self.arguments[0]} exited with {code}:\n{output}")
         text = (f"Timed when these pages were built: ``gyroctl {self.arguments[0]}`` took "
                 f"{seconds:.0f} s on {os.cpu_count()} CPUs (1-minute load average "
-                f"{load:.1f} when it started; it runs one process per simulation in turn, "
+                f"{load:.1f} when it started; it runs the simulations of every condition and "
+                "controller one after another in one process, "
                 "so a loaded or slower machine takes longer).")
         container = nodes.section()
         self.state.nested_parse(StringList([text], source="gyroctl-timing"),
