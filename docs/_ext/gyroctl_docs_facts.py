@@ -2,8 +2,9 @@
 
 Substitutions, available on every page (``rst_epilog``):
 
-``|n_presets|``, ``|n_presets_word|``
-    how many presets ship (``len(gyroctl.PRESETS)``), as a numeral and a word;
+``|n_presets|``, ``|n_presets_word|``, ``|N_presets_word|``
+    how many presets ship (``len(gyroctl.PRESETS)``), as a numeral, a word and a
+    capitalised word;
 ``|preset_list|``
     their names, each as a literal, joined with commas and "and";
 ``|n_controllers_word|``, ``|controller_list|``
@@ -47,6 +48,7 @@ def substitutions() -> dict[str, str]:
     return {
         "n_presets": str(len(presets)),
         "n_presets_word": _word(len(presets)),
+        "N_presets_word": _word(len(presets)).capitalize(),
         "preset_list": _listing(presets),
         "n_controllers_word": _word(len(gyroctl.CONTROLLERS)),
         "controller_list": _listing(gyroctl.CONTROLLERS),
