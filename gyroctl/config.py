@@ -524,7 +524,7 @@ def unset_law_sections(name: str) -> str:
     Examples
     --------
     >>> print(unset_law_sections("fei2012").splitlines()[1])
-    # [composite] is not set by this preset; it runs with the law's defaults:
+    # [composite] is not set by this preset; it runs with these defaults:
     """
     from .controllers import controller_names, get_controller
 
@@ -540,7 +540,7 @@ def unset_law_sections(name: str) -> str:
         keys = get_controller(law).section_keys()
         table = _section_dict(settings, {k: v.kind for k, v in keys.items()},
                               {k: v.attribute for k, v in keys.items() if v.attribute})
-        out += ["", f"# [{law}] is not set by this preset; it runs with the law's defaults:",
+        out += ["", f"# [{law}] is not set by this preset; it runs with these defaults:",
                 f"[{law}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
     return "\n".join(out) + "\n" if out else ""
 

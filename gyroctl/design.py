@@ -27,8 +27,9 @@ __all__ = [
     "bandwidth_poles",
 ]
 
-# A backward-stable Lyapunov solver leaves a residual of a few n * eps relative to
-# ||P|| ||Acl|| + ||Q||; 1e-10 leaves five orders of magnitude of margin above that.
+#: Largest relative residual of an accepted Lyapunov solution: a backward-stable
+#: solver leaves a few n eps relative to ``||P|| ||Acl|| + ||Q||``; 1e-10 leaves five
+#: orders of magnitude of margin above that.
 LYAPUNOV_RTOL = 1e-10
 
 

@@ -9,7 +9,8 @@ import numpy as np
 from . import _checks
 from .errors import ParameterError
 
-__all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES"]
+__all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES", "DEFAULT_MAX_EVALUATIONS",
+           "MAX_EVALUATIONS", "MAX_POINTS"]
 
 #: ``scipy.integrate.solve_ivp`` methods accepted for ``[simulation] method``.
 SOLVER_METHODS = ("BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853")
@@ -71,7 +72,7 @@ class SimulationSettings:
         Work budget of one run: the most right-hand-side evaluations of the closed
         loop before the run stops with :class:`~gyroctl.errors.WorkBudgetError`, so
         that every run ends (a stalled solver would otherwise never return). The
-        default, :data:`DEFAULT_MAX_EVALUATIONS`, is far above what the shipped
+        default, :data:`~gyroctl.settings.DEFAULT_MAX_EVALUATIONS`, is far above what the shipped
         presets need.
     """
 

@@ -34,8 +34,11 @@ __all__ = [
     "disturbance_system",
 ]
 
+#: Signals of the matched disturbance.
 MATCHED_NAMES = ("fm1", "fm2")
+#: Signals of the unmatched disturbance.
 UNMATCHED_NAMES = ("fu1", "fu2", "fu3", "fu4")
+#: Signals of the reference state ``Xm``.
 REFERENCE_NAMES = ("xm", "xm_dot", "ym", "ym_dot")
 
 

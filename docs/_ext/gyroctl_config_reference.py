@@ -73,7 +73,8 @@ class ConfigReference(SphinxDirective):
             lines.append("     - " + desc[0].strip())
             lines += _indent([line.strip() for line in desc[1:]], "       ")
             if row.range:  # the admissible range the loader checks, and why
-                lines += ["", f"       *Admissible:* ``{row.range}``: {row.range_reason}."]
+                reason = row.range_reason.replace("|", "\\|")  # |x| is not a substitution
+                lines += ["", f"       *Admissible:* ``{row.range}``: {reason}."]
         return self.parse_text_to_nodes("\n".join(lines))
 
 

@@ -8,7 +8,7 @@ Substitutions, available on every page (``rst_epilog``):
 ``|preset_list|``
     their names, each as a literal, joined with commas and "and";
 ``|n_controllers_word|``, ``|controller_list|``
-    the same for ``gyroctl.CONTROLLERS``;
+    the same for the registered laws (``gyroctl.controller_names()``);
 ``|release|``
     the release.
 
@@ -50,8 +50,8 @@ def substitutions() -> dict[str, str]:
         "n_presets_word": _word(len(presets)),
         "N_presets_word": _word(len(presets)).capitalize(),
         "preset_list": _listing(presets),
-        "n_controllers_word": _word(len(gyroctl.CONTROLLERS)),
-        "controller_list": _listing(gyroctl.CONTROLLERS),
+        "n_controllers_word": _word(len(gyroctl.controller_names())),
+        "controller_list": _listing(gyroctl.controller_names()),
         "release": gyroctl.__version__,
     }
 

@@ -171,7 +171,15 @@ class ArgvPerScript:
 
 
 def reset_figures(gallery_conf, fname):
-    """Before each script: an empty ``figures/`` and ``savefig`` recording."""
+    """Before each script: an empty ``figures/``, ``savefig`` recording, and only the
+    built-in identification laws registered (the scripts run in one process, and one
+    of them registers a law of its own)."""
+    from gyroctl.controllers import controller_names, unregister_controller
+    from gyroctl.controllers.registry import BUILT_IN
+
+    for name in controller_names():
+        if name not in BUILT_IN:
+            unregister_controller(name)
     _record_savefig()
     figures = Path(gallery_conf["examples_dirs"][0]) / "figures"
     shutil.rmtree(figures, ignore_errors=True)

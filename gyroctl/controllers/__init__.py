@@ -11,19 +11,19 @@
 """
 
 from .adaptive import AdaptiveController
-from .base import Controller, DesignContext, SectionKey
+from .base import Controller as Controller
+from .base import DesignContext as DesignContext
+from .base import SectionKey as SectionKey
 from .composite import CompositeController
-from .registry import (
-    ENTRY_POINT_GROUP,
-    controller_names,
-    ensure_registered,
-    get_controller,
-    load_plugin,
-    plugin_files,
-    register_controller,
-    resolve_controllers,
-    unregister_controller,
-)
+from .registry import ENTRY_POINT_GROUP as ENTRY_POINT_GROUP
+from .registry import controller_names as controller_names
+from .registry import ensure_registered as ensure_registered
+from .registry import get_controller as get_controller
+from .registry import load_plugin as load_plugin
+from .registry import plugin_files as plugin_files
+from .registry import register_controller as register_controller
+from .registry import resolve_controllers as resolve_controllers
+from .registry import unregister_controller as unregister_controller
 from .sliding import SlidingController
 
 # The built-in laws, in the order they are listed and run.
@@ -31,17 +31,6 @@ register_controller(AdaptiveController())
 register_controller(SlidingController())
 register_controller(CompositeController())
 
-__all__ = [
-    "Controller",
-    "DesignContext",
-    "SectionKey",
-    "ENTRY_POINT_GROUP",
-    "controller_names",
-    "ensure_registered",
-    "get_controller",
-    "load_plugin",
-    "plugin_files",
-    "register_controller",
-    "resolve_controllers",
-    "unregister_controller",
-]
+# The names above are documented where they are defined (base, registry) and
+# exported by gyroctl itself; this package lists no names of its own.
+__all__: list[str] = []

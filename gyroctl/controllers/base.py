@@ -8,7 +8,7 @@ its Lyapunov function and the extra signals to record and plot. The simulation,
 the results, the metrics, the figures, ``compare``, ``monte_carlo``, the design
 search, the configuration reference and the command line read all of it from the
 registry (:mod:`gyroctl.controllers.registry`), so a law registered with
-:func:`~gyroctl.controllers.register_controller` works everywhere the built-in
+:func:`~gyroctl.register_controller` works everywhere the built-in
 ones do.
 
 The contract of the block
@@ -108,7 +108,7 @@ class Controller:
     Subclass it, set the class attributes, implement :meth:`design`,
     :meth:`block` and (optionally) :meth:`checks`, :meth:`describe`,
     :meth:`lyapunov`, :meth:`check_simulation`, then register an instance with
-    :func:`~gyroctl.controllers.register_controller`.
+    :func:`~gyroctl.register_controller`.
 
     Attributes
     ----------
@@ -256,6 +256,35 @@ class Controller:
         str or None
         """
         return None
+
+    # ------------------------------------------------------------ design search
+    def search_grid(self, quick: bool = False) -> dict | None:
+        """The documented grid of the design search for this law (None: not searched).
+
+        Parameters
+        ----------
+        quick : bool
+            A small grid around the chosen designs, for a quick check of the search.
+
+        Returns
+        -------
+        dict or None
+        """
+        return None
+
+    def candidates(self, grid: dict | None = None) -> list:
+        """The designs of ``grid`` as ``(label, section table)`` pairs (none by default).
+
+        Parameters
+        ----------
+        grid : dict, optional
+            Shaped like :meth:`search_grid`'s (default that).
+
+        Returns
+        -------
+        list of (str, dict)
+        """
+        return []
 
     # ------------------------------------------------------------- simulation
     def block(self, context: DesignContext, design: Any, settings: Any) -> Block:

@@ -162,7 +162,7 @@ def design_composite_gains(context: DesignContext, settings: CompositeSettings
 
     Parameters
     ----------
-    context : gyroctl.controllers.DesignContext
+    context : gyroctl.DesignContext
         The nominal plant and the reference.
     settings : CompositeSettings
         What the user specified.
@@ -197,7 +197,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     ----------
     design : CompositeDesign
         Must have a Lyapunov solution ``P``.
-    context : gyroctl.controllers.DesignContext
+    context : gyroctl.DesignContext
         The nominal plant (``B``, ``Am``), the reference and ``K(0)``.
     name : str
         Name of the block (the law's name).

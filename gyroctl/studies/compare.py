@@ -340,7 +340,8 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
         The study's scenario; each condition overrides only its uncertainty and
         disturbance (:func:`condition_overrides`).
     conditions : sequence of str
-        Names from :data:`CONDITIONS` (default all four, in the paper's order).
+        Names from :data:`~gyroctl.studies.conditions.CONDITIONS` (default all four, in
+        the paper's order).
     t_final : float, optional
         Horizon of every run; default ``scenario.simulation.t_final``.
     controllers : str or sequence of str

@@ -3,7 +3,7 @@
 A *candidate* is one law's section table (``[adaptive]``, ``[sliding]``,
 ``[composite]``, ...) built from a few design numbers (pole bandwidth, ``M``,
 ``rho``, ``epsilon``, ``gamma``, ...) through the toolkit's pole placement. A law
-takes part in the search by providing, on its :class:`~gyroctl.controllers.Controller`,
+takes part in the search by providing, on its :class:`~gyroctl.Controller`,
 
 - ``search_grid(quick=False) -> dict``: its documented grid (``quick``: a small
   grid around the chosen designs), and

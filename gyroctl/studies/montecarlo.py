@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import pickle
 import signal
 import threading
 import time
@@ -423,6 +424,16 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
     # loaded from the file instead (its module cannot be imported by name there).
     laws = tuple(law for law in (get_controller(c) for c in controllers)
                  if not type(law).__module__.startswith("gyroctl_plugin_"))
+    if executor is None:  # the default pool pickles the tasks: say so now, not in a worker
+        for law in laws:
+            try:
+                pickle.dumps(law)
+            except Exception as exc:
+                raise ParameterError("controllers", f"{law.name}: the law cannot be sent to "
+                                     f"worker processes ({type(exc).__name__}: {exc}); "
+                                     "define it in an importable module or a plug-in file "
+                                     "(load_plugin), or pass an executor of threads"
+                                     ) from None
     records = []
     for i in range(n_runs):
         u_seed, d_seed = run_seeds(seed, i)
