@@ -15,7 +15,6 @@ import pytest
 
 import gyroctl
 from gyroctl.controllers import AdaptiveController
-from gyroctl.controllers.base import Controller
 from gyroctl.design import bandwidth_poles
 from gyroctl.errors import ParameterError
 from gyroctl.studies import designsearch as ds
@@ -82,23 +81,22 @@ def test_bandwidth_poles_is_the_design_modules():
         bandwidth_poles(0.0)
 
 
-@dataclasses.dataclass(frozen=True)
-class _NoSettings:
-    gain: float = 1.0
+class _NoSearch(AdaptiveController):
+    """A law that declares no candidates (as the base class: no search).
 
+    The adaptive law under another name, with the two search methods taken away.
+    """
 
-class _NoSearch(Controller):
-    """A law that declares no candidates: the base class's default, no search."""
-
-    name = "test-nosearch"
+    name = "test_nosearch"
     description = "a law without a design search"
-    Settings = _NoSettings
+    search_grid = None
+    candidates = None
 
 
 class _Searched(AdaptiveController):
     """A plug-in law (the adaptive law under another name) with its own grid."""
 
-    name = "test-searched"
+    name = "test_searched"
     description = "a plug-in law with a design search"
 
     def search_grid(self, quick: bool = False) -> dict:
@@ -119,28 +117,28 @@ def plugin_laws():
 
 
 def test_a_law_without_candidates_is_not_searched(plugin_laws):
-    assert ds.law_candidates("test-nosearch") == []
-    assert ds.law_grid("test-nosearch") is None
-    assert "test-nosearch" not in ds.searchable_controllers()
-    assert "test-nosearch" not in ds.search_candidates()
+    assert ds.law_candidates("test_nosearch") == []
+    assert ds.law_grid("test_nosearch") is None
+    assert "test_nosearch" not in ds.searchable_controllers()
+    assert "test_nosearch" not in ds.search_candidates()
 
 
 def test_a_plug_in_law_is_searched_and_evaluated_like_the_built_ins(plugin_laws):
-    assert ds.searchable_controllers()[-1] == "test-searched"
-    assert ds.search_grids()["test-searched"] == {"gains": (300.0,)}
-    (cand,) = ds.search_candidates(controllers="test-searched")["test-searched"]
-    assert cand.controller == "test-searched" and cand.label == "m=300"
+    assert ds.searchable_controllers()[-1] == "test_searched"
+    assert ds.search_grids()["test_searched"] == {"gains": (300.0,)}
+    (cand,) = ds.search_candidates(controllers="test_searched")["test_searched"]
+    assert cand.controller == "test_searched" and cand.label == "m=300"
     assert cand.table == (("poles", (-2.0, -2.5, -3.0, -3.5)), ("M", 300.0))
     ev = ds.evaluate("benchmark", cand, t_final=0.5)
     assert ev.check_passed and ev.failure is None and not ev.meets_target
-    assert ev.row()["controller"] == "test-searched"
+    assert ev.row()["controller"] == "test_searched"
 
 
 def test_candidates_that_are_not_label_table_pairs_are_refused(plugin_laws, monkeypatch):
-    law = gyroctl.get_controller("test-searched")
+    law = gyroctl.get_controller("test_searched")
     monkeypatch.setattr(law, "candidates", lambda grid=None: ["not a pair"])
-    with pytest.raises(ParameterError, match="test-searched.candidates"):
-        ds.law_candidates("test-searched")
+    with pytest.raises(ParameterError, match="test_searched.candidates"):
+        ds.law_candidates("test_searched")
 
 
 def test_identification_times_are_the_estimates_settling_times():
@@ -162,3 +160,23 @@ def test_pick_breaks_ties_on_M_and_accepts_a_law_without_M():
     no_m = dataclasses.replace(base, candidate=ds.Candidate("adaptive", (("poles", (-1.0,)),),
                                                             "no M"))
     assert ds.pick([no_m]) is no_m
+
+
+class _EmptySearch(AdaptiveController):
+    """A law whose ``candidates`` returns no design (as a base-class default would)."""
+
+    name = "test_emptysearch"
+    description = "a law with an empty design search"
+
+    def candidates(self, grid=None):
+        return []
+
+
+def test_a_law_with_no_candidates_is_not_searched():
+    gyroctl.register_controller(_EmptySearch)
+    try:
+        assert ds.law_candidates("test_emptysearch") == []
+        assert "test_emptysearch" not in ds.searchable_controllers()
+        assert "test_emptysearch" not in ds.search_grids()
+    finally:
+        gyroctl.unregister_controller(_EmptySearch.name)

@@ -156,16 +156,15 @@ def searchable_controllers(controllers: object = "all") -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        Those whose controller has ``candidates`` (the default of a law without
-        it is "no search").
+        Those whose controller's ``candidates()`` gives at least one design (a law
+        without the method, or whose method returns none, is not searched).
 
     Examples
     --------
     >>> searchable_controllers()[:3]
     ('adaptive', 'sliding', 'composite')
     """
-    return tuple(n for n in resolve_controllers(controllers)
-                 if callable(getattr(get_controller(n), "candidates", None)))
+    return tuple(n for n in resolve_controllers(controllers) if law_candidates(n))
 
 
 def law_grid(controller: str, quick: bool = False) -> dict | None:
