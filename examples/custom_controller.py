@@ -11,9 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import gyroctl
-from gyroctl.controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, estimate_vector
-
-REFERENCE = ("xm", "xm_dot", "ym", "ym_dot")
+from gyroctl import ESTIMATE_NAMES, GAIN_STATE_NAMES, INPUT_NAMES, REFERENCE_NAMES, STATE_NAMES
 
 
 @dataclass(frozen=True)
@@ -52,10 +50,10 @@ class NormalisedGradient(gyroctl.Controller):
 
         def output(t, k, u, params):  # u = K^T X + Kf e, then the seven estimates
             X, e, KT = u[:4], u[:4] - u[4:], k.reshape(2, 4)
-            return np.concatenate([KT @ X + Kf @ e, estimate_vector(KT, w1**2, w2**2)])
+            return np.concatenate([KT @ X + Kf @ e, gyroctl.estimate_vector(KT, w1**2, w2**2)])
 
-        return gyroctl.Block(self.name, inputs=gyroctl.STATE_NAMES + REFERENCE,
-                             states=GAIN_STATE_NAMES, outputs=gyroctl.INPUT_NAMES + ESTIMATE_NAMES,
+        return gyroctl.Block(self.name, inputs=STATE_NAMES + REFERENCE_NAMES,
+                             states=GAIN_STATE_NAMES, outputs=INPUT_NAMES + ESTIMATE_NAMES,
                              update=update, output=output, feedthrough=True)
 
 
