@@ -161,7 +161,8 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
     (True, True, True)
     """
     s = settings
-    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles, fieldname="adaptive.poles")
+    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles,
+                                                  fieldname=f"{s.section}.poles")
     Acl = Am + B @ Kf
     eig = np.linalg.eigvals(Acl)
     try:
@@ -264,10 +265,11 @@ class AdaptiveController(Controller):
         return design_adaptive_gains(context.Am, context.B, settings)
 
     def checks(self, context, design):
-        return [hurwitz_check("adaptive_hurwitz", "Am + B Kf", design.eigenvalues),
-                lyapunov_check("adaptive_lyapunov", design.P, design.P_eigenvalues,
+        n = self.name  # also the composite law's, which extends this one
+        return [hurwitz_check(f"{n}_hurwitz", "Am + B Kf", design.eigenvalues),
+                lyapunov_check(f"{n}_lyapunov", design.P, design.P_eigenvalues,
                                design.lyapunov_residual, design.lyapunov_error),
-                m_check("adaptive_M_positive", design.M)]
+                m_check(f"{n}_M_positive", design.M)]
 
     def describe(self, context, design):
         a = design

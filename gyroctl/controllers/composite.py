@@ -29,19 +29,23 @@ paper's adaptive law (16) exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from .. import _checks
 from ..blocks import Block
 from ..check import Check
-from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..systems import REFERENCE_NAMES
-from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
-from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_check, m_check
+from .adaptive import (
+    AdaptiveController,
+    AdaptiveDesign,
+    AdaptiveSettings,
+    design_adaptive_gains,
+)
+from .base import DesignContext, SectionKey
 from .gainlaw import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,
@@ -62,8 +66,11 @@ PREDICTION_ERROR_NAMES = ("eps1", "eps2")
 
 
 @dataclass(frozen=True)
-class CompositeSettings:
+class CompositeSettings(AdaptiveSettings):
     """What the user specifies for the composite law (section ``[composite]``).
+
+    The adaptive law's settings (:class:`~gyroctl.AdaptiveSettings`, validated the
+    same way) and the prediction error's two.
 
     Parameters
     ----------
@@ -76,6 +83,8 @@ class CompositeSettings:
         ``Q = Q^T > 0`` of the Lyapunov equation (scalar, 4 diagonal entries or 4x4).
     M : float or array_like
         Adaptation gain ``M = M^T >= 0`` (scalar, 2 diagonal entries or 2x2).
+    sigma : float
+        Leakage ``>= 0`` of the sigma-modification (as for ``[adaptive] sigma``).
     gamma : float
         Weight ``>= 0`` of the prediction error in the law (non-dimensional); 0 gives
         the paper's gradient law (16).
@@ -83,8 +92,6 @@ class CompositeSettings:
         Pole ``a > 0`` of the regressor filters ``a / (s + a)`` (non-dimensional
         frequency, in units of ``w0``). Faster than the reference frequencies keeps
         the filtered regressor persistently exciting with little phase loss.
-    sigma : float
-        Leakage ``>= 0`` of the sigma-modification (as for ``[adaptive] sigma``).
 
     Raises
     ------
@@ -92,77 +99,59 @@ class CompositeSettings:
         Naming the offending field.
     """
 
-    Kf: np.ndarray | None = None
-    poles: tuple[complex, ...] | None = None
-    Q: np.ndarray = field(default_factory=lambda: np.eye(4))
-    M: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(2))
     gamma: float = 1.0
     filter_pole: float = 20.0
-    sigma: float = 0.0
     section = "composite"
-    gain_name = "Kf"
 
     def __post_init__(self) -> None:
         sec = self.section
         if self.Kf is None and self.poles is None:
             object.__setattr__(self, "poles", (-1.0, -2.0, -3.0, -4.0))
-        gain_or_poles(self)
-        Q = _checks.square_gain(f"{sec}.Q", self.Q, 4)
-        _checks.symmetric_psd(f"{sec}.Q", Q, strict=True)
-        object.__setattr__(self, "Q", Q)
-        M = _checks.square_gain(f"{sec}.M", self.M, 2)
-        _checks.symmetric_psd(f"{sec}.M", M, strict=False)
-        object.__setattr__(self, "M", M)
+        super().__post_init__()
         object.__setattr__(self, "gamma", _checks.nonnegative(f"{sec}.gamma", self.gamma))
         object.__setattr__(self, "filter_pole",
                            _checks.positive(f"{sec}.filter_pole", self.filter_pole))
-        object.__setattr__(self, "sigma", _checks.nonnegative(f"{sec}.sigma", self.sigma))
 
 
 @dataclass(frozen=True)
-class CompositeDesign:
-    """The computed composite design.
+class CompositeDesign(AdaptiveDesign):
+    """The computed composite design: the adaptive law's (:class:`~gyroctl.AdaptiveDesign`)
+    and the prediction error's.
 
     Attributes
     ----------
     Kf, Q, M : ndarray
-    Acl, eigenvalues : ndarray
-        ``Am + B Kf`` and its eigenvalues.
-    P, P_eigenvalues : ndarray or None
-        Solution of ``P Acl + Acl^T P = -Q`` (None if it has none).
+        Gains actually used (``Kf`` placed if poles were requested).
+    Acl : ndarray
+        ``Am + B Kf``.
+    eigenvalues : ndarray
+        Eigenvalues of ``Acl``.
+    P : ndarray or None
+        Solution of the Lyapunov equation (None if it has none).
+    P_eigenvalues : ndarray or None
+        Its eigenvalues.
     lyapunov_residual : float
+        Relative residual; nan without P.
     lyapunov_error : str or None
+        Why the Lyapunov equation has no solution (None when it has one).
     gamma, filter_pole : float
+        As set.
     B_pinv : ndarray, shape (2, 4)
         The left inverse ``B^+`` of the nominal input matrix.
     """
 
-    Kf: np.ndarray
-    Q: np.ndarray
-    M: np.ndarray
-    Acl: np.ndarray
-    eigenvalues: np.ndarray
-    P: np.ndarray | None
-    P_eigenvalues: np.ndarray | None
-    lyapunov_residual: float
-    lyapunov_error: str | None
-    gamma: float
-    filter_pole: float
-    B_pinv: np.ndarray
-
-    @property
-    def hurwitz(self) -> bool:
-        """``Am + B Kf`` is Hurwitz."""
-        return is_hurwitz(self.eigenvalues)
+    gamma: float = 0.0
+    filter_pole: float = 1.0
+    B_pinv: np.ndarray | None = None
 
 
 def design_composite_gains(context: DesignContext, settings: CompositeSettings
                            ) -> CompositeDesign:
-    """``Kf`` (given or placed), ``Acl``, ``P`` and ``B^+`` of the composite law.
+    """``Kf`` (given or placed), ``Acl``, ``P`` (the adaptive law's design) and ``B^+``.
 
     Parameters
     ----------
-    context : gyroctl.DesignContext
+    context : DesignContext
         The nominal plant and the reference.
     settings : CompositeSettings
         What the user specified.
@@ -172,18 +161,10 @@ def design_composite_gains(context: DesignContext, settings: CompositeSettings
     CompositeDesign
         A Lyapunov equation without a solution is recorded (``P = None``).
     """
-    s, Am, B = settings, context.Am, context.B
-    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles, fieldname="composite.poles")
-    Acl = Am + B @ Kf
-    try:
-        P, res = solve_lyapunov(Acl, s.Q)
-        Peig, err = np.linalg.eigvalsh(P), None
-    except DesignError as exc:
-        P, res, Peig, err = None, float("nan"), None, str(exc)
-    return CompositeDesign(Kf=Kf, Q=s.Q, M=s.M, Acl=Acl, eigenvalues=np.linalg.eigvals(Acl),
-                           P=P, P_eigenvalues=Peig, lyapunov_residual=res,
-                           lyapunov_error=err, gamma=s.gamma, filter_pole=s.filter_pole,
-                           B_pinv=np.linalg.pinv(B))
+    base = design_adaptive_gains(context.Am, context.B, settings)
+    return CompositeDesign(**{f.name: getattr(base, f.name) for f in fields(AdaptiveDesign)},
+                           gamma=settings.gamma, filter_pole=settings.filter_pole,
+                           B_pinv=np.linalg.pinv(context.B))
 
 
 def composite_block(design: CompositeDesign, context: DesignContext, name: str = "composite",
@@ -290,8 +271,12 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
                  output_jacobian=output_jacobian, feedthrough=True)
 
 
-class CompositeController(Controller):
-    """Composite (tracking + prediction error) MRAC with filtered regressors, registered."""
+class CompositeController(AdaptiveController):
+    """Composite (tracking + prediction error) MRAC with filtered regressors, registered.
+
+    It extends the adaptive law: the same design, checks, description and Lyapunov
+    function, and the prediction error's gain check, settings and block.
+    """
 
     name = "composite"
     description = ("composite MRAC: tracking + prediction error, filtered regressors "
@@ -320,42 +305,18 @@ class CompositeController(Controller):
 
     def checks(self, context, design):
         ok = design.gamma > 0.0
-        return [hurwitz_check("composite_hurwitz", "Am + B Kf", design.eigenvalues),
-                lyapunov_check("composite_lyapunov", design.P, design.P_eigenvalues,
-                               design.lyapunov_residual, design.lyapunov_error),
-                m_check("composite_M_positive", design.M),
-                Check("composite_prediction_gain", ok,
-                      f"gamma = {design.gamma:.6g} > 0" if ok else
-                      "gamma = 0: no prediction error, the paper's gradient law (16)")]
+        return super().checks(context, design) + [
+            Check("composite_prediction_gain", ok,
+                  f"gamma = {design.gamma:.6g} > 0" if ok else
+                  "gamma = 0: no prediction error, the paper's gradient law (16)")]
 
     def describe(self, context, design):
-        d = design
-        lines = describe_matrix("Kf", d.Kf)
-        lines.append("eig(Am + B Kf) = " + eigenvalue_text(d.eigenvalues))
-        lines += describe_matrix("Q", d.Q)
-        if d.P is not None:
-            lines += describe_matrix("P", d.P)
-            lines.append(f"Lyapunov relative residual = {d.lyapunov_residual:.3e}")
-        else:
-            lines.append(f"P: {d.lyapunov_error}")
-        lines += describe_matrix("M", d.M)
-        lines.append(f"gamma = {d.gamma:.6g}, filter pole a = {d.filter_pole:.6g}")
-        data = {"Kf": d.Kf.tolist(), "eigenvalues": np.asarray(d.eigenvalues, complex),
-                "Q": d.Q.tolist(),
-                "P": None if d.P is None else d.P.tolist(),
-                "lyapunov_residual": d.lyapunov_residual, "M": d.M.tolist(),
-                "gamma": d.gamma, "filter_pole": d.filter_pole}
-        return lines, data
+        lines, data = super().describe(context, design)
+        lines.append(f"gamma = {design.gamma:.6g}, filter pole a = {design.filter_pole:.6g}")
+        return lines, {**data, "gamma": design.gamma, "filter_pole": design.filter_pole}
 
     def block(self, context, design, settings):
         return composite_block(design, context, name=self.name, sigma=settings.sigma)
-
-    def lyapunov(self, design, e, K_tilde, signals):
-        # ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2``; nan for singular M or no P.
-        gain_term = gain_lyapunov_term(design.M, K_tilde)
-        if gain_term is None or design.P is None:
-            return np.full(len(e), np.nan)
-        return 0.5 * np.einsum("ni,ij,nj->n", e, design.P, e) + gain_term
 
     def search_grid(self, quick: bool = False) -> dict:
         """The design search's grid for this law (:mod:`gyroctl.studies.designsearch`).
