@@ -34,6 +34,7 @@ import gyroctl
 from gyroctl import load_scenario
 from gyroctl.report.figures import COMPARISON_FIGURES
 from gyroctl.report.files import write_atomically
+from gyroctl.report.tables import rst_list_table
 from gyroctl.studies.compare import compare
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -123,11 +124,9 @@ def _cell(row: dict, column: str, fmt: str) -> str:
 
 
 def _table(title: str, columns, rows: list[dict]) -> list[str]:
-    out = [f".. list-table:: {title}", "   :header-rows: 1", ""]
-    out.append("   * - " + "\n     - ".join(h for _, h, _ in columns))
-    for row in rows:
-        out.append("   * - " + "\n     - ".join(_cell(row, c, f) for c, _, f in columns))
-    return out + [""]
+    return rst_list_table([h for _, h, _ in columns],
+                          [[_cell(row, c, f) for c, _, f in columns] for row in rows],
+                          title=title, escape=False)
 
 
 def _section(preset: str, comparison, figures: list[str]) -> list[str]:

@@ -63,13 +63,9 @@ def _add_epilog(app, config):
 
 def _table(title: str, header: list[str] | None, rows: list[list[str]],
            widths=None) -> list[str]:
-    out = [f".. list-table:: {title}", f"   :header-rows: {1 if header else 0}", ""]
-    if widths:
-        out.insert(2, f"   :widths: {' '.join(map(str, widths))}")
-    for row in ([header] if header else []) + rows:
-        out.append(f"   * - {row[0] or ' '}")
-        out += [f"     - {cell}" if cell else "     - \\ " for cell in row[1:]]
-    return out + [""]
+    from gyroctl.report.tables import rst_list_table
+
+    return rst_list_table(header, rows, title=title, widths=widths, escape=False)
 
 
 CASE_TITLES = {"adaptive-nominal": "adaptive, nominal",

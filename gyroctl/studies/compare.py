@@ -23,7 +23,6 @@ memory first, then written to a temporary file and renamed into place, as
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 import os
@@ -42,6 +41,7 @@ from ..errors import DivergenceError, ParameterError
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
 from ..report.files import write_atomically
+from ..report.tables import csv_text, markdown_records
 from ..simulation import build_closed_loop, run_closed_loop
 from ..uncertainty import draw_true_plant
 from .conditions import (
@@ -239,7 +239,7 @@ class Comparison:
         str
             CSV text (``\\n`` line ends).
         """
-        return _csv_text(self.table, COLUMNS)
+        return csv_text(self.table, COLUMNS)
 
     def to_markdown(self) -> str:
         """A Markdown report: settings, the conditions, the full table, the verdicts.
@@ -254,12 +254,12 @@ class Comparison:
                  f"Horizon t_final = {self.t_final:g} (non-dimensional); controllers: "
                  f"{', '.join(self.controllers)}; least-squares rows identify the plant "
                  "from each controller's closed-loop data.", "", "## Conditions", ""]
-        lines += _markdown_table([_condition_summary(c, self.scenarios[c])
+        lines += markdown_records([_condition_summary(c, self.scenarios[c])
                                   for c in self.conditions])
         lines += ["", "## Results", ""]
-        lines += _markdown_table(self.table, COLUMNS)
+        lines += markdown_records(self.table, COLUMNS)
         lines += ["", "## Verdicts", ""]
-        lines += _markdown_table(
+        lines += markdown_records(
             [{"condition": v["condition"], "criterion": v["criterion"],
               "metric": v["metric"], **v["values"], "best": v["best"], "ratio": v["ratio"]}
              for v in self.verdicts()])
@@ -499,44 +499,6 @@ def _baseline_row(condition: str, result: SimulationResult) -> dict:
 
 # ------------------------------------------------------------------ tables
 
-def _csv_cell(v: object) -> object:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v)
-    return v
-
-
-def _csv_text(rows: Sequence[dict], columns: Sequence[str] | None = None) -> str:
-    columns = list(columns if columns is not None else (rows[0] if rows else []))
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
-    writer.writeheader()
-    for r in rows:
-        writer.writerow({k: _csv_cell(r.get(k)) for k in columns})
-    return buf.getvalue()
-
-
-def _md_cell(v: object) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v).replace("|", "\\|").replace("\n", " ")
-
-
-def _markdown_table(rows: Sequence[dict], columns: Sequence[str] | None = None) -> list[str]:
-    columns = list(columns if columns is not None else (rows[0] if rows else []))
-    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
-    for r in rows:
-        lines.append("| " + " | ".join(_md_cell(r.get(k)) for k in columns) + " |")
-    return lines
-
-
 # ------------------------------------------------------------------ Monte Carlo tables
 
 #: Metrics of the printed Monte Carlo summary (all of them are in the files).
@@ -603,7 +565,7 @@ def _mc_markdown(mc: MonteCarloResult, title: str, rows: list[dict]) -> str:
              f"{', '.join(h['controllers'])}; seed {h['seed']}; t_final = {h['t_final']:g}; "
              f"uncertainty redrawn: {str(h['uncertainty']).lower()}; disturbance redrawn: "
              f"{str(h['disturbance']).lower()}.", ""]
-    lines += _markdown_table(rows)
+    lines += markdown_records(rows)
     return "\n".join(lines) + "\n"
 
 
@@ -790,10 +752,10 @@ def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Sc
     header = _mc_header(mc)
     texts = {
         "summary.md": _mc_markdown(mc, "summary (median, 5th and 95th percentiles)", summary),
-        "summary.csv": _csv_text(summary),
+        "summary.csv": csv_text(summary),
         "summary.json": _checks.json_text({**header, "summary": mc.summary}) + "\n",
         "runs.md": _mc_markdown(mc, "runs", runs),
-        "runs.csv": _csv_text(runs),
+        "runs.csv": csv_text(runs),
         "runs.json": _checks.json_text({**header, "runs": mc.runs}) + "\n",
         "scenario.toml": scenario_to_toml(scenario),
     }

@@ -39,6 +39,7 @@ from ..metrics import (
     total_variation_rate,
 )
 from ..plant import PARAMETER_NAMES
+from ..report.tables import markdown_escape, markdown_table, rst_escape, rst_list_table
 from ..results import SimulationResult
 from ..simulation import simulate
 
@@ -277,17 +278,17 @@ class ReproductionReport:
         out = [f"# Reproduction report: {self.scenario}", ""]
         out += [_command_note(self.version), ""]
         out += ["## Run settings", ""]
-        out += _md_table(["setting", "value"], [[k, v] for k, v in _settings_rows(self)])
+        out += markdown_table(["setting", "value"], [[k, v] for k, v in _settings_rows(self)])
         out += ["", "## Claims", ""]
-        out += _md_table(["claim", "the paper claims", "we measured", "holds?"],
+        out += markdown_table(["claim", "the paper claims", "we measured", "holds?"],
                          [[str(i), f"{c.claim} ({c.source})", c.summary, c.verdict]
                           for i, c in enumerate(self.claims, 1)])
         for i, c in enumerate(self.claims, 1):
             out += ["", f"### {i}. {c.key}: {c.verdict}", "",
-                    f"*{c.source}.* {_md_escape(c.claim)}", "",
-                    f"**Criterion.** {_md_escape(c.criterion)}", "",
-                    f"**Verdict.** {c.verdict}: {_md_escape(c.reason)}", ""]
-            out += _md_table(["quantity", "value"], _measured_rows(c.measured))
+                    f"*{c.source}.* {markdown_escape(c.claim)}", "",
+                    f"**Criterion.** {markdown_escape(c.criterion)}", "",
+                    f"**Verdict.** {c.verdict}: {markdown_escape(c.reason)}", ""]
+            out += markdown_table(["quantity", "value"], _measured_rows(c.measured))
         return "\n".join(out) + "\n"
 
     def to_rst(self) -> str:
@@ -303,12 +304,13 @@ class ReproductionReport:
                ".. _reproduction-report:", "", title, "=" * len(title), "",
                _command_note(self.version, rst=True), ""]
         out += _rst_section("Run settings", "-")
-        out += _rst_table(["setting", "value"], [[k, v] for k, v in _settings_rows(self)],
-                          widths=(30, 70))
+        out += rst_list_table(["setting", "value"], [[k, v] for k, v in _settings_rows(self)],
+                              widths=(30, 70))
         out += _rst_section("Claims", "-")
-        out += _rst_table(["claim", "the paper claims", "we measured", "holds?"],
-                          [[str(i), f"{c.claim} ({c.source})", c.summary, f"**{c.verdict}**"]
-                           for i, c in enumerate(self.claims, 1)], widths=(4, 38, 46, 12))
+        out += rst_list_table(["claim", "the paper claims", "we measured", "holds?"],
+                              [[str(i), f"{c.claim} ({c.source})", c.summary,
+                                f"**{c.verdict}**"] for i, c in enumerate(self.claims, 1)],
+                              widths=(4, 38, 46, 12))
         out += ["Figures: the norm of the tracking error and the estimate of omega_z, both "
                 "controllers overlaid, under both conditions.", "",
                 ".. figure:: _static/reproduction/tracking_error.png",
@@ -322,11 +324,11 @@ class ReproductionReport:
         out += _rst_section("The numbers behind each verdict", "-")
         for i, c in enumerate(self.claims, 1):
             out += _rst_section(f"{i}. {c.key}: {c.verdict}", "~")
-            out += [f"*{_rst_escape(c.source)}.* {_rst_escape(c.claim)}", "",
-                    f"**Criterion.** {_rst_escape(c.criterion)}", "",
-                    f"**Verdict.** {c.verdict}: {_rst_escape(c.reason)}", ""]
-            out += _rst_table(["quantity", "value"], _measured_rows(c.measured),
-                              widths=(60, 40))
+            out += [f"*{rst_escape(c.source)}.* {rst_escape(c.claim)}", "",
+                    f"**Criterion.** {rst_escape(c.criterion)}", "",
+                    f"**Verdict.** {c.verdict}: {rst_escape(c.reason)}", ""]
+            out += rst_list_table(["quantity", "value"], _measured_rows(c.measured),
+                                  widths=(60, 40))
         return "\n".join(out).rstrip("\n") + "\n"
 
 
@@ -922,36 +924,7 @@ def _measured_rows(measured: dict) -> list[list[str]]:
     return rows or [["(nothing measured)", ""]]
 
 
-def _md_escape(text: str) -> str:
-    return text.replace("|", "\\|").replace("*", "\\*")
-
-
-def _md_table(header: list[str], rows: list[list[str]]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    out += ["| " + " | ".join(_md_escape(str(c)) for c in row) + " |" for row in rows]
-    return out
-
-
-def _rst_escape(text: str) -> str:
-    """Escape the characters RST would read as markup in running text."""
-    out = text.replace("\\", "\\\\")
-    for ch in ("*", "`", "|", "_"):
-        out = out.replace(ch, "\\" + ch)
-    return out
-
-
 def _rst_section(title: str, underline: str) -> list[str]:
     return [title, underline * len(title), ""]
 
 
-def _rst_table(header: list[str], rows: list[list[str]], widths: tuple[int, ...]
-               ) -> list[str]:
-    out = [".. list-table::", "   :header-rows: 1",
-           "   :widths: " + " ".join(str(w) for w in widths), ""]
-    for row in [header, *rows]:
-        for j, cell in enumerate(row):
-            text = str(cell)
-            text = text if text.startswith("**") else _rst_escape(text)
-            out.append(("   * - " if j == 0 else "     - ") + (text or "\\ "))
-    out.append("")
-    return out
