@@ -283,7 +283,8 @@ def _cmd_compare(args) -> int:
     import warnings
 
     from .controllers import resolve_controllers
-    from .studies.compare import check_outputs, compare, comparison_files, write_comparison
+    from .report.studies import check_outputs, comparison_files, write_comparison
+    from .studies.compare import compare
     from .studies.conditions import CONDITIONS, parse_conditions
 
     _check_t_final(args)
@@ -329,7 +330,7 @@ def _cmd_monte_carlo(args) -> int:
 
     from .controllers import resolve_controllers
     from .errors import ParameterError
-    from .studies.compare import (
+    from .report.studies import (
         check_outputs,
         monte_carlo_files,
         monte_carlo_text,

@@ -15,7 +15,8 @@ import pytest
 from gyroctl import cli
 from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.config import PRESETS
-from gyroctl.studies.compare import COLUMNS, comparison_files, monte_carlo_files
+from gyroctl.report.studies import comparison_files, monte_carlo_files
+from gyroctl.studies.compare import COLUMNS
 from gyroctl.studies.conditions import CONDITIONS
 
 FAST = "[simulation]\nt_final = 0.3\nn_points = 301\n"

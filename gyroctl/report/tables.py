@@ -13,7 +13,7 @@ import csv
 import io
 from collections.abc import Sequence
 
-__all__ = ["MISSING", "cell_text", "csv_cell", "csv_text", "markdown_table",
+__all__ = ["MISSING", "cell_text", "fixed_cell", "csv_cell", "csv_text", "markdown_table",
            "markdown_records", "markdown_escape", "rst_escape", "rst_list_table"]
 
 #: How a missing value reads in a Markdown or reST table (not "-": reST reads a
@@ -48,6 +48,33 @@ def cell_text(value: object, float_format: str = "{:.4g}") -> str:
     if isinstance(value, float):
         return float_format.format(value)
     return str(value)
+
+
+def fixed_cell(value: float | None, width: int, digits: int = 3) -> str:
+    """A number right-aligned in ``width`` characters to ``digits`` significant digits,
+    ``-`` when missing: a cell of the fixed-width tables printed on a terminal.
+
+    Parameters
+    ----------
+    value : float or None
+        The number.
+    width : int
+        Characters.
+    digits : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> fixed_cell(3.14159, 7), fixed_cell(None, 3)
+    ('   3.14', '  -')
+    """
+    if value is None:
+        return f"{'-':>{width}}"
+    return f"{value:>{width}.{digits}g}"
 
 
 def csv_cell(value: object) -> object:

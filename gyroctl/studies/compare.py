@@ -15,33 +15,27 @@ diverges in a condition is recorded as ``diverged`` in the table (robustness is
 what the study measures) rather than stopping the study; a design that cannot be
 built at all stops it before any run.
 
-The module also writes the study's files, and those of a Monte Carlo study
-(:func:`gyroctl.studies.montecarlo.monte_carlo`), atomically: every file is rendered in
-memory first, then written to a temporary file and renamed into place, as
-:mod:`gyroctl.report.files` does for single runs.
+The study's files, and those of a Monte Carlo study, are written by
+:mod:`gyroctl.report.studies`.
 """
 
 from __future__ import annotations
 
-import io
 import math
-import os
 import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import _checks
 from ..baseline import identify_from_result
-from ..config import Scenario, scenario_to_toml
+from ..config import Scenario
 from ..controllers import resolve_controllers
 from ..errors import DivergenceError, ParameterError
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
-from ..report.files import write_atomically
-from ..report.tables import csv_text, markdown_records
+from ..report.tables import csv_text, fixed_cell, markdown_records
 from ..simulation import build_closed_loop, run_closed_loop
 from ..uncertainty import draw_true_plant
 from .conditions import (
@@ -52,21 +46,8 @@ from .conditions import (
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..results import SimulationResult
-    from .montecarlo import MonteCarloResult
 
-__all__ = [
-    "COLUMNS",
-    "LEAST_SQUARES",
-    "MONTE_CARLO_KEY_METRICS",
-    "Comparison",
-    "compare",
-    "comparison_files",
-    "check_outputs",
-    "write_comparison",
-    "monte_carlo_text",
-    "monte_carlo_files",
-    "write_monte_carlo",
-]
+__all__ = ["COLUMNS", "LEAST_SQUARES", "Comparison", "compare"]
 
 #: Method name of the least-squares rows (the ``data`` column names the run).
 LEAST_SQUARES = "least-squares"
@@ -287,12 +268,12 @@ class Comparison:
                 continue
             others = [r[f"final_rel_err_{p}"] for p in _OTHER_PARAMETERS]
             others = [v for v in others if v is not None]
-            lines.append(
-                f"{r['condition']:<9} {method:<12} {_g(r['rms_e_x'], 9)} "
-                f"{_g(r['rms_e_y'], 9)} {_g(r['omega_z_estimate'], 10, 5)} "
-                f"{_g(r['final_rel_err_omega_z'], 8, 2)} {_g(r['settle_5pct_omega_z'], 7)} "
-                f"{_g(max(others) if others else None, 9, 2)} {_g(r['rms_u_norm'], 9)} "
-                f"{_g(r['wall_time_s'], 6, 2)}")
+            cells = ((r["rms_e_x"], 9, 3), (r["rms_e_y"], 9, 3), (r["omega_z_estimate"], 10, 5),
+                     (r["final_rel_err_omega_z"], 8, 2), (r["settle_5pct_omega_z"], 7, 3),
+                     (max(others) if others else None, 9, 2), (r["rms_u_norm"], 9, 3),
+                     (r["wall_time_s"], 6, 2))
+            lines.append(f"{r['condition']:<9} {method:<12} "
+                         + " ".join(fixed_cell(v, w, d) for v, w, d in cells))
         lines += ["", "better (smaller) per condition:"]
         for v in self.verdicts():
             ratio = "" if v["ratio"] is None else f" (x {v['ratio']:.3g})"
@@ -319,12 +300,6 @@ def _condition_summary(condition: str, scenario: Scenario) -> dict:
             "disturbance": (f"held, matched std {d.matched_std:g}, unmatched std "
                             f"{d.unmatched_std:g}, hold {d.hold:g} (seed {d.seed})"
                             if d.active else "none")}
-
-
-def _g(v: float | None, width: int, digits: int = 3) -> str:
-    if v is None:
-        return f"{'-':>{width}}"
-    return f"{v:>{width}.{digits}g}"
 
 
 def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
@@ -495,270 +470,3 @@ def _baseline_row(condition: str, result: SimulationResult) -> dict:
                ls_residual_rms=_finite(est.residual_rms),
                ls_condition_number=_finite(est.condition_number), wall_time_s=wall)
     return row
-
-
-# ------------------------------------------------------------------ tables
-
-# ------------------------------------------------------------------ Monte Carlo tables
-
-#: Metrics of the printed Monte Carlo summary (all of them are in the files).
-MONTE_CARLO_KEY_METRICS = (
-    "rms_e_x", "rms_e_y", "rms_e_norm",
-    *(f"final_rel_err_{p}" for p in PARAMETER_NAMES),
-    "settle_1pct_omega_z", "settle_5pct_omega_z",
-    "rms_u_norm", "peak_u_norm", "tv_rate_ux", "tv_rate_uy", "excitation_ratio",
-)
-
-
-def _mc_header(mc: MonteCarloResult) -> dict:
-    return {"scenario": mc.scenario, "controllers": list(mc.controllers),
-            "n_runs": mc.n_runs, "seed": mc.seed, "t_final": mc.t_final,
-            "uncertainty": mc.uncertainty, "disturbance": mc.disturbance}
-
-
-def monte_carlo_text(mc: MonteCarloResult) -> str:
-    """The summary printed by ``gyroctl monte-carlo``: key metrics, within 100 columns.
-
-    Parameters
-    ----------
-    mc : MonteCarloResult
-        The study (:func:`gyroctl.studies.montecarlo.monte_carlo`).
-
-    Returns
-    -------
-    str
-        A header, divergence counts, and per metric of
-        :data:`MONTE_CARLO_KEY_METRICS` the median, 5th and 95th percentiles and
-        the number of runs with a value, per controller.
-    """
-    varied = [n for n, on in (("uncertainty", mc.uncertainty),
-                              ("disturbance", mc.disturbance)) if on]
-    lines = [f"gyroctl monte-carlo: {mc.scenario}, {mc.n_runs} runs x "
-             f"{len(mc.controllers)} controller(s), seed {mc.seed}, t_final = {mc.t_final:g}",
-             f"  redrawn per run: {', '.join(varied) or 'nothing'}"]
-    lines.append("  " + "; ".join(
-        f"{c}: {mc.summary[c]['n_diverged']} diverged, "
-        f"{mc.summary[c]['n_low_excitation']} low excitation" for c in mc.controllers))
-    group = f"{'median':>9} {'p5':>9} {'p95':>9} {'n':>4}"
-    width = len(group)
-    lines.append(f"{'':<22}" + "".join(f"  {c:^{width}}" for c in mc.controllers))
-    lines.append(f"{'metric':<22}" + "".join(f"  {group}" for _ in mc.controllers))
-    for name in MONTE_CARLO_KEY_METRICS:
-        cells = []
-        for c in mc.controllers:
-            s = mc.summary[c]["metrics"].get(name)
-            if s is None:
-                cells.append(f"{'-':>9} {'-':>9} {'-':>9} {0:>4}")
-            else:
-                cells.append(f"{_g(s['median'], 9)} {_g(s['p5'], 9)} {_g(s['p95'], 9)} "
-                             f"{s['n']:>4}")
-        lines.append(f"{name:<22}" + "".join(f"  {cell}" for cell in cells))
-    lines.append("(settling times: over the runs whose estimate settles, n of them; all "
-                 "metrics in the files)")
-    return "\n".join(line.rstrip() for line in lines) + "\n"
-
-
-def _mc_markdown(mc: MonteCarloResult, title: str, rows: list[dict]) -> str:
-    h = _mc_header(mc)
-    lines = [f"# gyroctl monte-carlo: {title}", "",
-             f"Scenario {h['scenario']}; {h['n_runs']} runs of "
-             f"{', '.join(h['controllers'])}; seed {h['seed']}; t_final = {h['t_final']:g}; "
-             f"uncertainty redrawn: {str(h['uncertainty']).lower()}; disturbance redrawn: "
-             f"{str(h['disturbance']).lower()}.", ""]
-    lines += markdown_records(rows)
-    return "\n".join(lines) + "\n"
-
-
-# ------------------------------------------------------------------ files
-
-def comparison_files(out: str | os.PathLike, conditions: Sequence[str] = CONDITIONS,
-                     plots: bool = True) -> list[Path]:
-    """Every file :func:`write_comparison` may write for ``conditions``.
-
-    Parameters
-    ----------
-    out : path
-        The output folder.
-    conditions : sequence of str
-        The study's conditions.
-    plots : bool
-        Whether the figures are included.
-
-    Returns
-    -------
-    list of Path
-        ``comparison.md``, ``.csv``, ``.json``, ``comparison_scenario.toml`` and,
-        with ``plots``, ``compare_<condition>_<figure>.png`` for each figure of
-        :data:`gyroctl.report.figures.COMPARISON_FIGURES`.
-
-    Examples
-    --------
-    >>> [p.name for p in comparison_files("out", ["nominal"], plots=False)]
-    ['comparison.md', 'comparison.csv', 'comparison.json', 'comparison_scenario.toml']
-    """
-    from ..report.figures import COMPARISON_FIGURES
-
-    out = Path(out)
-    files = [out / "comparison.md", out / "comparison.csv", out / "comparison.json",
-             out / "comparison_scenario.toml"]
-    if plots:
-        files += [out / f"compare_{c}_{name}.png" for c in conditions
-                  for name in COMPARISON_FIGURES]
-    return files
-
-
-def monte_carlo_files(out: str | os.PathLike) -> list[Path]:
-    """Every file :func:`write_monte_carlo` writes.
-
-    Parameters
-    ----------
-    out : path
-        The output folder.
-
-    Returns
-    -------
-    list of Path
-        ``montecarlo_summary`` and ``montecarlo_runs``, each as ``.md``, ``.csv``
-        and ``.json``, and ``montecarlo_scenario.toml``.
-    """
-    out = Path(out)
-    return [out / f"montecarlo_{part}.{ext}" for part in ("summary", "runs")
-            for ext in ("md", "csv", "json")] + [out / "montecarlo_scenario.toml"]
-
-
-def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) -> None:
-    """Raise before any work if ``out`` cannot take ``files``.
-
-    Parameters
-    ----------
-    out : path
-        The output folder: a folder or creatable as one, and writable.
-    files : sequence of Path
-        The files that would be written.
-    force : bool
-        Whether existing files may be overwritten.
-
-    Raises
-    ------
-    OutputError
-        If ``out`` is unusable, or (without ``force``) one of ``files`` exists.
-    """
-    from ..report.files import OutputError, check_writable
-
-    out = Path(out)
-    check_writable(out, [], False, force)  # the folder checks alone
-    existing = [p for p in files if p.exists()]
-    if existing and not force:
-        raise OutputError(f"out: {existing[0]} exists ({len(existing)} output file(s) in "
-                          f"{out}); use --force to overwrite")
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    return buf.getvalue()
-
-
-def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: Scenario, *,
-                     plots: bool = True, force: bool = False) -> list[Path]:
-    """Write the comparison's tables (and figures) into ``out``; return the paths.
-
-    Parameters
-    ----------
-    out : path
-        The output folder; created if needed.
-    comparison : Comparison
-        The study.
-    scenario : Scenario
-        The study's scenario, written as ``comparison_scenario.toml`` (with the
-        study's horizon, so ``--config`` on it reproduces the study).
-    plots : bool
-        Whether to draw the overlay figures: per condition, one PNG per figure of
-        :data:`gyroctl.report.figures.COMPARISON_FIGURES` with every controller that did
-        not diverge (none if all diverged).
-    force : bool
-        Whether existing outputs may be overwritten; with it, files of the set that
-        this study does not write (figures of a condition not run, or after
-        ``plots=False``) are removed, so the folder never mixes two studies.
-
-    Returns
-    -------
-    list of Path
-        The files written.
-
-    Raises
-    ------
-    OutputError
-        If ``out`` is unusable or (without ``force``) an output exists.
-    """
-    from ..report.figures import COMPARISON_FIGURES
-
-    out = Path(out)
-    check_outputs(out, _every_comparison_file(out), force)
-    if scenario.simulation.t_final != comparison.t_final:
-        scenario = scenario.with_overrides({"simulation": {"t_final": comparison.t_final}})
-    rendered = [(out / "comparison.md", comparison.to_markdown().encode("utf-8")),
-                (out / "comparison.csv", comparison.to_csv().encode("utf-8")),
-                (out / "comparison.json", comparison.to_json().encode("utf-8")),
-                (out / "comparison_scenario.toml", scenario_to_toml(scenario).encode("utf-8"))]
-    if plots:
-        for cond in comparison.conditions:
-            runs = [comparison.results[(cond, c)] for c in comparison.controllers
-                    if (cond, c) in comparison.results]
-            if not runs:
-                continue
-            for name, plot in COMPARISON_FIGURES.items():
-                fig = plot(runs, title=f"{comparison.scenario}, condition {cond}")
-                rendered.append((out / f"compare_{cond}_{name}.png", _png(fig)))
-    stale = [p for p in _every_comparison_file(out) if p not in {q for q, _ in rendered}]
-    return write_atomically(out, rendered, stale)
-
-
-def _every_comparison_file(out: Path) -> list[Path]:
-    return comparison_files(out, CONDITIONS, plots=True)
-
-
-def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Scenario, *,
-                      force: bool = False) -> list[Path]:
-    """Write a Monte Carlo study's summary and runs (Markdown, CSV, JSON) into ``out``.
-
-    Parameters
-    ----------
-    out : path
-        The output folder; created if needed.
-    mc : MonteCarloResult
-        The study.
-    scenario : Scenario
-        Its scenario, written as ``montecarlo_scenario.toml`` with the study's
-        horizon.
-    force : bool
-        Whether existing outputs may be overwritten.
-
-    Returns
-    -------
-    list of Path
-        The files written (:func:`monte_carlo_files`).
-
-    Raises
-    ------
-    OutputError
-        If ``out`` is unusable or (without ``force``) an output exists.
-    """
-    out = Path(out)
-    check_outputs(out, monte_carlo_files(out), force)
-    if scenario.simulation.t_final != mc.t_final:
-        scenario = scenario.with_overrides({"simulation": {"t_final": mc.t_final}})
-    summary, runs = mc.summary_rows(), mc.run_rows()
-    header = _mc_header(mc)
-    texts = {
-        "summary.md": _mc_markdown(mc, "summary (median, 5th and 95th percentiles)", summary),
-        "summary.csv": csv_text(summary),
-        "summary.json": _checks.json_text({**header, "summary": mc.summary}) + "\n",
-        "runs.md": _mc_markdown(mc, "runs", runs),
-        "runs.csv": csv_text(runs),
-        "runs.json": _checks.json_text({**header, "runs": mc.runs}) + "\n",
-        "scenario.toml": scenario_to_toml(scenario),
-    }
-    rendered = [(out / f"montecarlo_{k}", v.encode("utf-8")) for k, v in texts.items()]
-    return write_atomically(out, rendered)
-

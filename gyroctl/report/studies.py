@@ -1,0 +1,292 @@
+"""The files of the comparison and Monte Carlo studies, and their text tables.
+
+:func:`write_comparison` and :func:`write_monte_carlo` write a study atomically, as
+:mod:`gyroctl.report.files` does for single runs: every file is rendered in memory
+first, then written to a temporary file and renamed into place; the folder is
+checked for every file of the set before any run (:func:`check_outputs`).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .. import _checks
+from ..config import Scenario, scenario_to_toml
+from ..plant import PARAMETER_NAMES
+from ..studies.conditions import CONDITIONS
+from .files import OutputError, check_writable, write_atomically
+from .tables import csv_text, fixed_cell, markdown_records
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..studies.compare import Comparison
+    from ..studies.montecarlo import MonteCarloResult
+
+__all__ = ["MONTE_CARLO_KEY_METRICS", "comparison_files", "check_outputs",
+           "write_comparison", "monte_carlo_text", "monte_carlo_files", "write_monte_carlo"]
+
+
+# ------------------------------------------------------------------ Monte Carlo tables
+
+#: Metrics of the printed Monte Carlo summary (all of them are in the files).
+MONTE_CARLO_KEY_METRICS = (
+    "rms_e_x", "rms_e_y", "rms_e_norm",
+    *(f"final_rel_err_{p}" for p in PARAMETER_NAMES),
+    "settle_1pct_omega_z", "settle_5pct_omega_z",
+    "rms_u_norm", "peak_u_norm", "tv_rate_ux", "tv_rate_uy", "excitation_ratio",
+)
+
+
+def _mc_header(mc: MonteCarloResult) -> dict:
+    return {"scenario": mc.scenario, "controllers": list(mc.controllers),
+            "n_runs": mc.n_runs, "seed": mc.seed, "t_final": mc.t_final,
+            "uncertainty": mc.uncertainty, "disturbance": mc.disturbance}
+
+
+def monte_carlo_text(mc: MonteCarloResult) -> str:
+    """The summary printed by ``gyroctl monte-carlo``: key metrics, within 100 columns.
+
+    Parameters
+    ----------
+    mc : MonteCarloResult
+        The study (:func:`gyroctl.studies.montecarlo.monte_carlo`).
+
+    Returns
+    -------
+    str
+        A header, divergence counts, and per metric of
+        :data:`MONTE_CARLO_KEY_METRICS` the median, 5th and 95th percentiles and
+        the number of runs with a value, per controller.
+    """
+    varied = [n for n, on in (("uncertainty", mc.uncertainty),
+                              ("disturbance", mc.disturbance)) if on]
+    lines = [f"gyroctl monte-carlo: {mc.scenario}, {mc.n_runs} runs x "
+             f"{len(mc.controllers)} controller(s), seed {mc.seed}, t_final = {mc.t_final:g}",
+             f"  redrawn per run: {', '.join(varied) or 'nothing'}"]
+    lines.append("  " + "; ".join(
+        f"{c}: {mc.summary[c]['n_diverged']} diverged, "
+        f"{mc.summary[c]['n_low_excitation']} low excitation" for c in mc.controllers))
+    group = f"{'median':>9} {'p5':>9} {'p95':>9} {'n':>4}"
+    width = len(group)
+    lines.append(f"{'':<22}" + "".join(f"  {c:^{width}}" for c in mc.controllers))
+    lines.append(f"{'metric':<22}" + "".join(f"  {group}" for _ in mc.controllers))
+    for name in MONTE_CARLO_KEY_METRICS:
+        cells = []
+        for c in mc.controllers:
+            s = mc.summary[c]["metrics"].get(name)
+            if s is None:
+                cells.append(f"{'-':>9} {'-':>9} {'-':>9} {0:>4}")
+            else:
+                cells.append(" ".join(fixed_cell(s[k], 9) for k in ("median", "p5", "p95"))
+                             + f" {s['n']:>4}")
+        lines.append(f"{name:<22}" + "".join(f"  {cell}" for cell in cells))
+    lines.append("(settling times: over the runs whose estimate settles, n of them; all "
+                 "metrics in the files)")
+    return "\n".join(line.rstrip() for line in lines) + "\n"
+
+
+def _mc_markdown(mc: MonteCarloResult, title: str, rows: list[dict]) -> str:
+    h = _mc_header(mc)
+    lines = [f"# gyroctl monte-carlo: {title}", "",
+             f"Scenario {h['scenario']}; {h['n_runs']} runs of "
+             f"{', '.join(h['controllers'])}; seed {h['seed']}; t_final = {h['t_final']:g}; "
+             f"uncertainty redrawn: {str(h['uncertainty']).lower()}; disturbance redrawn: "
+             f"{str(h['disturbance']).lower()}.", ""]
+    lines += markdown_records(rows)
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------ files
+
+def comparison_files(out: str | os.PathLike, conditions: Sequence[str] = CONDITIONS,
+                     plots: bool = True) -> list[Path]:
+    """Every file :func:`write_comparison` may write for ``conditions``.
+
+    Parameters
+    ----------
+    out : path
+        The output folder.
+    conditions : sequence of str
+        The study's conditions.
+    plots : bool
+        Whether the figures are included.
+
+    Returns
+    -------
+    list of Path
+        ``comparison.md``, ``.csv``, ``.json``, ``comparison_scenario.toml`` and,
+        with ``plots``, ``compare_<condition>_<figure>.png`` for each figure of
+        :data:`gyroctl.report.figures.COMPARISON_FIGURES`.
+
+    Examples
+    --------
+    >>> [p.name for p in comparison_files("out", ["nominal"], plots=False)]
+    ['comparison.md', 'comparison.csv', 'comparison.json', 'comparison_scenario.toml']
+    """
+    from ..report.figures import COMPARISON_FIGURES
+
+    out = Path(out)
+    files = [out / "comparison.md", out / "comparison.csv", out / "comparison.json",
+             out / "comparison_scenario.toml"]
+    if plots:
+        files += [out / f"compare_{c}_{name}.png" for c in conditions
+                  for name in COMPARISON_FIGURES]
+    return files
+
+
+def monte_carlo_files(out: str | os.PathLike) -> list[Path]:
+    """Every file :func:`write_monte_carlo` writes.
+
+    Parameters
+    ----------
+    out : path
+        The output folder.
+
+    Returns
+    -------
+    list of Path
+        ``montecarlo_summary`` and ``montecarlo_runs``, each as ``.md``, ``.csv``
+        and ``.json``, and ``montecarlo_scenario.toml``.
+    """
+    out = Path(out)
+    return [out / f"montecarlo_{part}.{ext}" for part in ("summary", "runs")
+            for ext in ("md", "csv", "json")] + [out / "montecarlo_scenario.toml"]
+
+
+def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) -> None:
+    """Raise before any work if ``out`` cannot take ``files``.
+
+    Parameters
+    ----------
+    out : path
+        The output folder: a folder or creatable as one, and writable.
+    files : sequence of Path
+        The files that would be written.
+    force : bool
+        Whether existing files may be overwritten.
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable, or (without ``force``) one of ``files`` exists.
+    """
+    out = Path(out)
+    check_writable(out, [], False, force)  # the folder checks alone
+    existing = [p for p in files if p.exists()]
+    if existing and not force:
+        raise OutputError(f"out: {existing[0]} exists ({len(existing)} output file(s) in "
+                          f"{out}); use --force to overwrite")
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: Scenario, *,
+                     plots: bool = True, force: bool = False) -> list[Path]:
+    """Write the comparison's tables (and figures) into ``out``; return the paths.
+
+    Parameters
+    ----------
+    out : path
+        The output folder; created if needed.
+    comparison : Comparison
+        The study.
+    scenario : Scenario
+        The study's scenario, written as ``comparison_scenario.toml`` (with the
+        study's horizon, so ``--config`` on it reproduces the study).
+    plots : bool
+        Whether to draw the overlay figures: per condition, one PNG per figure of
+        :data:`gyroctl.report.figures.COMPARISON_FIGURES` with every controller that did
+        not diverge (none if all diverged).
+    force : bool
+        Whether existing outputs may be overwritten; with it, files of the set that
+        this study does not write (figures of a condition not run, or after
+        ``plots=False``) are removed, so the folder never mixes two studies.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable or (without ``force``) an output exists.
+    """
+    from ..report.figures import COMPARISON_FIGURES
+
+    out = Path(out)
+    check_outputs(out, _every_comparison_file(out), force)
+    if scenario.simulation.t_final != comparison.t_final:
+        scenario = scenario.with_overrides({"simulation": {"t_final": comparison.t_final}})
+    rendered = [(out / "comparison.md", comparison.to_markdown().encode("utf-8")),
+                (out / "comparison.csv", comparison.to_csv().encode("utf-8")),
+                (out / "comparison.json", comparison.to_json().encode("utf-8")),
+                (out / "comparison_scenario.toml", scenario_to_toml(scenario).encode("utf-8"))]
+    if plots:
+        for cond in comparison.conditions:
+            runs = [comparison.results[(cond, c)] for c in comparison.controllers
+                    if (cond, c) in comparison.results]
+            if not runs:
+                continue
+            for name, plot in COMPARISON_FIGURES.items():
+                fig = plot(runs, title=f"{comparison.scenario}, condition {cond}")
+                rendered.append((out / f"compare_{cond}_{name}.png", _png(fig)))
+    stale = [p for p in _every_comparison_file(out) if p not in {q for q, _ in rendered}]
+    return write_atomically(out, rendered, stale)
+
+
+def _every_comparison_file(out: Path) -> list[Path]:
+    return comparison_files(out, CONDITIONS, plots=True)
+
+
+def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Scenario, *,
+                      force: bool = False) -> list[Path]:
+    """Write a Monte Carlo study's summary and runs (Markdown, CSV, JSON) into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        The output folder; created if needed.
+    mc : MonteCarloResult
+        The study.
+    scenario : Scenario
+        Its scenario, written as ``montecarlo_scenario.toml`` with the study's
+        horizon.
+    force : bool
+        Whether existing outputs may be overwritten.
+
+    Returns
+    -------
+    list of Path
+        The files written (:func:`monte_carlo_files`).
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable or (without ``force``) an output exists.
+    """
+    out = Path(out)
+    check_outputs(out, monte_carlo_files(out), force)
+    if scenario.simulation.t_final != mc.t_final:
+        scenario = scenario.with_overrides({"simulation": {"t_final": mc.t_final}})
+    summary, runs = mc.summary_rows(), mc.run_rows()
+    header = _mc_header(mc)
+    texts = {
+        "summary.md": _mc_markdown(mc, "summary (median, 5th and 95th percentiles)", summary),
+        "summary.csv": csv_text(summary),
+        "summary.json": _checks.json_text({**header, "summary": mc.summary}) + "\n",
+        "runs.md": _mc_markdown(mc, "runs", runs),
+        "runs.csv": csv_text(runs),
+        "runs.json": _checks.json_text({**header, "runs": mc.runs}) + "\n",
+        "scenario.toml": scenario_to_toml(scenario),
+    }
+    rendered = [(out / f"montecarlo_{k}", v.encode("utf-8")) for k, v in texts.items()]
+    return write_atomically(out, rendered)
+
