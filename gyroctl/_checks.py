@@ -173,6 +173,15 @@ class Range:
 
 
 _STIFF = "faster dynamics are too stiff to integrate within any work budget"
+
+#: Fastest rate of the scaled model (in units of w0) that runs in reasonable time:
+#: the reference's frequencies, and the plant's natural frequencies sqrt(wx2),
+#: sqrt(wy2) and omega_z / w0 (measured: a reference at 50 takes 2 s per 0.5 time units
+#: with the sliding controller, at 100 it takes 17 s, at 1000 it uses up the budget).
+MAX_SCALED_RATE = 50.0
+#: Largest scaled stiffness or rate of the plant (fei2012: wx2 = 1.4e4); beyond, the
+#: matching gain K* cancels terms so large that round-off dominates the dynamics.
+MAX_SCALED_PLANT = 1e8
 _PRODUCT = ("products of such entries with the states overflow or underflow float64 "
             "in the gain laws")
 _GAIN = Range(1e-12, 1e12, _PRODUCT, entries=True)
@@ -187,10 +196,13 @@ RANGES: dict[str, Range] = {
     "plant.dyy": Range(0.0, 1e6, "damping in N s/m; the scaled damping d / (m w0) must "
                        "stay resolvable"),
     "plant.dxy": Range(-1e6, 1e6, "cross damping in N s/m (|dxy| <= sqrt(dxx dyy))"),
-    "plant.kxx": Range(0.0, 1e12, "spring constant in N/m", low_open=True),
-    "plant.kyy": Range(0.0, 1e12, "spring constant in N/m", low_open=True),
-    "plant.kxy": Range(-1e12, 1e12, "cross stiffness in N/m (|kxy| < sqrt(kxx kyy))"),
-    "plant.omega_z": Range(-1e9, 1e9, "an angular rate in rad/s"),
+    "plant.kxx": Range(0.0, 1e12, "spring constant in N/m; also the scaled kxx / (m w0^2) "
+                       "<= 1e8", low_open=True),
+    "plant.kyy": Range(0.0, 1e12, "spring constant in N/m; also the scaled kyy / (m w0^2) "
+                       "<= 1e8", low_open=True),
+    "plant.kxy": Range(-1e12, 1e12, "cross stiffness in N/m (|kxy| < sqrt(kxx kyy)); also "
+                       "the scaled |kxy| / (m w0^2) <= 1e8"),
+    "plant.omega_z": Range(-1e9, 1e9, "an angular rate in rad/s; also |omega_z| / w0 <= 1e8"),
     "plant.w0": Range(1e-3, 1e9, "the scaling frequency in rad/s; w0^2 must not "
                       "underflow or overflow"),
     "plant.q0": Range(1e-15, 1e3, "the scaling length in m"),
@@ -198,10 +210,10 @@ RANGES: dict[str, Range] = {
                                    "divergence_bound and overflow the gain laws"),
     "reference.y_amplitude": Range(0.0, 1e6, "non-dimensional; larger references leave "
                                    "divergence_bound and overflow the gain laws"),
-    "reference.x_frequency": Range(0.0, 1e4, "non-dimensional (units of w0); " + _STIFF,
-                                   low_open=True),
-    "reference.y_frequency": Range(0.0, 1e4, "non-dimensional (units of w0); " + _STIFF,
-                                   low_open=True),
+    "reference.x_frequency": Range(0.0, MAX_SCALED_RATE, "non-dimensional (units of w0); "
+                                   + _STIFF, low_open=True),
+    "reference.y_frequency": Range(0.0, MAX_SCALED_RATE, "non-dimensional (units of w0); "
+                                   + _STIFF, low_open=True),
     "adaptive.Kf": Range(None, 1e8, _STIFF, entries=True),
     "adaptive.poles": Range(None, 1e6, "real and imaginary parts; " + _STIFF
                             + ", and placement loses its accuracy", entries=True),

@@ -336,7 +336,19 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
 
 def _check_combinations(s: Scenario) -> None:
     """Ranges that involve two keys, each error naming a key the user wrote."""
-    s.plant.nondimensional()  # the scaled model must be usable; errors name the SI keys
+    nd = s.plant.nondimensional()  # the scaled model must be usable; errors name SI keys
+    for derived, key, formula in (("wx2", "kxx", "kxx / (m w0^2)"),
+                                  ("wy2", "kyy", "kyy / (m w0^2)"),
+                                  ("wxy", "kxy", "|kxy| / (m w0^2)"),
+                                  ("omega_z", "omega_z", "|omega_z| / w0")):
+        value = abs(getattr(nd, derived))
+        limit = _checks.MAX_SCALED_PLANT
+        if value > limit:
+            raise ParameterError(
+                f"plant.{key}", f"the scaled {formula} = {value:.4g} is beyond {limit:g}: "
+                "the matching gain K* then cancels terms so large that round-off dominates "
+                "and the run does not end in reasonable time; choose w0 nearer the natural "
+                "frequency sqrt(kxx / m)")
     sim = s.simulation
     if float(np.max(np.abs(sim.x0))) >= sim.divergence_bound:
         raise ParameterError("simulation.x0", f"|x0| = {np.max(np.abs(sim.x0)):g} is not below "

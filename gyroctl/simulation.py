@@ -234,14 +234,18 @@ def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None
 # 2.6 s; epsilon = 1e-6 (5e9 over t = 0.5) took 52 s.
 _LONG_BOUNDARY_LAYER = 1e9
 _LONG_STEPS = 2e6
+# A reference at frequency 50 took 2 s per 0.5 time units (sliding), at 100 17 s: the
+# cost grows about as t_final * frequency^2; the presets are at 100 * 6.71^2 = 4.5e3.
+_LONG_REFERENCE = 2e4
 
 
 def long_run_warning(loop: ClosedLoop) -> str | None:
     """A warning when the settings of ``loop`` imply a very long run, else ``None``.
 
-    The estimate is coarse: the number of steps that ``max_step`` forces, and for
-    the sliding controller the horizon in units of its boundary layer's time
-    constant ``epsilon / rho``, which the solver must resolve.
+    The estimate is coarse: the number of steps that ``max_step`` forces, the
+    horizon times the square of the reference's fastest frequency, and for the
+    sliding controller the horizon in units of its boundary layer's time constant
+    ``epsilon / rho``, which the solver must resolve.
 
     Parameters
     ----------
@@ -261,6 +265,11 @@ def long_run_warning(loop: ClosedLoop) -> str | None:
     if steps > _LONG_STEPS:
         return (f"{loop.controller}: t_final / max_step = {steps:.3g} solver steps at "
                 f"least; the run may take very long ({budget})")
+    ref = loop.scenario.reference
+    fastest = max(ref.x_frequency, ref.y_frequency)
+    if loop.t_final * fastest**2 > _LONG_REFERENCE:
+        return (f"{loop.controller}: a reference at frequency {fastest:g} over t_final = "
+                f"{loop.t_final:g}; the run may take very long ({budget})")
     if loop.controller == "sliding" and loop.scenario.sliding.epsilon > 0.0:
         rho = float(np.max(np.abs(loop.scenario.sliding.rho)))
         layers = loop.t_final * rho / loop.scenario.sliding.epsilon

@@ -73,8 +73,8 @@ def test_the_budget_counts_each_evaluation_once(fei2012):
     {"sliding": {"epsilon": 1e-5}},  # the thinnest layer admitted at rho = 1e4
     {"simulation": {"atol": 1e-20, "rtol": 2.3e-14}},
     {"sliding": {"rho": 1e8, "epsilon": 0.1}},
-    {"reference": {"x_amplitude": 1e6, "y_frequency": 1e4}},
-    {"plant": {"w0": 1e-3}},
+    {"reference": {"x_amplitude": 1e6, "y_frequency": 50.0}},
+    {"plant": {"w0": 1e-3, "kxx": 1e-12, "kyy": 1e-12, "kxy": 0.0, "omega_z": 1e-5}},
     {"disturbance": {"hold": 1e-4, "matched_std": 1e6}},
 ])
 def test_extreme_but_valid_settings_end_in_bounded_time(fei2012, overrides):
@@ -94,3 +94,14 @@ def test_extreme_but_valid_settings_end_in_bounded_time(fei2012, overrides):
         except (WorkBudgetError, DivergenceError):
             pass
     assert time.perf_counter() - start < 60.0
+
+
+def test_a_very_long_run_is_announced(fei2012, capsys):
+    from gyroctl.simulation import long_run_warning
+
+    for c in ("adaptive", "sliding"):
+        assert long_run_warning(build_closed_loop(fei2012, c)) is None  # the preset
+    thin = fei2012.with_overrides({"sliding": {"epsilon": 1e-5}, "simulation": {"t_final": 200.0}})
+    assert "boundary-layer" in long_run_warning(build_closed_loop(thin, "sliding"))
+    fast = fei2012.with_overrides({"reference": {"x_frequency": 50.0}})
+    assert "reference at frequency 50" in long_run_warning(build_closed_loop(fast, "adaptive"))
