@@ -185,6 +185,10 @@ MAX_SCALED_PLANT = 1e8
 _PRODUCT = ("products of such entries with the states overflow or underflow float64 "
             "in the gain laws")
 _GAIN = Range(1e-12, 1e12, _PRODUCT, entries=True)
+# Measured: the sliding loop over 0.5 time units takes 1.8 s at M = 1e6, 11 s at 1e8.
+_ADAPTATION = Range(1e-12, 1e6, "the adaptation gain; faster adaptation is too stiff to "
+                    "integrate in reasonable time, and smaller nonzero entries underflow",
+                    entries=True)
 
 #: Admissible range of every numeric key, ``"section.key" -> Range`` (one definition:
 #: the loader checks it, the configuration reference shows it).
@@ -218,7 +222,7 @@ RANGES: dict[str, Range] = {
     "adaptive.poles": Range(None, 1e6, "real and imaginary parts; " + _STIFF
                             + ", and placement loses its accuracy", entries=True),
     "adaptive.Q": _GAIN,
-    "adaptive.M": _GAIN,
+    "adaptive.M": _ADAPTATION,
     "adaptive.sigma": Range(0.0, 1e6, "a leakage rate; " + _STIFF),
     "sliding.Ke": Range(None, 1e8, _STIFF, entries=True),
     "sliding.poles": Range(None, 1e6, "real and imaginary parts; " + _STIFF
@@ -229,7 +233,7 @@ RANGES: dict[str, Range] = {
                          "layer too thin to integrate", entries=True),
     "sliding.epsilon": Range(0.0, 1e6, "the boundary layer's width (0: the discontinuous "
                              "law); it must also be at least 1e-9 rho, see below"),
-    "sliding.M": _GAIN,
+    "sliding.M": _ADAPTATION,
     "sliding.eta": Range(0.0, 1e8, "the margin of Theorem 2's bound on rho", low_open=True),
     "sliding.sigma": Range(0.0, 1e6, "a leakage rate; " + _STIFF),
     "simulation.t_final": Range(1e-6, 1e7, "the horizon must span a few solver steps "

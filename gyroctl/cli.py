@@ -449,10 +449,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gyroctl: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except _Terminated:
-        print("gyroctl: terminated", file=sys.stderr)
+        print(f"{_end_of_progress()}gyroctl: terminated", file=sys.stderr)
         return 143
     except KeyboardInterrupt:
-        print("gyroctl: interrupted", file=sys.stderr)
+        print(f"{_end_of_progress()}gyroctl: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug, never a verdict: not exit 1
         if debug:
@@ -466,6 +466,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         _DEBUG[0] = False
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _end_of_progress() -> str:
+    # A progress line on a terminal ends without a newline: start the message on its own.
+    return "\n" if sys.stderr.isatty() else ""
 
 
 def _one_line(exc: BaseException) -> str:

@@ -16,6 +16,7 @@ the executor and the number of workers.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import signal
@@ -284,6 +285,25 @@ def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecu
                                initializer=_worker_init, initargs=(os.getpid(),))
 
 
+@contextlib.contextmanager
+def _workers_ignore_sigint(own: bool):
+    """Workers started within ignore SIGINT from their first instruction.
+
+    A submit may start a worker process; an ignored SIGINT stays ignored across
+    exec, and Python then installs no KeyboardInterrupt handler, so a Ctrl-C during
+    a worker's start-up prints no traceback. The parent ignores SIGINT only for the
+    few milliseconds of the submit (a Ctrl-C exactly then is not seen).
+    """
+    if not own or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _end_workers(pool: ProcessPoolExecutor) -> None:
     # shutdown() waits for running tasks; after a failure or Ctrl-C, end them now.
     processes = getattr(pool, "_processes", None) or {}
@@ -508,7 +528,8 @@ def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
                     exhausted = True
                     break
                 # Positional arguments only: some executors (Dask's) take keywords.
-                futures[pool.submit(_run_task, item[1])] = item[0]
+                with _workers_ignore_sigint(own):
+                    futures[pool.submit(_run_task, item[1])] = item[0]
             if not futures:
                 break
             finished, _ = wait(list(futures), return_when=FIRST_COMPLETED)

@@ -30,6 +30,7 @@ import argparse
 import contextlib
 import io
 import json
+import math
 import os
 import signal
 import subprocess
@@ -92,14 +93,15 @@ def run_main(argv: list[str], bound: float) -> dict:
     return outcome
 
 
-def _config_case(args: tuple[str, str, str, str, float]) -> list[dict]:
-    section, key, value_name, text, bound = args
+def _config_case(args: tuple) -> list[dict]:
+    section, key, value_name, text, bound = args[:5]
+    horizon = args[5] if len(args) > 5 else "0.05"
     folder = Path(tempfile.mkdtemp(prefix="gyroctl-tour-"))
     cfg = folder / "case.toml"
     cfg.write_text(f"[{section}]\n{key} = {text}\n", encoding="utf-8")
     results = []
     for command in (["design-check", "--config", str(cfg)],
-                    ["simulate", "--config", str(cfg), "--t-final", "0.05", "--no-plots",
+                    ["simulate", "--config", str(cfg), "--t-final", horizon, "--no-plots",
                      "--force", "--out", str(folder / "out")]):
         r = run_main(command, bound)
         r["case"] = f"{section}.{key} = {value_name} ({command[0]})"
@@ -143,6 +145,27 @@ def config_cases(quick: bool, bound: float) -> list[tuple]:
                 chosen = names
             for name in chosen:
                 cases.append((section, key, name, VALUES[name], bound))
+    return cases
+
+
+def edge_cases(bound: float) -> list[tuple]:
+    """Every numeric key at the edges of its admissible range (valid, extreme values)."""
+    from gyroctl._checks import RANGES
+
+    cases = []
+    for name, rng in RANGES.items():
+        section, key = name.split(".")
+        if key in ("seed", "max_evaluations", "n_points"):
+            continue  # no effect on how long a run takes, beyond what is measured
+        edges = [v for v in (rng.low, rng.high) if v is not None and math.isfinite(v)
+                 and not (rng.low_open and v == rng.low) and not (rng.high_open and v == rng.high)]
+        if rng.entries:
+            edges = [v for v in (rng.high, -rng.high if rng.high else None) if v]
+        for v in edges:
+            text = repr(float(v)) if not isinstance(v, int) else str(v)
+            if key in ("x0", "Kf", "Ke", "lambda", "poles"):
+                continue  # shapes of their own: covered by the generated configurations
+            cases.append((section, key, f"edge {text}", text, bound, "0.5"))
     return cases
 
 
@@ -349,27 +372,56 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _read_pty(master: int, until: bytes | None, timeout: float) -> bytes:
+    import select
+
+    text, end = b"", time.time() + timeout
+    while time.time() < end and (until is None or until not in text):
+        ready, _, _ = select.select([master], [], [], 0.1)
+        if ready:
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:  # EIO: the command has ended
+                break
+            if not chunk:
+                break
+            text += chunk
+    return text
+
+
 def kill_case(command: list[str], sig: int, after: float, tmp: Path) -> dict:
+    """Signal ``command`` once it is at work; count what outlives it or is left behind.
+
+    Its stderr is a pseudo-terminal, so its progress line shows when it runs: the
+    signal is sent then (a study's workers up), not while Python still imports numpy.
+    """
+    import pty
+
     out = tmp / f"kill-{command[0]}-{sig}"
     argv = [sys.executable, "-m", "gyroctl", *command, "--out", str(out)]
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=slave,
                             start_new_session=True, cwd=tmp)
-    time.sleep(after)
+    text = _read_pty(master, b"%" if command[0] != "monte-carlo" else b"", 120.0)
     family = _descendants(proc.pid)
-    deadline = time.time() + after
-    while command[0] == "monte-carlo" and not family and time.time() < deadline:
+    deadline = time.time() + 120.0
+    while command[0] == "monte-carlo" and len(family) < 3 and time.time() < deadline:
         time.sleep(0.2)
-        family = _descendants(proc.pid)
+        family |= _descendants(proc.pid)
+    time.sleep(after)
     family |= _descendants(proc.pid)
     if sig == signal.SIGINT:  # Ctrl-C reaches the whole foreground process group
         os.killpg(proc.pid, sig)
     else:
         proc.send_signal(sig)
     try:
-        _, err = proc.communicate(timeout=30)
+        proc.wait(timeout=60)
     except subprocess.TimeoutExpired:
         proc.kill()
-        _, err = proc.communicate()
+        proc.wait()
+    text += _read_pty(master, None, 1.0)
+    os.close(master)
+    os.close(slave)
     orphans = set(family)
     deadline = time.time() + 10.0
     while orphans and time.time() < deadline:
@@ -379,13 +431,13 @@ def kill_case(command: list[str], sig: int, after: float, tmp: Path) -> dict:
         with contextlib.suppress(OSError):
             os.kill(p, signal.SIGKILL)
     temps = [p.name for p in out.rglob("*.tmp")] if out.exists() else []
-    text = err.decode(errors="replace")
+    err = text.decode(errors="replace")
     name = signal.Signals(sig).name
     return {"case": f"{name} during {command[0]}", "command": "kill", "code": proc.returncode,
             "escaped": None, "timeout": False,
-            "traceback_printed": "Traceback (most recent call last)" in text,
+            "traceback_printed": "Traceback (most recent call last)" in err,
             "orphans": len(orphans), "processes": len(family), "temp_files": len(temps),
-            "stderr": text[-300:]}
+            "stderr": err[-300:]}
 
 
 def concurrent_writers(tmp: Path) -> list[dict]:
@@ -435,6 +487,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"configurations: {len(cfg)} x (design-check, simulate)", flush=True)
         for rs in pool.map(_config_case, cfg, chunksize=4):
             outcomes += rs
+        if not args.quick:
+            edges = edge_cases(bound)
+            print(f"keys at the edges of their ranges: {len(edges)}", flush=True)
+            for rs in pool.map(_config_case, edges):
+                outcomes += rs
         methods = [(m, e, c, bound) for m in SOLVER_METHODS for e in ENGINES
                    for c in ("adaptive", "sliding")
                    if not (args.quick and (e == "interconnect" or c == "sliding"))
@@ -453,9 +510,9 @@ def main(argv: list[str] | None = None) -> int:
         kills = []
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             kills += [
-                (["simulate", "--controller", "sliding", "--t-final", "50"], sig, 3.0),
-                (["compare", "--t-final", "20", "--no-plots"], sig, 3.0),
-                (["monte-carlo", "--runs", "8", "--workers", "2", "--t-final", "20"], sig, 5.0),
+                (["simulate", "--controller", "sliding", "--t-final", "50"], sig, 1.0),
+                (["compare", "--t-final", "20", "--no-plots"], sig, 1.0),
+                (["monte-carlo", "--runs", "8", "--workers", "2", "--t-final", "20"], sig, 1.0),
             ]
         if args.quick:
             kills = [k for k in kills if k[0][0] == "monte-carlo" or k[1] == signal.SIGTERM]

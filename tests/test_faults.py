@@ -61,6 +61,49 @@ def _gyroctl(args, cwd, **kw):
                             start_new_session=True, **kw)
 
 
+class _Terminal:
+    """The command's stderr on a pseudo-terminal: its progress line shows when it runs.
+
+    A signal is sent once the command is at work (inside ``main``), not while Python
+    is still importing numpy and SciPy (an interrupt then is Python's own business).
+    """
+
+    def __init__(self):
+        import pty
+
+        self.master, self.slave = pty.openpty()
+        self.text = b""
+
+    def read(self, timeout: float) -> None:
+        import select
+
+        end = time.time() + timeout
+        while time.time() < end:
+            ready, _, _ = select.select([self.master], [], [], 0.1)
+            if not ready:
+                continue
+            try:
+                chunk = os.read(self.master, 4096)
+            except OSError:  # EIO: the other side is closed
+                return
+            if not chunk:
+                return
+            self.text += chunk
+
+    def wait_for(self, marker: bytes, timeout: float) -> bool:
+        end = time.time() + timeout
+        while time.time() < end and marker not in self.text:
+            self.read(0.2)
+        return marker in self.text
+
+    def close(self):
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
 COMMANDS = {
     "simulate": ["simulate", "--controller", "sliding", "--t-final", "100", "--no-plots"],
     "compare": ["compare", "--t-final", "50", "--no-plots"],
@@ -73,29 +116,30 @@ COMMANDS = {
 @pytest.mark.parametrize("command", list(COMMANDS))
 def test_a_signal_ends_the_command_and_everything_it_started(command, sig, tmp_path):
     out = tmp_path / "out"
-    proc = _gyroctl([*COMMANDS[command], "--out", str(out)], tmp_path)
+    term = _Terminal()
+    proc = subprocess.Popen([sys.executable, "-m", "gyroctl", *COMMANDS[command], "--out",
+                             str(out)], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                            stderr=term.slave, start_new_session=True)
     family: set[int] = set()
     try:
-        deadline = time.time() + 60.0
-        # until the work has started (the workers of a Monte Carlo study are up)
-        while time.time() < deadline:
+        # until the work has started: a progress line, and a study's workers are up
+        assert term.wait_for(b"%" if command != "monte-carlo" else b"", 120.0)
+        deadline = time.time() + 120.0
+        while command == "monte-carlo" and time.time() < deadline and proc.poll() is None:
             family |= _descendants(proc.pid)
-            if proc.poll() is not None:
-                break
-            if command != "monte-carlo" and time.time() > deadline - 57.0:
-                break
-            if command == "monte-carlo" and len(family) >= 2:
+            if len(family) >= 3:  # the resource tracker and two workers
                 time.sleep(1.0)
                 break
             time.sleep(0.1)
-        assert proc.poll() is None, proc.communicate()
+        assert proc.poll() is None, term.text
         family |= _descendants(proc.pid)
         if sig == signal.SIGINT:
             os.killpg(proc.pid, sig)  # Ctrl-C reaches the whole foreground group
         else:
             proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
-        text = err.decode()
+        proc.wait(timeout=60)
+        term.read(1.0)
+        text = term.text.decode(errors="replace")
         assert "Traceback" not in text
         if sig == signal.SIGINT:
             assert proc.returncode == 130 and "interrupted" in text
@@ -116,6 +160,7 @@ def test_a_signal_ends_the_command_and_everything_it_started(command, sig, tmp_p
             except OSError:
                 pass
         proc.wait(timeout=10)
+        term.close()
 
 
 def test_two_concurrent_force_writers_both_succeed(tmp_path):
