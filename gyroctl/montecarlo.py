@@ -44,7 +44,7 @@ __all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
 PERCENTILES = (5.0, 50.0, 95.0)
 
 #: Most runs per controller of one study (the runs table holds a row per run).
-MAX_RUNS = 1_000_000
+MAX_RUNS = 100_000
 
 # Tasks in flight per worker: enough to keep every worker busy, few enough that
 # memory does not grow with the number of runs (tasks are made as they are submitted).
@@ -450,18 +450,16 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
 
     base = scenario.with_overrides({"simulation": {"t_final": t_final}})
     nominal = base.plant.nondimensional()
-    records = []
-    for i in range(n_runs):
-        u_seed, d_seed = run_seeds(seed, i)
-        for c in controllers:
-            records.append({"run": i, "controller": c,
-                            "uncertainty_seed": u_seed if uncertainty else None,
-                            "disturbance_seed": d_seed if disturbance else None})
+    records: list[dict] = []  # filled as the tasks are made
 
     def tasks() -> Iterator[dict]:
         # Made as they are submitted, so that memory does not grow with the runs.
         for i in range(n_runs):
             u_seed, d_seed = run_seeds(seed, i)
+            for c in controllers:
+                records.append({"run": i, "controller": c,
+                                "uncertainty_seed": u_seed if uncertainty else None,
+                                "disturbance_seed": d_seed if disturbance else None})
             overrides: dict[str, dict] = {}
             if uncertainty:
                 overrides["uncertainty"] = {"enabled": True, "seed": u_seed}
@@ -481,7 +479,7 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = ("adaptiv
     for c in controllers:  # design errors surface now, not in a worker
         build_closed_loop(base, c)
 
-    outcomes = _execute(tasks(), len(records), executor, max_workers, progress)
+    outcomes = _execute(tasks(), n_runs * len(controllers), executor, max_workers, progress)
 
     runs = []
     for record, outcome in zip(records, outcomes, strict=True):
