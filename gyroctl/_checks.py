@@ -182,9 +182,16 @@ MAX_SCALED_RATE = 50.0
 #: Largest scaled stiffness or rate of the plant (fei2012: wx2 = 1.4e4); beyond, the
 #: matching gain K* cancels terms so large that round-off dominates the dynamics.
 MAX_SCALED_PLANT = 1e8
+#: Largest scaled damping (fei2012: 0.01); measured: dxx / (m w0) = 5.6e12 diverges at
+#: t = 5e-8 by round-off.
+MAX_SCALED_DAMPING = 1e4
 _PRODUCT = ("products of such entries with the states overflow or underflow float64 "
             "in the gain laws")
 _GAIN = Range(1e-12, 1e12, _PRODUCT, entries=True)
+# Measured: the sliding loop over 0.5 time units takes 5.8 s at amplitude 100, 39 s at 1000.
+_AMPLITUDE = ("non-dimensional (units of q0); the gains are tuned for amplitudes of order "
+              "1 and the sliding loop slows down as the amplitude grows; also amplitude "
+              "times max(1, frequency) below divergence_bound / 2")
 # Measured: the sliding loop over 0.5 time units takes 1.8 s at M = 1e6, 11 s at 1e8.
 _ADAPTATION = Range(1e-12, 1e6, "the adaptation gain; faster adaptation is too stiff to "
                     "integrate in reasonable time, and smaller nonzero entries underflow",
@@ -195,11 +202,10 @@ _ADAPTATION = Range(1e-12, 1e6, "the adaptation gain; faster adaptation is too s
 RANGES: dict[str, Range] = {
     "plant.m": Range(1e-15, 1e3, "a proof mass in kg; beyond, the scaled stiffness "
                      "k / (m w0^2) leaves float64's useful range", low_open=False),
-    "plant.dxx": Range(0.0, 1e6, "damping in N s/m; the scaled damping d / (m w0) must "
-                       "stay resolvable"),
-    "plant.dyy": Range(0.0, 1e6, "damping in N s/m; the scaled damping d / (m w0) must "
-                       "stay resolvable"),
-    "plant.dxy": Range(-1e6, 1e6, "cross damping in N s/m (|dxy| <= sqrt(dxx dyy))"),
+    "plant.dxx": Range(0.0, 1e6, "damping in N s/m; also the scaled dxx / (m w0) <= 1e4"),
+    "plant.dyy": Range(0.0, 1e6, "damping in N s/m; also the scaled dyy / (m w0) <= 1e4"),
+    "plant.dxy": Range(-1e6, 1e6, "cross damping in N s/m (|dxy| <= sqrt(dxx dyy)); also "
+                       "the scaled |dxy| / (m w0) <= 1e4"),
     "plant.kxx": Range(0.0, 1e12, "spring constant in N/m; also the scaled kxx / (m w0^2) "
                        "<= 1e8", low_open=True),
     "plant.kyy": Range(0.0, 1e12, "spring constant in N/m; also the scaled kyy / (m w0^2) "
@@ -210,10 +216,8 @@ RANGES: dict[str, Range] = {
     "plant.w0": Range(1e-3, 1e9, "the scaling frequency in rad/s; w0^2 must not "
                       "underflow or overflow"),
     "plant.q0": Range(1e-15, 1e3, "the scaling length in m"),
-    "reference.x_amplitude": Range(0.0, 1e6, "non-dimensional; larger references leave "
-                                   "divergence_bound and overflow the gain laws"),
-    "reference.y_amplitude": Range(0.0, 1e6, "non-dimensional; larger references leave "
-                                   "divergence_bound and overflow the gain laws"),
+    "reference.x_amplitude": Range(0.0, 100.0, _AMPLITUDE),
+    "reference.y_amplitude": Range(0.0, 100.0, _AMPLITUDE),
     "reference.x_frequency": Range(0.0, MAX_SCALED_RATE, "non-dimensional (units of w0); "
                                    + _STIFF, low_open=True),
     "reference.y_frequency": Range(0.0, MAX_SCALED_RATE, "non-dimensional (units of w0); "

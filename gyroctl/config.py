@@ -340,9 +340,11 @@ def _check_combinations(s: Scenario) -> None:
     for derived, key, formula in (("wx2", "kxx", "kxx / (m w0^2)"),
                                   ("wy2", "kyy", "kyy / (m w0^2)"),
                                   ("wxy", "kxy", "|kxy| / (m w0^2)"),
-                                  ("omega_z", "omega_z", "|omega_z| / w0")):
+                                  ("omega_z", "omega_z", "|omega_z| / w0"),
+                                  ("dxx", "dxx", "dxx / (m w0)"), ("dyy", "dyy", "dyy / (m w0)"),
+                                  ("dxy", "dxy", "|dxy| / (m w0)")):
         value = abs(getattr(nd, derived))
-        limit = _checks.MAX_SCALED_PLANT
+        limit = _checks.MAX_SCALED_PLANT if derived[0] != "d" else _checks.MAX_SCALED_DAMPING
         if value > limit:
             raise ParameterError(
                 f"plant.{key}", f"the scaled {formula} = {value:.4g} is beyond {limit:g}: "
@@ -350,6 +352,16 @@ def _check_combinations(s: Scenario) -> None:
                 "and the run does not end in reasonable time; choose w0 nearer the natural "
                 "frequency sqrt(kxx / m)")
     sim = s.simulation
+    ref = s.reference
+    for key, amplitude, frequency in (("x_amplitude", ref.x_amplitude, ref.x_frequency),
+                                      ("y_amplitude", ref.y_amplitude, ref.y_frequency)):
+        peak = amplitude * max(1.0, frequency)  # of the position and of the velocity
+        if peak >= 0.5 * sim.divergence_bound:
+            raise ParameterError(f"reference.{key}", f"the reference reaches {peak:g} "
+                                 f"(amplitude times frequency), not below half of "
+                                 f"divergence_bound = {sim.divergence_bound:g}: a loop that "
+                                 "tracks it would be judged diverged; raise the bound or "
+                                 "lower the amplitude")
     if float(np.max(np.abs(sim.x0))) >= sim.divergence_bound:
         raise ParameterError("simulation.x0", f"|x0| = {np.max(np.abs(sim.x0)):g} is not below "
                              f"divergence_bound = {sim.divergence_bound:g}: the run would "

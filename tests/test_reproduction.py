@@ -144,9 +144,17 @@ def test_no_perturbation_makes_robustness_not_measurable():
     assert rep.results["nominal"]["sliding"] is rep.results["paper"]["sliding"]
 
 
-def test_a_diverged_run_makes_its_claims_not_measurable():
-    # a divergence bound below the reference amplitude stops every run at once
-    s = load_scenario("fei2012").with_overrides({"simulation": {"divergence_bound": 0.5}})
+def test_a_diverged_run_makes_its_claims_not_measurable(monkeypatch):
+    # every run diverges at once (a bound below the reference amplitude, as this test
+    # once used, is now refused when the scenario is loaded: issue 14)
+    import gyroctl.reproduction
+    from gyroctl import DivergenceError
+
+    def diverges(scenario, controller, **kwargs):
+        raise DivergenceError(controller, 0.0, "NaN or inf in the state")
+
+    monkeypatch.setattr(gyroctl.reproduction, "simulate", diverges)
+    s = load_scenario("fei2012")
     rep = reproduction_report(s, t_final=0.5)
     assert set(rep.verdicts().values()) == {"not measurable"}
     assert all("failed" in c.reason for c in rep.claims)

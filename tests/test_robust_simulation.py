@@ -35,10 +35,13 @@ def test_no_false_divergence_with_any_method(fei2012, method):
 
 @pytest.mark.parametrize("engine", ["fused", "interconnect"])
 def test_a_real_divergence_is_still_detected_on_accepted_states(fei2012, engine):
-    s = fei2012.with_overrides({"simulation": {"divergence_bound": 0.5, "engine": engine}})
-    with pytest.raises(DivergenceError, match="divergence_bound = 0.5") as info:
-        simulate(s, "adaptive", t_final=1.0)
-    assert 0.0 < info.value.time < 1.0
+    # negative damping of the feedback: the loop really diverges
+    s = fei2012.with_overrides({
+        "adaptive": {"Kf": [[0.0, 5.0, 0.0, 0.0], [0.0, 0.0, 0.0, 5.0]]},
+        "simulation": {"divergence_bound": 1e3, "engine": engine}})
+    with pytest.raises(DivergenceError, match="divergence_bound = 1000") as info:
+        simulate(s, "adaptive", t_final=5.0)
+    assert 0.0 < info.value.time < 5.0
 
 
 @pytest.mark.parametrize("engine", ["fused", "interconnect"])
@@ -73,8 +76,9 @@ def test_the_budget_counts_each_evaluation_once(fei2012):
     {"sliding": {"epsilon": 1e-5}},  # the thinnest layer admitted at rho = 1e4
     {"simulation": {"atol": 1e-20, "rtol": 2.3e-14}},
     {"sliding": {"rho": 1e8, "epsilon": 0.1}},
-    {"reference": {"x_amplitude": 1e6, "y_frequency": 50.0}},
-    {"plant": {"w0": 1e-3, "kxx": 1e-12, "kyy": 1e-12, "kxy": 0.0, "omega_z": 1e-5}},
+    {"reference": {"x_amplitude": 100.0, "y_frequency": 50.0}},
+    {"plant": {"w0": 1e-3, "kxx": 1e-12, "kyy": 1e-12, "kxy": 0.0, "omega_z": 1e-5,
+                "dxx": 1e-9, "dyy": 1e-9, "dxy": 0.0}},
     {"disturbance": {"hold": 1e-4, "matched_std": 1e6}},
 ])
 def test_extreme_but_valid_settings_end_in_bounded_time(fei2012, overrides):
