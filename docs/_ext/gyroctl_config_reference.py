@@ -60,8 +60,9 @@ class ConfigReference(SphinxDirective):
             lines.append(f"     - {row.kind}")
             for name in presets:
                 lines.append(f"     - ``{schema.format_value(row.defaults[name])}``")
-            lines.append(f"     - ``{row.range}``: {row.range_reason}" if row.range
-                         else "     -")
+            reason = row.range_reason.replace("\\", "\\\\").replace("|", "\\|") \
+                .replace("*", "\\*").replace("_", "\\_")
+            lines.append(f"     - ``{row.range}``: {reason}" if row.range else "     -")
             desc = row.description or ["**undocumented**"]
             lines.append("     - " + desc[0].strip())
             lines += _indent([line.strip() for line in desc[1:]], "       ")
