@@ -248,6 +248,20 @@ def _warn(message: str) -> None:
     print(f"gyroctl: warning: {message}", file=sys.stderr)
 
 
+def _warn_long_runs(scenario, controllers) -> None:
+    """The up-front warning of a very long run, for a study's nominal loops."""
+    from .errors import GyroctlError
+    from .simulation import build_closed_loop, long_run_warning
+
+    for c in controllers:
+        try:
+            message = long_run_warning(build_closed_loop(scenario, c))
+        except GyroctlError:  # the study itself reports design errors
+            continue
+        if message:
+            _warn(message)
+
+
 def _report_warnings(caught) -> None:
     """gyroctl's own warnings (low excitation) as one-line CLI warnings.
 
@@ -279,6 +293,7 @@ def _cmd_compare(args) -> int:
     # Every condition's files, as write_comparison checks: a figure left by a study of
     # other conditions must stop us before the runs, not after.
     check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
+    _warn_long_runs(scenario, ("adaptive", "sliding"))
     progress = _StudyProgress("compare")
     order = {c: i for i, c in enumerate(conditions)}
 
@@ -333,6 +348,7 @@ def _cmd_monte_carlo(args) -> int:
     out = _out(args)
     check_outputs(out, monte_carlo_files(out), args.force)
     controllers = ("adaptive", "sliding") if args.controller == "both" else (args.controller,)
+    _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("monte-carlo")
     # One worker: the runs go in this process (a thread), without starting a pool.
     executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None

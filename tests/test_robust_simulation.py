@@ -109,3 +109,17 @@ def test_a_very_long_run_is_announced(fei2012, capsys):
     assert "boundary-layer" in long_run_warning(build_closed_loop(thin, "sliding"))
     fast = fei2012.with_overrides({"reference": {"x_frequency": 50.0}})
     assert "reference at frequency 50" in long_run_warning(build_closed_loop(fast, "adaptive"))
+
+
+def test_studies_announce_a_very_long_run(tmp_path, write_config, capsys, monkeypatch):
+    import gyroctl.montecarlo
+    from gyroctl.cli import main
+
+    def stop(*args, **kwargs):  # the study stops at its first run
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(gyroctl.montecarlo, "_execute", stop)
+    cfg = write_config("[reference]\nx_frequency = 50.0\n[simulation]\nt_final = 20.0\n")
+    assert main(["monte-carlo", "--config", str(cfg), "--controller", "adaptive",
+                 "--workers", "1", "--out", str(tmp_path / "mc")]) == 130
+    assert "reference at frequency 50" in capsys.readouterr().err  # before any run
