@@ -180,9 +180,22 @@ class Range:
 
 #: Why fast dynamics are refused (shared by the ranges of gains and poles).
 STIFF = "faster dynamics are too stiff to integrate within any work budget"
+_STIFF = STIFF
+
+#: Fastest rate of the scaled model (in units of w0) that runs in reasonable time:
+#: the reference's frequencies, and the plant's natural frequencies sqrt(wx2),
+#: sqrt(wy2) and omega_z / w0 (measured: a reference at 50 takes 2 s per 0.5 time units
+#: with the sliding controller, at 100 it takes 17 s, at 1000 it uses up the budget).
+MAX_SCALED_RATE = 50.0
+#: Largest scaled stiffness or rate of the plant (fei2012: wx2 = 1.4e4); beyond, the
+#: matching gain K* cancels terms so large that round-off dominates the dynamics.
+MAX_SCALED_PLANT = 1e8
+#: Largest scaled damping (fei2012: 0.01); measured: dxx / (m w0) = 5.6e12 diverges at
+#: t = 5e-8 by round-off.
+MAX_SCALED_DAMPING = 1e4
 _PRODUCT = ("products of such entries with the states overflow or underflow float64 "
             "in the gain laws")
-#: The range of an adaptation or weighting gain's entries (``M``, ``Q``).
+#: The range of a weighting gain's entries (``Q``).
 GAIN_RANGE = Range(1e-12, 1e12, _PRODUCT, entries=True)
 #: The range of a 2x4 feedback gain's entries (``Kf``, ``Ke``).
 FEEDBACK_RANGE = Range(None, 1e8, STIFF, entries=True)
@@ -191,7 +204,15 @@ POLES_RANGE = Range(None, 1e6, "real and imaginary parts; " + STIFF
                     + ", and placement loses its accuracy", entries=True)
 #: The range of a sigma-modification's leakage.
 LEAKAGE_RANGE = Range(0.0, 1e6, "a leakage rate; " + STIFF)
-_STIFF = STIFF
+# Measured: the sliding loop over 0.5 time units takes 5.8 s at amplitude 100, 39 s at 1000.
+_AMPLITUDE = ("non-dimensional (units of q0); the gains are tuned for amplitudes of order "
+              "1 and the sliding loop slows down as the amplitude grows; also amplitude "
+              "times max(1, frequency) below divergence_bound / 2")
+# Measured: the sliding loop over 0.5 time units takes 1.8 s at M = 1e6, 11 s at 1e8.
+#: The range of an adaptation gain's entries (``M``).
+ADAPTATION_RANGE = Range(1e-12, 1e6, "the adaptation gain; faster adaptation is too stiff to "
+                    "integrate in reasonable time, and smaller nonzero entries underflow",
+                    entries=True)
 
 #: Admissible range of every numeric key of the core sections, ``"section.key" ->
 #: Range`` (one definition: the loader checks it, the configuration reference shows
@@ -200,26 +221,26 @@ _STIFF = STIFF
 RANGES: dict[str, Range] = {
     "plant.m": Range(1e-15, 1e3, "a proof mass in kg; beyond, the scaled stiffness "
                      "k / (m w0^2) leaves float64's useful range", low_open=False),
-    "plant.dxx": Range(0.0, 1e6, "damping in N s/m; the scaled damping d / (m w0) must "
-                       "stay resolvable"),
-    "plant.dyy": Range(0.0, 1e6, "damping in N s/m; the scaled damping d / (m w0) must "
-                       "stay resolvable"),
-    "plant.dxy": Range(-1e6, 1e6, "cross damping in N s/m (|dxy| <= sqrt(dxx dyy))"),
-    "plant.kxx": Range(0.0, 1e12, "spring constant in N/m", low_open=True),
-    "plant.kyy": Range(0.0, 1e12, "spring constant in N/m", low_open=True),
-    "plant.kxy": Range(-1e12, 1e12, "cross stiffness in N/m (|kxy| < sqrt(kxx kyy))"),
-    "plant.omega_z": Range(-1e9, 1e9, "an angular rate in rad/s"),
+    "plant.dxx": Range(0.0, 1e6, "damping in N s/m; also the scaled dxx / (m w0) <= 1e4"),
+    "plant.dyy": Range(0.0, 1e6, "damping in N s/m; also the scaled dyy / (m w0) <= 1e4"),
+    "plant.dxy": Range(-1e6, 1e6, "cross damping in N s/m (|dxy| <= sqrt(dxx dyy)); also "
+                       "the scaled |dxy| / (m w0) <= 1e4"),
+    "plant.kxx": Range(0.0, 1e12, "spring constant in N/m; also the scaled kxx / (m w0^2) "
+                       "<= 1e8", low_open=True),
+    "plant.kyy": Range(0.0, 1e12, "spring constant in N/m; also the scaled kyy / (m w0^2) "
+                       "<= 1e8", low_open=True),
+    "plant.kxy": Range(-1e12, 1e12, "cross stiffness in N/m (|kxy| < sqrt(kxx kyy)); also "
+                       "the scaled |kxy| / (m w0^2) <= 1e8"),
+    "plant.omega_z": Range(-1e9, 1e9, "an angular rate in rad/s; also |omega_z| / w0 <= 1e8"),
     "plant.w0": Range(1e-3, 1e9, "the scaling frequency in rad/s; w0^2 must not "
                       "underflow or overflow"),
     "plant.q0": Range(1e-15, 1e3, "the scaling length in m"),
-    "reference.x_amplitude": Range(0.0, 1e6, "non-dimensional; larger references leave "
-                                   "divergence_bound and overflow the gain laws"),
-    "reference.y_amplitude": Range(0.0, 1e6, "non-dimensional; larger references leave "
-                                   "divergence_bound and overflow the gain laws"),
-    "reference.x_frequency": Range(0.0, 1e4, "non-dimensional (units of w0); " + _STIFF,
-                                   low_open=True),
-    "reference.y_frequency": Range(0.0, 1e4, "non-dimensional (units of w0); " + _STIFF,
-                                   low_open=True),
+    "reference.x_amplitude": Range(0.0, 100.0, _AMPLITUDE),
+    "reference.y_amplitude": Range(0.0, 100.0, _AMPLITUDE),
+    "reference.x_frequency": Range(0.0, MAX_SCALED_RATE, "non-dimensional (units of w0); "
+                                   + _STIFF, low_open=True),
+    "reference.y_frequency": Range(0.0, MAX_SCALED_RATE, "non-dimensional (units of w0); "
+                                   + _STIFF, low_open=True),
     "simulation.t_final": Range(1e-6, 1e7, "the horizon must span a few solver steps "
                                 "(shorter ones are below the step-size control's "
                                 "resolution) and end within the work budget"),

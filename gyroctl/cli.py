@@ -267,6 +267,20 @@ def _warn(message: str) -> None:
     print(f"gyroctl: warning: {message}", file=sys.stderr)
 
 
+def _warn_long_runs(scenario, controllers) -> None:
+    """The up-front warning of a very long run, for a study's nominal loops."""
+    from .errors import GyroctlError
+    from .simulation import build_closed_loop, long_run_warning
+
+    for c in controllers:
+        try:
+            message = long_run_warning(build_closed_loop(scenario, c))
+        except GyroctlError:  # the study itself reports design errors
+            continue
+        if message:
+            _warn(message)
+
+
 def _report_warnings(caught) -> None:
     """gyroctl's own warnings (low excitation) as one-line CLI warnings.
 
@@ -295,6 +309,7 @@ def _cmd_compare(args) -> int:
     # other conditions must stop us before the runs, not after.
     check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
+    _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("compare")
     runs = [(c, k) for c in conditions for k in controllers]
 
@@ -357,6 +372,7 @@ def _cmd_monte_carlo(args) -> int:
     out = _out(args)
     check_outputs(out, monte_carlo_files(out), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
+    _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("monte-carlo")
     # One worker: the runs go in this process (a thread), without starting a pool.
     executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
@@ -487,10 +503,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gyroctl: error: {_cli_text(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except _Terminated:
-        print("gyroctl: terminated", file=sys.stderr)
+        print(f"{_end_of_progress()}gyroctl: terminated", file=sys.stderr)
         return 143
     except KeyboardInterrupt:
-        print("gyroctl: interrupted", file=sys.stderr)
+        print(f"{_end_of_progress()}gyroctl: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug, never a verdict: not exit 1
         if debug:
@@ -514,6 +530,11 @@ def _cli_text(exc: BaseException) -> str:
     text = _one_line(exc)
     head, sep, rest = text.partition(": ")
     return f"{_OPTIONS[head]}: {rest}" if sep and head in _OPTIONS else text
+
+
+def _end_of_progress() -> str:
+    # A progress line on a terminal ends without a newline: start the message on its own.
+    return "\n" if sys.stderr.isatty() else ""
 
 
 def _one_line(exc: BaseException) -> str:

@@ -257,7 +257,7 @@ class AdaptiveController(Controller):
     section = {"Kf": SectionKey("array", range=_checks.FEEDBACK_RANGE),
                "poles": SectionKey("array", range=_checks.POLES_RANGE),
                "Q": SectionKey("gain", range=_checks.GAIN_RANGE),
-               "M": SectionKey("gain", range=_checks.GAIN_RANGE),
+               "M": SectionKey("gain", range=_checks.ADAPTATION_RANGE),
                "sigma": SectionKey("number", range=_checks.LEAKAGE_RANGE)}
     alternatives = ("Kf", "poles")
 

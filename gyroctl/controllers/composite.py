@@ -287,7 +287,7 @@ class CompositeController(AdaptiveController):
         "Kf": SectionKey("array", range=_checks.FEEDBACK_RANGE),
         "poles": SectionKey("array", range=_checks.POLES_RANGE),
         "Q": SectionKey("gain", range=_checks.GAIN_RANGE),
-        "M": SectionKey("gain", range=_checks.GAIN_RANGE),
+        "M": SectionKey("gain", range=_checks.ADAPTATION_RANGE),
         "gamma": SectionKey("number", range=_checks.Range(
             0.0, 1e12, "the prediction error's weight (0: the paper's gradient law); "
             "products with M and X_f X_f^T overflow float64 beyond")),

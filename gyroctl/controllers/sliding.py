@@ -393,7 +393,7 @@ class SlidingController(Controller):
         "epsilon": SectionKey("number", range=_checks.Range(
             0.0, 1e6, "the boundary layer's width (0: the discontinuous law); it must "
             "also be at least 1e-9 rho")),
-        "M": SectionKey("gain", range=_checks.GAIN_RANGE),
+        "M": SectionKey("gain", range=_checks.ADAPTATION_RANGE),
         "eta": SectionKey("number", range=_checks.Range(
             0.0, 1e8, "the margin of Theorem 2's bound on rho", low_open=True)),
         "sigma": SectionKey("number", range=_checks.LEAKAGE_RANGE)}

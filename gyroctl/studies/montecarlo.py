@@ -46,7 +46,7 @@ __all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
 PERCENTILES = (5.0, 50.0, 95.0)
 
 #: Most runs per controller of one study (the runs table holds a row per run).
-MAX_RUNS = 1_000_000
+MAX_RUNS = 100_000
 
 # Tasks in flight per worker: enough to keep every worker busy, few enough that
 # memory does not grow with the number of runs (tasks are made as they are submitted).
@@ -273,6 +273,25 @@ def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecu
                                initargs=(os.getpid(), plugin_files()))
 
 
+@contextlib.contextmanager
+def _workers_ignore_sigint(own: bool):
+    """Workers started within ignore SIGINT from their first instruction.
+
+    A submit may start a worker process; an ignored SIGINT stays ignored across
+    exec, and Python then installs no KeyboardInterrupt handler, so a Ctrl-C during
+    a worker's start-up prints no traceback. The parent ignores SIGINT only for the
+    few milliseconds of the submit (a Ctrl-C exactly then is not seen).
+    """
+    if not own or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _end_workers(pool: ProcessPoolExecutor) -> None:
     # shutdown() waits for running tasks; after a failure or Ctrl-C, end them now.
     processes = getattr(pool, "_processes", None) or {}
@@ -434,18 +453,16 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
                                      "define it in an importable module or a plug-in file "
                                      "(load_plugin), or pass an executor of threads"
                                      ) from None
-    records = []
-    for i in range(n_runs):
-        u_seed, d_seed = run_seeds(seed, i)
-        for c in controllers:
-            records.append({"run": i, "controller": c,
-                            "uncertainty_seed": u_seed if uncertainty else None,
-                            "disturbance_seed": d_seed if disturbance else None})
+    records: list[dict] = []  # filled as the tasks are made
 
     def tasks() -> Iterator[dict]:
         # Made as they are submitted, so that memory does not grow with the runs.
         for i in range(n_runs):
             u_seed, d_seed = run_seeds(seed, i)
+            for c in controllers:
+                records.append({"run": i, "controller": c,
+                                "uncertainty_seed": u_seed if uncertainty else None,
+                                "disturbance_seed": d_seed if disturbance else None})
             overrides: dict[str, dict] = {}
             if uncertainty:
                 overrides["uncertainty"] = {"enabled": True, "seed": u_seed}
@@ -466,7 +483,7 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
     for c in controllers:  # design errors surface now, not in a worker
         build_closed_loop(base, c)
 
-    outcomes = _execute(tasks(), len(records), executor, max_workers, progress)
+    outcomes = _execute(tasks(), n_runs * len(controllers), executor, max_workers, progress)
 
     runs = []
     for record, outcome in zip(records, outcomes, strict=True):
@@ -486,25 +503,6 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
     return MonteCarloResult(scenario=scenario.name, controllers=controllers, n_runs=n_runs,
                             seed=seed, t_final=t_final, uncertainty=bool(uncertainty),
                             disturbance=bool(disturbance), runs=runs, summary=summary)
-
-
-@contextlib.contextmanager
-def _workers_ignore_sigint(own: bool):
-    """Submit with SIGINT ignored, so that a worker the pool starts meanwhile inherits it.
-
-    A spawned worker imports gyroctl before its initializer runs; a Ctrl-C then
-    (it reaches the whole process group) would print the worker's traceback. An
-    ignored disposition is inherited by the new interpreter, which then installs no
-    KeyboardInterrupt handler. The parent ignores SIGINT only while it submits.
-    """
-    if not own or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
