@@ -467,6 +467,12 @@ def concurrent_writers(tmp: Path) -> list[dict]:
 # --- the tour -------------------------------------------------------------------------
 
 
+def _laws() -> tuple[str, ...]:
+    import gyroctl
+
+    return gyroctl.controller_names()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a subset, about a minute")
@@ -493,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
             for rs in pool.map(_config_case, edges):
                 outcomes += rs
         methods = [(m, e, c, bound) for m in SOLVER_METHODS for e in ENGINES
-                   for c in gyroctl.controller_names()
+                   for c in _laws()
                    if not (args.quick and (e == "interconnect" or c == "sliding"))
                    or m == "DOP853"]
         print(f"solver methods on loops that do not diverge: {len(methods)}", flush=True)

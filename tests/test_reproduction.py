@@ -154,7 +154,6 @@ def test_a_diverged_run_makes_its_claims_not_measurable(monkeypatch):
     # every run diverges at once (a bound below the reference amplitude, as this test
     # once used, is now refused when the scenario is loaded: issue 14)
     import gyroctl.studies.reproduction as reproduction_module
-
     from gyroctl import DivergenceError
 
     def diverges(scenario, controller, **kwargs):
