@@ -200,7 +200,7 @@ def rst_escape(text: str) -> str:
 def rst_list_table(header: Sequence[str] | None, rows: Sequence[Sequence[object]], *,
                    title: str = "", widths: Sequence[int] | None = None,
                    escape: bool = True) -> list[str]:
-    """A reST ``list-table``; cells by :func:`cell_text`, an empty cell as ``\\ ``.
+    """A reST ``list-table``; cells by :func:`cell_text`, an empty cell as an escaped space.
 
     Parameters
     ----------
@@ -213,8 +213,9 @@ def rst_list_table(header: Sequence[str] | None, rows: Sequence[Sequence[object]
     widths : sequence of int, optional
         Relative column widths.
     escape : bool
-        Escape markup in the cells (:func:`rst_escape`); cells starting with ``**``
-        (bold) and ``\\``` `` (literal) are kept as written. False: cells are reST.
+        Escape markup in the cells (:func:`rst_escape`), except in cells that start
+        bold or literal markup (two asterisks or two backquotes), which are kept as
+        written. False: the cells are reST already.
 
     Returns
     -------
