@@ -15,7 +15,7 @@ __all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES"]
 SOLVER_METHODS = ("BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853")
 
 #: How the closed loop is evaluated (``[simulation] engine``).
-ENGINES = ("fused", "interconnect")
+ENGINES = ("fused", "interconnect", "compiled")
 
 # solve_ivp raises any rtol below 100 eps to that value (with a warning).
 _MIN_RTOL = 100 * float(np.finfo(float).eps)
@@ -58,7 +58,10 @@ class SimulationSettings:
         dependency order, and hands implicit solvers the exact Jacobian chained from
         the subsystems' Jacobians; ``"interconnect"`` integrates the
         :func:`control.interconnect` system with :func:`control.input_output_response`
-        and finite-difference Jacobians. Both integrate the same equations.
+        and finite-difference Jacobians; ``"compiled"`` runs the fused loop's
+        equations as numba-compiled kernels through :func:`scipy.integrate.odeint`
+        (LSODA, whose step loop is Fortran; :mod:`gyroctl.compiled`). All three
+        integrate the same equations.
     """
 
     t_final: float = 20.0

@@ -14,13 +14,15 @@ restarts the solver from the previous segment's final state.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 
 import control
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
 from .blocks import fuse
+from .compiled import PLANT_SIZE, loop_parameters, note_not_compiled
 from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.gainlaw import ESTIMATE_NAMES
@@ -29,7 +31,13 @@ from .errors import DivergenceError, ParameterError
 from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
-from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
+from .systems import (
+    REFERENCE_NAMES,
+    disturbance_block,
+    divergence_reason,
+    plant_block,
+    reference_block,
+)
 from .uncertainty import draw_true_plant
 
 __all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
@@ -61,8 +69,11 @@ class ClosedLoop:
         The same blocks joined into one right-hand side with its exact Jacobian
         (:func:`gyroctl.blocks.fuse`).
     engine : str
-        ``"fused"`` or ``"interconnect"``: which of the two :func:`run_closed_loop`
-        integrates (``[simulation] engine``).
+        ``"fused"``, ``"compiled"`` or ``"interconnect"``: how :func:`run_closed_loop`
+        integrates (``[simulation] engine``; ``"fused"`` for a law without compiled
+        kernels).
+    compiled : CompiledLaw or None
+        The law's compiled kernels (``engine = "compiled"``).
     controller : str
     law : Controller
         The registered law.
@@ -133,6 +144,10 @@ class ClosedLoop:
             plant_block(self.truth, divergence_bound=sim.divergence_bound, label=law.name),
             reference_block(ref), disturbance_block(self.held), ctrl)
         self.engine = sim.engine
+        #: The law's closed loop as compiled kernels (``engine = "compiled"`` only).
+        self.compiled = None
+        if self.engine == "compiled":
+            self._build_compiled(law, settings, ref)
         #: The model of record: the subsystems wired by name with control.interconnect.
         self.system = control.interconnect(
             [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
@@ -145,12 +160,47 @@ class ClosedLoop:
                                  f"expected {self.fused.nstates - 8} values, got "
                                  f"{len(self.x0) - 8}")
 
+    def _build_compiled(self, law, settings, ref) -> None:
+        compiled = law.compiled(self.context, self.design, settings)
+        if compiled is None:
+            note_not_compiled(law.name, "its compiled() returns None")
+            self.engine = "fused"
+            return
+        self.compiled = compiled
+        A, B = plant_matrices(self.truth)
+        self._compiled_p = loop_parameters(
+            A, np.hstack([B, B, np.eye(4)]), ref.Am, self.scenario.simulation.divergence_bound,
+            np.zeros(6), compiled.parameters)
+        self._compiled_table = None if self.held is None else \
+            np.hstack([self.held.matched, self.held.unmatched])
+        # The recorded signals by name: plant and reference states, then the law's.
+        names = STATE_NAMES + REFERENCE_NAMES + tuple(compiled.signal_names)
+        self._compiled_outputs = np.array([names.index(n) for n in self.output_names])
+
+    def compiled_parameters(self, hold_index: int | None) -> np.ndarray:
+        """The compiled kernels' parameter vector for the hold interval ``hold_index``.
+
+        Parameters
+        ----------
+        hold_index : int or None
+            The interval of the held disturbance (``None``: no disturbance).
+
+        Returns
+        -------
+        ndarray
+        """
+        p = self._compiled_p.copy()
+        if self._compiled_table is not None and hold_index is not None:
+            p[PLANT_SIZE - 6:PLANT_SIZE] = self._compiled_table[hold_index]
+        return p
+
     def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
         """``(start, end, hold_index)`` of each integration segment.
 
         Segments end at every hold boundary of the disturbance; the interconnect
         engine also ends one at each of 50 progress points (the fused engine reports
-        progress from its right-hand side, so it needs no restarts for it).
+        progress from its right-hand side, so it needs no restarts for it; the
+        compiled engine reports it at the end of each segment).
 
         Parameters
         ----------
@@ -162,7 +212,7 @@ class ClosedLoop:
         list of tuple
         """
         T = self.t_final
-        cuts = set() if self.engine == "fused" else set(
+        cuts = set() if self.engine in ("fused", "compiled") else set(
             np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1].tolist())
         if self.held is not None:
             cuts.update(self.held.boundaries(T)[1:-1].tolist())
@@ -280,7 +330,8 @@ def run_closed_loop(loop: ClosedLoop, *,
     grid = np.linspace(0.0, T, sim.n_points)
     grid_set = set(grid.tolist())
     kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step}
-    step = _fused_segment if loop.engine == "fused" else _interconnect_segment
+    step = {"fused": _fused_segment, "compiled": _compiled_segment,
+            "interconnect": _interconnect_segment}[loop.engine]
     x = loop.x0
     times, states, outputs = [], [], []
     start = time.perf_counter()
@@ -346,6 +397,43 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
                              float(sol.t[-1]) if len(sol.t) else float(T_seg[0]))
     ys = np.column_stack([outputs(t, sol.y[:, j]) for j, t in enumerate(T_seg)])
     return sol.y, ys
+
+
+def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
+    c = loop.compiled
+    p = loop.compiled_parameters(params["hold_index"])
+    status = np.zeros(3)  # [diverged, time, max |X|] (gyroctl.compiled.loop_derivative)
+    if method == "LSODA":  # odeint: the same LSODA, its step loop in Fortran
+        max_step = kwargs["max_step"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ODEintWarning)  # reported below, as solve_ivp's
+            qs, info = odeint(c.rhs, x, T_seg, args=(p, status), Dfun=c.jacobian,
+                              rtol=kwargs["rtol"], atol=kwargs["atol"],
+                              hmax=0.0 if not np.isfinite(max_step) else max_step,
+                              mxstep=_ODEINT_MXSTEP, tcrit=T_seg[-1:], full_output=True)
+        ok, message = info["message"] == "Integration successful.", info["message"]
+        reached = float(T_seg[0]) if ok or not len(info["tcur"]) else float(info["tcur"][-1])
+    else:
+        sol = solve_ivp(lambda t, q: c.rhs(q, t, p, status), (T_seg[0], T_seg[-1]), x,
+                        method=method, t_eval=T_seg, **kwargs,
+                        **({"jac": lambda t, q: c.jacobian(q, t, p, status)}
+                           if method in _IMPLICIT else {}))
+        ok = sol.status == 0 and sol.y.shape[1] == len(T_seg)
+        message, qs = sol.message, sol.y.T
+        reached = float(sol.t[-1]) if len(sol.t) else float(T_seg[0])
+    if status[0] != 0.0:  # the plant's divergence check, recorded by the kernel
+        raise DivergenceError(loop.controller, float(status[1]), divergence_reason(
+            float(status[2]), loop.scenario.simulation.divergence_bound))
+    if not ok:
+        raise _SolverFailure(f"{'odeint' if method == 'LSODA' else 'solve_ivp'} ({method}) "
+                             f"failed: {message}", reached)
+    qs = np.ascontiguousarray(qs)
+    signals = np.hstack([qs[:, 0:8], c.signals(qs, p)])
+    return qs.T, signals[:, loop._compiled_outputs].T
+
+
+# odeint's limit of steps between two output times (solve_ivp has none).
+_ODEINT_MXSTEP = 1_000_000
 
 
 def _reporting(rhs, progress, t0, t_final):

@@ -17,6 +17,7 @@ import numpy as np
 from .blocks import Block
 from .disturbance import HeldDisturbance
 from .errors import DivergenceError
+from .kernels import plant_derivative, reference_derivative, state_out_of_bound
 from .plant import INPUT_NAMES, STATE_NAMES, NondimensionalParameters, plant_matrices
 from .reference import ReferenceModel
 
@@ -30,6 +31,7 @@ __all__ = [
     "reference_system",
     "disturbance_block",
     "disturbance_system",
+    "divergence_reason",
 ]
 
 MATCHED_NAMES = ("fm1", "fm2")
@@ -62,11 +64,10 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float = n
     input_matrix = np.hstack([B, B, np.eye(4)])  # d f / d [u, fm, fu]
 
     def update(t, x, u, _params):
-        if not np.abs(x).max() <= divergence_bound:  # also catches NaN
-            bad = "NaN or inf" if not np.all(np.isfinite(x)) else (
-                f"|state| = {np.max(np.abs(x)):.3g} > divergence_bound = {divergence_bound:g}")
-            raise DivergenceError(label, float(t), bad)
-        return A @ x + input_matrix @ u  # A X + B (u + fm) + fu
+        if state_out_of_bound.python(x, divergence_bound):
+            largest = float(np.max(np.abs(x))) if np.all(np.isfinite(x)) else np.inf
+            raise DivergenceError(label, float(t), divergence_reason(largest, divergence_bound))
+        return plant_derivative.python(A, input_matrix, x, u)  # A X + B (u + fm) + fu
 
     def update_jacobian(t, x, u, _params):
         return A, input_matrix
@@ -74,6 +75,32 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float = n
     return Block(name, inputs=INPUT_NAMES + MATCHED_NAMES + UNMATCHED_NAMES,
                  states=STATE_NAMES, outputs=STATE_NAMES, update=update,
                  update_jacobian=update_jacobian)
+
+
+def divergence_reason(largest: float, divergence_bound: float) -> str:
+    """Why a run stopped: ``"NaN or inf"`` or ``"|state| = ... > divergence_bound = ..."``.
+
+    One wording for the Python plant block and the compiled engine.
+
+    Parameters
+    ----------
+    largest : float
+        ``max |X|`` (``inf`` when a state is NaN or infinite).
+    divergence_bound : float
+        The bound it exceeded.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> divergence_reason(2e6, 1e6)
+    '|state| = 2e+06 > divergence_bound = 1e+06'
+    """
+    if not np.isfinite(largest):
+        return "NaN or inf"
+    return f"|state| = {largest:.3g} > divergence_bound = {divergence_bound:g}"
 
 
 def plant_system(params: NondimensionalParameters, *, divergence_bound: float = np.inf,
@@ -142,7 +169,7 @@ def reference_block(reference: ReferenceModel, name: str = "reference", *,
         no_inputs = np.zeros((4, 0))
 
         def update(t, x, u, _params):
-            return Am @ x
+            return reference_derivative.python(Am, x)
 
         def update_jacobian(t, x, u, _params):
             return Am, no_inputs

@@ -48,6 +48,7 @@ def _public_objects() -> dict[str, object]:
         module = importlib.import_module(modname)
         for name in getattr(module, "__all__", ()):
             obj = getattr(module, name)
+            obj = getattr(obj, "python", obj)  # a numba kernel: its Python form's docstring
             if not (inspect.isclass(obj) or inspect.isfunction(obj)):
                 continue  # constants are documented by ``#:`` comments
             if not obj.__module__.startswith("gyroctl"):

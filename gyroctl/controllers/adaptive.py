@@ -16,8 +16,10 @@ import numpy as np
 
 from .. import _checks
 from ..blocks import Block
+from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
 from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
+from ..kernels import control_gain_jacobian, gain_law_derivative, gain_law_jacobian, kernel
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
@@ -26,10 +28,8 @@ from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_ch
 from .gainlaw import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,
-    control_gain_jacobian,
     estimate_matrix,
     estimate_vector,
-    gain_law_jacobian,
     leakage,
 )
 
@@ -174,6 +174,138 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
                           P_eigenvalues=Peig, lyapunov_residual=res, lyapunov_error=err)
 
 
+@kernel
+def adaptive_update(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain: np.ndarray,
+                    leak: np.ndarray, k_prior: np.ndarray, leaky: bool) -> np.ndarray:
+    """Eq (16): ``vec(K^T)' = -vec(M B^T P e X^T) - sigma (M kron I4) (k - k_prior)``.
+
+    Parameters
+    ----------
+    k : ndarray, shape (8,)
+        ``vec(K^T)``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states (``e = X - Xm``).
+    gain : ndarray, shape (2, 4)
+        ``M B^T P``.
+    leak : ndarray, shape (8, 8)
+        ``sigma kron(M, I4)`` (used only when ``leaky``).
+    k_prior : ndarray, shape (8,)
+        Where the leakage pulls ``vec(K^T)``.
+    leaky : bool
+        Whether ``sigma > 0``.
+
+    Returns
+    -------
+    ndarray, shape (8,)
+    """
+    e = X - Xm
+    dk = gain_law_derivative(gain @ e, X)
+    return dk - leak @ (k - k_prior) if leaky else dk
+
+
+@kernel
+def adaptive_update_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain: np.ndarray,
+                             leak_jacobian: np.ndarray):
+    """Jacobians of :func:`adaptive_update` with respect to ``k`` and ``[X, Xm]``.
+
+    Parameters
+    ----------
+    k : ndarray, shape (8,)
+        ``vec(K^T)``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    gain : ndarray, shape (2, 4)
+        ``M B^T P``.
+    leak_jacobian : ndarray, shape (8, 8)
+        ``-sigma kron(M, I4)``.
+
+    Returns
+    -------
+    fx : ndarray, shape (8, 8)
+    fu : ndarray, shape (8, 8)
+    """
+    e = X - Xm
+    dv, dX = gain_law_jacobian(gain @ e, X)
+    d_e = dv @ gain  # e = X - Xm
+    fu = np.empty((8, 8))
+    fu[:, 0:4] = dX + d_e
+    fu[:, 4:8] = -d_e
+    return leak_jacobian, fu
+
+
+@kernel
+def adaptive_output(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray,
+                    E: np.ndarray, E_offset: np.ndarray) -> np.ndarray:
+    """Eq (12) and the estimates: ``[K^T X + Kf e, E k + E_offset]``.
+
+    Parameters
+    ----------
+    k : ndarray, shape (8,)
+        ``vec(K^T)``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    Kf : ndarray, shape (2, 4)
+        Feedback gain.
+    E, E_offset : ndarray, shapes (7, 8) and (7,)
+        The affine map from ``vec(K^T)`` to the estimates.
+
+    Returns
+    -------
+    ndarray, shape (9,)
+        ``ux, uy`` and the seven estimates.
+    """
+    e = X - Xm
+    y = np.empty(9)
+    y[0:2] = k.reshape(2, 4) @ X + Kf @ e
+    y[2:9] = E @ k + E_offset
+    return y
+
+
+@kernel
+def adaptive_output_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray,
+                             E: np.ndarray):
+    """Jacobians of :func:`adaptive_output` with respect to ``k`` and ``[X, Xm]``.
+
+    Parameters
+    ----------
+    k : ndarray, shape (8,)
+        ``vec(K^T)``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    Kf : ndarray, shape (2, 4)
+        Feedback gain.
+    E : ndarray, shape (7, 8)
+        The estimate map.
+
+    Returns
+    -------
+    gx : ndarray, shape (9, 8)
+    gu : ndarray, shape (9, 8)
+    """
+    dk, dX = control_gain_jacobian(k.reshape(2, 4), X)
+    gx = np.empty((9, 8))
+    gx[0:2] = dk
+    gx[2:9] = E
+    gu = np.zeros((9, 8))
+    gu[0:2, 0:4] = dX + Kf
+    gu[0:2, 4:8] = -Kf
+    return gx, gu
+
+
+def _adaptive_arrays(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
+                     sigma: float, K_prior: np.ndarray | None) -> dict:
+    """The arrays of the adaptive kernels, derived once from the design."""
+    if design.P is None:
+        raise DesignError(f"adaptive: no Lyapunov solution P ({design.lyapunov_error})")
+    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
+    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
+    return {"gain": design.M @ B.T @ design.P,  # M B^T P, 2x4
+            "Kf": design.Kf, "E": estimate_matrix(w1_sq, w2_sq),
+            "E_offset": estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq),
+            "leak": np.zeros((8, 8)) if leak is None else leak,
+            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None}
+
+
 def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
                    name: str = "adaptive", *, sigma: float = 0.0,
                    K_prior: np.ndarray | None = None) -> Block:
@@ -181,7 +313,8 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
 
     Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
     ``K^T`` (:data:`GAIN_STATE_NAMES`); outputs ``ux, uy`` and the estimates
-    :data:`ESTIMATE_NAMES`.
+    :data:`ESTIMATE_NAMES`. Its functions are the kernels :func:`adaptive_update`,
+    :func:`adaptive_output` and their Jacobians, run as Python.
 
     Parameters
     ----------
@@ -208,42 +341,130 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
     DesignError
         If the design has no ``P``.
     """
-    if design.P is None:
-        raise DesignError(f"adaptive: no Lyapunov solution P ({design.lyapunov_error})")
-    gain = design.M @ B.T @ design.P  # M B^T P, 2x4
-    Kf = design.Kf
-    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
-    E = estimate_matrix(w1_sq, w2_sq)
-    E_offset = estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq)  # estimates = E k + offset
-    zero_u = np.zeros((7, 8))
-    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
+    a = _adaptive_arrays(design, B, reference, sigma, K_prior)
+    gain, Kf, E, E_offset = a["gain"], a["Kf"], a["E"], a["E_offset"]
+    leak, leak_jacobian, k_prior, leaky = a["leak"], a["leak_jacobian"], a["k_prior"], a["leaky"]
+    f, fj = adaptive_update.python, adaptive_update_jacobian.python
+    g, gj = adaptive_output.python, adaptive_output_jacobian.python
 
     def update(t, k, u, _params):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        dk = -np.outer(gain @ e, X).reshape(8)
-        return dk if leak is None else dk - leak @ (k - k_prior)
+        return f(k, u[0:4], u[4:8], gain, leak, k_prior, leaky)
 
     def update_jacobian(t, k, u, _params):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        dv, dX = gain_law_jacobian(gain @ e, X)
-        d_e = dv @ gain  # e = X - Xm
-        return leak_jacobian, np.hstack([dX + d_e, -d_e])
+        return fj(k, u[0:4], u[4:8], gain, leak_jacobian)
 
     def output(t, k, u, _params):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        KT = k.reshape(2, 4)
-        return np.concatenate([KT @ X + Kf @ e, E @ k + E_offset])
+        return g(k, u[0:4], u[4:8], Kf, E, E_offset)
 
     def output_jacobian(t, k, u, _params):
-        dk, dX = control_gain_jacobian(k.reshape(2, 4), u[0:4])
-        gx = np.vstack([dk, E])
-        gu = np.vstack([np.hstack([dX + Kf, -Kf]), zero_u])
-        return gx, gu
+        return gj(k, u[0:4], u[4:8], Kf, E)
 
     return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES, states=GAIN_STATE_NAMES,
                  outputs=INPUT_NAMES + ESTIMATE_NAMES, update=update, output=output,
                  update_jacobian=update_jacobian, output_jacobian=output_jacobian,
                  feedthrough=True)
+
+
+# The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
+# then the loop's right-hand side, Jacobian and signals from the kernels above.
+@kernel
+def adaptive_parameters(p: np.ndarray):
+    """The adaptive kernels' arrays from a loop parameter vector (:func:`_adaptive_vector`).
+
+    Parameters
+    ----------
+    p : ndarray
+        :func:`gyroctl.compiled.loop_parameters` with the law's part last.
+
+    Returns
+    -------
+    tuple
+        ``gain, Kf, E, E_offset, leak, k_prior, leaky``.
+    """
+    w = p[PLANT_SIZE:]
+    return (w[0:8].reshape(2, 4), w[8:16].reshape(2, 4), w[16:72].reshape(7, 8), w[72:79],
+            w[79:143].reshape(8, 8), w[143:151], w[151] != 0.0)
+
+
+def _adaptive_vector(a: dict) -> np.ndarray:
+    """The law's part of the parameter vector, in the order :func:`adaptive_parameters` reads."""
+    return np.concatenate([np.ravel(a[n]) for n in ("gain", "Kf", "E", "E_offset", "leak",
+                                                    "k_prior")] + [[float(a["leaky"])]])
+
+
+@kernel
+def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
+    """``dq/dt`` of the adaptive closed loop ``[X, Xm, vec(K^T)]``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (16,)
+        Closed-loop state.
+    t : float
+        Time.
+    p : ndarray
+        Loop parameter vector.
+    status : ndarray, shape (3,)
+        Divergence record (:func:`gyroctl.compiled.loop_derivative`).
+
+    Returns
+    -------
+    ndarray, shape (16,)
+    """
+    gain, Kf, E, E_offset, leak, k_prior, leaky = adaptive_parameters(p)
+    X, Xm, k = q[0:4], q[4:8], q[8:16]
+    control = adaptive_output(k, X, Xm, Kf, E, E_offset)[0:2]
+    return loop_derivative(q, t, p, status, control,
+                           adaptive_update(k, X, Xm, gain, leak, k_prior, leaky))
+
+
+@kernel
+def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
+    """``d(dq/dt)/dq`` of the adaptive closed loop.
+
+    Parameters
+    ----------
+    q : ndarray, shape (16,)
+        Closed-loop state.
+    t : float
+        Time.
+    p : ndarray
+        Loop parameter vector.
+    status : ndarray, shape (3,)
+        Divergence record.
+
+    Returns
+    -------
+    ndarray, shape (16, 16)
+    """
+    gain, Kf, E, E_offset, leak, k_prior, leaky = adaptive_parameters(p)
+    X, Xm, k = q[0:4], q[4:8], q[8:16]
+    fx, fu = adaptive_update_jacobian(k, X, Xm, gain, -leak)
+    gx, gu = adaptive_output_jacobian(k, X, Xm, Kf, E)
+    return loop_jacobian(q, p, status, fx, fu, gx[0:2], gu[0:2])
+
+
+@kernel
+def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The adaptive block's outputs along a run: one row per closed-loop state of ``qs``.
+
+    Parameters
+    ----------
+    qs : ndarray, shape (n, 16)
+        Closed-loop states.
+    p : ndarray
+        Loop parameter vector.
+
+    Returns
+    -------
+    ndarray, shape (n, 9)
+    """
+    gain, Kf, E, E_offset, leak, k_prior, leaky = adaptive_parameters(p)
+    ys = np.empty((qs.shape[0], 9))
+    for j in range(qs.shape[0]):
+        q = qs[j]
+        ys[j] = adaptive_output(q[8:16], q[0:4], q[4:8], Kf, E, E_offset)
+    return ys
 
 
 class AdaptiveController(Controller):
@@ -289,6 +510,11 @@ class AdaptiveController(Controller):
     def block(self, context, design, settings):
         return adaptive_block(design, context.B, context.reference, name=self.name,
                               sigma=settings.sigma, K_prior=context.K0)
+
+    def compiled(self, context, design, settings):
+        a = _adaptive_arrays(design, context.B, context.reference, settings.sigma, context.K0)
+        return CompiledLaw(adaptive_loop_rhs, adaptive_loop_jacobian, adaptive_loop_signals,
+                           _adaptive_vector(a), INPUT_NAMES + ESTIMATE_NAMES)
 
     def lyapunov(self, design, e, K_tilde, signals):
         # ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 1); nan for singular M.

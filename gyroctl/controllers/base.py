@@ -263,6 +263,29 @@ class Controller:
         """
         raise NotImplementedError(f"controller {self.name!r} has no block")
 
+    def compiled(self, context: DesignContext, design: Any, settings: Any) -> Any:
+        """The law's closed loop as compiled kernels, for ``engine = "compiled"``.
+
+        Optional: the default ``None`` runs the law on the Python ``fused`` engine
+        (with a one-line note). A law that implements it returns a
+        :class:`gyroctl.compiled.CompiledLaw` whose kernels compute exactly what
+        :meth:`block` computes (the built-in laws call the same kernels from both).
+
+        Parameters
+        ----------
+        context : DesignContext
+            The nominal plant, the reference, ``K(0)``.
+        design : object
+            The result of :meth:`design`.
+        settings : Settings
+            The law's section.
+
+        Returns
+        -------
+        CompiledLaw or None
+        """
+        return None
+
     def initial_state(self, context: DesignContext, block: Block) -> np.ndarray:
         """The block's initial state: ``K^T(0)`` in the gain states, zero elsewhere.
 

@@ -36,8 +36,10 @@ import numpy as np
 from .. import _checks
 from ..blocks import Block
 from ..check import Check
+from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
 from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
+from ..kernels import control_gain_jacobian, gain_law_derivative, gain_law_jacobian, kernel
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
@@ -45,10 +47,8 @@ from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_ch
 from .gainlaw import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,
-    control_gain_jacobian,
     estimate_matrix,
     estimate_vector,
-    gain_law_jacobian,
     leakage,
 )
 
@@ -186,12 +186,210 @@ def design_composite_gains(context: DesignContext, settings: CompositeSettings
                            B_pinv=np.linalg.pinv(B))
 
 
+@kernel
+def composite_parts(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray, a: float,
+                    Bp: np.ndarray, Am: np.ndarray):
+    """The composite law's intermediate signals: ``e, K^T, X_f, u_f, u`` and ``varepsilon``.
+
+    ``u = K^T X + Kf e`` and ``varepsilon = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (14,)
+        ``vec(K^T)``, the filtered state ``X_f`` (4), the filtered control ``u_f`` (2).
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    Kf : ndarray, shape (2, 4)
+        Feedback gain.
+    a : float
+        Filter pole.
+    Bp : ndarray, shape (2, 4)
+        ``B^+``.
+    Am : ndarray, shape (4, 4)
+        Reference-model matrix.
+
+    Returns
+    -------
+    tuple
+        ``e, KT, xf, uf, control, eps``.
+    """
+    e = X - Xm
+    KT, xf, uf = q[0:8].reshape(2, 4), q[8:12], q[12:14]
+    control = KT @ X + Kf @ e
+    eps = Bp @ (a * (X - xf) - Am @ xf) - uf + KT @ xf
+    return e, KT, xf, uf, control, eps
+
+
+@kernel
+def composite_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, G: np.ndarray,
+                     Kf: np.ndarray, a: float, gamma: float, Bp: np.ndarray, Am: np.ndarray,
+                     M: np.ndarray, leak: np.ndarray, k_prior: np.ndarray,
+                     leaky: bool) -> np.ndarray:
+    """The composite law and its filters: ``K^T' = -M (B^T P e X^T + gamma eps X_f^T)``.
+
+    The filters are ``X_f' = a (X - X_f)`` and ``u_f' = a (u - u_f)``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (14,)
+        The law's states.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    G : ndarray, shape (2, 4)
+        ``M B^T P``.
+    Kf, a, Bp, Am : ndarray or float
+        As for :func:`composite_parts`.
+    gamma : float
+        Weight of the prediction error.
+    M : ndarray, shape (2, 2)
+        Adaptation gain.
+    leak, k_prior, leaky : ndarray, ndarray, bool
+        The sigma-modification (as for the adaptive law).
+
+    Returns
+    -------
+    ndarray, shape (14,)
+    """
+    e, KT, xf, uf, control, eps = composite_parts(q, X, Xm, Kf, a, Bp, Am)
+    dk = gain_law_derivative(G @ e, X) + gamma * gain_law_derivative(M @ eps, xf)
+    dq = np.empty(14)
+    dq[0:8] = dk - leak @ (q[0:8] - k_prior) if leaky else dk
+    dq[8:12] = a * (X - xf)
+    dq[12:14] = a * (control - uf)
+    return dq
+
+
+@kernel
+def composite_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, G: np.ndarray,
+                              Kf: np.ndarray, a: float, gamma: float, Bp: np.ndarray,
+                              Am: np.ndarray, M: np.ndarray, leak_jacobian: np.ndarray,
+                              deps_dxf_const: np.ndarray, deps_dX: np.ndarray):
+    """Jacobians of :func:`composite_update` with respect to ``q`` and ``[X, Xm]``.
+
+    Parameters
+    ----------
+    q, X, Xm, G, Kf, a, gamma, Bp, Am, M : ndarray or float
+        As for :func:`composite_update`.
+    leak_jacobian : ndarray, shape (8, 8)
+        ``-sigma kron(M, I4)``.
+    deps_dxf_const : ndarray, shape (2, 4)
+        ``-B^+ (a I + Am)``: ``d varepsilon / d X_f`` without the ``K^T`` part.
+    deps_dX : ndarray, shape (2, 4)
+        ``a B^+``.
+
+    Returns
+    -------
+    fx : ndarray, shape (14, 14)
+    fu : ndarray, shape (14, 8)
+    """
+    e, KT, xf, uf, control, eps = composite_parts(q, X, Xm, Kf, a, Bp, Am)
+    dv, dXg = gain_law_jacobian(G @ e, X)          # gradient term
+    dve, dxfp = gain_law_jacobian(M @ eps, xf)     # prediction term (times gamma)
+    dk_eps = gamma * dve @ M                       # d dk / d eps, 8x2 (v = M eps)
+    deps_dk, _ = control_gain_jacobian(KT, xf)
+    du_dk, _ = control_gain_jacobian(KT, X)
+    fx = np.zeros((14, 14))
+    fx[0:8, 0:8] = leak_jacobian + dk_eps @ deps_dk
+    fx[0:8, 8:12] = dk_eps @ (deps_dxf_const + KT) + gamma * dxfp
+    fx[0:8, 12:14] = -dk_eps
+    fx[8:12, 8:12] = -a * np.eye(4)
+    fx[12:14, 0:8] = a * du_dk
+    fx[12:14, 12:14] = -a * np.eye(2)
+    d_e = dv @ G
+    fu = np.zeros((14, 8))
+    fu[0:8, 0:4] = dXg + d_e + dk_eps @ deps_dX
+    fu[0:8, 4:8] = -d_e
+    fu[8:12, 0:4] = a * np.eye(4)
+    fu[12:14, 0:4] = a * (KT + Kf)
+    fu[12:14, 4:8] = -a * Kf
+    return fx, fu
+
+
+@kernel
+def composite_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray, a: float,
+                     Bp: np.ndarray, Am: np.ndarray, E: np.ndarray,
+                     E_offset: np.ndarray) -> np.ndarray:
+    """``[u, E k + E_offset, varepsilon]``: control, estimates and prediction error.
+
+    Parameters
+    ----------
+    q, X, Xm, Kf, a, Bp, Am : ndarray or float
+        As for :func:`composite_parts`.
+    E, E_offset : ndarray, shapes (7, 8) and (7,)
+        The estimate map.
+
+    Returns
+    -------
+    ndarray, shape (11,)
+    """
+    e, KT, xf, uf, control, eps = composite_parts(q, X, Xm, Kf, a, Bp, Am)
+    y = np.empty(11)
+    y[0:2] = control
+    y[2:9] = E @ q[0:8] + E_offset
+    y[9:11] = eps
+    return y
+
+
+@kernel
+def composite_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray,
+                              a: float, Bp: np.ndarray, Am: np.ndarray, E: np.ndarray,
+                              deps_dxf_const: np.ndarray, deps_dX: np.ndarray):
+    """Jacobians of :func:`composite_output` with respect to ``q`` and ``[X, Xm]``.
+
+    Parameters
+    ----------
+    q, X, Xm, Kf, a, Bp, Am, E : ndarray or float
+        As for :func:`composite_output`.
+    deps_dxf_const, deps_dX : ndarray, shape (2, 4)
+        As for :func:`composite_update_jacobian`.
+
+    Returns
+    -------
+    gx : ndarray, shape (11, 14)
+    gu : ndarray, shape (11, 8)
+    """
+    e, KT, xf, uf, control, eps = composite_parts(q, X, Xm, Kf, a, Bp, Am)
+    du_dk, _ = control_gain_jacobian(KT, X)
+    deps_dk, _ = control_gain_jacobian(KT, xf)
+    gx = np.zeros((11, 14))
+    gx[0:2, 0:8] = du_dk
+    gx[2:9, 0:8] = E
+    gx[9:11, 0:8] = deps_dk
+    gx[9:11, 8:12] = deps_dxf_const + KT
+    gx[9:11, 12:14] = -np.eye(2)
+    gu = np.zeros((11, 8))
+    gu[0:2, 0:4] = KT + Kf
+    gu[0:2, 4:8] = -Kf
+    gu[9:11, 0:4] = deps_dX
+    return gx, gu
+
+
+def _composite_arrays(design: CompositeDesign, context: DesignContext, sigma: float) -> dict:
+    """The arrays of the composite kernels, derived once from the design."""
+    if design.P is None:
+        raise DesignError(f"composite: no Lyapunov solution P ({design.lyapunov_error})")
+    B, Am, M = context.B, context.Am, design.M
+    a, Bp, ref = design.filter_pole, design.B_pinv, context.reference
+    leak, leak_jacobian, k_prior = leakage(M, sigma, context.K0)
+    return {"G": M @ B.T @ design.P,  # M B^T P
+            "Kf": design.Kf, "a": float(a), "gamma": float(design.gamma), "Bp": Bp, "Am": Am,
+            "M": M, "E": estimate_matrix(ref.x_frequency**2, ref.y_frequency**2),
+            "E_offset": estimate_vector(np.zeros((2, 4)), ref.x_frequency**2,
+                                        ref.y_frequency**2),
+            "leak": np.zeros((8, 8)) if leak is None else leak,
+            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None,
+            "deps_dxf_const": -Bp @ (a * np.eye(4) + Am),  # d eps / d xf without K^T
+            "deps_dX": a * Bp}
+
+
 def composite_block(design: CompositeDesign, context: DesignContext, name: str = "composite",
                     *, sigma: float = 0.0) -> Block:
     """The composite law as a :class:`~gyroctl.blocks.Block`, with exact Jacobians.
 
     States ``K^T`` (8), the filtered state (4) and the filtered control (2); inputs
-    ``X`` and ``Xm``; outputs ``ux, uy``, the estimates and ``eps1, eps2``.
+    ``X`` and ``Xm``; outputs ``ux, uy``, the estimates and ``eps1, eps2``. Its
+    functions are the kernels :func:`composite_update`, :func:`composite_output` and
+    their Jacobians, run as Python.
 
     Parameters
     ----------
@@ -213,81 +411,144 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     DesignError
         If the design has no ``P``.
     """
-    if design.P is None:
-        raise DesignError(f"composite: no Lyapunov solution P ({design.lyapunov_error})")
-    B, Am, M = context.B, context.Am, design.M
-    G = M @ B.T @ design.P                        # M B^T P
-    Kf, a, gamma, Bp = design.Kf, design.filter_pole, design.gamma, design.B_pinv
-    ref = context.reference
-    E = estimate_matrix(ref.x_frequency**2, ref.y_frequency**2)
-    E_offset = estimate_vector(np.zeros((2, 4)), ref.x_frequency**2, ref.y_frequency**2)
-    leak, leak_jacobian, k_prior = leakage(M, sigma, context.K0)
-    deps_dxf_const = -Bp @ (a * np.eye(4) + Am)   # d eps / d xf without the K^T part
-    deps_dX = a * Bp
-    I2, I4 = np.eye(2), np.eye(4)
-
-    def parts(q, u):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        KT, xf, uf = q[0:8].reshape(2, 4), q[8:12], q[12:14]
-        control = KT @ X + Kf @ e
-        eps = Bp @ (a * (X - xf) - Am @ xf) - uf + KT @ xf
-        return X, e, KT, xf, uf, control, eps
+    c = _composite_arrays(design, context, sigma)
+    G, Kf, a, gamma, Bp, Am, M = (c[n] for n in ("G", "Kf", "a", "gamma", "Bp", "Am", "M"))
+    E, E_offset, leak, leak_jacobian = c["E"], c["E_offset"], c["leak"], c["leak_jacobian"]
+    k_prior, leaky, deps_dxf_const, deps_dX = (c["k_prior"], c["leaky"], c["deps_dxf_const"],
+                                               c["deps_dX"])
+    f, fj = composite_update.python, composite_update_jacobian.python
+    g, gj = composite_output.python, composite_output_jacobian.python
 
     def update(t, q, u, _params):
-        X, e, KT, xf, uf, control, eps = parts(q, u)
-        dk = -np.outer(G @ e, X).reshape(8) - gamma * np.outer(M @ eps, xf).reshape(8)
-        if leak is not None:
-            dk = dk - leak @ (q[0:8] - k_prior)
-        return np.concatenate([dk, a * (X - xf), a * (control - uf)])
+        return f(q, u[0:4], u[4:8], G, Kf, a, gamma, Bp, Am, M, leak, k_prior, leaky)
 
     def update_jacobian(t, q, u, _params):
-        X, e, KT, xf, uf, control, eps = parts(q, u)
-        dv, dXg = gain_law_jacobian(G @ e, X)          # gradient term
-        dve, dxfp = gain_law_jacobian(M @ eps, xf)     # prediction term (times gamma)
-        dk_eps = gamma * dve @ M                       # d dk / d eps, 8x2 (v = M eps)
-        deps_dk, _ = control_gain_jacobian(KT, xf)
-        du_dk, _ = control_gain_jacobian(KT, X)
-        fx = np.zeros((14, 14))
-        fx[0:8, 0:8] = leak_jacobian + dk_eps @ deps_dk
-        fx[0:8, 8:12] = dk_eps @ (deps_dxf_const + KT) + gamma * dxfp
-        fx[0:8, 12:14] = -dk_eps
-        fx[8:12, 8:12] = -a * I4
-        fx[12:14, 0:8] = a * du_dk
-        fx[12:14, 12:14] = -a * I2
-        d_e = dv @ G
-        fu = np.zeros((14, 8))
-        fu[0:8, 0:4] = dXg + d_e + dk_eps @ deps_dX
-        fu[0:8, 4:8] = -d_e
-        fu[8:12, 0:4] = a * I4
-        fu[12:14, 0:4] = a * (KT + Kf)
-        fu[12:14, 4:8] = -a * Kf
-        return fx, fu
+        return fj(q, u[0:4], u[4:8], G, Kf, a, gamma, Bp, Am, M, leak_jacobian,
+                  deps_dxf_const, deps_dX)
 
     def output(t, q, u, _params):
-        _, _, _, _, _, control, eps = parts(q, u)
-        return np.concatenate([control, E @ q[0:8] + E_offset, eps])
+        return g(q, u[0:4], u[4:8], Kf, a, Bp, Am, E, E_offset)
 
     def output_jacobian(t, q, u, _params):
-        X, e, KT, xf, uf, control, eps = parts(q, u)
-        du_dk, _ = control_gain_jacobian(KT, X)
-        deps_dk, _ = control_gain_jacobian(KT, xf)
-        gx = np.zeros((11, 14))
-        gx[0:2, 0:8] = du_dk
-        gx[2:9, 0:8] = E
-        gx[9:11, 0:8] = deps_dk
-        gx[9:11, 8:12] = deps_dxf_const + KT
-        gx[9:11, 12:14] = -I2
-        gu = np.zeros((11, 8))
-        gu[0:2, 0:4] = KT + Kf
-        gu[0:2, 4:8] = -Kf
-        gu[9:11, 0:4] = deps_dX
-        return gx, gu
+        return gj(q, u[0:4], u[4:8], Kf, a, Bp, Am, E, deps_dxf_const, deps_dX)
 
     return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES,
                  states=GAIN_STATE_NAMES + FILTER_STATE_NAMES,
                  outputs=INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
                  update=update, output=output, update_jacobian=update_jacobian,
                  output_jacobian=output_jacobian, feedthrough=True)
+
+
+# The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
+# then the loop's right-hand side, Jacobian and signals from the kernels above.
+_COMPOSITE_VECTOR = ("G", "Kf", "a", "gamma", "Bp", "Am", "M", "E", "E_offset", "leak",
+                     "k_prior", "leaky", "deps_dxf_const", "deps_dX")
+
+
+def _composite_vector(c: dict) -> np.ndarray:
+    """The law's part of the parameter vector, in the order :func:`composite_parameters` reads."""
+    return np.concatenate([np.ravel(np.asarray(c[n], float)) for n in _COMPOSITE_VECTOR])
+
+
+@kernel
+def composite_parameters(p: np.ndarray):
+    """The composite kernels' arrays from a loop parameter vector (:func:`_composite_vector`).
+
+    Parameters
+    ----------
+    p : ndarray
+        :func:`gyroctl.compiled.loop_parameters` with the law's part last.
+
+    Returns
+    -------
+    tuple
+        ``G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
+        deps_dX``.
+    """
+    w = p[PLANT_SIZE:]
+    return (w[0:8].reshape(2, 4), w[8:16].reshape(2, 4), w[16], w[17], w[18:26].reshape(2, 4),
+            w[26:42].reshape(4, 4), w[42:46].reshape(2, 2), w[46:102].reshape(7, 8),
+            w[102:109], w[109:173].reshape(8, 8), w[173:181], w[181] != 0.0,
+            w[182:190].reshape(2, 4), w[190:198].reshape(2, 4))
+
+
+@kernel
+def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
+    """``dq/dt`` of the composite closed loop ``[X, Xm, vec(K^T), X_f, u_f]``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (22,)
+        Closed-loop state.
+    t : float
+        Time.
+    p : ndarray
+        Loop parameter vector.
+    status : ndarray, shape (3,)
+        Divergence record (:func:`gyroctl.compiled.loop_derivative`).
+
+    Returns
+    -------
+    ndarray, shape (22,)
+    """
+    (G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
+     deps_dX) = composite_parameters(p)
+    X, Xm, ql = q[0:4], q[4:8], q[8:22]
+    control = composite_parts(ql, X, Xm, Kf, a, Bp, Am)[4]
+    return loop_derivative(q, t, p, status, control, composite_update(
+        ql, X, Xm, G, Kf, a, gamma, Bp, Am, M, leak, k_prior, leaky))
+
+
+@kernel
+def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
+    """``d(dq/dt)/dq`` of the composite closed loop.
+
+    Parameters
+    ----------
+    q : ndarray, shape (22,)
+        Closed-loop state.
+    t : float
+        Time.
+    p : ndarray
+        Loop parameter vector.
+    status : ndarray, shape (3,)
+        Divergence record.
+
+    Returns
+    -------
+    ndarray, shape (22, 22)
+    """
+    (G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
+     deps_dX) = composite_parameters(p)
+    X, Xm, ql = q[0:4], q[4:8], q[8:22]
+    fx, fu = composite_update_jacobian(ql, X, Xm, G, Kf, a, gamma, Bp, Am, M, -leak,
+                                       deps_dxf_const, deps_dX)
+    gx, gu = composite_output_jacobian(ql, X, Xm, Kf, a, Bp, Am, E, deps_dxf_const, deps_dX)
+    return loop_jacobian(q, p, status, fx, fu, gx[0:2], gu[0:2])
+
+
+@kernel
+def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The composite block's outputs along a run: one row per closed-loop state of ``qs``.
+
+    Parameters
+    ----------
+    qs : ndarray, shape (n, 22)
+        Closed-loop states.
+    p : ndarray
+        Loop parameter vector.
+
+    Returns
+    -------
+    ndarray, shape (n, 11)
+    """
+    (G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
+     deps_dX) = composite_parameters(p)
+    ys = np.empty((qs.shape[0], 11))
+    for j in range(qs.shape[0]):
+        q = qs[j]
+        ys[j] = composite_output(q[8:22], q[0:4], q[4:8], Kf, a, Bp, Am, E, E_offset)
+    return ys
 
 
 class CompositeController(Controller):
@@ -341,6 +602,12 @@ class CompositeController(Controller):
 
     def block(self, context, design, settings):
         return composite_block(design, context, name=self.name, sigma=settings.sigma)
+
+    def compiled(self, context, design, settings):
+        c = _composite_arrays(design, context, settings.sigma)
+        return CompiledLaw(composite_loop_rhs, composite_loop_jacobian, composite_loop_signals,
+                           _composite_vector(c),
+                           INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES)
 
     def lyapunov(self, design, e, K_tilde, signals):
         # ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2``; nan for singular M or no P.

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import kernels as _kernels
 from ..plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 
 __all__ = ["GAIN_STATE_NAMES", "ESTIMATE_NAMES", "estimate_vector", "estimate_matrix",
@@ -105,71 +106,6 @@ def leakage(M: np.ndarray, sigma: float, K_prior: np.ndarray | None):
     return L, -L, k_prior
 
 
-def gain_law_jacobian(v: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of ``vec(-outer(v, X))`` (8) with respect to ``v`` (2) and ``X`` (4).
-
-    Parameters
-    ----------
-    v : ndarray, shape (2,)
-        The gain-law vector (e.g. ``M B^T P e``).
-    X : ndarray, shape (4,)
-        The regressor.
-
-    Returns
-    -------
-    dv : ndarray, shape (8, 2)
-        ``-kron(I2, X[:, None])``.
-    dX : ndarray, shape (8, 4)
-        ``-kron(v[:, None], I4)``.
-
-    Examples
-    --------
-    >>> v, X = np.array([2.0, -1.0]), np.array([1.0, 2.0, 3.0, 4.0])
-    >>> dv, dX = gain_law_jacobian(v, X)
-    >>> bool(np.array_equal(dv, -np.kron(np.eye(2), X[:, None])))
-    True
-    >>> bool(np.array_equal(dX, -np.kron(v[:, None], np.eye(4))))
-    True
-    """
-    # Built by slicing: np.kron costs ~40 us a call, and this is in every Jacobian.
-    dv = np.zeros((8, 2))
-    dv[0:4, 0] = -X
-    dv[4:8, 1] = -X
-    dX = np.zeros((8, 4))
-    dX[_DIAG_ROWS[0], _DIAG_COLS] = -v[0]
-    dX[_DIAG_ROWS[1], _DIAG_COLS] = -v[1]
-    return dv, dX
-
-
-_DIAG_ROWS = (np.arange(4), np.arange(4, 8))
-_DIAG_COLS = np.arange(4)
-
-
-def control_gain_jacobian(KT: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of ``K^T X`` (2) with respect to ``vec(K^T)`` (8) and ``X`` (4).
-
-    Parameters
-    ----------
-    KT : ndarray, shape (2, 4)
-        The gain ``K^T``.
-    X : ndarray, shape (4,)
-        The regressor.
-
-    Returns
-    -------
-    dk : ndarray, shape (2, 8)
-        ``kron(I2, X[None, :])``.
-    dX : ndarray, shape (2, 4)
-        ``K^T``.
-
-    Examples
-    --------
-    >>> X = np.array([1.0, 2.0, 3.0, 4.0])
-    >>> dk, _ = control_gain_jacobian(np.zeros((2, 4)), X)
-    >>> bool(np.array_equal(dk, np.kron(np.eye(2), X[None, :])))
-    True
-    """
-    dk = np.zeros((2, 8))
-    dk[0, 0:4] = X
-    dk[1, 4:8] = X
-    return dk, KT
+#: Jacobians of the two products of every gain law (Python forms of the kernels).
+gain_law_jacobian = _kernels.gain_law_jacobian.python
+control_gain_jacobian = _kernels.control_gain_jacobian.python

@@ -22,8 +22,10 @@ import numpy as np
 from .. import _checks
 from ..blocks import Block
 from ..check import Check
+from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
 from ..design import SINGULAR_CONDITION, gain_or_poles, is_hurwitz, place_gain, rho_bound
 from ..errors import DesignError, ParameterError
+from ..kernels import control_gain_jacobian, gain_law_derivative, gain_law_jacobian, kernel
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
@@ -32,10 +34,8 @@ from .checks import describe_matrix, eigenvalue_text, hurwitz_check, m_check
 from .gainlaw import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,
-    control_gain_jacobian,
     estimate_matrix,
     estimate_vector,
-    gain_law_jacobian,
     leakage,
 )
 
@@ -211,6 +211,7 @@ def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
                          lambda_B=lam_B, lambda_B_condition=cond, lambda_B_inv=inv)
 
 
+@kernel
 def switching_direction(s: np.ndarray, epsilon: float) -> np.ndarray:
     """``s / (||s|| + epsilon)``; for ``epsilon = 0``, ``s / ||s||`` and 0 at ``s = 0``.
 
@@ -228,16 +229,17 @@ def switching_direction(s: np.ndarray, epsilon: float) -> np.ndarray:
 
     Examples
     --------
-    >>> switching_direction(np.array([3.0, 4.0]), 0.0)
+    >>> switching_direction.python(np.array([3.0, 4.0]), 0.0)
     array([0.6, 0.8])
-    >>> switching_direction(np.zeros(2), 0.0)
+    >>> switching_direction.python(np.zeros(2), 0.0)
     array([0., 0.])
     """
-    norm = math.hypot(*s)  # no underflow of s @ s for tiny s
+    norm = math.hypot(s[0], s[1])  # no underflow of s @ s for tiny s
     denom = norm + epsilon
     return s / denom if denom > 0.0 else np.zeros_like(s)
 
 
+@kernel
 def switching_direction_jacobian(s: np.ndarray, epsilon: float) -> np.ndarray:
     """``d/ds`` of :func:`switching_direction`: ``I / (n + eps) - s s^T / (n (n + eps)^2)``.
 
@@ -258,15 +260,185 @@ def switching_direction_jacobian(s: np.ndarray, epsilon: float) -> np.ndarray:
 
     Examples
     --------
-    >>> switching_direction_jacobian(np.zeros(2), 0.5)
+    >>> switching_direction_jacobian.python(np.zeros(2), 0.5)
     array([[2., 0.],
            [0., 2.]])
     """
-    norm = math.hypot(*s)
+    norm = math.hypot(s[0], s[1])
     denom = norm + epsilon
     if norm == 0.0:
         return np.eye(2) / epsilon if epsilon > 0.0 else np.zeros((2, 2))
     return np.eye(2) / denom - np.outer(s, s) / (norm * denom * denom)
+
+
+@kernel
+def sliding_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
+                   gain: np.ndarray, lam_acl: np.ndarray, leak: np.ndarray,
+                   k_prior: np.ndarray, leaky: bool) -> np.ndarray:
+    """Eqs (21, 29): ``vec(K^T)' = -vec(M B^T lambda^T s X^T)`` (+ leakage), ``z' = lambda Acl e``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (10,)
+        ``vec(K^T)``, then ``z``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states (``e = X - Xm``, ``s = lambda e - z``).
+    lam : ndarray, shape (2, 4)
+        Sliding-surface gain.
+    gain : ndarray, shape (2, 2)
+        ``M B^T lambda^T``.
+    lam_acl : ndarray, shape (2, 4)
+        ``lambda (Am + B Ke)``.
+    leak : ndarray, shape (8, 8)
+        ``sigma kron(M, I4)`` (used only when ``leaky``).
+    k_prior : ndarray, shape (8,)
+        Where the leakage pulls ``vec(K^T)``.
+    leaky : bool
+        Whether ``sigma > 0``.
+
+    Returns
+    -------
+    ndarray, shape (10,)
+    """
+    e = X - Xm
+    s = lam @ e - q[8:10]
+    dk = gain_law_derivative(gain @ s, X)
+    dq = np.empty(10)
+    dq[0:8] = dk - leak @ (q[0:8] - k_prior) if leaky else dk
+    dq[8:10] = lam_acl @ e
+    return dq
+
+
+@kernel
+def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
+                            gain: np.ndarray, leak_jacobian: np.ndarray, ds_du: np.ndarray,
+                            ds_dz: np.ndarray, dz_du: np.ndarray):
+    """Jacobians of :func:`sliding_update` with respect to ``q`` and ``[X, Xm]``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (10,)
+        ``vec(K^T)``, then ``z``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    lam, gain : ndarray
+        As for :func:`sliding_update`.
+    leak_jacobian : ndarray, shape (8, 8)
+        ``-sigma kron(M, I4)``.
+    ds_du, ds_dz, dz_du : ndarray, shapes (2, 8), (2, 2), (2, 8)
+        ``d s / d [X, Xm]``, ``d s / d z`` and ``d z' / d [X, Xm]``.
+
+    Returns
+    -------
+    fx : ndarray, shape (10, 10)
+    fu : ndarray, shape (10, 8)
+    """
+    e = X - Xm
+    s = lam @ e - q[8:10]
+    dv, dX = gain_law_jacobian(gain @ s, X)
+    fx = np.zeros((10, 10))
+    fx[0:8, 0:8] = leak_jacobian
+    fx[0:8, 8:10] = dv @ gain @ ds_dz
+    fu = np.empty((10, 8))
+    fu[0:8] = dv @ gain @ ds_du
+    fu[8:10] = dz_du
+    fu[0:8, 0:4] += dX
+    return fx, fu
+
+
+@kernel
+def sliding_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
+                   Ke: np.ndarray, switching: np.ndarray, epsilon: float, E: np.ndarray,
+                   E_offset: np.ndarray) -> np.ndarray:
+    """Eq (33): ``u = K^T X + Ke e - (lambda B)^-1 rho s / (||s|| + eps)``, ``s``, estimates.
+
+    Parameters
+    ----------
+    q : ndarray, shape (10,)
+        ``vec(K^T)``, then ``z``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    lam, Ke : ndarray, shape (2, 4)
+        Surface gain and feedback gain.
+    switching : ndarray, shape (2, 2)
+        ``(lambda B)^-1 rho``.
+    epsilon : float
+        Boundary layer.
+    E, E_offset : ndarray, shapes (7, 8) and (7,)
+        The estimate map.
+
+    Returns
+    -------
+    ndarray, shape (11,)
+        ``ux, uy``, ``s1, s2`` and the seven estimates.
+    """
+    e = X - Xm
+    s = lam @ e - q[8:10]
+    y = np.empty(11)
+    y[0:2] = q[0:8].reshape(2, 4) @ X + Ke @ e - switching @ switching_direction(s, epsilon)
+    y[2:4] = s
+    y[4:11] = E @ q[0:8] + E_offset
+    return y
+
+
+@kernel
+def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
+                            Ke: np.ndarray, switching: np.ndarray, epsilon: float,
+                            E: np.ndarray, ds_du: np.ndarray, ds_dz: np.ndarray):
+    """Jacobians of :func:`sliding_output` with respect to ``q`` and ``[X, Xm]``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (10,)
+        ``vec(K^T)``, then ``z``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    lam, Ke, switching, epsilon, E : ndarray or float
+        As for :func:`sliding_output`.
+    ds_du, ds_dz : ndarray, shapes (2, 8) and (2, 2)
+        ``d s / d [X, Xm]`` and ``d s / d z``.
+
+    Returns
+    -------
+    gx : ndarray, shape (11, 10)
+    gu : ndarray, shape (11, 8)
+    """
+    e = X - Xm
+    s = lam @ e - q[8:10]
+    dk, dX = control_gain_jacobian(q[0:8].reshape(2, 4), X)
+    W = switching @ switching_direction_jacobian(s, epsilon)  # d(switching term)/ds
+    gx = np.zeros((11, 10))
+    gx[0:2, 0:8] = dk
+    gx[0:2, 8:10] = -W @ ds_dz
+    gx[2:4, 8:10] = ds_dz
+    gx[4:11, 0:8] = E
+    gu = np.zeros((11, 8))
+    gu[0:2, 0:4] = Ke
+    gu[0:2, 4:8] = -Ke
+    gu[0:2] = gu[0:2] - W @ ds_du
+    gu[0:2, 0:4] += dX
+    gu[2:4] = ds_du
+    return gx, gu
+
+
+def _sliding_arrays(design: SlidingDesign, B: np.ndarray, reference: ReferenceModel,
+                    sigma: float, K_prior: np.ndarray | None) -> dict:
+    """The arrays of the sliding kernels, derived once from the design."""
+    switching = design.switching_matrix()  # (lambda B)^-1 rho, raises if singular
+    lam = design.lambda_
+    lam_acl = lam @ design.Acl     # lambda (Am + B Ke), 2x4
+    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
+    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
+    return {"switching": switching, "lam": lam, "Ke": design.Ke,
+            "epsilon": float(design.epsilon),
+            "gain": design.M @ B.T @ lam.T,  # M B^T lambda^T, 2x2
+            "lam_acl": lam_acl, "E": estimate_matrix(w1_sq, w2_sq),
+            "E_offset": estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq),
+            "leak": np.zeros((8, 8)) if leak is None else leak,
+            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None,
+            # s = lam e - z: d s / d [X, Xm], d s / d z; z' = lam_acl e: d z' / d [X, Xm]
+            "ds_du": np.hstack([lam, -lam]), "ds_dz": -np.eye(2),
+            "dz_du": np.hstack([lam_acl, -lam_acl])}
 
 
 def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceModel,
@@ -275,7 +447,9 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
     """The adaptive sliding-mode controller as a :class:`~gyroctl.blocks.Block`.
 
     Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
-    ``K^T`` then ``z1, z2``; outputs ``ux, uy``, ``s1, s2`` and the estimates.
+    ``K^T`` then ``z1, z2``; outputs ``ux, uy``, ``s1, s2`` and the estimates. Its
+    functions are the kernels :func:`sliding_update`, :func:`sliding_output` and
+    their Jacobians, run as Python.
 
     Parameters
     ----------
@@ -302,66 +476,142 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
     DesignError
         If ``lambda B`` is singular.
     """
-    switching = design.switching_matrix()  # (lambda B)^-1 rho, raises if singular
-    lam, Ke, eps = design.lambda_, design.Ke, design.epsilon
-    gain = design.M @ B.T @ lam.T  # M B^T lambda^T, 2x2
-    lam_acl = lam @ design.Acl     # lambda (Am + B Ke), 2x4
-    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
-    E = estimate_matrix(w1_sq, w2_sq)
-    E_offset = estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq)  # estimates = E k + offset
-    # s = lam e - z: d s / d [X, Xm] and d s / d z
-    ds_du = np.hstack([lam, -lam])
-    ds_dz = -np.eye(2)
-    dz_du = np.hstack([lam_acl, -lam_acl])
-    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
+    a = _sliding_arrays(design, B, reference, sigma, K_prior)
+    lam, gain, lam_acl, Ke = a["lam"], a["gain"], a["lam_acl"], a["Ke"]
+    switching, eps, E, E_offset = a["switching"], a["epsilon"], a["E"], a["E_offset"]
+    leak, leak_jacobian, k_prior, leaky = a["leak"], a["leak_jacobian"], a["k_prior"], a["leaky"]
+    ds_du, ds_dz, dz_du = a["ds_du"], a["ds_dz"], a["dz_du"]
+    f, fj = sliding_update.python, sliding_update_jacobian.python
+    g, gj = sliding_output.python, sliding_output_jacobian.python
 
     def update(t, q, u, _params):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        s = lam @ e - q[8:10]
-        dk = -np.outer(gain @ s, X).reshape(8)
-        if leak is not None:
-            dk = dk - leak @ (q[0:8] - k_prior)
-        return np.concatenate([dk, lam_acl @ e])
+        return f(q, u[0:4], u[4:8], lam, gain, lam_acl, leak, k_prior, leaky)
 
     def update_jacobian(t, q, u, _params):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        s = lam @ e - q[8:10]
-        dv, dX = gain_law_jacobian(gain @ s, X)
-        fx = np.zeros((10, 10))
-        fx[0:8, 0:8] = leak_jacobian
-        fx[0:8, 8:10] = dv @ gain @ ds_dz
-        fu = np.vstack([dv @ gain @ ds_du, dz_du])
-        fu[0:8, 0:4] += dX
-        return fx, fu
+        return fj(q, u[0:4], u[4:8], lam, gain, leak_jacobian, ds_du, ds_dz, dz_du)
 
     def output(t, q, u, _params):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        KT = q[0:8].reshape(2, 4)
-        s = lam @ e - q[8:10]
-        control_u = KT @ X + Ke @ e - switching @ switching_direction(s, eps)
-        return np.concatenate([control_u, s, E @ q[0:8] + E_offset])
+        return g(q, u[0:4], u[4:8], lam, Ke, switching, eps, E, E_offset)
 
     def output_jacobian(t, q, u, _params):
-        X, e = u[0:4], u[0:4] - u[4:8]
-        s = lam @ e - q[8:10]
-        dk, dX = control_gain_jacobian(q[0:8].reshape(2, 4), X)
-        W = switching @ switching_direction_jacobian(s, eps)  # d(switching term)/ds
-        gx = np.zeros((11, 10))
-        gx[0:2, 0:8] = dk
-        gx[0:2, 8:10] = -W @ ds_dz
-        gx[2:4, 8:10] = ds_dz
-        gx[4:11, 0:8] = E
-        gu = np.zeros((11, 8))
-        gu[0:2] = np.hstack([Ke, -Ke]) - W @ ds_du
-        gu[0:2, 0:4] += dX
-        gu[2:4] = ds_du
-        return gx, gu
+        return gj(q, u[0:4], u[4:8], lam, Ke, switching, eps, E, ds_du, ds_dz)
 
     return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES,
                  states=GAIN_STATE_NAMES + INTEGRAL_STATE_NAMES,
                  outputs=INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES, update=update,
                  output=output, update_jacobian=update_jacobian,
                  output_jacobian=output_jacobian, feedthrough=True)
+
+
+# The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
+# then the loop's right-hand side, Jacobian and signals from the kernels above.
+_SLIDING_VECTOR = ("switching", "lam", "Ke", "epsilon", "gain", "lam_acl", "E", "E_offset",
+                   "leak", "k_prior", "leaky", "ds_du", "ds_dz", "dz_du")
+
+
+def _sliding_vector(a: dict) -> np.ndarray:
+    """The law's part of the parameter vector, in the order :func:`sliding_parameters` reads."""
+    return np.concatenate([np.ravel(np.asarray(a[n], float)) for n in _SLIDING_VECTOR])
+
+
+@kernel
+def sliding_parameters(p: np.ndarray):
+    """The sliding kernels' arrays from a loop parameter vector (:func:`_sliding_vector`).
+
+    Parameters
+    ----------
+    p : ndarray
+        :func:`gyroctl.compiled.loop_parameters` with the law's part last.
+
+    Returns
+    -------
+    tuple
+        ``switching, lam, Ke, epsilon, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
+        ds_du, ds_dz, dz_du``.
+    """
+    w = p[PLANT_SIZE:]
+    return (w[0:4].reshape(2, 2), w[4:12].reshape(2, 4), w[12:20].reshape(2, 4), w[20],
+            w[21:25].reshape(2, 2), w[25:33].reshape(2, 4), w[33:89].reshape(7, 8),
+            w[89:96], w[96:160].reshape(8, 8), w[160:168], w[168] != 0.0,
+            w[169:185].reshape(2, 8), w[185:189].reshape(2, 2), w[189:205].reshape(2, 8))
+
+
+@kernel
+def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
+    """``dq/dt`` of the sliding closed loop ``[X, Xm, vec(K^T), z]``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (18,)
+        Closed-loop state.
+    t : float
+        Time.
+    p : ndarray
+        Loop parameter vector.
+    status : ndarray, shape (3,)
+        Divergence record (:func:`gyroctl.compiled.loop_derivative`).
+
+    Returns
+    -------
+    ndarray, shape (18,)
+    """
+    (switching, lam, Ke, eps, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
+     ds_du, ds_dz, dz_du) = sliding_parameters(p)
+    X, Xm, ql = q[0:4], q[4:8], q[8:18]
+    control = sliding_output(ql, X, Xm, lam, Ke, switching, eps, E, E_offset)[0:2]
+    return loop_derivative(q, t, p, status, control,
+                           sliding_update(ql, X, Xm, lam, gain, lam_acl, leak, k_prior, leaky))
+
+
+@kernel
+def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
+    """``d(dq/dt)/dq`` of the sliding closed loop.
+
+    Parameters
+    ----------
+    q : ndarray, shape (18,)
+        Closed-loop state.
+    t : float
+        Time.
+    p : ndarray
+        Loop parameter vector.
+    status : ndarray, shape (3,)
+        Divergence record.
+
+    Returns
+    -------
+    ndarray, shape (18, 18)
+    """
+    (switching, lam, Ke, eps, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
+     ds_du, ds_dz, dz_du) = sliding_parameters(p)
+    X, Xm, ql = q[0:4], q[4:8], q[8:18]
+    fx, fu = sliding_update_jacobian(ql, X, Xm, lam, gain, -leak, ds_du, ds_dz, dz_du)
+    gx, gu = sliding_output_jacobian(ql, X, Xm, lam, Ke, switching, eps, E, ds_du, ds_dz)
+    return loop_jacobian(q, p, status, fx, fu, gx[0:2], gu[0:2])
+
+
+@kernel
+def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The sliding block's outputs along a run: one row per closed-loop state of ``qs``.
+
+    Parameters
+    ----------
+    qs : ndarray, shape (n, 18)
+        Closed-loop states.
+    p : ndarray
+        Loop parameter vector.
+
+    Returns
+    -------
+    ndarray, shape (n, 11)
+    """
+    (switching, lam, Ke, eps, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
+     ds_du, ds_dz, dz_du) = sliding_parameters(p)
+    ys = np.empty((qs.shape[0], 11))
+    for j in range(qs.shape[0]):
+        q = qs[j]
+        ys[j] = sliding_output(q[8:18], q[0:4], q[4:8], lam, Ke, switching, eps, E, E_offset)
+    return ys
 
 
 class SlidingController(Controller):
@@ -430,6 +680,11 @@ class SlidingController(Controller):
     def block(self, context, design, settings):
         return sliding_block(design, context.B, context.reference, name=self.name,
                              sigma=settings.sigma, K_prior=context.K0)
+
+    def compiled(self, context, design, settings):
+        a = _sliding_arrays(design, context.B, context.reference, settings.sigma, context.K0)
+        return CompiledLaw(sliding_loop_rhs, sliding_loop_jacobian, sliding_loop_signals,
+                           _sliding_vector(a), INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES)
 
     def lyapunov(self, design, e, K_tilde, signals):
         # ``V = s^T s / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 2); nan for singular M.

@@ -1,0 +1,242 @@
+"""The ``compiled`` engine: the fused closed loop as numba kernels, integrated by LSODA.
+
+The closed loop is the same four blocks as the other engines (plant, reference,
+held disturbance, law), assembled by the same rules as :func:`gyroctl.blocks.fuse`:
+the law's output is evaluated once, the plant and reference derivatives follow, and
+the Jacobian is chained exactly from the blocks' Jacobians. What differs is where it
+runs: the block kernels (:mod:`gyroctl.kernels`, and each law's own kernels in its
+module) are compiled by numba, and the closed loop is handed to
+:func:`scipy.integrate.odeint`, whose LSODA step loop is Fortran, so a step costs a
+call of a compiled function from Fortran instead of a Python evaluation of every
+block (measured in ``benchmarks/bench_compiled.py``).
+
+A law takes part when its :meth:`~gyroctl.controllers.Controller.compiled` returns a
+:class:`CompiledLaw`: three kernels over one flat parameter vector (built by
+:func:`loop_parameters`) and the names of its output signals. A law that returns
+``None`` (a plug-in written for the Python path) runs on the ``fused`` engine, with a
+one-line :class:`NotCompiledWarning`.
+
+Every kernel takes ``(q, t, p, status)``: the closed-loop state, the time, the
+parameter vector and a 3-entry status array. The plant's divergence check cannot
+raise from compiled code, so it records ``status = [1, t, max|X|]`` and makes the
+loop stand still (zero derivative); the engine raises the same
+:class:`~gyroctl.errors.DivergenceError` as the Python plant block once the solver
+returns.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kernels import HAVE_NUMBA, kernel, plant_derivative, reference_derivative, state_out_of_bound
+
+__all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "loop_parameters",
+           "loop_derivative", "loop_jacobian", "unpack_plant"]
+
+#: Length of the plant-reference-disturbance part of the parameter vector.
+PLANT_SIZE = 16 + 32 + 16 + 1 + 6
+
+
+class NotCompiledWarning(UserWarning):
+    """A law has no compiled kernels: the ``compiled`` engine runs it on the Python path."""
+
+
+@dataclass(frozen=True)
+class CompiledLaw:
+    """A law's closed loop in compiled form (see the module notes).
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(q, t, p, status) -> dq/dt`` of the whole closed loop (numba kernel).
+    jacobian : callable
+        ``jacobian(q, t, p, status) -> d(dq/dt)/dq``.
+    signals : callable
+        ``signals(qs, p) -> ys``: the law block's outputs, one row per row (state)
+        of ``qs``.
+    parameters : ndarray
+        The law's part of the parameter vector (after the plant's
+        :data:`PLANT_SIZE` entries).
+    signal_names : tuple of str
+        Names of the entries of ``signals``' result, as the law's block names them.
+    """
+
+    rhs: Callable
+    jacobian: Callable
+    signals: Callable
+    parameters: np.ndarray
+    signal_names: tuple[str, ...]
+
+
+def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,
+                    divergence_bound: float, disturbance: np.ndarray,
+                    law: np.ndarray) -> np.ndarray:
+    """The flat parameter vector the closed-loop kernels read (:func:`unpack_plant`).
+
+    Parameters
+    ----------
+    A : ndarray, shape (4, 4)
+        True plant matrix.
+    input_matrix : ndarray, shape (4, 8)
+        ``[B, B, I4]`` of the true plant.
+    Am : ndarray, shape (4, 4)
+        Reference-model matrix.
+    divergence_bound : float
+        Bound of the plant's divergence check.
+    disturbance : ndarray, shape (6,)
+        The held ``[fm1, fm2, fu1 .. fu4]`` of the segment.
+    law : ndarray
+        The law's parameters (:attr:`CompiledLaw.parameters`).
+
+    Returns
+    -------
+    ndarray, shape (PLANT_SIZE + len(law),)
+
+    Examples
+    --------
+    >>> p = loop_parameters(np.eye(4), np.ones((4, 8)), -np.eye(4), 1e6, np.zeros(6),
+    ...                     np.array([7.0]))
+    >>> p.size == PLANT_SIZE + 1, unpack_plant.python(p)[3]
+    (True, 1000000.0)
+    """
+    return np.concatenate([np.ravel(A), np.ravel(input_matrix), np.ravel(Am),
+                           [float(divergence_bound)], np.ravel(disturbance),
+                           np.ravel(law)]).astype(float)
+
+
+@kernel
+def unpack_plant(p: np.ndarray):
+    """``(A, input_matrix, Am, divergence_bound, disturbance)`` from a parameter vector.
+
+    Parameters
+    ----------
+    p : ndarray
+        Built by :func:`loop_parameters`.
+
+    Returns
+    -------
+    tuple
+        Views into ``p``.
+    """
+    return (p[0:16].reshape(4, 4), p[16:48].reshape(4, 8), p[48:64].reshape(4, 4), p[64],
+            p[65:71])
+
+
+@kernel
+def loop_derivative(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
+                    control: np.ndarray, law_derivative: np.ndarray) -> np.ndarray:
+    """``dq/dt`` of the closed loop ``[X, Xm, law states]`` given the law's part.
+
+    The plant's divergence check: a state beyond the bound (or NaN) records
+    ``status = [1, t, max|X|]`` and returns zeros, so the solver finishes at once.
+
+    Parameters
+    ----------
+    q : ndarray
+        Closed-loop state: plant ``X`` (4), reference ``Xm`` (4), the law's states.
+    t : float
+        Time.
+    p : ndarray
+        Parameter vector (:func:`loop_parameters`).
+    status : ndarray, shape (3,)
+        Divergence record (see above).
+    control : ndarray, shape (2,)
+        The law's ``ux, uy``.
+    law_derivative : ndarray
+        The law's state derivative.
+
+    Returns
+    -------
+    ndarray, shape (q.size,)
+    """
+    dq = np.zeros(q.size)
+    if status[0] != 0.0:
+        return dq
+    A, input_matrix, Am, bound, d = unpack_plant(p)
+    X = q[0:4]
+    if state_out_of_bound(X, bound):
+        status[0], status[1] = 1.0, t
+        status[2] = np.abs(X).max() if np.all(np.isfinite(X)) else np.inf
+        return dq
+    u = np.empty(8)
+    u[0:2] = control
+    u[2:8] = d
+    dq[0:4] = plant_derivative(A, input_matrix, X, u)
+    dq[4:8] = reference_derivative(Am, q[4:8])
+    dq[8:] = law_derivative
+    return dq
+
+
+@kernel
+def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarray,
+                  fu: np.ndarray, gx: np.ndarray, gu: np.ndarray) -> np.ndarray:
+    """``d(dq/dt)/dq``, chained as :meth:`gyroctl.blocks.FusedSystem.jacobian` chains it.
+
+    The law's inputs are ``[X, Xm]``, the first 8 states, so ``d u / d q = [I8, 0]``;
+    the control rows ``ux, uy`` of its output reach the plant through ``B``.
+
+    Parameters
+    ----------
+    q : ndarray
+        Closed-loop state.
+    p : ndarray
+        Parameter vector.
+    status : ndarray, shape (3,)
+        Divergence record; after a divergence the Jacobian is zero.
+    fx, fu : ndarray
+        The law's update Jacobians with respect to its states and ``[X, Xm]``.
+    gx, gu : ndarray, shape (2, ...)
+        The Jacobians of its control outputs ``ux, uy``.
+
+    Returns
+    -------
+    ndarray, shape (q.size, q.size)
+    """
+    n = q.size
+    J = np.zeros((n, n))
+    if status[0] != 0.0:
+        return J
+    A, input_matrix, Am, _, _ = unpack_plant(p)
+    B = np.ascontiguousarray(input_matrix[:, 0:2])
+    d_control = np.zeros((2, n))  # d [ux, uy] / d q
+    d_control[:, 0:8] = gu
+    d_control[:, 8:] = gx
+    J[0:4, :] = B @ d_control
+    J[0:4, 0:4] += A
+    J[4:8, 4:8] = Am
+    J[8:, 0:8] = fu
+    J[8:, 8:] += fx
+    return J
+
+
+_NOTED: set[str] = set()
+
+
+def note_not_compiled(name: str, why: str) -> None:
+    """Warn once per law that the ``compiled`` engine runs it on the Python path.
+
+    Parameters
+    ----------
+    name : str
+        The law.
+    why : str
+        The reason, one clause.
+    """
+    if name not in _NOTED:
+        _NOTED.add(name)
+        warnings.warn(f"law {name!r} is not compiled ({why}): it runs on the Python "
+                      "'fused' engine", NotCompiledWarning, stacklevel=3)
+
+
+def numba_available() -> bool:
+    """Whether the compiled engine runs compiled code (numba installed).
+
+    Returns
+    -------
+    bool
+    """
+    return HAVE_NUMBA
