@@ -32,7 +32,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import HAVE_NUMBA, kernel, plant_derivative, reference_derivative, state_out_of_bound
+from .kernels import (
+    HAVE_NUMBA,
+    dot,
+    kernel,
+    plant_derivative,
+    reference_derivative,
+    state_out_of_bound,
+)
 
 __all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "loop_parameters",
            "loop_derivative", "loop_jacobian", "unpack_plant"]
@@ -100,7 +107,7 @@ def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,
     --------
     >>> p = loop_parameters(np.eye(4), np.ones((4, 8)), -np.eye(4), 1e6, np.zeros(6),
     ...                     np.array([7.0]))
-    >>> p.size == PLANT_SIZE + 1, unpack_plant.python(p)[3]
+    >>> p.size == PLANT_SIZE + 1, float(unpack_plant.python(p)[3])
     (True, 1000000.0)
     """
     return np.concatenate([np.ravel(A), np.ravel(input_matrix), np.ravel(Am),
@@ -205,7 +212,7 @@ def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarr
     d_control = np.zeros((2, n))  # d [ux, uy] / d q
     d_control[:, 0:8] = gu
     d_control[:, 8:] = gx
-    J[0:4, :] = B @ d_control
+    J[0:4, :] = dot(B, d_control)
     J[0:4, 0:4] += A
     J[4:8, 4:8] = Am
     J[8:, 0:8] = fu

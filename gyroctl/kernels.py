@@ -27,7 +27,7 @@ try:  # numba is a dependency; the fallback keeps gyroctl usable where it has no
 except ImportError:  # pragma: no cover - exercised only without numba
     _numba = None
 
-__all__ = ["HAVE_NUMBA", "kernel", "plant_derivative", "state_out_of_bound",
+__all__ = ["HAVE_NUMBA", "kernel", "dot", "plant_derivative", "state_out_of_bound",
            "reference_derivative", "gain_law_derivative", "gain_law_jacobian",
            "control_gain_jacobian"]
 
@@ -91,6 +91,60 @@ def kernel(function: Callable) -> Callable:
     return dispatcher
 
 
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The matrix product ``a @ b`` of the kernels (``b`` a vector or a matrix).
+
+    As Python it is NumPy's ``a @ b``. Compiled, it is a plain loop: numba's ``@``
+    calls BLAS, whose call overhead (about 0.45 us) is what a 4x4 product costs a
+    hundred times over, and the kernels make a dozen such products per evaluation.
+    The loop sums in index order; results agree with BLAS to round-off.
+
+    Parameters
+    ----------
+    a : ndarray, shape (m, n)
+        Matrix.
+    b : ndarray, shape (n,) or (n, k)
+        Vector or matrix.
+
+    Returns
+    -------
+    ndarray, shape (m,) or (m, k)
+
+    Examples
+    --------
+    >>> dot(np.eye(2), np.array([1.0, 2.0]))
+    array([1., 2.])
+    """
+    return a @ b
+
+
+if _numba is not None:
+    from numba.extending import overload as _overload
+
+    @_overload(dot)
+    def _dot_compiled(a, b):
+        if b.ndim == 1:
+            def matvec(a, b):
+                out = np.zeros(a.shape[0])
+                for i in range(a.shape[0]):
+                    acc = 0.0
+                    for j in range(a.shape[1]):
+                        acc += a[i, j] * b[j]
+                    out[i] = acc
+                return out
+            return matvec
+
+        def matmat(a, b):
+            out = np.zeros((a.shape[0], b.shape[1]))
+            for i in range(a.shape[0]):
+                for k in range(a.shape[1]):
+                    aik = a[i, k]
+                    for j in range(b.shape[1]):
+                        out[i, j] += aik * b[k, j]
+            return out
+        return matmat
+
+
 @kernel
 def plant_derivative(A: np.ndarray, input_matrix: np.ndarray, X: np.ndarray,
                      u: np.ndarray) -> np.ndarray:
@@ -116,7 +170,7 @@ def plant_derivative(A: np.ndarray, input_matrix: np.ndarray, X: np.ndarray,
     >>> plant_derivative.python(-np.eye(4), np.ones((4, 8)), np.ones(4), np.zeros(8))
     array([-1., -1., -1., -1.])
     """
-    return A @ X + input_matrix @ u
+    return dot(A, X) + dot(input_matrix, u)
 
 
 @kernel
@@ -162,7 +216,7 @@ def reference_derivative(Am: np.ndarray, Xm: np.ndarray) -> np.ndarray:
     >>> reference_derivative.python(np.eye(4), np.arange(4.0))
     array([0., 1., 2., 3.])
     """
-    return Am @ Xm
+    return dot(Am, Xm)
 
 
 @kernel

@@ -281,11 +281,12 @@ def integrate_hand(loop, scenario, held, times, tightening=100.0):
     return Y
 
 
+@pytest.mark.parametrize("engine", ["fused", "compiled"])
 @pytest.mark.parametrize("condition", ["nominal", "uncertain+disturbed"])
-def test_simulation_matches_hand_written_composite_loop(condition):
+def test_simulation_matches_hand_written_composite_loop(condition, engine):
     sections = NOMINAL if condition == "nominal" else PAPER_CONDITIONS
     s = scenario_with("benchmark", MODERATE, **sections,
-                      simulation=dict(TIGHTER, t_final=1.0, n_points=21))
+                      simulation=dict(TIGHTER, t_final=1.0, n_points=21, engine=engine))
     loop = build_closed_loop(s, "composite")
     r = simulate(s, "composite")
     hand = HandComposite(s, loop.truth)

@@ -236,6 +236,20 @@ def test_interconnection_matches_hand_written_closed_loop(agreement):
         assert result.s is None
 
 
+@pytest.mark.parametrize("case_id", list(AGREEMENT))
+def test_compiled_engine_matches_hand_written_closed_loop(case_id):
+    # The compiled engine (numba kernels through odeint) against the same hand-written
+    # loop and with the same bounds as the fused engine above.
+    scenario, fused, loop, Y, _ = agreement_run(case_id)
+    compiled = simulate(scenario.with_overrides({"simulation": {"engine": "compiled"}}),
+                        fused.controller)
+    assert compiled.scenario.simulation.engine == "compiled"
+    assert_allclose(compiled.X, Y[:, :4], rtol=0, atol=1e-6 * max_abs(Y[:, :4]))
+    dK_hand = Y[:, 4:12] - Y[0, 4:12]
+    dK = compiled.K.reshape(-1, 8) - compiled.K.reshape(-1, 8)[0]
+    assert_allclose(dK, dK_hand, rtol=0, atol=1e-6 * max_abs(dK_hand))
+
+
 def test_control_input_matches_hand_written_law(agreement):
     scenario, result, loop, Y, _ = agreement
     u_hand = np.array([loop.control(tk, q) for tk, q in zip(result.t, Y, strict=True)])
@@ -614,9 +628,10 @@ def test_adaptive_loop_without_lyapunov_solution_is_a_design_error():
         build_closed_loop(scenario, "adaptive", t_final=1.0)
 
 
+@pytest.mark.parametrize("engine", ["fused", "compiled"])
 @pytest.mark.parametrize("controller, gain", [("adaptive", NEGATIVE_DAMPING),
                                               ("sliding", NON_HURWITZ)])
-def test_divergence_time_is_when_the_state_crosses_the_bound(controller, gain):
+def test_divergence_time_is_when_the_state_crosses_the_bound(controller, gain, engine):
     # Adaptation off: X = Xm + expm(Acl t) e(0) exactly, so the crossing time is known.
     ref = gyroctl.load_scenario("benchmark").reference
     key = "Kf" if controller == "adaptive" else "Ke"
@@ -625,9 +640,11 @@ def test_divergence_time_is_when_the_state_crosses_the_bound(controller, gain):
     scenario = make_scenario("benchmark", **{controller: off}, disturbance=UNDISTURBED,
                              uncertainty=NOMINAL,
                              simulation={"t_final": t_final, "k0_scale": 1.0,
-                                         "divergence_bound": bound})
-    with pytest.raises(DivergenceError) as info:
+                                         "divergence_bound": bound, "engine": engine})
+    with pytest.raises(DivergenceError, match=r"\|state\| = .* > divergence_bound = 1000") \
+            as info:
         simulate(scenario, controller)
+    assert info.value.controller == controller
     dt = 1e-4
     step = expm((reference_matrix(ref) + B @ np.array(gain)) * dt)
     e = scenario.simulation.x0 - reference_state(ref, 0.0)

@@ -19,7 +19,13 @@ from ..blocks import Block
 from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
 from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
-from ..kernels import control_gain_jacobian, gain_law_derivative, gain_law_jacobian, kernel
+from ..kernels import (
+    control_gain_jacobian,
+    dot,
+    gain_law_derivative,
+    gain_law_jacobian,
+    kernel,
+)
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
@@ -199,8 +205,8 @@ def adaptive_update(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain: np.ndarr
     ndarray, shape (8,)
     """
     e = X - Xm
-    dk = gain_law_derivative(gain @ e, X)
-    return dk - leak @ (k - k_prior) if leaky else dk
+    dk = gain_law_derivative(dot(gain, e), X)
+    return dk - dot(leak, k - k_prior) if leaky else dk
 
 
 @kernel
@@ -225,8 +231,8 @@ def adaptive_update_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain:
     fu : ndarray, shape (8, 8)
     """
     e = X - Xm
-    dv, dX = gain_law_jacobian(gain @ e, X)
-    d_e = dv @ gain  # e = X - Xm
+    dv, dX = gain_law_jacobian(dot(gain, e), X)
+    d_e = dot(dv, gain)  # e = X - Xm
     fu = np.empty((8, 8))
     fu[:, 0:4] = dX + d_e
     fu[:, 4:8] = -d_e
@@ -256,8 +262,8 @@ def adaptive_output(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray
     """
     e = X - Xm
     y = np.empty(9)
-    y[0:2] = k.reshape(2, 4) @ X + Kf @ e
-    y[2:9] = E @ k + E_offset
+    y[0:2] = dot(k.reshape(2, 4), X) + dot(Kf, e)
+    y[2:9] = dot(E, k) + E_offset
     return y
 
 

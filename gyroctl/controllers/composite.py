@@ -39,7 +39,13 @@ from ..check import Check
 from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
 from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
-from ..kernels import control_gain_jacobian, gain_law_derivative, gain_law_jacobian, kernel
+from ..kernels import (
+    control_gain_jacobian,
+    dot,
+    gain_law_derivative,
+    gain_law_jacobian,
+    kernel,
+)
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
@@ -215,8 +221,8 @@ def composite_parts(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray
     """
     e = X - Xm
     KT, xf, uf = q[0:8].reshape(2, 4), q[8:12], q[12:14]
-    control = KT @ X + Kf @ e
-    eps = Bp @ (a * (X - xf) - Am @ xf) - uf + KT @ xf
+    control = dot(KT, X) + dot(Kf, e)
+    eps = dot(Bp, a * (X - xf) - dot(Am, xf)) - uf + dot(KT, xf)
     return e, KT, xf, uf, control, eps
 
 
@@ -251,9 +257,9 @@ def composite_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, G: np.ndarray
     ndarray, shape (14,)
     """
     e, KT, xf, uf, control, eps = composite_parts(q, X, Xm, Kf, a, Bp, Am)
-    dk = gain_law_derivative(G @ e, X) + gamma * gain_law_derivative(M @ eps, xf)
+    dk = gain_law_derivative(dot(G, e), X) + gamma * gain_law_derivative(dot(M, eps), xf)
     dq = np.empty(14)
-    dq[0:8] = dk - leak @ (q[0:8] - k_prior) if leaky else dk
+    dq[0:8] = dk - dot(leak, q[0:8] - k_prior) if leaky else dk
     dq[8:12] = a * (X - xf)
     dq[12:14] = a * (control - uf)
     return dq
@@ -283,21 +289,21 @@ def composite_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, G: n
     fu : ndarray, shape (14, 8)
     """
     e, KT, xf, uf, control, eps = composite_parts(q, X, Xm, Kf, a, Bp, Am)
-    dv, dXg = gain_law_jacobian(G @ e, X)          # gradient term
-    dve, dxfp = gain_law_jacobian(M @ eps, xf)     # prediction term (times gamma)
-    dk_eps = gamma * dve @ M                       # d dk / d eps, 8x2 (v = M eps)
+    dv, dXg = gain_law_jacobian(dot(G, e), X)          # gradient term
+    dve, dxfp = gain_law_jacobian(dot(M, eps), xf)     # prediction term (times gamma)
+    dk_eps = dot(gamma * dve, M)                      # d dk / d eps, 8x2 (v = M eps)
     deps_dk, _ = control_gain_jacobian(KT, xf)
     du_dk, _ = control_gain_jacobian(KT, X)
     fx = np.zeros((14, 14))
-    fx[0:8, 0:8] = leak_jacobian + dk_eps @ deps_dk
-    fx[0:8, 8:12] = dk_eps @ (deps_dxf_const + KT) + gamma * dxfp
+    fx[0:8, 0:8] = leak_jacobian + dot(dk_eps, deps_dk)
+    fx[0:8, 8:12] = dot(dk_eps, deps_dxf_const + KT) + gamma * dxfp
     fx[0:8, 12:14] = -dk_eps
     fx[8:12, 8:12] = -a * np.eye(4)
     fx[12:14, 0:8] = a * du_dk
     fx[12:14, 12:14] = -a * np.eye(2)
-    d_e = dv @ G
+    d_e = dot(dv, G)
     fu = np.zeros((14, 8))
-    fu[0:8, 0:4] = dXg + d_e + dk_eps @ deps_dX
+    fu[0:8, 0:4] = dXg + d_e + dot(dk_eps, deps_dX)
     fu[0:8, 4:8] = -d_e
     fu[8:12, 0:4] = a * np.eye(4)
     fu[12:14, 0:4] = a * (KT + Kf)
@@ -325,7 +331,7 @@ def composite_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarra
     e, KT, xf, uf, control, eps = composite_parts(q, X, Xm, Kf, a, Bp, Am)
     y = np.empty(11)
     y[0:2] = control
-    y[2:9] = E @ q[0:8] + E_offset
+    y[2:9] = dot(E, q[0:8]) + E_offset
     y[9:11] = eps
     return y
 

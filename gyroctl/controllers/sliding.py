@@ -25,7 +25,13 @@ from ..check import Check
 from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
 from ..design import SINGULAR_CONDITION, gain_or_poles, is_hurwitz, place_gain, rho_bound
 from ..errors import DesignError, ParameterError
-from ..kernels import control_gain_jacobian, gain_law_derivative, gain_law_jacobian, kernel
+from ..kernels import (
+    control_gain_jacobian,
+    dot,
+    gain_law_derivative,
+    gain_law_jacobian,
+    kernel,
+)
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
@@ -301,11 +307,11 @@ def sliding_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
     ndarray, shape (10,)
     """
     e = X - Xm
-    s = lam @ e - q[8:10]
-    dk = gain_law_derivative(gain @ s, X)
+    s = dot(lam, e) - q[8:10]
+    dk = gain_law_derivative(dot(gain, s), X)
     dq = np.empty(10)
-    dq[0:8] = dk - leak @ (q[0:8] - k_prior) if leaky else dk
-    dq[8:10] = lam_acl @ e
+    dq[0:8] = dk - dot(leak, q[0:8] - k_prior) if leaky else dk
+    dq[8:10] = dot(lam_acl, e)
     return dq
 
 
@@ -334,13 +340,13 @@ def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     fu : ndarray, shape (10, 8)
     """
     e = X - Xm
-    s = lam @ e - q[8:10]
-    dv, dX = gain_law_jacobian(gain @ s, X)
+    s = dot(lam, e) - q[8:10]
+    dv, dX = gain_law_jacobian(dot(gain, s), X)
     fx = np.zeros((10, 10))
     fx[0:8, 0:8] = leak_jacobian
-    fx[0:8, 8:10] = dv @ gain @ ds_dz
+    fx[0:8, 8:10] = dot(dot(dv, gain), ds_dz)
     fu = np.empty((10, 8))
-    fu[0:8] = dv @ gain @ ds_du
+    fu[0:8] = dot(dot(dv, gain), ds_du)
     fu[8:10] = dz_du
     fu[0:8, 0:4] += dX
     return fx, fu
@@ -373,11 +379,12 @@ def sliding_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
         ``ux, uy``, ``s1, s2`` and the seven estimates.
     """
     e = X - Xm
-    s = lam @ e - q[8:10]
+    s = dot(lam, e) - q[8:10]
     y = np.empty(11)
-    y[0:2] = q[0:8].reshape(2, 4) @ X + Ke @ e - switching @ switching_direction(s, epsilon)
+    y[0:2] = (dot(q[0:8].reshape(2, 4), X) + dot(Ke, e)
+              - dot(switching, switching_direction(s, epsilon)))
     y[2:4] = s
-    y[4:11] = E @ q[0:8] + E_offset
+    y[4:11] = dot(E, q[0:8]) + E_offset
     return y
 
 
@@ -404,18 +411,18 @@ def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     gu : ndarray, shape (11, 8)
     """
     e = X - Xm
-    s = lam @ e - q[8:10]
+    s = dot(lam, e) - q[8:10]
     dk, dX = control_gain_jacobian(q[0:8].reshape(2, 4), X)
-    W = switching @ switching_direction_jacobian(s, epsilon)  # d(switching term)/ds
+    W = dot(switching, switching_direction_jacobian(s, epsilon))  # d(switching term)/ds
     gx = np.zeros((11, 10))
     gx[0:2, 0:8] = dk
-    gx[0:2, 8:10] = -W @ ds_dz
+    gx[0:2, 8:10] = dot(-W, ds_dz)
     gx[2:4, 8:10] = ds_dz
     gx[4:11, 0:8] = E
     gu = np.zeros((11, 8))
     gu[0:2, 0:4] = Ke
     gu[0:2, 4:8] = -Ke
-    gu[0:2] = gu[0:2] - W @ ds_du
+    gu[0:2] = gu[0:2] - dot(W, ds_du)
     gu[0:2, 0:4] += dX
     gu[2:4] = ds_du
     return gx, gu
