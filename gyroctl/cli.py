@@ -8,6 +8,7 @@ record a diverged run in their tables, warn, and exit 0).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from collections.abc import Sequence
@@ -83,6 +84,8 @@ def _parser() -> _Parser:
     cp.add_argument("--out", required=True, metavar="DIR", help="output folder")
     cp.add_argument("--no-plots", action="store_true", help="write the tables only")
     cp.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    cp.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
     cp.add_argument("--json", action="store_true",
                     help="print the JSON of comparison.json instead of the table")
 
@@ -100,6 +103,8 @@ def _parser() -> _Parser:
                     help="what is redrawn per run (default: both)")
     mc.add_argument("--workers", type=int, metavar="W",
                     help="worker processes (default: one per CPU; 1 runs in this process)")
+    mc.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
     mc.add_argument("--t-final", type=float, metavar="T",
                     help="horizon (non-dimensional), overriding [simulation] t_final")
     mc.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -278,11 +283,12 @@ def _cmd_compare(args) -> int:
         progress.show(f"{runs[i][0]}/{runs[i][1]} {100.0 * (done - i * T) / T:5.1f} %  "
                       f"(run {i + 1} of {len(runs)})")
 
-    with warnings.catch_warnings(record=True) as caught:
+    with _study_executor(args.scheduler) as executor, \
+            warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             comparison = compare(scenario, conditions, controllers=controllers,
-                                 progress=report)
+                                 progress=report, executor=executor)
         finally:
             progress.clear()
     _report_warnings(caught)
@@ -299,7 +305,6 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_monte_carlo(args) -> int:
-    import warnings
     from concurrent.futures import ThreadPoolExecutor
     from pathlib import Path
 
@@ -308,10 +313,7 @@ def _cmd_monte_carlo(args) -> int:
     from .studies.compare import (
         check_outputs,
         monte_carlo_files,
-        monte_carlo_text,
-        write_monte_carlo,
     )
-    from .studies.montecarlo import monte_carlo
 
     _check_t_final(args)
     if args.runs < 1:
@@ -325,8 +327,34 @@ def _cmd_monte_carlo(args) -> int:
     check_outputs(out, monte_carlo_files(out), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
     progress = _StudyProgress("monte-carlo")
+    if args.scheduler is not None and args.workers is not None:
+        raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
+                             "the cluster's workers run the study")
     # One worker: the runs go in this process (a thread), without starting a pool.
     executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
+    with contextlib.ExitStack() as stack:
+        if args.scheduler is not None:
+            executor = stack.enter_context(_study_executor(args.scheduler))
+        return _monte_carlo_on(args, scenario, out, controllers, progress, executor,
+                               owned=args.scheduler is None)
+
+
+def _study_executor(address):
+    """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
+    if address is None:
+        return contextlib.nullcontext(None)
+    from .studies.cluster import scheduler_executor
+
+    return scheduler_executor(address)
+
+
+def _monte_carlo_on(args, scenario, out, controllers, progress, executor, owned) -> int:
+    import warnings
+
+    from .errors import ParameterError
+    from .studies.compare import monte_carlo_text, write_monte_carlo
+    from .studies.montecarlo import monte_carlo
+
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -350,7 +378,7 @@ def _cmd_monte_carlo(args) -> int:
             finally:
                 progress.clear()
     finally:
-        if executor is not None:
+        if executor is not None and owned:
             executor.shutdown(wait=False, cancel_futures=True)
     _report_warnings(caught)
     for c in mc.controllers:

@@ -235,8 +235,9 @@ def note_not_compiled(name: str, why: str) -> None:
     """
     if name not in _NOTED:
         _NOTED.add(name)
-        warnings.warn(f"law {name!r} is not compiled ({why}): it runs on the Python "
-                      "'fused' engine", NotCompiledWarning, stacklevel=3)
+        where = "" if "numba" in why else ": it runs on the Python 'fused' engine"
+        warnings.warn(f"law {name!r} is not compiled ({why}){where}", NotCompiledWarning,
+                      stacklevel=3)
 
 
 def numba_available() -> bool:

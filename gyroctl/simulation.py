@@ -24,6 +24,7 @@ from scipy.integrate import ODEintWarning, odeint, solve_ivp
 from . import _checks
 from .blocks import fuse
 from .compiled import PLANT_SIZE, loop_parameters, note_not_compiled
+from .kernels import HAVE_NUMBA
 from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.gainlaw import ESTIMATE_NAMES
@@ -165,6 +166,9 @@ class ClosedLoop:
             note_not_compiled(law.name, "its compiled() returns None")
             self.engine = "fused"
             return
+        if not HAVE_NUMBA:
+            note_not_compiled(law.name, "numba is not installed; its kernels run as Python "
+                              "through odeint")
         self.compiled = compiled
         A, B = plant_matrices(self.truth)
         self._compiled_p = loop_parameters(

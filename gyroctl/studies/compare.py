@@ -31,19 +31,21 @@ import os
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import _checks
 from ..baseline import identify_from_result
-from ..config import Scenario, scenario_to_toml
-from ..controllers import resolve_controllers
+from ..config import Scenario, scenario_from_dict, scenario_to_toml
+from ..controllers import get_controller, resolve_controllers
+from ..controllers.registry import ensure_registered, plugin_files
 from ..errors import DivergenceError, ParameterError
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
 from ..report.files import write_atomically
-from ..simulation import build_closed_loop, run_closed_loop
+from ..simulation import build_closed_loop, run_closed_loop, simulate
 from ..uncertainty import draw_true_plant
 from .conditions import (
     CONDITIONS,
@@ -324,7 +326,7 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
             t_final: float | None = None,
             controllers: str | Sequence[str] = "all",
             progress: Callable[[float, float], None] | None = None,
-            baseline: bool = True) -> Comparison:
+            baseline: bool = True, executor: Executor | None = None) -> Comparison:
     """Run every controller under every condition and tabulate the comparison.
 
     Parameters
@@ -345,6 +347,12 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
         controller, covers ``[k T, (k + 1) T)``) and ``total = n_runs * T``.
     baseline : bool
         Whether to add the least-squares rows (default True).
+    executor : concurrent.futures.Executor, optional
+        Where the runs go (all submitted at once, used as given and not shut down):
+        a process pool, ``distributed.Client(...).get_executor()``
+        (:func:`gyroctl.studies.cluster.scheduler_executor`), ... Default: one after
+        the other in this process. The numbers are the same either way; ``progress``
+        is then called as each run finishes.
 
     Returns
     -------
@@ -397,6 +405,10 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     # Built before any run, so design errors surface first.
     loops = {(c, k): build_closed_loop(scenarios[c], k) for c in conditions for k in controllers}
 
+    futures = None if executor is None else {
+        key: executor.submit(_run_remote, scenarios[key[0]].to_dict(), scenarios[key[0]].name,
+                             key[1], plugin_files(), _portable_laws(controllers))
+        for key in loops}
     results, metrics, divergences, table = {}, {}, {}, []
     low = []
     T = scenario.simulation.t_final
@@ -409,7 +421,12 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
             report = None if progress is None else (
                 lambda t, _T, offset=offset: progress(offset + t, total))
             try:
-                result = run_closed_loop(loops[key], progress=report)
+                if futures is None:
+                    result = run_closed_loop(loops[key], progress=report)
+                else:
+                    result = _remote_result(futures[key].result())
+                    if progress is not None:
+                        progress(offset + T, total)
             except DivergenceError as exc:
                 divergences[key] = str(exc)
                 rows.append(_failed_row(cond, ctrl, ctrl, "diverged", str(exc),
@@ -436,6 +453,28 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
                       conditions=conditions, controllers=controllers, overrides=overrides,
                       scenarios=scenarios, truth=truth, results=results, metrics=metrics,
                       divergences=divergences, table=table)
+
+
+def _portable_laws(controllers: Sequence[str]) -> tuple:
+    # Laws travel with the tasks so that a worker knows them; a plug-in file's laws are
+    # loaded from the file instead (its module cannot be imported by name there).
+    return tuple(law for law in (get_controller(c) for c in controllers)
+                 if not type(law).__module__.startswith("gyroctl_plugin_"))
+
+
+def _run_remote(source: dict, name: str, controller: str, plugins: tuple, laws: tuple):
+    """One run of the comparison on a worker: ``("ok", result)`` or ``("diverged", ...)``."""
+    ensure_registered(plugins, laws)
+    try:
+        return "ok", simulate(scenario_from_dict(source, name=name), controller)
+    except DivergenceError as exc:  # its arguments do not survive pickling: send them
+        return "diverged", exc.controller, exc.time, exc.reason
+
+
+def _remote_result(outcome: tuple):
+    if outcome[0] == "diverged":
+        raise DivergenceError(*outcome[1:])
+    return outcome[1]
 
 
 def _finite(v: object) -> float | None:
