@@ -24,12 +24,12 @@ from scipy.integrate import ODEintWarning, odeint, solve_ivp
 from . import _checks
 from .blocks import fuse
 from .compiled import PLANT_SIZE, loop_parameters, note_not_compiled
-from .kernels import HAVE_NUMBA
 from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.gainlaw import ESTIMATE_NAMES
 from .disturbance import HeldDisturbance, held_disturbance
 from .errors import DivergenceError, ParameterError
+from .kernels import HAVE_NUMBA
 from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
