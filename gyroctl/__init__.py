@@ -44,6 +44,7 @@ from .errors import (
     GyroctlError,
     MatchingError,
     ParameterError,
+    WorkBudgetError,
 )
 from .matching import (
     MatchingResult,
@@ -110,6 +111,6 @@ __all__ = [
     "Scenario", "PRESETS", "load_scenario", "scenario_from_dict", "scenario_to_toml",
     # errors
     "GyroctlError", "ConfigError", "ParameterError", "DesignError", "MatchingError",
-    "DivergenceError",
+    "DivergenceError", "WorkBudgetError",
     "__version__",
 ]

@@ -1,26 +1,28 @@
 """The ``gyroctl`` command line: a thin layer over the library.
 
 Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error;
-3 a simulation diverged (``simulate``; the studies ``compare`` and ``monte-carlo``
-record a diverged run in their tables, warn, and exit 0).
+3 a simulation diverged or could not be completed within its work budget
+(``simulate``; the studies ``compare`` and ``monte-carlo`` record a diverged run in
+their tables, warn, and exit 0); 4 an internal error (a bug: please report it; the
+traceback is printed with ``--debug``); 130 interrupted by Ctrl-C, 143 by SIGTERM.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import json
 import sys
 from collections.abc import Sequence
 
-from .errors import DivergenceError, GyroctlError
+from .errors import DivergenceError, GyroctlError, WorkBudgetError
 
-__all__ = ["main", "EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_USAGE", "EXIT_DIVERGED"]
+__all__ = ["main", "EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_USAGE", "EXIT_DIVERGED",
+           "EXIT_INTERNAL"]
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 EXIT_DIVERGED = 3
+EXIT_INTERNAL = 4
 
 # gyroctl.studies.conditions.CONDITIONS, spelled out so that --help does not import the library
 # (tests/test_compare_cli.py checks that they agree).
@@ -53,6 +55,8 @@ def _parser() -> _Parser:
     parser.add_argument("--plugin", action="append", default=[], metavar="FILE",
                         help="a Python file that registers identification laws "
                         "(gyroctl.register_controller); may be repeated")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an internal error, and library warnings")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     dc = sub.add_parser("design-check", help="eigenvalues, P, Q and the paper's conditions")
@@ -119,12 +123,13 @@ def _parser() -> _Parser:
 
 
 def _cmd_design_check(args) -> int:
+    from ._checks import json_text
     from .check import check_design
     from .config import load_scenario
 
     report = check_design(load_scenario(args.preset, args.config))
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2))
+        print(json_text(report.to_dict()))  # non-finite numbers as null, flagged
     else:
         print(report.to_text())
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED
@@ -173,6 +178,16 @@ def _check_t_final(args) -> None:
         horizon("--t-final", args.t_final)
 
 
+def _out(args):
+    from pathlib import Path
+
+    from .errors import ParameterError
+
+    if args.out.strip() == "":  # Path("") is the current folder: never meant
+        raise ParameterError("--out", "an empty folder name; give the output folder")
+    return Path(args.out)
+
+
 def _scenario(args):
     from .config import load_scenario
 
@@ -184,18 +199,17 @@ def _scenario(args):
 
 def _cmd_simulate(args) -> int:
     import warnings
-    from pathlib import Path
 
     from .blocks import NumericalJacobianWarning
     from .check import check_design
     from .controllers import resolve_controllers
     from .report.files import check_writable, write_outputs
-    from .simulation import build_closed_loop, run_closed_loop
+    from .simulation import build_closed_loop, long_run_warning, run_closed_loop
 
     _check_t_final(args)
     scenario = _scenario(args)
     controllers = list(resolve_controllers(args.controller, "--controller"))
-    out = Path(args.out)
+    out = _out(args)
     check_writable(out, controllers, not args.no_plots, args.force)
     # Built once, before any long run, so design errors surface first.
     with warnings.catch_warnings(record=True) as caught:
@@ -210,6 +224,9 @@ def _cmd_simulate(args) -> int:
         print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
     results = []
     for loop in loops:
+        long_run = long_run_warning(loop)
+        if long_run:
+            _warn(long_run)
         progress = _Progress(loop.controller)
         result = run_closed_loop(loop, progress=progress)
         progress.done(result.wall_time)
@@ -253,14 +270,19 @@ def _warn(message: str) -> None:
 
 
 def _report_warnings(caught) -> None:
-    """Library warnings (low excitation) as one-line CLI warnings."""
+    """gyroctl's own warnings (low excitation) as one-line CLI warnings.
+
+    Warnings of numpy, scipy and python-control are shown with ``--debug`` only.
+    """
+    from .metrics import LowExcitationWarning
+
     for w in caught:
-        _warn(str(w.message))
+        if issubclass(w.category, LowExcitationWarning) or _DEBUG[0]:
+            _warn(str(w.message))
 
 
 def _cmd_compare(args) -> int:
     import warnings
-    from pathlib import Path
 
     from .controllers import resolve_controllers
     from .studies.compare import check_outputs, compare, comparison_files, write_comparison
@@ -269,7 +291,7 @@ def _cmd_compare(args) -> int:
     _check_t_final(args)
     conditions = parse_conditions(args.scenarios, "--scenarios")
     scenario = _scenario(args)
-    out = Path(args.out)
+    out = _out(args)
     # Every condition's files, as write_comparison checks: a figure left by a study of
     # other conditions must stop us before the runs, not after.
     check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
@@ -283,12 +305,12 @@ def _cmd_compare(args) -> int:
         progress.show(f"{runs[i][0]}/{runs[i][1]} {100.0 * (done - i * T) / T:5.1f} %  "
                       f"(run {i + 1} of {len(runs)})")
 
-    with _study_executor(args.scheduler) as executor, \
-            warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            comparison = compare(scenario, conditions, controllers=controllers,
-                                 progress=report, executor=executor)
+            with _study_executor(args.scheduler) as executor:
+                comparison = compare(scenario, conditions, controllers=controllers,
+                                     progress=report, executor=executor)
         finally:
             progress.clear()
     _report_warnings(caught)
@@ -305,15 +327,18 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_monte_carlo(args) -> int:
+    import warnings
     from concurrent.futures import ThreadPoolExecutor
-    from pathlib import Path
 
     from .controllers import resolve_controllers
     from .errors import ParameterError
     from .studies.compare import (
         check_outputs,
         monte_carlo_files,
+        monte_carlo_text,
+        write_monte_carlo,
     )
+    from .studies.montecarlo import MAX_RUNS, monte_carlo
 
     _check_t_final(args)
     if args.runs < 1:
@@ -322,8 +347,16 @@ def _cmd_monte_carlo(args) -> int:
         raise ParameterError("--seed", f"must be an integer >= 0, got {args.seed}")
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", f"must be an integer >= 1, got {args.workers}")
+    if args.runs > MAX_RUNS:
+        raise ParameterError("--runs", f"at most {MAX_RUNS:,} runs per controller, got "
+                             f"{args.runs}")
+    cpus = _cpu_count()
+    if args.workers is not None and args.workers > cpus:
+        _warn(f"--workers {args.workers} is more than the {cpus} CPU(s) available; "
+              f"using {cpus}")
+        args.workers = cpus
     scenario = _scenario(args)
-    out = Path(args.out)
+    out = _out(args)
     check_outputs(out, monte_carlo_files(out), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
     progress = _StudyProgress("monte-carlo")
@@ -332,30 +365,10 @@ def _cmd_monte_carlo(args) -> int:
                              "the cluster's workers run the study")
     # One worker: the runs go in this process (a thread), without starting a pool.
     executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
-    with contextlib.ExitStack() as stack:
-        if args.scheduler is not None:
-            executor = stack.enter_context(_study_executor(args.scheduler))
-        return _monte_carlo_on(args, scenario, out, controllers, progress, executor,
-                               owned=args.scheduler is None)
-
-
-def _study_executor(address):
-    """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
-    if address is None:
-        return contextlib.nullcontext(None)
-    from .studies.cluster import scheduler_executor
-
-    return scheduler_executor(address)
-
-
-def _monte_carlo_on(args, scenario, out, controllers, progress, executor, owned) -> int:
-    import warnings
-
-    from .errors import ParameterError
-    from .studies.compare import monte_carlo_text, write_monte_carlo
-    from .studies.montecarlo import monte_carlo
-
+    cluster = _study_executor(args.scheduler)
     try:
+        if args.scheduler is not None:
+            executor = cluster.__enter__()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
@@ -378,7 +391,9 @@ def _monte_carlo_on(args, scenario, out, controllers, progress, executor, owned)
             finally:
                 progress.clear()
     finally:
-        if executor is not None and owned:
+        if args.scheduler is not None:
+            cluster.__exit__(None, None, None)
+        elif executor is not None:
             executor.shutdown(wait=False, cancel_futures=True)
     _report_warnings(caught)
     for c in mc.controllers:
@@ -392,6 +407,17 @@ def _monte_carlo_on(args, scenario, out, controllers, progress, executor, owned)
     return EXIT_OK
 
 
+def _study_executor(address):
+    """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
+    if address is None:
+        import contextlib
+
+        return contextlib.nullcontext(None)
+    from .studies.cluster import scheduler_executor
+
+    return scheduler_executor(address)
+
+
 def _cmd_controllers(args) -> int:
     from .controllers import controller_names, get_controller
 
@@ -401,6 +427,26 @@ def _cmd_controllers(args) -> int:
         print(f"{name:<{width}}  {get_controller(name).description}")
     return EXIT_OK
 
+
+def _cpu_count() -> int:
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))  # the CPUs this process may use
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: the same cleanup runs on the way out."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
+# --debug of the running command (library warnings and tracebacks shown).
+_DEBUG = [False]
 
 _COMMANDS = {"design-check": _cmd_design_check, "simulate": _cmd_simulate,
              "compare": _cmd_compare, "monte-carlo": _cmd_monte_carlo,
@@ -426,32 +472,64 @@ def main(argv: Sequence[str] | None = None) -> int:
     fei2012  ...
     0
     """
+    import signal
+    import threading
+    import warnings
+
+    debug = argv is not None and "--debug" in argv or argv is None and "--debug" in sys.argv
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    _DEBUG[0] = debug
     parser = _parser()
     try:
-        try:
-            args = parser.parse_args(argv)
-        except SystemExit as exc:  # --help and --version print and "exit" 0
-            return int(exc.code or 0)
-        if args.command is None:
-            parser.print_help()
-            return EXIT_USAGE
-        from .controllers import load_plugin
+        with warnings.catch_warnings():
+            if not debug:  # numpy/scipy/control chatter is not the user's business
+                warnings.simplefilter("ignore")
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit as exc:  # --help and --version print and "exit" 0
+                return int(exc.code or 0)
+            if args.command is None:
+                parser.print_help()
+                return EXIT_USAGE
+            from .controllers import load_plugin
 
-        for plugin in args.plugin:
-            load_plugin(plugin)
-        return _COMMANDS[args.command](args)
+            for plugin in args.plugin:
+                load_plugin(plugin)
+            return _COMMANDS[args.command](args)
     except _UsageError as exc:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except DivergenceError as exc:
+    except (DivergenceError, WorkBudgetError) as exc:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except GyroctlError as exc:
-        print(f"gyroctl: error: {exc}", file=sys.stderr)
+        print(f"gyroctl: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    except _Terminated:
+        print("gyroctl: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("gyroctl: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, never a verdict: not exit 1
+        if debug:
+            import traceback
+
+            traceback.print_exc()
+        print(f"gyroctl: internal error, please report: {type(exc).__name__}: "
+              f"{_one_line(exc)} (run with --debug for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
+    finally:
+        _DEBUG[0] = False
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 500 else text[:497] + "..."
 
 
 def console_main() -> None:  # pragma: no cover - thin wrapper for the console script

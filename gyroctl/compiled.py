@@ -17,11 +17,14 @@ A law takes part when its :meth:`~gyroctl.controllers.Controller.compiled` retur
 one-line :class:`NotCompiledWarning`.
 
 Every kernel takes ``(q, t, p, status)``: the closed-loop state, the time, the
-parameter vector and a 3-entry status array. The plant's divergence check cannot
-raise from compiled code, so it records ``status = [1, t, max|X|]`` and makes the
-loop stand still (zero derivative); the engine raises the same
-:class:`~gyroctl.errors.DivergenceError` as the Python plant block once the solver
-returns.
+parameter vector and a status array ``[stopped, time, evaluations, budget]``.
+Compiled code cannot raise gyroctl's errors, so the kernel counts its evaluations
+against the work budget (``[simulation] max_evaluations``) and, when the budget runs
+out or a state overflows, records it and makes the loop stand still (zero
+derivative) so that the solver returns at once; the engine then raises the
+:class:`~gyroctl.errors.WorkBudgetError` of the other engines. Divergence is judged
+as the other engines judge it, on the states the solver returns, never on a trial
+stage.
 """
 
 from __future__ import annotations
@@ -41,7 +44,8 @@ from .kernels import (
     state_out_of_bound,
 )
 
-__all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "loop_parameters",
+__all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "RUNAWAY", "OUT_OF_BUDGET",
+           "RUNAWAY_BOUND", "loop_parameters",
            "loop_derivative", "loop_jacobian", "unpack_plant"]
 
 #: Length of the plant-reference-disturbance part of the parameter vector.
@@ -59,7 +63,8 @@ class CompiledLaw:
     Parameters
     ----------
     rhs : callable
-        ``rhs(q, t, p, status) -> dq/dt`` of the whole closed loop (numba kernel).
+        ``rhs(q, t, p, status) -> dq/dt`` of the whole closed loop (numba kernel;
+        ``status`` as for :func:`loop_derivative`).
     jacobian : callable
         ``jacobian(q, t, p, status) -> d(dq/dt)/dq``.
     signals : callable
@@ -133,13 +138,20 @@ def unpack_plant(p: np.ndarray):
             p[65:71])
 
 
+#: ``status[0]`` after a run: 0 ran, 1 a state overflowed, 2 the work budget ran out.
+RUNAWAY, OUT_OF_BUDGET = 1.0, 2.0
+#: A state this large (or NaN) is no longer integrated: no accepted state comes back.
+RUNAWAY_BOUND = 1e150
+
+
 @kernel
 def loop_derivative(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
                     control: np.ndarray, law_derivative: np.ndarray) -> np.ndarray:
     """``dq/dt`` of the closed loop ``[X, Xm, law states]`` given the law's part.
 
-    The plant's divergence check: a state beyond the bound (or NaN) records
-    ``status = [1, t, max|X|]`` and returns zeros, so the solver finishes at once.
+    It counts evaluations against the work budget and stops the loop (zero
+    derivative, so the solver finishes at once) when the budget runs out or a state
+    overflows; the divergence verdict itself is the engine's, on accepted states.
 
     Parameters
     ----------
@@ -149,8 +161,9 @@ def loop_derivative(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
         Time.
     p : ndarray
         Parameter vector (:func:`loop_parameters`).
-    status : ndarray, shape (3,)
-        Divergence record (see above).
+    status : ndarray, shape (4,)
+        ``[stopped, time, evaluations, budget]``: ``stopped`` is 0, :data:`RUNAWAY`
+        or :data:`OUT_OF_BUDGET`, ``time`` when it stopped.
     control : ndarray, shape (2,)
         The law's ``ux, uy``.
     law_derivative : ndarray
@@ -163,11 +176,14 @@ def loop_derivative(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
     dq = np.zeros(q.size)
     if status[0] != 0.0:
         return dq
+    status[2] += 1.0
+    if status[2] > status[3]:
+        status[0], status[1] = OUT_OF_BUDGET, t
+        return dq
     A, input_matrix, Am, bound, d = unpack_plant(p)
     X = q[0:4]
-    if state_out_of_bound(X, bound):
-        status[0], status[1] = 1.0, t
-        status[2] = np.abs(X).max() if np.all(np.isfinite(X)) else np.inf
+    if state_out_of_bound(X, RUNAWAY_BOUND):
+        status[0], status[1] = RUNAWAY, t
         return dq
     u = np.empty(8)
     u[0:2] = control
@@ -192,8 +208,8 @@ def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarr
         Closed-loop state.
     p : ndarray
         Parameter vector.
-    status : ndarray, shape (3,)
-        Divergence record; after a divergence the Jacobian is zero.
+    status : ndarray, shape (4,)
+        As for :func:`loop_derivative`; once stopped the Jacobian is zero.
     fx, fu : ndarray
         The law's update Jacobians with respect to its states and ``[X, Xm]``.
     gx, gu : ndarray, shape (2, ...)

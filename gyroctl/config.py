@@ -6,7 +6,7 @@ Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
 ``[plant]`` m dxx dyy dxy kxx kyy kxy omega_z w0 q0;
 ``[reference]`` x_amplitude x_frequency y_amplitude y_frequency;
 ``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
-engine;
+engine max_evaluations;
 ``[disturbance]`` matched_std unmatched_std hold seed;
 ``[uncertainty]`` enabled fraction seed;
 and one section per registered identification law, named after it, with the keys
@@ -35,6 +35,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
+from . import _checks
 from .disturbance import DisturbanceSettings
 from .errors import ConfigError, ParameterError
 from .plant import GyroParameters
@@ -77,7 +78,7 @@ _CORE_SCHEMA: dict[str, dict[str, str]] = {
                                _NUM),
     "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
                    "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
-                   "divergence_bound": _NUM, "engine": _STR},
+                   "divergence_bound": _NUM, "engine": _STR, "max_evaluations": _INT},
     "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT},
     "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
 }
@@ -367,11 +368,15 @@ def _is_number(v: Any) -> bool:
 
 
 def _check_leaves(key: str, value: Any) -> None:
-    if isinstance(value, list):
-        for i, item in enumerate(value):
-            _check_leaves(f"{key}[{i}]", item)
-    elif not _is_number(value):
-        raise ConfigError(key, f"expected numbers in the array, got {value!r}")
+    try:
+        for name, leaf in _checks.leaves(key, value):  # iterative: no RecursionError
+            if not _is_number(leaf):
+                raise ConfigError(name, f"expected numbers in the array, got "
+                                  f"{_checks.show(leaf)}")
+    except ParameterError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(exc.field, str(exc).split(": ", 1)[1]) from None
 
 
 def _check_types(data: dict, origin: str) -> None:
@@ -393,17 +398,18 @@ def _check_types(data: dict, origin: str) -> None:
             if kind is None:
                 raise ConfigError(name, f"unknown key in {origin}; known keys of [{section}]: "
                                   + ", ".join(_SCHEMA[section]))
+            shown = _checks.show(value)
             if kind == _NUM and not _is_number(value):
-                raise ConfigError(name, f"expected a number, got {value!r}")
+                raise ConfigError(name, f"expected a number, got {shown}")
             if kind == _INT and (isinstance(value, bool) or not isinstance(value, int)):
-                raise ConfigError(name, f"expected an integer, got {value!r}")
+                raise ConfigError(name, f"expected an integer, got {shown}")
             if kind == _BOOL and not isinstance(value, bool):
-                raise ConfigError(name, f"expected true or false, got {value!r}")
+                raise ConfigError(name, f"expected true or false, got {shown}")
             if kind == _STR and not isinstance(value, str):
-                raise ConfigError(name, f"expected a string, got {value!r}")
+                raise ConfigError(name, f"expected a string, got {shown}")
             if kind == _ARRAY:
                 if not isinstance(value, list):
-                    raise ConfigError(name, f"expected an array, got {value!r}")
+                    raise ConfigError(name, f"expected an array, got {shown}")
                 _check_leaves(name, value)
             if kind == _GAIN:
                 _check_leaves(name, value)
@@ -429,6 +435,11 @@ def _read_toml(text: str, origin: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(origin, f"not valid TOML: {exc}") from None
+    except ValueError as exc:  # an integer of more than 4300 digits
+        raise ConfigError(origin, f"not usable TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(origin, "not usable TOML: arrays or tables nested too deeply"
+                          ) from None
 
 
 def preset_text(name: str) -> str:
@@ -449,8 +460,9 @@ def preset_text(name: str) -> str:
     ConfigError
         If there is no preset of that name.
     """
-    if name not in PRESETS:
-        raise ConfigError("preset", f"unknown preset {name!r}; available: {', '.join(PRESETS)}")
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ConfigError("preset", f"unknown preset {_checks.show(name)}; available: "
+                          f"{', '.join(PRESETS)}")
     return resources.files("gyroctl.presets").joinpath(f"{name}.toml").read_text("utf-8")
 
 
@@ -554,7 +566,26 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     core = {s: _build(s, _CORE_TYPES[s], data) for s in _CORE_SCHEMA}
     laws = {s: get_controller(s).settings_from_section(table)
             for s, table in data.items() if s not in _CORE_SCHEMA}
-    return Scenario(**core, controllers=laws, name=name)
+    scenario = Scenario(**core, controllers=laws, name=name)
+    for section, table in data.items():  # the admissible ranges, with their reasons
+        for key, value in table.items():
+            _checks.check_range(f"{section}.{key}", value)
+    _check_combinations(scenario)
+    return scenario
+
+
+def _check_combinations(s: Scenario) -> None:
+    """Ranges that involve two keys, each error naming a key the user wrote."""
+    s.plant.nondimensional()  # the scaled model must be usable; errors name the SI keys
+    sim = s.simulation
+    if float(np.max(np.abs(sim.x0))) >= sim.divergence_bound:
+        raise ParameterError("simulation.x0", f"|x0| = {np.max(np.abs(sim.x0)):g} is not below "
+                             f"divergence_bound = {sim.divergence_bound:g}: the run would "
+                             "have diverged before it starts")
+    if s.disturbance.active and sim.t_final / s.disturbance.hold > 1e6:
+        raise ParameterError("disturbance.hold", f"t_final / hold = "
+                             f"{sim.t_final / s.disturbance.hold:.3g} hold intervals, more "
+                             "than 1e6 solver segments; use a longer hold")
 
 
 def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> Scenario:
@@ -582,6 +613,9 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
     data = preset_dict(preset)
     name = preset
     if config is not None:
+        if not isinstance(config, (str, Path)) and not hasattr(config, "__fspath__"):
+            raise ConfigError("config", f"expected a path, got {type(config).__name__} "
+                              f"{_checks.show(config)}")
         path = Path(config)
         try:
             text = path.read_text("utf-8-sig")
@@ -589,6 +623,8 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
             raise ConfigError("--config", f"cannot read {path}: {exc.strerror}") from None
         except UnicodeDecodeError:
             raise ConfigError("--config", f"{path} is not UTF-8 text") from None
+        except ValueError as exc:  # an embedded NUL character in the name
+            raise ConfigError("--config", f"cannot read {path!r}: {exc}") from None
         user = _read_toml(text, str(path))
         _check_types(user, str(path))
         data = _merge(data, user)
@@ -634,7 +670,10 @@ def scenario_to_toml(scenario: Scenario) -> str:
     >>> scenario_from_dict(tomllib.loads(scenario_to_toml(s))) == s
     True
     """
-    lines = [f"# gyroctl scenario: {scenario.name}"]
+    _checks.instance("scenario", scenario, Scenario)
+    # The name may come from a file name: a newline in it must not end the comment.
+    name = "".join(c if c.isprintable() else repr(c)[1:-1] for c in scenario.name)
+    lines = [f"# gyroctl scenario: {name}"]
     for section, table in scenario.to_dict().items():
         lines.append(f"\n[{section}]")
         for key, value in table.items():

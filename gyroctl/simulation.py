@@ -23,26 +23,28 @@ from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
 from . import _checks
 from .blocks import fuse
-from .compiled import PLANT_SIZE, loop_parameters, note_not_compiled
+from .compiled import (
+    OUT_OF_BUDGET,
+    PLANT_SIZE,
+    RUNAWAY,
+    RUNAWAY_BOUND,
+    loop_parameters,
+    note_not_compiled,
+)
 from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.gainlaw import ESTIMATE_NAMES
 from .disturbance import HeldDisturbance, held_disturbance
-from .errors import DivergenceError, ParameterError
+from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .kernels import HAVE_NUMBA
 from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
-from .systems import (
-    REFERENCE_NAMES,
-    disturbance_block,
-    divergence_reason,
-    plant_block,
-    reference_block,
-)
+from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
 from .uncertainty import draw_true_plant
 
-__all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate"]
+__all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
+           "long_run_warning"]
 
 # Progress points per run (also solver restarts); harmless for accuracy.
 _PROGRESS_SEGMENTS = 50
@@ -105,8 +107,9 @@ class ClosedLoop:
         self.scenario = scenario
         self.controller = law.name
         sim = scenario.simulation
-        if t_final is not None and t_final != sim.t_final:
+        if t_final is not None:  # numpy scalars of any precision are numbers
             t_final = _checks.horizon("t_final", t_final)
+        if t_final is not None and t_final != sim.t_final:
             # The result's scenario is the one that ran, horizon included.
             scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
             self.scenario = scenario
@@ -140,8 +143,12 @@ class ClosedLoop:
                                   np.asarray(law.initial_state(self.context, ctrl), float)])
         self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES + tuple(law.signals) \
             + ESTIMATE_NAMES
+        # Divergence is judged on accepted states (_DivergenceEvent), not in the
+        # right-hand side, which the solver also evaluates at rejected trial stages.
+        self._evaluations = 0
         self.blocks = (
-            plant_block(self.truth, divergence_bound=sim.divergence_bound, label=law.name),
+            plant_block(self.truth, divergence_bound=None, label=law.name,
+                        on_evaluation=self._count_evaluation),
             reference_block(ref), disturbance_block(self.held), ctrl)
         self.engine = sim.engine
         #: The law's closed loop as compiled kernels (``engine = "compiled"`` only).
@@ -196,6 +203,13 @@ class ClosedLoop:
         if self._compiled_table is not None and hold_index is not None:
             p[PLANT_SIZE - 6:PLANT_SIZE] = self._compiled_table[hold_index]
         return p
+
+    def _count_evaluation(self, t: float) -> None:
+        # The work budget: every run ends, even one whose solver stalls.
+        self._evaluations += 1
+        if self._evaluations > self.scenario.simulation.max_evaluations:
+            raise WorkBudgetError(self.controller, float(t),
+                                  self.scenario.simulation.max_evaluations)
 
     def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
         """``(start, end, hold_index)`` of each integration segment.
@@ -272,6 +286,39 @@ def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None
     return ClosedLoop(scenario, controller, t_final, allow_discontinuous=allow_discontinuous)
 
 
+# A horizon that max_step cuts into more steps than this gets a warning.
+_LONG_STEPS = 2e6
+
+
+def long_run_warning(loop: ClosedLoop) -> str | None:
+    """A warning when the settings of ``loop`` imply a very long run, else ``None``.
+
+    The estimate is coarse: the number of steps that ``max_step`` forces, and for
+    the sliding controller the horizon in units of its boundary layer's time
+    constant ``epsilon / rho``, which the solver must resolve.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The built loop.
+
+    Returns
+    -------
+    str or None
+        What makes the run long and that ``max_evaluations`` bounds it.
+    """
+    if not isinstance(loop, ClosedLoop):
+        raise ParameterError("loop", f"expected a ClosedLoop, got {type(loop).__name__}")
+    sim = loop.scenario.simulation
+    budget = f"it stops after [simulation] max_evaluations = {sim.max_evaluations:,}"
+    steps = loop.t_final / sim.max_step
+    if steps > _LONG_STEPS:
+        return (f"{loop.controller}: t_final / max_step = {steps:.3g} solver steps at "
+                f"least; the run may take very long ({budget})")
+    return loop.law.long_run_warning(loop.scenario.settings(loop.controller), loop.t_final,
+                                     budget)
+
+
 def simulate(scenario: Scenario, controller: str, *, t_final: float | None = None,
              progress: Callable[[float, float], None] | None = None) -> SimulationResult:
     """Simulate one controller on ``scenario``.
@@ -295,7 +342,10 @@ def simulate(scenario: Scenario, controller: str, *, t_final: float | None = Non
     Raises
     ------
     DivergenceError
-        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+        If a state the solver accepts is NaN/inf or exceeds ``divergence_bound``, or
+        the solver fails.
+    WorkBudgetError
+        If the run needs more than ``max_evaluations`` right-hand-side evaluations.
 
     Examples
     --------
@@ -325,14 +375,27 @@ def run_closed_loop(loop: ClosedLoop, *,
     Raises
     ------
     DivergenceError
-        If a state becomes NaN/inf or exceeds ``divergence_bound``, or the solver fails.
+        If a state the solver accepts is NaN/inf or exceeds ``divergence_bound``, or
+        the solver fails.
+    WorkBudgetError
+        If the run needs more than ``max_evaluations`` right-hand-side evaluations.
     """
+    if not isinstance(loop, ClosedLoop):
+        raise ParameterError("loop", f"expected a ClosedLoop from build_closed_loop, got "
+                             f"{type(loop).__name__}")
+    if progress is not None and not callable(progress):
+        raise ParameterError("progress", f"expected a callable, got {progress!r}")
     controller = loop.controller
     sim = loop.scenario.simulation
     T = loop.t_final
     grid = np.linspace(0.0, T, sim.n_points)
     grid_set = set(grid.tolist())
-    kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step}
+    event = _DivergenceEvent(sim.divergence_bound)
+    kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step,
+              "events": event}
+    loop._evaluations = 0
+    # The compiled kernels' [stopped, time, evaluations, budget] (gyroctl.compiled).
+    loop._compiled_status = np.array([0.0, 0.0, 0.0, float(sim.max_evaluations)])
     step = {"fused": _fused_segment, "compiled": _compiled_segment,
             "interconnect": _interconnect_segment}[loop.engine]
     x = loop.x0
@@ -344,16 +407,13 @@ def run_closed_loop(loop: ClosedLoop, *,
         try:
             seg_x, seg_y = step(loop, T_seg, x, {"hold_index": k}, sim.method, kwargs,
                                 progress)
-        except DivergenceError:
-            raise
-        except RuntimeError as exc:  # solve_ivp failed (step size collapse etc.)
-            # python-control evaluates every output before any update function, and a
-            # NaN never equals itself, so NaN signals surface as an "algebraic loop".
-            reason = ("NaN or inf in the signals" if "algebraic loop" in str(exc)
-                      else str(exc))
-            when = getattr(exc, "time", float(a))  # the fused engine knows where it stopped
-            raise DivergenceError(controller, when,
-                                  f"{reason} (in the segment [{a:.6g}, {b:.6g}])") from None
+        except _SolverFailure as exc:  # solve_ivp failed (step size collapse etc.)
+            # Only the solver's own failures: an exception of a progress callback
+            # propagates as itself.
+            raise DivergenceError(controller, exc.time,
+                                  f"{exc} (in the segment [{a:.6g}, {b:.6g}])") from None
+        if event.reason is not None:
+            raise DivergenceError(controller, event.time, event.reason)
         keep = np.array([(j > 0 or i == 0) and t in grid_set for j, t in enumerate(T_seg)])
         times.append(T_seg[keep])
         states.append(seg_x[:, keep])
@@ -373,7 +433,7 @@ def run_closed_loop(loop: ClosedLoop, *,
 _IMPLICIT = ("BDF", "Radau", "LSODA")
 
 
-class _SolverFailure(RuntimeError):
+class _SolverFailure(Exception):
     """``solve_ivp`` stopped early; ``time`` is the last time it reached."""
 
     def __init__(self, message: str, time: float):
@@ -381,10 +441,45 @@ class _SolverFailure(RuntimeError):
         self.time = time
 
 
+class _DivergenceEvent:
+    """A terminal ``solve_ivp`` event: a plant state leaves ``divergence_bound``.
+
+    ``solve_ivp`` evaluates events on accepted steps only (and on their dense
+    output), so a trial stage that the solver rejects is never judged. Evaluating
+    it does not change the solution.
+    """
+
+    terminal = True
+    direction = 0.0
+
+    def __init__(self, bound: float):
+        self.bound = bound
+        self.reason: str | None = None
+        self.time = 0.0
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        size = float(np.max(np.abs(y[:4])))  # the plant's states come first
+        if size <= self.bound:
+            return self.bound - size
+        if self.reason is None:  # the first accepted state beyond the bound
+            self.time = float(t)
+            self.reason = ("NaN or inf in the state" if not np.isfinite(size) else
+                           f"|state| = {size:.3g} > divergence_bound = {self.bound:g}")
+        return -1.0
+
+
 def _interconnect_segment(loop, T_seg, x, params, method, kwargs, progress):
-    resp = control.input_output_response(
-        loop.system, T_seg, 0.0, x, params=params, return_x=True,
-        solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    try:
+        resp = control.input_output_response(
+            loop.system, T_seg, 0.0, x, params=params, return_x=True,
+            solve_ivp_method=method, solve_ivp_kwargs=kwargs)
+    except GyroctlError:
+        raise
+    except RuntimeError as exc:  # python-control's report of a failed solve_ivp
+        # python-control evaluates every output before any update function, and a
+        # NaN never equals itself, so NaN signals surface as an "algebraic loop".
+        reason = "NaN or inf in the signals" if "algebraic loop" in str(exc) else str(exc)
+        raise _SolverFailure(reason, float(T_seg[0])) from None
     return resp.states, resp.outputs
 
 
@@ -395,6 +490,8 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
     jac_kw = {"jac": jac} if method in _IMPLICIT else {}
     sol = solve_ivp(rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
                     **jac_kw, **kwargs)
+    if sol.status == 1:  # the divergence event stopped it
+        return sol.y, None
     if sol.status != 0 or sol.y.shape[1] != len(T_seg):
         raise _SolverFailure(f"solve_ivp ({method}) failed: {sol.message}",
                              float(sol.t[-1]) if len(sol.t) else float(T_seg[0]))
@@ -403,9 +500,8 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
 
 
 def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
-    c = loop.compiled
+    c, status, event = loop.compiled, loop._compiled_status, kwargs["events"]
     p = loop.compiled_parameters(params["hold_index"])
-    status = np.zeros(3)  # [diverged, time, max |X|] (gyroctl.compiled.loop_derivative)
     if method == "LSODA":  # odeint: the same LSODA, its step loop in Fortran
         max_step = kwargs["max_step"]
         with warnings.catch_warnings():
@@ -414,29 +510,52 @@ def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
                               rtol=kwargs["rtol"], atol=kwargs["atol"],
                               hmax=0.0 if not np.isfinite(max_step) else max_step,
                               mxstep=_ODEINT_MXSTEP, tcrit=T_seg[-1:], full_output=True)
-        ok, message = info["message"] == "Integration successful.", info["message"]
-        reached = float(T_seg[0]) if ok or not len(info["tcur"]) else float(info["tcur"][-1])
+        ok = info["message"] == "Integration successful."
+        # After a failure only the outputs the solver reached are states.
+        reached = np.concatenate([[True], info["tcur"] >= T_seg[1:]])
+        n_valid = len(T_seg) if ok else int(np.argmin(reached)) if not reached.all() \
+            else len(T_seg)
+        message = info["message"]
     else:
         sol = solve_ivp(lambda t, q: c.rhs(q, t, p, status), (T_seg[0], T_seg[-1]), x,
-                        method=method, t_eval=T_seg, **kwargs,
+                        method=method, t_eval=T_seg, rtol=kwargs["rtol"], atol=kwargs["atol"],
+                        max_step=kwargs["max_step"],
                         **({"jac": lambda t, q: c.jacobian(q, t, p, status)}
                            if method in _IMPLICIT else {}))
-        ok = sol.status == 0 and sol.y.shape[1] == len(T_seg)
-        message, qs = sol.message, sol.y.T
-        reached = float(sol.t[-1]) if len(sol.t) else float(T_seg[0])
-    if status[0] != 0.0:  # the plant's divergence check, recorded by the kernel
-        raise DivergenceError(loop.controller, float(status[1]), divergence_reason(
-            float(status[2]), loop.scenario.simulation.divergence_bound))
+        qs, n_valid, message = sol.y.T, sol.y.shape[1], sol.message
+        ok = sol.status == 0 and n_valid == len(T_seg)
+    loop._evaluations = int(status[2])
+    stop = status[1] if status[0] != 0.0 else np.inf
+    # Divergence on the states the solver returned, as the other engines' event judges
+    # accepted states; the crossing time interpolated between two outputs.
+    previous = None
+    for j in range(n_valid):
+        if T_seg[j] > stop:
+            break
+        if event(T_seg[j], qs[j]) < 0.0:
+            if previous is not None and np.isfinite(np.max(np.abs(qs[j, 0:4]))):
+                lo, hi = np.max(np.abs(qs[j - 1, 0:4])), np.max(np.abs(qs[j, 0:4]))
+                event.time = float(previous + (T_seg[j] - previous)
+                                   * (event.bound - lo) / (hi - lo))
+            return qs.T, None
+        previous = T_seg[j]
+    if status[0] == OUT_OF_BUDGET:
+        raise WorkBudgetError(loop.controller, float(status[1]),
+                              loop.scenario.simulation.max_evaluations)
+    if status[0] == RUNAWAY:
+        raise _SolverFailure(f"a state overflowed (|state| > {RUNAWAY_BOUND:g} or NaN)",
+                             float(status[1]))
     if not ok:
         raise _SolverFailure(f"{'odeint' if method == 'LSODA' else 'solve_ivp'} ({method}) "
-                             f"failed: {message}", reached)
+                             f"failed: {message}", float(T_seg[max(n_valid - 1, 0)]))
     qs = np.ascontiguousarray(qs)
     signals = np.hstack([qs[:, 0:8], c.signals(qs, p)])
     return qs.T, signals[:, loop._compiled_outputs].T
 
 
-# odeint's limit of steps between two output times (solve_ivp has none).
-_ODEINT_MXSTEP = 1_000_000
+# odeint's limit of steps between two output times (solve_ivp has none; the work
+# budget, counted by the kernels, bounds the run).
+_ODEINT_MXSTEP = 100_000_000
 
 
 def _reporting(rhs, progress, t0, t_final):

@@ -11,6 +11,8 @@ Signals are named so that :func:`control.interconnect` wires them by name:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import control
 import numpy as np
 
@@ -39,21 +41,28 @@ UNMATCHED_NAMES = ("fu1", "fu2", "fu3", "fu4")
 REFERENCE_NAMES = ("xm", "xm_dot", "ym", "ym_dot")
 
 
-def plant_block(params: NondimensionalParameters, *, divergence_bound: float = np.inf,
-                label: str = "closed loop", name: str = "gyro") -> Block:
+def plant_block(params: NondimensionalParameters, *, divergence_bound: float | None = np.inf,
+                label: str = "closed loop", name: str = "gyro",
+                on_evaluation: Callable[[float], None] | None = None) -> Block:
     """The gyroscope ``X' = A X + B (u + fm) + fu`` as a :class:`~gyroctl.blocks.Block`.
 
     Parameters
     ----------
     params : NondimensionalParameters
         The *true* plant.
-    divergence_bound : float
+    divergence_bound : float or None
         The right-hand side raises :class:`~gyroctl.errors.DivergenceError` when a
-        state is not finite or exceeds this in magnitude.
+        state is not finite or exceeds this in magnitude. ``None``: no check here (a
+        closed loop of :mod:`gyroctl.simulation` checks the states the solver
+        accepts instead, because a solver also evaluates trial stages that it then
+        rejects).
     label : str
         Name of the controller, for the divergence message.
     name : str
         Name of the subsystem.
+    on_evaluation : callable, optional
+        Called as ``on_evaluation(t)`` at every evaluation of the right-hand side
+        (the simulation's work budget counts them).
 
     Returns
     -------
@@ -64,7 +73,9 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float = n
     input_matrix = np.hstack([B, B, np.eye(4)])  # d f / d [u, fm, fu]
 
     def update(t, x, u, _params):
-        if state_out_of_bound.python(x, divergence_bound):
+        if on_evaluation is not None:
+            on_evaluation(t)
+        if divergence_bound is not None and state_out_of_bound.python(x, divergence_bound):
             largest = float(np.max(np.abs(x))) if np.all(np.isfinite(x)) else np.inf
             raise DivergenceError(label, float(t), divergence_reason(largest, divergence_bound))
         return plant_derivative.python(A, input_matrix, x, u)  # A X + B (u + fm) + fu

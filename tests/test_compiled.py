@@ -64,7 +64,7 @@ def test_compiled_rhs_and_jacobian_are_the_fused_ones(law, preset, condition):
     for _ in range(5):  # states around the initial one, every state perturbed
         q = loop.x0 * (1.0 + 0.1 * rng.standard_normal(loop.x0.size)) \
             + 0.1 * rng.standard_normal(loop.x0.size)
-        status = np.zeros(3)
+        status = np.array([0.0, 0.0, 0.0, 1e9])  # [stopped, time, evaluations, budget]
         fused = {"hold_index": k}
         dq, J = c.rhs(q, 0.2, p, status), c.jacobian(q, 0.2, p, status)
         ref_dq, ref_J = loop.fused.rhs(0.2, q, fused), loop.fused.jacobian(0.2, q, fused)

@@ -410,8 +410,8 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
         Time.
     p : ndarray
         Loop parameter vector.
-    status : ndarray, shape (3,)
-        Divergence record (:func:`gyroctl.compiled.loop_derivative`).
+    status : ndarray, shape (4,)
+        Run status (:func:`gyroctl.compiled.loop_derivative`).
 
     Returns
     -------
@@ -436,8 +436,8 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
         Time.
     p : ndarray
         Loop parameter vector.
-    status : ndarray, shape (3,)
-        Divergence record.
+    status : ndarray, shape (4,)
+        Run status.
 
     Returns
     -------
@@ -480,8 +480,11 @@ class AdaptiveController(Controller):
     description = "model-reference adaptive control, gradient law (Fei & Yang 2012, Sec. 3)"
     title = "adaptive control"
     Settings = AdaptiveSettings
-    section = {"Kf": SectionKey("array"), "poles": SectionKey("array"),
-               "Q": SectionKey("gain"), "M": SectionKey("gain"), "sigma": SectionKey("number")}
+    section = {"Kf": SectionKey("array", range=_checks.FEEDBACK_RANGE),
+               "poles": SectionKey("array", range=_checks.POLES_RANGE),
+               "Q": SectionKey("gain", range=_checks.GAIN_RANGE),
+               "M": SectionKey("gain", range=_checks.GAIN_RANGE),
+               "sigma": SectionKey("number", range=_checks.LEAKAGE_RANGE)}
     alternatives = ("Kf", "poles")
 
     def design(self, context: DesignContext, settings: AdaptiveSettings) -> AdaptiveDesign:

@@ -53,6 +53,10 @@ __all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "SlidingSettings", "SlidingD
 INTEGRAL_STATE_NAMES = ("z1", "z2")
 #: Names of the sliding-surface outputs.
 SURFACE_NAMES = ("s1", "s2")
+#: Horizons beyond this many boundary-layer time constants ``epsilon / rho`` get a
+#: warning before the run. Measured (issue 14): fei2012's sliding loop, ``t_final rho /
+#: epsilon = 2e7``, runs in 2.6 s; ``epsilon = 1e-6`` (5e9 over t = 0.5) took 52 s.
+LONG_BOUNDARY_LAYER = 1e9
 
 
 @dataclass(frozen=True)
@@ -111,6 +115,12 @@ class SlidingSettings:
         _checks.symmetric_psd(f"{sec}.M", M, strict=False)
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "eta", _checks.positive(f"{sec}.eta", self.eta))
+        rho_max = float(np.max(np.abs(rho)))
+        if 0.0 < self.epsilon < 1e-9 * rho_max:
+            raise ParameterError(f"{sec}.epsilon", f"{self.epsilon:g} is below 1e-9 rho = "
+                                 f"{1e-9 * rho_max:g}: a boundary layer that thin cannot be "
+                                 "resolved by the solver (the law is then discontinuous in "
+                                 "effect); widen it")
         object.__setattr__(self, "sigma", _checks.nonnegative(f"{sec}.sigma", self.sigma))
 
 
@@ -555,8 +565,8 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
         Time.
     p : ndarray
         Loop parameter vector.
-    status : ndarray, shape (3,)
-        Divergence record (:func:`gyroctl.compiled.loop_derivative`).
+    status : ndarray, shape (4,)
+        Run status (:func:`gyroctl.compiled.loop_derivative`).
 
     Returns
     -------
@@ -582,8 +592,8 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
         Time.
     p : ndarray
         Loop parameter vector.
-    status : ndarray, shape (3,)
-        Divergence record.
+    status : ndarray, shape (4,)
+        Run status.
 
     Returns
     -------
@@ -629,10 +639,21 @@ class SlidingController(Controller):
                    "Sec. 4)")
     title = "adaptive sliding mode control"
     Settings = SlidingSettings
-    section = {"Ke": SectionKey("array"), "poles": SectionKey("array"),
-               "lambda": SectionKey("array", "lambda_"), "rho": SectionKey("gain"),
-               "epsilon": SectionKey("number"), "M": SectionKey("gain"),
-               "eta": SectionKey("number"), "sigma": SectionKey("number")}
+    section = {
+        "Ke": SectionKey("array", range=_checks.FEEDBACK_RANGE),
+        "poles": SectionKey("array", range=_checks.POLES_RANGE),
+        "lambda": SectionKey("array", "lambda_", _checks.Range(
+            None, 1e6, "the sliding surface's weights; " + _checks.STIFF, entries=True)),
+        "rho": SectionKey("gain", range=_checks.Range(
+            1e-12, 1e8, "the switching gain; larger gains make the boundary layer too thin "
+            "to integrate", entries=True)),
+        "epsilon": SectionKey("number", range=_checks.Range(
+            0.0, 1e6, "the boundary layer's width (0: the discontinuous law); it must "
+            "also be at least 1e-9 rho")),
+        "M": SectionKey("gain", range=_checks.GAIN_RANGE),
+        "eta": SectionKey("number", range=_checks.Range(
+            0.0, 1e8, "the margin of Theorem 2's bound on rho", low_open=True)),
+        "sigma": SectionKey("number", range=_checks.LEAKAGE_RANGE)}
     alternatives = ("Ke", "poles")
     signals = SURFACE_NAMES
     figures = {"sliding_surface": (SURFACE_NAMES, "Convergence of the sliding surface s(t)")}
@@ -683,6 +704,18 @@ class SlidingController(Controller):
                 "by the variable-step solvers: BDF returns spurious results and the others "
                 "stall in the chattering; simulate its limit with a thin boundary layer "
                 "instead (e.g. epsilon = 1e-4), whose results converge as epsilon -> 0")
+
+    def long_run_warning(self, settings, t_final, budget):
+        # The solver resolves the boundary layer's time constant epsilon / rho.
+        if settings.epsilon == 0.0:
+            return None
+        rho = float(np.max(np.abs(settings.rho)))
+        layers = t_final * rho / settings.epsilon
+        if layers <= LONG_BOUNDARY_LAYER:
+            return None
+        return (f"sliding: the horizon is {layers:.3g} boundary-layer time constants "
+                f"(epsilon / rho = {settings.epsilon / rho:.3g}); the run may take very long "
+                f"({budget})")
 
     def block(self, context, design, settings):
         return sliding_block(design, context.B, context.reference, name=self.name,
