@@ -16,6 +16,7 @@ and saves a figure of the search.
     python examples/design_identifying_gains.py --controller composite --jobs 2
     python examples/design_identifying_gains.py --quick --jobs 2
     python examples/design_identifying_gains.py --measure --jobs 2   # the shipped designs
+    python examples/design_identifying_gains.py --engine compiled --scheduler tcp://HOST:8786
 
 ``--measure`` skips the search and measures the designs shipped in the ``*-identify``
 presets, for every law: the time each estimate enters its band for good (nominal)
@@ -44,15 +45,27 @@ from gyroctl.studies.designsearch import (
     searchable_controllers,
 )
 
+#: Set by main: the runs' [simulation] engine and the Dask scheduler (--engine, --scheduler).
+OPTIONS = {"engine": None, "scheduler": None}
+
 
 def _run(job):
-    preset, candidate, condition, t_final = job
-    return evaluate(preset, candidate, condition=condition, t_final=t_final)
+    preset, candidate, condition, t_final, engine = job
+    return evaluate(preset, candidate, condition=condition, t_final=t_final, engine=engine)
+
+
+def _pool(n_jobs):
+    if OPTIONS["scheduler"]:  # the runs go to the Dask cluster's workers
+        from gyroctl.studies.cluster import scheduler_executor
+
+        return scheduler_executor(OPTIONS["scheduler"])
+    return ProcessPoolExecutor(max_workers=n_jobs) if n_jobs > 1 else _Serial()
 
 
 def run_all(jobs, n_jobs):
     out = []
-    with ProcessPoolExecutor(max_workers=n_jobs) if n_jobs > 1 else _Serial() as pool:
+    jobs = [job + (OPTIONS["engine"],) for job in jobs]
+    with _pool(n_jobs) as pool:
         for i, ev in enumerate(pool.map(_run, jobs), 1):
             out.append(ev)
             print(f"  {i}/{len(jobs)} {ev.preset} {ev.condition} {ev.candidate.controller} "
@@ -161,6 +174,10 @@ def main(argv=None) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="each law's small grid around its chosen designs")
     parser.add_argument("--jobs", type=int, default=1, help="parallel processes (default 1)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
+    parser.add_argument("--engine", choices=["fused", "compiled", "interconnect"],
+                        help="[simulation] engine of every run (default: the presets')")
     parser.add_argument("--no-conditions", action="store_true",
                         help="skip running the chosen designs under the four conditions")
     parser.add_argument("--measure", action="store_true",
@@ -168,6 +185,7 @@ def main(argv=None) -> None:
     parser.add_argument("--json", type=Path, help="write every evaluation row to this file")
     parser.add_argument("--out", type=Path, default=Path("."), help="folder for the PNG")
     args = parser.parse_args(argv)
+    OPTIONS.update(engine=args.engine, scheduler=args.scheduler)
     presets = args.preset or ["fei2012", "benchmark"]
     controllers = args.controller or list(searchable_controllers())
     if args.measure:

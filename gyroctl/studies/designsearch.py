@@ -386,7 +386,7 @@ class Evaluation:
 
 
 def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
-             t_final: float = 100.0) -> Evaluation:
+             t_final: float = 100.0, engine: str | None = None) -> Evaluation:
     """Run ``candidate`` on ``preset`` under ``condition`` and measure identification.
 
     Parameters
@@ -401,6 +401,8 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
         :func:`gyroctl.studies.conditions.condition_overrides`.
     t_final : float, optional
         Horizon (default 100).
+    engine : str, optional
+        ``[simulation] engine`` of the run (default: the preset's).
 
     Returns
     -------
@@ -416,8 +418,9 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
     """
     if condition not in CONDITIONS:
         raise ValueError(f"condition must be one of {CONDITIONS}, got {condition!r}")
+    simulation = {"t_final": float(t_final)} | ({} if engine is None else {"engine": engine})
     shipped = load_scenario(preset).with_overrides(
-        candidate.overrides() | {"simulation": {"t_final": float(t_final)}})
+        candidate.overrides() | {"simulation": simulation})
     check_passed = check_design(shipped, candidate.controller).passed
     scenario = shipped.with_overrides(condition_overrides(shipped, condition))
     start = time.perf_counter()
