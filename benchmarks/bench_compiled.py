@@ -214,6 +214,39 @@ def scaling(repeat: int) -> dict:
     return out
 
 
+def profile(case: str = "sliding-nominal", t_final: float = 20.0) -> dict:
+    """Where a compiled run's time goes: kernel calls from odeint, and the rest."""
+    import timeit
+
+    from scipy.integrate import odeint
+
+    controller = case.split("-")[0]
+    s = _engine(scenario_for(case, 0.1, t_final), "compiled")
+    loop = build_closed_loop(s, controller)
+    run_closed_loop(loop)  # warm
+    c, p = loop.compiled, loop.compiled_parameters(None)
+    status = np.array([0.0, 0.0, 0.0, 1e12])
+    T = np.linspace(0.0, t_final, s.simulation.n_points)
+    t0 = time.perf_counter()
+    _, info = odeint(c.rhs, loop.x0, T, args=(p, status), Dfun=c.jacobian,
+                     rtol=s.simulation.rtol, atol=s.simulation.atol,
+                     hmax=s.simulation.max_step, mxstep=10**8, full_output=True)
+    total = time.perf_counter() - t0
+    q, n = loop.x0.copy(), 20000
+    rhs_us = timeit.timeit(lambda: c.rhs(q, 0.0, p, status), number=n) / n * 1e6
+    jac_us = timeit.timeit(lambda: c.jacobian(q, 0.0, p, status), number=n) / n * 1e6
+    nfe, nje = int(info["nfe"][-1]), int(info["nje"][-1])
+    out = {"case": case, "odeint_s": total, "rhs_calls": nfe, "rhs_us": rhs_us,
+           "jac_calls": nje, "jac_us": jac_us,
+           "rhs_s": nfe * rhs_us * 1e-6, "jac_s": nje * jac_us * 1e-6}
+    out["solver_and_glue_s"] = total - out["rhs_s"] - out["jac_s"]
+    print(f"\nprofile, {case} {t_final:g} units, compiled, odeint alone {total:.3f} s: "
+          f"{nfe} right-hand sides x {rhs_us:.2f} us = {out['rhs_s']:.3f} s, {nje} "
+          f"Jacobians x {jac_us:.2f} us = {out['jac_s']:.3f} s, LSODA and the "
+          f"Fortran-to-Python calls {out['solver_and_glue_s']:.3f} s", flush=True)
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -244,6 +277,8 @@ def main(argv=None) -> int:
                                  "fused_runs": max(2, args.mc_runs // 8)}
         print(f"\nMonte Carlo, sliding disturbed, 2 processes: fused {fused:.3f} runs/s, "
               f"compiled {comp:.3f} runs/s, ratio {comp / fused:.1f} (target 15)", flush=True)
+    report["profile"] = [profile("sliding-nominal", args.t_final),
+                         profile("adaptive-nominal", args.t_final)]
     if args.search != "none":
         report["design_search"] = design_search(args.search == "full")
     if args.scaling:

@@ -26,7 +26,7 @@ LAWS = ("adaptive", "sliding", "composite")
 PRESETS = ("fei2012", "benchmark")
 CONDITIONS = ("nominal", "both")
 # Whole runs: long enough for the adaptation to move the estimates, short enough for
-# the default suite (the 20-unit comparison is benchmarks/bench_compiled.py --accuracy).
+# the default suite (benchmarks/bench_compiled.py prints the 20-unit differences, dX).
 T_FINAL = 2.0
 
 

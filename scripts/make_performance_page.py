@@ -1,0 +1,139 @@
+"""Write the compiled engine's table and figure of docs/performance.rst from the benchmark.
+
+The numbers are those of ``benchmarks/bench_compiled.py --scaling --json FILE``; this
+script only formats them (nothing here is typed by hand)::
+
+    python benchmarks/bench_compiled.py --scaling --json benchmarks/compiled.json
+    python scripts/make_performance_page.py benchmarks/compiled.json
+
+It writes ``docs/performance_compiled.inc`` (included by ``docs/performance.rst``) and
+``docs/_static/performance/compiled_scaling.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+INC = ROOT / "docs" / "performance_compiled.inc"
+PNG = ROOT / "docs" / "_static" / "performance" / "compiled_scaling.png"
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    rule = "  ".join("=" * w for w in widths)
+    lines = [rule, "  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)), rule]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    return lines + [rule, ""]
+
+
+def _s(v) -> str:
+    return "-" if v is None else f"{v:.3g}"
+
+
+def page(report: dict) -> str:
+    out = [".. Written by scripts/make_performance_page.py from benchmarks/compiled.json;",
+           "   do not edit by hand.", ""]
+    if "single" in report:
+        out += ["One run of ``fei2012``, 20 time units (s; ratio = fused / compiled):", ""]
+        rows = [[case, _s(r["fused_s"]), _s(r["compiled_s"]), f"{r['ratio']:.1f}",
+                 f"{r['target']:g}", _s(r.get("straightforward_s"))]
+                for case, r in report["single"].items()]
+        out += _table(["case", "fused", "compiled", "ratio", "target", "straightforward"], rows)
+    if "compile_s" in report:
+        first = report["compile_s"]["first process (empty cache)"]
+        second = report["compile_s"]["second process (cached)"]
+        out += ["First compiled run of each law in a fresh process (s): empty numba cache "
+                + ", ".join(f"{k} {v:.1f}" for k, v in first.items()) + "; cached "
+                + ", ".join(f"{k} {v:.2f}" for k, v in second.items()) + ".", ""]
+    extra = []
+    if "process" in report:
+        p = report["process"]
+        extra.append(["gyroctl simulate, sliding, 60 units, whole process (s)",
+                      f"{p['gyroctl_fused_s']:.2f}", f"{p['gyroctl_compiled_s']:.2f}",
+                      f"straightforward {p['straightforward_s']:.2f}: "
+                      f"{p['ratio']:.1f}x (target 8)"])
+    if "monte_carlo" in report:
+        m = report["monte_carlo"]
+        extra.append(["Monte Carlo, sliding disturbed, 2 processes (runs/s)",
+                      f"{m['fused_runs_per_s']:.3f}", f"{m['compiled_runs_per_s']:.3f}",
+                      f"{m['ratio']:.1f}x (target 15)"])
+    if "design_search" in report:
+        d = report["design_search"]
+        extra.append([f"design search, {d['compiled']['runs']} runs of 100 units (s)",
+                      f"{d['fused']['seconds']:.1f}", f"{d['compiled']['seconds']:.1f}",
+                      f"{d['ratio']:.1f}x (target 10), same designs: {d['same_designs']}"])
+    if extra:
+        out += _table(["study", "fused", "compiled", "ratio"], extra)
+    sc = report.get("scaling")
+    if sc:
+        out += ["Time per run against the horizon (sliding, nominal) and against the number "
+                "of hold intervals (sliding, disturbed, 20 units), and Monte Carlo "
+                "throughput against the number of worker processes (sliding, disturbed, "
+                "20 units):", ""]
+        out += _table(["T", "fused (s)", "compiled (s)"],
+                      [[T, _s(r.get("fused_s")), _s(r["compiled_s"])]
+                       for T, r in sc["horizon"].items()])
+        out += _table(["hold intervals", "fused (s)", "compiled (s)"],
+                      [[n, _s(r["fused_s"]), _s(r["compiled_s"])]
+                       for n, r in sc["holds"].items()])
+        out += _table(["workers", "fused (runs/s)", "compiled (runs/s)"],
+                      [[w, _s(r["fused_runs_per_s"]), _s(r["compiled_runs_per_s"])]
+                       for w, r in sc["workers"].items()])
+        out += [".. figure:: _static/performance/compiled_scaling.png", "   :width: 100%", "",
+                "   Log-log: seconds per run against T and against the number of hold "
+                "intervals, runs per second against workers; the dotted lines grow in "
+                "proportion (slope 1) from the compiled engine's first point.", ""]
+    return "\n".join(out)
+
+
+def figure(report: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sc = report["scaling"]
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for ax, key, xlabel in ((axes[0], "horizon", "horizon T"),
+                            (axes[1], "holds", "hold intervals")):
+        xs = [float(k) for k in sc[key]]
+        for engine, style in (("fused_s", "o-"), ("compiled_s", "s-")):
+            pts = [(x, r[engine]) for x, r in zip(xs, sc[key].values(), strict=True)
+                   if r.get(engine) is not None]
+            ax.loglog(*zip(*pts, strict=True), style, label=engine[:-2])
+        x0, y0 = xs[0], sc[key][next(iter(sc[key]))]["compiled_s"]
+        ax.loglog(xs, [y0 * x / x0 for x in xs], "k:", label="slope 1")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("s per run")
+        ax.legend()
+    ws = [int(k) for k in sc["workers"]]
+    for engine, style in (("fused_runs_per_s", "o-"), ("compiled_runs_per_s", "s-")):
+        axes[2].loglog(ws, [r[engine] for r in sc["workers"].values()], style,
+                       label=engine.split("_")[0])
+    axes[2].loglog(ws, [sc["workers"]["1"]["compiled_runs_per_s"] * w for w in ws], "k:",
+                   label="slope 1")
+    axes[2].set_xlabel("worker processes")
+    axes[2].set_ylabel("runs per second")
+    axes[2].legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    report = json.loads(Path(argv[0] if argv else ROOT / "benchmarks" / "compiled.json")
+                        .read_text(encoding="utf-8"))
+    INC.write_text(page(report), encoding="utf-8")
+    if report.get("scaling"):
+        figure(report, PNG)
+    print(f"wrote {INC.relative_to(ROOT)}" + (f" and {PNG.relative_to(ROOT)}"
+                                              if report.get("scaling") else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
