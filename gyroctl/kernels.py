@@ -73,11 +73,10 @@ def kernel(function: Callable) -> Callable:
 
     Examples
     --------
-    >>> @kernel
-    ... def double(x):
-    ...     return 2.0 * x
-    >>> double.python(1.5)
-    3.0
+    A kernel of this module, run as Python (its compiled form is the kernel itself):
+
+    >>> reference_derivative.python(2.0 * np.eye(4), np.ones(4))
+    array([2., 2., 2., 2.])
     """
     if _numba is None:  # pragma: no cover
         function.python = function

@@ -13,6 +13,7 @@ restarts the solver from the previous segment's final state.
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from collections.abc import Callable
@@ -155,10 +156,8 @@ class ClosedLoop:
         self.compiled = None
         if self.engine == "compiled":
             self._build_compiled(law, settings, ref)
-        #: The model of record: the subsystems wired by name with control.interconnect.
-        self.system = control.interconnect(
-            [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
-            outputs=list(self.output_names), name=f"{law.name}_loop")
+        if self.engine == "interconnect":
+            self.system  # noqa: B018 - built now, so that its errors surface now
         #: The same blocks fused into one right-hand side with its exact Jacobian.
         self.fused = fuse(self.blocks, self.output_names, name=f"{law.name}_loop")
         self.state_names = self.fused.state_names
@@ -166,6 +165,17 @@ class ClosedLoop:
             raise ParameterError(f"{law.name}.initial_state",
                                  f"expected {self.fused.nstates - 8} values, got "
                                  f"{len(self.x0) - 8}")
+
+    @functools.cached_property
+    def system(self) -> control.InterconnectedSystem:
+        """The model of record: the subsystems wired by name with control.interconnect.
+
+        Built when first used (the ``interconnect`` engine builds it with the loop):
+        the other engines integrate the same blocks without it.
+        """
+        return control.interconnect(
+            [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
+            outputs=list(self.output_names), name=f"{self.law.name}_loop")
 
     def _build_compiled(self, law, settings, ref) -> None:
         compiled = law.compiled(self.context, self.design, settings)
@@ -528,17 +538,16 @@ def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
     stop = status[1] if status[0] != 0.0 else np.inf
     # Divergence on the states the solver returned, as the other engines' event judges
     # accepted states; the crossing time interpolated between two outputs.
-    previous = None
-    for j in range(n_valid):
-        if T_seg[j] > stop:
-            break
-        if event(T_seg[j], qs[j]) < 0.0:
-            if previous is not None and np.isfinite(np.max(np.abs(qs[j, 0:4]))):
-                lo, hi = np.max(np.abs(qs[j - 1, 0:4])), np.max(np.abs(qs[j, 0:4]))
-                event.time = float(previous + (T_seg[j] - previous)
-                                   * (event.bound - lo) / (hi - lo))
-            return qs.T, None
-        previous = T_seg[j]
+    n_judged = n_valid if not np.isfinite(stop) else int(np.searchsorted(T_seg, stop, "right"))
+    size = np.max(np.abs(qs[:n_judged, 0:4]), axis=1)
+    beyond = np.flatnonzero(~(size <= event.bound))  # NaN is beyond
+    if beyond.size:
+        j = int(beyond[0])
+        event(T_seg[j], qs[j])  # records the verdict in the event's own words
+        if j > 0 and np.isfinite(size[j]):
+            event.time = float(T_seg[j - 1] + (T_seg[j] - T_seg[j - 1])
+                               * (event.bound - size[j - 1]) / (size[j] - size[j - 1]))
+        return qs.T, None
     if status[0] == OUT_OF_BUDGET:
         raise WorkBudgetError(loop.controller, float(status[1]),
                               loop.scenario.simulation.max_evaluations)

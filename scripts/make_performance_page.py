@@ -89,6 +89,17 @@ def page(report: dict) -> str:
     return "\n".join(out)
 
 
+def markdown(report: dict) -> str:
+    """The README's table of the single runs (printed, to paste)."""
+    lines = ["| case (fei2012, 20 time units) | straightforward | fused | compiled | "
+             "fused / compiled (target) |", "| --- | --- | --- | --- | --- |"]
+    for case, r in report.get("single", {}).items():
+        lines.append(f"| {case.replace('-', ', ')} | {_s(r.get('straightforward_s'))} s | "
+                     f"{_s(r['fused_s'])} s | {_s(r['compiled_s'])} s | "
+                     f"**{r['ratio']:.1f}x** ({r['target']:g}x) |")
+    return "\n".join(lines)
+
+
 def figure(report: dict, path: Path) -> None:
     import matplotlib
 
@@ -128,6 +139,7 @@ def main(argv=None) -> int:
     report = json.loads(Path(argv[0] if argv else ROOT / "benchmarks" / "compiled.json")
                         .read_text(encoding="utf-8"))
     INC.write_text(page(report), encoding="utf-8")
+    print(markdown(report))
     if report.get("scaling"):
         figure(report, PNG)
     print(f"wrote {INC.relative_to(ROOT)}" + (f" and {PNG.relative_to(ROOT)}"
