@@ -18,7 +18,7 @@ Side by side in one run, on this machine, for the targets of issue 12:
   (10, 20, 50, 100, 200), against the number of hold intervals, and Monte Carlo
   throughput against the number of workers (1, 2).
 
-``--json FILE`` writes every number; ``scripts/make_performance_page.py`` turns that
+``--json FILE`` writes every number; ``scripts/make_compiled_performance.py`` turns that
 file into the table and figure of ``docs/performance.rst``.
 
 Run::

@@ -1,4 +1,4 @@
-.. Written by scripts/make_performance_page.py from benchmarks/compiled.json;
+.. Written by scripts/make_compiled_performance.py from benchmarks/compiled.json;
    do not edit by hand.
 
 One run of ``fei2012``, 20 time units (s; ratio = fused / compiled):

@@ -12,7 +12,7 @@ RESULTS = ROOT / "benchmarks" / "compiled.json"
 
 
 def test_the_included_page_is_the_benchmarks_output():
-    script = load_script("make_performance_page")
+    script = load_script("make_compiled_performance")
     report = json.loads(RESULTS.read_text(encoding="utf-8"))
     text = script.page(report)
     assert (ROOT / "docs" / "performance_compiled.inc").read_text(encoding="utf-8") == text
@@ -22,7 +22,7 @@ def test_the_included_page_is_the_benchmarks_output():
 
 
 def test_page_of_a_small_report_is_valid_rst():
-    script = load_script("make_performance_page")
+    script = load_script("make_compiled_performance")
     report = {"single": {"sliding-nominal": {"fused_s": 1.0, "compiled_s": 0.05,
                                              "ratio": 20.0, "target": 15.0}}}
     text = script.page(report)

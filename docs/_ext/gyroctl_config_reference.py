@@ -51,21 +51,30 @@ class ConfigReference(SphinxDirective):
                 logger.warning("configuration reference: %s", problem,
                                location=self.get_location(), type="gyroctl", subtype="config")
         rows = sections[section]
-        presets = list(rows[0].defaults) if rows else []
-        lines = [".. list-table::", "   :header-rows: 1", "   :class: gyroctl-config", "",
-                 "   * - key", "     - kind"]
-        lines += [f"     - {name}" for name in presets]
-        lines += ["     - admissible range", "     - description", ""]
+        # Four columns, so the table fits the text column: the presets' values share
+        # one cell (one value when they agree, one line per preset when not).
+        lines = [".. list-table::", "   :header-rows: 1", "   :class: gyroctl-config",
+                 "   :widths: 20 12 26 42", "",
+                 "   * - key", "     - kind", "     - value in the presets",
+                 "     - description", ""]
         for row in rows:
             lines.append(f"   * - ``{row.key}``")
             lines.append(f"     - {row.kind}")
-            for name in presets:
-                lines.append(f"     - ``{schema.format_value(row.defaults[name])}``")
-            lines.append(f"     - ``{row.range}``: {row.range_reason}" if row.range
-                         else "     -")
+            by_value: dict[str, list[str]] = {}
+            for name, v in row.defaults.items():
+                by_value.setdefault(schema.format_value(v), []).append(name)
+            if len(by_value) == 1:
+                lines.append(f"     - ``{next(iter(by_value))}`` (all)")
+            else:
+                for i, (value, names) in enumerate(by_value.items()):
+                    lines.append(("     - " if i == 0 else "       ")
+                                 + f"| ``{value}``: {', '.join(names)}")
             desc = row.description or ["**undocumented**"]
             lines.append("     - " + desc[0].strip())
             lines += _indent([line.strip() for line in desc[1:]], "       ")
+            if row.range:  # the admissible range the loader checks, and why
+                reason = row.range_reason.replace("|", "\\|")  # |x| is not a substitution
+                lines += ["", f"       *Admissible:* ``{row.range}``: {reason}."]
         return self.parse_text_to_nodes("\n".join(lines))
 
 

@@ -168,7 +168,7 @@ def design_composite_gains(context: DesignContext, settings: CompositeSettings
 
     Parameters
     ----------
-    context : gyroctl.controllers.DesignContext
+    context : gyroctl.DesignContext
         The nominal plant and the reference.
     settings : CompositeSettings
         What the user specified.
@@ -401,7 +401,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     ----------
     design : CompositeDesign
         Must have a Lyapunov solution ``P``.
-    context : gyroctl.controllers.DesignContext
+    context : gyroctl.DesignContext
         The nominal plant (``B``, ``Am``), the reference and ``K(0)``.
     name : str
         Name of the block (the law's name).
@@ -592,8 +592,8 @@ class CompositeController(Controller):
                                design.lyapunov_residual, design.lyapunov_error),
                 m_check("composite_M_positive", design.M),
                 Check("composite_prediction_gain", ok,
-                      f"gamma = {design.gamma:.6g}" + (" > 0" if ok else
-                                                       " = 0: the paper's gradient law"))]
+                      f"gamma = {design.gamma:.6g} > 0" if ok else
+                      "gamma = 0: no prediction error, the paper's gradient law (16)")]
 
     def describe(self, context, design):
         d = design

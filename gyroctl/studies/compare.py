@@ -78,7 +78,8 @@ _OTHER_PARAMETERS = tuple(p for p in PARAMETER_NAMES if p != "omega_z")
 #: Columns of :meth:`Comparison.rows`, in order.
 COLUMNS = (
     "condition", "method", "data", "status",
-    "rms_e_x", "rms_e_x_dot", "rms_e_y", "rms_e_y_dot", "rms_e_norm", "max_e_norm",
+    "rms_e_x", "rms_e_x_dot", "rms_e_y", "rms_e_y_dot", "rms_e_norm", "rms_tracking_error",
+    "max_e_norm",
     "omega_z_estimate", "omega_z_truth",
     *(f"final_rel_err_{p}" for p in PARAMETER_NAMES),
     "settle_1pct_omega_z", "settle_5pct_omega_z",
@@ -90,8 +91,12 @@ COLUMNS = (
 
 # Metric columns copied from RunMetrics.flat() for a controller row.
 _FLAT_COLUMNS = tuple(c for c in COLUMNS[4:] if c not in (
-    "omega_z_estimate", "omega_z_truth", "alpha_m", "alpha_u", "ls_residual_rms",
-    "ls_condition_number", "wall_time_s", "divergence_time", "note"))
+    "rms_tracking_error", "omega_z_estimate", "omega_z_truth", "alpha_m", "alpha_u",
+    "ls_residual_rms", "ls_condition_number", "wall_time_s", "divergence_time", "note"))
+
+# Values within this relative distance of the best tie (of the order of the solvers'
+# rtol: closer than that, two laws cannot be told apart).
+_TIE = 1e-6
 
 # Verdict criteria: name -> (column, what it measures).
 _CRITERIA = {"tracking": "rms_e_norm", "omega_z": "final_rel_err_omega_z"}
@@ -174,9 +179,10 @@ class Comparison:
             Per condition and criterion (``"tracking"``: ``rms_e_norm``;
             ``"omega_z"``: ``final_rel_err_omega_z``): ``condition``, ``criterion``,
             ``metric``, ``values`` (controller -> value, ``None`` if diverged),
-            ``best`` (the controller with the smallest value; ``None`` if fewer
-            than one has a value or they tie) and ``ratio`` (the largest value over
-            the smallest, ``None`` unless both exist and the smallest is > 0).
+            ``best`` (the controller with the smallest value; ``None`` if none has
+            a value or the best tie within a relative 1e-6) and ``ratio`` (the
+            runner-up's value over the best's, ``None`` without a best, a runner-up
+            or a best > 0).
             Least-squares rows do not compete.
         """
         out = []
@@ -187,11 +193,13 @@ class Comparison:
                 known = {c: v for c, v in values.items() if v is not None}
                 best = ratio = None
                 if known:
-                    lo = min(known.values())
-                    winners = [c for c, v in known.items() if v == lo]
+                    ranked = sorted(known.values())
+                    lo = ranked[0]
+                    # within a relative 1e-6 of the best is a tie (the solvers' rtol)
+                    winners = [c for c, v in known.items() if v <= lo + _TIE * abs(lo)]
                     best = winners[0] if len(winners) == 1 else None
-                    if len(known) == len(values) > 1 and lo > 0.0:
-                        ratio = max(known.values()) / lo
+                    if best is not None and len(ranked) > 1 and lo > 0.0:
+                        ratio = ranked[1] / lo  # the runner-up over the best
                 out.append({"condition": cond, "criterion": criterion, "metric": column,
                             "values": values, "best": best, "ratio": ratio})
         return out
@@ -334,7 +342,8 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
         The study's scenario; each condition overrides only its uncertainty and
         disturbance (:func:`condition_overrides`).
     conditions : sequence of str
-        Names from :data:`CONDITIONS` (default all four, in the paper's order).
+        Names from :data:`~gyroctl.studies.conditions.CONDITIONS` (default all four, in
+        the paper's order).
     t_final : float, optional
         Horizon of every run; default ``scenario.simulation.t_final``.
     controllers : str or sequence of str
@@ -502,7 +511,9 @@ def _controller_row(condition: str, result: SimulationResult, m: RunMetrics) -> 
     row = _empty_row(condition, result.controller, result.controller, result.truth)
     flat = m.flat()
     row.update({k: flat[k] for k in _FLAT_COLUMNS})
-    row.update(omega_z_estimate=_finite(result.estimates["omega_z"][-1]),
+    # The summary's name for rms_e_norm: one number (metrics.rms_tracking_error).
+    row.update(rms_tracking_error=flat["rms_e_norm"],
+               omega_z_estimate=_finite(result.estimates["omega_z"][-1]),
                alpha_m=_finite(result.alpha_m), alpha_u=_finite(result.alpha_u),
                wall_time_s=_finite(result.wall_time))
     return row
@@ -715,7 +726,7 @@ def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) ->
     check_writable(out, [], False, force)  # the folder checks alone
     existing = [p for p in files if p.exists()]
     if existing and not force:
-        raise OutputError(f"--out: {existing[0]} exists ({len(existing)} output file(s) in "
+        raise OutputError(f"out: {existing[0]} exists ({len(existing)} output file(s) in "
                           f"{out}); use --force to overwrite")
 
 
