@@ -22,6 +22,10 @@ Monte Carlo, sliding disturbed, 2 processes (runs/s)    0.205  3.527     17.2x (
 design search, 12 runs of 100 units (s)                 22.8   2.8       8.3x (target 10), same designs: True    
 ======================================================  =====  ========  ========================================
 
+Where a compiled run's time goes (sliding-nominal, 20 units, ``odeint`` alone 0.128 s): 20876 right-hand sides x 4.52 us = 0.094 s (each call crosses from Fortran through Python into compiled code), 2470 Jacobians x 4.19 us = 0.010 s, LSODA itself and the crossings 0.023 s.
+
+Where a compiled run's time goes (adaptive-nominal, 20 units, ``odeint`` alone 0.027 s): 3029 right-hand sides x 3.54 us = 0.011 s (each call crosses from Fortran through Python into compiled code), 262 Jacobians x 2.97 us = 0.001 s, LSODA itself and the crossings 0.015 s.
+
 Time per run against the horizon (sliding, nominal) and against the number of hold intervals (sliding, disturbed, 20 units), and Monte Carlo throughput against the number of worker processes (sliding, disturbed, 20 units):
 
 ===  =========  ============

@@ -67,6 +67,13 @@ def page(report: dict) -> str:
                       f"{d['ratio']:.1f}x (target 10), same designs: {d['same_designs']}"])
     if extra:
         out += _table(["study", "fused", "compiled", "ratio"], extra)
+    for prof in report.get("profile", []):
+        out += [f"Where a compiled run's time goes ({prof['case']}, 20 units, ``odeint`` "
+                f"alone {prof['odeint_s']:.3f} s): {prof['rhs_calls']} right-hand sides x "
+                f"{prof['rhs_us']:.2f} us = {prof['rhs_s']:.3f} s (each call crosses from "
+                f"Fortran through Python into compiled code), {prof['jac_calls']} Jacobians "
+                f"x {prof['jac_us']:.2f} us = {prof['jac_s']:.3f} s, LSODA itself and the "
+                f"crossings {prof['solver_and_glue_s']:.3f} s.", ""]
     sc = report.get("scaling")
     if sc:
         out += ["Time per run against the horizon (sliding, nominal) and against the number "
