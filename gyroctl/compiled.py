@@ -10,7 +10,7 @@ module) are compiled by numba, and the closed loop is handed to
 call of a compiled function from Fortran instead of a Python evaluation of every
 block (measured in ``benchmarks/bench_compiled.py``).
 
-A law takes part when its :meth:`~gyroctl.controllers.Controller.compiled` returns a
+A law takes part when its :meth:`~gyroctl.controllers.base.Controller.compiled` returns a
 :class:`CompiledLaw`: three kernels over one flat parameter vector (built by
 :func:`loop_parameters`) and the names of its output signals. A law that returns
 ``None`` (a plug-in written for the Python path) runs on the ``fused`` engine, with a

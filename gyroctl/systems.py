@@ -92,9 +92,9 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float | N
 
 
 def divergence_reason(largest: float, divergence_bound: float) -> str:
-    """Why a run stopped: ``"NaN or inf"`` or ``"|state| = ... > divergence_bound = ..."``.
+    """Why a run stopped, in one wording for every engine.
 
-    One wording for the Python plant block and the compiled engine.
+    ``"NaN or inf"``, or ``|state|``, its value and the bound it exceeded.
 
     Parameters
     ----------

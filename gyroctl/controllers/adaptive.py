@@ -212,7 +212,7 @@ def adaptive_update(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain: np.ndarr
 @kernel
 def adaptive_update_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain: np.ndarray,
                              leak_jacobian: np.ndarray):
-    """Jacobians of :func:`adaptive_update` with respect to ``k`` and ``[X, Xm]``.
+    """Jacobians of ``adaptive_update`` with respect to ``k`` and ``[X, Xm]``.
 
     Parameters
     ----------
@@ -270,7 +270,7 @@ def adaptive_output(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray
 @kernel
 def adaptive_output_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray,
                              E: np.ndarray):
-    """Jacobians of :func:`adaptive_output` with respect to ``k`` and ``[X, Xm]``.
+    """Jacobians of ``adaptive_output`` with respect to ``k`` and ``[X, Xm]``.
 
     Parameters
     ----------
@@ -319,8 +319,8 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
 
     Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
     ``K^T`` (:data:`GAIN_STATE_NAMES`); outputs ``ux, uy`` and the estimates
-    :data:`ESTIMATE_NAMES`. Its functions are the kernels :func:`adaptive_update`,
-    :func:`adaptive_output` and their Jacobians, run as Python.
+    :data:`ESTIMATE_NAMES`. Its functions are the kernels ``adaptive_update``,
+    ``adaptive_output`` and their Jacobians, run as Python.
 
     Parameters
     ----------
@@ -375,7 +375,7 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
 # then the loop's right-hand side, Jacobian and signals from the kernels above.
 @kernel
 def adaptive_parameters(p: np.ndarray):
-    """The adaptive kernels' arrays from a loop parameter vector (:func:`_adaptive_vector`).
+    """The adaptive kernels' arrays from a loop parameter vector (``_adaptive_vector``).
 
     Parameters
     ----------
@@ -393,7 +393,7 @@ def adaptive_parameters(p: np.ndarray):
 
 
 def _adaptive_vector(a: dict) -> np.ndarray:
-    """The law's part of the parameter vector, in the order :func:`adaptive_parameters` reads."""
+    """The law's part of the parameter vector, in the order ``adaptive_parameters`` reads."""
     return np.concatenate([np.ravel(a[n]) for n in ("gain", "Kf", "E", "E_offset", "leak",
                                                     "k_prior")] + [[float(a["leaky"])]])
 

@@ -244,7 +244,7 @@ def composite_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, G: np.ndarray
     G : ndarray, shape (2, 4)
         ``M B^T P``.
     Kf, a, Bp, Am : ndarray or float
-        As for :func:`composite_parts`.
+        As for ``composite_parts``.
     gamma : float
         Weight of the prediction error.
     M : ndarray, shape (2, 2)
@@ -270,12 +270,12 @@ def composite_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, G: n
                               Kf: np.ndarray, a: float, gamma: float, Bp: np.ndarray,
                               Am: np.ndarray, M: np.ndarray, leak_jacobian: np.ndarray,
                               deps_dxf_const: np.ndarray, deps_dX: np.ndarray):
-    """Jacobians of :func:`composite_update` with respect to ``q`` and ``[X, Xm]``.
+    """Jacobians of ``composite_update`` with respect to ``q`` and ``[X, Xm]``.
 
     Parameters
     ----------
     q, X, Xm, G, Kf, a, gamma, Bp, Am, M : ndarray or float
-        As for :func:`composite_update`.
+        As for ``composite_update``.
     leak_jacobian : ndarray, shape (8, 8)
         ``-sigma kron(M, I4)``.
     deps_dxf_const : ndarray, shape (2, 4)
@@ -320,7 +320,7 @@ def composite_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarra
     Parameters
     ----------
     q, X, Xm, Kf, a, Bp, Am : ndarray or float
-        As for :func:`composite_parts`.
+        As for ``composite_parts``.
     E, E_offset : ndarray, shapes (7, 8) and (7,)
         The estimate map.
 
@@ -340,14 +340,14 @@ def composite_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarra
 def composite_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray,
                               a: float, Bp: np.ndarray, Am: np.ndarray, E: np.ndarray,
                               deps_dxf_const: np.ndarray, deps_dX: np.ndarray):
-    """Jacobians of :func:`composite_output` with respect to ``q`` and ``[X, Xm]``.
+    """Jacobians of ``composite_output`` with respect to ``q`` and ``[X, Xm]``.
 
     Parameters
     ----------
     q, X, Xm, Kf, a, Bp, Am, E : ndarray or float
-        As for :func:`composite_output`.
+        As for ``composite_output``.
     deps_dxf_const, deps_dX : ndarray, shape (2, 4)
-        As for :func:`composite_update_jacobian`.
+        As for ``composite_update_jacobian``.
 
     Returns
     -------
@@ -394,7 +394,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
 
     States ``K^T`` (8), the filtered state (4) and the filtered control (2); inputs
     ``X`` and ``Xm``; outputs ``ux, uy``, the estimates and ``eps1, eps2``. Its
-    functions are the kernels :func:`composite_update`, :func:`composite_output` and
+    functions are the kernels ``composite_update``, ``composite_output`` and
     their Jacobians, run as Python.
 
     Parameters
@@ -452,13 +452,13 @@ _COMPOSITE_VECTOR = ("G", "Kf", "a", "gamma", "Bp", "Am", "M", "E", "E_offset", 
 
 
 def _composite_vector(c: dict) -> np.ndarray:
-    """The law's part of the parameter vector, in the order :func:`composite_parameters` reads."""
+    """The law's part of the parameter vector, in the order ``composite_parameters`` reads."""
     return np.concatenate([np.ravel(np.asarray(c[n], float)) for n in _COMPOSITE_VECTOR])
 
 
 @kernel
 def composite_parameters(p: np.ndarray):
-    """The composite kernels' arrays from a loop parameter vector (:func:`_composite_vector`).
+    """The composite kernels' arrays from a loop parameter vector (``_composite_vector``).
 
     Parameters
     ----------

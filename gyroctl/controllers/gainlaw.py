@@ -14,8 +14,10 @@ import numpy as np
 from .. import kernels as _kernels
 from ..plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 
+# gain_law_jacobian and control_gain_jacobian stay importable from here; they are
+# documented where they are defined, in gyroctl.kernels.
 __all__ = ["GAIN_STATE_NAMES", "ESTIMATE_NAMES", "estimate_vector", "estimate_matrix",
-           "leakage", "gain_law_jacobian", "control_gain_jacobian"]
+           "leakage"]
 
 #: Names of the 8 entries of ``K^T`` (row-major: row = input, column = state).
 GAIN_STATE_NAMES = tuple(f"K_{u}_{x}" for u in INPUT_NAMES for x in STATE_NAMES)

@@ -329,7 +329,7 @@ def sliding_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
 def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
                             gain: np.ndarray, leak_jacobian: np.ndarray, ds_du: np.ndarray,
                             ds_dz: np.ndarray, dz_du: np.ndarray):
-    """Jacobians of :func:`sliding_update` with respect to ``q`` and ``[X, Xm]``.
+    """Jacobians of ``sliding_update`` with respect to ``q`` and ``[X, Xm]``.
 
     Parameters
     ----------
@@ -338,7 +338,7 @@ def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     X, Xm : ndarray, shape (4,)
         Plant and reference states.
     lam, gain : ndarray
-        As for :func:`sliding_update`.
+        As for ``sliding_update``.
     leak_jacobian : ndarray, shape (8, 8)
         ``-sigma kron(M, I4)``.
     ds_du, ds_dz, dz_du : ndarray, shapes (2, 8), (2, 2), (2, 8)
@@ -402,7 +402,7 @@ def sliding_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
 def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
                             Ke: np.ndarray, switching: np.ndarray, epsilon: float,
                             E: np.ndarray, ds_du: np.ndarray, ds_dz: np.ndarray):
-    """Jacobians of :func:`sliding_output` with respect to ``q`` and ``[X, Xm]``.
+    """Jacobians of ``sliding_output`` with respect to ``q`` and ``[X, Xm]``.
 
     Parameters
     ----------
@@ -411,7 +411,7 @@ def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     X, Xm : ndarray, shape (4,)
         Plant and reference states.
     lam, Ke, switching, epsilon, E : ndarray or float
-        As for :func:`sliding_output`.
+        As for ``sliding_output``.
     ds_du, ds_dz : ndarray, shapes (2, 8) and (2, 2)
         ``d s / d [X, Xm]`` and ``d s / d z``.
 
@@ -465,7 +465,7 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
 
     Inputs ``x, x_dot, y, y_dot, xm, xm_dot, ym, ym_dot``; states the 8 entries of
     ``K^T`` then ``z1, z2``; outputs ``ux, uy``, ``s1, s2`` and the estimates. Its
-    functions are the kernels :func:`sliding_update`, :func:`sliding_output` and
+    functions are the kernels ``sliding_update``, ``sliding_output`` and
     their Jacobians, run as Python.
 
     Parameters
@@ -527,13 +527,13 @@ _SLIDING_VECTOR = ("switching", "lam", "Ke", "epsilon", "gain", "lam_acl", "E", 
 
 
 def _sliding_vector(a: dict) -> np.ndarray:
-    """The law's part of the parameter vector, in the order :func:`sliding_parameters` reads."""
+    """The law's part of the parameter vector, in the order ``sliding_parameters`` reads."""
     return np.concatenate([np.ravel(np.asarray(a[n], float)) for n in _SLIDING_VECTOR])
 
 
 @kernel
 def sliding_parameters(p: np.ndarray):
-    """The sliding kernels' arrays from a loop parameter vector (:func:`_sliding_vector`).
+    """The sliding kernels' arrays from a loop parameter vector (``_sliding_vector``).
 
     Parameters
     ----------
