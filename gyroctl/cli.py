@@ -90,6 +90,8 @@ def _parser() -> _Parser:
     cp.add_argument("--out", required=True, metavar="DIR", help="output folder")
     cp.add_argument("--no-plots", action="store_true", help="write the tables only")
     cp.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    cp.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
     cp.add_argument("--json", action="store_true",
                     help="print the JSON of comparison.json instead of the table")
 
@@ -107,6 +109,8 @@ def _parser() -> _Parser:
                     help="what is redrawn per run (default: both)")
     mc.add_argument("--workers", type=int, metavar="W",
                     help="worker processes (default: one per CPU; 1 runs in this process)")
+    mc.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
     mc.add_argument("--t-final", type=float, metavar="T",
                     help="horizon (non-dimensional), overriding [simulation] t_final")
     mc.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -322,8 +326,9 @@ def _cmd_compare(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            comparison = compare(scenario, conditions, controllers=controllers,
-                                 progress=report)
+            with _study_executor(args.scheduler) as executor:
+                comparison = compare(scenario, conditions, controllers=controllers,
+                                     progress=report, executor=executor)
         finally:
             progress.clear()
     _report_warnings(caught)
@@ -374,9 +379,15 @@ def _cmd_monte_carlo(args) -> int:
     controllers = resolve_controllers(args.controller, "--controller")
     _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("monte-carlo")
+    if args.scheduler is not None and args.workers is not None:
+        raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
+                             "the cluster's workers run the study")
     # One worker: the runs go in this process (a thread), without starting a pool.
     executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
+    cluster = _study_executor(args.scheduler)
     try:
+        if args.scheduler is not None:
+            executor = cluster.__enter__()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
@@ -399,7 +410,9 @@ def _cmd_monte_carlo(args) -> int:
             finally:
                 progress.clear()
     finally:
-        if executor is not None:
+        if args.scheduler is not None:
+            cluster.__exit__(None, None, None)
+        elif executor is not None:
             executor.shutdown(wait=False, cancel_futures=True)
     _report_warnings(caught)
     for c in mc.controllers:
@@ -411,6 +424,17 @@ def _cmd_monte_carlo(args) -> int:
     sys.stdout.write(monte_carlo_text(mc))
     print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
+
+
+def _study_executor(address):
+    """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
+    if address is None:
+        import contextlib
+
+        return contextlib.nullcontext(None)
+    from .studies.cluster import scheduler_executor
+
+    return scheduler_executor(address)
 
 
 def _cmd_controllers(args) -> int:

@@ -13,22 +13,32 @@ restarts the solver from the previous segment's final state.
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from collections.abc import Callable
 
 import control
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
 from . import _checks
 from .blocks import fuse
+from .compiled import (
+    OUT_OF_BUDGET,
+    PLANT_SIZE,
+    RUNAWAY,
+    RUNAWAY_BOUND,
+    loop_parameters,
+    note_not_compiled,
+)
 from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.base import Controller, law_call
 from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
 from .disturbance import HeldDisturbance, held_disturbance
 from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
+from .kernels import HAVE_NUMBA
 from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import SimulationResult
@@ -65,8 +75,11 @@ class ClosedLoop:
         The same blocks joined into one right-hand side with its exact Jacobian
         (:func:`gyroctl.blocks.fuse`).
     engine : str
-        ``"fused"`` or ``"interconnect"``: which of the two :func:`run_closed_loop`
-        integrates (``[simulation] engine``).
+        ``"fused"``, ``"compiled"`` or ``"interconnect"``: how :func:`run_closed_loop`
+        integrates (``[simulation] engine``; ``"fused"`` for a law without compiled
+        kernels).
+    compiled : CompiledLaw or None
+        The law's compiled kernels (``engine = "compiled"``).
     controller : str
     law : Controller
         The registered law.
@@ -141,10 +154,12 @@ class ClosedLoop:
                         on_evaluation=self._count_evaluation),
             reference_block(ref), disturbance_block(self.held), ctrl)
         self.engine = sim.engine
-        #: The model of record: the subsystems wired by name with control.interconnect.
-        self.system = control.interconnect(
-            [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
-            outputs=list(self.output_names), name=f"{law.name}_loop")
+        #: The law's closed loop as compiled kernels (``engine = "compiled"`` only).
+        self.compiled = None
+        if self.engine == "compiled":
+            self._build_compiled(law, settings, ref)
+        if self.engine == "interconnect":
+            self.system  # noqa: B018 - built now, so that its errors surface now
         #: The same blocks fused into one right-hand side with its exact Jacobian.
         self.fused = fuse(self.blocks, self.output_names, name=f"{law.name}_loop")
         self.state_names = self.fused.state_names
@@ -152,6 +167,54 @@ class ClosedLoop:
             raise ParameterError(f"{law.name}.initial_state",
                                  f"expected {self.fused.nstates - 8} values, got "
                                  f"{len(self.x0) - 8}")
+
+    @functools.cached_property
+    def system(self) -> control.InterconnectedSystem:
+        """The model of record: the subsystems wired by name with control.interconnect.
+
+        Built when first used (the ``interconnect`` engine builds it with the loop):
+        the other engines integrate the same blocks without it.
+        """
+        return control.interconnect(
+            [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
+            outputs=list(self.output_names), name=f"{self.law.name}_loop")
+
+    def _build_compiled(self, law, settings, ref) -> None:
+        compiled = law.compiled(self.context, self.design, settings)
+        if compiled is None:
+            note_not_compiled(law.name, "its compiled() returns None")
+            self.engine = "fused"
+            return
+        if not HAVE_NUMBA:
+            note_not_compiled(law.name, "numba is not installed; its kernels run as Python "
+                              "through odeint")
+        self.compiled = compiled
+        A, B = plant_matrices(self.truth)
+        self._compiled_p = loop_parameters(
+            A, np.hstack([B, B, np.eye(4)]), ref.Am, self.scenario.simulation.divergence_bound,
+            np.zeros(6), compiled.parameters)
+        self._compiled_table = None if self.held is None else \
+            np.hstack([self.held.matched, self.held.unmatched])
+        # The recorded signals by name: plant and reference states, then the law's.
+        names = STATE_NAMES + REFERENCE_NAMES + tuple(compiled.signal_names)
+        self._compiled_outputs = np.array([names.index(n) for n in self.output_names])
+
+    def compiled_parameters(self, hold_index: int | None) -> np.ndarray:
+        """The compiled kernels' parameter vector for the hold interval ``hold_index``.
+
+        Parameters
+        ----------
+        hold_index : int or None
+            The interval of the held disturbance (``None``: no disturbance).
+
+        Returns
+        -------
+        ndarray
+        """
+        p = self._compiled_p.copy()
+        if self._compiled_table is not None and hold_index is not None:
+            p[PLANT_SIZE - 6:PLANT_SIZE] = self._compiled_table[hold_index]
+        return p
 
     def _count_evaluation(self, t: float) -> None:
         # The work budget: every run ends, even one whose solver stalls.
@@ -165,7 +228,8 @@ class ClosedLoop:
 
         Segments end at every hold boundary of the disturbance; the interconnect
         engine also ends one at each of 50 progress points (the fused engine reports
-        progress from its right-hand side, so it needs no restarts for it).
+        progress from its right-hand side, so it needs no restarts for it; the
+        compiled engine reports it at the end of each segment).
 
         Parameters
         ----------
@@ -177,7 +241,7 @@ class ClosedLoop:
         list of tuple
         """
         T = self.t_final
-        cuts = set() if self.engine == "fused" else set(
+        cuts = set() if self.engine in ("fused", "compiled") else set(
             np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1].tolist())
         if self.held is not None:
             cuts.update(self.held.boundaries(T)[1:-1].tolist())
@@ -351,7 +415,10 @@ def run_closed_loop(loop: ClosedLoop, *,
     kwargs = {"rtol": sim.rtol, "atol": sim.atol, "max_step": sim.max_step,
               "events": event}
     loop._evaluations = 0
-    step = _fused_segment if loop.engine == "fused" else _interconnect_segment
+    # The compiled kernels' [stopped, time, evaluations, budget] (gyroctl.compiled).
+    loop._compiled_status = np.array([0.0, 0.0, 0.0, float(sim.max_evaluations)])
+    step = {"fused": _fused_segment, "compiled": _compiled_segment,
+            "interconnect": _interconnect_segment}[loop.engine]
     x = loop.x0
     times, states, outputs = [], [], []
     start = time.perf_counter()
@@ -451,6 +518,64 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
                              float(sol.t[-1]) if len(sol.t) else float(T_seg[0]))
     ys = np.column_stack([outputs(t, sol.y[:, j]) for j, t in enumerate(T_seg)])
     return sol.y, ys
+
+
+def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
+    c, status, event = loop.compiled, loop._compiled_status, kwargs["events"]
+    p = loop.compiled_parameters(params["hold_index"])
+    if method == "LSODA":  # odeint: the same LSODA, its step loop in Fortran
+        max_step = kwargs["max_step"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ODEintWarning)  # reported below, as solve_ivp's
+            qs, info = odeint(c.rhs, x, T_seg, args=(p, status), Dfun=c.jacobian,
+                              rtol=kwargs["rtol"], atol=kwargs["atol"],
+                              hmax=0.0 if not np.isfinite(max_step) else max_step,
+                              mxstep=_ODEINT_MXSTEP, tcrit=T_seg[-1:], full_output=True)
+        ok = info["message"] == "Integration successful."
+        # After a failure only the outputs the solver reached are states.
+        reached = np.concatenate([[True], info["tcur"] >= T_seg[1:]])
+        n_valid = len(T_seg) if ok else int(np.argmin(reached)) if not reached.all() \
+            else len(T_seg)
+        message = info["message"]
+    else:
+        sol = solve_ivp(lambda t, q: c.rhs(q, t, p, status), (T_seg[0], T_seg[-1]), x,
+                        method=method, t_eval=T_seg, rtol=kwargs["rtol"], atol=kwargs["atol"],
+                        max_step=kwargs["max_step"],
+                        **({"jac": lambda t, q: c.jacobian(q, t, p, status)}
+                           if method in _IMPLICIT else {}))
+        qs, n_valid, message = sol.y.T, sol.y.shape[1], sol.message
+        ok = sol.status == 0 and n_valid == len(T_seg)
+    loop._evaluations = int(status[2])
+    stop = status[1] if status[0] != 0.0 else np.inf
+    # Divergence on the states the solver returned, as the other engines' event judges
+    # accepted states; the crossing time interpolated between two outputs.
+    n_judged = n_valid if not np.isfinite(stop) else int(np.searchsorted(T_seg, stop, "right"))
+    size = np.max(np.abs(qs[:n_judged, 0:4]), axis=1)
+    beyond = np.flatnonzero(~(size <= event.bound))  # NaN is beyond
+    if beyond.size:
+        j = int(beyond[0])
+        event(T_seg[j], qs[j])  # records the verdict in the event's own words
+        if j > 0 and np.isfinite(size[j]):
+            event.time = float(T_seg[j - 1] + (T_seg[j] - T_seg[j - 1])
+                               * (event.bound - size[j - 1]) / (size[j] - size[j - 1]))
+        return qs.T, None
+    if status[0] == OUT_OF_BUDGET:
+        raise WorkBudgetError(loop.controller, float(status[1]),
+                              loop.scenario.simulation.max_evaluations)
+    if status[0] == RUNAWAY:
+        raise _SolverFailure(f"a state overflowed (|state| > {RUNAWAY_BOUND:g} or NaN)",
+                             float(status[1]))
+    if not ok:
+        raise _SolverFailure(f"{'odeint' if method == 'LSODA' else 'solve_ivp'} ({method}) "
+                             f"failed: {message}", float(T_seg[max(n_valid - 1, 0)]))
+    qs = np.ascontiguousarray(qs)
+    signals = np.hstack([qs[:, 0:8], c.signals(qs, p)])
+    return qs.T, signals[:, loop._compiled_outputs].T
+
+
+# odeint's limit of steps between two output times (solve_ivp has none; the work
+# budget, counted by the kernels, bounds the run).
+_ODEINT_MXSTEP = 100_000_000
 
 
 def _reporting(rhs, progress, t0, t_final):

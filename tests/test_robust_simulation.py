@@ -33,7 +33,7 @@ def test_no_false_divergence_with_any_method(fei2012, method):
     assert np.max(np.abs(r.X)) < 10.0
 
 
-@pytest.mark.parametrize("engine", ["fused", "interconnect"])
+@pytest.mark.parametrize("engine", ["fused", "interconnect", "compiled"])
 def test_a_real_divergence_is_still_detected_on_accepted_states(fei2012, engine):
     # negative damping of the feedback: the loop really diverges
     s = fei2012.with_overrides({
@@ -44,7 +44,7 @@ def test_a_real_divergence_is_still_detected_on_accepted_states(fei2012, engine)
     assert 0.0 < info.value.time < 5.0
 
 
-@pytest.mark.parametrize("engine", ["fused", "interconnect"])
+@pytest.mark.parametrize("engine", ["fused", "interconnect", "compiled"])
 def test_a_progress_callback_exception_propagates_as_itself(fei2012, engine):
     s = fei2012.with_overrides({"simulation": {"engine": engine}})
 
@@ -56,7 +56,7 @@ def test_a_progress_callback_exception_propagates_as_itself(fei2012, engine):
     assert not isinstance(info.value, DivergenceError)
 
 
-@pytest.mark.parametrize("engine", ["fused", "interconnect"])
+@pytest.mark.parametrize("engine", ["fused", "interconnect", "compiled"])
 def test_the_work_budget_ends_a_run(fei2012, engine):
     s = fei2012.with_overrides({"simulation": {"max_evaluations": 200, "engine": engine}})
     with pytest.raises(WorkBudgetError, match="max_evaluations") as info:
