@@ -562,6 +562,12 @@ def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
     if status[0] == OUT_OF_BUDGET:
         raise WorkBudgetError(loop.controller, float(status[1]),
                               loop.scenario.simulation.max_evaluations)
+    if status[0] == RUNAWAY and np.isfinite(event.bound) and event.bound < RUNAWAY_BOUND:
+        # It ran away between two output times: past the bound before it overflowed.
+        event.time = float(status[1])
+        event.reason = (f"|state| > divergence_bound = {event.bound:g} (beyond "
+                        f"{RUNAWAY_BOUND:g} by t = {event.time:.6g}, between two output times)")
+        return qs.T, None
     if status[0] == RUNAWAY:
         raise _SolverFailure(f"a state overflowed (|state| > {RUNAWAY_BOUND:g} or NaN)",
                              float(status[1]))
