@@ -103,6 +103,13 @@ class SimulationSettings:
         if self.engine not in ENGINES:
             raise ParameterError(
                 pre + "engine", f"expected one of {', '.join(ENGINES)}, got {self.engine!r}")
+        if self.engine == "compiled" and self.method != "LSODA":
+            # Its kernels stop a run whose state runs away at any evaluation, trial
+            # stages included; LSODA (odeint) is the integrator it was measured and
+            # tested with (an explicit method's rejected stages gave false verdicts).
+            raise ParameterError(pre + "engine", f"the compiled engine integrates with "
+                                 f"LSODA only, got method = {self.method!r}; use method = "
+                                 "\"LSODA\" or engine = \"fused\"")
         for name in ("rtol", "atol", "divergence_bound"):
             object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
         if self.rtol < _MIN_RTOL:

@@ -499,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
             for rs in pool.map(_config_case, edges):
                 outcomes += rs
         methods = [(m, e, c, bound) for m in SOLVER_METHODS for e in ENGINES
-                   for c in _laws()
+                   for c in _laws() if e != "compiled" or m == "LSODA"
                    if not (args.quick and (e == "interconnect" or c == "sliding"))
                    or m == "DOP853"]
         print(f"solver methods on loops that do not diverge: {len(methods)}", flush=True)

@@ -123,3 +123,12 @@ def test_studies_announce_a_very_long_run(tmp_path, write_config, capsys, monkey
     assert main(["monte-carlo", "--config", str(cfg), "--controller", "adaptive",
                  "--workers", "1", "--out", str(tmp_path / "mc")]) == 130
     assert "reference at frequency 50" in capsys.readouterr().err  # before any run
+
+
+def test_the_compiled_engine_refuses_other_methods_than_lsoda(fei2012):
+    # Its kernels judge a runaway state at every evaluation, trial stages included: with
+    # an explicit method a rejected stage would stop the run (the false verdict of issue
+    # 14), so it integrates with LSODA only.
+    with pytest.raises(ParameterError, match="simulation.engine: the compiled engine "
+                       "integrates with LSODA only"):
+        fei2012.with_overrides({"simulation": {"engine": "compiled", "method": "DOP853"}})
