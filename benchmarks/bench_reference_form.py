@@ -38,8 +38,8 @@ def run(scenario, controller, integrated: bool):
     grid = np.linspace(0.0, sim.t_final, sim.n_points)
     x = loop.x0
     t0 = time.perf_counter()
-    for a, b, k in loop.segments(grid):  # as gyroctl's run_closed_loop integrates
-        rhs, jac, _ = loop.fused.bind({"hold_index": k})
+    for a, b, params in loop.segments(grid):  # as gyroctl's run_closed_loop integrates
+        rhs, jac, _ = loop.fused.bind(params)
         sol = solve_ivp(rhs, (a, b), x, method=sim.method, jac=jac, rtol=sim.rtol,
                         atol=sim.atol, max_step=sim.max_step)
         x = sol.y[:, -1]

@@ -57,7 +57,8 @@ def baseline(loop, grid):
                                *extra])
 
     x = loop.x0
-    for a, b, k in loop.segments(grid):
+    for a, b, params in loop.segments(grid):
+        k = params["hold_index"]
         f = np.zeros(6) if table is None else table[k]
         sol = solve_ivp(rhs, (a, b), x, args=(f,), method=sim.method, rtol=sim.rtol,
                         atol=sim.atol, max_step=sim.max_step)

@@ -38,6 +38,8 @@ from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, estimate_vect
 from .controllers.sliding import SlidingDesign, SlidingSettings, design_sliding_gains
 from .design import is_hurwitz, place_gain, rho_bound, solve_lyapunov
 from .disturbance import DisturbanceSettings, HeldDisturbance, held_disturbance
+from .rate import RATE_PROFILES, RateProfile, RateSettings, rate_profile
+from .sensing import ControllerSettings, SensingNoise, SensingSettings, sensing_noise
 from .errors import (
     ConfigError,
     DesignError,
@@ -100,6 +102,9 @@ __all__ = [
     "build_closed_loop", "run_closed_loop",
     "simulate", "SimulationSettings", "SOLVER_METHODS", "ENGINES", "DisturbanceSettings",
     "HeldDisturbance", "held_disturbance", "UncertaintySettings", "draw_true_plant",
+    # the gyroscope in operation: a time-varying rate, sensing noise, a sampled controller
+    "RateSettings", "RateProfile", "RATE_PROFILES", "rate_profile", "SensingSettings",
+    "SensingNoise", "sensing_noise", "ControllerSettings",
     # results and metrics
     "SimulationResult", "Estimates", "RunMetrics", "run_metrics", "rms_tracking_error",
     "LowExcitationWarning",

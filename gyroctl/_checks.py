@@ -265,6 +265,27 @@ RANGES: dict[str, Range] = {
     "disturbance.hold": Range(1e-6, 1e7, "each hold interval is a solver segment; at most "
                               "1e6 of them per run (t_final / hold)"),
     "disturbance.seed": Range(0, MAX_SEED, "a seed of numpy's generator"),
+    "disturbance.psd": Range(0.0, 1e6, "kind = 'white': the matched channels' power "
+                             "spectral density; larger disturbances overflow the gain laws"),
+    "rate.step_to": Range(-1e9, 1e9, "an angular rate in rad/s (and |Omega_z| / w0 at most "
+                          "0.1 of the lower natural frequency)"),
+    "rate.step_time": Range(0.0, 1e4, "a time in s (w0 t in the model's time units)"),
+    "rate.slope": Range(-1e12, 1e12, "an angular acceleration in rad/s^2"),
+    "rate.start": Range(0.0, 1e4, "a time in s"),
+    "rate.end": Range(0.0, 1e4, "a time in s, after start", low_open=True),
+    "rate.amplitude": Range(0.0, 1e9, "an angular rate in rad/s (the sine's peak, with "
+                            "omega_z, at most 0.1 of the lower natural frequency times w0)"),
+    "rate.frequency": Range(0.0, 1e9, "in Hz; the solver resolves each period, so 2 pi "
+                            "frequency / w0 at most 1e4", low_open=True),
+    "sensing.position_noise": Range(0.0, 1e6, "a standard deviation of the measured x, y "
+                                    "(non-dimensional)"),
+    "sensing.velocity_noise": Range(0.0, 1e6, "a standard deviation of the measured x', y' "
+                                    "(non-dimensional)"),
+    "sensing.sample_time": Range(1e-6, 1e7, "the noise is held over it; each sample is a "
+                                 "solver segment (at most 1e6 per run)"),
+    "sensing.seed": Range(0, MAX_SEED, "a seed of numpy's generator"),
+    "controller.sample_time": Range(0.0, 1e7, "0 for the continuous law; each sample is a "
+                                    "solver segment (at most 1e6 per run)"),
     "uncertainty.fraction": Range(0.0, 1.0, "a relative perturbation of each parameter; "
                                   "from 1 on a parameter may vanish or change sign",
                                   high_open=True),

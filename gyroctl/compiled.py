@@ -40,16 +40,21 @@ from .kernels import (
     dot,
     kernel,
     plant_derivative,
+    rate_coupling,
+    rate_offset,
     reference_derivative,
     state_out_of_bound,
 )
 
-__all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "RUNAWAY", "OUT_OF_BUDGET",
+__all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "RATE_SLICE", "RUNAWAY",
+           "OUT_OF_BUDGET",
            "RUNAWAY_BOUND", "loop_parameters",
            "loop_derivative", "loop_jacobian", "unpack_plant"]
 
 #: Length of the plant-reference-disturbance part of the parameter vector.
-PLANT_SIZE = 16 + 32 + 16 + 1 + 6
+PLANT_SIZE = 16 + 32 + 16 + 1 + 6 + 4
+#: Where the rate's ``[a, b, amplitude, omega]`` sit in the parameter vector.
+RATE_SLICE = slice(71, 75)
 
 
 class NotCompiledWarning(UserWarning):
@@ -86,7 +91,7 @@ class CompiledLaw:
 
 def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,
                     divergence_bound: float, disturbance: np.ndarray,
-                    law: np.ndarray) -> np.ndarray:
+                    law: np.ndarray, rate: np.ndarray | None = None) -> np.ndarray:
     """The flat parameter vector the closed-loop kernels read (:func:`unpack_plant`).
 
     Parameters
@@ -103,6 +108,9 @@ def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,
         The held ``[fm1, fm2, fu1 .. fu4]`` of the segment.
     law : ndarray
         The law's parameters (:attr:`CompiledLaw.parameters`).
+    rate : ndarray, shape (4,), optional
+        ``[a, b, amplitude, omega]`` of the segment's piece of a time-varying rate
+        (:meth:`gyroctl.rate.RateProfile.coefficients`); default zeros (the rate of ``A``).
 
     Returns
     -------
@@ -117,12 +125,13 @@ def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,
     """
     return np.concatenate([np.ravel(A), np.ravel(input_matrix), np.ravel(Am),
                            [float(divergence_bound)], np.ravel(disturbance),
+                           np.zeros(4) if rate is None else np.ravel(rate),
                            np.ravel(law)]).astype(float)
 
 
 @kernel
 def unpack_plant(p: np.ndarray):
-    """``(A, input_matrix, Am, divergence_bound, disturbance)`` from a parameter vector.
+    """``(A, input_matrix, Am, divergence_bound, disturbance, rate)`` from a parameter vector.
 
     Parameters
     ----------
@@ -135,7 +144,7 @@ def unpack_plant(p: np.ndarray):
         Views into ``p``.
     """
     return (p[0:16].reshape(4, 4), p[16:48].reshape(4, 8), p[48:64].reshape(4, 4), p[64],
-            p[65:71])
+            p[65:71], p[71:75])
 
 
 #: ``status[0]`` after a run: 0 ran, 1 a state overflowed, 2 the work budget ran out.
@@ -180,7 +189,7 @@ def loop_derivative(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
     if status[2] > status[3]:
         status[0], status[1] = OUT_OF_BUDGET, t
         return dq
-    A, input_matrix, Am, bound, d = unpack_plant(p)
+    A, input_matrix, Am, bound, d, rate = unpack_plant(p)
     X = q[0:4]
     if state_out_of_bound(X, RUNAWAY_BOUND):
         status[0], status[1] = RUNAWAY, t
@@ -189,14 +198,18 @@ def loop_derivative(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
     u[0:2] = control
     u[2:8] = d
     dq[0:4] = plant_derivative(A, input_matrix, X, u)
+    if rate[0] != 0.0 or rate[1] != 0.0 or rate[2] != 0.0:  # a time-varying rate
+        dq[0:4] = rate_coupling(dq[0:4], X, rate_offset(t, rate[0], rate[1], rate[2],
+                                                        rate[3]))
     dq[4:8] = reference_derivative(Am, q[4:8])
     dq[8:] = law_derivative
     return dq
 
 
 @kernel
-def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarray,
-                  fu: np.ndarray, gx: np.ndarray, gu: np.ndarray) -> np.ndarray:
+def loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
+                  fx: np.ndarray, fu: np.ndarray, gx: np.ndarray, gu: np.ndarray
+                  ) -> np.ndarray:
     """``d(dq/dt)/dq``, chained as :meth:`gyroctl.blocks.FusedSystem.jacobian` chains it.
 
     The law's inputs are ``[X, Xm]``, the first 8 states, so ``d u / d q = [I8, 0]``;
@@ -206,6 +219,8 @@ def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarr
     ----------
     q : ndarray
         Closed-loop state.
+    t : float
+        Time (a time-varying rate's Coriolis terms depend on it).
     p : ndarray
         Parameter vector.
     status : ndarray, shape (4,)
@@ -223,20 +238,24 @@ def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarr
     J = np.zeros((n, n))
     if status[0] != 0.0:
         return J
-    A, input_matrix, Am, _, _ = unpack_plant(p)
+    A, input_matrix, Am, _, _, rate = unpack_plant(p)
     B = np.ascontiguousarray(input_matrix[:, 0:2])
     d_control = np.zeros((2, n))  # d [ux, uy] / d q
     d_control[:, 0:8] = gu
     d_control[:, 8:] = gx
     J[0:4, :] = dot(B, d_control)
     J[0:4, 0:4] += A
+    if rate[0] != 0.0 or rate[1] != 0.0 or rate[2] != 0.0:  # d A / d Omega_z, see rate_coupling
+        delta = rate_offset(t, rate[0], rate[1], rate[2], rate[3])
+        J[1, 3] += 2.0 * delta
+        J[3, 1] -= 2.0 * delta
     J[4:8, 4:8] = Am
     J[8:, 0:8] = fu
     J[8:, 8:] += fx
     return J
 
 
-_NOTED: set[str] = set()
+_NOTED: set[tuple[str, str]] = set()
 
 
 def note_not_compiled(name: str, why: str) -> None:
@@ -249,8 +268,8 @@ def note_not_compiled(name: str, why: str) -> None:
     why : str
         The reason, one clause.
     """
-    if name not in _NOTED:
-        _NOTED.add(name)
+    if (name, why) not in _NOTED:
+        _NOTED.add((name, why))
         where = "" if "numba" in why else ": it runs on the Python 'fused' engine"
         warnings.warn(f"law {name!r} is not compiled ({why}){where}", NotCompiledWarning,
                       stacklevel=3)

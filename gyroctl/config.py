@@ -7,7 +7,10 @@ Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
 ``[reference]`` x_amplitude x_frequency y_amplitude y_frequency;
 ``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
 engine max_evaluations;
-``[disturbance]`` matched_std unmatched_std hold seed;
+``[rate]`` profile step_to step_time slope start end amplitude frequency file (SI);
+``[sensing]`` position_noise velocity_noise sample_time seed;
+``[controller]`` sample_time;
+``[disturbance]`` matched_std unmatched_std hold seed kind psd;
 ``[uncertainty]`` enabled fraction seed;
 and one section per registered identification law, named after it, with the keys
 its settings declare (:mod:`gyroctl.controllers`): ``[adaptive]`` Kf | poles, Q, M,
@@ -40,7 +43,9 @@ from . import _checks
 from .disturbance import DisturbanceSettings
 from .errors import ConfigError, ParameterError
 from .plant import GyroParameters
+from .rate import RateSettings, check_rate, rate_profile
 from .reference import ReferenceModel
+from .sensing import MAX_SAMPLES, ControllerSettings, SensingSettings
 from .settings import SimulationSettings
 from .uncertainty import UncertaintySettings
 
@@ -80,15 +85,26 @@ _CORE_SCHEMA: dict[str, dict[str, str]] = {
     "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
                    "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
                    "divergence_bound": _NUM, "engine": _STR, "max_evaluations": _INT},
-    "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT},
+    "rate": {"profile": _STR, "step_to": _NUM, "step_time": _NUM, "slope": _NUM,
+             "start": _NUM, "end": _NUM, "amplitude": _NUM, "frequency": _NUM, "file": _STR},
+    "sensing": {"position_noise": _NUM, "velocity_noise": _NUM, "sample_time": _NUM,
+                "seed": _INT},
+    "controller": {"sample_time": _NUM},
+    "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT,
+                    "kind": _STR, "psd": _NUM},
     "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
 }
 _CORE_TYPES = {"plant": GyroParameters, "reference": ReferenceModel,
                "simulation": SimulationSettings, "disturbance": DisturbanceSettings,
-               "uncertainty": UncertaintySettings}
+               "uncertainty": UncertaintySettings, "rate": RateSettings,
+               "sensing": SensingSettings, "controller": ControllerSettings}
+#: Sections a scenario may leave out: their defaults are the paper's case (a constant
+#: rate, an exact measurement, a continuous-time controller).
+_OPTIONAL = ("rate", "sensing", "controller")
 # The order of the sections in a written scenario (the laws' sections come after
 # reference, in registry order).
-_HEAD, _TAIL = ("plant", "reference"), ("simulation", "disturbance", "uncertainty")
+_HEAD, _TAIL = ("plant", "reference"), ("simulation", "rate", "sensing", "controller",
+                                         "disturbance", "uncertainty")
 
 
 def schema() -> dict[str, dict[str, str]]:
@@ -142,6 +158,12 @@ class Scenario:
         registered law without an entry uses its settings' defaults.
     name : str
         Where it came from (preset and config file).
+    rate : RateSettings, optional
+        The angular rate over time (``[rate]``; default constant).
+    sensing : SensingSettings, optional
+        Noise on the measured state (``[sensing]``; default none).
+    controller : ControllerSettings, optional
+        Continuous or sampled controller (``[controller]``; default continuous).
     **sections
         A law's settings by its name (``adaptive=AdaptiveSettings(...)``), so that
         ``dataclasses.replace(s, adaptive=...)`` replaces that law's settings.
@@ -164,16 +186,25 @@ class Scenario:
     uncertainty: UncertaintySettings
     controllers: dict
     name: str
+    rate: RateSettings
+    sensing: SensingSettings
+    controller: ControllerSettings
 
     def __init__(self, plant: GyroParameters, reference: ReferenceModel,
                  simulation: SimulationSettings, disturbance: DisturbanceSettings,
                  uncertainty: UncertaintySettings, controllers: dict | None = None,
-                 name: str = "scenario", **sections: Any) -> None:
+                 name: str = "scenario", *, rate: RateSettings | None = None,
+                 sensing: SensingSettings | None = None,
+                 controller: ControllerSettings | None = None, **sections: Any) -> None:
         from .controllers import get_controller
 
+        rate = RateSettings() if rate is None else rate
+        sensing = SensingSettings() if sensing is None else sensing
+        controller = ControllerSettings() if controller is None else controller
         for section, value in (("plant", plant), ("reference", reference),
                                ("simulation", simulation), ("disturbance", disturbance),
-                               ("uncertainty", uncertainty)):
+                               ("uncertainty", uncertainty), ("rate", rate),
+                               ("sensing", sensing), ("controller", controller)):
             if not isinstance(value, _CORE_TYPES[section]):
                 raise ParameterError(section, f"expected {_CORE_TYPES[section].__name__}, "
                                      f"got {type(value).__name__}")
@@ -309,13 +340,14 @@ class Scenario:
         # The read-only mapping of the laws' settings does not pickle; its dict does.
         return (_rebuild_scenario, (self.plant, self.reference, self.simulation,
                                     self.disturbance, self.uncertainty,
-                                    dict(self.controllers), self.name))
+                                    dict(self.controllers), self.name, self.rate,
+                                    self.sensing, self.controller))
 
 
 def _rebuild_scenario(plant, reference, simulation, disturbance, uncertainty, controllers,
-                      name):
+                      name, rate=None, sensing=None, controller=None):
     return Scenario(plant, reference, simulation, disturbance, uncertainty, controllers,
-                    name)
+                    name, rate=rate, sensing=sensing, controller=controller)
 
 
 def _with_defaults(controllers: dict) -> dict:
@@ -439,6 +471,8 @@ def _merge(base: dict, override: dict) -> dict:
     merged = copy.deepcopy(base)
     for section, table in override.items():
         target = merged.setdefault(section, {})
+        if section == "rate" and isinstance(table, dict) and "profile" in table:
+            target.clear()  # a profile's keys belong to it: a new profile starts afresh
         for alternative in _alternatives(section):
             if any(k in table for k in _alternatives(section)):
                 target.pop(alternative, None)
@@ -577,7 +611,7 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
 
     _check_types(data, name)
     for section in _CORE_SCHEMA:
-        if section not in data:
+        if section not in data and section not in _OPTIONAL:
             raise ConfigError(section, f"missing section [{section}]")
     core = {s: _build(s, _CORE_TYPES[s], data) for s in _CORE_SCHEMA}
     laws = {s: get_controller(s).settings_from_section(table)
@@ -622,6 +656,17 @@ def _check_combinations(s: Scenario) -> None:
         raise ParameterError("simulation.x0", f"|x0| = {np.max(np.abs(sim.x0)):g} is not below "
                              f"divergence_bound = {sim.divergence_bound:g}: the run would "
                              "have diverged before it starts")
+    if s.rate.varies:
+        check_rate(rate_profile(s.rate, s.plant.omega_z, s.plant.w0), s.rate, nd.wx2, nd.wy2,
+                   sim.t_final)
+    if s.sensing.active and sim.t_final / s.sensing.sample_time > MAX_SAMPLES:
+        raise ParameterError("sensing.sample_time", f"t_final / sample_time = "
+                             f"{sim.t_final / s.sensing.sample_time:.3g} noise samples, more "
+                             f"than {MAX_SAMPLES:g} solver segments; use a longer sample time")
+    if s.controller.sampled and sim.t_final / s.controller.sample_time > MAX_SAMPLES:
+        raise ParameterError("controller.sample_time", f"t_final / sample_time = "
+                             f"{sim.t_final / s.controller.sample_time:.3g} samples, more "
+                             f"than {MAX_SAMPLES:g} solver segments; use a longer sample time")
     if s.disturbance.active and sim.t_final / s.disturbance.hold > 1e6:
         raise ParameterError("disturbance.hold", f"t_final / hold = "
                              f"{sim.t_final / s.disturbance.hold:.3g} hold intervals, more "
@@ -667,9 +712,19 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
             raise ConfigError("config", f"cannot read {path!r}: {exc}") from None
         user = _read_toml(text, str(path))
         _check_types(user, str(path))
+        _resolve_rate_file(user, path)
         data = _merge(data, user)
         name = f"{preset} + {path.name}"
     return scenario_from_dict(data, name=name)
+
+
+def _resolve_rate_file(user: dict, config: Path) -> None:
+    """A relative ``[rate] file`` is relative to the configuration file naming it."""
+    rate = user.get("rate")
+    if isinstance(rate, dict) and isinstance(rate.get("file"), str) and rate["file"]:
+        file = Path(rate["file"])
+        if not file.is_absolute():
+            rate["file"] = str(config.parent / file)
 
 
 def _toml_value(v: Any) -> str:

@@ -4,6 +4,13 @@ A zero-mean, unit-variance Gaussian sequence is drawn once per hold period (a
 zero-order hold), scaled by a standard deviation per channel group: 2 matched
 channels ``fm`` (entering through ``B``) and 4 unmatched channels ``fu`` (entering
 every state). The same seed always gives the same sequence.
+
+``kind = "white"`` makes the matched channels white noise of power spectral density
+``psd`` (``E[fm(t) fm(s)] = psd delta(t - s)`` per channel), realised by the
+stated scheme of a held sequence of variance ``psd / hold``: its integral over each
+hold interval has variance ``psd hold``, exactly that of the white noise, and the
+response converges to the white-noise response as ``hold -> 0`` (the Euler-Maruyama
+scheme with step ``hold``).
 """
 
 from __future__ import annotations
@@ -16,11 +23,14 @@ import numpy as np
 from . import _checks
 from .errors import ParameterError
 
-__all__ = ["DisturbanceSettings", "HeldDisturbance", "held_disturbance"]
+__all__ = ["DISTURBANCE_KINDS", "DisturbanceSettings", "HeldDisturbance", "held_disturbance"]
+
+#: The kinds of disturbance ``[disturbance] kind`` may name.
+DISTURBANCE_KINDS = ("held", "white")
 
 
-#: Most hold intervals a run may have (each one restarts the solver, ~5 ms).
-MAX_HOLDS = 100_000
+#: Most hold intervals a run may have (each one restarts the solver).
+MAX_HOLDS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -37,12 +47,21 @@ class DisturbanceSettings:
         Hold period of the zero-order hold (non-dimensional time), ``> 0``.
     seed : int
         Seed of the random sequence, ``>= 0``.
+    kind : str
+        ``"held"`` (default: the paper's held sequence of standard deviation
+        ``matched_std``) or ``"white"`` (white matched noise of PSD ``psd``,
+        integrated by the scheme of the module notes with step ``hold``).
+    psd : float
+        ``kind = "white"``: the power spectral density of each matched channel,
+        ``>= 0`` (non-dimensional).
     """
 
     matched_std: float = 0.0
     unmatched_std: float = 0.0
     hold: float = 0.1
     seed: int = 0
+    kind: str = "held"
+    psd: float = 0.0
 
     def __post_init__(self) -> None:
         pre = "disturbance."
@@ -52,11 +71,31 @@ class DisturbanceSettings:
                                                                       self.unmatched_std))
         object.__setattr__(self, "hold", _checks.positive(pre + "hold", self.hold))
         object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
+        if self.kind not in DISTURBANCE_KINDS:
+            raise ParameterError(pre + "kind", f"expected one of "
+                                 f"{', '.join(map(repr, DISTURBANCE_KINDS))}, got "
+                                 f"{_checks.show(self.kind)}")
+        object.__setattr__(self, "psd", _checks.nonnegative(pre + "psd", self.psd))
+        if self.kind == "held" and self.psd > 0.0:
+            raise ParameterError(pre + "psd", "only kind = 'white' has a power spectral "
+                                 "density (the held sequence has matched_std)")
+        if self.kind == "white" and self.matched_std > 0.0:
+            raise ParameterError(pre + "matched_std", "kind = 'white' sets the matched "
+                                 "channels from psd (std sqrt(psd / hold)); give psd, not "
+                                 "matched_std (set matched_std = 0)")
+
+    @property
+    def matched_sigma(self) -> float:
+        """The standard deviation of the held matched sequence (``sqrt(psd / hold)`` for
+        white noise)."""
+        if self.kind == "white":
+            return math.sqrt(self.psd / self.hold)
+        return self.matched_std
 
     @property
     def active(self) -> bool:
         """Whether any channel is disturbed."""
-        return self.matched_std > 0.0 or self.unmatched_std > 0.0
+        return self.matched_sigma > 0.0 or self.unmatched_std > 0.0
 
 
 @dataclass(frozen=True)
@@ -187,7 +226,7 @@ def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDistu
         raise ParameterError("disturbance.hold", f"t_final / hold = {n:g} hold intervals; "
                              f"at most {MAX_HOLDS:g} (each restarts the solver)")
     draws = np.random.default_rng(settings.seed).standard_normal((n, 6))
-    matched = settings.matched_std * draws[:, :2]
+    matched = settings.matched_sigma * draws[:, :2]
     unmatched = settings.unmatched_std * draws[:, 2:]
     matched.setflags(write=False)
     unmatched.setflags(write=False)

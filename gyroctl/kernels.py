@@ -28,8 +28,8 @@ except ImportError:  # pragma: no cover - exercised only without numba
     _numba = None
 
 __all__ = ["HAVE_NUMBA", "kernel", "dot", "plant_derivative", "state_out_of_bound",
-           "reference_derivative", "gain_law_derivative", "gain_law_jacobian",
-           "control_gain_jacobian"]
+           "reference_derivative", "rate_offset", "rate_coupling", "gain_law_derivative",
+           "gain_law_jacobian", "control_gain_jacobian"]
 
 #: Whether numba is installed (the compiled engine then runs compiled code).
 HAVE_NUMBA = _numba is not None
@@ -170,6 +170,65 @@ def plant_derivative(A: np.ndarray, input_matrix: np.ndarray, X: np.ndarray,
     array([-1., -1., -1., -1.])
     """
     return dot(A, X) + dot(input_matrix, u)
+
+
+@kernel
+def rate_offset(t, a, b, amplitude, omega):
+    """The change of the angular rate from its base: ``a + b t + amplitude sin(omega t)``.
+
+    One piece of a :class:`gyroctl.rate.RateProfile` (non-dimensional); every engine
+    evaluates the rate through it.
+
+    Parameters
+    ----------
+    t : float or ndarray
+        Non-dimensional time.
+    a, b : float or ndarray
+        The piece's line.
+    amplitude, omega : float
+        The sine.
+
+    Returns
+    -------
+    float or ndarray
+
+    Examples
+    --------
+    >>> float(rate_offset.python(2.0, 0.5, 0.25, 0.0, 0.0))
+    1.0
+    """
+    return a + b * t + amplitude * np.sin(omega * t)
+
+
+@kernel
+def rate_coupling(dX: np.ndarray, X: np.ndarray, delta: float) -> np.ndarray:
+    """``dX`` plus the Coriolis terms of a rate ``delta`` above the base rate.
+
+    The plant matrix carries ``+2 Omega_z`` in ``d x'' / d y'`` and ``-2 Omega_z`` in
+    ``d y'' / d x'`` (:func:`gyroctl.plant.plant_matrices`); a rate ``delta`` above
+    the one in ``A`` adds ``2 delta y'`` to ``x''`` and ``-2 delta x'`` to ``y''``.
+
+    Parameters
+    ----------
+    dX : ndarray, shape (4,)
+        ``A X + ...`` at the base rate (changed in place and returned).
+    X : ndarray, shape (4,)
+        Plant state.
+    delta : float
+        ``Omega_z(t) - Omega_z`` of ``A`` (non-dimensional).
+
+    Returns
+    -------
+    ndarray, shape (4,)
+
+    Examples
+    --------
+    >>> rate_coupling.python(np.zeros(4), np.array([0.0, 1.0, 0.0, 2.0]), 0.5)
+    array([ 0.,  2.,  0., -1.])
+    """
+    dX[1] += 2.0 * delta * X[3]
+    dX[3] -= 2.0 * delta * X[1]
+    return dX
 
 
 @kernel

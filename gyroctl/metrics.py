@@ -301,9 +301,10 @@ def settling_time(t: object, y: object, target: float, tolerance: float) -> floa
         Strictly increasing times.
     y : array_like, shape (n,)
         The signal (for example an estimate).
-    target : float
-        The value it should settle at (for example the truth).
-    tolerance : float
+    target : float or array_like, shape (n,)
+        The value it should settle at (for example the truth), or the value at each
+        sample (a truth that changes, such as a time-varying rate).
+    tolerance : float or array_like, shape (n,)
         Half-width of the band, ``>= 0`` (``band * |truth|`` for a relative band).
 
     Returns
@@ -327,13 +328,28 @@ def settling_time(t: object, y: object, target: float, tolerance: float) -> floa
     y = _signal(t, y)
     if y.ndim != 1:
         raise ParameterError("y", f"expected shape ({t.size},), got shape {y.shape}")
-    target = _checks.finite("target", target)
-    tolerance = _checks.nonnegative("tolerance", tolerance)
+    target = _per_sample("target", target, t.size, _checks.finite)
+    tolerance = _per_sample("tolerance", tolerance, t.size, _checks.nonnegative)
     outside = np.flatnonzero(np.abs(y - target) > tolerance)
     if outside.size == 0:
         return float(t[0])
     last = int(outside[-1])
     return None if last == t.size - 1 else float(t[last + 1])
+
+
+def _per_sample(field: str, value: object, n: int, check) -> float | np.ndarray:
+    """A number (checked by ``check``) or a finite array of ``n`` numbers."""
+    if np.ndim(value) == 0:
+        return check(field, value)
+    arr = _checks.array(field, value, shape=(n,), finite_entries=True)
+    if check is _checks.nonnegative and np.any(arr < 0.0):
+        raise ParameterError(field, "entries must be >= 0")
+    return arr
+
+
+def _final(truth: object) -> float:
+    """The truth at the last time: a number, or the last entry of a history."""
+    return float(np.asarray(truth, dtype=float).reshape(-1)[-1])
 
 
 def relative_error(estimate: float, truth: float) -> float | None:
@@ -420,8 +436,9 @@ class Estimates:
         Times of the estimates (one time for a batch estimate).
     values : dict of str to ndarray
         Per parameter of :data:`~gyroctl.plant.PARAMETER_NAMES`, shape ``(n,)``.
-    truth : dict of str to float
-        The true value of each parameter.
+    truth : dict of str to (float or ndarray)
+        The true value of each parameter: a number, or its value at each time of
+        ``t`` (a time-varying rate); final errors use the value at the last time.
     method : str
         Who estimated (a law's name, ``"least-squares"``).
     """
@@ -455,7 +472,7 @@ class Estimates:
         """
         out = {}
         for p, v in self.final().items():
-            out[p] = relative_error(v, self.truth[p]) if math.isfinite(v) else None
+            out[p] = relative_error(v, _final(self.truth[p])) if math.isfinite(v) else None
         return out
 
     def settling_times(self, band: float) -> dict[str, float | None]:
@@ -472,10 +489,12 @@ class Estimates:
             None for a zero truth or an estimate that never settles.
         """
         (band,) = _bands((band,))
-        return {p: None if self.truth[p] == 0.0 else
-                settling_time(self.t, np.asarray(v, float), self.truth[p],
-                              band * abs(self.truth[p]))
-                for p, v in self.values.items()}
+        out = {}
+        for p, v in self.values.items():
+            truth = np.asarray(self.truth[p], dtype=float)
+            out[p] = None if np.any(truth == 0.0) else settling_time(
+                self.t, np.asarray(v, float), truth, band * np.abs(truth))
+        return out
 
 
 def excitation_gram(t: object, X: object, window: tuple[float, float] | None = None
@@ -824,20 +843,21 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
     control_rms, control_peak = rms(t, u_all, win), peak(t, u_all, win)
     tv = total_variation_rate(t, u, win)
 
-    truth = result.truth.as_dict()
+    truth = result.true_values  # at each time: the rate may vary
     notes: list[str] = []
     settling: dict[float, dict[str, float | None]] = {b: {} for b in bands}
     final_error, final_rel = {}, {}
     for p in PARAMETER_NAMES:
         est = np.asarray(result.estimates[p], dtype=float)
-        final_error[p] = float(est[-1] - truth[p])
-        final_rel[p] = relative_error(float(est[-1]), truth[p])
-        if truth[p] == 0.0:
+        final_error[p] = float(est[-1] - truth[p][-1])
+        final_rel[p] = relative_error(float(est[-1]), float(truth[p][-1]))
+        zero = bool(np.any(truth[p] == 0.0))
+        if zero:
             notes.append(f"{p}: the truth is 0, so relative bands and the relative error "
                          f"are undefined")
         for b in bands:
-            settling[b][p] = (None if truth[p] == 0.0
-                              else settling_time(t, est, truth[p], b * abs(truth[p])))
+            settling[b][p] = (None if zero
+                              else settling_time(t, est, truth[p], b * np.abs(truth[p])))
 
     lo, hi, ratio = _eigenvalue_ratio(excitation_eigenvalues(t, result.X, win))
     low = ratio < threshold

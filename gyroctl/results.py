@@ -194,8 +194,45 @@ class SimulationResult:
         scale = si_scale(self.scenario.plant.m, self.scenario.plant.w0)
         return {k: v * scale[k] for k, v in self.estimates.items()}
 
+    @property
+    def omega_z_true(self) -> np.ndarray:
+        """The true angular rate at each time (non-dimensional), shape ``(n,)``.
+
+        It follows ``[rate]``'s profile; the laws estimate a constant.
+        """
+        if "omega_z_true" in self.signals:
+            return self.signals["omega_z_true"]
+        return np.full(self.t.shape, self.truth.omega_z)  # a result of an older file
+
+    @property
+    def true_values(self) -> dict[str, np.ndarray]:
+        """The true value of each parameter at each time, shape ``(n,)`` each.
+
+        Constant but for ``omega_z``, which follows the rate profile: the truth that the
+        identification metrics compare the estimates with.
+        """
+        out = {p: np.full(self.t.shape, v) for p, v in self.truth.as_dict().items()}
+        out["omega_z"] = np.asarray(self.omega_z_true, dtype=float)
+        return out
+
+    @property
+    def K_star_history(self) -> np.ndarray:
+        """``K*^T`` of the true plant at each time, shape ``(n, 2, 4)``.
+
+        ``K*`` is affine in ``Omega_z`` (the Coriolis entries of ``A``), so it follows
+        the rate: ``K*(t) = K* + (Omega_z(t) - Omega_z) dK*/dOmega_z``.
+        """
+        from .matching import ideal_gain
+
+        shifted = dataclasses.replace(self.truth, omega_z=self.truth.omega_z + 1.0)
+        slope = ideal_gain(shifted, self.scenario.reference) - self.K_star
+        offset = np.asarray(self.omega_z_true, dtype=float) - self.truth.omega_z
+        return self.K_star[None, :, :] + offset[:, None, None] * slope[None, :, :]
+
     def estimate_history(self):
         """The estimates as an :class:`~gyroctl.metrics.Estimates` (times, values, truth).
+
+        The truth is :attr:`true_values`, at each time.
 
         Returns
         -------
@@ -203,7 +240,7 @@ class SimulationResult:
         """
         from .metrics import Estimates
 
-        return Estimates(t=self.t, values=self.estimates, truth=self.truth.as_dict(),
+        return Estimates(t=self.t, values=self.estimates, truth=self.true_values,
                          method=self.controller)
 
     def final_estimates(self) -> dict[str, dict[str, float]]:
@@ -228,7 +265,8 @@ class SimulationResult:
 
         final = self.final_estimates()
         truth = self.truth_dict()
-        rel = {k: relative_error(final["nondimensional"][k], truth["nondimensional"][k])
+        truth_final = {k: float(v[-1]) for k, v in self.true_values.items()}
+        rel = {k: relative_error(final["nondimensional"][k], truth_final[k])
                for k in PARAMETER_NAMES}
         return json_ready({
             "controller": self.controller,
@@ -243,11 +281,13 @@ class SimulationResult:
             "alpha_m": self.alpha_m,
             "alpha_u": self.alpha_u,
             "wall_time_s": self.wall_time,
+            "omega_z_true_final": truth_final["omega_z"],
         })
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The arrays written to ``<controller>.npz``: every signal and state by name,
-        and the composite arrays ``t, X, Xm, e, u, K, V, K_star`` (``s`` where recorded)."""
+        and the composite arrays ``t, X, Xm, e, u, K, V, K_star`` (``s`` where recorded);
+        ``omega_z_true`` is the true rate at each time."""
         out = {"t": self.t, "X": self.X, "Xm": self.Xm, "e": self.e, "u": self.u,
                "V": self.V, "K_star": self.K_star}
         if self.K is not None:

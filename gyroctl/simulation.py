@@ -13,6 +13,7 @@ restarts the solver from the previous segment's final state.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 import warnings
@@ -26,7 +27,7 @@ from . import _checks
 from .blocks import fuse
 from .compiled import (
     OUT_OF_BUDGET,
-    PLANT_SIZE,
+    RATE_SLICE,
     RUNAWAY,
     RUNAWAY_BOUND,
     loop_parameters,
@@ -41,8 +42,22 @@ from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetErr
 from .kernels import HAVE_NUMBA
 from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
+from .rate import RateProfile, rate_profile
 from .results import SimulationResult
-from .systems import REFERENCE_NAMES, disturbance_block, plant_block, reference_block
+from .sensing import (
+    MEASURED_NAMES,
+    SensingNoise,
+    interval_indices,
+    sample_count,
+    sensing_noise,
+)
+from .systems import (
+    REFERENCE_NAMES,
+    disturbance_block,
+    plant_block,
+    reference_block,
+    sensor_block,
+)
 from .uncertainty import draw_true_plant
 
 __all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
@@ -88,6 +103,12 @@ class ClosedLoop:
     design : object
         The law's design (e.g. ``AdaptiveDesign``).
     truth, nominal : NondimensionalParameters
+        The true plant at the base rate, and the plant the law knows.
+    rate : RateProfile
+        The true angular rate over time (``[rate]``; constant by default).
+    noise : SensingNoise or None
+        The measurement noise (``[sensing]``); the law's block then reads the
+        measured state ``x_meas ..`` of the ``sensor`` block.
     held : HeldDisturbance or None
     x0 : ndarray
         Initial state of the interconnection: plant ``X``, reference ``Xm``, then the
@@ -133,6 +154,12 @@ class ClosedLoop:
         self.held: HeldDisturbance | None = (
             held_disturbance(scenario.disturbance, self.t_final)
             if scenario.disturbance.active else None)
+        self.rate: RateProfile = rate_profile(scenario.rate, scenario.plant.omega_z,
+                                              scenario.plant.w0)
+        self.noise: SensingNoise | None = (sensing_noise(scenario.sensing, self.t_final)
+                                           if scenario.sensing.active else None)
+        #: The controller's sample time (``[controller]``; 0: continuous).
+        self.sample_time = scenario.controller.sample_time
         K0 = sim.k0_scale * ideal_gain(self.nominal, ref)
         self.context = DesignContext(
             scenario=scenario, nominal=self.nominal, A=A, B=B, reference=ref,
@@ -145,15 +172,25 @@ class ClosedLoop:
         _check_law_state(law, ctrl, x0_law, self.context)
         self.x0 = np.concatenate([sim.x0, ref.state(0.0), x0_law])
         self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES + tuple(law.signals) \
-            + ESTIMATE_NAMES
+            + ESTIMATE_NAMES + (MEASURED_NAMES if self.noise is not None else ())
         # Divergence is judged on accepted states (_DivergenceEvent), not in the
         # right-hand side, which the solver also evaluates at rejected trial stages.
         self._evaluations = 0
+        sensed = ()
+        if self.noise is not None:  # the law reads the measured state
+            sensed = (sensor_block(self.noise),)
+            ctrl = dataclasses.replace(ctrl, inputs=tuple(
+                MEASURED_NAMES[STATE_NAMES.index(u)] if u in STATE_NAMES else u
+                for u in ctrl.inputs))
         self.blocks = (
             plant_block(self.truth, divergence_bound=None, label=law.name,
-                        on_evaluation=self._count_evaluation),
-            reference_block(ref), disturbance_block(self.held), ctrl)
+                        on_evaluation=self._count_evaluation, rate=self.rate),
+            reference_block(ref), disturbance_block(self.held)) + sensed + (ctrl,)
         self.engine = sim.engine
+        if self.engine == "compiled" and self.noise is not None and self.sample_time == 0.0:
+            note_not_compiled(law.name, "the compiled engine does not model [sensing] noise "
+                              "for a continuous-time controller")
+            self.engine = "fused"
         #: The law's closed loop as compiled kernels (``engine = "compiled"`` only).
         self.compiled = None
         if self.engine == "compiled":
@@ -204,16 +241,22 @@ class ClosedLoop:
 
         Parameters
         ----------
-        hold_index : int or None
-            The interval of the held disturbance (``None``: no disturbance).
+        hold_index : int, dict or None
+            The interval of the held disturbance (``None``: no disturbance), or a
+            segment's parameters from :meth:`segments` (hold interval and rate piece).
 
         Returns
         -------
         ndarray
         """
+        rate_index = None
+        if isinstance(hold_index, dict):  # a segment's parameters (segments)
+            hold_index, rate_index = hold_index.get("hold_index"), hold_index.get("rate_index")
         p = self._compiled_p.copy()
         if self._compiled_table is not None and hold_index is not None:
-            p[PLANT_SIZE - 6:PLANT_SIZE] = self._compiled_table[hold_index]
+            p[_DISTURBANCE_SLICE] = self._compiled_table[hold_index]
+        if rate_index is not None:
+            p[RATE_SLICE] = self.rate.coefficients(rate_index)
         return p
 
     def _count_evaluation(self, t: float) -> None:
@@ -223,13 +266,40 @@ class ClosedLoop:
             raise WorkBudgetError(self.controller, float(t),
                                   self.scenario.simulation.max_evaluations)
 
-    def segments(self, grid: np.ndarray) -> list[tuple[float, float, int | None]]:
-        """``(start, end, hold_index)`` of each integration segment.
+    def _schedules(self) -> list[tuple[str, Callable, Callable]]:
+        """``(parameter, boundaries, indices)`` of each piecewise input of the loop.
 
-        Segments end at every hold boundary of the disturbance; the interconnect
-        engine also ends one at each of 50 progress points (the fused engine reports
-        progress from its right-hand side, so it needs no restarts for it; the
-        compiled engine reports it at the end of each segment).
+        ``indices(times)`` gives the interval of each time (an array).
+        """
+        out = [("hold_index", None if self.held is None else self.held.boundaries,
+                None if self.held is None else self.held._indices)]
+        if self.rate.varies:
+            out.append(("rate_index", self.rate.boundaries,
+                        lambda t: np.searchsorted(self.rate.breaks, t, side="right")))
+        if self.noise is not None:
+            noise = self.noise
+            out.append(("noise_index", noise.boundaries, lambda t: interval_indices(
+                t, noise.sample_time, noise.values.shape[0])))
+        if self.sample_time > 0.0:
+            Ts = self.sample_time
+            n = sample_count("controller.sample_time", self.t_final, Ts)
+            k = np.arange(1, n) * Ts
+            out.append(("sample_index", lambda T: k[k < T],
+                        lambda t: interval_indices(t, Ts, n)))
+        return out
+
+    def segments(self, grid: np.ndarray) -> list[tuple[float, float, dict]]:
+        """``(start, end, params)`` of each integration segment.
+
+        Segments end at every hold boundary of the disturbance, every piece of a
+        time-varying rate, every sample of the sensing noise and every sample of a
+        sampled controller, so that no solver step straddles a jump; ``params`` gives
+        the blocks the segment's interval of each (``hold_index``, ``rate_index``,
+        ``noise_index``, ``sample_index``; ``hold_index`` is ``None`` without a
+        disturbance). The interconnect engine also ends one at each
+        of 50 progress points (the fused engine reports progress from its right-hand
+        side, so it needs no restarts for it; the compiled engine reports it at the
+        end of each segment).
 
         Parameters
         ----------
@@ -243,8 +313,11 @@ class ClosedLoop:
         T = self.t_final
         cuts = set() if self.engine in ("fused", "compiled") else set(
             np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1].tolist())
+        schedules = self._schedules()
         if self.held is not None:
             cuts.update(self.held.boundaries(T)[1:-1].tolist())
+        for _name, boundaries, _ in schedules[1:]:
+            cuts.update(boundaries(T).tolist())
         n = len(grid) - 1
         snapped = set()
         for c in cuts:  # a cut within round-off of an output time is put exactly on it
@@ -257,11 +330,12 @@ class ClosedLoop:
         if T - edges[-1] <= 1e-12 * T:
             edges.pop()
         edges.append(T)
-        out = []
-        for a, b in zip(edges[:-1], edges[1:], strict=True):
-            k = None if self.held is None else self.held.index(0.5 * (a + b))
-            out.append((a, b, k))
-        return out
+        edges = np.array(edges)
+        mids = 0.5 * (edges[:-1] + edges[1:])
+        columns = [(name, [None] * len(mids) if index is None else
+                    [int(k) for k in index(mids)]) for name, _, index in schedules]
+        return [(float(a), float(b), {name: col[j] for name, col in columns})
+                for j, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True))]
 
 
 def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None = None, *,
@@ -406,6 +480,10 @@ def run_closed_loop(loop: ClosedLoop, *,
                              f"{type(loop).__name__}")
     if progress is not None and not callable(progress):
         raise ParameterError("progress", f"expected a callable, got {progress!r}")
+    if loop.sample_time > 0.0:  # a sampled-data controller
+        from .sampled import run_sampled
+
+        return run_sampled(loop, progress)
     controller = loop.controller
     sim = loop.scenario.simulation
     T = loop.t_final
@@ -422,12 +500,11 @@ def run_closed_loop(loop: ClosedLoop, *,
     x = loop.x0
     times, states, outputs = [], [], []
     start = time.perf_counter()
-    for i, (a, b, k) in enumerate(loop.segments(grid)):
+    for i, (a, b, params) in enumerate(loop.segments(grid)):
         inner = grid[(grid > a) & (grid < b)]
         T_seg = np.concatenate([[a], inner, [b]])
         try:
-            seg_x, seg_y = step(loop, T_seg, x, {"hold_index": k}, sim.method, kwargs,
-                                progress)
+            seg_x, seg_y = step(loop, T_seg, x, params, sim.method, kwargs, progress)
         except _SolverFailure as exc:  # solve_ivp failed (step size collapse etc.)
             # Only the solver's own failures: an exception of a progress callback
             # propagates as itself.
@@ -452,6 +529,8 @@ def run_closed_loop(loop: ClosedLoop, *,
 
 
 _IMPLICIT = ("BDF", "Radau", "LSODA")
+# Where a segment's held disturbance sits in the compiled parameter vector.
+_DISTURBANCE_SLICE = slice(65, 71)
 
 
 class _SolverFailure(Exception):
@@ -522,7 +601,7 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
 
 def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
     c, status, event = loop.compiled, loop._compiled_status, kwargs["events"]
-    p = loop.compiled_parameters(params["hold_index"])
+    p = loop.compiled_parameters(params)
     if method == "LSODA":  # odeint: the same LSODA, its step loop in Fortran
         max_step = kwargs["max_step"]
         with warnings.catch_warnings():
@@ -648,6 +727,7 @@ def _check_law_state(law, block, x0, context) -> None:
 
 def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
     signals = {n: ys[:, i] for i, n in enumerate(loop.output_names)}
+    signals["omega_z_true"] = loop.rate.values(t)
     states = {n: xs[:, i] for i, n in enumerate(loop.state_names)}
     K_star = ideal_gain(loop.truth, loop.scenario.reference)
     held = loop.held
@@ -657,6 +737,7 @@ def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
         alpha_m=0.0 if held is None else held.alpha_m,
         alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall, design=loop.design)
     K = result.K
-    V = loop.law.lyapunov(loop.design, result.e, None if K is None else K - K_star, signals)
+    K_true = K_star if not loop.rate.varies else result.K_star_history
+    V = loop.law.lyapunov(loop.design, result.e, None if K is None else K - K_true, signals)
     object.__setattr__(result, "V", np.full(len(t), np.nan) if V is None else np.asarray(V))
     return result

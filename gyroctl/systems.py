@@ -19,9 +19,17 @@ import numpy as np
 from .blocks import Block
 from .disturbance import HeldDisturbance
 from .errors import DivergenceError
-from .kernels import plant_derivative, reference_derivative, state_out_of_bound
+from .kernels import (
+    plant_derivative,
+    rate_coupling,
+    rate_offset,
+    reference_derivative,
+    state_out_of_bound,
+)
 from .plant import INPUT_NAMES, STATE_NAMES, NondimensionalParameters, plant_matrices
+from .rate import RateProfile
 from .reference import ReferenceModel
+from .sensing import MEASURED_NAMES, SensingNoise
 
 __all__ = [
     "MATCHED_NAMES",
@@ -33,6 +41,7 @@ __all__ = [
     "reference_system",
     "disturbance_block",
     "disturbance_system",
+    "sensor_block",
     "divergence_reason",
 ]
 
@@ -46,7 +55,8 @@ REFERENCE_NAMES = ("xm", "xm_dot", "ym", "ym_dot")
 
 def plant_block(params: NondimensionalParameters, *, divergence_bound: float | None = np.inf,
                 label: str = "closed loop", name: str = "gyro",
-                on_evaluation: Callable[[float], None] | None = None) -> Block:
+                on_evaluation: Callable[[float], None] | None = None,
+                rate: RateProfile | None = None) -> Block:
     """The gyroscope ``X' = A X + B (u + fm) + fu`` as a :class:`~gyroctl.blocks.Block`.
 
     Parameters
@@ -66,6 +76,12 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float | N
     on_evaluation : callable, optional
         Called as ``on_evaluation(t)`` at every evaluation of the right-hand side
         (the simulation's work budget counts them).
+    rate : RateProfile, optional
+        A time-varying angular rate: ``A`` then carries ``Omega_z(t)`` (the base rate
+        of ``params`` plus the profile's offset, :func:`gyroctl.kernels.rate_coupling`).
+        The parameter ``rate_index`` selects the profile's piece (a simulation passes
+        the piece of each solver segment, so no step straddles a jump); ``None``
+        finds it from ``t``.
 
     Returns
     -------
@@ -74,6 +90,9 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float | N
     """
     A, B = plant_matrices(params)
     input_matrix = np.hstack([B, B, np.eye(4)])  # d f / d [u, fm, fu]
+    if rate is not None and rate.varies:
+        return _varying_rate_plant(A, input_matrix, rate, divergence_bound, label, name,
+                                   on_evaluation)
 
     def update(t, x, u, _params):
         if on_evaluation is not None:
@@ -89,6 +108,70 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float | N
     return Block(name, inputs=INPUT_NAMES + MATCHED_NAMES + UNMATCHED_NAMES,
                  states=STATE_NAMES, outputs=STATE_NAMES, update=update,
                  update_jacobian=update_jacobian)
+
+
+# d A / d Omega_z (plant_matrices): +2 in x'' by y', -2 in y'' by x'.
+_CORIOLIS = np.zeros((4, 4))
+_CORIOLIS[1, 3], _CORIOLIS[3, 1] = 2.0, -2.0
+
+
+def _varying_rate_plant(A, input_matrix, rate, divergence_bound, label, name,
+                        on_evaluation) -> Block:
+    """:func:`plant_block` whose rate follows ``rate`` (``A`` at the base rate)."""
+
+    def delta(t, params):
+        k = params.get("rate_index")
+        k = rate.index(t) if k is None else k
+        return rate_offset.python(t, rate.a[k], rate.b[k], rate.amplitude, rate.omega)
+
+    def update(t, x, u, params):
+        if on_evaluation is not None:
+            on_evaluation(t)
+        if divergence_bound is not None and state_out_of_bound.python(x, divergence_bound):
+            largest = float(np.max(np.abs(x))) if np.all(np.isfinite(x)) else np.inf
+            raise DivergenceError(label, float(t), divergence_reason(largest, divergence_bound))
+        return rate_coupling.python(plant_derivative.python(A, input_matrix, x, u), x,
+                                    delta(t, params))
+
+    def update_jacobian(t, x, u, params):
+        return A + delta(t, params) * _CORIOLIS, input_matrix
+
+    return Block(name, inputs=INPUT_NAMES + MATCHED_NAMES + UNMATCHED_NAMES,
+                 states=STATE_NAMES, outputs=STATE_NAMES, update=update,
+                 update_jacobian=update_jacobian, params={"rate_index": None})
+
+
+def sensor_block(noise: SensingNoise, name: str = "sensor") -> Block:
+    """The pick-offs: the measured state ``X + n`` the controller sees.
+
+    Parameters
+    ----------
+    noise : SensingNoise
+        The held noise sequence; the parameter ``noise_index`` selects its sample (a
+        simulation passes the sample of each solver segment), ``None`` finds it from
+        ``t``.
+    name : str
+        Name of the subsystem.
+
+    Returns
+    -------
+    Block
+        Inputs ``x, x_dot, y, y_dot``; outputs ``x_meas, x_dot_meas, y_meas,
+        y_dot_meas``.
+    """
+    values = noise.values
+    identity, no_states = np.eye(4), np.zeros((4, 0))
+
+    def output(t, x, u, params):
+        k = params.get("noise_index")
+        return u + values[noise.index(t) if k is None else k]
+
+    def output_jacobian(t, x, u, params):
+        return no_states, identity
+
+    return Block(name, inputs=STATE_NAMES, states=(), outputs=MEASURED_NAMES, output=output,
+                 output_jacobian=output_jacobian, feedthrough=True,
+                 params={"noise_index": None})
 
 
 def divergence_reason(largest: float, divergence_bound: float) -> str:

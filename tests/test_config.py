@@ -203,7 +203,7 @@ CONFIG_ERRORS = [
     ("[plant]\nmass = 1.0\n", ConfigError, "plant.mass", "unknown key"),
     ("[sliding]\nlambda_ = [[0, 10, 0, 0], [0, 0, 0, 10]]\n", ConfigError,
      "sliding.lambda_", "unknown key"),
-    ("[controller]\nKf = 1.0\n", ConfigError, "controller", "unknown section"),
+    ("[controllers]\nKf = 1.0\n", ConfigError, "controllers", "unknown section"),
     ("t_final = 5.0\n", ConfigError, "t_final", "unknown section"),
     ("plant = 5.0\n", ConfigError, "plant", "expected a \\[plant\\] table"),
     # plant values

@@ -680,8 +680,9 @@ def test_segments_cut_at_every_hold_boundary(hold, n_points):
     for c in boundaries[boundaries < 1.0]:
         # every boundary is a segment edge (to round-off: a cut may be snapped to the grid)
         assert np.min(np.abs(ends - c)) <= 1e-9
-    for a, b, k in segments:
+    for a, b, params in segments:
         # each segment lies in one hold interval, and carries its index
+        k = params["hold_index"]
         assert k * hold - 1e-9 <= a and b <= (k + 1) * hold + 1e-9
 
 

@@ -448,7 +448,7 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
     X, Xm, k = q[0:4], q[4:8], q[8:16]
     fx, fu = adaptive_update_jacobian(k, X, Xm, gain, -leak)
     gx, gu = adaptive_output_jacobian(k, X, Xm, Kf, E)
-    return loop_jacobian(q, p, status, fx, fu, gx[0:2], gu[0:2])
+    return loop_jacobian(q, t, p, status, fx, fu, gx[0:2], gu[0:2])
 
 
 @kernel

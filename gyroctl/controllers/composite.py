@@ -511,7 +511,7 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     fx, fu = composite_update_jacobian(ql, X, Xm, G, Kf, a, gamma, Bp, Am, M, -leak,
                                        deps_dxf_const, deps_dX)
     gx, gu = composite_output_jacobian(ql, X, Xm, Kf, a, Bp, Am, E, deps_dxf_const, deps_dX)
-    return loop_jacobian(q, p, status, fx, fu, gx[0:2], gu[0:2])
+    return loop_jacobian(q, t, p, status, fx, fu, gx[0:2], gu[0:2])
 
 
 @kernel

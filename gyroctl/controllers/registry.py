@@ -37,7 +37,8 @@ _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 _RESERVED = {"all", "both", "plant", "reference", "simulation", "disturbance",
              "uncertainty", "least_squares", "gyro", "name", "settings", "controllers",
              "x", "x_dot", "y", "y_dot", "xm", "xm_dot", "ym", "ym_dot", "ux", "uy",
-             "fm1", "fm2", "fu1", "fu2", "fu3", "fu4"}
+             "fm1", "fm2", "fu1", "fu2", "fu3", "fu4", "rate", "sensing", "controller",
+             "x_meas", "x_dot_meas", "y_meas", "y_dot_meas", "omega_z_true", "sensor"}
 #: The built-in laws, which a plug-in may not replace.
 BUILT_IN = ("adaptive", "sliding", "composite")
 

@@ -604,7 +604,7 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     X, Xm, ql = q[0:4], q[4:8], q[8:18]
     fx, fu = sliding_update_jacobian(ql, X, Xm, lam, gain, -leak, ds_du, ds_dz, dz_du)
     gx, gu = sliding_output_jacobian(ql, X, Xm, lam, Ke, switching, eps, E, ds_du, ds_dz)
-    return loop_jacobian(q, p, status, fx, fu, gx[0:2], gu[0:2])
+    return loop_jacobian(q, t, p, status, fx, fu, gx[0:2], gu[0:2])
 
 
 @kernel

@@ -56,6 +56,8 @@ def _axes(ax, nrows: int = 1):
 def plot_tracking_error(result: SimulationResult, ax=None):
     """Figs 4-5: tracking errors ``e1 = x - xm`` and ``e3 = y - ym`` (two axes).
 
+    ``x, y`` are the true state, also with ``[sensing]`` noise (the title says so).
+
     Parameters
     ----------
     result : SimulationResult
@@ -74,7 +76,10 @@ def plot_tracking_error(result: SimulationResult, ax=None):
         a.plot(result.t, e[:, i], lw=0.8)
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
-    axes[0].set_title(f"Tracking error using {_title(result)}")
+    # With [sensing] noise the controller sees X + n; the error shown is the true one.
+    state = " (true state; the controller sees it with noise)" \
+        if result.scenario.sensing.active else ""
+    axes[0].set_title(f"Tracking error using {_title(result)}{state}")
     axes[-1].set_xlabel("time (non-dimensional)")
     return fig
 
@@ -97,7 +102,11 @@ def plot_omega_estimate(result: SimulationResult, ax=None):
     fig, axes = _axes(ax, 1)
     a = axes[0]
     a.plot(result.t, result.estimates["omega_z"], lw=0.8, label="estimate")
-    a.axhline(result.truth.omega_z, color="k", ls="--", lw=0.8, label="truth")
+    if result.scenario.rate.varies:  # the truth over time ([rate] profile)
+        a.plot(result.t, result.omega_z_true, color="k", ls="--", lw=0.8,
+               label=f"truth ({result.scenario.rate.profile} profile)")
+    else:
+        a.axhline(result.truth.omega_z, color="k", ls="--", lw=0.8, label="truth")
     a.set_ylabel("omega_z (non-dimensional)")
     a.set_xlabel("time (non-dimensional)")
     a.set_title(f"Adaptation of angular velocity using {_title(result)}")
@@ -134,10 +143,10 @@ def plot_parameters(result: SimulationResult, ax=None):
         axes = np.asarray(ax).reshape(2, 4)
         fig = axes[0, 0].figure
     if result.K is None:  # a law without K^T states: its seven estimates against the truth
-        truth = result.truth.as_dict()
+        truth = result.true_values
         for a, p in zip(axes.ravel(), PARAMETER_NAMES, strict=False):
             a.plot(result.t, result.estimates[p], lw=0.8)
-            a.axhline(truth[p], color="k", ls="--", lw=0.7)
+            a.plot(result.t, truth[p], color="k", ls="--", lw=0.7)
             a.set_title(f"{p} estimate", fontsize="small")
             a.tick_params(labelsize="x-small")
             a.grid(True, alpha=0.3)
@@ -150,7 +159,11 @@ def plot_parameters(result: SimulationResult, ax=None):
         for col, state in enumerate(STATE_NAMES):
             a = axes[row, col]
             a.plot(result.t, K[:, row, col], lw=0.8)
-            a.axhline(result.K_star[row, col], color="k", ls="--", lw=0.7)
+            if result.scenario.rate.varies:
+                a.plot(result.t, result.K_star_history[:, row, col], color="k", ls="--",
+                       lw=0.7)
+            else:
+                a.axhline(result.K_star[row, col], color="k", ls="--", lw=0.7)
             a.set_title(f"K[{INPUT_NAMES[row]}, {state}]", fontsize="small")
             a.tick_params(labelsize="x-small")
             a.grid(True, alpha=0.3)
