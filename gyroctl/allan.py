@@ -1,0 +1,413 @@
+"""Allan deviation of a rate estimate: angle random walk and bias instability.
+
+The overlapping Allan deviation ``sigma(tau)`` (IEEE Std 952 / 1431) of a rate
+sampled at a fixed rate, computed by :func:`allantools.oadev` (``data_type="freq"``),
+and its two read-offs:
+
+* **Angle random walk** ``N``: on the ``-1/2`` slope of white rate noise,
+  ``sigma(tau) = N / sqrt(tau)``, and ``N`` is ``sigma`` read at ``tau = 1 s``.
+  gyroctl's runs last a few seconds (one non-dimensional time unit is ``1 / omega0``,
+  1 ms for ``omega0 = 1000 rad/s``), so ``tau = 1 s`` may lie at or beyond the end
+  of the computed range, where the estimate has few averages. ``N`` is therefore
+  *fitted*: the line ``sigma = N / sqrt(tau)`` (slope fixed at ``-1/2``) through the
+  taus of the ``-1/2`` region, and reported as that line's value at ``tau = 1 s``
+  (which is ``N`` itself). The region is the longest run of consecutive taus whose
+  segment slopes ``d log sigma / d log tau`` all lie within
+  :data:`ARW_SLOPE_TOLERANCE` of ``-1/2`` (at least :data:`ARW_MIN_TAUS` taus; the
+  run at the smaller taus on a tie); the fit averages ``log(sigma sqrt(tau))`` over
+  it, each tau weighted by its number of averaging intervals ``n / m`` (the
+  estimator's variance of ``log sigma`` is about ``1 / (3 n / m)``). Without such a
+  region ``N`` is ``None``, with the reason.
+* **Bias instability** ``B = sigma_min / 0.664`` (``0.664 = sqrt(2 ln 2 / pi)``, the
+  flicker floor's factor). When the minimum sits at the largest tau the curve is
+  still falling: there is no flat region yet and ``B`` is only an upper bound
+  (:attr:`AllanResult.minimum_at_end`).
+
+Units: the rate in rad/s and taus in seconds. A non-dimensional rate estimate
+``Omega_hat`` sampled every ``dtau`` time units is ``Omega_hat * omega0`` rad/s
+sampled at ``omega0 / dtau`` Hz.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _checks
+from .errors import ParameterError
+
+__all__ = [
+    "ARW_MIN_TAUS",
+    "ARW_SLOPE_TOLERANCE",
+    "BIAS_INSTABILITY_FACTOR",
+    "MIN_SAMPLES",
+    "AllanResult",
+    "allan_deviation",
+    "allan_figure",
+    "arw_to_deg_per_sqrt_h",
+    "rate_to_deg_per_h",
+]
+
+#: ``sqrt(2 ln 2 / pi) = 0.6643``: ``sigma`` of a flicker (bias instability) floor
+#: ``B`` is ``0.664 B`` (IEEE Std 952, annex C).
+BIAS_INSTABILITY_FACTOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
+
+#: Largest ``|slope + 1/2|`` of a segment of the ``-1/2`` (angle random walk) region.
+#: The overlapping estimator's relative error at ``n / m`` averaging intervals is about
+#: ``1 / sqrt(3 n / m)``, so a segment's slope between octaves scatters by about
+#: ``0.1`` at ``n / m = 100``; ``0.2`` accepts white noise there, and rejects the
+#: flicker floor (slope 0), rate random walk (``+1/2``) and quantisation (``-1``).
+ARW_SLOPE_TOLERANCE = 0.2
+
+#: Fewest consecutive taus (two segments) that make a ``-1/2`` region.
+ARW_MIN_TAUS = 3
+
+#: Fewest samples accepted: octave taus up to ``n / 4`` then give at least 3 taus.
+MIN_SAMPLES = 16
+
+# The longest averaging time of the keyword tau lists, in samples: n / 4 (Stable32's
+# stop ratio for the overlapping ADEV), beyond which sigma has under 3 degrees of
+# freedom.
+_STOP_RATIO = 4
+_DEG = 180.0 / math.pi
+
+
+def arw_to_deg_per_sqrt_h(n_rad_per_sqrt_s: float) -> float:
+    """Angle random walk in deg/sqrt(h) from rad/sqrt(s): times ``(180 / pi) * 60``.
+
+    Parameters
+    ----------
+    n_rad_per_sqrt_s : float
+        ``N`` in rad/sqrt(s).
+
+    Returns
+    -------
+    float
+        ``N`` in deg/sqrt(h) (``sqrt(3600 s) = 60 sqrt(s)``).
+
+    Examples
+    --------
+    >>> round(arw_to_deg_per_sqrt_h(1e-3), 6)
+    3.437747
+    """
+    return _checks.finite("n_rad_per_sqrt_s", n_rad_per_sqrt_s) * _DEG * 60.0
+
+
+def rate_to_deg_per_h(rate_rad_s: float) -> float:
+    """A rate (or bias instability) in deg/h from rad/s: times ``(180 / pi) * 3600``.
+
+    Parameters
+    ----------
+    rate_rad_s : float
+        The rate in rad/s.
+
+    Returns
+    -------
+    float
+        The rate in deg/h.
+
+    Examples
+    --------
+    >>> round(rate_to_deg_per_h(1e-5), 6)
+    2.062648
+    """
+    return _checks.finite("rate_rad_s", rate_rad_s) * _DEG * 3600.0
+
+
+@dataclass(frozen=True, eq=False)
+class AllanResult:
+    """The Allan deviation of a rate record and its read-offs (see :mod:`gyroctl.allan`).
+
+    Attributes
+    ----------
+    tau_s : ndarray
+        Averaging times, in s (increasing).
+    adev_rad_s : ndarray
+        Overlapping Allan deviation at each tau, in rad/s.
+    n_samples : int
+        Length of the rate record.
+    sample_rate_hz : float
+        Its sample rate, in Hz.
+    arw_rad_per_sqrt_s : float or None
+        Angle random walk ``N`` (the fitted ``-1/2`` line at ``tau = 1 s``), in
+        rad/sqrt(s); ``None`` without a ``-1/2`` region.
+    arw_tau_range_s : tuple of float or None
+        ``(tau_first, tau_last)`` of the ``-1/2`` region the fit used, in s.
+    arw_reason : str or None
+        Why ``N`` is ``None`` (``None`` when it is not).
+    bias_instability_rad_s : float
+        ``B = sigma_min / 0.664``, in rad/s; an upper bound when ``minimum_at_end``.
+    tau_at_minimum_s : float
+        The tau of ``sigma_min``, in s.
+    minimum_at_end : bool
+        ``sigma`` is smallest at the largest tau: still falling, no flat region yet.
+    """
+
+    tau_s: np.ndarray
+    adev_rad_s: np.ndarray
+    n_samples: int
+    sample_rate_hz: float
+    arw_rad_per_sqrt_s: float | None
+    arw_tau_range_s: tuple[float, float] | None
+    arw_reason: str | None
+    bias_instability_rad_s: float
+    tau_at_minimum_s: float
+    minimum_at_end: bool
+
+    @property
+    def tau_1s_measured(self) -> bool:
+        """Whether ``tau = 1 s`` lies inside the computed taus ``[tau_s[0], tau_s[-1]]``."""
+        return bool(self.tau_s[0] <= 1.0 <= self.tau_s[-1])
+
+    @property
+    def arw_extrapolated(self) -> bool | None:
+        """Whether ``tau = 1 s`` lies outside the fitted region (``None`` without ``N``).
+
+        Then ``N`` is the ``-1/2`` line extended to 1 s, not a value read on the curve.
+        """
+        if self.arw_tau_range_s is None:
+            return None
+        lo, hi = self.arw_tau_range_s
+        return not lo <= 1.0 <= hi
+
+    @property
+    def arw_deg_per_sqrt_h(self) -> float | None:
+        """``N`` in deg/sqrt(h) (``None`` without a ``-1/2`` region)."""
+        if self.arw_rad_per_sqrt_s is None:
+            return None
+        return arw_to_deg_per_sqrt_h(self.arw_rad_per_sqrt_s)
+
+    @property
+    def bias_instability_deg_per_h(self) -> float:
+        """``B`` in deg/h."""
+        return rate_to_deg_per_h(self.bias_instability_rad_s)
+
+    def to_dict(self) -> dict:
+        """JSON-ready form: lists and plain numbers, ``None`` for what is missing.
+
+        Returns
+        -------
+        dict
+            Keys ``tau_s``, ``adev_rad_s``, ``arw_deg_per_sqrt_h``,
+            ``bias_instability_deg_per_h``, then ``arw_rad_per_sqrt_s``,
+            ``arw_tau_range_s``, ``arw_extrapolated``, ``arw_reason``,
+            ``tau_1s_measured``, ``bias_instability_rad_s``, ``tau_at_minimum_s``,
+            ``minimum_at_end``, ``n_samples``, ``sample_rate_hz``.
+        """
+        rng = self.arw_tau_range_s
+        return {
+            "tau_s": [float(v) for v in self.tau_s],
+            "adev_rad_s": [float(v) for v in self.adev_rad_s],
+            "arw_deg_per_sqrt_h": self.arw_deg_per_sqrt_h,
+            "bias_instability_deg_per_h": self.bias_instability_deg_per_h,
+            "arw_rad_per_sqrt_s": self.arw_rad_per_sqrt_s,
+            "arw_tau_range_s": None if rng is None else [float(rng[0]), float(rng[1])],
+            "arw_extrapolated": self.arw_extrapolated,
+            "arw_reason": self.arw_reason,
+            "tau_1s_measured": self.tau_1s_measured,
+            "bias_instability_rad_s": self.bias_instability_rad_s,
+            "tau_at_minimum_s": self.tau_at_minimum_s,
+            "minimum_at_end": self.minimum_at_end,
+            "n_samples": self.n_samples,
+            "sample_rate_hz": self.sample_rate_hz,
+        }
+
+    def to_json(self, *, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as strict JSON text.
+
+        Parameters
+        ----------
+        indent : int or None
+            As for :func:`json.dumps`.
+
+        Returns
+        -------
+        str
+        """
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+
+def _rate(rate: object) -> np.ndarray:
+    arr = _checks.array("rate", rate)
+    if arr.ndim != 1:
+        raise ParameterError("rate", f"expected a 1-D array of rate samples, got shape "
+                             f"{arr.shape}")
+    if arr.size < MIN_SAMPLES:
+        raise ParameterError("rate", f"expected at least {MIN_SAMPLES} samples (for a "
+                             f"few averaging times), got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError("rate", "entries must be finite")
+    return arr
+
+
+def _averaging_factors(n: int, taus: object, rate_hz: float) -> np.ndarray:
+    """The averaging factors ``m`` (tau = m / rate): a keyword's list or the given taus."""
+    m_max = n // _STOP_RATIO
+    if isinstance(taus, str):
+        if taus == "octave":
+            m = 2.0 ** np.arange(int(math.log2(m_max)) + 1)
+        elif taus == "decade":
+            m = np.array([k * 10.0**e for e in range(int(math.log10(m_max)) + 1)
+                          for k in (1, 2, 4)])
+        elif taus == "all":
+            m = np.arange(1.0, m_max + 1)
+        else:
+            raise ParameterError("taus", f'expected "octave", "decade", "all" or an array '
+                                 f"of averaging times in s, got {taus!r}")
+        return np.unique(m[m <= m_max])
+    arr = _checks.array("taus", taus, ndim=1, finite_entries=True)
+    if arr.size == 0 or np.any(arr <= 0.0):
+        raise ParameterError("taus", "expected positive averaging times in s")
+    m = np.unique(np.round(arr * rate_hz))
+    bad = (m < 1) | (2 * m > n)
+    if np.any(bad):
+        raise ParameterError("taus", f"averaging times must lie in [1/rate, n/(2 rate)] = "
+                             f"[{1 / rate_hz:g}, {n / (2 * rate_hz):g}] s")
+    return m
+
+
+def _arw_fit(tau: np.ndarray, adev: np.ndarray, n: int, rate_hz: float
+             ) -> tuple[float | None, tuple[float, float] | None, str | None]:
+    """``N`` fitted on the ``-1/2`` region (see the module docstring), its range, or why not."""
+    if np.any(adev <= 0.0):
+        return None, None, "the Allan deviation vanishes at some tau (a constant rate)"
+    slopes = np.diff(np.log(adev)) / np.diff(np.log(tau))
+    ok = np.abs(slopes + 0.5) <= ARW_SLOPE_TOLERANCE
+    best: tuple[int, int] | None = None  # segments [i, j)
+    i = 0
+    while i < ok.size:
+        if ok[i]:
+            j = i
+            while j < ok.size and ok[j]:
+                j += 1
+            if best is None or j - i > best[1] - best[0]:
+                best = (i, j)
+            i = j
+        else:
+            i += 1
+    if best is None or best[1] - best[0] + 1 < ARW_MIN_TAUS:
+        return None, None, (f"no -1/2 slope region: fewer than {ARW_MIN_TAUS} consecutive "
+                            f"taus with segment slopes within {ARW_SLOPE_TOLERANCE} of -1/2")
+    sel = slice(best[0], best[1] + 1)
+    weights = n / (tau[sel] * rate_hz)  # averaging intervals n / m
+    log_n = np.sum(weights * (np.log(adev[sel]) + 0.5 * np.log(tau[sel]))) / np.sum(weights)
+    return float(np.exp(log_n)), (float(tau[sel][0]), float(tau[sel][-1])), None
+
+
+def allan_deviation(rate: object, sample_rate_hz: float, *, taus: object = "octave"
+                    ) -> AllanResult:
+    """Overlapping Allan deviation of a rate record, with ``N`` and ``B`` read off.
+
+    Parameters
+    ----------
+    rate : array_like, shape (n,)
+        The rate (estimate), in rad/s, sampled at a fixed rate after the transient;
+        at least :data:`MIN_SAMPLES` finite samples.
+    sample_rate_hz : float
+        Samples per second, ``> 0``.
+    taus : {"octave", "decade", "all"} or array_like
+        Averaging times: a keyword's list of averaging factors ``m`` (``1, 2, 4, ...``;
+        ``1, 2, 4, 10, 20, 40, ...``; every ``m``) up to ``n / 4`` samples, or averaging
+        times in s, each rounded to a whole number of samples within ``[1, n / 2]``.
+
+    Returns
+    -------
+    AllanResult
+        ``sigma(tau)``, the angle random walk fitted on the ``-1/2`` region and the
+        bias instability (see :mod:`gyroctl.allan` for how each is read).
+
+    Raises
+    ------
+    ParameterError
+        For a rate that is not a finite 1-D array of at least :data:`MIN_SAMPLES`
+        samples, a non-positive sample rate, or bad taus (naming the argument).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> res = allan_deviation(1e-3 * rng.standard_normal(4096), 100.0)
+    >>> round(res.arw_rad_per_sqrt_s / 1e-4, 1)  # s / sqrt(fs) = 1e-3 / 10
+    1.0
+    >>> res.minimum_at_end  # white noise: still falling at the largest tau
+    True
+    """
+    import allantools
+
+    data = _rate(rate)
+    fs = _checks.positive("sample_rate_hz", sample_rate_hz)
+    m = _averaging_factors(data.size, taus, fs)
+    tau_out, adev, _, _ = allantools.oadev(data, rate=fs, data_type="freq", taus=m / fs)
+    tau_out = np.asarray(tau_out, dtype=float)
+    adev = np.asarray(adev, dtype=float)
+    if tau_out.size < 2:
+        raise ParameterError("taus", f"gives {tau_out.size} computable averaging time(s); "
+                             "at least 2 are needed")
+    n_arw, arw_range, reason = _arw_fit(tau_out, adev, data.size, fs)
+    k = int(np.argmin(adev))
+    return AllanResult(
+        tau_s=tau_out, adev_rad_s=adev, n_samples=int(data.size), sample_rate_hz=fs,
+        arw_rad_per_sqrt_s=n_arw, arw_tau_range_s=arw_range, arw_reason=reason,
+        bias_instability_rad_s=float(adev[k] / BIAS_INSTABILITY_FACTOR),
+        tau_at_minimum_s=float(tau_out[k]), minimum_at_end=k == tau_out.size - 1)
+
+
+def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviation of the "
+                 "rate estimate", ax=None):
+    """``sigma(tau)`` of each law overlaid (log-log), with its ARW line and BI marker.
+
+    The dashed line is ``N / sqrt(tau)`` over the fitted region extended to
+    ``tau = 1 s`` (where it reads ``N``); the marker is ``sigma_min`` (hollow when
+    the minimum sits at the largest tau, an upper bound of ``B``).
+
+    Parameters
+    ----------
+    results : mapping of str to AllanResult
+        Label (a law's name) -> its Allan deviation.
+    title : str
+        The axes' title.
+    ax : Axes, optional
+        Where to draw; a new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    ParameterError
+        If ``results`` is empty or holds something else than :class:`AllanResult`.
+    """
+    if not results:
+        raise ParameterError("results", "expected at least one AllanResult")
+    for name, res in results.items():
+        _checks.instance(f"results[{name!r}]", res, AllanResult)
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7, 4.5), layout="tight")
+        ax = fig.subplots()
+    fig = ax.figure
+    for name, res in results.items():
+        (line,) = ax.loglog(res.tau_s, res.adev_rad_s, marker=".", lw=1.0, label=name)
+        color = line.get_color()
+        if res.arw_rad_per_sqrt_s is not None:
+            lo, hi = res.arw_tau_range_s
+            span = np.geomspace(min(lo, 1.0), max(hi, 1.0), 20)
+            ax.loglog(span, res.arw_rad_per_sqrt_s / np.sqrt(span), ls="--", lw=0.8,
+                      color=color, label=f"{name}: N = {res.arw_deg_per_sqrt_h:.3g} deg/sqrt(h)")
+        bound = " (upper bound)" if res.minimum_at_end else ""
+        ax.loglog([res.tau_at_minimum_s], [res.bias_instability_rad_s * BIAS_INSTABILITY_FACTOR],
+                  ls="none", marker="o", ms=7, color=color,
+                  markerfacecolor="none" if res.minimum_at_end else color,
+                  label=f"{name}: B = {res.bias_instability_deg_per_h:.3g} deg/h{bound}")
+    ax.set_xlabel("averaging time tau (s)")
+    ax.set_ylabel("Allan deviation sigma(tau) (rad/s)")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    return fig
