@@ -863,3 +863,175 @@ def _excitation_message(controller: str, window: tuple[float, float], ratio: flo
             f"[{window[0]:g}, {window[1]:g}] (lambda_min / lambda_max of its Gram matrix "
             f"= {ratio:.3g} < {threshold:g}); estimates may not converge in every direction "
             f"(use a window covering whole periods of the reference)")
+
+
+# ------------------------------------------------------------- rate tracking
+
+__all__ += ["RateTracking", "rate_tracking_error", "correlation_delay"]
+
+# Correlation peaks within this fraction of the largest are taken as the same peak
+# repeated (a periodic signal's period multiples), and the one nearest zero lag wins.
+_ALIAS_TOLERANCE = 1e-2
+
+
+@dataclass(frozen=True)
+class RateTracking:
+    """How a rate estimate follows a time-varying true rate (:func:`rate_tracking_error`).
+
+    Attributes
+    ----------
+    rms : float
+        RMS of ``estimate - truth`` over the window (:func:`rms`).
+    peak : float
+        Largest ``|estimate - truth|`` over the window (:func:`peak`).
+    delay : float or None
+        Delay of the estimate behind the truth (:func:`correlation_delay`), in units
+        of ``t``; positive when the estimate lags. ``None`` when either signal is
+        constant on the window.
+    window : tuple of float
+        The window ``(t_start, t_end)`` used.
+    """
+
+    rms: float
+    peak: float
+    delay: float | None
+    window: tuple[float, float]
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (``None`` for a missing delay).
+
+        Returns
+        -------
+        dict
+            Keys ``rms``, ``peak``, ``delay``, ``window``.
+        """
+        return {"rms": self.rms, "peak": self.peak, "delay": self.delay,
+                "window": list(self.window)}
+
+
+def correlation_delay(t: object, estimate: object, truth: object,
+                      window: tuple[float, float] | None = None) -> float | None:
+    """Delay of ``estimate`` behind ``truth``: the peak of their cross-correlation.
+
+    Both signals are taken on the window (:func:`rms`'s convention), resampled
+    linearly onto a uniform grid of as many points (exact when the record is
+    uniform and the window edges are samples). For each lag ``k`` up to a quarter
+    of the window, the truth's middle half (``truth[n]``, ``n`` in ``[K, n - K)``)
+    is correlated with the estimate's samples ``k`` later, both with their means
+    over those samples removed: the Pearson correlation ``c(k)``. Every lag then
+    sums as many terms, and a delayed copy ``truth(t - d)`` peaks exactly at ``d``
+    (``c = 1``; the plain correlation of a finite record is biased towards zero
+    lag). The largest ``c(k)``, refined by a parabola through the peak and its two
+    neighbours, gives the delay. A periodic signal peaks once per period with
+    (nearly) equal heights: peaks within 1 % of the largest count as one, and the
+    one nearest zero lag is the delay, so a periodic signal's delay is found modulo
+    its period, in about ``(-P/2, P/2]``. A first-order lag of time constant ``tau`` gives
+    ``atan(w tau) / w`` on a sine of angular frequency ``w`` (``tau`` when slow) and
+    about ``tau ln 2`` (the median of its impulse response) on a step. A ramp has
+    no measurable delay this way: delayed, it differs from itself by a constant,
+    which the mean removal takes out.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    estimate, truth : array_like, shape (n,)
+        The two signals.
+    window : (t_start, t_end), optional
+        Inside ``[t[0], t[-1]]``; default the whole record.
+
+    Returns
+    -------
+    float or None
+        The delay in units of ``t`` (positive: the estimate lags); ``None`` when
+        either signal is constant on the window.
+
+    Raises
+    ------
+    ParameterError
+        For bad times, signals (not 1-D) or window (naming the argument).
+
+    Examples
+    --------
+    >>> t = np.arange(0.0, 50.0, 0.01)
+    >>> round(correlation_delay(t, np.sin(t - 0.3), np.sin(t)), 3)
+    0.3
+    """
+    tw, ew = _windowed(t, estimate, window, "estimate")
+    _, vw = _windowed(t, truth, window, "truth")
+    for name, y in (("estimate", ew), ("truth", vw)):
+        if y.ndim != 1:
+            raise ParameterError(name, f"expected a 1-D signal, got shape {y.shape}")
+    grid = np.linspace(tw[0], tw[-1], tw.size)
+    a = np.interp(grid, tw, ew)
+    b = np.interp(grid, tw, vw)
+    a, b = a - a.mean(), b - b.mean()
+    lag = (grid.size - 1) // 4
+    middle = b[lag:grid.size - lag] - b[lag:grid.size - lag].mean()
+    if not (np.max(np.abs(a)) > 0.0 and np.max(np.abs(middle)) > 0.0):
+        return None
+    # Pearson correlation of the estimate's segment at each lag with the truth's middle
+    cov = np.correlate(a, middle, mode="valid")  # [j] = sum_n a[n + j - lag] b[n]
+    ones = np.ones(middle.size)
+    mean = np.convolve(a, ones, mode="valid") / middle.size
+    var = np.convolve(a**2, ones, mode="valid") - middle.size * mean**2
+    c = np.divide(cov, np.sqrt(np.abs(var)), out=np.zeros_like(cov),
+                  where=var > 1e-12 * np.max(var))
+    # a periodic signal peaks (all but) equally at each period: take the peak nearest 0
+    inner = (c[1:-1] >= c[:-2]) & (c[1:-1] >= c[2:])
+    peaks = np.concatenate([[c[0] > c[1]], inner, [c[-1] > c[-2]]])
+    candidates = np.flatnonzero(peaks & (c >= c.max() - _ALIAS_TOLERANCE * abs(c.max())))
+    if candidates.size == 0:
+        candidates = np.array([int(np.argmax(c))])
+    i = int(candidates[np.argmin(np.abs(candidates - lag))])
+    shift = 0.0
+    if 0 < i < c.size - 1:
+        den = c[i - 1] - 2.0 * c[i] + c[i + 1]
+        if den < 0.0:
+            shift = 0.5 * (c[i - 1] - c[i + 1]) / den
+    return float((i - lag + shift) * (grid[1] - grid[0]))
+
+
+def rate_tracking_error(t: object, estimate: object, truth: object,
+                        window: tuple[float, float] | None = None) -> RateTracking:
+    """RMS, peak and delay of a rate estimate against the true (time-varying) rate.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    estimate : array_like, shape (n,)
+        The rate estimate (for example ``omega_z`` of an estimate history).
+    truth : array_like, shape (n,)
+        The true rate at each time.
+    window : (t_start, t_end), optional
+        Inside ``[t[0], t[-1]]``; default the whole record (pass one after the
+        transient).
+
+    Returns
+    -------
+    RateTracking
+        ``rms`` and ``peak`` of ``estimate - truth`` and the :func:`correlation_delay`.
+
+    Raises
+    ------
+    ParameterError
+        For bad times, signals or window (naming the argument).
+
+    Examples
+    --------
+    >>> t = np.linspace(0.0, 10.0, 1001)
+    >>> r = rate_tracking_error(t, np.full(1001, 1.5), np.ones(1001))
+    >>> r.rms, r.peak, r.delay
+    (0.5, 0.5, None)
+    """
+    tt = _time(t)
+    est = _signal(tt, estimate, "estimate")
+    tru = _signal(tt, truth, "truth")
+    for name, y in (("estimate", est), ("truth", tru)):
+        if y.ndim != 1:
+            raise ParameterError(name, f"expected shape ({tt.size},), got shape {y.shape}")
+    win = _window(tt, window)
+    e = est - tru
+    return RateTracking(rms=float(rms(tt, e, win)), peak=float(peak(tt, e, win)),
+                        delay=correlation_delay(tt, est, tru, win), window=win)
