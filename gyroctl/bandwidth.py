@@ -29,7 +29,7 @@ import numpy as np
 
 from . import _checks
 from .errors import ParameterError
-from .metrics import _windowed
+from .metrics import _signal, _time, _window
 
 __all__ = [
     "HALF_POWER",
@@ -94,7 +94,8 @@ def sinusoid_response(t: object, y: object, u: object, frequency: float,
                       window: tuple[float, float] | None = None) -> SinusoidResponse:
     """Fit ``u`` and ``y`` to ``c0 + c1 t + a sin(2 pi f t) + b cos(2 pi f t)``.
 
-    Least squares over the samples of the window; the constant and the trend take
+    Least squares over the samples inside the window (edges included when they are
+    samples; none is interpolated); the constant and the trend take
     the rate's offset and a slow drift of the estimate. The gain is ``|Y| / |U|``
     and the phase that of ``y`` minus that of ``u``.
 
@@ -131,11 +132,16 @@ def sinusoid_response(t: object, y: object, u: object, frequency: float,
     (0.5, -17.188734, True)
     """
     f = _checks.positive("frequency", frequency)
-    tw, yw = _windowed(t, y, window, "y")
-    _, uw = _windowed(t, u, window, "u")
-    for name, v in (("y", yw), ("u", uw)):
+    tt = _time(t)
+    signals = {"y": _signal(tt, y, "y"), "u": _signal(tt, u, "u")}
+    for name, v in signals.items():
         if v.ndim != 1:
             raise ParameterError(name, f"expected a 1-D signal, got shape {v.shape}")
+    a, b = _window(tt, window)
+    inside = (tt >= a) & (tt <= b)  # the samples themselves: no interpolated edges
+    tw, yw, uw = tt[inside], signals["y"][inside], signals["u"][inside]
+    if tw.size < 5:
+        raise ParameterError("window", f"holds {tw.size} samples; the fit needs at least 5")
     if (tw[-1] - tw[0]) * f < 1.0:
         raise ParameterError("frequency", f"the record (or window) spans {tw[-1] - tw[0]:g}, "
                              f"less than one period 1/f = {1 / f:g}")
