@@ -9,6 +9,19 @@ task in ``__all__``.
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
+from .allan import AllanResult, allan_deviation, allan_figure
+from .bandwidth import (
+    Bandwidth,
+    SinusoidResponse,
+    bandwidth_csv,
+    bandwidth_hz,
+    bandwidth_records,
+    bandwidth_rows,
+    bode_figure,
+    frequency_response,
+    half_power_bandwidth,
+    sinusoid_response,
+)
 from .baseline import (
     DEFAULT_FILTER_POLE,
     LeastSquaresEstimate,
@@ -47,6 +60,7 @@ from .errors import (
     ParameterError,
     WorkBudgetError,
 )
+from .information import THETA_NAMES, cramer_rao_bound, efficiency, fisher_information
 from .matching import (
     MatchingResult,
     estimates_from_gain,
@@ -54,7 +68,16 @@ from .matching import (
     matching_gain,
     parameters_from_gain,
 )
-from .metrics import Estimates, LowExcitationWarning, RunMetrics, rms_tracking_error, run_metrics
+from .metrics import (
+    Estimates,
+    LowExcitationWarning,
+    RateTracking,
+    RunMetrics,
+    correlation_delay,
+    rate_tracking_error,
+    rms_tracking_error,
+    run_metrics,
+)
 from .plant import (
     INPUT_NAMES,
     PARAMETER_NAMES,
@@ -103,6 +126,13 @@ __all__ = [
     # results and metrics
     "SimulationResult", "Estimates", "RunMetrics", "run_metrics", "rms_tracking_error",
     "LowExcitationWarning",
+    # the gyroscope in operation: rate tracking, Allan deviation, information bound,
+    # bandwidth
+    "RateTracking", "rate_tracking_error", "correlation_delay", "AllanResult",
+    "allan_deviation", "allan_figure", "THETA_NAMES", "fisher_information",
+    "cramer_rao_bound", "efficiency", "SinusoidResponse", "sinusoid_response",
+    "frequency_response", "Bandwidth", "half_power_bandwidth", "bandwidth_hz",
+    "bandwidth_records", "bandwidth_rows", "bandwidth_csv", "bode_figure",
     # baseline
     "DEFAULT_FILTER_POLE", "LeastSquaresEstimate", "RecursiveEstimate",
     "filtered_regression", "identify_from_result", "least_squares_identify",

@@ -4,7 +4,7 @@ The analysis half of a rate-bandwidth study. A study drives the gyroscope with a
 true rate ``Omega_z(t) = Omega_0 + A sin(2 pi f t)`` at several frequencies, and
 for each run passes the true rate ``u`` and the estimate ``y`` after the transient
 to :func:`sinusoid_response` (gain and phase at ``f``). :func:`frequency_response`
-collects them into a :class:`control.FrequencyResponseData`, :func:`bandwidth`
+collects them into a :class:`control.FrequencyResponseData`, :func:`half_power_bandwidth`
 reads its -3 dB frequency, :func:`bode_figure` draws it, and
 :func:`bandwidth_records` / :func:`bandwidth_rows` give its JSON and CSV forms.
 
@@ -35,7 +35,7 @@ __all__ = [
     "HALF_POWER",
     "Bandwidth",
     "SinusoidResponse",
-    "bandwidth",
+    "half_power_bandwidth",
     "bandwidth_csv",
     "bandwidth_hz",
     "bandwidth_records",
@@ -237,7 +237,7 @@ def _measured(response: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class Bandwidth:
-    """The -3 dB frequency of a measured response (:func:`bandwidth`).
+    """The -3 dB frequency of a measured response (:func:`half_power_bandwidth`).
 
     Attributes
     ----------
@@ -257,7 +257,7 @@ class Bandwidth:
     reason: str | None = None
 
 
-def bandwidth(response: object) -> Bandwidth:
+def half_power_bandwidth(response: object) -> Bandwidth:
     """Where the gain falls to ``1 / sqrt(2)`` of its value at the lowest frequency.
 
     The first measured frequency whose gain is at or below ``g_ref / sqrt(2)``,
@@ -284,7 +284,7 @@ def bandwidth(response: object) -> Bandwidth:
     Examples
     --------
     >>> f = np.array([0.01, 0.1, 1.0, 10.0])
-    >>> bw = bandwidth((f, 1 / np.sqrt(1 + f**2)))  # first-order lag, corner at 1 Hz
+    >>> bw = half_power_bandwidth((f, 1 / np.sqrt(1 + f**2)))  # first-order lag, corner at 1 Hz
     >>> round(bw.hz, 3), bw.reason  # 1.0001: the reference is the gain at 0.01 Hz
     (1.0, None)
     """
@@ -310,12 +310,12 @@ def bandwidth(response: object) -> Bandwidth:
 
 
 def bandwidth_hz(response: object) -> float | None:
-    """The bandwidth in Hz of :func:`bandwidth` (``None`` when not crossed).
+    """The bandwidth in Hz of :func:`half_power_bandwidth` (``None`` when not crossed).
 
     Parameters
     ----------
     response : control.FrequencyResponseData or (frequencies_hz, gains)
-        As for :func:`bandwidth`.
+        As for :func:`half_power_bandwidth`.
 
     Returns
     -------
@@ -326,7 +326,7 @@ def bandwidth_hz(response: object) -> float | None:
     >>> bandwidth_hz(([1.0, 2.0, 4.0], [1.0, 0.9, 0.8])) is None
     True
     """
-    return bandwidth(response).hz
+    return half_power_bandwidth(response).hz
 
 
 def _responses(responses: object) -> Mapping:
@@ -465,7 +465,7 @@ def bode_figure(responses: Mapping[str, object], title: str = "Rate estimate: fr
                              label=list(responses), title=title)
     mag = ax[0, 0]
     for k, r in enumerate(responses.values()):
-        bw = bandwidth(r)
+        bw = half_power_bandwidth(r)
         if bw.hz is not None:
             color = cplt.lines[0, 0][k].get_color()
             mag.plot([bw.hz], [bw.reference_gain * HALF_POWER], ls="none", marker="x",

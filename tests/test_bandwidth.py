@@ -16,12 +16,12 @@ from scipy.integrate import solve_ivp
 from gyroctl import ParameterError
 from gyroctl.bandwidth import (
     HALF_POWER,
-    bandwidth,
     bandwidth_csv,
     bandwidth_hz,
     bandwidth_records,
     bode_figure,
     frequency_response,
+    half_power_bandwidth,
     sinusoid_response,
 )
 
@@ -74,7 +74,7 @@ def test_first_order_bandwidth(first_order):
     # fc sqrt(1.0002) = 1.0001 fc; fc is measured (at -3.0103 dB), so the interpolation
     # to 1.5 fc covers only that 1e-4 offset.
     assert bandwidth_hz(frd) == pytest.approx(1 / (2 * math.pi * TAU), rel=2e-4)
-    bw = bandwidth(frd)
+    bw = half_power_bandwidth(frd)
     assert bw.reason is None and bw.reference_frequency_hz == pytest.approx(freqs[0])
 
 
@@ -90,10 +90,10 @@ def test_bandwidth_interpolation_error_is_bounded_by_the_curvature():
 
 
 def test_bandwidth_not_crossed_and_degenerate():
-    bw = bandwidth(([1.0, 2.0, 4.0], [1.0, 0.9, 0.8]))
+    bw = half_power_bandwidth(([1.0, 2.0, 4.0], [1.0, 0.9, 0.8]))
     assert bw.hz is None and "beyond the measured range" in bw.reason
-    assert bandwidth(([1.0], [1.0])).hz is None
-    assert "zero gain" in bandwidth(([1.0, 2.0], [0.0, 0.0])).reason
+    assert half_power_bandwidth(([1.0], [1.0])).hz is None
+    assert "zero gain" in half_power_bandwidth(([1.0, 2.0], [0.0, 0.0])).reason
     # relative to the lowest frequency's gain (2 here, not 1); exactly at it: that frequency
     assert bandwidth_hz(([1.0, 2.0, 4.0], [2.0, 2 * HALF_POWER, 0.1])) == pytest.approx(2.0, rel=1e-12)
     assert bandwidth_hz(([1.0, 2.0, 4.0], [2.0, 1.0, 0.5])) < 2.0
