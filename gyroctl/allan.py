@@ -1,7 +1,7 @@
 """Allan deviation of a rate estimate: angle random walk and bias instability.
 
 The overlapping Allan deviation ``sigma(tau)`` (IEEE Std 952 / 1431) of a rate
-sampled at a fixed rate, computed by :func:`allantools.oadev` (``data_type="freq"``),
+sampled at a fixed rate, computed by ``allantools.oadev`` (``data_type="freq"``),
 and its two read-offs:
 
 * **Angle random walk** ``N``: on the ``-1/2`` slope of white rate noise,

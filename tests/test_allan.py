@@ -2,7 +2,7 @@
 
 Tolerances come from the estimator's own confidence: the overlapping ADEV at
 averaging factor ``m`` of ``N`` phase points has ``edf`` equivalent degrees of
-freedom (Greenhall's formula, :func:`allantools.edf_greenhall`), and
+freedom (Greenhall's formula, ``allantools.edf_greenhall``), and
 ``edf * sigma_hat^2 / sigma^2`` is chi-square with ``edf`` degrees of freedom. Each
 tau is checked against its two-sided 99.99 % interval (fixed seeds, so the test is
 deterministic; a wrong formula fails it by far more than the interval).
