@@ -1,0 +1,422 @@
+"""Studies of the gyroscope in operation: the rate bandwidth and the Allan deviation.
+
+:func:`rate_bandwidth` drives a small sinusoidal rate around the base rate at a set of
+frequencies and measures, for every registered law, the gain and phase of its
+estimate against the true rate (:func:`gyroctl.bandwidth.sinusoid_response`): a
+python-control ``FrequencyResponseData`` per law and its -3 dB bandwidth.
+
+:func:`allan_study` runs one long stationary run per law with the scenario's noise
+(disturbance and/or sensing noise), takes the rate estimate after the transient and
+computes its overlapping Allan deviation (:func:`gyroctl.allan.allan_deviation`):
+angle random walk and bias instability, in datasheet units.
+
+Both run on the ``compiled`` engine by default (``engine=None`` keeps the
+scenario's): their runs are long, thousands of time units.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import _checks
+from ..allan import AllanResult, allan_deviation
+from ..bandwidth import (
+    Bandwidth,
+    SinusoidResponse,
+    frequency_response,
+    half_power_bandwidth,
+    sinusoid_response,
+)
+from ..config import Scenario
+from ..controllers import resolve_controllers
+from ..errors import ParameterError
+from ..settings import ENGINES
+from .conditions import condition_overrides
+
+__all__ = ["RateBandwidth", "rate_bandwidth", "default_frequencies", "AllanStudy",
+           "allan_study", "BANDWIDTH_FRACTIONS", "DEFAULT_ALLAN_T_FINAL"]
+
+#: Default test frequencies as fractions of the drive frequency, the lower reference
+#: frequency ``min(x_frequency, y_frequency) w0 / 2 pi`` (Hz): the estimate follows
+#: the rate up to about the drive frequency (measured on the presets).
+BANDWIDTH_FRACTIONS = (0.01, 0.03, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0)
+#: Samples of the record per period of the test sine (at least).
+_SAMPLES_PER_PERIOD = 40
+#: Periods of the test sine in the fitted window, and before it (the transient).
+_WINDOW_PERIODS, _SETTLE_PERIODS = 4, 2
+#: Time units (at least) before the window and in it.
+_SETTLE_TIME, _WINDOW_TIME = 20.0, 20.0
+#: Largest output grid of one run.
+_MAX_POINTS = 1_000_000
+
+
+def _budget(scenario: Scenario, t_final: float) -> int:
+    """The scenario's work budget, scaled from its horizon to ``t_final`` (never less)."""
+    sim = scenario.simulation
+    return int(min(10**12, max(sim.max_evaluations,
+                               math.ceil(sim.max_evaluations * t_final / sim.t_final))))
+
+
+def default_frequencies(scenario: Scenario) -> tuple[float, ...]:
+    """The default test frequencies (Hz): :data:`BANDWIDTH_FRACTIONS` of the drive frequency.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its reference and ``w0`` set the drive frequency.
+
+    Returns
+    -------
+    tuple of float
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario
+    >>> round(default_frequencies(load_scenario("benchmark"))[-1])
+    2440
+    """
+    ref = scenario.reference
+    drive = min(ref.x_frequency, ref.y_frequency) * scenario.plant.w0 / (2.0 * math.pi)
+    return tuple(float(f"{c * drive:.4g}") for c in BANDWIDTH_FRACTIONS)
+
+
+def _engine(engine: str | None, field: str = "engine") -> str | None:
+    if engine is not None and engine not in ENGINES:
+        raise ParameterError(field, f"expected one of {', '.join(ENGINES)}, got "
+                             f"{_checks.show(engine)}")
+    return engine
+
+
+@dataclass(frozen=True, eq=False)
+class RateBandwidth:
+    """The rate bandwidth of each law (:func:`rate_bandwidth`).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The study's scenario (before the test sines).
+    condition : str
+        The condition the runs were made under (:mod:`gyroctl.studies.conditions`).
+    frequencies_hz : tuple of float
+        The test frequencies.
+    amplitude_rad_s : float
+        The test sine's amplitude about the base rate.
+    responses : dict of str to control.FrequencyResponseData
+        Per law: ``Omega_hat / Omega_z`` at the test frequencies.
+    bandwidth : dict of str to Bandwidth
+        Per law: the -3 dB bandwidth (:func:`gyroctl.bandwidth.half_power_bandwidth`).
+    fits : dict of str to list of SinusoidResponse
+        Per law, per frequency: the fit (its residuals flag a nonlinear response).
+    run_seconds : dict of str to float
+        Per law: the wall time of its runs.
+    """
+
+    scenario: Scenario
+    condition: str
+    frequencies_hz: tuple[float, ...]
+    amplitude_rad_s: float
+    responses: dict
+    bandwidth: dict[str, Bandwidth]
+    fits: dict[str, list[SinusoidResponse]]
+    run_seconds: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """``{law: {bandwidth_hz, frequencies_hz, gain, phase_deg, ...}}`` (``bandwidth.json``).
+
+        Each law's entry also carries the reason when no bandwidth was found and the
+        fits' largest output residual (relative to the amplitude).
+
+        Returns
+        -------
+        dict
+        """
+        from ..bandwidth import bandwidth_records
+
+        records = bandwidth_records(self.responses)
+        for law, rec in records.items():
+            rec["reason"] = self.bandwidth[law].reason
+            rec["largest_fit_residual"] = max(f.output_residual for f in self.fits[law])
+        return records
+
+    def metadata(self) -> dict:
+        """How the study was run (``bandwidth_study.json``).
+
+        Returns
+        -------
+        dict
+        """
+        return {"scenario": self.scenario.name, "condition": self.condition,
+                "amplitude_rad_s": self.amplitude_rad_s,
+                "frequencies_hz": list(self.frequencies_hz),
+                "engine": self.scenario.simulation.engine, "run_seconds": self.run_seconds}
+
+    def to_text(self) -> str:
+        """A short table: the bandwidth of each law and its gain at each frequency.
+
+        Returns
+        -------
+        str
+        """
+        lines = [f"rate bandwidth: {self.scenario.name}, condition {self.condition}, "
+                 f"test sine {self.amplitude_rad_s:g} rad/s about the base rate"]
+        for law, bw in self.bandwidth.items():
+            value = f"{bw.hz:.4g} Hz" if bw.hz is not None else f"not found ({bw.reason})"
+            lines.append(f"  {law:<10} -3 dB bandwidth {value}  "
+                         f"({self.run_seconds.get(law, float('nan')):.1f} s of runs)")
+        return "\n".join(lines) + "\n"
+
+
+def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
+                   settle: float | None) -> tuple[SinusoidResponse, float]:
+    from ..simulation import simulate
+
+    w0 = scenario.plant.w0
+    period = w0 / f_hz  # time units
+    t_settle = max(_SETTLE_TIME, _SETTLE_PERIODS * period) if settle is None else settle
+    window = period * math.ceil(max(_WINDOW_TIME, _WINDOW_PERIODS * period) / period)
+    T = t_settle + window
+    n = min(_MAX_POINTS, max(2001, math.ceil(T / period * _SAMPLES_PER_PERIOD) + 1))
+    run = scenario.with_overrides({
+        "rate": {"profile": "sine", "amplitude": amplitude, "frequency": f_hz},
+        "simulation": {"t_final": T, "n_points": n,
+                       "max_evaluations": _budget(scenario, T)}})
+    start = time.perf_counter()
+    r = simulate(run, law)
+    seconds = time.perf_counter() - start
+    fit = sinusoid_response(r.t, r.estimates["omega_z"], r.omega_z_true, f_hz / w0,
+                            window=(T - window, T))
+    return fit, seconds
+
+
+def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
+                   frequencies_hz: Sequence[float] | None = None,
+                   amplitude_rad_s: float | None = None, condition: str = "nominal",
+                   engine: str | None = "compiled", settle: float | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> RateBandwidth:
+    """The frequency response of each law's rate estimate to a sinusoidal rate.
+
+    For each frequency ``f`` the plant turns at ``Omega_0 + a sin(2 pi f t)``; each
+    run starts on the reference (``x0 = Xm(0)``) with the ideal gain of the nominal
+    plant (``k0_scale = 1``), so that under the nominal condition the estimate starts
+    at the truth and only the test sine moves it. After a settling time (2 periods,
+    at least 20 time units) the estimate and the true rate are fitted over whole
+    periods (4, at least 20 time units) with a sine, an offset and a trend; the gain
+    and phase of the estimate against the truth make the response.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The plant, the laws' settings and the solver.
+    controllers : str or sequence of str
+        Registered laws (``"all"``, ``"both"``, names).
+    frequencies_hz : sequence of float, optional
+        Test frequencies, Hz (default :func:`default_frequencies`).
+    amplitude_rad_s : float, optional
+        Amplitude of the test sine, rad/s (default 5 % of ``|omega_z|``, 1 rad/s for a
+        zero base rate): small, so that the response is linear.
+    condition : str
+        The condition of the runs (default ``"nominal"``: the response of the
+        estimator itself, not of a disturbance).
+    engine : str or None
+        The engine of the runs (default ``"compiled"``; None: the scenario's).
+    settle : float, optional
+        Time units before the fitted window (default above); raise it under the
+        ``uncertain`` condition, where the estimate must first converge.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each run.
+
+    Returns
+    -------
+    RateBandwidth
+
+    Raises
+    ------
+    ParameterError
+        For bad frequencies, amplitude or settings (naming the argument).
+    DivergenceError
+        If a run diverges.
+    """
+    _checks.instance("scenario", scenario, Scenario)
+    laws = resolve_controllers(controllers, "controllers")
+    engine = _engine(engine)
+    if frequencies_hz is None:
+        freqs = default_frequencies(scenario)
+    else:
+        freqs = tuple(_checks.array("frequencies_hz", frequencies_hz, ndim=1,
+                                    finite_entries=True).tolist())
+        if not freqs or min(freqs) <= 0.0 or len(set(freqs)) != len(freqs):
+            raise ParameterError("frequencies_hz", f"expected distinct frequencies > 0 Hz, "
+                                 f"got {_checks.show(list(freqs))}")
+        freqs = tuple(sorted(freqs))
+    omega0 = scenario.plant.omega_z
+    amplitude = (0.05 * abs(omega0) if omega0 != 0.0 else 1.0) if amplitude_rad_s is None \
+        else _checks.positive("amplitude_rad_s", amplitude_rad_s)
+    if settle is not None:
+        settle = _checks.nonnegative("settle", settle)
+    overrides = condition_overrides(scenario, condition)
+    overrides["simulation"] = {"k0_scale": 1.0,
+                               "x0": scenario.reference.state(0.0).tolist(),
+                               **({"engine": engine} if engine is not None else {})}
+    base = scenario.with_overrides(overrides)
+    responses, bandwidth, fits, seconds = {}, {}, {}, {}
+    total, done = len(laws) * len(freqs), 0
+    for law in laws:
+        fits[law], seconds[law] = [], 0.0
+        for f in freqs:
+            fit, s = _bandwidth_run(base, law, f, amplitude, settle)
+            fits[law].append(fit)
+            seconds[law] += s
+            done += 1
+            if progress is not None:
+                progress(done, total)
+        responses[law] = frequency_response(freqs, [x.gain for x in fits[law]],
+                                            [x.phase_deg for x in fits[law]], name=law)
+        bandwidth[law] = half_power_bandwidth(responses[law])
+    return RateBandwidth(scenario=base, condition=condition, frequencies_hz=freqs,
+                         amplitude_rad_s=amplitude, responses=responses,
+                         bandwidth=bandwidth, fits=fits, run_seconds=seconds)
+
+
+#: Default horizon of the Allan-deviation runs (time units; 5 s at w0 = 1000 rad/s).
+DEFAULT_ALLAN_T_FINAL = 5000.0
+#: Default output interval of the Allan-deviation runs (time units; 10 kHz at w0 = 1000).
+_ALLAN_DT = 0.1
+
+
+@dataclass(frozen=True, eq=False)
+class AllanStudy:
+    """The Allan deviation of each law's rate estimate (:func:`allan_study`).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario of the runs (horizon and output grid set by the study).
+    transient : float
+        Time units left out at the start.
+    results : dict of str to AllanResult
+        Per law.
+    mean_error_rad_s : dict of str to float
+        Per law: the mean of ``Omega_hat - Omega_z`` after the transient (the bias the
+        Allan deviation does not show).
+    run_seconds : dict of str to float
+        Per law: the wall time of its run.
+    """
+
+    scenario: Scenario
+    transient: float
+    results: dict[str, AllanResult]
+    mean_error_rad_s: dict[str, float]
+    run_seconds: dict[str, float]
+
+    def to_dict(self) -> dict:
+        """``{law: AllanResult.to_dict() + mean_error_rad_s}`` (``allan.json``).
+
+        Returns
+        -------
+        dict
+        """
+        return {law: {**r.to_dict(), "mean_error_rad_s": self.mean_error_rad_s[law]}
+                for law, r in self.results.items()}
+
+    def to_text(self) -> str:
+        """A short table: angle random walk and bias instability per law.
+
+        Returns
+        -------
+        str
+        """
+        sim = self.scenario.simulation
+        lines = [f"Allan deviation of the rate estimate: {self.scenario.name}, "
+                 f"t_final = {sim.t_final:g} ({sim.t_final / self.scenario.plant.w0:g} s), "
+                 f"after t = {self.transient:g}",
+                 f"  {'law':<10} {'ARW (deg/sqrt h)':>17} {'bias inst. (deg/h)':>19} "
+                 f"{'at tau (s)':>11} {'mean error (rad/s)':>19}"]
+        for law, r in self.results.items():
+            arw = "-" if r.arw_deg_per_sqrt_h is None else f"{r.arw_deg_per_sqrt_h:.4g}"
+            bi = f"{r.bias_instability_deg_per_h:.4g}" + ("*" if r.minimum_at_end else "")
+            lines.append(f"  {law:<10} {arw:>17} {bi:>19} {r.tau_at_minimum_s:>11.4g} "
+                         f"{self.mean_error_rad_s[law]:>19.4g}")
+        if any(r.minimum_at_end for r in self.results.values()):
+            lines.append("  * the deviation still falls at the largest tau: an upper bound")
+        return "\n".join(lines) + "\n"
+
+
+def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
+                t_final: float | None = None, transient: float | None = None,
+                engine: str | None = "compiled",
+                progress: Callable[[int, int], None] | None = None) -> AllanStudy:
+    """The overlapping Allan deviation of each law's rate estimate in a long run.
+
+    One run per law on ``scenario`` as given (its disturbance and sensing noise are
+    the noise; at least one must be on), starting on the reference with the nominal
+    ideal gain, recorded every 0.1 time units; the estimate after ``transient`` is
+    converted to rad/s (times ``w0``) at ``w0 / 0.1`` Hz and passed to
+    :func:`gyroctl.allan.allan_deviation`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The plant, the noise, the laws' settings and the solver.
+    controllers : str or sequence of str
+        Registered laws.
+    t_final : float, optional
+        Horizon in time units (default :data:`DEFAULT_ALLAN_T_FINAL`).
+    transient : float, optional
+        Time units left out at the start (default 10 % of the horizon).
+    engine : str or None
+        The engine (default ``"compiled"``; None: the scenario's).
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each law's run.
+
+    Returns
+    -------
+    AllanStudy
+
+    Raises
+    ------
+    ParameterError
+        Without any noise in the scenario, or for a bad horizon or transient.
+    DivergenceError
+        If a run diverges.
+    """
+    from ..simulation import simulate
+
+    _checks.instance("scenario", scenario, Scenario)
+    laws = resolve_controllers(controllers, "controllers")
+    engine = _engine(engine)
+    if not scenario.disturbance.active and not scenario.sensing.active:
+        raise ParameterError("disturbance", "the scenario has neither a disturbance nor "
+                             "sensing noise: the estimate is noise-free and its Allan "
+                             "deviation says nothing; set [disturbance] or [sensing]")
+    T = DEFAULT_ALLAN_T_FINAL if t_final is None else _checks.horizon("t_final", t_final)
+    t0 = 0.1 * T if transient is None else _checks.nonnegative("transient", transient)
+    if t0 >= 0.9 * T:
+        raise ParameterError("transient", f"{t0:g} leaves less than 10 % of the horizon "
+                             f"t_final = {T:g} to analyse")
+    n = round(T / _ALLAN_DT) + 1
+    if n > _MAX_POINTS:
+        raise ParameterError("t_final", f"{T:g} time units at {1 / _ALLAN_DT:g} samples "
+                             f"per unit is more than {_MAX_POINTS:g} samples")
+    run = scenario.with_overrides({"simulation": {
+        "t_final": T, "n_points": n, "k0_scale": 1.0, "max_evaluations": _budget(scenario, T),
+        "x0": scenario.reference.state(0.0).tolist(),
+        **({"engine": engine} if engine is not None else {})}})
+    w0 = scenario.plant.w0
+    results, bias, seconds = {}, {}, {}
+    for i, law in enumerate(laws):
+        start = time.perf_counter()
+        r = simulate(run, law)
+        seconds[law] = time.perf_counter() - start
+        keep = r.t >= t0
+        estimate = r.estimates["omega_z"][keep] * w0  # rad/s
+        bias[law] = float(np.mean(estimate - r.omega_z_true[keep] * w0))
+        results[law] = allan_deviation(estimate, w0 / _ALLAN_DT)
+        if progress is not None:
+            progress(i + 1, len(laws))
+    return AllanStudy(scenario=run, transient=t0, results=results, mean_error_rad_s=bias,
+                      run_seconds=seconds)
