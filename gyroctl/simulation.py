@@ -299,7 +299,7 @@ class ClosedLoop:
         disturbance). The interconnect engine also ends one at each
         of 50 progress points (the fused engine reports progress from its right-hand
         side, so it needs no restarts for it; the compiled engine reports it at the
-        end of each segment).
+        end of each segment). The same segments as arrays: :meth:`segment_table`.
 
         Parameters
         ----------
@@ -310,32 +310,62 @@ class ClosedLoop:
         -------
         list of tuple
         """
+        edges, columns = self.segment_table(grid)
+        columns = [(name, [None] * (len(edges) - 1) if col is None else col.tolist())
+                   for name, col in columns.items()]
+        return [(float(a), float(b), {name: col[j] for name, col in columns})
+                for j, (a, b) in enumerate(zip(edges[:-1].tolist(), edges[1:].tolist(),
+                                               strict=True))]
+
+    def segment_table(self, grid: np.ndarray) -> tuple[np.ndarray, dict]:
+        """The segments of :meth:`segments` as arrays (vectorised: a million samples).
+
+        Parameters
+        ----------
+        grid : ndarray
+            The output times.
+
+        Returns
+        -------
+        edges : ndarray
+            ``0 = edges[0] < ... < edges[-1] = t_final``; segment ``j`` is
+            ``[edges[j], edges[j + 1]]``.
+        columns : dict
+            Each piecewise input's interval per segment (``hold_index``,
+            ``rate_index``, ``noise_index``, ``sample_index``): an int array, or
+            ``None`` (``hold_index`` without a disturbance).
+        """
         T = self.t_final
-        cuts = set() if self.engine in ("fused", "compiled") else set(
-            np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1].tolist())
         schedules = self._schedules()
+        cuts = [] if self.engine in ("fused", "compiled") else [
+            np.linspace(0.0, T, _PROGRESS_SEGMENTS + 1)[1:-1]]
         if self.held is not None:
-            cuts.update(self.held.boundaries(T)[1:-1].tolist())
+            cuts.append(self.held.boundaries(T)[1:-1])
         for _name, boundaries, _ in schedules[1:]:
-            cuts.update(boundaries(T).tolist())
+            cuts.append(np.asarray(boundaries(T), dtype=float))
+        cuts = np.unique(np.concatenate(cuts)) if cuts else np.zeros(0)
         n = len(grid) - 1
-        snapped = set()
-        for c in cuts:  # a cut within round-off of an output time is put exactly on it
-            j = int(round(c / T * n))
-            snapped.add(float(grid[j]) if abs(grid[j] - c) <= 1e-9 * T else c)
-        edges = [0.0]
-        for c in sorted(c for c in snapped if 0.0 < c < T):
-            if c - edges[-1] > 1e-12 * T:  # cuts one ulp apart are one cut
-                edges.append(c)
-        if T - edges[-1] <= 1e-12 * T:
+        # A cut within round-off of an output time is put exactly on it.
+        j = np.rint(cuts / T * n).astype(int)
+        cuts = np.unique(np.where(np.abs(grid[j] - cuts) <= 1e-9 * T, grid[j], cuts))
+        cuts = cuts[(cuts > 0.0) & (cuts < T)]
+        tol = 1e-12 * T  # cuts one ulp apart are one cut
+        if np.all(np.diff(cuts, prepend=0.0) > tol):
+            kept = cuts.tolist()
+        else:  # near-coincident cuts: merge them in order, each against the last kept
+            kept = [0.0]
+            for c in cuts.tolist():
+                if c - kept[-1] > tol:
+                    kept.append(c)
+            kept = kept[1:]
+        edges = [0.0, *kept]
+        if T - edges[-1] <= tol:
             edges.pop()
         edges.append(T)
         edges = np.array(edges)
         mids = 0.5 * (edges[:-1] + edges[1:])
-        columns = [(name, [None] * len(mids) if index is None else
-                    [int(k) for k in index(mids)]) for name, _, index in schedules]
-        return [(float(a), float(b), {name: col[j] for name, col in columns})
-                for j, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True))]
+        return edges, {name: None if index is None else np.asarray(index(mids), dtype=int)
+                       for name, _, index in schedules}
 
 
 def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None = None, *,
