@@ -29,9 +29,10 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from .blocks import Block, fuse
-from .errors import DivergenceError
+from .errors import DivergenceError, WorkBudgetError
+from .kernels import HAVE_NUMBA
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
-from .sensing import MEASURED_NAMES
+from .sensing import MEASURED_NAMES, interval_indices
 from .systems import REFERENCE_NAMES, divergence_reason
 
 __all__ = ["run_sampled"]
@@ -61,7 +62,9 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
     (``[simulation] max_evaluations``), besides the solver's evaluations.
 
     The law is evaluated by its compiled kernels on ``engine = "compiled"`` and by
-    its Python block otherwise.
+    its Python block otherwise. With compiled kernels, a constant rate and
+    ``exact=True`` the whole run is one compiled loop (:func:`_sampled_walk`) over a
+    table of the segments, the same numbers as this module's Python loop to round-off.
 
     Parameters
     ----------
@@ -84,12 +87,11 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
     WorkBudgetError
         If the run needs more than ``max_evaluations`` evaluations.
     """
-    from .errors import WorkBudgetError
-    from .simulation import _result
-
     sim = loop.scenario.simulation
     T, Ts = loop.t_final, loop.sample_time
     grid = np.linspace(0.0, T, sim.n_points)
+    if loop.compiled is not None and HAVE_NUMBA and exact and not loop.rate.varies:
+        return _run_compiled_exact(loop, grid, progress)
     grid_set = set(grid.tolist())
     evaluate, out_names = _law_evaluator(loop)
     u_index = [out_names.index(n) for n in INPUT_NAMES]
@@ -144,10 +146,16 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
     if progress is not None:
         progress(T, T)
     wall = time.perf_counter() - start
-    t = np.concatenate(times)
-    xs_plant = np.concatenate(plant_states)
-    xs = np.hstack([xs_plant, np.concatenate(law_states)])
-    outs = np.concatenate(law_outputs)
+    return _sampled_result(loop, np.concatenate(times), np.concatenate(plant_states),
+                           np.concatenate(law_states), np.concatenate(law_outputs),
+                           out_names, wall)
+
+
+def _sampled_result(loop, t, xs_plant, law_states, outs, out_names, wall):
+    """The :class:`SimulationResult` of a sampled run from its recorded arrays."""
+    from .simulation import _result
+
+    xs = np.hstack([xs_plant, law_states])
     by_name = {n: xs_plant[:, i] for i, n in enumerate(STATE_NAMES + REFERENCE_NAMES)}
     by_name.update({n: outs[:, i] for i, n in enumerate(out_names)})
     if loop.noise is not None:
@@ -155,6 +163,209 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
         by_name.update({n: measured[:, i] for i, n in enumerate(MEASURED_NAMES)})
     ys = np.column_stack([by_name[n] for n in loop.output_names])
     return _result(loop, t, xs, ys, wall)
+
+
+def _run_compiled_exact(loop, grid, progress):
+    """:func:`run_sampled` as one compiled loop (compiled law, constant rate, exact).
+
+    Python lays out the run as tables: the nodes (every segment end of
+    :meth:`~gyroctl.simulation.ClosedLoop.segment_table` and every output time), the
+    8 x 16 exponential of each distinct step between nodes, and per step its hold
+    interval and whether a sample starts there (with that sample's noise row).
+    :func:`_sampled_walk` walks them, in one chunk between two progress reports.
+    """
+    sim, c = loop.scenario.simulation, loop.compiled
+    T, Ts = loop.t_final, loop.sample_time
+    edges, columns = loop.segment_table(grid)
+    nodes = np.union1d(edges, grid)  # segment ends and output times (grid[-1] = T)
+    steps = np.diff(nodes)
+    lengths, step_exponential = np.unique(steps, return_inverse=True)
+    M = _held_generator(loop)
+    exponentials = np.array([_step_exponential(M, float(h)) for h in lengths.tolist()])
+    segment = np.searchsorted(edges, nodes[:-1], side="right") - 1  # of each step
+    holds = columns["hold_index"]
+    if holds is None:
+        rows, step_hold = np.zeros(1, dtype=int), np.zeros(len(steps), dtype=int)
+    else:
+        rows, inverse = np.unique(holds, return_inverse=True)
+        step_hold = inverse[segment]
+    parameters = np.array([loop.compiled_parameters(None if holds is None else int(k))
+                           for k in rows.tolist()])
+    disturbances = (np.zeros((1, 6)) if holds is None else
+                    np.hstack([loop.held.matched, loop.held.unmatched])[rows])
+    # A sample at the start of each segment whose sample index is new (as run_sampled).
+    k = columns["sample_index"]
+    new = np.flatnonzero(np.diff(k, prepend=-1) != 0)
+    step_sample = np.full(len(steps), -1, dtype=np.int64)
+    step_sample[np.searchsorted(nodes, edges[new])] = k[new]
+    if loop.noise is None:
+        noise_values, step_noise = np.zeros((1, 4)), np.full(len(steps), -1, dtype=np.int64)
+    else:
+        noise_values = np.ascontiguousarray(loop.noise.values, dtype=float)
+        step_noise = np.full(len(steps), -1, dtype=np.int64)
+        step_noise[step_sample >= 0] = interval_indices(
+            step_sample[step_sample >= 0] * Ts, loop.noise.sample_time, len(noise_values))
+    node_output = np.zeros(len(nodes), dtype=np.bool_)
+    node_output[np.searchsorted(nodes, grid)] = True
+    out_names = tuple(c.signal_names)
+    u_index = np.array([out_names.index(n) for n in INPUT_NAMES], dtype=np.int64)
+    nz = len(loop.x0) - 8
+    q = np.array(loop.x0[:8], dtype=float)
+    z = np.array(loop.x0[8:], dtype=float)
+    held_z, held_out = np.zeros(nz), np.zeros(len(out_names))
+    counters = np.zeros(3, dtype=np.int64)  # samples taken, outputs written, last sample
+    counters[2] = -1
+    status = np.zeros(3)  # [stopped (1 diverged, 2 out of budget, 3 NaN in the law), t, size]
+    law_status = np.array([0.0, 0.0, 0.0, np.inf])  # the kernels' own, as _law_evaluator's
+    X_out = np.empty((len(grid), 8))
+    z_out, y_out = np.empty((len(grid), nz)), np.empty((len(grid), len(out_names)))
+    chunks = _progress_chunks(edges, nodes, T) if progress is not None else []
+    walk = _compiled_walk()
+    loop._evaluations = 0
+    start = time.perf_counter()
+    j0 = 0
+    for j1, b in [*chunks, (len(steps), None)]:
+        walk(c.rhs, c.signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
+             step_sample, step_noise, noise_values, node_output, parameters, disturbances,
+             u_index, Ts, float(sim.divergence_bound), float(sim.max_evaluations), q, z,
+             held_z, held_out, counters, status, law_status, X_out, z_out, y_out)
+        loop._evaluations = int(counters[0])
+        if status[0] == 1.0:
+            raise DivergenceError(loop.controller, float(status[1]),
+                                  divergence_reason(float(status[2]), sim.divergence_bound))
+        if status[0] == 2.0:
+            raise WorkBudgetError(loop.controller, float(status[1]), sim.max_evaluations)
+        if status[0] == 3.0:
+            raise DivergenceError(loop.controller, float(status[1]),
+                                  "NaN or inf in the sampled controller")
+        if b is not None:
+            progress(b, T)
+        j0 = j1
+    if progress is not None:
+        progress(T, T)
+    wall = time.perf_counter() - start
+    return _sampled_result(loop, grid.copy(), X_out, z_out, y_out, out_names, wall)
+
+
+def _progress_chunks(edges: np.ndarray, nodes: np.ndarray, T: float) -> list:
+    """``(node index, time)`` of the segment ends at which run_sampled reports progress."""
+    report = T / 50.0
+    next_report, out = report, []
+    ends = edges[1:]
+    i = 0
+    while True:
+        i += int(np.searchsorted(ends[i:], next_report, side="left"))
+        if i >= len(ends) or not ends[i] < T:
+            return out
+        b = float(ends[i])
+        out.append((int(np.searchsorted(nodes, b)), b))
+        next_report = (np.floor(b / report) + 1) * report
+        i += 1
+
+
+def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
+                  step_sample, step_noise, noise_values, node_output, parameters,
+                  disturbances, u_index, Ts, bound, budget, q, z, held_z, held_out,
+                  counters, status, law_status, X_out, z_out, y_out):
+    """Steps ``j0 .. j1 - 1`` of a sampled run over its tables (:func:`_run_compiled_exact`).
+
+    At a step that starts a sample ``k``: read ``X(t_k)`` (plus its noise row) and
+    ``Xm(t_k)``, evaluate the law's kernels, hold their output and step ``z`` by
+    forward Euler. Every step: ``[X, Xm] <- E [X, Xm, u, fm, fu]`` by the step's
+    exponential, judged against ``bound``; output times record ``X``, the held ``z``
+    and the held output. ``q, z, held_z, held_out, counters`` carry the run from one
+    call to the next; ``status`` reports a stop as run_sampled would raise it.
+    """
+    n = q.size + z.size
+    qs = np.empty((1, n))
+    v = np.empty(8)
+    for j in range(j0, j1):
+        h = step_hold[j]
+        k = step_sample[j]
+        if k >= 0:  # a sample instant: read, output, step the law's state
+            t_k = k * Ts
+            for i in range(4):
+                qs[0, i] = q[i] if step_noise[j] < 0 else q[i] + noise_values[step_noise[j], i]
+            qs[0, 4:8] = q[4:8]
+            qs[0, 8:] = z
+            p = parameters[h]
+            out = signals(qs, p)[0]
+            dz = rhs(qs[0], t_k, p, law_status)[8:]
+            held_z[:] = z
+            held_out[:] = out
+            z[:] = z + Ts * dz
+            counters[0] += 1
+            if counters[0] > budget:
+                status[0], status[1] = 2.0, t_k
+                return
+            if not (np.isfinite(np.sum(held_out)) and np.isfinite(np.sum(z))):
+                status[0], status[1] = 3.0, t_k
+                return
+        if j == 0:  # the initial state: judged and recorded after the first sample
+            size = _largest(q)
+            if not size <= bound:
+                status[0], status[1], status[2] = 1.0, nodes[0], size
+                return
+            _record(counters, q, held_z, held_out, X_out, z_out, y_out)
+        for i in range(2):
+            v[i] = held_out[u_index[i]]
+        v[2:8] = disturbances[h]
+        E = exponentials[step_exponential[j]]
+        for i in range(8):
+            state, held = 0.0, 0.0
+            for m in range(8):
+                state += E[i, m] * q[m]
+                held += E[i, 8 + m] * v[m]
+            qs[0, i] = state + held
+        q[:] = qs[0, 0:8]
+        size = _largest(q)
+        if not size <= bound:  # NaN is beyond too
+            status[0], status[1], status[2] = 1.0, nodes[j + 1], size
+            return
+        if node_output[j + 1]:
+            _record(counters, q, held_z, held_out, X_out, z_out, y_out)
+
+
+def _largest(q):
+    """``max |X|`` of the plant part of ``q``, NaN if one is NaN (as ``np.max``)."""
+    size = 0.0
+    for i in range(4):
+        a = abs(q[i])
+        if a > size or a != a:
+            size = a
+            if a != a:
+                return a
+    return size
+
+
+def _record(counters, q, held_z, held_out, X_out, z_out, y_out):
+    """Write the output row ``counters[1]``: the state, the held law state and output."""
+    r = counters[1]
+    X_out[r] = q
+    z_out[r] = held_z
+    y_out[r] = held_out
+    counters[1] = r + 1
+
+
+_WALK = None
+
+
+def _compiled_walk():
+    """:func:`_sampled_walk` compiled by numba (once per process, see the notes below).
+
+    It takes the law's kernels as arguments, so numba compiles it once per law; it is
+    not cached on disk (numba cannot cache a function of dispatcher arguments: every
+    process would miss the cache), so each process pays its compile time once per law.
+    """
+    global _WALK
+    if _WALK is None:
+        import numba
+
+        helpers = {f.__name__: numba.njit(f) for f in (_largest, _record)}
+        namespace = {**_sampled_walk.__globals__, **helpers}
+        walk = type(_sampled_walk)(_sampled_walk.__code__, namespace, "_sampled_walk")
+        _WALK = numba.njit(walk)
+    return _WALK
 
 
 def _law_evaluator(loop):
@@ -183,14 +394,24 @@ def _law_evaluator(loop):
     return evaluate, tuple(law.outputs)
 
 
-def _exact_propagator(loop):
-    """Plant and reference over a segment by the matrix exponential (constant rate)."""
+def _held_generator(loop) -> np.ndarray:
+    """``M`` with ``d/dt [X, Xm, v] = M [X, Xm, v]``, ``v = [u, fm, fu]`` held (constant rate)."""
     A, B = plant_matrices(loop.truth)
-    Am = loop.scenario.reference.Am
-    M = np.zeros((16, 16))  # d/dt [X, Xm, v] with v = [u, fm, fu] held
+    M = np.zeros((16, 16))
     M[0:4, 0:4] = A
     M[0:4, 8:16] = np.hstack([B, B, np.eye(4)])
-    M[4:8, 4:8] = Am
+    M[4:8, 4:8] = loop.scenario.reference.Am
+    return M
+
+
+def _step_exponential(M: np.ndarray, h: float) -> np.ndarray:
+    """``[X, Xm](t + h) = E [X, Xm, v](t)``: the rows 0:8 of ``expm(M h)``, 8 x 16."""
+    return expm(M * h)[0:8]
+
+
+def _exact_propagator(loop):
+    """Plant and reference over a segment by the matrix exponential (constant rate)."""
+    M = _held_generator(loop)
     cache: dict[float, np.ndarray] = {}
     table = None if loop.held is None else np.hstack([loop.held.matched, loop.held.unmatched])
 
@@ -203,7 +424,7 @@ def _exact_propagator(loop):
             h = float(T_seg[j] - T_seg[j - 1])
             E = cache.get(h)
             if E is None:
-                E = cache[h] = expm(M * h)[0:8]
+                E = cache[h] = _step_exponential(M, h)
             out[j] = E[:, 0:8] @ out[j - 1] + E[:, 8:16] @ v
         return out
 
