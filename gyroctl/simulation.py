@@ -232,9 +232,11 @@ class ClosedLoop:
             np.zeros(6), compiled.parameters)
         self._compiled_table = None if self.held is None else \
             np.hstack([self.held.matched, self.held.unmatched])
-        # The recorded signals by name: plant and reference states, then the law's.
+        # The recorded signals by name: plant and reference states, then the law's
+        # (the measured state is the sampled loop's own: noise runs only sampled here).
         names = STATE_NAMES + REFERENCE_NAMES + tuple(compiled.signal_names)
-        self._compiled_outputs = np.array([names.index(n) for n in self.output_names])
+        self._compiled_outputs = np.array([names.index(n) for n in self.output_names
+                                           if n not in MEASURED_NAMES])
 
     def compiled_parameters(self, hold_index: int | None) -> np.ndarray:
         """The compiled kernels' parameter vector for the hold interval ``hold_index``.

@@ -1,0 +1,107 @@
+"""The sampled controller's compiled loop (gyroctl.sampled._sampled_walk) against its
+Python loop: the same run to round-off, the same errors, the same progress reports."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+from test_simulation import MODERATE_ADAPTIVE, NOMINAL, UNDISTURBED
+
+import gyroctl
+from gyroctl import sampled
+from gyroctl.errors import DivergenceError, WorkBudgetError
+from gyroctl.kernels import HAVE_NUMBA
+from gyroctl.simulation import build_closed_loop, simulate
+
+pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled loop needs numba")
+
+NOISE = {"position_noise": 0.05, "velocity_noise": 0.1, "sample_time": 0.0035}
+HELD = {"matched_std": 1.0, "hold": 0.05, "seed": 3}
+CASES = {"undisturbed": {"disturbance": UNDISTURBED},
+         "held": {"disturbance": HELD},
+         "held+noise": {"disturbance": HELD, "sensing": NOISE}}
+
+
+def _scenario(law, case, Ts=1e-3, t_final=1.0, **simulation):
+    return gyroctl.load_scenario("benchmark-identify").with_overrides({
+        **CASES[case], "uncertainty": NOMINAL, "controller": {"sample_time": Ts},
+        "simulation": {"t_final": t_final, "engine": "compiled", **simulation}})
+
+
+def _python_loop(monkeypatch, scenario, law, **kw):
+    """The same compiled run through run_sampled's Python loop."""
+    with monkeypatch.context() as m:
+        m.setattr(sampled, "HAVE_NUMBA", False)
+        return sampled.run_sampled(build_closed_loop(scenario, law), **kw)
+
+
+def _compare(a, b, rtol_of_max):
+    assert_array_equal(a.t, b.t)
+    assert a.names == b.names
+    for name in a.names:
+        scale = max(np.max(np.abs(b[name])), 1.0)
+        assert_allclose(a[name], b[name], rtol=0, atol=rtol_of_max * scale, err_msg=name)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("law", ["adaptive", "sliding", "composite"])
+def test_compiled_loop_equals_the_python_loop(monkeypatch, law, case):
+    s = _scenario(law, case)
+    a = simulate(s, law)
+    b = _python_loop(monkeypatch, s, law)
+    # The same kernels and the same exponentials: only the 8 x 16 products differ in
+    # summation order (an index-order loop against BLAS), 1 ulp a step, carried along
+    # 1000 samples of the closed loop; measured <= 1.3e-13 of max|signal| (composite,
+    # 2000 samples). 1e-10 leaves three orders; a wrong hold, sample or noise row
+    # moves the signals by 1e-3 or more.
+    _compare(a, b, 1e-10)
+    loop = build_closed_loop(s, law)
+    sampled.run_sampled(loop)
+    assert loop._evaluations == 1000  # one per sample, as the Python loop counts
+
+
+@pytest.mark.parametrize("law", ["adaptive", "sliding"])
+def test_compiled_loop_equals_the_fused_engine(law):
+    s = _scenario(law, "held+noise", t_final=0.5)
+    a = simulate(s, law)
+    b = simulate(s.with_overrides({"simulation": {"engine": "fused"}}), law)
+    # The fused engine evaluates the law by NumPy (BLAS), the compiled loop by its
+    # kernels: round-off of their summation orders amplified along 500 samples, the
+    # tolerance of test_operation's test_compiled_law_kernels_in_the_sampled_loop.
+    _compare(a, b, 1e-9)
+
+
+def test_compiled_loop_reports_progress_as_the_python_loop(monkeypatch):
+    s = _scenario("adaptive", "held", Ts=0.003, t_final=1.0)
+    seen_a, seen_b = [], []
+    sampled.run_sampled(build_closed_loop(s, "adaptive"),
+                        lambda t, T: seen_a.append((t, T)))
+    _python_loop(monkeypatch, s, "adaptive", progress=lambda t, T: seen_b.append((t, T)))
+    assert seen_a == seen_b
+    assert len(seen_a) == 50
+
+
+def _errors(monkeypatch, s, law, error):
+    with pytest.raises(error) as compiled:
+        simulate(s, law)
+    with pytest.raises(error) as python:
+        _python_loop(monkeypatch, s, law)
+    return str(compiled.value), str(python.value)
+
+
+def test_divergence_from_the_compiled_loop(monkeypatch):
+    s = gyroctl.load_scenario("benchmark").with_overrides({
+        "adaptive": MODERATE_ADAPTIVE, "disturbance": UNDISTURBED, "uncertainty": NOMINAL,
+        "controller": {"sample_time": 0.2},
+        "simulation": {"t_final": 50.0, "engine": "compiled"}})
+    compiled, python = _errors(monkeypatch, s, "adaptive", DivergenceError)
+    assert compiled == python  # the same time and |state| in the message
+    assert "divergence_bound" in compiled
+
+
+def test_work_budget_from_the_compiled_loop(monkeypatch):
+    s = _scenario("sliding", "held+noise", max_evaluations=321)
+    compiled, python = _errors(monkeypatch, s, "sliding", WorkBudgetError)
+    assert compiled == python
+    assert "321" in compiled.replace(",", "")
