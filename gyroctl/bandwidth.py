@@ -370,7 +370,9 @@ def bandwidth_records(responses: Mapping[str, object]) -> dict[str, dict]:
     out = {}
     for name, r in _responses(responses).items():
         f, g, p = _measured(r)
-        out[name] = {"bandwidth_hz": bandwidth_hz(r), "frequencies_hz": f.tolist(),
+        # 12 digits: the frequencies as given, not as 2 pi f / 2 pi rounds them.
+        out[name] = {"bandwidth_hz": bandwidth_hz(r),
+                     "frequencies_hz": [float(f"{x:.12g}") for x in f],
                      "gain": g.tolist(), "phase_deg": [round(v, 12) for v in p.tolist()]}
     return out
 

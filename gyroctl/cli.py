@@ -116,6 +116,39 @@ def _parser() -> _Parser:
     mc.add_argument("--out", required=True, metavar="DIR", help="output folder")
     mc.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
+    bw = sub.add_parser("bandwidth", help="the rate bandwidth of each law: its estimate's "
+                        "response to a sinusoidal rate, a Bode plot and the -3 dB frequency")
+    _add_scenario_options(bw)
+    bw.add_argument("--controller", default="all", metavar="NAMES",
+                    help="identification law(s) (default: all registered laws)")
+    bw.add_argument("--frequencies", metavar="F1,F2,...",
+                    help="test frequencies in Hz (default: 0.01 to 3 times the drive "
+                    "frequency)")
+    bw.add_argument("--amplitude", type=float, metavar="RAD_S",
+                    help="amplitude of the test sine in rad/s (default: 5 %% of omega_z)")
+    bw.add_argument("--condition", default="nominal", choices=_CONDITIONS,
+                    help="condition of the runs (default: nominal)")
+    bw.add_argument("--engine", default="compiled", choices=("compiled", "fused",
+                                                              "interconnect", "scenario"),
+                    help="engine of the runs (default: compiled; 'scenario': its own)")
+    bw.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    bw.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
+    al = sub.add_parser("allan", help="the Allan deviation of each law's rate estimate in "
+                        "a long noisy run: angle random walk and bias instability")
+    _add_scenario_options(al)
+    al.add_argument("--controller", default="all", metavar="NAMES",
+                    help="identification law(s) (default: all registered laws)")
+    al.add_argument("--t-final", type=float, metavar="T",
+                    help="horizon in time units (default: 5000, 5 s at w0 = 1000 rad/s)")
+    al.add_argument("--transient", type=float, metavar="T0",
+                    help="time units left out at the start (default: 10 %% of the horizon)")
+    al.add_argument("--engine", default="compiled", choices=("compiled", "fused",
+                                                              "interconnect", "scenario"),
+                    help="engine of the runs (default: compiled; 'scenario': its own)")
+    al.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    al.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
     sub.add_parser("controllers", help="list the registered identification laws")
 
     pr = sub.add_parser("presets", help="list the shipped presets, or show one as TOML")
@@ -426,6 +459,100 @@ def _cmd_monte_carlo(args) -> int:
     return EXIT_OK
 
 
+def _frequencies(text: str | None) -> list[float] | None:
+    from .errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ParameterError("--frequencies", f"expected comma-separated numbers (Hz), got "
+                             f"{text!r}") from None
+    if not values:
+        raise ParameterError("--frequencies", "no frequency given")
+    return values
+
+
+def _cmd_bandwidth(args) -> int:
+    import time
+
+    from .controllers import resolve_controllers
+    from .errors import ParameterError
+    from .report.operation import bandwidth_files, write_bandwidth
+    from .report.studies import check_outputs
+    from .studies.operation import rate_bandwidth
+
+    scenario = _scenario_only(args)
+    out = _out(args)
+    check_outputs(out, bandwidth_files(out), args.force)
+    controllers = resolve_controllers(args.controller, "--controller")
+    progress = _StudyProgress("bandwidth")
+    start = time.perf_counter()
+    try:
+        study = rate_bandwidth(
+            scenario, controllers, frequencies_hz=_frequencies(args.frequencies),
+            amplitude_rad_s=args.amplitude, condition=args.condition,
+            engine=None if args.engine == "scenario" else args.engine,
+            progress=lambda done, total: progress.show(f"{done} / {total} runs"))
+    except ParameterError as exc:
+        names = {"frequencies_hz": "--frequencies", "amplitude_rad_s": "--amplitude"}
+        if exc.field in names:
+            raise ParameterError(names[exc.field], str(exc).split(": ", 1)[1]) from None
+        raise
+    finally:
+        progress.clear()
+    written = write_bandwidth(out, study, force=args.force)
+    sys.stdout.write(study.to_text())
+    print(f"{len(controllers) * len(study.frequencies_hz)} runs in "
+          f"{time.perf_counter() - start:.1f} s; wrote {len(written)} files to {out}/")
+    return EXIT_OK
+
+
+def _cmd_allan(args) -> int:
+    import time
+
+    from ._checks import horizon
+    from .controllers import resolve_controllers
+    from .errors import ParameterError
+    from .report.operation import allan_files, write_allan
+    from .report.studies import check_outputs
+    from .studies.operation import allan_study
+
+    if args.t_final is not None:
+        horizon("--t-final", args.t_final)
+    scenario = _scenario_only(args)
+    out = _out(args)
+    check_outputs(out, allan_files(out), args.force)
+    controllers = resolve_controllers(args.controller, "--controller")
+    progress = _StudyProgress("allan")
+    start = time.perf_counter()
+    try:
+        study = allan_study(scenario, controllers, t_final=args.t_final,
+                            transient=args.transient,
+                            engine=None if args.engine == "scenario" else args.engine,
+                            progress=lambda done, total: progress.show(
+                                f"{done} / {total} laws"))
+    except ParameterError as exc:
+        names = {"t_final": "--t-final", "transient": "--transient"}
+        if exc.field in names:
+            raise ParameterError(names[exc.field], str(exc).split(": ", 1)[1]) from None
+        raise
+    finally:
+        progress.clear()
+    written = write_allan(out, study, force=args.force)
+    sys.stdout.write(study.to_text())
+    print(f"{len(controllers)} runs in {time.perf_counter() - start:.1f} s; wrote "
+          f"{len(written)} files to {out}/")
+    return EXIT_OK
+
+
+def _scenario_only(args):
+    from .config import load_scenario
+
+    return load_scenario(args.preset, args.config)
+
+
 def _study_executor(address):
     """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
     if address is None:
@@ -469,6 +596,7 @@ _DEBUG = [False]
 
 _COMMANDS = {"design-check": _cmd_design_check, "simulate": _cmd_simulate,
              "compare": _cmd_compare, "monte-carlo": _cmd_monte_carlo,
+             "bandwidth": _cmd_bandwidth, "allan": _cmd_allan,
              "controllers": _cmd_controllers, "presets": _cmd_presets}
 
 

@@ -1,4 +1,4 @@
-"""Studies of the gyroscope in operation: the rate bandwidth and the Allan deviation.
+"""Studies of the gyroscope in operation: rate bandwidth, Allan deviation, sample time.
 
 :func:`rate_bandwidth` drives a small sinusoidal rate around the base rate at a set of
 frequencies and measures, for every registered law, the gain and phase of its
@@ -10,7 +10,10 @@ python-control ``FrequencyResponseData`` per law and its -3 dB bandwidth.
 computes its overlapping Allan deviation (:func:`gyroctl.allan.allan_deviation`):
 angle random walk and bias instability, in datasheet units.
 
-Both run on the ``compiled`` engine by default (``engine=None`` keeps the
+:func:`sample_time_limit` finds the largest sample time of a sampled-data law
+(:mod:`gyroctl.sampled`) that keeps tracking stable and identifies ``Omega_z``.
+
+All run on the ``compiled`` engine by default (``engine=None`` keeps the
 scenario's): their runs are long, thousands of time units.
 """
 
@@ -39,7 +42,8 @@ from ..settings import ENGINES
 from .conditions import condition_overrides
 
 __all__ = ["RateBandwidth", "rate_bandwidth", "default_frequencies", "AllanStudy",
-           "allan_study", "BANDWIDTH_FRACTIONS", "DEFAULT_ALLAN_T_FINAL"]
+           "allan_study", "BANDWIDTH_FRACTIONS", "DEFAULT_ALLAN_T_FINAL", "SampleTimeLimit",
+           "sample_time_limit"]
 
 #: Default test frequencies as fractions of the drive frequency, the lower reference
 #: frequency ``min(x_frequency, y_frequency) w0 / 2 pi`` (Hz): the estimate follows
@@ -420,3 +424,172 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
             progress(i + 1, len(laws))
     return AllanStudy(scenario=run, transient=t0, results=results, mean_error_rad_s=bias,
                       run_seconds=seconds)
+
+
+@dataclass(frozen=True)
+class SampleTimeLimit:
+    """The largest sample time at which a sampled law still works (:func:`sample_time_limit`).
+
+    Attributes
+    ----------
+    controller : str
+        The law.
+    scenario : str
+        The scenario's name.
+    condition : str
+        The condition of the runs.
+    sample_time : float or None
+        The largest sample time found to pass (time units); ``None`` if none of the
+        tried ones did.
+    failed_at : float or None
+        The smallest tried sample time above it that failed (the limit lies between).
+    tried : tuple of (float, bool, str)
+        Every run: sample time, whether it passed, and why not.
+    w0 : float
+        The scaling frequency (rad/s): a time unit is ``1 / w0`` s.
+    resonance : float
+        The plant's lower natural frequency ``sqrt(min(wx2, wy2))`` (non-dimensional).
+    """
+
+    controller: str
+    scenario: str
+    condition: str
+    sample_time: float | None
+    failed_at: float | None
+    tried: tuple
+    w0: float
+    resonance: float
+
+    @property
+    def sample_rate_hz(self) -> float | None:
+        """The sample rate of :attr:`sample_time`, Hz (``w0 / sample_time``)."""
+        return None if self.sample_time is None else self.w0 / self.sample_time
+
+    @property
+    def samples_per_resonance_period(self) -> float | None:
+        """Samples per period of the plant's resonance: ``2 pi / (resonance sample_time)``."""
+        if self.sample_time is None:
+            return None
+        return 2.0 * math.pi / (self.resonance * self.sample_time)
+
+    def to_dict(self) -> dict:
+        """JSON-ready form.
+
+        Returns
+        -------
+        dict
+        """
+        return {"controller": self.controller, "scenario": self.scenario,
+                "condition": self.condition, "sample_time": self.sample_time,
+                "sample_time_us": None if self.sample_time is None
+                else self.sample_time / self.w0 * 1e6,
+                "sample_rate_hz": self.sample_rate_hz,
+                "resonance_hz": self.resonance * self.w0 / (2.0 * math.pi),
+                "samples_per_resonance_period": self.samples_per_resonance_period,
+                "failed_at": self.failed_at,
+                "tried": [{"sample_time": ts, "passed": ok, "why": why}
+                          for ts, ok, why in self.tried]}
+
+
+def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float
+                     ) -> tuple[bool, str]:
+    from ..errors import DivergenceError, WorkBudgetError
+    from ..metrics import relative_error, rms_tracking_error
+    from ..simulation import simulate
+
+    try:
+        r = simulate(scenario.with_overrides({"controller": {"sample_time": Ts}}), law)
+    except (DivergenceError, WorkBudgetError) as exc:
+        return False, f"diverged: {exc}"
+    e = rms_tracking_error(r.t, r.e)
+    reference = float(np.sqrt(np.mean(np.sum(r.Xm**2, axis=1))))
+    if not e <= _TRACKING_FRACTION * reference:
+        return False, (f"tracking lost: rms error {e:.3g} > {_TRACKING_FRACTION:g} of the "
+                       f"reference's rms {reference:.3g}")
+    err = relative_error(float(r.estimates["omega_z"][-1]), float(r.omega_z_true[-1]))
+    if err is None or not err <= tolerance:
+        return False, f"omega_z error {err:.3g} > {tolerance:g}"
+    return True, f"omega_z error {err:.3g}"
+
+
+#: "Tracking stable": the RMS tracking error over the last 10 % of the horizon at most
+#: this fraction of the reference's RMS.
+_TRACKING_FRACTION = 0.1
+
+
+def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float = 0.01,
+                      condition: str = "nominal", engine: str | None = "compiled",
+                      refine: int = 3) -> SampleTimeLimit:
+    """The largest controller sample time that keeps tracking and identifies ``Omega_z``.
+
+    A sample time passes when the sampled law's run (``[controller] sample_time``,
+    :mod:`gyroctl.sampled`) completes, its RMS tracking error over the last 10 % of the
+    horizon is at most 0.1 of the reference's RMS, and its final ``Omega_z`` estimate
+    is within ``tolerance`` of the truth. Starting from ``1 / resonance`` (the plant's
+    lower natural frequency), the sample time is halved until one passes (or the
+    horizon would need more than :data:`gyroctl.sensing.MAX_SAMPLES` samples), then
+    the interval between the last failure and the first pass is bisected
+    geometrically ``refine`` times (a resolution of ``2 ** (1 / 2 ** refine)``). The
+    search assumes that smaller sample times do not do worse.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The plant, the law's settings, the horizon (``[simulation] t_final``).
+    controller : str
+        A registered law.
+    tolerance : float
+        Relative ``Omega_z`` error allowed at the end (default 1 %).
+    condition : str
+        The condition of the runs (default ``"nominal"``: under the paper's
+        disturbance no law identifies ``Omega_z`` to 1 % even in continuous time).
+    engine : str or None
+        The engine (default ``"compiled"``; None: the scenario's).
+    refine : int
+        Bisection steps after the first pass, ``>= 0``.
+
+    Returns
+    -------
+    SampleTimeLimit
+    """
+    from ..controllers import get_controller
+    from ..sensing import MAX_SAMPLES
+
+    _checks.instance("scenario", scenario, Scenario)
+    law = get_controller(controller, "controller").name
+    engine = _engine(engine)
+    tolerance = _checks.positive("tolerance", tolerance)
+    if isinstance(refine, bool) or not isinstance(refine, int) or not 0 <= refine <= 10:
+        raise ParameterError("refine", f"expected an integer in [0, 10], got "
+                             f"{_checks.show(refine)}")
+    overrides = condition_overrides(scenario, condition)
+    if engine is not None:
+        overrides["simulation"] = {"engine": engine}
+    base = scenario.with_overrides(overrides)
+    nd = base.plant.nondimensional()
+    resonance = math.sqrt(min(nd.wx2, nd.wy2))
+    smallest = base.simulation.t_final / MAX_SAMPLES
+    tried: list[tuple[float, bool, str]] = []
+
+    def verdict(Ts: float) -> bool:
+        ok, why = _sampled_verdict(base, law, Ts, tolerance)
+        tried.append((Ts, ok, why))
+        return ok
+
+    Ts, failed = 1.0 / resonance, None
+    while not verdict(Ts):
+        failed = Ts
+        Ts /= 2.0
+        if Ts < smallest:
+            return SampleTimeLimit(law, base.name, condition, None, failed, tuple(tried),
+                                   base.plant.w0, resonance)
+    passed = Ts
+    if failed is not None:
+        for _ in range(refine):
+            mid = math.sqrt(passed * failed)
+            if verdict(mid):
+                passed = mid
+            else:
+                failed = mid
+    return SampleTimeLimit(law, base.name, condition, passed, failed, tuple(tried),
+                           base.plant.w0, resonance)

@@ -1,0 +1,192 @@
+"""The operation studies: rate bandwidth, Allan deviation, sample-time limit, and their CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import control
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import gyroctl
+from gyroctl.bandwidth import sinusoid_response
+from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
+from gyroctl.errors import ParameterError
+from gyroctl.studies.operation import (
+    allan_study,
+    default_frequencies,
+    rate_bandwidth,
+    sample_time_limit,
+)
+
+W0 = 1000.0
+
+
+@pytest.fixture(scope="module")
+def bandwidth_study():
+    s = gyroctl.load_scenario("benchmark-identify")
+    return rate_bandwidth(s, ["adaptive", "sliding"], frequencies_hz=[10.0, 2000.0])
+
+
+def test_bandwidth_study_returns_frequency_responses(bandwidth_study):
+    for law, frd in bandwidth_study.responses.items():
+        assert isinstance(frd, control.FrequencyResponseData)
+        assert_allclose(frd.omega, 2 * np.pi * np.array([10.0, 2000.0]), rtol=1e-15)
+    # A slow rate (10 Hz: a period of 100 time units, far slower than the laws
+    # identify) is followed: gain 1 and no lag, to the 1 % and 1 degree that the
+    # measured 1.0013 and -0.19 degrees (adaptive) sit well inside.
+    for fit in (bandwidth_study.fits[law][0] for law in bandwidth_study.fits):
+        assert fit.gain == pytest.approx(1.0, abs=0.01)
+        assert abs(fit.phase_deg) < 1.0
+    # Twice the drive frequency is beyond every law's bandwidth (measured 0.49, 0.41).
+    for fit in (bandwidth_study.fits[law][1] for law in bandwidth_study.fits):
+        assert fit.gain < 1 / math.sqrt(2)
+    for bw in bandwidth_study.bandwidth.values():
+        assert 10.0 < bw.hz < 2000.0
+
+
+def test_bandwidth_study_fits_the_runs_it_made(bandwidth_study):
+    # The study's gain at 10 Hz is the fit of that run, redone here from a fresh run.
+    s = bandwidth_study.scenario
+    period = W0 / 10.0
+    T = 2 * period + 4 * period
+    run = s.with_overrides({"rate": {"profile": "sine", "amplitude": 5.0, "frequency": 10.0},
+                            "simulation": {"t_final": T, "n_points": 2001}})
+    r = gyroctl.simulate(run, "adaptive")
+    fit = sinusoid_response(r.t, r.estimates["omega_z"], r.omega_z_true, 10.0 / W0,
+                            window=(T - 4 * period, T))
+    assert fit.gain == pytest.approx(bandwidth_study.fits["adaptive"][0].gain, rel=1e-12)
+
+
+def test_bandwidth_json_has_the_documented_shape(bandwidth_study):
+    d = bandwidth_study.to_dict()
+    assert set(d) == {"adaptive", "sliding"}
+    for rec in d.values():
+        assert {"bandwidth_hz", "frequencies_hz", "gain", "phase_deg"} <= set(rec)
+        assert rec["frequencies_hz"] == [10.0, 2000.0]
+
+
+def test_default_frequencies_span_the_drive_frequency():
+    s = gyroctl.load_scenario("benchmark")
+    drive = 5.11 * W0 / (2 * math.pi)
+    f = default_frequencies(s)
+    assert f[0] == pytest.approx(0.01 * drive, rel=1e-3)
+    assert f[-1] == pytest.approx(3 * drive, rel=1e-3)
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"frequencies_hz": [10.0, -1.0]}, "frequencies_hz"),
+    ({"frequencies_hz": [10.0, 10.0]}, "frequencies_hz"),
+    ({"frequencies_hz": []}, "frequencies_hz"),
+    ({"amplitude_rad_s": 0.0}, "amplitude_rad_s"),
+    ({"engine": "warp"}, "engine"),
+    ({"condition": "stormy"}, "condition"),
+])
+def test_bandwidth_bad_arguments(kwargs, field):
+    with pytest.raises(ParameterError) as info:
+        rate_bandwidth(gyroctl.load_scenario("benchmark"), "adaptive", **kwargs)
+    assert info.value.field == field
+
+
+def test_allan_study_needs_noise():
+    s = gyroctl.load_scenario("benchmark").with_overrides(
+        {"disturbance": {"matched_std": 0.0}})
+    with pytest.raises(ParameterError) as info:
+        allan_study(s, "adaptive", t_final=10.0)
+    assert info.value.field == "disturbance"
+
+
+def test_allan_study_on_a_short_noisy_run():
+    s = gyroctl.load_scenario("benchmark-identify").with_overrides(
+        {"disturbance": {"matched_std": 0.0, "kind": "white", "psd": 1e-4, "hold": 0.1}})
+    study = allan_study(s, ["adaptive"], t_final=200.0)
+    r = study.results["adaptive"]
+    assert r.sample_rate_hz == pytest.approx(W0 / 0.1)
+    assert r.n_samples == 1801  # t >= 20 (10 % of 200) every 0.1
+    d = study.to_dict()["adaptive"]
+    assert {"tau_s", "adev_rad_s", "arw_deg_per_sqrt_h", "bias_instability_deg_per_h"} <= set(d)
+    assert study.scenario.simulation.t_final == 200.0
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"t_final": -1.0}, "t_final"), ({"transient": 190.0}, "transient"),
+    ({"t_final": 1e6}, "t_final"),
+])
+def test_allan_bad_arguments(kwargs, field):
+    with pytest.raises(ParameterError) as info:
+        allan_study(gyroctl.load_scenario("benchmark"), "adaptive",
+                    **{"t_final": 200.0, **kwargs})
+    assert info.value.field == field
+
+
+def test_sample_time_limit_brackets_the_limit():
+    # Adaptive law on benchmark-identify over 20 time units: the limit lies between
+    # the reported pass and failure, which the search tried.
+    s = gyroctl.load_scenario("benchmark-identify").with_overrides(
+        {"simulation": {"t_final": 20.0}, "adaptive": {"M": 300.0}})
+    lim = sample_time_limit(s, "adaptive", tolerance=0.05, refine=1)
+    assert lim.sample_time is not None and lim.failed_at > lim.sample_time
+    tried = {ts: ok for ts, ok, _ in lim.tried}
+    assert tried[lim.sample_time] and not tried[lim.failed_at]
+    assert lim.failed_at / lim.sample_time == pytest.approx(math.sqrt(2.0))
+    d = lim.to_dict()
+    assert d["sample_rate_hz"] == pytest.approx(W0 / lim.sample_time)
+    assert d["sample_time_us"] == pytest.approx(lim.sample_time * 1e3)
+
+
+# ------------------------------------------------------------------------------ CLI
+
+
+def test_cli_bandwidth_writes_its_files(capsys, tmp_path):
+    out = tmp_path / "bw"
+    code = main(["bandwidth", "--preset", "benchmark-identify", "--controller", "adaptive",
+                 "--frequencies", "50,2000", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert code == EXIT_OK, text
+    data = json.loads((out / "bandwidth.json").read_text())
+    assert list(data) == ["adaptive"] and data["adaptive"]["frequencies_hz"] == [50.0, 2000.0]
+    assert (out / "bandwidth_bode.png").stat().st_size > 0
+    assert "-3 dB bandwidth" in text
+    # A second run without --force leaves the files alone and exits 2.
+    before = (out / "bandwidth.json").read_bytes()
+    code = main(["bandwidth", "--preset", "benchmark-identify", "--controller", "adaptive",
+                 "--frequencies", "50", "--out", str(out)])
+    assert code == EXIT_USAGE and "exists" in capsys.readouterr().err
+    assert (out / "bandwidth.json").read_bytes() == before
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["bandwidth", "--frequencies", "1,x"], "--frequencies"),
+    (["bandwidth", "--frequencies", "-5"], "--frequencies"),
+    (["bandwidth", "--amplitude", "-1"], "--amplitude"),
+    (["allan", "--t-final", "0"], "--t-final"),
+    (["allan", "--preset", "benchmark", "--t-final", "100", "--transient", "99"],
+     "--transient"),
+])
+def test_cli_operation_usage_errors(capsys, tmp_path, argv, needle):
+    code = main([*argv, "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert needle in err and "Traceback" not in err and err.count("\n") == 1
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_allan_without_noise_names_the_section(capsys, tmp_path, write_config):
+    path = write_config("[disturbance]\nmatched_std = 0.0\n")
+    code = main(["allan", "--preset", "benchmark", "--config", str(path), "--t-final", "50",
+                 "--out", str(tmp_path / "a")])
+    assert code == EXIT_USAGE
+    assert "disturbance" in capsys.readouterr().err
+
+
+def test_cli_allan_writes_its_files(capsys, tmp_path):
+    out = tmp_path / "a"
+    code = main(["allan", "--preset", "benchmark-identify", "--controller", "adaptive",
+                 "--t-final", "100", "--out", str(out)])
+    assert code == EXIT_OK, capsys.readouterr()
+    data = json.loads((out / "allan.json").read_text())
+    assert list(data) == ["adaptive"]
+    assert len(data["adaptive"]["tau_s"]) == len(data["adaptive"]["adev_rad_s"]) > 3
+    assert (out / "allan.png").stat().st_size > 0
