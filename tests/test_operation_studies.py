@@ -31,7 +31,7 @@ def bandwidth_study():
 
 
 def test_bandwidth_study_returns_frequency_responses(bandwidth_study):
-    for law, frd in bandwidth_study.responses.items():
+    for frd in bandwidth_study.responses.values():
         assert isinstance(frd, control.FrequencyResponseData)
         assert_allclose(frd.omega, 2 * np.pi * np.array([10.0, 2000.0]), rtol=1e-15)
     # A slow rate (10 Hz: a period of 100 time units, far slower than the laws
