@@ -859,6 +859,9 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
             settling[b][p] = (None if zero
                               else settling_time(t, est, truth[p], b * np.abs(truth[p])))
 
+    if result.scenario.sensing.active:
+        notes.append("tracking errors are of the true state; the controller saw it with "
+                     "[sensing] noise")
     lo, hi, ratio = _eigenvalue_ratio(excitation_eigenvalues(t, result.X, win))
     low = ratio < threshold
     if low and warn:

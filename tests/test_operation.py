@@ -402,3 +402,14 @@ def test_bad_disturbance_kinds_name_the_key(settings, field):
     with pytest.raises((ParameterError, ConfigError)) as info:
         gyroctl.load_scenario("benchmark").with_overrides({"disturbance": settings})
     assert info.value.field == field
+
+
+def test_metrics_say_they_use_the_true_state():
+    s = scenario(disturbance=UNDISTURBED, uncertainty=NOMINAL,
+                 sensing={"position_noise": 0.01}, simulation={"t_final": 1.0})
+    r = simulate(s, "adaptive")
+    m = gyroctl.run_metrics(r, window=(0.0, 1.0))
+    assert any("true state" in n for n in m.notes)
+    # ... and they are: the tracking error is X - Xm, not the measured one.
+    assert m.tracking_rms["x"] == pytest.approx(gyroctl.metrics.rms(
+        r.t, r["x"] - r["xm"], (0.0, 1.0)), rel=1e-12)
