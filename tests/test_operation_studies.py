@@ -80,6 +80,8 @@ def test_default_frequencies_span_the_drive_frequency():
     ({"frequencies_hz": [10.0, -1.0]}, "frequencies_hz"),
     ({"frequencies_hz": [10.0, 10.0]}, "frequencies_hz"),
     ({"frequencies_hz": []}, "frequencies_hz"),
+    ({"frequencies_hz": [1e-300]}, "frequencies_hz"),
+    ({"frequencies_hz": [1e6]}, "frequencies_hz"),
     ({"amplitude_rad_s": 0.0}, "amplitude_rad_s"),
     ({"engine": "warp"}, "engine"),
     ({"condition": "stormy"}, "condition"),

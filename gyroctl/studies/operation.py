@@ -57,6 +57,9 @@ _WINDOW_PERIODS, _SETTLE_PERIODS = 4, 2
 _SETTLE_TIME, _WINDOW_TIME = 20.0, 20.0
 #: Largest output grid of one run.
 _MAX_POINTS = 1_000_000
+#: Test periods allowed (time units): the longest keeps a run within 6e5 time units;
+#: the shortest is sampled 40 times per period within the largest grid.
+_LONGEST_PERIOD, _SHORTEST_PERIOD = 1e5, 0.05
 
 
 def _budget(scenario: Scenario, t_final: float) -> int:
@@ -257,6 +260,18 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
             raise ParameterError("frequencies_hz", f"expected distinct frequencies > 0 Hz, "
                                  f"got {_checks.show(list(freqs))}")
         freqs = tuple(sorted(freqs))
+        w0 = scenario.plant.w0
+        slow, fast = w0 / freqs[0], w0 / freqs[-1]  # periods, time units
+        if slow > _LONGEST_PERIOD:
+            raise ParameterError("frequencies_hz", f"{freqs[0]:g} Hz has a period of "
+                                 f"{slow:.3g} time units: its run would take more than "
+                                 f"{_WINDOW_PERIODS + _SETTLE_PERIODS} x {_LONGEST_PERIOD:g}; "
+                                 f"the lowest frequency allowed is {w0 / _LONGEST_PERIOD:.3g} Hz")
+        if fast < _SHORTEST_PERIOD:
+            raise ParameterError("frequencies_hz", f"{freqs[-1]:g} Hz has a period of "
+                                 f"{fast:.3g} time units, below {_SHORTEST_PERIOD:g}: the "
+                                 f"record cannot resolve it; the highest frequency allowed "
+                                 f"is {w0 / _SHORTEST_PERIOD:.3g} Hz")
     omega0 = scenario.plant.omega_z
     amplitude = (0.05 * abs(omega0) if omega0 != 0.0 else 1.0) if amplitude_rad_s is None \
         else _checks.positive("amplitude_rad_s", amplitude_rad_s)
