@@ -16,11 +16,23 @@ Any unbiased estimator has ``cov(theta_hat) >= F^{-1}``, so the standard deviati
 of ``theta_k`` is at least ``sqrt([F^{-1}]_{kk})``; :func:`efficiency` compares an
 estimator's spread with it. Integrals use the trapezoid rule over the samples (the
 convention of :mod:`gyroctl.metrics`, windows included).
+
+:func:`run_bound` is the bound of one simulation, from its own state record: the one
+definition the comparison and Monte Carlo studies report. It exists only for the
+model above: white matched noise (``[disturbance] kind = "white"``, ``psd > 0``), no
+unmatched disturbance and a constant rate. A held disturbance has no finite bound
+(it is constant within each hold interval, so the motion inside one interval gives
+the parameters exactly), nor has an undisturbed run (no noise). With ``[sensing]``
+noise the controllers saw a noisy state, but the bound is still computed from the
+true state: the exact-state bound, a valid but looser lower bound (measurement noise
+only adds uncertainty), and :attr:`RunBound.note` says so.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,13 +41,22 @@ from .errors import ParameterError
 from .metrics import _trapezoid, _windowed
 from .plant import PARAMETER_NAMES, STATE_NAMES
 
+if TYPE_CHECKING:  # pragma: no cover
+    from .config import Scenario
+    from .results import SimulationResult
+
 __all__ = [
+    "BOUND_NOTE",
+    "NO_BOUND",
     "RANK_RTOL",
     "THETA_NAMES",
+    "RunBound",
+    "bound_reason",
     "cramer_rao_bound",
     "efficiency",
     "fisher_information",
     "regressors",
+    "run_bound",
 ]
 
 #: Order of ``theta`` in the Fisher information (the rows and columns of ``F``).
@@ -216,3 +237,166 @@ def efficiency(error_std: float, bound_std: float) -> float:
                              "from this record, so no efficiency is defined")
     bound = _checks.nonnegative("bound_std", bound)
     return (bound / std) ** 2
+
+
+#: Why a run has no finite information bound, by cause (the text the tables show).
+NO_BOUND = {
+    "undisturbed": "n/a: no noise (undisturbed), no finite bound",
+    "held": "n/a: held disturbance, no finite bound",
+    "unmatched": "n/a: unmatched disturbance, no finite bound",
+    "rate": "n/a: time-varying rate, the bound is for constant parameters",
+}
+
+#: How a bound reads in the tables: computed from the true (exactly known) state.
+BOUND_NOTE = "exact-state bound"
+
+
+def bound_reason(scenario: Scenario) -> str | None:
+    """Why a scenario's runs have no finite information bound; ``None`` if they have one.
+
+    The bound of :func:`cramer_rao_bound` is that of white matched noise on a plant of
+    constant parameters, so a run has one only with ``[disturbance] kind = "white"``,
+    ``psd > 0``, ``unmatched_std = 0`` and a constant ``[rate]``. Sensing noise does
+    not take the bound away (see :func:`run_bound`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario of the runs.
+
+    Returns
+    -------
+    str or None
+        A value of :data:`NO_BOUND`, or ``None``.
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario
+    >>> bound_reason(load_scenario("benchmark"))  # the paper's held disturbance
+    'n/a: held disturbance, no finite bound'
+    >>> bound_reason(load_scenario("benchmark").with_overrides({"disturbance": {
+    ...     "kind": "white", "matched_std": 0.0, "psd": 0.01, "hold": 0.01}})) is None
+    True
+    """
+    d = getattr(scenario, "disturbance", None)
+    if d is None:
+        raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
+    if not d.active:
+        return NO_BOUND["undisturbed"]
+    if d.unmatched_std > 0.0:
+        return NO_BOUND["unmatched"]
+    if d.kind != "white":
+        return NO_BOUND["held"]
+    if scenario.rate.varies:
+        return NO_BOUND["rate"]
+    return None
+
+
+@dataclass(frozen=True)
+class RunBound:
+    """The information bound of one run (:func:`run_bound`), or why it has none.
+
+    Attributes
+    ----------
+    std : dict of str to float or None
+        Parameter name -> bound standard deviation (non-dimensional, as
+        :func:`cramer_rao_bound`: ``inf`` for an unexcited parameter), in
+        :data:`THETA_NAMES` order; ``None`` without a bound.
+    reason : str or None
+        Why there is no bound (a value of :data:`NO_BOUND`); ``None`` with one.
+    psd : float
+        The matched noise's power spectral density (0 without white noise).
+    exact_state : bool
+        Whether the controllers measured the state exactly (no ``[sensing]`` noise);
+        if not, ``std`` is the exact-state bound, valid but looser.
+    """
+
+    std: dict[str, float] | None
+    reason: str | None
+    psd: float
+    exact_state: bool
+
+    @property
+    def note(self) -> str:
+        """What the tables print: the reason, or :data:`BOUND_NOTE` (and that the
+        measurement was noisy, when it was)."""
+        if self.reason is not None:
+            return self.reason
+        if self.exact_state:
+            return BOUND_NOTE
+        return BOUND_NOTE + " (the state was measured with noise: a looser lower bound)"
+
+    def ratio(self, errors: dict[str, float]) -> dict[str, float | None]:
+        """``|error| / bound`` per parameter (``None`` without a finite bound).
+
+        Parameters
+        ----------
+        errors : dict of str to float
+            Parameter name -> estimate minus truth.
+
+        Returns
+        -------
+        dict of str to float or None
+            For every parameter of ``std`` (empty without a bound); ``None`` where
+            the bound or the error is not finite, or the bound is 0.
+        """
+        if self.std is None:
+            return {}
+        out: dict[str, float | None] = {}
+        for name, b in self.std.items():
+            err = float(errors[name])
+            ok = math.isfinite(b) and b > 0.0 and math.isfinite(err)
+            out[name] = abs(err) / b if ok else None
+        return out
+
+
+def run_bound(result: SimulationResult) -> RunBound:
+    """The Cramer-Rao bound of a run, from its own state record (or why it has none).
+
+    :func:`cramer_rao_bound` of ``result.t``, ``result.X`` (the true state, over the
+    whole record) and the scenario's ``[disturbance] psd``, when
+    :func:`bound_reason` finds one; the one definition of the bound that
+    ``gyroctl compare`` and ``gyroctl monte-carlo`` report.
+
+    The white noise is realised as a held sequence of step ``hold`` (Euler-Maruyama,
+    :mod:`gyroctl.disturbance`); the bound is that of the white noise it converges to
+    as ``hold -> 0``, so it holds for estimators that do not resolve the hold (a
+    sample spacing of at least ``hold``).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A completed run.
+
+    Returns
+    -------
+    RunBound
+
+    Raises
+    ------
+    ParameterError
+        If ``result`` is not a simulation result (or its record is not finite).
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario, simulate
+    >>> sc = load_scenario("benchmark").with_overrides({"disturbance": {
+    ...     "kind": "white", "matched_std": 0.0, "psd": 0.01, "hold": 0.01}})
+    >>> b = run_bound(simulate(sc, "adaptive", t_final=1.0))
+    >>> b.note, 0.0 < b.std["omega_z"] < 0.1
+    ('exact-state bound', True)
+    >>> run_bound(simulate(load_scenario("benchmark"), "adaptive", t_final=0.1)).note
+    'n/a: held disturbance, no finite bound'
+    """
+    scenario = getattr(result, "scenario", None)
+    if scenario is None or not hasattr(result, "X"):
+        raise ParameterError("result", f"expected a SimulationResult, got "
+                             f"{type(result).__name__}")
+    reason = bound_reason(scenario)
+    d = scenario.disturbance
+    psd = float(d.psd) if d.kind == "white" else 0.0
+    exact = not scenario.sensing.active
+    if reason is not None:
+        return RunBound(std=None, reason=reason, psd=psd, exact_state=exact)
+    return RunBound(std=cramer_rao_bound(result.t, result.X, psd), reason=None, psd=psd,
+                    exact_state=exact)

@@ -5,15 +5,19 @@ Fei & Yang (2012, Section 5) compare the laws on one plant under four conditions
 
 ``nominal``
     ``[uncertainty] enabled = false`` and ``[disturbance] matched_std =
-    unmatched_std = 0``: the true plant is the nominal one, nothing disturbs it.
+    unmatched_std = 0`` (and ``psd = 0`` for ``kind = "white"``): the true plant is
+    the nominal one, nothing disturbs it.
 ``uncertain``
     The true plant drawn within ``+-fraction`` of the nominal one (``[uncertainty]
     enabled = true``, the scenario's ``fraction`` and ``seed``; a scenario whose
     ``fraction`` is 0 gets the paper's 0.1), undisturbed.
 ``disturbed``
-    The scenario's held disturbance (standard deviations, hold, seed); a scenario
-    without one gets the paper's unit-variance matched disturbance
-    (``matched_std = 1``); the true plant is the nominal one.
+    The scenario's disturbance (held: standard deviations, hold, seed; white: its
+    ``psd``); a scenario without one gets the paper's: a held scenario its
+    unit-variance matched disturbance (``matched_std = 1``), a white one
+    (``kind = "white"``, ``psd = 0``) white noise of the same low-frequency power,
+    ``psd = matched_std**2 * hold = 0.1`` of the paper's hold 0.1
+    (:data:`PAPER_PSD`); the true plant is the nominal one.
 ``both``
     The ``uncertain`` plant and the ``disturbed`` disturbance together: "the paper's
     conditions".
@@ -27,8 +31,8 @@ from __future__ import annotations
 from ..config import Scenario
 from ..errors import ParameterError
 
-__all__ = ["CONDITIONS", "PAPER_FRACTION", "PAPER_MATCHED_STD", "parse_conditions",
-           "condition_overrides"]
+__all__ = ["CONDITIONS", "PAPER_FRACTION", "PAPER_MATCHED_STD", "PAPER_PSD",
+           "parse_conditions", "condition_overrides"]
 
 #: The paper's four conditions, in the order of its comparison.
 CONDITIONS = ("nominal", "uncertain", "disturbed", "both")
@@ -39,6 +43,10 @@ PAPER_FRACTION = 0.1
 #: Matched disturbance standard deviation used when the scenario has no disturbance
 #: (the paper's unit-variance random signal).
 PAPER_MATCHED_STD = 1.0
+
+#: Matched power spectral density used when a ``kind = "white"`` scenario has none:
+#: the paper's held disturbance's low-frequency power, ``std**2 * hold`` (hold 0.1).
+PAPER_PSD = PAPER_MATCHED_STD**2 * 0.1
 
 def parse_conditions(text: str, option: str = "--scenarios") -> tuple[str, ...]:
     """Conditions from a comma-separated list (``"nominal,both"``).
@@ -121,12 +129,17 @@ def condition_overrides(scenario: Scenario, condition: str) -> dict[str, dict]:
     unc: dict = {"enabled": uncertain}
     if uncertain and scenario.uncertainty.fraction == 0.0:
         unc["fraction"] = PAPER_FRACTION
-    if not disturbed:
-        dist: dict = {"matched_std": 0.0, "unmatched_std": 0.0}
-    elif scenario.disturbance.active:
-        dist = {}
-    else:
-        dist = {"matched_std": PAPER_MATCHED_STD}
+    dist = _disturbance_overrides(scenario, disturbed)
     return {"uncertainty": unc, "disturbance": dist} if dist else {"uncertainty": unc}
 
 
+def _disturbance_overrides(scenario: Scenario, disturbed: bool) -> dict:
+    # The one rule of the conditions' disturbance: off, kept, or the paper's, in the
+    # scenario's kind (a white disturbance is set by psd, never by matched_std).
+    white = scenario.disturbance.kind == "white"
+    if not disturbed:
+        off = {"matched_std": 0.0, "unmatched_std": 0.0}
+        return {**off, "psd": 0.0} if white else off
+    if scenario.disturbance.active:
+        return {}
+    return {"psd": PAPER_PSD} if white else {"matched_std": PAPER_MATCHED_STD}
