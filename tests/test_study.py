@@ -32,7 +32,7 @@ from gyroctl.studies.conditions import CONDITIONS, condition_overrides, parse_co
 from gyroctl.uncertainty import draw_true_plant
 
 T = 0.3
-STRING_COLUMNS = {"condition", "method", "data", "status", "note"}
+STRING_COLUMNS = {"condition", "method", "data", "status", "note", "crb_note"}
 # A sliding design with unstable poles: it leaves the divergence bound within 0.05 time
 # units, while the adaptive controller of the same scenario is unaffected.
 DIVERGING_SLIDING = {"sliding": {"poles": [50.0, 60.0, 70.0, 80.0]},

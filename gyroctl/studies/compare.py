@@ -35,6 +35,7 @@ from ..config import Scenario, scenario_from_dict
 from ..controllers import get_controller, resolve_controllers
 from ..controllers.registry import ensure_registered, plugin_files
 from ..errors import DivergenceError, ParameterError
+from ..information import THETA_NAMES, RunBound, bound_reason, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
 from ..report.tables import csv_text, fixed_cell, markdown_records
@@ -67,13 +68,19 @@ COLUMNS = (
     "rms_u_ux", "rms_u_uy", "rms_u_norm", "peak_u_ux", "peak_u_uy", "peak_u_norm",
     "tv_rate_ux", "tv_rate_uy", "excitation_ratio", "low_excitation",
     "alpha_m", "alpha_u", "ls_residual_rms", "ls_condition_number",
+    "crb_note", *(f"crb_{p}" for p in THETA_NAMES), *(f"crb_ratio_{p}" for p in THETA_NAMES),
     "wall_time_s", "divergence_time", "note",
 )
+
+# The information-bound columns, filled by _bound_cells (not copied from the metrics).
+_BOUND_COLUMNS = ("crb_note", *(f"crb_{p}" for p in THETA_NAMES),
+                  *(f"crb_ratio_{p}" for p in THETA_NAMES))
 
 # Metric columns copied from RunMetrics.flat() for a controller row.
 _FLAT_COLUMNS = tuple(c for c in COLUMNS[4:] if c not in (
     "rms_tracking_error", "omega_z_estimate", "omega_z_truth", "alpha_m", "alpha_u",
-    "ls_residual_rms", "ls_condition_number", "wall_time_s", "divergence_time", "note"))
+    "ls_residual_rms", "ls_condition_number", "wall_time_s", "divergence_time", "note",
+    *_BOUND_COLUMNS))
 
 # Values within this relative distance of the best tie (of the order of the solvers'
 # rtol: closer than that, two laws cannot be told apart).
@@ -140,9 +147,13 @@ class Comparison:
         estimate and truth of ``omega_z``, final relative error of every parameter,
         settling times of ``omega_z`` into 1 % and 5 %, control RMS and peak,
         chattering (``tv_rate``), excitation, realised disturbance bounds, the
-        least-squares residual RMS and condition number, wall time and, for a
-        diverged or failed row, ``divergence_time`` and ``note``. Missing values
-        are ``None``; numbers are finite floats.
+        least-squares residual RMS and condition number, the information bound
+        (:func:`gyroctl.information.run_bound` of the run's own state record:
+        ``crb_note`` says which bound or why there is none, ``crb_<p>`` the bound's
+        standard deviation of each parameter, ``crb_ratio_<p>`` the final
+        ``|estimate - truth| / crb_<p>``; ``None`` without a finite bound), wall time
+        and, for a diverged or failed row, ``divergence_time`` and ``note``. Missing
+        values are ``None``; numbers are finite floats.
 
         Returns
         -------
@@ -276,6 +287,7 @@ class Comparison:
                      (r["wall_time_s"], 6, 2))
             lines.append(f"{r['condition']:<9} {method:<12} "
                          + " ".join(fixed_cell(v, w, d) for v, w, d in cells))
+        lines += self._bound_text()
         lines += ["", "better (smaller) per condition:"]
         for v in self.verdicts():
             ratio = "" if v["ratio"] is None else f" (x {v['ratio']:.3g})"
@@ -294,14 +306,40 @@ class Comparison:
         return "\n".join(lines) + "\n"
 
 
+    def _bound_text(self) -> list[str]:
+        # omega_z's bound per run; a condition without a bound is one line, its reason.
+        lines = ["", "information bound of omega_z (Cramer-Rao, from each run's own state "
+                 "record):", f"{'condition':<9} {'method':<13} {'crb wz':>10} "
+                 f"{'|err wz|/crb':>12}"]
+        for cond in self.conditions:
+            reason = bound_reason(self.scenarios[cond])
+            if reason is not None:
+                lines.append(f"{cond:<9} {reason}")
+                continue
+            for r in self.table:
+                if r["condition"] != cond or r["status"] != "ok":
+                    continue
+                method = r["method"] if r["method"] != LEAST_SQUARES else f"LS({r['data']})"
+                lines.append(f"{cond:<9} {method:<13} {fixed_cell(r['crb_omega_z'], 10)} "
+                             f"{fixed_cell(r['crb_ratio_omega_z'], 12)}")
+        return lines
+
+
 def _condition_summary(condition: str, scenario: Scenario) -> dict:
     u, d = scenario.uncertainty, scenario.disturbance
+    if not d.active:
+        disturbance = "none"
+    elif d.kind == "white":
+        disturbance = (f"white, matched psd {d.psd:g} (held steps of {d.hold:g}), "
+                       f"unmatched std {d.unmatched_std:g} (seed {d.seed})")
+    else:
+        disturbance = (f"held, matched std {d.matched_std:g}, unmatched std "
+                       f"{d.unmatched_std:g}, hold {d.hold:g} (seed {d.seed})")
     return {"condition": condition,
             "true plant": (f"drawn within +-{100 * u.fraction:g} % (seed {u.seed})"
                            if u.enabled and u.fraction > 0.0 else "nominal"),
-            "disturbance": (f"held, matched std {d.matched_std:g}, unmatched std "
-                            f"{d.unmatched_std:g}, hold {d.hold:g} (seed {d.seed})"
-                            if d.active else "none")}
+            "disturbance": disturbance,
+            "information bound": bound_reason(scenario) or "Cramer-Rao (exact state)"}
 
 
 def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
@@ -491,6 +529,8 @@ def _controller_row(condition: str, result: SimulationResult, m: RunMetrics) -> 
                omega_z_estimate=_finite(result.estimates["omega_z"][-1]),
                alpha_m=_finite(result.alpha_m), alpha_u=_finite(result.alpha_u),
                wall_time_s=_finite(result.wall_time))
+    final = {p: float(v[-1]) for p, v in result.estimates.items()}
+    row.update(_bound_cells(run_bound(result), final, result))
     return row
 
 
@@ -508,4 +548,17 @@ def _baseline_row(condition: str, result: SimulationResult) -> dict:
     row.update(omega_z_estimate=_finite(est.estimates["omega_z"]),
                ls_residual_rms=_finite(est.residual_rms),
                ls_condition_number=_finite(est.condition_number), wall_time_s=wall)
+    row.update(_bound_cells(run_bound(result), est.estimates, result))
     return row
+
+
+def _bound_cells(bound: RunBound, estimates: dict, result: SimulationResult) -> dict:
+    """The ``crb_*`` cells of a row: the run's bound and ``|final error| / bound``."""
+    truth = {p: float(v[-1]) for p, v in result.true_values.items()}
+    errors = {p: float(estimates[p]) - truth[p] for p in THETA_NAMES}
+    cells: dict = {"crb_note": bound.note}
+    std = bound.std or {}
+    ratio = bound.ratio(errors)
+    cells.update({f"crb_{p}": _finite(std.get(p)) for p in THETA_NAMES})
+    cells.update({f"crb_ratio_{p}": _finite(ratio.get(p)) for p in THETA_NAMES})
+    return cells
