@@ -51,8 +51,6 @@ from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, estimate_vect
 from .controllers.sliding import SlidingDesign, SlidingSettings, design_sliding_gains
 from .design import is_hurwitz, place_gain, rho_bound, solve_lyapunov
 from .disturbance import DisturbanceSettings, HeldDisturbance, held_disturbance
-from .rate import RATE_PROFILES, RateProfile, RateSettings, rate_profile
-from .sensing import ControllerSettings, SensingNoise, SensingSettings, sensing_noise
 from .errors import (
     ConfigError,
     DesignError,
@@ -89,8 +87,10 @@ from .plant import (
     plant_matrices,
     plant_state_space,
 )
+from .rate import RATE_PROFILES, RateProfile, RateSettings, rate_profile
 from .reference import ReferenceModel
 from .results import SimulationResult
+from .sensing import ControllerSettings, SensingNoise, SensingSettings, sensing_noise
 from .settings import ENGINES, SOLVER_METHODS, SimulationSettings
 from .simulation import ClosedLoop, build_closed_loop, run_closed_loop, simulate
 from .studies.compare import Comparison, compare

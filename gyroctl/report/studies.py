@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 from .. import _checks
 from ..config import Scenario, scenario_to_toml
+from ..information import THETA_NAMES
 from ..plant import PARAMETER_NAMES
 from ..studies.conditions import CONDITIONS
 from .files import OutputError, check_writable, write_atomically
@@ -85,7 +86,33 @@ def monte_carlo_text(mc: MonteCarloResult) -> str:
         lines.append(f"{name:<22}" + "".join(f"  {cell}" for cell in cells))
     lines.append("(settling times: over the runs whose estimate settles, n of them; all "
                  "metrics in the files)")
+    lines += _information_text(mc)
     return "\n".join(line.rstrip() for line in lines) + "\n"
+
+
+def _information_text(mc: MonteCarloResult) -> list[str]:
+    # Per parameter and controller: the Monte Carlo std of the final error, the median
+    # of the runs' bounds and the efficiency; or, without a bound, why.
+    notes = {mc.summary[c]["information"]["crb_note"] for c in mc.controllers}
+    params = {c: mc.summary[c]["information"]["parameters"] for c in mc.controllers}
+    if not any(params.values()):
+        return [f"information bound: {' / '.join(sorted(notes))}"]
+    group = f"{'std err':>9} {'crb':>9} {'eff':>8} {'rms/crb':>8} {'n':>4}"
+    lines = ["", "information bound (Cramer-Rao, from each run's own state record; crb: "
+             "median over runs;", f"  eff = (crb / std err)^2, above 1: a biased estimate; "
+             f"rms/crb: RMS error over crb; {'; '.join(sorted(notes))}):",
+             f"{'':<22}" + "".join(f"  {c:^{len(group)}}" for c in mc.controllers),
+             f"{'parameter':<22}" + "".join(f"  {group}" for _ in mc.controllers)]
+    for p in THETA_NAMES:
+        cells = []
+        for c in mc.controllers:
+            s = params[c].get(p) or {"error_std": None, "crb_median": None,
+                                     "efficiency": None, "rms_over_crb": None, "n": 0}
+            cells.append(f"{fixed_cell(s['error_std'], 9)} {fixed_cell(s['crb_median'], 9)} "
+                         f"{fixed_cell(s['efficiency'], 8)} {fixed_cell(s['rms_over_crb'], 8)}"
+                         f" {s['n']:>4}")
+        lines.append(f"{p:<22}" + "".join(f"  {cell}" for cell in cells))
+    return lines
 
 
 def _mc_markdown(mc: MonteCarloResult, title: str, rows: list[dict]) -> str:

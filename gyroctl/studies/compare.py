@@ -529,8 +529,7 @@ def _controller_row(condition: str, result: SimulationResult, m: RunMetrics) -> 
                omega_z_estimate=_finite(result.estimates["omega_z"][-1]),
                alpha_m=_finite(result.alpha_m), alpha_u=_finite(result.alpha_u),
                wall_time_s=_finite(result.wall_time))
-    final = {p: float(v[-1]) for p, v in result.estimates.items()}
-    row.update(_bound_cells(run_bound(result), final, result))
+    row.update(_bound_cells(run_bound(result), m.final_error))
     return row
 
 
@@ -548,14 +547,14 @@ def _baseline_row(condition: str, result: SimulationResult) -> dict:
     row.update(omega_z_estimate=_finite(est.estimates["omega_z"]),
                ls_residual_rms=_finite(est.residual_rms),
                ls_condition_number=_finite(est.condition_number), wall_time_s=wall)
-    row.update(_bound_cells(run_bound(result), est.estimates, result))
+    truth = {p: float(v[-1]) for p, v in result.true_values.items()}
+    row.update(_bound_cells(run_bound(result),
+                            {p: est.estimates[p] - truth[p] for p in PARAMETER_NAMES}))
     return row
 
 
-def _bound_cells(bound: RunBound, estimates: dict, result: SimulationResult) -> dict:
+def _bound_cells(bound: RunBound, errors: dict) -> dict:
     """The ``crb_*`` cells of a row: the run's bound and ``|final error| / bound``."""
-    truth = {p: float(v[-1]) for p, v in result.true_values.items()}
-    errors = {p: float(estimates[p]) - truth[p] for p in THETA_NAMES}
     cells: dict = {"crb_note": bound.note}
     std = bound.std or {}
     ratio = bound.ratio(errors)

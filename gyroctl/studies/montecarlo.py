@@ -12,6 +12,16 @@ controller, the metric options): it rebuilds the scenario on the worker, simulat
 and sends back only the flat metrics of :func:`gyroctl.metrics.run_metrics`. Results
 are stored by run index, never in completion order, so they are identical whatever
 the executor and the number of workers.
+
+Each run also sends back its final estimate errors and its information bound
+(:func:`gyroctl.information.run_bound`, from the run's own state record; only with a
+white disturbance). Per controller, the summary's ``information`` compares the Monte
+Carlo standard deviation of each parameter's final error with the median of the runs'
+bounds (the runs' records, hence their bounds, differ a little; the median is robust
+to a poorly excited run): ``efficiency = (median bound / std)^2``
+(:func:`gyroctl.information.efficiency`). With ``n`` runs the sample variance is
+``std^2 chi^2_{n-1} / (n - 1)`` for Gaussian errors, which gives the 90 % confidence
+interval of the std and of the efficiency.
 """
 
 from __future__ import annotations
@@ -29,11 +39,13 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExe
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 
 from .. import _checks
 from ..config import Scenario, scenario_from_dict
 from ..controllers import ensure_registered, get_controller, plugin_files, resolve_controllers
 from ..errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
+from ..information import THETA_NAMES, bound_reason, efficiency, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
 from ..metrics import _bands as _check_bands
 from ..metrics import _window as _check_window
@@ -117,7 +129,10 @@ class MonteCarloResult:
         ``uncertainty_seed`` and ``disturbance_seed`` (``None`` when that source is
         not redrawn), ``diverged``, ``divergence`` (the message) and
         ``divergence_time`` (``None`` unless diverged), and ``metrics``, the
-        :meth:`~gyroctl.metrics.RunMetrics.flat` row (``None`` if diverged).
+        :meth:`~gyroctl.metrics.RunMetrics.flat` row (``None`` if diverged), and
+        ``information`` (``None`` if diverged): ``crb_note`` (which bound, or why
+        none) and ``crb`` (parameter -> the run's bound std, ``None`` where
+        infinite; ``None`` without a bound).
     summary : dict
         Per controller: ``n_runs``, ``n_diverged``, ``n_low_excitation`` (runs whose
         regressor was poorly exciting on the window) and ``metrics``: for every
@@ -125,7 +140,18 @@ class MonteCarloResult:
         that did not diverge and where the value exists (``n`` of them; a settling
         time is missing when the estimate never settles, so compare ``n`` with
         ``n_runs``). Percentiles by ``numpy.percentile`` (linear interpolation);
-        ``None`` when ``n == 0``.
+        ``None`` when ``n == 0``. And ``information``: ``crb_note`` (the bound, or
+        why there is none) and ``parameters`` (empty without a bound): per parameter
+        ``n`` (runs with a finite error and bound), over those runs' final errors
+        ``final_err_<p>`` (of the metrics) ``error_mean``, ``error_rms``,
+        ``error_std`` (the Monte Carlo std, ``ddof = 1``) and its 90 % confidence
+        interval ``error_std_p5``, ``error_std_p95``, over their bounds
+        ``crb_median``, ``crb_p5``, ``crb_p95``, then ``efficiency`` (``(crb_median /
+        error_std)^2``) and its interval ``efficiency_p5``, ``efficiency_p95``, and
+        ``rms_over_crb`` (``error_rms / crb_median``: the bias counts too); ``None``
+        where undefined (``n < 2`` for the std). An efficiency above 1 means a
+        biased estimate (its spread is below the bound, not its error: compare
+        ``rms_over_crb`` with 1).
     """
 
     scenario: str
@@ -150,7 +176,7 @@ class MonteCarloResult:
         ...                      window=(0.0, 1.0), executor=pool)
         >>> d = mc.to_dict()
         >>> sorted(d["summary"]["adaptive"]), len(d["runs"])
-        (['metrics', 'n_diverged', 'n_low_excitation', 'n_runs'], 1)
+        (['information', 'metrics', 'n_diverged', 'n_low_excitation', 'n_runs'], 1)
         """
         return {"scenario": self.scenario, "controllers": list(self.controllers),
                 "n_runs": self.n_runs, "seed": self.seed, "t_final": self.t_final,
@@ -159,6 +185,12 @@ class MonteCarloResult:
 
     def summary_rows(self) -> list[dict]:
         """One row per controller and metric: ``controller, metric, median, p5, p95, n``.
+
+        Where the information bound exists, after each controller's metrics, per
+        parameter ``p``: ``crb_<p>`` (the runs' bounds) and two statistics of the
+        runs as a whole, ``final_err_std_<p>`` and ``efficiency_<p>``, whose
+        ``median`` column holds the value and ``p5``, ``p95`` its 90 % confidence
+        interval (the runs' final errors are the metric ``final_err_<p>``).
 
         Examples
         --------
@@ -171,9 +203,12 @@ class MonteCarloResult:
         >>> list(row), row["metric"], row["n"]
         (['controller', 'metric', 'median', 'p5', 'p95', 'n'], 'rms_e_x', 1)
         """
-        return [{"controller": c, "metric": name, **stats}
-                for c in self.controllers
-                for name, stats in self.summary[c]["metrics"].items()]
+        rows = []
+        for c in self.controllers:
+            rows += [{"controller": c, "metric": name, **stats}
+                     for name, stats in self.summary[c]["metrics"].items()]
+            rows += _information_rows(c, self.summary[c]["information"], self.runs)
+        return rows
 
     def run_rows(self) -> list[dict]:
         """One row per run and controller: identifiers, seeds, divergence, flat metrics.
@@ -201,8 +236,44 @@ class MonteCarloResult:
                                      "disturbance_seed", "diverged", "divergence")}
             metrics = r["metrics"] or {}
             row.update({k: metrics.get(k) for k in columns})
+            row.update(_information_cells(r.get("information"), columns != []))
             rows.append(row)
         return rows
+
+
+def _information_cells(info: dict | None, any_ok: bool) -> dict:
+    # The runs table's bound columns: every row the same (None for a diverged run).
+    if not any_ok:
+        return {}
+    info = info or {}
+    crb = info.get("crb") or {}
+    cells = {"crb_note": info.get("crb_note")}
+    cells.update({f"crb_{p}": crb.get(p) for p in THETA_NAMES})
+    return cells
+
+
+def _information_rows(controller: str, info: dict, runs: list[dict]) -> list[dict]:
+    rows = []
+    ok = [r["information"] for r in runs
+          if r["controller"] == controller and r.get("information") is not None]
+    for p, s in info["parameters"].items():
+        values = [v for v in ((i["crb"] or {}).get(p) for i in ok) if v is not None]
+        rows.append({"controller": controller, "metric": f"crb_{p}",
+                     **_percentiles(np.array(values, dtype=float))})
+        for key in ("error_std", "efficiency"):
+            name = "final_err_std" if key == "error_std" else key
+            rows.append({"controller": controller, "metric": f"{name}_{p}",
+                         "median": s[key], "p5": s[f"{key}_p5"], "p95": s[f"{key}_p95"],
+                         "n": s["n"]})
+    return rows
+
+
+def _percentiles(values: np.ndarray) -> dict:
+    if values.size:
+        p5, p50, p95 = (float(v) for v in np.percentile(values, PERCENTILES))
+    else:
+        p5 = p50 = p95 = None
+    return {"median": p50, "p5": p5, "p95": p95, "n": int(values.size)}
 
 
 def _positive_int(field: str, value: object) -> int:
@@ -221,7 +292,7 @@ def _run_task(task: dict) -> dict:
     (gyroctl exceptions take several arguments and do not survive pickling).
     """
     out = {"diverged": False, "divergence": None, "divergence_time": None,
-           "metrics": None, "error": None}
+           "metrics": None, "information": None, "error": None}
     try:
         # A worker process knows the laws its parent registered (plug-ins included).
         ensure_registered(task.get("plugins", ()), task.get("laws", ()))
@@ -238,7 +309,16 @@ def _run_task(task: dict) -> dict:
     # The low-excitation flag is in the metrics; the parent warns once for all runs
     # (warnings.catch_warnings is not thread-safe, so the worker does not warn).
     out["metrics"] = _run_metrics(result, warn=False, **task["metrics"]).flat()
+    out["information"] = _run_information(result)
     return out
+
+
+def _run_information(result) -> dict:
+    """A run's information bound, as plain data (an infinite bound as ``None``)."""
+    bound = run_bound(result)
+    crb = None if bound.std is None else {
+        p: (v if np.isfinite(v) else None) for p, v in bound.std.items()}
+    return {"crb_note": bound.note, "crb": crb}
 
 
 def _watch_parent(parent: int) -> None:
@@ -493,8 +573,11 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
         runs.append({**record, "diverged": outcome["diverged"],
                      "divergence": outcome["divergence"],
                      "divergence_time": outcome["divergence_time"],
-                     "metrics": outcome["metrics"]})
-    summary = {c: _summarise([r for r in runs if r["controller"] == c]) for c in controllers}
+                     "metrics": outcome["metrics"],
+                     "information": outcome.get("information")})
+    reason = bound_reason(base)
+    summary = {c: _summarise([r for r in runs if r["controller"] == c], reason)
+               for c in controllers}
     low = sum(s["n_low_excitation"] for s in summary.values())
     if low:
         warnings.warn(f"{low} of {len(runs)} runs excite the parameters poorly on the "
@@ -551,7 +634,7 @@ def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
     return outcomes  # type: ignore[return-value]
 
 
-def _summarise(runs: list[dict]) -> dict:
+def _summarise(runs: list[dict], reason: str | None = None) -> dict:
     ok = [r["metrics"] for r in runs if not r["diverged"]]
     columns = [] if not ok else [
         k for k in ok[0]
@@ -566,4 +649,49 @@ def _summarise(runs: list[dict]) -> dict:
         metrics[k] = {"median": p50, "p5": p5, "p95": p95, "n": int(values.size)}
     return {"n_runs": len(runs), "n_diverged": len(runs) - len(ok),
             "n_low_excitation": sum(bool(m.get("low_excitation")) for m in ok),
-            "metrics": metrics}
+            "metrics": metrics, "information": _summarise_information(runs, reason)}
+
+
+def _summarise_information(runs: list[dict], reason: str | None) -> dict:
+    """Per parameter, the Monte Carlo std of the final error against the median bound."""
+    done = [r for r in runs if r.get("information") is not None and r["metrics"] is not None]
+    if reason is not None:
+        return {"crb_note": reason, "parameters": {}}
+    note = done[0]["information"]["crb_note"] if done else "no run completed"
+    parameters = {}
+    for p in THETA_NAMES:
+        pairs = [(r["metrics"][f"final_err_{p}"], r["information"]["crb"][p]) for r in done
+                 if r["information"]["crb"] is not None
+                 and r["metrics"][f"final_err_{p}"] is not None
+                 and r["information"]["crb"][p] is not None]
+        parameters[p] = _efficiency_stats(np.array(pairs, dtype=float).reshape(-1, 2))
+    return {"crb_note": note, "parameters": parameters}
+
+
+def _efficiency_stats(pairs: np.ndarray) -> dict:
+    # pairs: (final error, bound) per run. The std's 90 % interval is that of a Gaussian
+    # sample: (n - 1) s^2 / sigma^2 ~ chi^2(n - 1).
+    n = pairs.shape[0]
+    out = dict.fromkeys(("error_mean", "error_rms", "error_std", "error_std_p5",
+                         "error_std_p95", "crb_median", "crb_p5", "crb_p95", "efficiency",
+                         "efficiency_p5", "efficiency_p95", "rms_over_crb"))
+    out["n"] = n
+    if n == 0:
+        return out
+    err, crb = pairs[:, 0], pairs[:, 1]
+    out["error_mean"] = float(err.mean())
+    out["error_rms"] = float(np.sqrt(np.mean(err**2)))
+    out["crb_p5"], out["crb_median"], out["crb_p95"] = (
+        float(v) for v in np.percentile(crb, PERCENTILES))
+    if out["crb_median"] > 0.0:
+        out["rms_over_crb"] = out["error_rms"] / out["crb_median"]
+    if n < 2:
+        return out
+    std = float(err.std(ddof=1))
+    lo, hi = (float(std * np.sqrt((n - 1) / stats.chi2.ppf(q, n - 1))) for q in (0.95, 0.05))
+    out.update(error_std=std, error_std_p5=lo, error_std_p95=hi)
+    if std > 0.0:
+        out.update(efficiency=efficiency(std, out["crb_median"]),
+                   efficiency_p5=efficiency(hi, out["crb_median"]),
+                   efficiency_p95=efficiency(lo, out["crb_median"]))
+    return out
