@@ -8,13 +8,17 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from gyroctl import PARAMETER_NAMES, ParameterError
+from gyroctl import PARAMETER_NAMES, ParameterError, simulate
 from gyroctl.information import (
+    BOUND_NOTE,
+    NO_BOUND,
     THETA_NAMES,
+    bound_reason,
     cramer_rao_bound,
     efficiency,
     fisher_information,
     regressors,
+    run_bound,
 )
 
 # The regressors, written out from their definition: j = M s with s = (x, x', y, y').
@@ -151,3 +155,79 @@ def test_bad_input(kwargs, field):
     with pytest.raises(ParameterError) as info:
         cramer_rao_bound(**args)
     assert info.value.field == field
+
+
+# ------------------------------------------------------------------ the bound of a run
+
+WHITE = {"disturbance": {"kind": "white", "matched_std": 0.0, "psd": 0.01, "hold": 0.01}}
+
+
+def test_bound_reason_names_why_a_run_has_no_bound(benchmark):
+    assert bound_reason(benchmark) == NO_BOUND["held"]  # the paper's disturbance
+    white = benchmark.with_overrides(WHITE)
+    assert bound_reason(white) is None
+    assert bound_reason(white.with_overrides({"disturbance": {"psd": 0.0}})) == \
+        NO_BOUND["undisturbed"]
+    assert bound_reason(white.with_overrides({"disturbance": {"unmatched_std": 0.1}})) == \
+        NO_BOUND["unmatched"]
+    sine = {"rate": {"profile": "sine", "amplitude": 1.0, "frequency": 2.5}}
+    assert bound_reason(white.with_overrides(sine)) == NO_BOUND["rate"]
+    # sensing noise keeps the (exact-state) bound
+    assert bound_reason(white.with_overrides({"sensing": {"position_noise": 1e-3}})) is None
+
+
+def test_run_bound_is_the_bound_of_the_runs_own_record(benchmark):
+    white = benchmark.with_overrides(WHITE)
+    result = simulate(white, "adaptive", t_final=0.5)
+    bound = run_bound(result)
+    assert bound.reason is None and bound.note == BOUND_NOTE and bound.psd == 0.01
+    assert bound.std == cramer_rao_bound(result.t, result.X, 0.01)  # the same function
+    errors = {p: 2.0 * bound.std[p] for p in THETA_NAMES}
+    assert_allclose(list(bound.ratio(errors).values()), 2.0, rtol=1e-15)
+    noisy = simulate(white.with_overrides({"sensing": {"velocity_noise": 1e-3}}), "adaptive",
+                     t_final=0.2)
+    assert not run_bound(noisy).exact_state and "looser" in run_bound(noisy).note
+    held = run_bound(simulate(benchmark, "adaptive", t_final=0.2))
+    assert (held.std, held.reason, held.ratio({})) == (None, NO_BOUND["held"], {})
+
+
+def test_least_squares_on_white_noise_runs_attains_about_the_bound(benchmark_plant):
+    """The baseline's least squares against the bound, over seeded white-noise runs.
+
+    The free plant (u = 0, ringing from x0: its light damping keeps every parameter
+    excited over T = 5) is driven by the disturbance's scheme for white noise, a held
+    sequence of variance S / dt, integrated exactly per step (expm), so the record is
+    what ``gyroctl.simulate`` would give, in milliseconds for all runs at once. With
+    R = 60 runs the sample variance is ``sigma^2 chi^2_59 / 59``: an efficient
+    estimator's measured efficiency exceeds 59 / chi^2_59(0.001) = 1.55 with
+    probability 1e-3, and filtered least squares (colored equation error after the
+    filter) is a little below efficient (0.7-0.9 measured at R = 200): [0.5, 1.55].
+    """
+    from scipy.linalg import expm
+    from scipy.stats import chi2
+
+    from gyroctl.baseline import least_squares_identify
+    from gyroctl.plant import plant_matrices
+
+    S, dt, n, R = 0.01, 0.01, 500, 60
+    A, B = plant_matrices(benchmark_plant)
+    M = np.zeros((6, 6))
+    M[:4, :4], M[:4, 4:] = A, B
+    E = expm(M * dt)
+    rng = np.random.default_rng(11)
+    X = np.zeros((n + 1, R, 4))
+    X[0] = [1.0, 0.0, 1.2, 0.0]
+    for k in range(n):
+        w = rng.standard_normal((R, 2)) * math.sqrt(S / dt)
+        X[k + 1] = X[k] @ E[:4, :4].T + w @ E[:4, 4:].T
+    t = np.arange(n + 1) * dt
+    truth = benchmark_plant.as_dict()
+    errors, bounds = [], []
+    for r in range(R):
+        est = least_squares_identify(t, X[:, r], np.zeros((n + 1, 2)))
+        errors.append([est.estimates[p] - truth[p] for p in THETA_NAMES])
+        bounds.append(list(cramer_rao_bound(t, X[:, r], S).values()))
+    std = np.std(errors, axis=0, ddof=1)
+    eff = (np.median(bounds, axis=0) / std) ** 2
+    upper = (R - 1) / chi2.ppf(0.001, R - 1)
+    assert np.all((eff > 0.5) & (eff < upper)), dict(zip(THETA_NAMES, eff.round(3)))

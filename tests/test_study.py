@@ -14,6 +14,7 @@ import json
 import warnings
 
 import numpy as np
+from numpy.testing import assert_allclose
 import pytest
 
 import gyroctl
@@ -28,7 +29,13 @@ from gyroctl.report.figures import (
     plot_tracking_comparison,
 )
 from gyroctl.studies.compare import COLUMNS, LEAST_SQUARES, compare
-from gyroctl.studies.conditions import CONDITIONS, condition_overrides, parse_conditions
+from gyroctl.information import NO_BOUND, THETA_NAMES, cramer_rao_bound
+from gyroctl.studies.conditions import (
+    CONDITIONS,
+    PAPER_PSD,
+    condition_overrides,
+    parse_conditions,
+)
 from gyroctl.uncertainty import draw_true_plant
 
 T = 0.3
@@ -136,6 +143,20 @@ def test_condition_overrides_fill_in_the_paper_settings(scenario):
     assert both.disturbance.matched_std == 1.0
     # a scenario's own fraction and disturbance are kept
     assert condition_overrides(scenario, "both") == {"uncertainty": {"enabled": True}}
+
+
+WHITE = {"disturbance": {"kind": "white", "matched_std": 0.0, "psd": 0.01, "hold": 0.01}}
+
+
+def test_a_white_disturbance_survives_the_conditions(scenario):
+    white = scenario.with_overrides(WHITE)
+    for cond in CONDITIONS:  # every condition builds, and stays white
+        d = white.with_overrides(condition_overrides(white, cond)).disturbance
+        assert d.kind == "white" and d.matched_std == 0.0
+        assert d.psd == (0.01 if cond in ("disturbed", "both") else 0.0)
+    bare = white.with_overrides({"disturbance": {"psd": 0.0}})
+    assert condition_overrides(bare, "disturbed")["disturbance"] == {"psd": PAPER_PSD}
+    assert bare.with_overrides(condition_overrides(bare, "both")).disturbance.psd == 0.1
 
 
 @pytest.mark.parametrize("text", ["", "nominal,bogus", "nominal,nominal", "Nominal"])
@@ -314,3 +335,47 @@ def test_overlay_figures_draw_every_controller(study):
     np.testing.assert_array_equal(y, np.abs(runs[0].estimates["omega_z"] - truth) / truth)
     with pytest.raises(ValueError):
         plot_omega_comparison([])
+
+
+# ------------------------------------------------------------------ information bound
+
+
+def test_held_and_undisturbed_runs_report_no_bound(study):
+    for r in study.rows():
+        if r["status"] != "ok":
+            continue
+        held = r["condition"] in ("disturbed", "both")
+        assert r["crb_note"] == NO_BOUND["held" if held else "undisturbed"]
+        assert all(r[f"crb_{p}"] is None and r[f"crb_ratio_{p}"] is None for p in THETA_NAMES)
+    text = study.to_text()
+    assert "disturbed n/a: held disturbance, no finite bound" in text
+    assert "nominal   n/a: no noise (undisturbed), no finite bound" in text
+
+
+@pytest.fixture(scope="module")
+def white_study(scenario):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LowExcitationWarning)  # 3 time units
+        return compare(scenario.with_overrides(WHITE), ["nominal", "disturbed"], t_final=3.0,
+                       controllers=["adaptive"])
+
+
+def test_white_runs_report_the_bound_of_their_own_record(white_study):
+    result = white_study.results[("disturbed", "adaptive")]
+    bound = cramer_rao_bound(result.t, result.X, 0.01)
+    metrics = white_study.metrics[("disturbed", "adaptive")]
+    rows = {(r["condition"], r["method"]): r for r in white_study.rows()}
+    law, ls = rows[("disturbed", "adaptive")], rows[("disturbed", LEAST_SQUARES)]
+    truth = result.truth.as_dict()
+    for p in THETA_NAMES:
+        # both rows are measured against the bound of the one record they used
+        assert law[f"crb_{p}"] == ls[f"crb_{p}"] == bound[p]
+        assert law[f"crb_ratio_{p}"] == abs(metrics.final_error[p]) / bound[p]
+    ls_error = ls["omega_z_estimate"] - truth["omega_z"]
+    # the same numbers by another route: equal to round-off
+    assert_allclose(ls["crb_ratio_omega_z"], abs(ls_error) / bound["omega_z"], rtol=1e-12)
+    assert law["crb_note"] == "exact-state bound"
+    assert rows[("nominal", "adaptive")]["crb_note"] == NO_BOUND["undisturbed"]
+    text = white_study.to_text()
+    assert f"disturbed adaptive      {bound['omega_z']:>10.3g}" in text
+    assert "Cramer-Rao (exact state)" in white_study.to_markdown()
