@@ -13,7 +13,9 @@ import pytest
 
 import gyroctl
 from gyroctl import DivergenceError, GyroctlError, ParameterError
+from gyroctl.information import NO_BOUND, THETA_NAMES, cramer_rao_bound, efficiency
 from gyroctl.metrics import LowExcitationWarning, run_metrics
+from gyroctl.report.studies import monte_carlo_text
 from gyroctl.studies import montecarlo as mc_module
 from gyroctl.studies.montecarlo import MonteCarloResult, monte_carlo, run_seeds
 
@@ -269,3 +271,43 @@ def test_design_errors_surface_before_any_run(benchmark):
     with Recording(1) as pool, pytest.raises(gyroctl.DesignError, match="Lyapunov"):
         monte_carlo(broken, "adaptive", 2, t_final=T_SHORT, executor=pool)
     assert submitted == []
+
+
+# ------------------------------------------------------------------ information bound
+
+WHITE = {"disturbance": {"kind": "white", "matched_std": 0.0, "psd": 0.01, "hold": 0.01}}
+
+
+def test_held_disturbance_has_no_bound(benchmark):
+    mc = threaded(benchmark, n_runs=2, t_final=0.2)
+    info = mc.summary["adaptive"]["information"]
+    assert info == {"crb_note": NO_BOUND["held"], "parameters": {}}
+    assert not any(r["metric"].startswith(("crb_", "efficiency_")) for r in mc.summary_rows())
+    assert all(r["information"]["crb"] is None for r in mc.runs)
+    assert "information bound: n/a: held disturbance, no finite bound" in monte_carlo_text(mc)
+
+
+def test_efficiency_against_each_runs_own_bound(benchmark):
+    white = benchmark.with_overrides(WHITE)
+    mc = threaded(white, n_runs=3, t_final=2.0, uncertainty=False)
+    # run 1's record, rebuilt from its seed: the bound the study stored is its bound
+    again = gyroctl.simulate(white.with_overrides(
+        {"disturbance": {"seed": run_seeds(0, 1)[1]}}), "adaptive", t_final=2.0)
+    assert mc.runs[1]["information"]["crb"] == cramer_rao_bound(again.t, again.X, 0.01)
+    stats = mc.summary["adaptive"]["information"]["parameters"]
+    for p in THETA_NAMES:
+        errors = [r["metrics"][f"final_err_{p}"] for r in mc.runs]
+        crb = np.median([r["information"]["crb"][p] for r in mc.runs])
+        s = stats[p]
+        assert s["n"] == 3 and s["crb_median"] == crb
+        assert s["error_std"] == np.std(errors, ddof=1)
+        assert s["efficiency"] == efficiency(s["error_std"], crb)
+        assert s["error_std_p5"] < s["error_std"] < s["error_std_p95"]
+        assert s["efficiency_p5"] < s["efficiency"] < s["efficiency_p95"]
+    rows = {r["metric"]: r for r in mc.summary_rows()}
+    assert rows["efficiency_omega_z"]["median"] == stats["omega_z"]["efficiency"]
+    assert rows["crb_omega_z"]["median"] == stats["omega_z"]["crb_median"]
+    assert mc.run_rows()[0]["crb_omega_z"] == mc.runs[0]["information"]["crb"]["omega_z"]
+    text = monte_carlo_text(mc)
+    assert "exact-state bound" in text and f"{stats['omega_z']['crb_median']:>9.3g}" in text
+    json.dumps(mc.to_dict(), allow_nan=False)
