@@ -230,4 +230,4 @@ def test_least_squares_on_white_noise_runs_attains_about_the_bound(benchmark_pla
     std = np.std(errors, axis=0, ddof=1)
     eff = (np.median(bounds, axis=0) / std) ** 2
     upper = (R - 1) / chi2.ppf(0.001, R - 1)
-    assert np.all((eff > 0.5) & (eff < upper)), dict(zip(THETA_NAMES, eff.round(3)))
+    assert np.all((eff > 0.5) & (eff < upper)), dict(zip(THETA_NAMES, eff.round(3), strict=True))

@@ -14,12 +14,13 @@ import json
 import warnings
 
 import numpy as np
-from numpy.testing import assert_allclose
 import pytest
+from numpy.testing import assert_allclose
 
 import gyroctl
 from gyroctl import LowExcitationWarning, ParameterError, UncertaintySettings, load_scenario
 from gyroctl.baseline import identify_from_result
+from gyroctl.information import NO_BOUND, THETA_NAMES, cramer_rao_bound
 from gyroctl.metrics import run_metrics
 from gyroctl.plant import PARAMETER_NAMES
 from gyroctl.report.figures import (
@@ -29,7 +30,6 @@ from gyroctl.report.figures import (
     plot_tracking_comparison,
 )
 from gyroctl.studies.compare import COLUMNS, LEAST_SQUARES, compare
-from gyroctl.information import NO_BOUND, THETA_NAMES, cramer_rao_bound
 from gyroctl.studies.conditions import (
     CONDITIONS,
     PAPER_PSD,
