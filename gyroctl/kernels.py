@@ -81,7 +81,7 @@ def kernel(function: Callable) -> Callable:
     if _numba is None:  # pragma: no cover
         function.python = function
         return function
-    dispatcher = _numba.njit(cache=True)(function)
+    dispatcher = _numba.njit(cache=True, inline="always")(function)
     dispatcher.python = types.FunctionType(
         function.__code__, _PythonNamespace(function.__globals__), function.__name__,
         function.__defaults__, function.__closure__)

@@ -363,6 +363,42 @@ def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
 
 
 @kernel
+def sliding_control(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
+                    Ke: np.ndarray, switching: np.ndarray,
+                    epsilon: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eq (33): ``u = K^T X + Ke e - (lambda B)^-1 rho s / (||s|| + eps)``, and ``s``.
+
+    The control part of :func:`sliding_output`: the closed loop's right-hand side
+    needs ``u`` only, not the estimates.
+
+    Parameters
+    ----------
+    q : ndarray, shape (10,)
+        ``vec(K^T)``, then ``z``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    lam, Ke : ndarray, shape (2, 4)
+        Surface gain and feedback gain.
+    switching : ndarray, shape (2, 2)
+        ``(lambda B)^-1 rho``.
+    epsilon : float
+        Boundary layer.
+
+    Returns
+    -------
+    u : ndarray, shape (2,)
+        ``ux, uy``.
+    s : ndarray, shape (2,)
+        The sliding surface ``lambda e - z``.
+    """
+    e = X - Xm
+    s = dot(lam, e) - q[8:10]
+    u = (dot(q[0:8].reshape(2, 4), X) + dot(Ke, e)
+         - dot(switching, switching_direction(s, epsilon)))
+    return u, s
+
+
+@kernel
 def sliding_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
                    Ke: np.ndarray, switching: np.ndarray, epsilon: float, E: np.ndarray,
                    E_offset: np.ndarray) -> np.ndarray:
@@ -388,11 +424,9 @@ def sliding_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
     ndarray, shape (11,)
         ``ux, uy``, ``s1, s2`` and the seven estimates.
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    u, s = sliding_control(q, X, Xm, lam, Ke, switching, epsilon)
     y = np.empty(11)
-    y[0:2] = (dot(q[0:8].reshape(2, 4), X) + dot(Ke, e)
-              - dot(switching, switching_direction(s, epsilon)))
+    y[0:2] = u
     y[2:4] = s
     y[4:11] = dot(E, q[0:8]) + E_offset
     return y
@@ -526,9 +560,25 @@ _SLIDING_VECTOR = ("switching", "lam", "Ke", "epsilon", "gain", "lam_acl", "E", 
                    "leak", "k_prior", "leaky", "ds_du", "ds_dz", "dz_du")
 
 
+# Each array takes whole rows of 8 (a scalar or a vector one row), so that
+# ``sliding_parameters`` makes one reshape and slices the arrays out of it: a
+# reshape costs about 20 ns compiled, and the right-hand side unpacks at every call.
+_SLIDING_ROWS = 35
+
+
 def _sliding_vector(a: dict) -> np.ndarray:
-    """The law's part of the parameter vector, in the order ``sliding_parameters`` reads."""
-    return np.concatenate([np.ravel(np.asarray(a[n], float)) for n in _SLIDING_VECTOR])
+    """The law's part of the parameter vector, in the order ``sliding_parameters`` reads.
+
+    Rows of 8: each array of ``_SLIDING_VECTOR`` starts a row, zero-padded to 8
+    columns.
+    """
+    rows = []
+    for name in _SLIDING_VECTOR:
+        value = np.atleast_2d(np.asarray(a[name], float))
+        rows.append(np.pad(value, ((0, 0), (0, 8 - value.shape[1]))))
+    packed = np.vstack(rows)
+    assert packed.shape == (_SLIDING_ROWS, 8)
+    return packed.ravel()
 
 
 @kernel
@@ -546,11 +596,10 @@ def sliding_parameters(p: np.ndarray):
         ``switching, lam, Ke, epsilon, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
         ds_du, ds_dz, dz_du``.
     """
-    w = p[PLANT_SIZE:]
-    return (w[0:4].reshape(2, 2), w[4:12].reshape(2, 4), w[12:20].reshape(2, 4), w[20],
-            w[21:25].reshape(2, 2), w[25:33].reshape(2, 4), w[33:89].reshape(7, 8),
-            w[89:96], w[96:160].reshape(8, 8), w[160:168], w[168] != 0.0,
-            w[169:185].reshape(2, 8), w[185:189].reshape(2, 2), w[189:205].reshape(2, 8))
+    w = p[PLANT_SIZE:PLANT_SIZE + 8 * _SLIDING_ROWS].reshape(_SLIDING_ROWS, 8)
+    return (w[0:2, 0:2], w[2:4, 0:4], w[4:6, 0:4], w[6, 0], w[7:9, 0:2], w[9:11, 0:4],
+            w[11:18], w[18, 0:7], w[19:27], w[27], w[28, 0] != 0.0, w[29:31],
+            w[31:33, 0:2], w[33:35])
 
 
 @kernel
@@ -575,7 +624,7 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
     (switching, lam, Ke, eps, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
      ds_du, ds_dz, dz_du) = sliding_parameters(p)
     X, Xm, ql = q[0:4], q[4:8], q[8:18]
-    control = sliding_output(ql, X, Xm, lam, Ke, switching, eps, E, E_offset)[0:2]
+    control, _ = sliding_control(ql, X, Xm, lam, Ke, switching, eps)
     return loop_derivative(q, t, p, status, control,
                            sliding_update(ql, X, Xm, lam, gain, lam_acl, leak, k_prior, leaky))
 
