@@ -16,7 +16,8 @@ Side by side in one run, on this machine, for the targets of issue 12:
   the chosen designs agree;
 - for the performance page (``--scaling``): time per run against the horizon T
   (10, 20, 50, 100, 200), against the number of hold intervals, and Monte Carlo
-  throughput against the number of workers (1, 2).
+  throughput against the number of workers (1, 2); with each run's compiled floor
+  (``floor_time``: the solver calls alone, timed the same way).
 
 ``--json FILE`` writes every number; ``scripts/make_compiled_performance.py`` turns that
 file into the table and figure of ``docs/performance.rst``.
@@ -25,6 +26,10 @@ Run::
 
     python benchmarks/bench_compiled.py                      # the targets
     python benchmarks/bench_compiled.py --scaling --json benchmarks/compiled.json
+    python benchmarks/bench_compiled.py --search full ...   # the documented 142-run search
+
+Run it with the worktree's ``gyroctl`` first on the path (``PYTHONPATH=.``): a script's
+own directory, not the current one, starts ``sys.path``.
 """
 
 from __future__ import annotations
@@ -66,6 +71,37 @@ def time_run(scenario, controller, repeat=1):
         result = run_closed_loop(build_closed_loop(scenario, controller))
         best = min(best, time.perf_counter() - t0)
     return best, result
+
+
+def floor_time(scenario, controller, repeat=1) -> float:
+    """Best wall time of the compiled engine's solver calls alone: the compiled floor.
+
+    The run's segments and parameter vectors are prepared before the clock starts;
+    timed is ``odeint`` over each segment, with the compiled right-hand side and
+    Jacobian, the engine's tolerances and output times, as ``_compiled_segment``
+    calls it. What the engine adds per segment in Python (the parameter vector, the
+    divergence verdict, the output signals, assembling the result) is left out;
+    the crossings from Fortran into the compiled kernels stay in.
+    """
+    from scipy.integrate import odeint
+
+    loop = build_closed_loop(scenario, controller)
+    run_closed_loop(loop)  # warm; a sound run
+    sim, c = scenario.simulation, loop.compiled
+    grid = np.linspace(0.0, loop.t_final, sim.n_points)
+    segments = [(np.concatenate([[a], grid[(grid > a) & (grid < b)], [b]]),
+                 loop.compiled_parameters(k)) for a, b, k in loop.segments(grid)]
+    hmax = sim.max_step if np.isfinite(sim.max_step) else 0.0
+    best = np.inf
+    for _ in range(repeat):
+        status = np.array([0.0, 0.0, 0.0, float(sim.max_evaluations)])
+        x = loop.x0
+        t0 = time.perf_counter()
+        for T_seg, p in segments:
+            x = odeint(c.rhs, x, T_seg, args=(p, status), Dfun=c.jacobian, rtol=sim.rtol,
+                       atol=sim.atol, hmax=hmax, mxstep=10**8, tcrit=T_seg[-1:])[-1]
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def compile_time() -> dict:
@@ -192,7 +228,8 @@ def scaling(repeat: int) -> dict:
     case = "sliding-nominal"
     for T in (10.0, 20.0, 50.0, 100.0, 200.0):
         s = scenario_for(case, 0.1, T)
-        row = {"compiled_s": time_run(_engine(s, "compiled"), "sliding", repeat)[0]}
+        row = {"compiled_s": time_run(_engine(s, "compiled"), "sliding", repeat)[0],
+               "floor_s": floor_time(_engine(s, "compiled"), "sliding", repeat)}
         if T <= 50.0:  # the fused engine's longer runs would take minutes
             row["fused_s"] = time_run(_engine(s, "fused"), "sliding")[0]
         out["horizon"][f"{T:g}"] = row
@@ -201,6 +238,7 @@ def scaling(repeat: int) -> dict:
         s = scenario_for("sliding-disturbed", hold, 20.0)
         n = int(round(20.0 / hold))
         row = {"compiled_s": time_run(_engine(s, "compiled"), "sliding", repeat)[0],
+               "floor_s": floor_time(_engine(s, "compiled"), "sliding", repeat),
                "fused_s": time_run(_engine(s, "fused"), "sliding")[0]}
         out["holds"][str(n)] = row
         print(f"{n:4d} hold intervals: " + ", ".join(f"{k} {v:.3f}" for k, v in row.items()),

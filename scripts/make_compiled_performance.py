@@ -80,19 +80,27 @@ def page(report: dict) -> str:
                 "of hold intervals (sliding, disturbed, 20 units), and Monte Carlo "
                 "throughput against the number of worker processes (sliding, disturbed, "
                 "20 units):", ""]
-        out += _table(["T", "fused (s)", "compiled (s)"],
-                      [[T, _s(r.get("fused_s")), _s(r["compiled_s"])]
+        out += _table(["T", "fused (s)", "compiled (s)", "compiled floor (s)"],
+                      [[T, _s(r.get("fused_s")), _s(r["compiled_s"]), _s(r.get("floor_s"))]
                        for T, r in sc["horizon"].items()])
-        out += _table(["hold intervals", "fused (s)", "compiled (s)"],
-                      [[n, _s(r["fused_s"]), _s(r["compiled_s"])]
+        out += _table(["hold intervals", "fused (s)", "compiled (s)", "compiled floor (s)"],
+                      [[n, _s(r["fused_s"]), _s(r["compiled_s"]), _s(r.get("floor_s"))]
                        for n, r in sc["holds"].items()])
+        out += ["The compiled floor is the compiled engine's solver calls alone, timed the "
+                "same way (best of the same repeats, the same runs): ``odeint`` over each "
+                "segment with the compiled right-hand side and Jacobian, the segments and "
+                "their parameter vectors prepared before the clock starts. It leaves out "
+                "what the engine does in Python around each segment (the parameter "
+                "vector, the divergence verdict, the output signals, the result); it "
+                "keeps LSODA and each call's crossing from Fortran into the kernels.", ""]
         out += _table(["workers", "fused (runs/s)", "compiled (runs/s)"],
                       [[w, _s(r["fused_runs_per_s"]), _s(r["compiled_runs_per_s"])]
                        for w, r in sc["workers"].items()])
         out += [".. figure:: _static/performance/compiled_scaling.png", "   :width: 100%", "",
                 "   Log-log: seconds per run against T and against the number of hold "
-                "intervals, runs per second against workers; the dotted lines grow in "
-                "proportion (slope 1) from the compiled engine's first point.", ""]
+                "intervals, runs per second against workers; the dashed line is the "
+                "compiled floor (above); the dotted lines grow in proportion (slope 1) "
+                "from the compiled engine's first point.", ""]
     return "\n".join(out)
 
 
@@ -118,10 +126,12 @@ def figure(report: dict, path: Path) -> None:
     for ax, key, xlabel in ((axes[0], "horizon", "horizon T"),
                             (axes[1], "holds", "hold intervals")):
         xs = [float(k) for k in sc[key]]
-        for engine, style in (("fused_s", "o-"), ("compiled_s", "s-")):
+        for engine, style, label in (("fused_s", "o-", "fused"), ("compiled_s", "s-", "compiled"),
+                                     ("floor_s", "^--", "compiled floor")):
             pts = [(x, r[engine]) for x, r in zip(xs, sc[key].values(), strict=True)
                    if r.get(engine) is not None]
-            ax.loglog(*zip(*pts, strict=True), style, label=engine[:-2])
+            if pts:
+                ax.loglog(*zip(*pts, strict=True), style, label=label)
         x0, y0 = xs[0], sc[key][next(iter(sc[key]))]["compiled_s"]
         ax.loglog(xs, [y0 * x / x0 for x in xs], "k:", label="slope 1")
         ax.set_xlabel(xlabel)
