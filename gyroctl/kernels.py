@@ -120,16 +120,14 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 if _numba is not None:
     from numba.extending import overload as _overload
 
-    @_overload(dot)
+    @_overload(dot, inline="always")
     def _dot_compiled(a, b):
         if b.ndim == 1:
             def matvec(a, b):
                 out = np.zeros(a.shape[0])
                 for i in range(a.shape[0]):
-                    acc = 0.0
                     for j in range(a.shape[1]):
-                        acc += a[i, j] * b[j]
-                    out[i] = acc
+                        out[i] += a[i, j] * b[j]
                 return out
             return matvec
 
