@@ -6,7 +6,8 @@ Side by side in one run, on this machine, for the targets of issue 12:
   nominal and disturbed (hold 0.1), the ``fused`` and ``compiled`` engines and the
   straightforward python-control path (``bench_engines.straightforward``); the
   compiled engine's compile time is measured apart, in a fresh process with an
-  empty numba cache, and the runs are timed after it (best of ``--repeat``);
+  empty numba cache, and the runs are timed after it (best of ``--repeat``, both
+  engines: the machine may be shared);
 - ``gyroctl simulate`` of 60 time units of the literal sliding loop, whole process
   (``--no-plots``), against the straightforward path in its own process;
 - a Monte Carlo of ``--mc-runs`` disturbed sliding runs on 2 processes, fused
@@ -129,7 +130,7 @@ def single_runs(t_final: float, repeat: int, with_straightforward: bool) -> dict
     for case in CASES:
         controller = case.split("-")[0]
         s = scenario_for(case, 0.1, t_final)
-        fused_t, fused = time_run(_engine(s, "fused"), controller)
+        fused_t, fused = time_run(_engine(s, "fused"), controller, repeat)
         time_run(_engine(s, "compiled"), controller)  # warm (loads the cached kernels)
         comp_t, comp = time_run(_engine(s, "compiled"), controller, repeat)
         row = {"fused_s": fused_t, "compiled_s": comp_t, "ratio": fused_t / comp_t,
@@ -289,7 +290,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--t-final", type=float, default=20.0)
-    p.add_argument("--repeat", type=int, default=3, help="compiled runs timed (best of)")
+    p.add_argument("--repeat", type=int, default=3, help="runs timed (best of)")
     p.add_argument("--no-straightforward", action="store_true")
     p.add_argument("--mc-runs", type=int, default=64)
     p.add_argument("--search", choices=["quick", "full", "none"], default="quick")

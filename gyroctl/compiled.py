@@ -46,7 +46,7 @@ from .kernels import (
 
 __all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "RUNAWAY", "OUT_OF_BUDGET",
            "RUNAWAY_BOUND", "loop_parameters",
-           "loop_derivative", "loop_jacobian", "unpack_plant"]
+           "loop_derivative", "loop_jacobian", "unpack_plant", "direct_call"]
 
 #: Length of the plant-reference-disturbance part of the parameter vector.
 PLANT_SIZE = 16 + 32 + 16 + 1 + 6
@@ -234,6 +234,36 @@ def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarr
     J[8:, 0:8] = fu
     J[8:, 8:] += fx
     return J
+
+
+def direct_call(function: Callable, *args) -> Callable:
+    """``function``'s compiled form for the types of ``args``, called without dispatch.
+
+    A numba dispatcher called from Python finds the compiled version for its
+    arguments' types at every call; ``odeint`` calls the right-hand side some 10^4
+    times per run with arguments of unchanging types, so the engine hands it the
+    compiled version itself (about 0.2 us a call less, measured in
+    ``benchmarks/PROFILE.md``). Without numba, ``function`` itself.
+
+    Parameters
+    ----------
+    function : callable
+        A kernel (numba dispatcher).
+    *args
+        Arguments of the types of every later call (``t`` as a float).
+
+    Returns
+    -------
+    callable
+        Takes the same arguments as ``function``.
+    """
+    if not HAVE_NUMBA or not hasattr(function, "overloads"):
+        return function
+    from numba import typeof
+
+    signature = tuple(typeof(a) for a in args)
+    function.compile(signature)  # loaded from numba's cache when it is there
+    return function.overloads[signature].entry_point
 
 
 _NOTED: set[str] = set()

@@ -29,6 +29,7 @@ from .compiled import (
     PLANT_SIZE,
     RUNAWAY,
     RUNAWAY_BOUND,
+    direct_call,
     loop_parameters,
     note_not_compiled,
 )
@@ -525,9 +526,12 @@ def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
     p = loop.compiled_parameters(params["hold_index"])
     if method == "LSODA":  # odeint: the same LSODA, its step loop in Fortran
         max_step = kwargs["max_step"]
+        x = np.ascontiguousarray(x, dtype=float)  # odeint's state arrays: the same type
+        rhs, jacobian = (direct_call(f, x, float(T_seg[0]), p, status)
+                         for f in (c.rhs, c.jacobian))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ODEintWarning)  # reported below, as solve_ivp's
-            qs, info = odeint(c.rhs, x, T_seg, args=(p, status), Dfun=c.jacobian,
+            qs, info = odeint(rhs, x, T_seg, args=(p, status), Dfun=jacobian,
                               rtol=kwargs["rtol"], atol=kwargs["atol"],
                               hmax=0.0 if not np.isfinite(max_step) else max_step,
                               mxstep=_ODEINT_MXSTEP, tcrit=T_seg[-1:], full_output=True)
