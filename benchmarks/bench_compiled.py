@@ -45,10 +45,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
 import gyroctl
+from gyroctl.compiled import direct_call
 from gyroctl.simulation import build_closed_loop, run_closed_loop
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -266,6 +268,9 @@ def profile(case: str = "sliding-nominal", t_final: float = 20.0) -> dict:
     c, p = loop.compiled, loop.compiled_parameters(None)
     status = np.array([0.0, 0.0, 0.0, 1e12])
     T = np.linspace(0.0, t_final, s.simulation.n_points)
+    # The compiled versions themselves, as the engine hands them to odeint.
+    c = SimpleNamespace(**{name: direct_call(getattr(c, name), loop.x0, 0.0, p, status)
+                           for name in ("rhs", "jacobian")})
     t0 = time.perf_counter()
     _, info = odeint(c.rhs, loop.x0, T, args=(p, status), Dfun=c.jacobian,
                      rtol=s.simulation.rtol, atol=s.simulation.atol,
