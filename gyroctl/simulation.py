@@ -527,8 +527,10 @@ def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
     if method == "LSODA":  # odeint: the same LSODA, its step loop in Fortran
         max_step = kwargs["max_step"]
         x = np.ascontiguousarray(x, dtype=float)  # odeint's state arrays: the same type
-        rhs, jacobian = (direct_call(f, x, float(T_seg[0]), p, status)
-                         for f in (c.rhs, c.jacobian))
+        if getattr(loop, "_compiled_direct", None) is None:  # once a loop: same types
+            loop._compiled_direct = tuple(direct_call(f, x, float(T_seg[0]), p, status)
+                                          for f in (c.rhs, c.jacobian))
+        rhs, jacobian = loop._compiled_direct
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ODEintWarning)  # reported below, as solve_ivp's
             qs, info = odeint(rhs, x, T_seg, args=(p, status), Dfun=jacobian,
