@@ -65,12 +65,19 @@ def main(argv=None) -> int:
     sim, c = comp.simulation, loop.compiled
     grid = np.linspace(0.0, loop.t_final, sim.n_points)
     segments = loop.segments(grid)
-    # Counts: one odeint over the whole horizon, without hold boundaries.
-    p = loop.compiled_parameters(segments[0][2])
+    # Counts: odeint over each segment, as the engine and floor_time call it.
     status = np.array([0.0, 0.0, 0.0, 1e12])
-    _, info = odeint(c.rhs, loop.x0, grid, args=(p, status), Dfun=c.jacobian, rtol=sim.rtol,
-                     atol=sim.atol, mxstep=10**8, full_output=True)
-    nfe, nje, nst = int(info["nfe"][-1]), int(info["nje"][-1]), int(info["nst"][-1])
+    hmax = sim.max_step if np.isfinite(sim.max_step) else 0.0
+    x, nfe, nje, nst = loop.x0, 0, 0, 0
+    for a, b, k in segments:
+        T_seg = np.concatenate([[a], grid[(grid > a) & (grid < b)], [b]])
+        qs, info = odeint(c.rhs, x, T_seg, args=(loop.compiled_parameters(k), status),
+                          Dfun=c.jacobian, rtol=sim.rtol, atol=sim.atol, hmax=hmax,
+                          mxstep=10**8, tcrit=T_seg[-1:], full_output=True)
+        x = qs[-1]
+        nfe, nje = nfe + int(info["nfe"][-1]), nje + int(info["nje"][-1])
+        nst += int(info["nst"][-1])
+    p = loop.compiled_parameters(segments[0][2])
     q, n = loop.x0 + 0.01, 20000
     rhs, jac = (direct_call(f, q, 0.0, p, status) for f in (c.rhs, c.jacobian))
     triv = direct_call(_trivial, q, 0.0, p, status)
@@ -106,8 +113,8 @@ def main(argv=None) -> int:
     print(f"  compiled engine, whole run        {whole * 1e3:8.1f} ms   "
           f"(fused / compiled {fused_s / whole:.1f}x)")
     print(f"  odeint alone over the segments    {floor * 1e3:8.1f} ms   "
-          f"(engine's Python per segment {(whole - floor) * 1e3:.1f} ms, of which the "
-          f"output signals {signals * 1e3:.1f} ms)")
+          f"(the engine's Python around the segments {(whole - floor) * 1e3:.1f} ms; "
+          f"the output signals of {sim.n_points} points alone {signals * 1e3:.1f} ms)")
     print(f"  inside odeint: {nst} steps, {nfe} right-hand sides, {nje} Jacobians")
     print(f"    right-hand sides  {nfe} x {per_call['rhs_python_us']:.2f} us = "
           f"{rhs_s * 1e3:.1f} ms (compiled work {per_call['rhs_compiled_us']:.2f} us a "
