@@ -46,7 +46,7 @@ from .kernels import (
 
 __all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "RUNAWAY", "OUT_OF_BUDGET",
            "RUNAWAY_BOUND", "loop_parameters",
-           "loop_derivative", "loop_jacobian", "unpack_plant", "direct_call"]
+           "loop_derivative", "loop_jacobian", "unpack_plant", "direct_call", "pack_rows"]
 
 #: Length of the plant-reference-disturbance part of the parameter vector.
 PLANT_SIZE = 16 + 32 + 16 + 1 + 6
@@ -234,6 +234,36 @@ def loop_jacobian(q: np.ndarray, p: np.ndarray, status: np.ndarray, fx: np.ndarr
     J[8:, 0:8] = fu
     J[8:, 8:] += fx
     return J
+
+
+def pack_rows(arrays: list, width: int = 8) -> np.ndarray:
+    """A law's arrays as whole rows of ``width``, flattened: its part of the vector.
+
+    Each array starts a row and is zero-padded to ``width`` columns (a scalar or a
+    vector takes one row), so that the law's kernels unpack the lot with one
+    ``reshape`` and slice the arrays out of it: a compiled ``reshape`` costs about
+    20 ns, and the right-hand side unpacks at every call.
+
+    Parameters
+    ----------
+    arrays : list of array_like
+        Scalars, vectors or matrices of at most ``width`` columns.
+    width : int
+        Row length.
+
+    Returns
+    -------
+    ndarray, shape (rows * width,)
+
+    Examples
+    --------
+    >>> pack_rows([np.eye(2), 3.0], width=3).reshape(-1, 3)
+    array([[1., 0., 0.],
+           [0., 1., 0.],
+           [3., 0., 0.]])
+    """
+    rows = [np.atleast_2d(np.asarray(a, float)) for a in arrays]
+    return np.vstack([np.pad(r, ((0, 0), (0, width - r.shape[1]))) for r in rows]).ravel()
 
 
 def direct_call(function: Callable, *args) -> Callable:

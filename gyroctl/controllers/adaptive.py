@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import _checks
 from ..blocks import Block
-from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
+from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian, pack_rows
 from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
 from ..kernels import (
@@ -241,6 +241,31 @@ def adaptive_update_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain:
 
 
 @kernel
+def adaptive_control(k: np.ndarray, X: np.ndarray, Xm: np.ndarray,
+                     Kf: np.ndarray) -> np.ndarray:
+    """Eq (12): ``u = K^T X + Kf e``, the control part of :func:`adaptive_output`.
+
+    The closed loop's right-hand side needs ``u`` only, not the estimates.
+
+    Parameters
+    ----------
+    k : ndarray, shape (8,)
+        ``vec(K^T)``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    Kf : ndarray, shape (2, 4)
+        Feedback gain.
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        ``ux, uy``.
+    """
+    e = X - Xm
+    return dot(k.reshape(2, 4), X) + dot(Kf, e)
+
+
+@kernel
 def adaptive_output(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray,
                     E: np.ndarray, E_offset: np.ndarray) -> np.ndarray:
     """Eq (12) and the estimates: ``[K^T X + Kf e, E k + E_offset]``.
@@ -261,9 +286,8 @@ def adaptive_output(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray
     ndarray, shape (9,)
         ``ux, uy`` and the seven estimates.
     """
-    e = X - Xm
     y = np.empty(9)
-    y[0:2] = dot(k.reshape(2, 4), X) + dot(Kf, e)
+    y[0:2] = adaptive_control(k, X, Xm, Kf)
     y[2:9] = dot(E, k) + E_offset
     return y
 
@@ -374,6 +398,9 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
 
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
 # then the loop's right-hand side, Jacobian and signals from the kernels above.
+_ADAPTIVE_ROWS = 22  # rows of 8 (gyroctl.compiled.pack_rows)
+
+
 @kernel
 def adaptive_parameters(p: np.ndarray):
     """The adaptive kernels' arrays from a loop parameter vector (``_adaptive_vector``).
@@ -388,15 +415,14 @@ def adaptive_parameters(p: np.ndarray):
     tuple
         ``gain, Kf, E, E_offset, leak, k_prior, leaky``.
     """
-    w = p[PLANT_SIZE:]
-    return (w[0:8].reshape(2, 4), w[8:16].reshape(2, 4), w[16:72].reshape(7, 8), w[72:79],
-            w[79:143].reshape(8, 8), w[143:151], w[151] != 0.0)
+    w = p[PLANT_SIZE:PLANT_SIZE + 8 * _ADAPTIVE_ROWS].reshape(_ADAPTIVE_ROWS, 8)
+    return w[0:2, 0:4], w[2:4, 0:4], w[4:11], w[11, 0:7], w[12:20], w[20], w[21, 0] != 0.0
 
 
 def _adaptive_vector(a: dict) -> np.ndarray:
     """The law's part of the parameter vector, in the order ``adaptive_parameters`` reads."""
-    return np.concatenate([np.ravel(a[n]) for n in ("gain", "Kf", "E", "E_offset", "leak",
-                                                    "k_prior")] + [[float(a["leaky"])]])
+    return pack_rows([a[n] for n in ("gain", "Kf", "E", "E_offset", "leak", "k_prior",
+                                     "leaky")])
 
 
 @kernel
@@ -420,7 +446,7 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
     """
     gain, Kf, E, E_offset, leak, k_prior, leaky = adaptive_parameters(p)
     X, Xm, k = q[0:4], q[4:8], q[8:16]
-    control = adaptive_output(k, X, Xm, Kf, E, E_offset)[0:2]
+    control = adaptive_control(k, X, Xm, Kf)
     return loop_derivative(q, t, p, status, control,
                            adaptive_update(k, X, Xm, gain, leak, k_prior, leaky))
 

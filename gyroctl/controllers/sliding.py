@@ -22,7 +22,7 @@ import numpy as np
 from .. import _checks
 from ..blocks import Block
 from ..check import Check
-from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
+from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian, pack_rows
 from ..design import SINGULAR_CONDITION, gain_or_poles, is_hurwitz, place_gain, rho_bound
 from ..errors import DesignError, ParameterError
 from ..kernels import (
@@ -560,25 +560,12 @@ _SLIDING_VECTOR = ("switching", "lam", "Ke", "epsilon", "gain", "lam_acl", "E", 
                    "leak", "k_prior", "leaky", "ds_du", "ds_dz", "dz_du")
 
 
-# Each array takes whole rows of 8 (a scalar or a vector one row), so that
-# ``sliding_parameters`` makes one reshape and slices the arrays out of it: a
-# reshape costs about 20 ns compiled, and the right-hand side unpacks at every call.
-_SLIDING_ROWS = 35
+_SLIDING_ROWS = 35  # rows of 8 (gyroctl.compiled.pack_rows)
 
 
 def _sliding_vector(a: dict) -> np.ndarray:
-    """The law's part of the parameter vector, in the order ``sliding_parameters`` reads.
-
-    Rows of 8: each array of ``_SLIDING_VECTOR`` starts a row, zero-padded to 8
-    columns.
-    """
-    rows = []
-    for name in _SLIDING_VECTOR:
-        value = np.atleast_2d(np.asarray(a[name], float))
-        rows.append(np.pad(value, ((0, 0), (0, 8 - value.shape[1]))))
-    packed = np.vstack(rows)
-    assert packed.shape == (_SLIDING_ROWS, 8)
-    return packed.ravel()
+    """The law's part of the parameter vector, in the order ``sliding_parameters`` reads."""
+    return pack_rows([a[name] for name in _SLIDING_VECTOR])
 
 
 @kernel
