@@ -6,8 +6,8 @@ Side by side in one run, on this machine, for the targets of issue 12:
   nominal and disturbed (hold 0.1), the ``fused`` and ``compiled`` engines and the
   straightforward python-control path (``bench_engines.straightforward``); the
   compiled engine's compile time is measured apart, in a fresh process with an
-  empty numba cache, and the runs are timed after it (best of ``--repeat``, both
-  engines: the machine may be shared);
+  empty numba cache, and the runs are timed after it (both engines: the best of
+  ``--repeat`` runs and of as many more as fit in a second, the machine may be shared);
 - ``gyroctl simulate`` of 60 time units of the literal sliding loop, whole process
   (``--no-plots``), against the straightforward path in its own process;
 - a Monte Carlo of ``--mc-runs`` disturbed sliding runs on 2 processes, fused
@@ -58,6 +58,8 @@ from bench_engines import scenario_for, straightforward  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ("sliding-nominal", "adaptive-nominal", "sliding-disturbed", "adaptive-disturbed")
+#: Seconds each engine's single runs take at least (best of as many runs as fit).
+SINGLE_MIN_TOTAL = 1.0
 TARGETS = {"sliding-nominal": 15.0, "adaptive-nominal": 15.0, "sliding-disturbed": 10.0,
            "adaptive-disturbed": 10.0}
 
@@ -66,13 +68,19 @@ def _engine(scenario, engine):
     return scenario.with_overrides({"simulation": {"engine": engine}})
 
 
-def time_run(scenario, controller, repeat=1):
-    """Best wall time of building and running the loop, and the result."""
-    best, result = np.inf, None
-    for _ in range(repeat):
+def time_run(scenario, controller, repeat=1, min_total=0.0):
+    """Best wall time of building and running the loop, and the result.
+
+    At least ``repeat`` runs, and more until they have taken ``min_total`` seconds:
+    on a shared machine a short run needs more tries than a long one to meet a
+    quiet moment.
+    """
+    best, result, total, n = np.inf, None, 0.0, 0
+    while n < repeat or total < min_total:
         t0 = time.perf_counter()
         result = run_closed_loop(build_closed_loop(scenario, controller))
-        best = min(best, time.perf_counter() - t0)
+        elapsed = time.perf_counter() - t0
+        best, total, n = min(best, elapsed), total + elapsed, n + 1
     return best, result
 
 
@@ -132,9 +140,9 @@ def single_runs(t_final: float, repeat: int, with_straightforward: bool) -> dict
     for case in CASES:
         controller = case.split("-")[0]
         s = scenario_for(case, 0.1, t_final)
-        fused_t, fused = time_run(_engine(s, "fused"), controller, repeat)
+        fused_t, fused = time_run(_engine(s, "fused"), controller, repeat, SINGLE_MIN_TOTAL)
         time_run(_engine(s, "compiled"), controller)  # warm (loads the cached kernels)
-        comp_t, comp = time_run(_engine(s, "compiled"), controller, repeat)
+        comp_t, comp = time_run(_engine(s, "compiled"), controller, repeat, SINGLE_MIN_TOTAL)
         row = {"fused_s": fused_t, "compiled_s": comp_t, "ratio": fused_t / comp_t,
                "target": TARGETS[case],
                "dX": float(np.max(np.abs(comp.X[-1] - fused.X[-1])) / np.max(np.abs(fused.X))),
