@@ -312,31 +312,42 @@ def main(argv=None) -> int:
     p.add_argument("--scaling", action="store_true", help="also the performance-page data")
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
-    report = {"cpus": os.cpu_count(), "numba": gyroctl.kernels.HAVE_NUMBA}
-    if "compile" not in args.skip:
-        report["compile_s"] = compile_time()
-        print("compile time (s):", report["compile_s"], flush=True)
-    if "single" not in args.skip:
-        report["single"] = single_runs(args.t_final, args.repeat, not args.no_straightforward)
-    if "process" not in args.skip:
-        report["process"] = whole_process()
-    if "mc" not in args.skip:
+    report = {"cpus": os.cpu_count(), "numba": gyroctl.kernels.HAVE_NUMBA, "load": {}}
+
+    def section(name, measure):
+        # Each section's numbers are written as soon as they are measured, with the
+        # machine's load average around it (a shared machine's other work shows there).
+        before = os.getloadavg()[0]
+        report[name] = measure()
+        report["load"][name] = [before, os.getloadavg()[0]]
+        if args.json:
+            args.json.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+
+    def mc():
         fused = monte_carlo_rate("fused", max(2, args.mc_runs // 8), 2)
         comp = monte_carlo_rate("compiled", args.mc_runs, 2)
-        report["monte_carlo"] = {"fused_runs_per_s": fused, "compiled_runs_per_s": comp,
-                                 "ratio": comp / fused, "target": 15.0,
-                                 "compiled_runs": args.mc_runs,
-                                 "fused_runs": max(2, args.mc_runs // 8)}
         print(f"\nMonte Carlo, sliding disturbed, 2 processes: fused {fused:.3f} runs/s, "
               f"compiled {comp:.3f} runs/s, ratio {comp / fused:.1f} (target 15)", flush=True)
-    report["profile"] = [profile("sliding-nominal", args.t_final),
-                         profile("adaptive-nominal", args.t_final)]
+        return {"fused_runs_per_s": fused, "compiled_runs_per_s": comp, "ratio": comp / fused,
+                "target": 15.0, "compiled_runs": args.mc_runs,
+                "fused_runs": max(2, args.mc_runs // 8)}
+
+    if "compile" not in args.skip:
+        section("compile_s", compile_time)
+        print("compile time (s):", report["compile_s"], flush=True)
+    if "single" not in args.skip:
+        section("single", lambda: single_runs(args.t_final, args.repeat,
+                                              not args.no_straightforward))
+    if "mc" not in args.skip:
+        section("monte_carlo", mc)
+    section("profile", lambda: [profile("sliding-nominal", args.t_final),
+                                profile("adaptive-nominal", args.t_final)])
     if args.search != "none":
-        report["design_search"] = design_search(args.search == "full")
+        section("design_search", lambda: design_search(args.search == "full"))
     if args.scaling:
-        report["scaling"] = scaling(args.repeat)
-    if args.json:
-        args.json.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+        section("scaling", lambda: scaling(args.repeat))
+    if "process" not in args.skip:  # last: the straightforward path's minutes
+        section("process", whole_process)
     return 0
 
 
