@@ -67,13 +67,20 @@ def page(report: dict) -> str:
                       f"{d['ratio']:.1f}x (target 10), same designs: {d['same_designs']}"])
     if extra:
         out += _table(["study", "fused", "compiled", "ratio"], extra)
+    if report.get("load"):
+        out += ["The machine's load average (1 minute) before and after each part of the "
+                "benchmark, for the other work on the shared machine: "
+                + "; ".join(f"{k.replace('_', ' ')} {a:.1f} to {b:.1f}"
+                            for k, (a, b) in report["load"].items())
+                + f" ({report['cpus']} cores).", ""]
     for prof in report.get("profile", []):
         out += [f"Where a compiled run's time goes ({prof['case']}, 20 units, ``odeint`` "
                 f"alone {prof['odeint_s']:.3f} s): {prof['rhs_calls']} right-hand sides x "
                 f"{prof['rhs_us']:.2f} us = {prof['rhs_s']:.3f} s (each call crosses from "
                 f"Fortran through Python into compiled code), {prof['jac_calls']} Jacobians "
                 f"x {prof['jac_us']:.2f} us = {prof['jac_s']:.3f} s, LSODA itself and the "
-                f"crossings {prof['solver_and_glue_s']:.3f} s.", ""]
+                f"crossings {prof['solver_and_glue_s']:.3f} s (in detail: "
+                f"``benchmarks/PROFILE.md``).", ""]
     sc = report.get("scaling")
     if sc:
         out += ["Time per run against the horizon (sliding, nominal) and against the number "
