@@ -8,6 +8,11 @@ the compiled form from its closed-loop kernels, while the Python blocks of
 Python (``kernel.python``), so the ``fused`` and ``interconnect`` engines neither
 pay numba's compile time nor change a bit of their numbers.
 
+Compiled kernels are inlined into the kernels that call them (numba's
+``inline="always"``): a law's closed-loop right-hand side is one piece of machine
+code, with no arrays passed from kernel to kernel at every evaluation (measured in
+``benchmarks/PROFILE.md``).
+
 Compilation is lazy: numba compiles a kernel at its first compiled call and keeps
 the machine code on disk (``cache=True``), so only the first process that uses the
 compiled engine pays for it. Without numba, :func:`kernel` returns the function
