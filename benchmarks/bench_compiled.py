@@ -6,7 +6,8 @@ Side by side in one run, on this machine, for the targets of issue 12:
   nominal and disturbed (hold 0.1), the ``fused`` and ``compiled`` engines and the
   straightforward python-control path (``bench_engines.straightforward``); the
   compiled engine's compile time is measured apart, in a fresh process with an
-  empty numba cache, and the runs are timed after it (best of ``--repeat``);
+  empty numba cache, and the runs are timed after it (both engines: the best of
+  ``--repeat`` runs and of as many more as fit in a second, the machine may be shared);
 - ``gyroctl simulate`` of 60 time units of the literal sliding loop, whole process
   (``--no-plots``), against the straightforward path in its own process;
 - a Monte Carlo of ``--mc-runs`` disturbed sliding runs on 2 processes, fused
@@ -16,7 +17,8 @@ Side by side in one run, on this machine, for the targets of issue 12:
   the chosen designs agree;
 - for the performance page (``--scaling``): time per run against the horizon T
   (10, 20, 50, 100, 200), against the number of hold intervals, and Monte Carlo
-  throughput against the number of workers (1, 2).
+  throughput against the number of workers (1, 2); with each run's compiled floor
+  (``floor_time``: the solver calls alone, timed the same way).
 
 ``--json FILE`` writes every number; ``scripts/make_compiled_performance.py`` turns that
 file into the table and figure of ``docs/performance.rst``.
@@ -25,6 +27,10 @@ Run::
 
     python benchmarks/bench_compiled.py                      # the targets
     python benchmarks/bench_compiled.py --scaling --json benchmarks/compiled.json
+    python benchmarks/bench_compiled.py --search full ...   # the documented 142-run search
+
+Run it with the worktree's ``gyroctl`` first on the path (``PYTHONPATH=.``): a script's
+own directory, not the current one, starts ``sys.path``.
 """
 
 from __future__ import annotations
@@ -39,10 +45,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
 import gyroctl
+from gyroctl.compiled import direct_call
 from gyroctl.simulation import build_closed_loop, run_closed_loop
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -50,6 +58,8 @@ from bench_engines import scenario_for, straightforward  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = ("sliding-nominal", "adaptive-nominal", "sliding-disturbed", "adaptive-disturbed")
+#: Seconds each engine's single runs take at least (best of as many runs as fit).
+SINGLE_MIN_TOTAL = 1.0
 TARGETS = {"sliding-nominal": 15.0, "adaptive-nominal": 15.0, "sliding-disturbed": 10.0,
            "adaptive-disturbed": 10.0}
 
@@ -58,14 +68,51 @@ def _engine(scenario, engine):
     return scenario.with_overrides({"simulation": {"engine": engine}})
 
 
-def time_run(scenario, controller, repeat=1):
-    """Best wall time of building and running the loop, and the result."""
-    best, result = np.inf, None
-    for _ in range(repeat):
+def time_run(scenario, controller, repeat=1, min_total=0.0):
+    """Best wall time of building and running the loop, and the result.
+
+    At least ``repeat`` runs, and more until they have taken ``min_total`` seconds:
+    on a shared machine a short run needs more tries than a long one to meet a
+    quiet moment.
+    """
+    best, result, total, n = np.inf, None, 0.0, 0
+    while n < repeat or total < min_total:
         t0 = time.perf_counter()
         result = run_closed_loop(build_closed_loop(scenario, controller))
-        best = min(best, time.perf_counter() - t0)
+        elapsed = time.perf_counter() - t0
+        best, total, n = min(best, elapsed), total + elapsed, n + 1
     return best, result
+
+
+def floor_time(scenario, controller, repeat=1) -> float:
+    """Best wall time of the compiled engine's solver calls alone: the compiled floor.
+
+    The run's segments and parameter vectors are prepared before the clock starts;
+    timed is ``odeint`` over each segment, with the compiled right-hand side and
+    Jacobian, the engine's tolerances and output times, as ``_compiled_segment``
+    calls it. What the engine adds per segment in Python (the parameter vector, the
+    divergence verdict, the output signals, assembling the result) is left out;
+    the crossings from Fortran into the compiled kernels stay in.
+    """
+    from scipy.integrate import odeint
+
+    loop = build_closed_loop(scenario, controller)
+    run_closed_loop(loop)  # warm; a sound run
+    sim, c = scenario.simulation, loop.compiled
+    grid = np.linspace(0.0, loop.t_final, sim.n_points)
+    segments = [(np.concatenate([[a], grid[(grid > a) & (grid < b)], [b]]),
+                 loop.compiled_parameters(k)) for a, b, k in loop.segments(grid)]
+    hmax = sim.max_step if np.isfinite(sim.max_step) else 0.0
+    best = np.inf
+    for _ in range(repeat):
+        status = np.array([0.0, 0.0, 0.0, float(sim.max_evaluations)])
+        x = loop.x0
+        t0 = time.perf_counter()
+        for T_seg, p in segments:
+            x = odeint(c.rhs, x, T_seg, args=(p, status), Dfun=c.jacobian, rtol=sim.rtol,
+                       atol=sim.atol, hmax=hmax, mxstep=10**8, tcrit=T_seg[-1:])[-1]
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def compile_time() -> dict:
@@ -93,9 +140,9 @@ def single_runs(t_final: float, repeat: int, with_straightforward: bool) -> dict
     for case in CASES:
         controller = case.split("-")[0]
         s = scenario_for(case, 0.1, t_final)
-        fused_t, fused = time_run(_engine(s, "fused"), controller)
+        fused_t, fused = time_run(_engine(s, "fused"), controller, repeat, SINGLE_MIN_TOTAL)
         time_run(_engine(s, "compiled"), controller)  # warm (loads the cached kernels)
-        comp_t, comp = time_run(_engine(s, "compiled"), controller, repeat)
+        comp_t, comp = time_run(_engine(s, "compiled"), controller, repeat, SINGLE_MIN_TOTAL)
         row = {"fused_s": fused_t, "compiled_s": comp_t, "ratio": fused_t / comp_t,
                "target": TARGETS[case],
                "dX": float(np.max(np.abs(comp.X[-1] - fused.X[-1])) / np.max(np.abs(fused.X))),
@@ -192,7 +239,8 @@ def scaling(repeat: int) -> dict:
     case = "sliding-nominal"
     for T in (10.0, 20.0, 50.0, 100.0, 200.0):
         s = scenario_for(case, 0.1, T)
-        row = {"compiled_s": time_run(_engine(s, "compiled"), "sliding", repeat)[0]}
+        row = {"compiled_s": time_run(_engine(s, "compiled"), "sliding", repeat)[0],
+               "floor_s": floor_time(_engine(s, "compiled"), "sliding", repeat)}
         if T <= 50.0:  # the fused engine's longer runs would take minutes
             row["fused_s"] = time_run(_engine(s, "fused"), "sliding")[0]
         out["horizon"][f"{T:g}"] = row
@@ -201,6 +249,7 @@ def scaling(repeat: int) -> dict:
         s = scenario_for("sliding-disturbed", hold, 20.0)
         n = int(round(20.0 / hold))
         row = {"compiled_s": time_run(_engine(s, "compiled"), "sliding", repeat)[0],
+               "floor_s": floor_time(_engine(s, "compiled"), "sliding", repeat),
                "fused_s": time_run(_engine(s, "fused"), "sliding")[0]}
         out["holds"][str(n)] = row
         print(f"{n:4d} hold intervals: " + ", ".join(f"{k} {v:.3f}" for k, v in row.items()),
@@ -227,6 +276,9 @@ def profile(case: str = "sliding-nominal", t_final: float = 20.0) -> dict:
     c, p = loop.compiled, loop.compiled_parameters(None)
     status = np.array([0.0, 0.0, 0.0, 1e12])
     T = np.linspace(0.0, t_final, s.simulation.n_points)
+    # The compiled versions themselves, as the engine hands them to odeint.
+    c = SimpleNamespace(**{name: direct_call(getattr(c, name), loop.x0, 0.0, p, status)
+                           for name in ("rhs", "jacobian")})
     t0 = time.perf_counter()
     _, info = odeint(c.rhs, loop.x0, T, args=(p, status), Dfun=c.jacobian,
                      rtol=s.simulation.rtol, atol=s.simulation.atol,
@@ -251,7 +303,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--t-final", type=float, default=20.0)
-    p.add_argument("--repeat", type=int, default=3, help="compiled runs timed (best of)")
+    p.add_argument("--repeat", type=int, default=3, help="runs timed (best of)")
     p.add_argument("--no-straightforward", action="store_true")
     p.add_argument("--mc-runs", type=int, default=64)
     p.add_argument("--search", choices=["quick", "full", "none"], default="quick")
@@ -260,31 +312,42 @@ def main(argv=None) -> int:
     p.add_argument("--scaling", action="store_true", help="also the performance-page data")
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
-    report = {"cpus": os.cpu_count(), "numba": gyroctl.kernels.HAVE_NUMBA}
-    if "compile" not in args.skip:
-        report["compile_s"] = compile_time()
-        print("compile time (s):", report["compile_s"], flush=True)
-    if "single" not in args.skip:
-        report["single"] = single_runs(args.t_final, args.repeat, not args.no_straightforward)
-    if "process" not in args.skip:
-        report["process"] = whole_process()
-    if "mc" not in args.skip:
+    report = {"cpus": os.cpu_count(), "numba": gyroctl.kernels.HAVE_NUMBA, "load": {}}
+
+    def section(name, measure):
+        # Each section's numbers are written as soon as they are measured, with the
+        # machine's load average around it (a shared machine's other work shows there).
+        before = os.getloadavg()[0]
+        report[name] = measure()
+        report["load"][name] = [before, os.getloadavg()[0]]
+        if args.json:
+            args.json.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+
+    def mc():
         fused = monte_carlo_rate("fused", max(2, args.mc_runs // 8), 2)
         comp = monte_carlo_rate("compiled", args.mc_runs, 2)
-        report["monte_carlo"] = {"fused_runs_per_s": fused, "compiled_runs_per_s": comp,
-                                 "ratio": comp / fused, "target": 15.0,
-                                 "compiled_runs": args.mc_runs,
-                                 "fused_runs": max(2, args.mc_runs // 8)}
         print(f"\nMonte Carlo, sliding disturbed, 2 processes: fused {fused:.3f} runs/s, "
               f"compiled {comp:.3f} runs/s, ratio {comp / fused:.1f} (target 15)", flush=True)
-    report["profile"] = [profile("sliding-nominal", args.t_final),
-                         profile("adaptive-nominal", args.t_final)]
+        return {"fused_runs_per_s": fused, "compiled_runs_per_s": comp, "ratio": comp / fused,
+                "target": 15.0, "compiled_runs": args.mc_runs,
+                "fused_runs": max(2, args.mc_runs // 8)}
+
+    if "compile" not in args.skip:
+        section("compile_s", compile_time)
+        print("compile time (s):", report["compile_s"], flush=True)
+    if "single" not in args.skip:
+        section("single", lambda: single_runs(args.t_final, args.repeat,
+                                              not args.no_straightforward))
+    if "mc" not in args.skip:
+        section("monte_carlo", mc)
+    section("profile", lambda: [profile("sliding-nominal", args.t_final),
+                                profile("adaptive-nominal", args.t_final)])
     if args.search != "none":
-        report["design_search"] = design_search(args.search == "full")
+        section("design_search", lambda: design_search(args.search == "full"))
     if args.scaling:
-        report["scaling"] = scaling(args.repeat)
-    if args.json:
-        args.json.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+        section("scaling", lambda: scaling(args.repeat))
+    if "process" not in args.skip:  # last: the straightforward path's minutes
+        section("process", whole_process)
     return 0
 
 

@@ -8,6 +8,11 @@ the compiled form from its closed-loop kernels, while the Python blocks of
 Python (``kernel.python``), so the ``fused`` and ``interconnect`` engines neither
 pay numba's compile time nor change a bit of their numbers.
 
+Compiled kernels are inlined into the kernels that call them (numba's
+``inline="always"``): a law's closed-loop right-hand side is one piece of machine
+code, with no arrays passed from kernel to kernel at every evaluation (measured in
+``benchmarks/PROFILE.md``).
+
 Compilation is lazy: numba compiles a kernel at its first compiled call and keeps
 the machine code on disk (``cache=True``), so only the first process that uses the
 compiled engine pays for it. Without numba, :func:`kernel` returns the function
@@ -81,7 +86,7 @@ def kernel(function: Callable) -> Callable:
     if _numba is None:  # pragma: no cover
         function.python = function
         return function
-    dispatcher = _numba.njit(cache=True)(function)
+    dispatcher = _numba.njit(cache=True, inline="always")(function)
     dispatcher.python = types.FunctionType(
         function.__code__, _PythonNamespace(function.__globals__), function.__name__,
         function.__defaults__, function.__closure__)
@@ -120,16 +125,14 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 if _numba is not None:
     from numba.extending import overload as _overload
 
-    @_overload(dot)
+    @_overload(dot, inline="always")
     def _dot_compiled(a, b):
         if b.ndim == 1:
             def matvec(a, b):
                 out = np.zeros(a.shape[0])
                 for i in range(a.shape[0]):
-                    acc = 0.0
                     for j in range(a.shape[1]):
-                        acc += a[i, j] * b[j]
-                    out[i] = acc
+                        out[i] += a[i, j] * b[j]
                 return out
             return matvec
 
