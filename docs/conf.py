@@ -160,6 +160,11 @@ sphinx_gallery_conf = gyroctl_gallery.gallery_conf(
         "least_squares_baseline": ["--preset", "benchmark", "--t-final", "20"],
         "monte_carlo_dask": ["--preset", "benchmark", "--t-final", "1", "--n-runs", "8",
                              "--workers", "2"],
+        # Shorter than the defaults: four test frequencies (not eleven), 0.5 s of
+        # Allan record (not 5 s), one preset over 50 time units with one bisection.
+        "operation": ["--preset", "benchmark", "--t-final", "100",
+                      "--frequencies", "40,400,800,1600", "--allan-t-final", "500"],
+        "sample_time_study": ["--preset", "benchmark", "--t-final", "50", "--refine", "1"],
         "sigma_modification": ["--preset", "benchmark", "--t-final", "100"],
     },
     default_argv=["--preset", "fei2012"],
