@@ -62,7 +62,7 @@ def responses(scenario: gyroctl.Scenario, rate: dict, t_final: float) -> dict:
 
 def response_figure(results: dict, title: str, w0: float, zoom: tuple[float, float]):
     """The estimates (solid) against the true rate (dashed), in rad/s against ms:
-    the whole run above, ``zoom`` (time units) below."""
+    the whole run above, ``zoom`` (time units) below, both scaled to the true rate."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 6), layout="tight")
@@ -78,6 +78,10 @@ def response_figure(results: dict, title: str, w0: float, zoom: tuple[float, flo
                 label="true rate")
         ax.set_xlabel("t (ms)")
         ax.set_ylabel("Omega_z (rad/s)")
+        # The scale of the rate's change: a law's start transient may run off it.
+        lo_rate, hi_rate = first.omega_z_true.min() * w0, first.omega_z_true.max() * w0
+        span = max(hi_rate - lo_rate, 0.1 * abs(hi_rate), 1e-12)
+        ax.set_ylim(lo_rate - 0.6 * span, hi_rate + 0.6 * span)
     axes[0].set_title(title)
     axes[1].set_title(f"zoom: {lo * ms:.3g} to {hi * ms:.3g} ms")
     axes[0].legend(fontsize="small")

@@ -134,9 +134,11 @@ def main(argv=None) -> None:
             fails = "-" if lim.failed_at is None else f"{lim.failed_at:.4g}"
             print(f"{preset:<19} {law:<10} {cells} {fails:>9} {len(lim.tried):>4} "
                   f"{seconds[preset][law]:>8.1f}", flush=True)
-    first = next(iter(next(iter(limits.values())).values()))
-    print(f"resonance of the plant: {first.resonance * first.w0 / (2 * math.pi):.4g} Hz "
-          f"(w0 = {first.w0:g} rad/s: 1 time unit = {1e3 / first.w0:g} ms)")
+    for preset, laws in limits.items():
+        lim = next(iter(laws.values()))
+        print(f"{preset}: lower resonance of the plant "
+              f"{lim.resonance * lim.w0 / (2 * math.pi) / 1e3:.4g} kHz "
+              f"(w0 = {lim.w0:g} rad/s: 1 time unit = {1e3 / lim.w0:g} ms)")
 
     study_figure(limits, args.t_final).savefig(args.out / "sample_time_study.png", dpi=150)
     record = {"tolerance": TOLERANCE, "t_final": args.t_final, "refine": args.refine,
