@@ -160,11 +160,13 @@ sphinx_gallery_conf = gyroctl_gallery.gallery_conf(
         "least_squares_baseline": ["--preset", "benchmark", "--t-final", "20"],
         "monte_carlo_dask": ["--preset", "benchmark", "--t-final", "1", "--n-runs", "8",
                              "--workers", "2"],
-        # Shorter than the defaults: four test frequencies (not eleven), 0.5 s of
-        # Allan record (not 5 s), one preset over 50 time units with one bisection.
+        # Shorter than the defaults (docs/tutorials/operation.rst says so): four test
+        # frequencies (not eleven), 1 s of Allan record (not 5 s); one preset over 30
+        # time units with one bisection. About 25 s and 35 s (numba compiles each
+        # law's sampled loop, about 10 s a law).
         "operation": ["--preset", "benchmark", "--t-final", "100",
-                      "--frequencies", "40,400,800,1600", "--allan-t-final", "500"],
-        "sample_time_study": ["--preset", "benchmark", "--t-final", "50", "--refine", "1"],
+                      "--frequencies", "40,400,800,1600", "--allan-t-final", "1000"],
+        "sample_time_study": ["--preset", "benchmark", "--t-final", "30", "--refine", "1"],
         "sigma_modification": ["--preset", "benchmark", "--t-final", "100"],
     },
     default_argv=["--preset", "fei2012"],

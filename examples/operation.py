@@ -169,8 +169,8 @@ def main(argv=None) -> None:
     print(allan.to_text(), end="")
     noise = "the preset's disturbance" if args.white_psd is None \
         else f"white noise, S = {args.white_psd:g}"
-    allan_figure(allan.results, title=f"Allan deviation of the rate estimate, "
-                 f"{shipped.name}, {noise}, {allan_T / w0:g} s"
+    allan_figure(allan.results, title=f"Allan deviation of the rate estimate\n"
+                 f"{shipped.name}, {noise}, {allan_T / w0:g} s record"
                  ).savefig(args.out / "operation_4_allan.png", dpi=150)
     print(f"figures in {args.out}/operation_[1-4]_*.png (sine period {period / w0 * 1e3:g} "
           f"ms = {period:g} time units, {math.floor(T / period)} periods in the horizon)")

@@ -70,14 +70,14 @@ def study_figure(limits: dict, t_final: float | None):
                 ax.plot(*zip(*bad, strict=True), "x", color=color, ms=8,
                         label=f"{law}: error > 1 %")
             if lost:  # tracking lost or diverged: no error to show, drawn at the top
-                ax.plot(lost, [1.0] * len(lost), "^", color=color, mfc="none",
-                        label=f"{law}: tracking lost")
+                ax.plot(lost, [1.5 ** k] * len(lost), "^", color=color, mfc="none",
+                        label=f"{law}: tracking lost or diverged")
             if lim.sample_time is not None:
                 ax.axvline(lim.sample_time * us, color=color, ls=":", lw=1.2)
         ax.axhline(TOLERANCE, color="k", ls="--", lw=0.8, label="1 % tolerance")
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_ylim(top=1.5)
+        ax.set_ylim(top=4.0)
         ax.set_xlabel("controller sample time (us)")
         ax.set_ylabel("relative Omega_z error at the end")
         horizon = "" if t_final is None else f", t_final = {t_final:g}"
