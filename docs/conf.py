@@ -150,7 +150,7 @@ nitpick_ignore_regex += [
 # below (the presets' own 20-time-unit horizon for the paper's figures, shorter
 # ones for the studies), and its figures, with captions and alt text, its output
 # and a download link for the script appear on one page per example
-# (docs/_ext/gyroctl_gallery.py). The whole gallery runs in about a minute.
+# (docs/_ext/gyroctl_gallery.py). The whole gallery runs in about two minutes.
 sphinx_gallery_conf = gyroctl_gallery.gallery_conf(
     examples=os.path.join(_HERE, "..", "examples"),
     gallery=os.path.join(_HERE, "auto_examples"),
