@@ -140,6 +140,10 @@ if "control" in _EXTERNAL_WITHOUT_INVENTORY:
 # Sphinx splits the annotation ``tuple[complex, ...]`` of a dataclass field at its
 # comma; the pieces name nothing, with or without inventories.
 nitpick_ignore_regex += [(r"py:class", r"tuple\[complex|\.\.\.\]?")]
+# gyroctl.sampled.run_sampled's docstring names the private, undocumented
+# _sampled_walk with :func:; until it says ``_sampled_walk``, that one reference is
+# let through.
+nitpick_ignore_regex += [(r"py:func", r"_sampled_walk")]
 # matplotlib has no inventory in docs/_inv at all (gyroctl imports it only to plot).
 nitpick_ignore_regex += [
     (r"py:(class|obj|data|func|mod|attr|meth)", r"(matplotlib|mpl)(\..*)?"),
@@ -150,7 +154,7 @@ nitpick_ignore_regex += [
 # below (the presets' own 20-time-unit horizon for the paper's figures, shorter
 # ones for the studies), and its figures, with captions and alt text, its output
 # and a download link for the script appear on one page per example
-# (docs/_ext/gyroctl_gallery.py). The whole gallery runs in about a minute.
+# (docs/_ext/gyroctl_gallery.py). The whole gallery runs in about two minutes.
 sphinx_gallery_conf = gyroctl_gallery.gallery_conf(
     examples=os.path.join(_HERE, "..", "examples"),
     gallery=os.path.join(_HERE, "auto_examples"),
@@ -160,6 +164,13 @@ sphinx_gallery_conf = gyroctl_gallery.gallery_conf(
         "least_squares_baseline": ["--preset", "benchmark", "--t-final", "20"],
         "monte_carlo_dask": ["--preset", "benchmark", "--t-final", "1", "--n-runs", "8",
                              "--workers", "2"],
+        # Shorter than the defaults (docs/tutorials/operation.rst says so): four test
+        # frequencies (not eleven), 1 s of Allan record (not 5 s); one preset over 30
+        # time units with one bisection. About 25 s and 35 s (numba compiles each
+        # law's sampled loop, about 10 s a law).
+        "operation": ["--preset", "benchmark", "--t-final", "100",
+                      "--frequencies", "40,400,800,1600", "--allan-t-final", "1000"],
+        "sample_time_study": ["--preset", "benchmark", "--t-final", "30", "--refine", "1"],
         "sigma_modification": ["--preset", "benchmark", "--t-final", "100"],
     },
     default_argv=["--preset", "fei2012"],
