@@ -140,10 +140,6 @@ if "control" in _EXTERNAL_WITHOUT_INVENTORY:
 # Sphinx splits the annotation ``tuple[complex, ...]`` of a dataclass field at its
 # comma; the pieces name nothing, with or without inventories.
 nitpick_ignore_regex += [(r"py:class", r"tuple\[complex|\.\.\.\]?")]
-# gyroctl.sampled.run_sampled's docstring names the private, undocumented
-# _sampled_walk with :func:; until it says ``_sampled_walk``, that one reference is
-# let through.
-nitpick_ignore_regex += [(r"py:func", r"_sampled_walk")]
 # matplotlib has no inventory in docs/_inv at all (gyroctl imports it only to plot).
 nitpick_ignore_regex += [
     (r"py:(class|obj|data|func|mod|attr|meth)", r"(matplotlib|mpl)(\..*)?"),

@@ -63,7 +63,7 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
 
     The law is evaluated by its compiled kernels on ``engine = "compiled"`` and by
     its Python block otherwise. With compiled kernels, a constant rate and
-    ``exact=True`` the whole run is one compiled loop (:func:`_sampled_walk`) over a
+    ``exact=True`` the whole run is one compiled loop (``_sampled_walk``) over a
     table of the segments, the same numbers as this module's Python loop to round-off.
 
     Parameters
@@ -172,7 +172,7 @@ def _run_compiled_exact(loop, grid, progress):
     :meth:`~gyroctl.simulation.ClosedLoop.segment_table` and every output time), the
     8 x 16 exponential of each distinct step between nodes, and per step its hold
     interval and whether a sample starts there (with that sample's noise row).
-    :func:`_sampled_walk` walks them, in one chunk between two progress reports.
+    ``_sampled_walk`` walks them, in one chunk between two progress reports.
     """
     sim, c = loop.scenario.simulation, loop.compiled
     T, Ts = loop.t_final, loop.sample_time
