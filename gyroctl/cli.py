@@ -131,6 +131,8 @@ def _parser() -> _Parser:
     bw.add_argument("--engine", default="compiled", choices=("compiled", "fused",
                                                               "interconnect", "scenario"),
                     help="engine of the runs (default: compiled; 'scenario': its own)")
+    bw.add_argument("--workers", type=int, metavar="W",
+                    help="worker processes (default: one per CPU; 1 runs in this process)")
     bw.add_argument("--out", required=True, metavar="DIR", help="output folder")
     bw.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
@@ -146,6 +148,8 @@ def _parser() -> _Parser:
     al.add_argument("--engine", default="compiled", choices=("compiled", "fused",
                                                               "interconnect", "scenario"),
                     help="engine of the runs (default: compiled; 'scenario': its own)")
+    al.add_argument("--workers", type=int, metavar="W",
+                    help="worker processes (default: one per CPU; 1 runs in this process)")
     al.add_argument("--out", required=True, metavar="DIR", help="output folder")
     al.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
@@ -494,9 +498,11 @@ def _cmd_bandwidth(args) -> int:
             scenario, controllers, frequencies_hz=_frequencies(args.frequencies),
             amplitude_rad_s=args.amplitude, condition=args.condition,
             engine=None if args.engine == "scenario" else args.engine,
+            workers=args.workers,
             progress=lambda done, total: progress.show(f"{done} / {total} runs"))
     except ParameterError as exc:
-        names = {"frequencies_hz": "--frequencies", "amplitude_rad_s": "--amplitude"}
+        names = {"frequencies_hz": "--frequencies", "amplitude_rad_s": "--amplitude",
+                 "workers": "--workers"}
         if exc.field in names:
             raise ParameterError(names[exc.field], str(exc).split(": ", 1)[1]) from None
         raise
@@ -531,10 +537,11 @@ def _cmd_allan(args) -> int:
         study = allan_study(scenario, controllers, t_final=args.t_final,
                             transient=args.transient,
                             engine=None if args.engine == "scenario" else args.engine,
+                            workers=args.workers,
                             progress=lambda done, total: progress.show(
                                 f"{done} / {total} laws"))
     except ParameterError as exc:
-        names = {"t_final": "--t-final", "transient": "--transient"}
+        names = {"t_final": "--t-final", "transient": "--transient", "workers": "--workers"}
         if exc.field in names:
             raise ParameterError(names[exc.field], str(exc).split(": ", 1)[1]) from None
         raise

@@ -34,7 +34,11 @@ class ParameterError(GyroctlError, ValueError):
 
     def __init__(self, field: str, message: str) -> None:
         self.field = field
+        self.message = message
         super().__init__(f"{field}: {message}")
+
+    def __reduce__(self):  # picklable across process pools
+        return (type(self), (self.field, self.message))
 
 
 class ConfigError(ParameterError):

@@ -27,7 +27,8 @@ W0 = 1000.0
 @pytest.fixture(scope="module")
 def bandwidth_study():
     s = gyroctl.load_scenario("benchmark-identify")
-    return rate_bandwidth(s, ["adaptive", "sliding"], frequencies_hz=[10.0, 2000.0])
+    return rate_bandwidth(s, ["adaptive", "sliding"], frequencies_hz=[10.0, 2000.0],
+                          workers=1)
 
 
 def test_bandwidth_study_returns_frequency_responses(bandwidth_study):
@@ -85,11 +86,25 @@ def test_default_frequencies_span_the_drive_frequency():
     ({"amplitude_rad_s": 0.0}, "amplitude_rad_s"),
     ({"engine": "warp"}, "engine"),
     ({"condition": "stormy"}, "condition"),
+    ({"workers": 0}, "workers"),
 ])
 def test_bandwidth_bad_arguments(kwargs, field):
     with pytest.raises(ParameterError) as info:
         rate_bandwidth(gyroctl.load_scenario("benchmark"), "adaptive", **kwargs)
     assert info.value.field == field
+
+
+def test_worker_processes_give_the_same_numbers(bandwidth_study):
+    # Two worker processes (spawned, each with its own numba cache load) against the
+    # runs in this process: the same equations, the same bits.
+    s = gyroctl.load_scenario("benchmark-identify")
+    pooled = rate_bandwidth(s, ["adaptive", "sliding"], frequencies_hz=[10.0, 2000.0],
+                            workers=2)
+    for law in ("adaptive", "sliding"):
+        assert [f.gain for f in pooled.fits[law]] == [f.gain for f in
+                                                      bandwidth_study.fits[law]]
+        assert [f.phase_deg for f in pooled.fits[law]] == [
+            f.phase_deg for f in bandwidth_study.fits[law]]
 
 
 def test_allan_study_needs_noise():
@@ -103,7 +118,7 @@ def test_allan_study_needs_noise():
 def test_allan_study_on_a_short_noisy_run():
     s = gyroctl.load_scenario("benchmark-identify").with_overrides(
         {"disturbance": {"matched_std": 0.0, "kind": "white", "psd": 1e-4, "hold": 0.1}})
-    study = allan_study(s, ["adaptive"], t_final=200.0)
+    study = allan_study(s, ["adaptive"], t_final=200.0, workers=1)
     r = study.results["adaptive"]
     assert r.sample_rate_hz == pytest.approx(W0 / 0.1)
     assert r.n_samples == 1801  # t >= 20 (10 % of 200) every 0.1
@@ -144,7 +159,7 @@ def test_sample_time_limit_brackets_the_limit():
 def test_cli_bandwidth_writes_its_files(capsys, tmp_path):
     out = tmp_path / "bw"
     code = main(["bandwidth", "--preset", "benchmark-identify", "--controller", "adaptive",
-                 "--frequencies", "50,2000", "--out", str(out)])
+                 "--frequencies", "50,2000", "--workers", "1", "--out", str(out)])
     text = capsys.readouterr().out
     assert code == EXIT_OK, text
     data = json.loads((out / "bandwidth.json").read_text())
@@ -163,6 +178,7 @@ def test_cli_bandwidth_writes_its_files(capsys, tmp_path):
     (["bandwidth", "--frequencies", "1,x"], "--frequencies"),
     (["bandwidth", "--frequencies", "-5"], "--frequencies"),
     (["bandwidth", "--amplitude", "-1"], "--amplitude"),
+    (["bandwidth", "--frequencies", "100", "--workers", "0"], "--workers"),
     (["allan", "--t-final", "0"], "--t-final"),
     (["allan", "--preset", "benchmark", "--t-final", "100", "--transient", "99"],
      "--transient"),
@@ -186,7 +202,7 @@ def test_cli_allan_without_noise_names_the_section(capsys, tmp_path, write_confi
 def test_cli_allan_writes_its_files(capsys, tmp_path):
     out = tmp_path / "a"
     code = main(["allan", "--preset", "benchmark-identify", "--controller", "adaptive",
-                 "--t-final", "100", "--out", str(out)])
+                 "--t-final", "100", "--workers", "1", "--out", str(out)])
     assert code == EXIT_OK, capsys.readouterr()
     data = json.loads((out / "allan.json").read_text())
     assert list(data) == ["adaptive"]

@@ -589,11 +589,14 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
 
 
 def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
-             max_workers: int | None, progress: Callable[[int, int], None] | None
-             ) -> list[dict]:
-    """Outcomes of ``tasks``, in their order; the default pool is created and shut down.
+             max_workers: int | None, progress: Callable[[int, int], None] | None,
+             function: Callable[[dict], dict] = _run_task) -> list[dict]:
+    """Outcomes of ``function(task)`` for ``tasks``, in their order; the default pool is
+    created and shut down.
 
-    Tasks are submitted lazily, a bounded number in flight at a time.
+    Tasks are submitted lazily, a bounded number in flight at a time. Every study
+    that runs simulations in worker processes goes through here (``function`` a
+    module-level function of plain data).
     """
     own = executor is None
     pool = _default_executor(max_workers, n_tasks) if own else executor
@@ -614,7 +617,7 @@ def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
                     break
                 # Positional arguments only: some executors (Dask's) take keywords.
                 with _workers_ignore_sigint(own):
-                    futures[pool.submit(_run_task, item[1])] = item[0]
+                    futures[pool.submit(function, item[1])] = item[0]
             if not futures:
                 break
             finished, _ = wait(list(futures), return_when=FIRST_COMPLETED)

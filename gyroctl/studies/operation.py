@@ -178,6 +178,53 @@ class RateBandwidth:
         return "\n".join(lines) + "\n"
 
 
+def _task(scenario: Scenario, **fields) -> dict:
+    """A worker's task: the scenario as plain data, the registered laws, ``fields``."""
+    from ..controllers import controller_names, get_controller, plugin_files
+
+    laws = tuple(get_controller(n) for n in controller_names())  # plug-ins included
+    return {"source": scenario.to_dict(), "name": scenario.name, "plugins": plugin_files(),
+            "laws": laws, **fields}
+
+
+def _task_scenario(task: dict) -> Scenario:
+    from ..config import scenario_from_dict
+    from ..controllers import ensure_registered
+
+    ensure_registered(task["plugins"], task["laws"])  # a worker knows the parent's laws
+    return scenario_from_dict(task["source"], name=task["name"])
+
+
+def _bandwidth_task(task: dict) -> dict:
+    """One test frequency of one law, on a worker: plain data in and out."""
+    fit, seconds = _bandwidth_run(_task_scenario(task), task["law"], task["frequency"],
+                                  task["amplitude"], task["settle"])
+    return {"fit": fit, "seconds": seconds}
+
+
+def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> list[dict]:
+    """``function`` over ``tasks``: in this process (``workers == 1``) or a process pool."""
+    if workers == 1:
+        out = []
+        for i, task in enumerate(tasks):
+            out.append(function(task))
+            if progress is not None:
+                progress(i + 1, len(tasks))
+        return out
+    from .montecarlo import _execute
+
+    return _execute(iter(tasks), len(tasks), None, workers, progress, function)
+
+
+def _workers(workers: int | None) -> int | None:
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError("workers", f"expected an integer >= 1, got "
+                             f"{_checks.show(workers)}")
+    return workers
+
+
 def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
                    settle: float | None) -> tuple[SinusoidResponse, float]:
     from ..simulation import simulate
@@ -204,6 +251,7 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
                    frequencies_hz: Sequence[float] | None = None,
                    amplitude_rad_s: float | None = None, condition: str = "nominal",
                    engine: str | None = "compiled", settle: float | None = None,
+                   workers: int | None = None,
                    progress: Callable[[int, int], None] | None = None) -> RateBandwidth:
     """The frequency response of each law's rate estimate to a sinusoidal rate.
 
@@ -234,6 +282,9 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
     settle : float, optional
         Time units before the fitted window (default above); raise it under the
         ``uncertain`` condition, where the estimate must first converge.
+    workers : int, optional
+        Worker processes for the runs (default one per CPU; 1 runs them in this
+        process). The numbers do not depend on it.
     progress : callable, optional
         Called as ``progress(done, total)`` after each run.
 
@@ -282,17 +333,17 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
                                "x0": scenario.reference.state(0.0).tolist(),
                                **({"engine": engine} if engine is not None else {})}
     base = scenario.with_overrides(overrides)
+    workers = _workers(workers)
+    tasks = [_task(base, law=law, frequency=f, amplitude=amplitude, settle=settle)
+             for law in laws for f in freqs]
+    outcomes = iter(_run_tasks(_bandwidth_task, tasks, workers, progress))
     responses, bandwidth, fits, seconds = {}, {}, {}, {}
-    total, done = len(laws) * len(freqs), 0
     for law in laws:
         fits[law], seconds[law] = [], 0.0
-        for f in freqs:
-            fit, s = _bandwidth_run(base, law, f, amplitude, settle)
-            fits[law].append(fit)
-            seconds[law] += s
-            done += 1
-            if progress is not None:
-                progress(done, total)
+        for _ in freqs:
+            outcome = next(outcomes)
+            fits[law].append(outcome["fit"])
+            seconds[law] += outcome["seconds"]
         responses[law] = frequency_response(freqs, [x.gain for x in fits[law]],
                                             [x.phase_deg for x in fits[law]], name=law)
         bandwidth[law] = half_power_bandwidth(responses[law])
@@ -365,9 +416,25 @@ class AllanStudy:
         return "\n".join(lines) + "\n"
 
 
+def _allan_task(task: dict) -> dict:
+    """One law's long run and its Allan deviation, on a worker."""
+    from ..simulation import simulate
+
+    run = _task_scenario(task)
+    w0, t0 = run.plant.w0, task["transient"]
+    start = time.perf_counter()
+    r = simulate(run, task["law"])
+    seconds = time.perf_counter() - start
+    keep = r.t >= t0
+    estimate = r.estimates["omega_z"][keep] * w0  # rad/s
+    bias = float(np.mean(estimate - r.omega_z_true[keep] * w0))
+    return {"result": allan_deviation(estimate, w0 / _ALLAN_DT), "bias": bias,
+            "seconds": seconds}
+
+
 def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
                 t_final: float | None = None, transient: float | None = None,
-                engine: str | None = "compiled",
+                engine: str | None = "compiled", workers: int | None = None,
                 progress: Callable[[int, int], None] | None = None) -> AllanStudy:
     """The overlapping Allan deviation of each law's rate estimate in a long run.
 
@@ -389,6 +456,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         Time units left out at the start (default 10 % of the horizon).
     engine : str or None
         The engine (default ``"compiled"``; None: the scenario's).
+    workers : int, optional
+        Worker processes, one law each (default one per CPU; 1: this process).
     progress : callable, optional
         Called as ``progress(done, total)`` after each law's run.
 
@@ -403,7 +472,6 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     DivergenceError
         If a run diverges.
     """
-    from ..simulation import simulate
 
     _checks.instance("scenario", scenario, Scenario)
     laws = resolve_controllers(controllers, "controllers")
@@ -425,18 +493,11 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         "t_final": T, "n_points": n, "k0_scale": 1.0, "max_evaluations": _budget(scenario, T),
         "x0": scenario.reference.state(0.0).tolist(),
         **({"engine": engine} if engine is not None else {})}})
-    w0 = scenario.plant.w0
-    results, bias, seconds = {}, {}, {}
-    for i, law in enumerate(laws):
-        start = time.perf_counter()
-        r = simulate(run, law)
-        seconds[law] = time.perf_counter() - start
-        keep = r.t >= t0
-        estimate = r.estimates["omega_z"][keep] * w0  # rad/s
-        bias[law] = float(np.mean(estimate - r.omega_z_true[keep] * w0))
-        results[law] = allan_deviation(estimate, w0 / _ALLAN_DT)
-        if progress is not None:
-            progress(i + 1, len(laws))
+    tasks = [_task(run, law=law, transient=t0) for law in laws]
+    outcomes = _run_tasks(_allan_task, tasks, _workers(workers), progress)
+    results = {law: o["result"] for law, o in zip(laws, outcomes, strict=True)}
+    bias = {law: o["bias"] for law, o in zip(laws, outcomes, strict=True)}
+    seconds = {law: o["seconds"] for law, o in zip(laws, outcomes, strict=True)}
     return AllanStudy(scenario=run, transient=t0, results=results, mean_error_rad_s=bias,
                       run_seconds=seconds)
 
