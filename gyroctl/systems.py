@@ -90,16 +90,12 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float | N
     """
     A, B = plant_matrices(params)
     input_matrix = np.hstack([B, B, np.eye(4)])  # d f / d [u, fm, fu]
+    check = _evaluation_check(on_evaluation, divergence_bound, label)
     if rate is not None and rate.varies:
-        return _varying_rate_plant(A, input_matrix, rate, divergence_bound, label, name,
-                                   on_evaluation)
+        return _varying_rate_plant(A, input_matrix, rate, check, name)
 
     def update(t, x, u, _params):
-        if on_evaluation is not None:
-            on_evaluation(t)
-        if divergence_bound is not None and state_out_of_bound.python(x, divergence_bound):
-            largest = float(np.max(np.abs(x))) if np.all(np.isfinite(x)) else np.inf
-            raise DivergenceError(label, float(t), divergence_reason(largest, divergence_bound))
+        check(t, x)
         return plant_derivative.python(A, input_matrix, x, u)  # A X + B (u + fm) + fu
 
     def update_jacobian(t, x, u, _params):
@@ -115,8 +111,20 @@ _CORIOLIS = np.zeros((4, 4))
 _CORIOLIS[1, 3], _CORIOLIS[3, 1] = 2.0, -2.0
 
 
-def _varying_rate_plant(A, input_matrix, rate, divergence_bound, label, name,
-                        on_evaluation) -> Block:
+def _evaluation_check(on_evaluation, divergence_bound, label):
+    """``check(t, x)``: count the evaluation, raise when ``x`` left the bound."""
+
+    def check(t, x):
+        if on_evaluation is not None:
+            on_evaluation(t)
+        if divergence_bound is not None and state_out_of_bound.python(x, divergence_bound):
+            largest = float(np.max(np.abs(x))) if np.all(np.isfinite(x)) else np.inf
+            raise DivergenceError(label, float(t), divergence_reason(largest, divergence_bound))
+
+    return check
+
+
+def _varying_rate_plant(A, input_matrix, rate, check, name) -> Block:
     """:func:`plant_block` whose rate follows ``rate`` (``A`` at the base rate)."""
 
     def delta(t, params):
@@ -125,11 +133,7 @@ def _varying_rate_plant(A, input_matrix, rate, divergence_bound, label, name,
         return rate_offset.python(t, rate.a[k], rate.b[k], rate.amplitude, rate.omega)
 
     def update(t, x, u, params):
-        if on_evaluation is not None:
-            on_evaluation(t)
-        if divergence_bound is not None and state_out_of_bound.python(x, divergence_bound):
-            largest = float(np.max(np.abs(x))) if np.all(np.isfinite(x)) else np.inf
-            raise DivergenceError(label, float(t), divergence_reason(largest, divergence_bound))
+        check(t, x)
         return rate_coupling.python(plant_derivative.python(A, input_matrix, x, u), x,
                                     delta(t, params))
 
