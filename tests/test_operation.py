@@ -221,11 +221,16 @@ def test_identification_metrics_use_the_truth_at_each_time():
     assert_allclose(dK, [[0, 0, 0, -0.02], [0, 0.02, 0, 0]], atol=1e-12)
 
 
-def test_simulate_cli_writes_the_truth_and_the_figure(capsys, write_config, tmp_path):
+@pytest.mark.parametrize("profile", ["sine", "step", "table"])
+def test_simulate_cli_writes_the_truth_and_the_figure(capsys, write_config, tmp_path,
+                                                       profile):
     from gyroctl.cli import EXIT_OK, main
 
-    path = write_config('[rate]\nprofile = "sine"\namplitude = 20.0\nfrequency = 50.0\n'
-                        '[simulation]\nt_final = 2.0\n')
+    (tmp_path / "motion.csv").write_text("0,100\n0.001,120\n0.002,90\n", encoding="utf-8")
+    rate = {"sine": 'profile = "sine"\namplitude = 20.0\nfrequency = 50.0\n',
+            "step": 'profile = "step"\nstep_to = 120.0\nstep_time = 0.001\n',
+            "table": 'profile = "table"\nfile = "motion.csv"\n'}[profile]
+    path = write_config(f"[rate]\n{rate}[simulation]\nt_final = 2.0\n")
     out = tmp_path / "run"
     code = main(["simulate", "--preset", "benchmark", "--config", str(path), "--controller",
                  "all", "--out", str(out)])
@@ -234,8 +239,12 @@ def test_simulate_cli_writes_the_truth_and_the_figure(capsys, write_config, tmp_
     for law in gyroctl.controller_names():
         data = np.load(out / f"{law}.npz")
         t = data["t"]
-        assert_allclose(data["omega_z_true"], 0.1 + 0.02 * np.sin(2 * np.pi * 50 * t / W0),
-                        rtol=1e-13)
+        expected = {  # the profiles by hand, non-dimensional (t in units of 1/w0)
+            "sine": 0.1 + 0.02 * np.sin(2 * np.pi * 50 * t / W0),
+            "step": np.where(t >= 1.0, 0.12, 0.1),
+            "table": np.interp(t, [0.0, 1.0, 2.0], [0.1, 0.12, 0.09]),
+        }[profile]
+        assert_allclose(data["omega_z_true"], expected, rtol=1e-13)
         assert (out / f"{law}_omega_z.png").stat().st_size > 0
 
 
