@@ -258,10 +258,13 @@ class SimulationResult:
 
         ``rms_tracking_error`` is :func:`gyroctl.metrics.rms_tracking_error` on the
         default window, the same number as the ``rms_e_norm`` of
-        :func:`gyroctl.metrics.run_metrics` and ``gyroctl compare``.
+        :func:`gyroctl.metrics.run_metrics` and ``gyroctl compare``. With a
+        time-varying ``[rate]``, ``rate_tracking`` is
+        :func:`gyroctl.metrics.rate_tracking_error` of the ``omega_z`` estimate over
+        the second half of the run (RMS, peak, delay; non-dimensional), else ``None``.
         """
         from .check import json_ready
-        from .metrics import relative_error, rms_tracking_error
+        from .metrics import rate_tracking_error, relative_error, rms_tracking_error
 
         final = self.final_estimates()
         truth = self.truth_dict()
@@ -282,6 +285,10 @@ class SimulationResult:
             "alpha_u": self.alpha_u,
             "wall_time_s": self.wall_time,
             "omega_z_true_final": truth_final["omega_z"],
+            # How the estimate follows a time-varying rate, after the first half.
+            "rate_tracking": None if not self.scenario.rate.varies else rate_tracking_error(
+                self.t, self.estimates["omega_z"], self.omega_z_true,
+                (0.5 * float(self.t[-1]), float(self.t[-1]))).to_dict(),
         })
 
     def arrays(self) -> dict[str, np.ndarray]:

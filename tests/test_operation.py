@@ -216,6 +216,12 @@ def test_identification_metrics_use_the_truth_at_each_time():
     assert r.estimate_history().relative_errors()["omega_z"] == pytest.approx(
         abs(r.estimates["omega_z"][-1] - 0.11) / 0.11)
     assert r.summary()["omega_z_true_final"] == pytest.approx(0.11)
+    tracking = r.summary()["rate_tracking"]
+    expected = gyroctl.metrics.rate_tracking_error(r.t, r.estimates["omega_z"],
+                                                   r.omega_z_true, (1.0, 2.0))
+    assert tracking["rms"] == expected.rms and tracking["peak"] == expected.peak
+    assert simulate(s.with_overrides({"rate": {"profile": "constant"}}),
+                    "adaptive").summary()["rate_tracking"] is None
     # K* follows the rate: the Coriolis entries move by -2 and +2 per unit of rate.
     dK = r.K_star_history[-1] - r.K_star
     assert_allclose(dK, [[0, 0, 0, -0.02], [0, 0.02, 0, 0]], atol=1e-12)
