@@ -47,6 +47,19 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="TOML scenario file; keys it sets override the preset")
 
 
+def _add_operation_options(p: argparse.ArgumentParser) -> None:
+    """The options ``bandwidth`` and ``allan`` share (after their own)."""
+    p.add_argument("--controller", default="all", metavar="NAMES",
+                   help="identification law(s) (default: all registered laws)")
+    p.add_argument("--engine", default="compiled", choices=("compiled", "fused",
+                                                             "interconnect", "scenario"),
+                   help="engine of the runs (default: compiled; 'scenario': its own)")
+    p.add_argument("--workers", type=int, metavar="W",
+                   help="worker processes (default: one per CPU; 1 runs in this process)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
+
 def _parser() -> _Parser:
     parser = _Parser(prog="gyroctl", description="Design, check and simulate adaptive "
                      "controllers of a z-axis MEMS vibratory gyroscope (Fei & Yang 2012).")
@@ -119,8 +132,6 @@ def _parser() -> _Parser:
     bw = sub.add_parser("bandwidth", help="the rate bandwidth of each law: its estimate's "
                         "response to a sinusoidal rate, a Bode plot and the -3 dB frequency")
     _add_scenario_options(bw)
-    bw.add_argument("--controller", default="all", metavar="NAMES",
-                    help="identification law(s) (default: all registered laws)")
     bw.add_argument("--frequencies", metavar="F1,F2,...",
                     help="test frequencies in Hz (default: 0.01 to 3 times the drive "
                     "frequency)")
@@ -128,30 +139,16 @@ def _parser() -> _Parser:
                     help="amplitude of the test sine in rad/s (default: 5 %% of omega_z)")
     bw.add_argument("--condition", default="nominal", choices=_CONDITIONS,
                     help="condition of the runs (default: nominal)")
-    bw.add_argument("--engine", default="compiled", choices=("compiled", "fused",
-                                                              "interconnect", "scenario"),
-                    help="engine of the runs (default: compiled; 'scenario': its own)")
-    bw.add_argument("--workers", type=int, metavar="W",
-                    help="worker processes (default: one per CPU; 1 runs in this process)")
-    bw.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    bw.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    _add_operation_options(bw)
 
     al = sub.add_parser("allan", help="the Allan deviation of each law's rate estimate in "
                         "a long noisy run: angle random walk and bias instability")
     _add_scenario_options(al)
-    al.add_argument("--controller", default="all", metavar="NAMES",
-                    help="identification law(s) (default: all registered laws)")
     al.add_argument("--t-final", type=float, metavar="T",
                     help="horizon in time units (default: 5000, 5 s at w0 = 1000 rad/s)")
     al.add_argument("--transient", type=float, metavar="T0",
                     help="time units left out at the start (default: 10 %% of the horizon)")
-    al.add_argument("--engine", default="compiled", choices=("compiled", "fused",
-                                                              "interconnect", "scenario"),
-                    help="engine of the runs (default: compiled; 'scenario': its own)")
-    al.add_argument("--workers", type=int, metavar="W",
-                    help="worker processes (default: one per CPU; 1 runs in this process)")
-    al.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    al.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    _add_operation_options(al)
 
     sub.add_parser("controllers", help="list the registered identification laws")
 
@@ -501,11 +498,8 @@ def _cmd_bandwidth(args) -> int:
             workers=args.workers,
             progress=lambda done, total: progress.show(f"{done} / {total} runs"))
     except ParameterError as exc:
-        names = {"frequencies_hz": "--frequencies", "amplitude_rad_s": "--amplitude",
-                 "workers": "--workers"}
-        if exc.field in names:
-            raise ParameterError(names[exc.field], str(exc).split(": ", 1)[1]) from None
-        raise
+        raise _as_option(exc, {"frequencies_hz": "--frequencies",
+                               "amplitude_rad_s": "--amplitude"}) from None
     finally:
         progress.clear()
     written = write_bandwidth(out, study, force=args.force)
@@ -541,10 +535,7 @@ def _cmd_allan(args) -> int:
                             progress=lambda done, total: progress.show(
                                 f"{done} / {total} laws"))
     except ParameterError as exc:
-        names = {"t_final": "--t-final", "transient": "--transient", "workers": "--workers"}
-        if exc.field in names:
-            raise ParameterError(names[exc.field], str(exc).split(": ", 1)[1]) from None
-        raise
+        raise _as_option(exc, {"t_final": "--t-final", "transient": "--transient"}) from None
     finally:
         progress.clear()
     written = write_allan(out, study, force=args.force)
@@ -552,6 +543,14 @@ def _cmd_allan(args) -> int:
     print(f"{len(controllers)} runs in {time.perf_counter() - start:.1f} s; wrote "
           f"{len(written)} files to {out}/")
     return EXIT_OK
+
+
+def _as_option(exc, names: dict[str, str]):
+    """``exc`` naming the option that set its argument (``--workers`` and ``names``)."""
+    from .errors import ParameterError
+
+    option = {"workers": "--workers", **names}.get(exc.field)
+    return exc if option is None else ParameterError(option, exc.message)
 
 
 def _scenario_only(args):

@@ -46,15 +46,17 @@ from .kernels import (
     state_out_of_bound,
 )
 
-__all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "RATE_SLICE", "RUNAWAY",
-           "OUT_OF_BUDGET",
+__all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "DISTURBANCE_SLICE",
+           "RATE_SLICE", "RUNAWAY", "OUT_OF_BUDGET",
            "RUNAWAY_BOUND", "loop_parameters",
            "loop_derivative", "loop_jacobian", "unpack_plant", "direct_call", "pack_rows"]
 
 #: Length of the plant-reference-disturbance part of the parameter vector.
 PLANT_SIZE = 16 + 32 + 16 + 1 + 6 + 4
-#: Where the rate's ``[a, b, amplitude, omega]`` sit in the parameter vector.
-RATE_SLICE = slice(71, 75)
+#: Where a segment's held disturbance ``[fm1, fm2, fu1 .. fu4]`` and the rate's
+#: ``[a, b, amplitude, omega]`` sit in the parameter vector (as :func:`unpack_plant`
+#: reads them).
+DISTURBANCE_SLICE, RATE_SLICE = slice(65, 71), slice(71, 75)
 
 
 class NotCompiledWarning(UserWarning):

@@ -23,7 +23,8 @@ import numpy as np
 from . import _checks
 from .errors import ParameterError
 
-__all__ = ["DISTURBANCE_KINDS", "DisturbanceSettings", "HeldDisturbance", "held_disturbance"]
+__all__ = ["DISTURBANCE_KINDS", "DisturbanceSettings", "HeldDisturbance", "held_disturbance",
+           "interval_indices"]
 
 #: The kinds of disturbance ``[disturbance] kind`` may name.
 DISTURBANCE_KINDS = ("held", "white")
@@ -131,12 +132,7 @@ class HeldDisturbance:
         return float(np.linalg.norm(self.unmatched, axis=1).max(initial=0.0))
 
     def _indices(self, t) -> np.ndarray:
-        q = np.asarray(t, dtype=float) / self.hold
-        k = np.rint(q)
-        # A boundary k * hold (see boundaries) starts interval k even when rounding puts
-        # it an ulp below the exact product, where floor would give k - 1.
-        k = np.where(np.abs(q - k) <= 1e-9 * np.maximum(k, 1.0), k, np.floor(q))
-        return np.clip(k, 0, self.n_holds - 1).astype(int)
+        return interval_indices(t, self.hold, self.n_holds)
 
     def index(self, t: float) -> int:
         """Index of the hold interval containing ``t`` (the last one beyond the end).
@@ -186,6 +182,33 @@ class HeldDisturbance:
         """
         idx = self._indices(t)
         return self.matched[idx], self.unmatched[idx]
+
+
+def interval_indices(t, period: float, n: int) -> np.ndarray:
+    """``k`` with ``k period <= t < (k + 1) period`` for each time of ``t``, clipped to
+    ``[0, n - 1]``.
+
+    A boundary ``k period`` that round-off puts an ulp below the product starts
+    interval ``k`` (where ``floor`` would give ``k - 1``): the one rule of every held
+    sequence (disturbance, sensing noise, controller samples).
+
+    Parameters
+    ----------
+    t : array_like
+        Non-dimensional times.
+    period : float
+        The period.
+    n : int
+        Number of intervals.
+
+    Returns
+    -------
+    ndarray of int
+    """
+    q = np.asarray(t, dtype=float) / period
+    k = np.rint(q)
+    k = np.where(np.abs(q - k) <= 1e-9 * np.maximum(k, 1.0), k, np.floor(q))
+    return np.clip(k, 0, n - 1).astype(int)
 
 
 def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDisturbance:

@@ -29,15 +29,16 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from .blocks import Block, fuse
+from .disturbance import interval_indices
 from .errors import DivergenceError, WorkBudgetError
 from .kernels import HAVE_NUMBA
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
-from .sensing import MEASURED_NAMES, interval_indices
+from .sensing import MEASURED_NAMES
+from .settings import IMPLICIT_METHODS
 from .systems import REFERENCE_NAMES, divergence_reason
 
 __all__ = ["run_sampled"]
 
-_IMPLICIT = ("BDF", "Radau", "LSODA")
 
 
 def _hold_block() -> Block:
@@ -437,7 +438,7 @@ def _solver_propagator(loop):
     plant, reference, disturbance = loop.blocks[:3]
     continuous = fuse((plant, reference, disturbance, _hold_block()),
                       STATE_NAMES + REFERENCE_NAMES, name=f"{loop.controller}_plant")
-    jac_kw = sim.method in _IMPLICIT
+    jac_kw = sim.method in IMPLICIT_METHODS
 
     def propagate(T_seg, q, u, params):
         rhs, jac, _ = continuous.bind({**params, "u_held": u})

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _checks
+from .disturbance import interval_indices
 from .errors import ParameterError
 
 __all__ = ["SensingSettings", "ControllerSettings", "SensingNoise", "sensing_noise",
@@ -174,28 +175,6 @@ class SensingNoise:
         """
         return self.values[interval_indices(np.atleast_1d(t), self.sample_time,
                                             self.values.shape[0])]
-
-
-def interval_indices(t, period: float, n: int) -> np.ndarray:
-    """:func:`interval_index` of each time of ``t`` (an array).
-
-    Parameters
-    ----------
-    t : array_like
-        Non-dimensional times.
-    period : float
-        The period.
-    n : int
-        Number of intervals.
-
-    Returns
-    -------
-    ndarray of int
-    """
-    q = np.asarray(t, dtype=float) / period
-    k = np.rint(q)
-    k = np.where(np.abs(q - k) <= 1e-9 * np.maximum(k, 1.0), k, np.floor(q))
-    return np.clip(k, 0, n - 1).astype(int)
 
 
 def sensing_noise(settings: SensingSettings, t_final: float) -> SensingNoise:

@@ -14,6 +14,8 @@ __all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES", "DEFAULT_MAX_EVALU
 
 #: ``scipy.integrate.solve_ivp`` methods accepted for ``[simulation] method``.
 SOLVER_METHODS = ("BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853")
+#: The implicit ones, which are handed the closed loop's exact Jacobian.
+IMPLICIT_METHODS = ("BDF", "Radau", "LSODA")
 
 #: How the closed loop is evaluated (``[simulation] engine``).
 ENGINES = ("fused", "interconnect", "compiled")

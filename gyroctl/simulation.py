@@ -26,6 +26,7 @@ from scipy.integrate import ODEintWarning, odeint, solve_ivp
 from . import _checks
 from .blocks import fuse
 from .compiled import (
+    DISTURBANCE_SLICE,
     OUT_OF_BUDGET,
     RATE_SLICE,
     RUNAWAY,
@@ -38,7 +39,7 @@ from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.base import Controller, law_call
 from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
-from .disturbance import HeldDisturbance, held_disturbance
+from .disturbance import HeldDisturbance, held_disturbance, interval_indices
 from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .kernels import HAVE_NUMBA
 from .matching import ideal_gain
@@ -48,10 +49,10 @@ from .results import SimulationResult
 from .sensing import (
     MEASURED_NAMES,
     SensingNoise,
-    interval_indices,
     sample_count,
     sensing_noise,
 )
+from .settings import IMPLICIT_METHODS
 from .systems import (
     REFERENCE_NAMES,
     disturbance_block,
@@ -257,7 +258,7 @@ class ClosedLoop:
             hold_index, rate_index = hold_index.get("hold_index"), hold_index.get("rate_index")
         p = self._compiled_p.copy()
         if self._compiled_table is not None and hold_index is not None:
-            p[_DISTURBANCE_SLICE] = self._compiled_table[hold_index]
+            p[DISTURBANCE_SLICE] = self._compiled_table[hold_index]
         if rate_index is not None:
             p[RATE_SLICE] = self.rate.coefficients(rate_index)
         return p
@@ -561,9 +562,6 @@ def run_closed_loop(loop: ClosedLoop, *,
     return _result(loop, t, xs, ys, wall)
 
 
-_IMPLICIT = ("BDF", "Radau", "LSODA")
-# Where a segment's held disturbance sits in the compiled parameter vector.
-_DISTURBANCE_SLICE = slice(65, 71)
 
 
 class _SolverFailure(Exception):
@@ -620,7 +618,7 @@ def _fused_segment(loop, T_seg, x, params, method, kwargs, progress):
     rhs, jac, outputs = loop.fused.bind(params)
     if progress is not None:  # report as the solver passes each 2 % of the horizon
         rhs = _reporting(rhs, progress, T_seg[0], loop.t_final)
-    jac_kw = {"jac": jac} if method in _IMPLICIT else {}
+    jac_kw = {"jac": jac} if method in IMPLICIT_METHODS else {}
     sol = solve_ivp(rhs, (T_seg[0], T_seg[-1]), x, method=method, t_eval=T_seg,
                     **jac_kw, **kwargs)
     if sol.status == 1:  # the divergence event stopped it
@@ -659,7 +657,7 @@ def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
                         method=method, t_eval=T_seg, rtol=kwargs["rtol"], atol=kwargs["atol"],
                         max_step=kwargs["max_step"],
                         **({"jac": lambda t, q: c.jacobian(q, t, p, status)}
-                           if method in _IMPLICIT else {}))
+                           if method in IMPLICIT_METHODS else {}))
         qs, n_valid, message = sol.y.T, sol.y.shape[1], sol.message
         ok = sol.status == 0 and n_valid == len(T_seg)
     loop._evaluations = int(status[2])

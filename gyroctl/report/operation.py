@@ -7,7 +7,6 @@ atomically.
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -15,7 +14,7 @@ from typing import TYPE_CHECKING
 from .. import _checks
 from ..config import scenario_to_toml
 from .files import write_atomically
-from .studies import check_outputs
+from .studies import _png, check_outputs
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..studies.operation import AllanStudy, RateBandwidth
@@ -57,10 +56,11 @@ def allan_files(out: str | os.PathLike) -> list[Path]:
     return [Path(out) / name for name in _ALLAN]
 
 
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    return buf.getvalue()
+def _write(out: Path, files: list[Path], contents: dict[str, bytes], force: bool
+           ) -> list[Path]:
+    """Check the folder for the whole set, then write ``contents`` atomically."""
+    check_outputs(out, files, force)
+    return write_atomically(out, [(out / k, v) for k, v in contents.items()])
 
 
 def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,

@@ -217,12 +217,9 @@ def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> li
 
 
 def _workers(workers: int | None) -> int | None:
-    if workers is None:
-        return None
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError("workers", f"expected an integer >= 1, got "
-                             f"{_checks.show(workers)}")
-    return workers
+    from .montecarlo import _positive_int  # the studies' one rule for a worker count
+
+    return None if workers is None else _positive_int("workers", workers)
 
 
 def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
