@@ -11,7 +11,9 @@ Side by side in one run, on this machine, for the targets of issue 12:
 - ``gyroctl simulate`` of 60 time units of the literal sliding loop, whole process
   (``--no-plots``), against the straightforward path in its own process;
 - a Monte Carlo of ``--mc-runs`` disturbed sliding runs on 2 processes, fused
-  against compiled;
+  against compiled (the same number of runs, unless ``--mc-fused-runs``), whole
+  studies on the study's own pool, and the compiled study again on a pool of
+  spawned interpreters;
 - the design search of ``examples/design_identifying_gains.py`` on its quick grid
   (``--search full`` for the documented one), fused against compiled, and whether
   the chosen designs agree;
@@ -52,6 +54,7 @@ import numpy as np
 import gyroctl
 from gyroctl.compiled import direct_call
 from gyroctl.simulation import build_closed_loop, run_closed_loop
+from gyroctl.studies.montecarlo import start_method
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_engines import scenario_for, straightforward  # noqa: E402
@@ -198,13 +201,22 @@ def whole_process(t_final: float = 60.0) -> dict:
 
 
 def monte_carlo_rate(engine: str, n_runs: int, workers: int, controller: str = "sliding",
-                     t_final: float = 20.0) -> float:
-    """Runs per second of a Monte Carlo of disturbed runs on ``workers`` processes."""
+                     t_final: float = 20.0, start: str | None = None) -> float:
+    """Runs per second of a Monte Carlo of disturbed runs on ``workers`` processes.
+
+    The whole study, its pool's start-up and shut-down included. By default the
+    study's own pool (``max_workers=workers``: what ``gyroctl monte-carlo --workers``
+    runs, started as ``montecarlo.start_method()`` says); ``start="spawn"`` times a
+    pool of freshly spawned interpreters instead (what a parent with threads gets).
+    """
     s = _engine(scenario_for(f"{controller}-disturbed", 0.1, t_final), engine)
+    options = dict(uncertainty=False, disturbance=True)
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        gyroctl.monte_carlo(s, [controller], n_runs, uncertainty=False, disturbance=True,
-                            executor=pool)
+    if start is None:
+        gyroctl.monte_carlo(s, [controller], n_runs, max_workers=workers, **options)
+    else:
+        with ProcessPoolExecutor(workers, mp_context=get_context(start)) as pool:
+            gyroctl.monte_carlo(s, [controller], n_runs, executor=pool, **options)
     return n_runs / (time.perf_counter() - t0)
 
 
@@ -306,6 +318,8 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3, help="runs timed (best of)")
     p.add_argument("--no-straightforward", action="store_true")
     p.add_argument("--mc-runs", type=int, default=64)
+    p.add_argument("--mc-fused-runs", type=int, default=None,
+                   help="the fused engine's Monte Carlo runs (default: --mc-runs)")
     p.add_argument("--search", choices=["quick", "full", "none"], default="quick")
     p.add_argument("--skip", action="append", default=[],
                    choices=["compile", "single", "process", "mc"])
@@ -324,13 +338,18 @@ def main(argv=None) -> int:
             args.json.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
 
     def mc():
-        fused = monte_carlo_rate("fused", max(2, args.mc_runs // 8), 2)
+        n_fused = args.mc_fused_runs or args.mc_runs
+        fused = monte_carlo_rate("fused", n_fused, 2)
         comp = monte_carlo_rate("compiled", args.mc_runs, 2)
-        print(f"\nMonte Carlo, sliding disturbed, 2 processes: fused {fused:.3f} runs/s, "
-              f"compiled {comp:.3f} runs/s, ratio {comp / fused:.1f} (target 15)", flush=True)
+        spawned = monte_carlo_rate("compiled", args.mc_runs, 2, start="spawn")
+        print(f"\nMonte Carlo, sliding disturbed, 2 processes ({start_method()} pool): fused "
+              f"{fused:.3f} runs/s ({n_fused} runs), compiled {comp:.3f} runs/s "
+              f"({args.mc_runs} runs), ratio {comp / fused:.1f} (target 15); compiled on a "
+              f"spawned pool {spawned:.3f} runs/s, ratio {spawned / fused:.1f}", flush=True)
         return {"fused_runs_per_s": fused, "compiled_runs_per_s": comp, "ratio": comp / fused,
-                "target": 15.0, "compiled_runs": args.mc_runs,
-                "fused_runs": max(2, args.mc_runs // 8)}
+                "target": 15.0, "compiled_runs": args.mc_runs, "fused_runs": n_fused,
+                "start_method": start_method(), "compiled_spawn_runs_per_s": spawned,
+                "spawn_ratio": spawned / fused}
 
     if "compile" not in args.skip:
         section("compile_s", compile_time)

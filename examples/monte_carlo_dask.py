@@ -114,5 +114,5 @@ def main(argv=None) -> None:
         raise SystemExit("the Dask results differ from the local ones")
 
 
-if __name__ == "__main__":  # required: the default process pool starts workers by "spawn"
+if __name__ == "__main__":  # required where the default process pool spawns its workers
     main()

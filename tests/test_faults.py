@@ -47,6 +47,20 @@ def _descendants(pid: int) -> set[int]:
     return found
 
 
+def _workers(pids: set[int]) -> set[int]:
+    """The worker processes among ``pids``: not multiprocessing's resource tracker
+    (which a ``spawn`` pool starts and a ``fork`` pool does not)."""
+    found = set()
+    for p in pids:
+        try:
+            with open(f"/proc/{p}/cmdline", "rb") as fh:
+                if b"resource_tracker" not in fh.read():
+                    found.add(p)
+        except OSError:
+            continue
+    return found
+
+
 def _alive(pid: int) -> bool:
     try:
         with open(f"/proc/{pid}/stat") as fh:
@@ -139,7 +153,7 @@ def test_a_signal_ends_the_command_and_everything_it_started(command, sig, tmp_p
         deadline = time.time() + 120.0
         while command == "monte-carlo" and time.time() < deadline and proc.poll() is None:
             family |= _descendants(proc.pid)
-            if len(family) >= 3:  # the resource tracker and two workers
+            if len(_workers(family)) >= 2:  # both workers are up
                 time.sleep(1.0)
                 break
             time.sleep(0.1)

@@ -5,8 +5,12 @@ summary statistics and validation, on short horizons of the benchmark preset.
 from __future__ import annotations
 
 import json
+import multiprocessing
+import subprocess
+import sys
+import threading
 import warnings
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -65,6 +69,39 @@ def test_same_numbers_with_one_and_two_worker_processes(benchmark):
     assert one.runs == two.runs
     assert one.summary == two.summary
     assert one.to_dict() == two.to_dict()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is chosen on Linux")
+def test_the_default_pool_forks_only_from_a_lone_main_thread():
+    # A fresh interpreter runs no other thread (this one may: a cluster test's).
+    code = "from gyroctl.studies.montecarlo import start_method; print(start_method())"
+    fresh = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True)
+    assert fresh.stdout.strip() == "fork"
+    seen = []
+    worker = threading.Thread(target=lambda: seen.append(mc_module.start_method()))
+    worker.start()
+    worker.join()
+    assert seen == ["spawn"]  # called from another thread
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        assert mc_module.start_method() == "spawn"  # another thread is running
+    finally:
+        release.set()
+        other.join()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is chosen on Linux")
+def test_same_numbers_from_forked_and_spawned_workers(benchmark):
+    # Forked workers are copies of this process; spawned ones import gyroctl afresh.
+    results = []
+    for method in ("fork", "spawn"):
+        with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context(method)) as pool:
+            results.append(monte_carlo(benchmark, "adaptive", 4, seed=5, t_final=0.1,
+                                       executor=pool))
+    assert results[0].to_dict() == results[1].to_dict()  # every float
 
 
 def test_a_passed_executor_is_not_shut_down(benchmark):

@@ -95,7 +95,7 @@ def test_bandwidth_bad_arguments(kwargs, field):
 
 
 def test_worker_processes_give_the_same_numbers(bandwidth_study):
-    # Two worker processes (spawned, each with its own numba cache load) against the
+    # Two worker processes (forked or spawned, as start_method says) against the
     # runs in this process: the same equations, the same bits.
     s = gyroctl.load_scenario("benchmark-identify")
     pooled = rate_bandwidth(s, ["adaptive", "sliding"], frequencies_hz=[10.0, 2000.0],

@@ -31,6 +31,7 @@ import multiprocessing
 import os
 import pickle
 import signal
+import sys
 import threading
 import time
 import warnings
@@ -343,12 +344,30 @@ def _worker_init(parent: int, plugins: tuple[str, ...] = ()) -> None:
     ensure_registered(plugins, ())
 
 
+def start_method() -> str:
+    """How the default pool starts its worker processes: ``"fork"`` or ``"spawn"``.
+
+    ``"fork"`` on Linux when the calling thread is the main thread and the process
+    runs no other Python thread: a worker is then a copy of the parent, with
+    gyroctl imported and the compiled kernels loaded, and starts in milliseconds.
+    Anywhere else ``"spawn"``: a fresh interpreter per worker, which imports
+    gyroctl (about 1.5 s), safe in a parent that has threads (a fork there can
+    copy a lock another thread holds and deadlock) and on macOS, where fork is
+    unsafe. The numbers do not depend on it: each run is rebuilt from its plain-
+    data task and every random signal is seeded.
+    """
+    if (sys.platform.startswith("linux")
+            and "fork" in multiprocessing.get_all_start_methods()
+            and threading.current_thread() is threading.main_thread()
+            and threading.active_count() == 1):
+        return "fork"
+    return "spawn"
+
+
 def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecutor:
     workers = max_workers or max(1, min(os.cpu_count() or 1, n_tasks))
-    # "spawn": a fresh interpreter per worker, the same on every platform, safe in a
-    # parent that has threads (fork there can deadlock); workers import gyroctl.
     return ProcessPoolExecutor(max_workers=workers,
-                               mp_context=multiprocessing.get_context("spawn"),
+                               mp_context=multiprocessing.get_context(start_method()),
                                initializer=_worker_init,
                                initargs=(os.getpid(), plugin_files()))
 
@@ -417,8 +436,9 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
         Used as given and not shut down: a ``ThreadPoolExecutor``, a
         ``ProcessPoolExecutor``, ``distributed.Client(...).get_executor()``, ... Its
         workers must be able to import gyroctl. Default: a ``ProcessPoolExecutor``
-        (``spawn`` start method) of ``max_workers`` processes, shut down at the end;
-        a script using it needs the ``if __name__ == "__main__":`` guard.
+        of ``max_workers`` processes started as :func:`start_method` says (forked
+        from a lone main thread on Linux, else spawned), shut down at the end; a
+        script using it needs the ``if __name__ == "__main__":`` guard (for spawn).
     max_workers : int, optional
         Size of the default pool (default: the number of CPUs, at most one per task);
         only without ``executor``.
