@@ -12,8 +12,8 @@ Side by side in one run, on this machine, for the targets of issue 12:
   (``--no-plots``), against the straightforward path in its own process;
 - a Monte Carlo of ``--mc-runs`` disturbed sliding runs on 2 processes, fused
   against compiled (the same number of runs, unless ``--mc-fused-runs``), whole
-  studies on the study's own pool, and the compiled study again on a pool of
-  spawned interpreters;
+  studies on the study's own pool (the compiled one the median of three studies),
+  and the compiled study again on a pool of spawned interpreters;
 - the design search of ``examples/design_identifying_gains.py`` on its quick grid
   (``--search full`` for the documented one), fused against compiled, and whether
   the chosen designs agree;
@@ -338,18 +338,23 @@ def main(argv=None) -> int:
             args.json.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
 
     def mc():
+        # The compiled study lasts seconds, so a moment of the shared machine's other
+        # work moves it by 10 %: the median of three studies. The fused one lasts a
+        # minute and a half and averages that out in one.
         n_fused = args.mc_fused_runs or args.mc_runs
         fused = monte_carlo_rate("fused", n_fused, 2)
-        comp = monte_carlo_rate("compiled", args.mc_runs, 2)
+        studies = [monte_carlo_rate("compiled", args.mc_runs, 2) for _ in range(3)]
+        comp = float(np.median(studies))
         spawned = monte_carlo_rate("compiled", args.mc_runs, 2, start="spawn")
         print(f"\nMonte Carlo, sliding disturbed, 2 processes ({start_method()} pool): fused "
               f"{fused:.3f} runs/s ({n_fused} runs), compiled {comp:.3f} runs/s "
-              f"({args.mc_runs} runs), ratio {comp / fused:.1f} (target 15); compiled on a "
-              f"spawned pool {spawned:.3f} runs/s, ratio {spawned / fused:.1f}", flush=True)
+              f"({args.mc_runs} runs; median of " + ", ".join(f"{r:.3f}" for r in studies)
+              + f"), ratio {comp / fused:.1f} (target 15); compiled on a spawned pool "
+              f"{spawned:.3f} runs/s, ratio {spawned / fused:.1f}", flush=True)
         return {"fused_runs_per_s": fused, "compiled_runs_per_s": comp, "ratio": comp / fused,
                 "target": 15.0, "compiled_runs": args.mc_runs, "fused_runs": n_fused,
-                "start_method": start_method(), "compiled_spawn_runs_per_s": spawned,
-                "spawn_ratio": spawned / fused}
+                "compiled_studies_runs_per_s": studies, "start_method": start_method(),
+                "compiled_spawn_runs_per_s": spawned, "spawn_ratio": spawned / fused}
 
     if "compile" not in args.skip:
         section("compile_s", compile_time)

@@ -57,9 +57,15 @@ def page(report: dict) -> str:
                       f"{p['ratio']:.1f}x (target 8)"])
     if "monte_carlo" in report:
         m = report["monte_carlo"]
-        extra.append(["Monte Carlo, sliding disturbed, 2 processes (runs/s)",
+        extra.append([f"Monte Carlo, sliding disturbed, {m['compiled_runs']} runs, 2 "
+                      f"processes, {m.get('start_method', 'spawn')}ed pool (runs/s)",
                       f"{m['fused_runs_per_s']:.3f}", f"{m['compiled_runs_per_s']:.3f}",
                       f"{m['ratio']:.1f}x (target 15)"])
+        if "compiled_spawn_runs_per_s" in m:
+            extra.append(["the compiled study again, on a spawned pool (runs/s)",
+                          f"{m['fused_runs_per_s']:.3f}",
+                          f"{m['compiled_spawn_runs_per_s']:.3f}",
+                          f"{m['spawn_ratio']:.1f}x"])
     if "design_search" in report:
         d = report["design_search"]
         extra.append([f"design search, {d['compiled']['runs']} runs of 100 units (s)",
