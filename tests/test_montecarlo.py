@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import signal
 import subprocess
 import sys
 import threading
@@ -91,6 +92,23 @@ def test_the_default_pool_forks_only_from_a_lone_main_thread():
     finally:
         release.set()
         other.join()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is chosen on Linux")
+def test_a_forked_worker_does_not_keep_its_parents_signal_handlers(monkeypatch):
+    # The command line's SIGTERM handler raises (for its cleanup); a forked worker
+    # that kept it would survive the pool's terminate() and print a traceback.
+    def raising(signum, frame):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mc_module, "start_method", lambda: "fork")
+    previous = signal.signal(signal.SIGTERM, raising)
+    try:
+        seen = mc_module._execute(iter([signal.SIGTERM, signal.SIGINT]), 2, None, 1, None,
+                                  function=signal.getsignal)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert seen == [signal.SIG_DFL, signal.SIG_IGN]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is chosen on Linux")

@@ -336,9 +336,13 @@ def _worker_init(parent: int, plugins: tuple[str, ...] = ()) -> None:
     A watchdog thread polls the parent's pid, so a worker never outlives a parent
     killed even by SIGKILL (no cleanup code of the parent runs then). Ctrl-C
     reaches the whole process group: the parent handles it and ends the workers,
-    which therefore ignore SIGINT (no traceback of theirs is printed).
+    which therefore ignore SIGINT (no traceback of theirs is printed). SIGTERM
+    ends a worker at once, forked or spawned.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A forked worker inherits its parent's handlers (the command line's SIGTERM
+    # handler raises, for its cleanup): the pool's terminate() must end it.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
                      name="gyroctl-parent-watchdog").start()
     ensure_registered(plugins, ())
