@@ -53,7 +53,7 @@ from ..metrics import _window as _check_window
 from ..simulation import build_closed_loop, simulate
 from ..uncertainty import draw_true_plant
 
-__all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
+__all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "start_method", "PERCENTILES"]
 
 #: Percentiles of the summary (``numpy.percentile``, default linear method).
 PERCENTILES = (5.0, 50.0, 95.0)
@@ -359,6 +359,16 @@ def start_method() -> str:
     copy a lock another thread holds and deadlock) and on macOS, where fork is
     unsafe. The numbers do not depend on it: each run is rebuilt from its plain-
     data task and every random signal is seeded.
+
+    Returns
+    -------
+    str
+        A start method of :mod:`multiprocessing`.
+
+    Examples
+    --------
+    >>> start_method() in ("fork", "spawn")
+    True
     """
     if (sys.platform.startswith("linux")
             and "fork" in multiprocessing.get_all_start_methods()
