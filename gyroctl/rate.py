@@ -242,7 +242,11 @@ class RateProfile:
         -------
         int
         """
-        return int(np.searchsorted(self.breaks, t, side="right"))
+        return int(self._pieces(t))
+
+    def _pieces(self, t) -> np.ndarray:
+        # The one rule: piece i holds breaks[i-1] <= t < breaks[i] (the later at a break).
+        return np.searchsorted(self.breaks, t, side="right")
 
     def coefficients(self, index: int) -> np.ndarray:
         """``[a, b, amplitude, omega]`` of piece ``index``: what the kernels read.
@@ -271,7 +275,7 @@ class RateProfile:
         ndarray
         """
         t = np.asarray(t, dtype=float)
-        k = np.searchsorted(self.breaks, t, side="right")
+        k = self._pieces(t)
         return rate_offset.python(t, self.a[k], self.b[k], self.amplitude, self.omega)
 
     def values(self, t) -> np.ndarray:
@@ -302,8 +306,8 @@ class RateProfile:
         """
         knots = np.concatenate([[0.0], self.breaks[self.breaks < t_final], [t_final]])
         ends = np.concatenate([knots, np.nextafter(knots, -np.inf)[1:]])
-        lines = self.base + self.a[np.searchsorted(self.breaks, ends, side="right")] \
-            + self.b[np.searchsorted(self.breaks, ends, side="right")] * ends
+        k = self._pieces(ends)
+        lines = self.base + self.a[k] + self.b[k] * ends
         return float(lines.min() - self.amplitude), float(lines.max() + self.amplitude)
 
     def boundaries(self, t_final: float) -> np.ndarray:

@@ -56,11 +56,10 @@ def allan_files(out: str | os.PathLike) -> list[Path]:
     return [Path(out) / name for name in _ALLAN]
 
 
-def _write(out: Path, files: list[Path], contents: dict[str, bytes], force: bool
-           ) -> list[Path]:
-    """Check the folder for the whole set, then write ``contents`` atomically."""
-    check_outputs(out, files, force)
-    return write_atomically(out, [(out / k, v) for k, v in contents.items()])
+def _rendered(out: Path, contents: dict[str, str | bytes]) -> list[tuple[Path, bytes]]:
+    """``contents`` (file name -> text or bytes) as :func:`write_atomically` takes it."""
+    return [(out / k, v.encode("utf-8") if isinstance(v, str) else v)
+            for k, v in contents.items()]
 
 
 def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,
@@ -92,13 +91,13 @@ def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,
     title = (f"Rate estimate: frequency response ({study.scenario.name}, "
              f"{study.condition})")
     contents = {
-        "bandwidth.json": (_checks.json_text(study.to_dict()) + "\n").encode("utf-8"),
-        "bandwidth.csv": bandwidth_csv(study.responses).encode("utf-8"),
+        "bandwidth.json": _checks.json_text(study.to_dict()) + "\n",
+        "bandwidth.csv": bandwidth_csv(study.responses),
         "bandwidth_bode.png": _png(bode_figure(study.responses, title=title)),
-        "bandwidth_study.json": (_checks.json_text(study.metadata()) + "\n").encode("utf-8"),
-        "bandwidth_scenario.toml": scenario_to_toml(study.scenario).encode("utf-8"),
+        "bandwidth_study.json": _checks.json_text(study.metadata()) + "\n",
+        "bandwidth_scenario.toml": scenario_to_toml(study.scenario),
     }
-    return write_atomically(out, [(out / k, v) for k, v in contents.items()])
+    return write_atomically(out, _rendered(out, contents))
 
 
 def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = False
@@ -133,9 +132,9 @@ def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = Fals
             for tau, sigma in zip(r.tau_s, r.adev_rad_s, strict=True)]
     title = f"Allan deviation of the rate estimate ({study.scenario.name})"
     contents = {
-        "allan.json": (_checks.json_text(study.to_dict()) + "\n").encode("utf-8"),
-        "allan.csv": csv_text(rows).encode("utf-8"),
+        "allan.json": _checks.json_text(study.to_dict()) + "\n",
+        "allan.csv": csv_text(rows),
         "allan.png": _png(allan_figure(study.results, title=title)),
-        "allan_scenario.toml": scenario_to_toml(study.scenario).encode("utf-8"),
+        "allan_scenario.toml": scenario_to_toml(study.scenario),
     }
-    return write_atomically(out, [(out / k, v) for k, v in contents.items()])
+    return write_atomically(out, _rendered(out, contents))
