@@ -366,3 +366,44 @@ def test_efficiency_against_each_runs_own_bound(benchmark):
     text = monte_carlo_text(mc)
     assert "exact-state bound" in text and f"{stats['omega_z']['crb_median']:>9.3g}" in text
     json.dumps(mc.to_dict(), allow_nan=False)
+
+
+def _sleepy(task):
+    import time
+
+    time.sleep(0.02)
+    return {"task": task}
+
+
+def test_an_interrupted_study_cancels_its_own_pool_only_in_the_pools_thread(monkeypatch):
+    """Issue 19: SIGTERM during ``monte-carlo`` printed "Exception in thread Thread-1".
+
+    The study cancelled its pending futures from the main thread, then terminated
+    the workers; the pool's manager thread, finding a worker gone, set an exception
+    on every pending future, which raises InvalidStateError on a cancelled one. Only
+    the pool's own shutdown may cancel them now; the race itself is timing-dependent,
+    so the test checks the rule (which fails on the old code every time) and that no
+    thread raised over a few interrupted studies.
+    """
+    from concurrent.futures import Future
+
+    main_cancels = []
+    original = Future.cancel
+
+    def cancel(self):
+        if threading.current_thread() is threading.main_thread():
+            main_cancels.append(self)
+        return original(self)
+
+    monkeypatch.setattr(Future, "cancel", cancel)
+    raised = []
+    monkeypatch.setattr(threading, "excepthook", lambda args: raised.append(args))
+
+    def interrupt(done, total):
+        raise KeyboardInterrupt
+
+    for _ in range(3):
+        with pytest.raises(KeyboardInterrupt):
+            mc_module._execute(iter(range(40)), 40, None, 2, interrupt, _sleepy)
+    assert main_cancels == []
+    assert raised == []

@@ -662,12 +662,18 @@ def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
                     progress(done, n_tasks)
         failed = False
     finally:
-        for future in futures:
-            future.cancel()
         if own:
+            # The pool's own manager thread cancels the pending futures (shutdown's
+            # cancel_futures). Cancelling them here instead races with it: once a
+            # terminated worker breaks the pool, the manager thread sets an exception on
+            # every pending future, and on one cancelled from this thread that raises
+            # InvalidStateError, printed as a thread's traceback (issue 19).
             if failed:
                 _end_workers(pool)  # type: ignore[arg-type]
             pool.shutdown(wait=True, cancel_futures=True)
+        else:  # a user's executor: its workers are its own, only our futures are ours
+            for future in futures:
+                future.cancel()
     return outcomes  # type: ignore[return-value]
 
 
