@@ -275,8 +275,8 @@ RANGES: dict[str, Range] = {
     "rate.end": Range(0.0, 1e4, "a time in s, after start", low_open=True),
     "rate.amplitude": Range(0.0, 1e9, "an angular rate in rad/s (the sine's peak, with "
                             "omega_z, at most 0.1 of the lower natural frequency times w0)"),
-    "rate.frequency": Range(0.0, 1e9, "in Hz; the solver resolves each period, so 2 pi "
-                            "frequency / w0 at most 1e4", low_open=True),
+    "rate.frequency": Range(0.0, 1e9, "in Hz; each period must span at least 4 output "
+                            "intervals and, sampled, 4 sample times", low_open=True),
     "sensing.position_noise": Range(0.0, 1e6, "a standard deviation of the measured x, y "
                                     "(non-dimensional)"),
     "sensing.velocity_noise": Range(0.0, 1e6, "a standard deviation of the measured x', y' "

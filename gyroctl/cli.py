@@ -226,11 +226,28 @@ def _out(args):
 
 def _scenario(args):
     from .config import load_scenario
+    from .errors import ParameterError
 
-    scenario = load_scenario(args.preset, args.config)
-    if args.t_final is not None:  # the run's horizon, also for the rho bound's alpha_m, alpha_u
-        scenario = scenario.with_overrides({"simulation": {"t_final": args.t_final}})
-    return scenario
+    if args.t_final is None:
+        return load_scenario(args.preset, args.config)
+    # The run's horizon (also for the rho bound's alpha_m, alpha_u), merged before the
+    # checks: every limit that depends on it judges the horizon that runs.
+    try:
+        return load_scenario(args.preset, args.config,
+                             overrides={"simulation": {"t_final": args.t_final}})
+    except ParameterError as exc:
+        raise _horizon_blame(exc, "--t-final", f"{args.t_final:g}") from None
+
+
+def _horizon_blame(exc, option: str, value: str):
+    """``exc`` naming ``option`` too when the horizon ``option`` set broke the limit."""
+    from .errors import HorizonError, ParameterError
+
+    if exc.field == "simulation.t_final":  # the horizon's own range
+        return ParameterError(option, exc.message)
+    if isinstance(exc, HorizonError):
+        return ParameterError(option, f"{value} with {exc.field}: {exc.message}")
+    return exc
 
 
 def _cmd_simulate(args) -> int:
@@ -258,9 +275,10 @@ def _cmd_simulate(args) -> int:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     for c in check_design(scenario, controllers).failed():
         print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
+    warned = _judge_work(args, scenario, len(loops))
     results = []
     for loop in loops:
-        long_run = long_run_warning(loop)
+        long_run = None if warned else long_run_warning(loop)
         if long_run:
             _warn(long_run)
         progress = _Progress(loop.controller)
@@ -305,6 +323,43 @@ def _warn(message: str) -> None:
     print(f"gyroctl: warning: {message}", file=sys.stderr)
 
 
+def _judge_work(args, scenario, runs: int, count_option: str | None = None) -> bool:
+    """Warn of (True) or refuse a command's ``runs`` runs of ``scenario`` up front.
+
+    The refusal names ``--t-final`` when given, else ``count_option`` (``--runs``) when
+    the count alone takes the work past the ceiling, else the key that drives a run.
+    """
+    from .simulation import WORK_CEILING, check_work, work_estimate
+
+    steps, key = work_estimate(scenario)
+    field = "--t-final" if args.t_final is not None else key
+    if count_option is not None and steps * runs > WORK_CEILING >= steps * len(
+            _law_names(args)):
+        field = count_option
+    message = check_work(field, steps * runs, f"{runs} run(s) of "
+                         f"{scenario.simulation.t_final:g} time units")
+    if message:
+        _warn(message)
+    return message is not None
+
+
+def _law_names(args) -> list[str]:
+    from .controllers import resolve_controllers
+
+    return list(resolve_controllers(args.controller, "--controller"))
+
+
+def _work_check(option: str):
+    """The studies' ``work`` callback: warn of or refuse their runs, naming ``option``."""
+    from .simulation import check_work
+
+    def judge(steps: float, what: str) -> None:
+        message = check_work(option, steps, what)
+        if message:
+            _warn(message)
+    return judge
+
+
 def _warn_long_runs(scenario, controllers) -> None:
     """The up-front warning of a very long run, for a study's nominal loops."""
     from .errors import GyroctlError
@@ -347,7 +402,8 @@ def _cmd_compare(args) -> int:
     # other conditions must stop us before the runs, not after.
     check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
-    _warn_long_runs(scenario, controllers)
+    if not _judge_work(args, scenario, len(conditions) * len(controllers)):
+        _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("compare")
     runs = [(c, k) for c in conditions for k in controllers]
 
@@ -411,7 +467,8 @@ def _cmd_monte_carlo(args) -> int:
     out = _out(args)
     check_outputs(out, monte_carlo_files(out), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
-    _warn_long_runs(scenario, controllers)
+    if not _judge_work(args, scenario, args.runs * len(controllers), "--runs"):
+        _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("monte-carlo")
     if args.scheduler is not None and args.workers is not None:
         raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
@@ -495,11 +552,14 @@ def _cmd_bandwidth(args) -> int:
             scenario, controllers, frequencies_hz=_frequencies(args.frequencies),
             amplitude_rad_s=args.amplitude, condition=args.condition,
             engine=None if args.engine == "scenario" else args.engine,
-            workers=args.workers,
+            workers=args.workers, work=_work_check("--frequencies"),
             progress=lambda done, total: progress.show(f"{done} / {total} runs"))
     except ParameterError as exc:
-        raise _as_option(exc, {"frequencies_hz": "--frequencies",
-                               "amplitude_rad_s": "--amplitude"}) from None
+        exc = _as_option(exc, {"frequencies_hz": "--frequencies", "rate.frequency":
+                               "--frequencies", "amplitude_rad_s": "--amplitude",
+                               "rate.amplitude": "--amplitude"})
+        raise _horizon_blame(exc, "--frequencies", args.frequencies or "(the default)") \
+            from None
     finally:
         progress.clear()
     written = write_bandwidth(out, study, force=args.force)
@@ -531,10 +591,12 @@ def _cmd_allan(args) -> int:
         study = allan_study(scenario, controllers, t_final=args.t_final,
                             transient=args.transient,
                             engine=None if args.engine == "scenario" else args.engine,
-                            workers=args.workers,
+                            workers=args.workers, work=_work_check("--t-final"),
                             progress=lambda done, total: progress.show(
                                 f"{done} / {total} laws"))
     except ParameterError as exc:
+        exc = _horizon_blame(exc, "--t-final", "(the default)" if args.t_final is None
+                             else f"{args.t_final:g}")
         raise _as_option(exc, {"t_final": "--t-final", "transient": "--transient"}) from None
     finally:
         progress.clear()

@@ -41,9 +41,9 @@ except ModuleNotFoundError:  # Python 3.10
 
 from . import _checks
 from .disturbance import DisturbanceSettings
-from .errors import ConfigError, ParameterError
+from .errors import ConfigError, HorizonError, ParameterError
 from .plant import GyroParameters
-from .rate import RateSettings, check_rate, rate_profile
+from .rate import RateSettings, check_rate, check_resolved, rate_profile
 from .reference import ReferenceModel
 from .sensing import MAX_SAMPLES, ControllerSettings, SensingSettings
 from .settings import SimulationSettings
@@ -659,21 +659,24 @@ def _check_combinations(s: Scenario) -> None:
     if s.rate.varies:
         check_rate(rate_profile(s.rate, s.plant.omega_z, s.plant.w0), s.rate, nd.wx2, nd.wy2,
                    sim.t_final)
+    check_resolved(s.rate, rate_profile(s.rate, s.plant.omega_z, s.plant.w0),
+                   sim.t_final / (sim.n_points - 1), s.controller.sample_time)
     if s.sensing.active and sim.t_final / s.sensing.sample_time > MAX_SAMPLES:
-        raise ParameterError("sensing.sample_time", f"t_final / sample_time = "
+        raise HorizonError("sensing.sample_time", f"t_final / sample_time = "
                              f"{sim.t_final / s.sensing.sample_time:.3g} noise samples, more "
                              f"than {MAX_SAMPLES:g} solver segments; use a longer sample time")
     if s.controller.sampled and sim.t_final / s.controller.sample_time > MAX_SAMPLES:
-        raise ParameterError("controller.sample_time", f"t_final / sample_time = "
+        raise HorizonError("controller.sample_time", f"t_final / sample_time = "
                              f"{sim.t_final / s.controller.sample_time:.3g} samples, more "
                              f"than {MAX_SAMPLES:g} solver segments; use a longer sample time")
     if s.disturbance.active and sim.t_final / s.disturbance.hold > 1e6:
-        raise ParameterError("disturbance.hold", f"t_final / hold = "
+        raise HorizonError("disturbance.hold", f"t_final / hold = "
                              f"{sim.t_final / s.disturbance.hold:.3g} hold intervals, more "
                              "than 1e6 solver segments; use a longer hold")
 
 
-def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> Scenario:
+def load_scenario(preset: str = "fei2012", config: str | Path | None = None, *,
+                  overrides: dict | None = None) -> Scenario:
     """The scenario of ``preset`` with the overrides of the TOML file ``config``.
 
     Parameters
@@ -682,6 +685,10 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
         Name of a shipped preset (see :data:`PRESETS`).
     config : path, optional
         A TOML file setting any subset of keys.
+    overrides : dict, optional
+        ``{section: {key: value}}`` merged over the file's keys before any check, so
+        that every limit is judged on the settings that run (the command line's
+        ``--t-final``); as :meth:`Scenario.with_overrides`.
 
     Raises
     ------
@@ -715,6 +722,9 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
         _resolve_rate_file(user, path)
         data = _merge(data, user)
         name = f"{preset} + {path.name}"
+    if overrides is not None:
+        _check_types(overrides, "overrides")
+        data = _merge(data, overrides)
     return scenario_from_dict(data, name=name)
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _checks
-from .errors import ParameterError
+from .errors import HorizonError, ParameterError
 
 __all__ = ["DISTURBANCE_KINDS", "DisturbanceSettings", "HeldDisturbance", "held_disturbance",
            "interval_indices"]
@@ -246,7 +246,7 @@ def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDistu
     t_final = _checks.positive("t_final", t_final)
     n = max(1, math.ceil(t_final / settings.hold - 1e-12))
     if n > MAX_HOLDS:
-        raise ParameterError("disturbance.hold", f"t_final / hold = {n:g} hold intervals; "
+        raise HorizonError("disturbance.hold", f"t_final / hold = {n:g} hold intervals; "
                              f"at most {MAX_HOLDS:g} (each restarts the solver)")
     draws = np.random.default_rng(settings.seed).standard_normal((n, 6))
     matched = settings.matched_sigma * draws[:, :2]

@@ -10,6 +10,7 @@ __all__ = [
     "GyroctlError",
     "ParameterError",
     "ConfigError",
+    "HorizonError",
     "DesignError",
     "MatchingError",
     "DivergenceError",
@@ -48,6 +49,20 @@ class ConfigError(ParameterError):
     ----------
     field : str
         The offending key (for example ``"adaptive.foo"``) or option.
+    message : str
+        What is wrong and what was expected.
+    """
+
+
+class HorizonError(ParameterError):
+    """A setting out of range for the horizon it runs over (``t_final / sample_time``
+    samples, the output grid's resolution): it names the setting, and the command line
+    also names the option that set the horizon (``--t-final``, ``--frequencies``).
+
+    Parameters
+    ----------
+    field : str
+        The offending key (for example ``"controller.sample_time"``).
     message : str
         What is wrong and what was expected.
     """

@@ -31,11 +31,11 @@ from pathlib import Path
 import numpy as np
 
 from . import _checks
-from .errors import ParameterError
+from .errors import HorizonError, ParameterError
 from .kernels import rate_offset
 
 __all__ = ["RATE_PROFILES", "RateSettings", "RateProfile", "rate_profile",
-           "read_rate_table", "MAX_TABLE_ROWS"]
+           "read_rate_table", "MAX_TABLE_ROWS", "SAMPLES_PER_PERIOD"]
 
 #: The profiles ``[rate] profile`` may name.
 RATE_PROFILES = ("constant", "step", "ramp", "sine", "table")
@@ -51,6 +51,12 @@ MAX_TABLE_ROWS = 100_000
 # the rate must stay below this fraction of the lower natural frequency, so that they
 # stay below 1 % of the stiffness.
 _MAX_RATE_FRACTION = 0.1
+#: Fewest samples per period of a sine rate, of the output grid and (a sampled
+#: controller) of the controller's samples: half the Nyquist rate. At 2 (Nyquist) a
+#: sine sampled at its zeros vanishes from the samples; at 4 its peaks and zeros are
+#: in them. (Steps, ramps and tables need no such rule: the solver restarts at each
+#: of their breaks, so their features are integrated exactly however short.)
+SAMPLES_PER_PERIOD = 4
 
 
 @dataclass(frozen=True)
@@ -408,8 +414,50 @@ def check_rate(profile: RateProfile, settings: RateSettings, wx2: float, wy2: fl
     if largest > limit:
         key = {"step": "step_to", "ramp": "slope", "sine": "amplitude",
                "table": "file"}[settings.profile]
-        raise ParameterError(f"rate.{key}", f"the rate reaches |Omega_z| / w0 = "
+        raise HorizonError(f"rate.{key}", f"the rate reaches |Omega_z| / w0 = "
                              f"{largest:.4g} within the horizon, beyond 0.1 "
                              f"sqrt(min(wx2, wy2)) = {limit:.4g}: the model neglects the "
                              "centrifugal terms Omega_z^2 x, Omega_z^2 y, which are then "
                              "no longer small against the stiffness")
+
+
+def check_resolved(settings: RateSettings, profile: RateProfile, output_step: float,
+                   sample_time: float) -> None:
+    """Refuse a sine rate that the run cannot resolve.
+
+    The sine's period ``w0 / frequency`` (time units) must span at least
+    :data:`SAMPLES_PER_PERIOD` output intervals ``t_final / (n_points - 1)`` (else the
+    record, and every metric computed from it, aliases the rate and its estimate)
+    and, with a sampled controller, at least as many sample times (its frequency at
+    most half the Nyquist rate ``1 / (2 sample_time)``: else the controller's samples
+    alias it).
+
+    Parameters
+    ----------
+    settings : RateSettings
+        The ``[rate]`` section.
+    profile : RateProfile
+        Its realised profile.
+    output_step : float
+        ``t_final / (n_points - 1)`` (time units).
+    sample_time : float
+        ``[controller] sample_time`` (0: continuous control).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``rate.frequency`` (a :class:`~gyroctl.errors.HorizonError` when the
+        output grid, which the horizon sets, is the limit).
+    """
+    if settings.profile != "sine" or profile.omega == 0.0:
+        return
+    period = 2.0 * math.pi / profile.omega
+    for step, what, error in ((sample_time, "controller.sample_time", ParameterError),
+                              (output_step, "output intervals t_final / (n_points - 1)",
+                               HorizonError)):
+        if step > 0.0 and period < SAMPLES_PER_PERIOD * step:
+            highest = settings.frequency * period / (SAMPLES_PER_PERIOD * step)
+            raise error("rate.frequency", f"{settings.frequency:g} Hz has a period of "
+                        f"{period:.3g} time units (w0 / frequency), shorter than "
+                        f"{SAMPLES_PER_PERIOD} {what} of {step:.3g}: the run cannot "
+                        f"resolve it; at most {highest:.3g} Hz with these settings")

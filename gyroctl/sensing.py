@@ -22,7 +22,7 @@ import numpy as np
 
 from . import _checks
 from .disturbance import interval_indices
-from .errors import ParameterError
+from .errors import HorizonError
 
 __all__ = ["SensingSettings", "ControllerSettings", "SensingNoise", "sensing_noise",
            "MEASURED_NAMES", "MAX_SAMPLES"]
@@ -113,7 +113,7 @@ def sample_count(field: str, t_final: float, sample_time: float) -> int:
     """
     n = max(1, math.ceil(t_final / sample_time - 1e-12))
     if n > MAX_SAMPLES:
-        raise ParameterError(field, f"t_final / sample_time = {t_final / sample_time:.3g} "
+        raise HorizonError(field, f"t_final / sample_time = {t_final / sample_time:.3g} "
                              f"samples; at most {MAX_SAMPLES:g} (each restarts the solver)")
     return n
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _checks
-from .errors import ParameterError
+from .errors import HorizonError, ParameterError
 
 __all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES", "DEFAULT_MAX_EVALUATIONS",
            "MAX_EVALUATIONS", "MAX_POINTS"]
@@ -121,7 +121,7 @@ class SimulationSettings:
         if not (isinstance(max_step, float) and max_step == float("inf")):
             max_step = _checks.positive(pre + "max_step", max_step)
         if max_step < 1e-9 * self.t_final:
-            raise ParameterError(pre + "max_step", f"{max_step!r} is below 1e-9 * t_final; "
+            raise HorizonError(pre + "max_step", f"{max_step!r} is below 1e-9 * t_final; "
                                  "such a run would not finish")
         object.__setattr__(self, "max_step", float(max_step))
         n = self.n_points

@@ -63,7 +63,8 @@ from .systems import (
 from .uncertainty import draw_true_plant
 
 __all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
-           "long_run_warning"]
+           "long_run_warning", "work_estimate", "check_work", "WORK_WARNING",
+           "WORK_CEILING"]
 
 # Progress points per run (also solver restarts); harmless for accuracy.
 _PROGRESS_SEGMENTS = 50
@@ -406,8 +407,87 @@ def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None
     return ClosedLoop(scenario, controller, t_final, allow_discontinuous=allow_discontinuous)
 
 
-# A horizon that max_step cuts into more steps than this gets a warning.
-_LONG_STEPS = 2e6
+#: A command whose runs need more solver steps than this (:func:`work_estimate`,
+#: summed over its runs) gets a warning: about 10,000 time units at max_step = 0.05,
+#: minutes to an hour (measured: fei2012, adaptive, 200 time units in 20 s of CPU).
+WORK_WARNING = 2e5
+#: A command whose runs need more solver steps than this is refused (days of work).
+WORK_CEILING = 1e8
+#: Solver steps per period of the fastest oscillation (reference or sine rate), at least.
+_STEPS_PER_PERIOD = 10
+
+
+def work_estimate(scenario: Scenario, t_final: float | None = None) -> tuple[float, str]:
+    """The solver steps one run of ``scenario`` needs at least, and the key that drives it.
+
+    The steps are the most of ``t_final / max_step``, 10 steps per period of the
+    reference's fastest frequency and of a sine rate, plus one restart per
+    solver segment (rate breaks, sensing and controller samples, disturbance holds).
+    A lower bound, so honest: a stiff loop takes smaller steps than these.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's settings.
+    t_final : float, optional
+        Its horizon (default ``scenario.simulation.t_final``).
+
+    Returns
+    -------
+    (float, str)
+        The steps, and the configuration key of the largest term.
+    """
+    import math
+
+    sim = scenario.simulation
+    T = sim.t_final if t_final is None else t_final
+    ref = scenario.reference
+    rate = rate_profile(scenario.rate, scenario.plant.omega_z, scenario.plant.w0)
+    per_period = T * _STEPS_PER_PERIOD / (2.0 * math.pi)
+    steps = {"simulation.max_step": T / sim.max_step,
+             "reference.x_frequency": per_period * ref.x_frequency,
+             "reference.y_frequency": per_period * ref.y_frequency,
+             "rate.frequency": per_period * rate.omega}
+    breaks = {"table": "rate.file", "ramp": "rate.end"}.get(scenario.rate.profile,
+                                                             "rate.step_time")
+    restarts = {breaks: float(rate.boundaries(T).size)}
+    if scenario.sensing.active:
+        restarts["sensing.sample_time"] = math.ceil(T / scenario.sensing.sample_time)
+    if scenario.controller.sampled:
+        restarts["controller.sample_time"] = math.ceil(T / scenario.controller.sample_time)
+    if scenario.disturbance.active:
+        restarts["disturbance.hold"] = math.ceil(T / scenario.disturbance.hold)
+    terms = {**steps, **restarts}
+    return max(steps.values()) + sum(restarts.values()), max(terms, key=terms.get)
+
+
+def check_work(field: str, steps: float, what: str) -> str | None:
+    """Judge a command's estimated work: refuse it beyond :data:`WORK_CEILING`, return
+    a warning beyond :data:`WORK_WARNING`, else ``None``.
+
+    Parameters
+    ----------
+    field : str
+        The option or key that drives the size (named by the refusal).
+    steps : float
+        Solver steps at least, over all the command's runs (:func:`work_estimate`).
+    what : str
+        The runs, e.g. ``"4 runs of 20 time units"``.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``field`` beyond the ceiling.
+    """
+    if steps > WORK_CEILING:
+        raise ParameterError(field, f"{what} need an estimated {steps:.3g} solver steps at "
+                             f"least, beyond the ceiling of {WORK_CEILING:g}; shorten the "
+                             "horizon or run fewer or coarser runs")
+    if steps > WORK_WARNING:
+        return (f"{what} need an estimated {steps:.3g} solver steps at least (more than "
+                f"{WORK_WARNING:g}); this may take very long")
+    return None
+
 # A reference at frequency 50 took 2 s per 0.5 time units (sliding), at 100 17 s: the
 # cost grows about as t_final * frequency^2; the presets are at 100 * 6.71^2 = 4.5e3.
 _LONG_REFERENCE = 2e4
@@ -435,10 +515,10 @@ def long_run_warning(loop: ClosedLoop) -> str | None:
         raise ParameterError("loop", f"expected a ClosedLoop, got {type(loop).__name__}")
     sim = loop.scenario.simulation
     budget = f"it stops after [simulation] max_evaluations = {sim.max_evaluations:,}"
-    steps = loop.t_final / sim.max_step
-    if steps > _LONG_STEPS:
-        return (f"{loop.controller}: t_final / max_step = {steps:.3g} solver steps at "
-                f"least; the run may take very long ({budget})")
+    steps, key = work_estimate(loop.scenario, loop.t_final)
+    if steps > WORK_WARNING:
+        return (f"{loop.controller}: {steps:.3g} solver steps at least (driven by {key}); "
+                f"the run may take very long ({budget})")
     ref = loop.scenario.reference
     fastest = max(ref.x_frequency, ref.y_frequency)
     if loop.t_final * fastest**2 > _LONG_REFERENCE:

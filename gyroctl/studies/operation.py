@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _checks
-from ..allan import AllanResult, allan_deviation
+from ..allan import MIN_SAMPLES, AllanResult, allan_deviation
 from ..bandwidth import (
     Bandwidth,
     SinusoidResponse,
@@ -227,7 +227,25 @@ def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
     from ..simulation import simulate
 
     w0 = scenario.plant.w0
-    period = w0 / f_hz  # time units
+    run, T, window = _bandwidth_scenario(scenario, f_hz, amplitude, settle)
+    start = time.perf_counter()
+    r = simulate(run, law)
+    seconds = time.perf_counter() - start
+    try:
+        fit = sinusoid_response(r.t, r.estimates["omega_z"], r.omega_z_true, f_hz / w0,
+                                window=(T - window, T))
+    except ParameterError as exc:
+        if exc.field != "u":
+            raise
+        raise ParameterError("amplitude_rad_s", f"{amplitude:g} rad/s is too small a test "
+                             f"sine to measure: the true rate {exc.message}") from None
+    return fit, seconds
+
+
+def _bandwidth_scenario(scenario: Scenario, f_hz: float, amplitude: float,
+                        settle: float | None) -> tuple[Scenario, float, float]:
+    """The run at test frequency ``f_hz``: its scenario, horizon and fitted window."""
+    period = scenario.plant.w0 / f_hz  # time units
     t_settle = max(_SETTLE_TIME, _SETTLE_PERIODS * period) if settle is None else settle
     window = period * math.ceil(max(_WINDOW_TIME, _WINDOW_PERIODS * period) / period)
     T = t_settle + window
@@ -236,12 +254,13 @@ def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
         "rate": {"profile": "sine", "amplitude": amplitude, "frequency": f_hz},
         "simulation": {"t_final": T, "n_points": n,
                        "max_evaluations": _budget(scenario, T)}})
-    start = time.perf_counter()
-    r = simulate(run, law)
-    seconds = time.perf_counter() - start
-    fit = sinusoid_response(r.t, r.estimates["omega_z"], r.omega_z_true, f_hz / w0,
-                            window=(T - window, T))
-    return fit, seconds
+    return run, T, window
+
+
+def _work(scenario: Scenario) -> float:
+    from ..simulation import work_estimate
+
+    return work_estimate(scenario)[0]
 
 
 def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
@@ -249,7 +268,8 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
                    amplitude_rad_s: float | None = None, condition: str = "nominal",
                    engine: str | None = "compiled", settle: float | None = None,
                    workers: int | None = None,
-                   progress: Callable[[int, int], None] | None = None) -> RateBandwidth:
+                   progress: Callable[[int, int], None] | None = None,
+                   work: Callable[[float, str], None] | None = None) -> RateBandwidth:
     """The frequency response of each law's rate estimate to a sinusoidal rate.
 
     For each frequency ``f`` the plant turns at ``Omega_0 + a sin(2 pi f t)``; each
@@ -284,6 +304,10 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
         process). The numbers do not depend on it.
     progress : callable, optional
         Called as ``progress(done, total)`` after each run.
+    work : callable, optional
+        Called before any run as ``work(steps, what)`` with the solver steps all the
+        runs need at least (:func:`gyroctl.simulation.work_estimate`); it may raise to
+        refuse them (the command line's :func:`gyroctl.simulation.check_work`).
 
     Returns
     -------
@@ -331,6 +355,11 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
                                **({"engine": engine} if engine is not None else {})}
     base = scenario.with_overrides(overrides)
     workers = _workers(workers)
+    if work is not None:
+        runs = [_bandwidth_scenario(base, f, amplitude, settle) for f in freqs]
+        work(len(laws) * sum(_work(run) for run, _, _ in runs),
+             f"{len(laws) * len(freqs)} runs of "
+             f"{sum(T for _, T, _ in runs) / len(freqs):.3g} time units on average")
     tasks = [_task(base, law=law, frequency=f, amplitude=amplitude, settle=settle)
              for law in laws for f in freqs]
     outcomes = iter(_run_tasks(_bandwidth_task, tasks, workers, progress))
@@ -432,7 +461,8 @@ def _allan_task(task: dict) -> dict:
 def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
                 t_final: float | None = None, transient: float | None = None,
                 engine: str | None = "compiled", workers: int | None = None,
-                progress: Callable[[int, int], None] | None = None) -> AllanStudy:
+                progress: Callable[[int, int], None] | None = None,
+                work: Callable[[float, str], None] | None = None) -> AllanStudy:
     """The overlapping Allan deviation of each law's rate estimate in a long run.
 
     One run per law on ``scenario`` as given (its disturbance and sensing noise are
@@ -457,6 +487,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         Worker processes, one law each (default one per CPU; 1: this process).
     progress : callable, optional
         Called as ``progress(done, total)`` after each law's run.
+    work : callable, optional
+        Called before any run as ``work(steps, what)`` (as in :func:`rate_bandwidth`).
 
     Returns
     -------
@@ -483,6 +515,13 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         raise ParameterError("transient", f"{t0:g} leaves less than 10 % of the horizon "
                              f"t_final = {T:g} to analyse")
     n = round(T / _ALLAN_DT) + 1
+    kept = n - math.ceil(t0 / _ALLAN_DT - 1e-9)  # the samples after the transient
+    if kept < MIN_SAMPLES:
+        field = "t_final" if transient is None or round(T / _ALLAN_DT) + 1 < MIN_SAMPLES \
+            else "transient"
+        raise ParameterError(field, f"t_final = {T:g} after the transient {t0:g} leaves "
+                             f"{max(kept, 0)} samples at {1 / _ALLAN_DT:g} per time unit; "
+                             f"the Allan deviation needs at least {MIN_SAMPLES}")
     if n > _MAX_POINTS:
         raise ParameterError("t_final", f"{T:g} time units at {1 / _ALLAN_DT:g} samples "
                              f"per unit is more than {_MAX_POINTS:g} samples")
@@ -490,6 +529,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         "t_final": T, "n_points": n, "k0_scale": 1.0, "max_evaluations": _budget(scenario, T),
         "x0": scenario.reference.state(0.0).tolist(),
         **({"engine": engine} if engine is not None else {})}})
+    if work is not None:
+        work(len(laws) * _work(run), f"{len(laws)} run(s) of {T:g} time units")
     tasks = [_task(run, law=law, transient=t0) for law in laws]
     outcomes = _run_tasks(_allan_task, tasks, _workers(workers), progress)
     results = {law: o["result"] for law, o in zip(laws, outcomes, strict=True)}
