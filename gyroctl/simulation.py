@@ -474,6 +474,11 @@ def check_work(field: str, steps: float, what: str) -> str | None:
     what : str
         The runs, e.g. ``"4 runs of 20 time units"``.
 
+    Returns
+    -------
+    str or None
+        The warning's text.
+
     Raises
     ------
     ParameterError
