@@ -131,6 +131,46 @@ def seed(field: str, value: object) -> int:
 MAX_SEED = 2**64 - 1
 
 
+def positive_int(field: str, value: object) -> int:
+    """Return ``value`` as an integer >= 1, or raise naming ``field`` (no bools, no floats)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+            or value < 1:
+        raise ParameterError(field, f"expected an integer >= 1, got {show(value)}")
+    return int(value)
+
+
+def integer_text(field: str, text: str) -> int:
+    """The integer a command-line option spells (ASCII digits, an optional sign), or raise
+    naming ``field``: never an ``OverflowError``, whatever the number of digits."""
+    digits = text.strip()
+    body = digits[1:] if digits[:1] in ("+", "-") else digits
+    if not body.isascii() or not body.isdigit():
+        raise ParameterError(field, f"expected an integer, got {show(text)}")
+    if len(body.lstrip("0")) > 4000:  # int() refuses more than 4300 digits
+        raise ParameterError(field, f"expected an integer, got one of {len(body)} digits")
+    return int(digits)
+
+
+def cpu_count() -> int:
+    """The CPUs this process may use (its affinity mask where the system has one), >= 1."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def worker_count(field: str, value: object, n_tasks: int | None = None) -> int:
+    """The one rule for a number of worker processes (``--workers`` of every command,
+    ``workers=`` and ``max_workers=`` of the studies): an integer >= 1, capped to the
+    CPUs this process may use (:func:`cpu_count`) and to ``n_tasks``, the number of
+    tasks to run (never more workers than tasks). Raises naming ``field``."""
+    n = positive_int(field, value)
+    cap = cpu_count() if n_tasks is None else min(cpu_count(), max(1, int(n_tasks)))
+    return min(n, cap)
+
+
 @dataclass(frozen=True)
 class Range:
     """The admissible values of a numeric configuration key, and why.

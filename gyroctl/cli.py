@@ -54,8 +54,9 @@ def _add_operation_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", default="compiled", choices=("compiled", "fused",
                                                              "interconnect", "scenario"),
                    help="engine of the runs (default: compiled; 'scenario': its own)")
-    p.add_argument("--workers", type=int, metavar="W",
-                   help="worker processes (default: one per CPU; 1 runs in this process)")
+    p.add_argument("--workers", metavar="W",
+                   help="worker processes (default: one per CPU, at most one per CPU and "
+                   "per run; 1 runs in this process)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
@@ -120,8 +121,9 @@ def _parser() -> _Parser:
                     help="seed of the study (default: 0)")
     mc.add_argument("--vary", choices=["both", "uncertainty", "disturbance"], default="both",
                     help="what is redrawn per run (default: both)")
-    mc.add_argument("--workers", type=int, metavar="W",
-                    help="worker processes (default: one per CPU; 1 runs in this process)")
+    mc.add_argument("--workers", metavar="W",
+                    help="worker processes (default: one per CPU, at most one per CPU and "
+                    "per run; 1 runs in this process)")
     mc.add_argument("--scheduler", metavar="ADDRESS",
                     help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
     mc.add_argument("--t-final", type=float, metavar="T",
@@ -397,16 +399,10 @@ def _cmd_monte_carlo(args) -> int:
         raise ParameterError("--runs", f"must be an integer >= 1, got {args.runs}")
     if args.seed < 0:
         raise ParameterError("--seed", f"must be an integer >= 0, got {args.seed}")
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError("--workers", f"must be an integer >= 1, got {args.workers}")
     if args.runs > MAX_RUNS:
         raise ParameterError("--runs", f"at most {MAX_RUNS:,} runs per controller, got "
                              f"{args.runs}")
-    cpus = _cpu_count()
-    if args.workers is not None and args.workers > cpus:
-        _warn(f"--workers {args.workers} is more than the {cpus} CPU(s) available; "
-              f"using {cpus}")
-        args.workers = cpus
+    args.workers = _workers(args.workers)
     scenario = _scenario(args)
     out = _out(args)
     check_outputs(out, monte_carlo_files(out), args.force)
@@ -484,6 +480,7 @@ def _cmd_bandwidth(args) -> int:
     from .report.studies import check_outputs
     from .studies.operation import rate_bandwidth
 
+    workers = _workers(args.workers)
     scenario = _scenario_only(args)
     out = _out(args)
     check_outputs(out, bandwidth_files(out), args.force)
@@ -495,7 +492,7 @@ def _cmd_bandwidth(args) -> int:
             scenario, controllers, frequencies_hz=_frequencies(args.frequencies),
             amplitude_rad_s=args.amplitude, condition=args.condition,
             engine=None if args.engine == "scenario" else args.engine,
-            workers=args.workers,
+            workers=workers,
             progress=lambda done, total: progress.show(f"{done} / {total} runs"))
     except ParameterError as exc:
         raise _as_option(exc, {"frequencies_hz": "--frequencies",
@@ -521,6 +518,7 @@ def _cmd_allan(args) -> int:
 
     if args.t_final is not None:
         horizon("--t-final", args.t_final)
+    workers = _workers(args.workers)
     scenario = _scenario_only(args)
     out = _out(args)
     check_outputs(out, allan_files(out), args.force)
@@ -531,7 +529,7 @@ def _cmd_allan(args) -> int:
         study = allan_study(scenario, controllers, t_final=args.t_final,
                             transient=args.transient,
                             engine=None if args.engine == "scenario" else args.engine,
-                            workers=args.workers,
+                            workers=workers,
                             progress=lambda done, total: progress.show(
                                 f"{done} / {total} laws"))
     except ParameterError as exc:
@@ -580,13 +578,20 @@ def _cmd_controllers(args) -> int:
     return EXIT_OK
 
 
-def _cpu_count() -> int:
-    import os
+def _workers(text: str | None) -> int | None:
+    """``--workers W`` of every command: the library's one rule for a worker count (an
+    integer >= 1, capped to the CPUs available, with a warning; the study caps it to
+    its runs too)."""
+    if text is None:
+        return None
+    from ._checks import integer_text, show, worker_count
 
-    try:
-        return max(1, len(os.sched_getaffinity(0)))  # the CPUs this process may use
-    except (AttributeError, OSError):
-        return max(1, os.cpu_count() or 1)
+    requested = integer_text("--workers", text)
+    workers = worker_count("--workers", requested)
+    if workers < requested:
+        _warn(f"--workers {show(requested)} is more than the {workers} CPU(s) available; "
+              f"using {workers}")
+    return workers
 
 
 class _Terminated(KeyboardInterrupt):

@@ -277,10 +277,7 @@ def _percentiles(values: np.ndarray) -> dict:
     return {"median": p50, "p5": p5, "p95": p95, "n": int(values.size)}
 
 
-def _positive_int(field: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ParameterError(field, f"expected an integer >= 1, got {value!r}")
-    return int(value)
+_positive_int = _checks.positive_int
 
 
 def _run_task(task: dict) -> dict:
@@ -379,7 +376,8 @@ def start_method() -> str:
 
 
 def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecutor:
-    workers = max_workers or max(1, min(os.cpu_count() or 1, n_tasks))
+    # One per CPU by default; at most one per CPU and per task in any case.
+    workers = _checks.worker_count("max_workers", max_workers or _checks.cpu_count(), n_tasks)
     return ProcessPoolExecutor(max_workers=workers,
                                mp_context=multiprocessing.get_context(start_method()),
                                initializer=_worker_init,
@@ -454,8 +452,10 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
         from a lone main thread on Linux, else spawned), shut down at the end; a
         script using it needs the ``if __name__ == "__main__":`` guard (for spawn).
     max_workers : int, optional
-        Size of the default pool (default: the number of CPUs, at most one per task);
-        only without ``executor``.
+        Size of the default pool, an integer >= 1 (default: one per CPU); capped to
+        the CPUs this process may use and to the number of tasks
+        (the rule of every ``--workers``); only
+        without ``executor``.
     progress : callable, optional
         Called as ``progress(done, total)`` in the calling thread after each task
         finishes (``total = n_runs * len(controllers)``).
@@ -530,7 +530,8 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
         if executor is not None:
             raise ParameterError("max_workers", "sizes the default process pool only; "
                                  "size the executor you pass yourself")
-        max_workers = _positive_int("max_workers", max_workers)
+        max_workers = _checks.worker_count("max_workers", max_workers,
+                                           n_runs * len(controllers))
     if progress is not None and not callable(progress):
         raise ParameterError("progress", f"expected a callable, got {progress!r}")
     options = {"window": None if window is None

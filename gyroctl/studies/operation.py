@@ -203,7 +203,10 @@ def _bandwidth_task(task: dict) -> dict:
 
 
 def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> list[dict]:
-    """``function`` over ``tasks``: in this process (``workers == 1``) or a process pool."""
+    """``function`` over ``tasks``: in this process (``workers == 1``, or capped to 1) or a
+    process pool of at most one worker per CPU and per task."""
+    if workers is not None:
+        workers = _checks.worker_count("workers", workers, len(tasks))
     if workers == 1:
         out = []
         for i, task in enumerate(tasks):
@@ -217,9 +220,8 @@ def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> li
 
 
 def _workers(workers: int | None) -> int | None:
-    from .montecarlo import _positive_int  # the studies' one rule for a worker count
-
-    return None if workers is None else _positive_int("workers", workers)
+    # The one rule for a worker count (capped again to the tasks in _run_tasks).
+    return None if workers is None else _checks.worker_count("workers", workers)
 
 
 def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
@@ -280,8 +282,9 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
         Time units before the fitted window (default above); raise it under the
         ``uncertain`` condition, where the estimate must first converge.
     workers : int, optional
-        Worker processes for the runs (default one per CPU; 1 runs them in this
-        process). The numbers do not depend on it.
+        Worker processes for the runs, an integer >= 1 (default one per CPU; 1 runs
+        them in this process), capped to the CPUs and to the runs
+        (the rule of every ``--workers``). The numbers do not depend on it.
     progress : callable, optional
         Called as ``progress(done, total)`` after each run.
 
@@ -454,7 +457,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     engine : str or None
         The engine (default ``"compiled"``; None: the scenario's).
     workers : int, optional
-        Worker processes, one law each (default one per CPU; 1: this process).
+        Worker processes, one law each (default one per CPU; 1: this process), capped
+        to the CPUs and to the laws (the rule of every ``--workers``).
     progress : callable, optional
         Called as ``progress(done, total)`` after each law's run.
 
