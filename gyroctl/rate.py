@@ -76,7 +76,11 @@ class RateSettings:
     file : str, optional
         ``table``: a CSV of time (s) and rate (rad/s) rows, times strictly
         increasing; a first row that is not numbers is a header. A relative path is
-        relative to the configuration file that names it.
+        relative to the configuration file that names it (to the working directory
+        where no file names it, as in :func:`~gyroctl.config.scenario_from_dict`); it
+        is kept as an absolute path, so a written scenario
+        (:func:`~gyroctl.config.scenario_to_toml`, ``<law>_scenario.toml``) names
+        the same file from any directory.
     table : tuple, optional
         ``table``: the rows ``((t, rate), ...)`` as read from ``file`` (filled in
         from ``file`` when not given; not a key of the file).
@@ -122,6 +126,7 @@ class RateSettings:
             if not isinstance(self.file, str) or not self.file:
                 raise ParameterError("rate.file", f"expected a file name, got "
                                      f"{_checks.show(self.file)}")
+            object.__setattr__(self, "file", _absolute(self.file))
             rows = read_rate_table(self.file) if self.table is None else self.table
             object.__setattr__(self, "table", _table_rows(rows))
         elif self.table is not None:
@@ -131,6 +136,14 @@ class RateSettings:
     def varies(self) -> bool:
         """Whether the rate changes over time (any profile but ``constant``)."""
         return self.profile != "constant"
+
+
+def _absolute(file: str) -> str:
+    """``file`` as an absolute path (against the working directory if relative)."""
+    try:
+        return str(Path(file).absolute())
+    except (OSError, ValueError):  # no working directory: read_rate_table reports it
+        return file
 
 
 def _table_rows(rows) -> tuple:
