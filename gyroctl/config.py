@@ -40,6 +40,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
 from . import _checks
+from ._files import read_user_text
 from .disturbance import DisturbanceSettings
 from .errors import ConfigError, ParameterError
 from .plant import GyroParameters
@@ -673,6 +674,11 @@ def _check_combinations(s: Scenario) -> None:
                              "than 1e6 solver segments; use a longer hold")
 
 
+#: Largest config file read, in bytes (1 MiB; a complete scenario is about 3 KiB). Only
+#: a regular file is read: never a device, a FIFO or a directory.
+MAX_CONFIG_BYTES = 2**20
+
+
 def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> Scenario:
     """The scenario of ``preset`` with the overrides of the TOML file ``config``.
 
@@ -681,7 +687,8 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
     preset : str
         Name of a shipped preset (see :data:`PRESETS`).
     config : path, optional
-        A TOML file setting any subset of keys.
+        A TOML file setting any subset of keys: a regular file of at most
+        ``MAX_CONFIG_BYTES`` (1 MiB).
 
     Raises
     ------
@@ -702,14 +709,7 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None) -> 
             raise ConfigError("config", f"expected a path, got {type(config).__name__} "
                               f"{_checks.show(config)}")
         path = Path(config)
-        try:
-            text = path.read_text("utf-8-sig")
-        except OSError as exc:
-            raise ConfigError("config", f"cannot read {path}: {exc.strerror}") from None
-        except UnicodeDecodeError:
-            raise ConfigError("config", f"{path} is not UTF-8 text") from None
-        except ValueError as exc:  # an embedded NUL character in the name
-            raise ConfigError("config", f"cannot read {path!r}: {exc}") from None
+        text = read_user_text("config", path, MAX_CONFIG_BYTES, ConfigError)
         user = _read_toml(text, str(path))
         _check_types(user, str(path))
         _resolve_rate_file(user, path)

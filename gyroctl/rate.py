@@ -31,11 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from . import _checks
+from ._files import read_user_text
 from .errors import ParameterError
 from .kernels import rate_offset
 
 __all__ = ["RATE_PROFILES", "RateSettings", "RateProfile", "rate_profile",
-           "read_rate_table", "MAX_TABLE_ROWS"]
+           "read_rate_table", "MAX_TABLE_ROWS", "MAX_TABLE_BYTES"]
 
 #: The profiles ``[rate] profile`` may name.
 RATE_PROFILES = ("constant", "step", "ramp", "sine", "table")
@@ -47,6 +48,9 @@ _ALL_KEYS = ("step_to", "step_time", "slope", "start", "end", "amplitude", "freq
              "file")
 #: Most rows a rate table may have (each row's piece is a solver restart).
 MAX_TABLE_ROWS = 100_000
+#: Largest rate table read, in bytes (8 MiB: the most rows at up to 80 characters
+#: each). Only a regular file is read: never a device, a FIFO or a directory.
+MAX_TABLE_BYTES = 8 * 2**20
 # The model neglects the centrifugal terms Omega^2 x, Omega^2 y of the rotating frame:
 # the rate must stay below this fraction of the lower natural frequency, so that they
 # stay below 1 % of the stiffness.
@@ -75,7 +79,8 @@ class RateSettings:
         ``sine``: the frequency (Hz), ``> 0``.
     file : str, optional
         ``table``: a CSV of time (s) and rate (rad/s) rows, times strictly
-        increasing; a first row that is not numbers is a header. A relative path is
+        increasing; a first row that is not numbers is a header; at most 100,000
+        rows, a regular file of at most 8 MiB. A relative path is
         relative to the configuration file that names it (to the working directory
         where no file names it, as in :func:`~gyroctl.config.scenario_from_dict`); it
         is kept as an absolute path, so a written scenario
@@ -177,7 +182,8 @@ def read_rate_table(path: str | Path) -> tuple:
     Parameters
     ----------
     path : path
-        The CSV file: two columns, a first row that is not numbers is a header.
+        The CSV file: two columns, a first row that is not numbers is a header; a
+        regular file of at most :data:`MAX_TABLE_BYTES` (8 MiB).
 
     Returns
     -------
@@ -189,13 +195,7 @@ def read_rate_table(path: str | Path) -> tuple:
         Naming ``rate.file`` for an unreadable file or a malformed row.
     """
     path = Path(path)
-    try:
-        text = path.read_text("utf-8-sig")
-    except (OSError, ValueError) as exc:
-        raise ParameterError("rate.file", f"cannot read {path}: "
-                             f"{getattr(exc, 'strerror', None) or exc}") from None
-    except UnicodeDecodeError:
-        raise ParameterError("rate.file", f"{path} is not UTF-8 text") from None
+    text = read_user_text("rate.file", path, MAX_TABLE_BYTES)
     rows = []
     for i, row in enumerate(csv.reader(text.splitlines())):
         if not row or all(not c.strip() for c in row):

@@ -3,10 +3,21 @@ config files and rate tables are read as bounded regular files."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 import gyroctl
-from gyroctl.cli import EXIT_OK, main
+from gyroctl import _files
+from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
+from gyroctl.config import MAX_CONFIG_BYTES
+from gyroctl.errors import ConfigError, ParameterError
+from gyroctl.rate import MAX_TABLE_BYTES
 
 TABLE = "time_s,rate_rad_s\n0,100\n0.001,120\n0.002,90\n"
 
@@ -50,3 +61,108 @@ def test_a_relative_rate_table_from_python_is_kept_absolute(tmp_path, monkeypatc
     (tmp_path / "sub" / "s.toml").write_text(text, encoding="utf-8")
     monkeypatch.chdir(tmp_path / "sub")
     assert gyroctl.load_scenario("benchmark", "s.toml").rate == s.rate
+
+
+# ------------------------------------------------------------ bounded reads of user files
+
+
+def _config_naming_table(tmp_path: Path, table: Path) -> Path:
+    path = tmp_path / "table.toml"
+    path.write_text(f'[rate]\nprofile = "table"\nfile = "{table.as_posix()}"\n',
+                    encoding="utf-8")
+    return path
+
+
+def _main_within(argv: list[str], seconds: float = 60.0) -> int:
+    """``main(argv)`` in a thread: a read that blocks fails the test instead of hanging."""
+    outcome: list[int] = []
+    thread = threading.Thread(target=lambda: outcome.append(main(argv)), daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert outcome, f"gyroctl {' '.join(argv)} still runs after {seconds} s"
+    return outcome[0]
+
+
+@pytest.fixture
+def fifo(tmp_path):
+    if not hasattr(os, "mkfifo"):
+        pytest.skip("no FIFOs here")
+    path = tmp_path / "pipe"
+    os.mkfifo(path)
+    yield path
+    try:  # a reader blocked in open() (the bug) gets its writer and then end of file
+        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+    except OSError:
+        pass
+
+
+@pytest.mark.parametrize("via", ["--config", "rate.file"])
+def test_a_fifo_is_refused_without_blocking(capsys, tmp_path, fifo, via):
+    config = fifo if via == "--config" else _config_naming_table(tmp_path, fifo)
+    code = _main_within(["design-check", "--preset", "benchmark", "--config", str(config)])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE, err
+    assert err.startswith(f"gyroctl: error: {via}: ") and err.count("\n") == 1, err
+    assert "FIFO" in err and "not a regular file" in err
+
+
+@pytest.mark.parametrize("via", ["--config", "rate.file"])
+def test_a_directory_is_refused(capsys, tmp_path, via):
+    (tmp_path / "d").mkdir()
+    config = tmp_path / "d" if via == "--config" else _config_naming_table(tmp_path,
+                                                                          tmp_path / "d")
+    assert main(["design-check", "--preset", "benchmark", "--config", str(config)]) == \
+        EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.startswith(f"gyroctl: error: {via}: ") and "is a directory" in err, err
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/zero") or sys.platform == "win32",
+                    reason="needs /dev/zero and resource limits")
+@pytest.mark.parametrize("via", ["--config", "rate.file"])
+def test_dev_zero_is_refused(tmp_path, via):
+    import resource
+
+    def limit_memory():  # an unbounded read (the bug) fails here, not on the machine
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+
+    config = "/dev/zero" if via == "--config" else str(
+        _config_naming_table(tmp_path, Path("/dev/zero")))
+    run = subprocess.run([sys.executable, "-m", "gyroctl", "design-check", "--preset",
+                          "benchmark", "--config", config], capture_output=True, text=True,
+                         timeout=120, preexec_fn=limit_memory)
+    assert run.returncode == EXIT_USAGE, run.stderr
+    assert run.stderr == f"gyroctl: error: {via}: /dev/zero is a character device, not a " \
+        "regular file\n"
+
+
+def test_a_config_above_the_cap_is_refused_and_one_at_the_cap_read(capsys, tmp_path):
+    at_cap = tmp_path / "at.toml"
+    at_cap.write_bytes(b"#" * (MAX_CONFIG_BYTES - 1) + b"\n")
+    assert gyroctl.load_scenario("benchmark", at_cap) == gyroctl.load_scenario("benchmark")
+    over = tmp_path / "over.toml"
+    over.write_bytes(b"#" * MAX_CONFIG_BYTES + b"\n")
+    assert main(["design-check", "--preset", "benchmark", "--config", str(over)]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err == f"gyroctl: error: --config: {over} is 1,048,577 bytes; at most 1 MiB\n"
+    with pytest.raises(ConfigError, match="^config: .* at most 1 MiB"):
+        gyroctl.load_scenario("benchmark", over)
+
+
+def test_a_rate_table_above_the_cap_is_refused(tmp_path, raises_field):
+    big = tmp_path / "big.csv"
+    with big.open("wb") as f:
+        f.write(b"0,100\n0.001,110\n")
+        f.truncate(MAX_TABLE_BYTES + 1)  # sparse: no 8 MiB written
+    with raises_field(ParameterError, "rate.file") as info:
+        gyroctl.rate.RateSettings("table", file=str(big))
+    assert "at most 8 MiB" in str(info.value)
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/status"), reason="needs /proc")
+def test_the_read_is_bounded_even_where_the_size_is_wrong():
+    # /proc files are regular files whose size says 0: the read itself must stop.
+    assert os.stat("/proc/self/status").st_size == 0
+    with pytest.raises(ParameterError, match="^x: /proc/self/status is more than 100 bytes"):
+        _files.read_user_text("x", "/proc/self/status", 100)
+    assert "Name:" in _files.read_user_text("x", "/proc/self/status", 1 << 20)
