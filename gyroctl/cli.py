@@ -164,8 +164,10 @@ def _cmd_design_check(args) -> int:
     from ._checks import json_text
     from .check import check_design
     from .config import load_scenario
+    from .controllers import resolve_controllers
 
-    report = check_design(load_scenario(args.preset, args.config), args.controller)
+    scenario = load_scenario(args.preset, args.config)
+    report = check_design(scenario, resolve_controllers(args.controller, "--controller"))
     if args.json:
         print(json_text(report.to_dict()))  # non-finite numbers as null, flagged
     else:

@@ -175,6 +175,10 @@ def get_controller(name: object, field: str = "controller") -> Controller:
     return _REGISTRY[name]
 
 
+def _named(item: object, law: str) -> str:
+    return f"as {item!r}" if item == law else f"in {item!r}"
+
+
 def resolve_controllers(names: object, field: str = "controllers") -> tuple[str, ...]:
     """Law names from ``"all"``, one name, a comma-separated list or a sequence.
 
@@ -182,7 +186,10 @@ def resolve_controllers(names: object, field: str = "controllers") -> tuple[str,
     ----------
     names : str or sequence of str
         ``"all"`` (every registered law), ``"both"`` (the paper's two laws),
-        a name, ``"a,b"`` or a sequence of names; each name at most once.
+        a name, ``"a,b"`` or a sequence of names and aliases. The aliases expand
+        to their laws and each law may be named once: ``"both,all"``,
+        ``"all,adaptive"``, ``"both,sliding"`` and ``"adaptive,adaptive"`` are
+        all refused.
     field : str
         The argument or key named in error messages.
 
@@ -209,19 +216,27 @@ def resolve_controllers(names: object, field: str = "controllers") -> tuple[str,
             items = list(names)  # type: ignore[call-overload]
         except TypeError:
             raise ParameterError(field, f"expected controller names, got {names!r}") from None
+    # One rule for every command and study: the aliases expand to their laws, and a law
+    # named twice after the expansion (by name or through an alias) is refused.
     out: list[str] = []
+    given: dict[str, str] = {}  # law -> the item that named it
     for n in items:
         if isinstance(n, Controller):
             n = get_controller(n, field).name
         if n == "all":
-            out += [c for c in controller_names() if c not in out]
-            continue
-        if n == "both":  # the paper's two laws (kept from the first releases)
-            out += [c for c in ("adaptive", "sliding") if c not in out]
-            continue
-        if n in out:
-            raise ParameterError(field, f"each controller once, got {n!r} twice")
-        out.append(get_controller(n, field).name)
+            laws = controller_names()
+        elif n == "both":  # the paper's two laws (kept from the first releases)
+            laws = ("adaptive", "sliding")
+        else:
+            laws = (get_controller(n, field).name,)
+        for law in laws:
+            if law in given:
+                how = "" if given[law] == n == law else \
+                    f": {_named(given[law], law)} and {_named(n, law)}"
+                raise ParameterError(field, f"each controller once (after expanding 'all' "
+                                     f"and 'both'), got {law!r} twice{how}")
+            given[law] = n
+            out.append(law)
     if not out:
         raise ParameterError(field, "give at least one of " + ", ".join(controller_names()))
     return tuple(out)
