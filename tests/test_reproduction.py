@@ -3,13 +3,16 @@
 Most tests use the literal ``fei2012`` preset on a horizon of one time unit (the
 verdicts there mean nothing; the bookkeeping is what is tested). One test rebuilds
 the committed page ``docs/reproduction_report.rst`` at the preset's own horizon
-(about 10 s) and requires it to be unchanged: a change that moves the numbers must
-come with the regenerated page.
+(about 10 s) and requires it to be unchanged, its numbers up to their printed digits
+and the arithmetic path's spread: a change that moves the numbers must come with the
+regenerated page.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import re
 from pathlib import Path
 
 import docutils.core
@@ -182,12 +185,68 @@ def test_script_writes_the_page_and_figures(tmp_path):
     assert not list(tmp_path.rglob("*.tmp"))  # atomic writes leave no temporary files
 
 
-def test_committed_page_is_current():
+# The committed page's numbers are 3-digit roundings of integrated quantities, and
+# another machine's arithmetic (SIMD paths, BLAS kernels, libm) moves those by more
+# than round-off: LSODA's step control amplifies last-bit differences. Measured
+# against this machine's default run: up to 1.15e-4 relative with
+# OPENBLAS_CORETYPE=SandyBridge and 7.9e-5 with Prescott (both on the sliding law's
+# final relative error of dxy; NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4" and
+# OPENBLAS_NUM_THREADS=1 moved nothing). 1e-3 is about 9x that spread.
+PAGE_PATH_SPREAD = 1e-3
+_NUMBER = re.compile(r"\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def _unrounded(x):
+    """``reproduction._f`` without the rounding: every digit of the fresh numbers."""
+    if x is None:
+        return "never"
+    return "0" if x == 0.0 else repr(float(x))
+
+
+def page_differences(committed: str, fresh: str, rel: float = PAGE_PATH_SPREAD) -> list[str]:
+    """Where ``committed`` is not ``fresh`` rounded as the page rounds (3 digits).
+
+    The text between the numbers (words, verdicts, signs, table layout) must be
+    identical; each committed number must be the fresh, unrounded one to half a unit
+    of its last printed digit, plus ``rel`` of it for the arithmetic path.
+    """
+    texts = [_NUMBER.split(committed), _NUMBER.split(fresh)]
+    if texts[0] != texts[1]:
+        lines = [p.splitlines() for p in (committed, fresh)]
+        first = next((i for i, (a, b) in enumerate(zip(*lines, strict=False)) if
+                      _NUMBER.split(a) != _NUMBER.split(b)), min(map(len, lines)))
+        return [f"text differs at line {first + 1}"]
+    problems = []
+    for c, f in zip(_NUMBER.findall(committed), _NUMBER.findall(fresh), strict=True):
+        shown, value = float(c), float(f)
+        half_unit = 0.0 if shown == 0.0 else 0.5 * 10.0 ** (math.floor(math.log10(shown)) - 2)
+        if abs(value - shown) > half_unit * (1 + 1e-9) + rel * abs(value):
+            problems.append(f"committed {c}, fresh {f}")
+    return problems
+
+
+def test_page_differences_catch_a_moved_number_and_changed_text():
+    page = "RMS = 6.66e-06, x0.883; **holds**; 11 of 14; never"
+    assert page_differences(page, "RMS = 6.664187e-06, x0.8833702; **holds**; 11 of 14; never") == []
+    assert page_differences(page, "RMS = 6.664187e-06, x0.885; **holds**; 11 of 14; never")
+    assert page_differences(page, "RMS = 6.7e-06, x0.8833702; **holds**; 11 of 14; never")
+    assert page_differences(page, "RMS = 6.664187e-06, x0.8833702; **holds**; 12 of 14; never")
+    assert page_differences(page, "RMS = 6.664187e-06, x0.8833702; **does not hold**; 11 of 14; "
+                                  "never")
+    assert page_differences(page, "RMS = 6.664187e-06, x-0.8833702; **holds**; 11 of 14; never")
+
+
+def test_committed_page_is_current(monkeypatch):
+    import gyroctl.studies.reproduction as reproduction_module
+
     committed = (ROOT / "docs" / "reproduction_report.rst").read_text()
     assert "python scripts/make_reproduction_report.py" in committed
     assert f"gyroctl {gyroctl.__version__}" in committed
     assert rst_problems(committed) == []
-    fresh = reproduction_report().to_rst()
-    assert committed == fresh, (
+    # the fresh page with every digit: its numbers against the committed, rounded ones
+    monkeypatch.setattr(reproduction_module, "_f", _unrounded)
+    problems = page_differences(committed, reproduction_report().to_rst())
+    assert not problems, (
         "docs/reproduction_report.rst is out of date: run "
-        "`python scripts/make_reproduction_report.py` and commit the result")
+        "`python scripts/make_reproduction_report.py` and commit the result; "
+        + "; ".join(problems[:10]))
