@@ -994,10 +994,16 @@ def correlation_delay(t: object, estimate: object, truth: object,
     if not (np.max(np.abs(a)) > 0.0 and np.max(np.abs(middle)) > 0.0):
         return None
     # Pearson correlation of the estimate's segment at each lag with the truth's middle
-    cov = np.correlate(a, middle, mode="valid")  # [j] = sum_n a[n + j - lag] b[n]
-    ones = np.ones(middle.size)
-    mean = np.convolve(a, ones, mode="valid") / middle.size
-    var = np.convolve(a**2, ones, mode="valid") - middle.size * mean**2
+    # By FFT and running sums, O(n log n): the direct sums are O(n^2), minutes for a
+    # record of 1e5 samples (issue 19); they agree to round-off.
+    m, count = middle.size, a.size - middle.size + 1
+    size = 1 << int(a.size + m - 1).bit_length()
+    cov = np.fft.irfft(np.fft.rfft(a, size) * np.conj(np.fft.rfft(middle, size)),
+                       size)[:count]  # [j] = sum_n a[n + j - lag] b[n]
+    sums = np.concatenate([[0.0], np.cumsum(a)])
+    squares = np.concatenate([[0.0], np.cumsum(a**2)])
+    mean = (sums[m:] - sums[:count]) / m
+    var = (squares[m:] - squares[:count]) - m * mean**2
     c = np.divide(cov, np.sqrt(np.abs(var)), out=np.zeros_like(cov),
                   where=var > 1e-12 * np.max(var))
     # a periodic signal peaks (all but) equally at each period: take the peak nearest 0
