@@ -274,7 +274,9 @@ VARIANTS = {
 
 @pytest.mark.parametrize("preset", PRESET_NAMES)
 @pytest.mark.parametrize("controller", CONTROLLERS)
-@pytest.mark.parametrize("variant", list(VARIANTS))
+# The preset's own conditions by default; the other variants with -m slow.
+@pytest.mark.parametrize("variant", [pytest.param(v, marks=[pytest.mark.slow] if v != "default"
+                                                  else []) for v in VARIANTS])
 def test_fused_and_interconnect_trajectories_agree(preset, controller, variant):
     # fei2012's sliding loop is the slowest with the interconnect engine.
     t_final = 0.2 if (preset, controller) == ("fei2012", "sliding") else 0.5

@@ -16,6 +16,7 @@ def test_there_is_one_example_per_figure_group():
     assert {"fig04", "fig06", "fig08", "fig10", "fig11"} <= stems
 
 
+@pytest.mark.slow  # every script, about 3 min in all: run with -m slow (CI does)
 @pytest.mark.parametrize("script", EXAMPLES, ids=lambda p: p.stem)
 def test_example_runs(script, tmp_path):
     proc = subprocess.run(

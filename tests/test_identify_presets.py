@@ -97,6 +97,7 @@ def test_design_check_passes_as_shipped(scenario):
     assert report.passed, [c.detail for c in report.failed()]
 
 
+@pytest.mark.slow  # the presets' full horizons, about 30 s
 @pytest.mark.parametrize("controller", LAWS)
 def test_nominal_identification_at_the_full_horizon(scenario, controller):
     nominal = scenario.with_overrides(condition_overrides(scenario, "nominal"))

@@ -138,6 +138,7 @@ def test_allan_bad_arguments(kwargs, field):
     assert info.value.field == field
 
 
+@pytest.mark.slow  # a bisection of sampled runs, about 30 s
 def test_sample_time_limit_brackets_the_limit():
     # Adaptive law on benchmark-identify over 20 time units: the limit lies between
     # the reported pass and failure, which the search tried.

@@ -44,8 +44,12 @@ def _compare(a, b, rtol_of_max):
         assert_allclose(a[name], b[name], rtol=0, atol=rtol_of_max * scale, err_msg=name)
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
-@pytest.mark.parametrize("law", ["adaptive", "sliding", "composite"])
+# Every law undisturbed and the adaptive law in every case by default; the sliding and
+# composite laws' Python loops under a held disturbance take 5-15 s each (-m slow).
+@pytest.mark.parametrize(("law", "case"), [
+    pytest.param(law, case, marks=[pytest.mark.slow] if law != "adaptive"
+                 and case != "undisturbed" else [])
+    for law in ("adaptive", "sliding", "composite") for case in sorted(CASES)])
 def test_compiled_loop_equals_the_python_loop(monkeypatch, law, case):
     s = _scenario(law, case)
     a = simulate(s, law)
