@@ -572,16 +572,26 @@ def _cmd_allan(args) -> int:
     import time
 
     from ._checks import horizon
+    from .config import load_scenario, scenario_data
     from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.operation import allan_files, write_allan
     from .report.studies import check_outputs
-    from .studies.operation import allan_study
+    from .studies.operation import DEFAULT_ALLAN_T_FINAL, allan_study, horizon_overrides
 
     if args.t_final is not None:
         horizon("--t-final", args.t_final)
     workers = _workers(args.workers)
-    scenario = _scenario_only(args)
+    # Loaded on the study's horizon, so that every limit that depends on it judges the
+    # horizon that runs (not the file's t_final, which allan does not run).
+    T = DEFAULT_ALLAN_T_FINAL if args.t_final is None else args.t_final
+    data, _ = scenario_data(args.preset, args.config)
+    try:
+        scenario = load_scenario(args.preset, args.config,
+                                 overrides=horizon_overrides(data, T) or None)
+    except ParameterError as exc:
+        raise _horizon_blame(exc, "--t-final", "(the default)" if args.t_final is None
+                             else f"{args.t_final:g}") from None
     out = _out(args)
     check_outputs(out, allan_files(out), args.force)
     controllers = resolve_controllers(args.controller, "--controller")

@@ -55,6 +55,7 @@ __all__ = [
     "schema",
     "PRESETS",
     "load_scenario",
+    "scenario_data",
     "scenario_from_dict",
     "scenario_to_toml",
     "preset_text",
@@ -709,6 +710,28 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None, *,
     >>> s.plant.nondimensional().omega_z
     0.1
     """
+    data, name = scenario_data(preset, config)
+    if overrides is not None:
+        _check_types(overrides, "overrides")
+        data = _merge(data, overrides)
+    return scenario_from_dict(data, name=name)
+
+
+def scenario_data(preset: str = "fei2012", config: str | Path | None = None
+                  ) -> tuple[dict, str]:
+    """The keys of ``preset`` merged with those of the TOML file ``config``, type-checked
+    but not yet judged (no range or combination check), and the scenario's name.
+
+    What :func:`load_scenario` builds its scenario from: a study that runs on another
+    horizon than the file's reads it here, so that its limits are judged on the
+    horizon it runs (``gyroctl allan``).
+
+    Examples
+    --------
+    >>> data, name = scenario_data("benchmark")
+    >>> data["simulation"]["t_final"], name
+    (20.0, 'benchmark')
+    """
     data = preset_dict(preset)
     name = preset
     if config is not None:
@@ -722,10 +745,7 @@ def load_scenario(preset: str = "fei2012", config: str | Path | None = None, *,
         _resolve_rate_file(user, path)
         data = _merge(data, user)
         name = f"{preset} + {path.name}"
-    if overrides is not None:
-        _check_types(overrides, "overrides")
-        data = _merge(data, overrides)
-    return scenario_from_dict(data, name=name)
+    return data, name
 
 
 def _resolve_rate_file(user: dict, config: Path) -> None:

@@ -36,6 +36,31 @@ def test_sample_time_judged_on_the_t_final_option(tmp_path, capsys):
     assert "6.67e+06 samples" in message
 
 
+def test_allan_judges_limits_on_its_own_horizon(tmp_path, capsys):
+    # 1.33e6 samples over the preset's t_final = 20 (which allan does not run), 2e5
+    # over allan's --t-final 3: it runs; over its default 5000 it is refused, naming it.
+    cfg = _toml(tmp_path, "[controller]\nsample_time = 1.5e-5\n"
+                "[sensing]\nposition_noise = 1e-4\n")
+    assert main(["allan", "--preset", "benchmark", "--config", cfg, "--t-final", "3",
+                 "--controller", "adaptive", "--workers", "1",
+                 "--out", str(tmp_path / "o")]) == 0
+    assert main(["allan", "--preset", "benchmark", "--config", cfg, "--controller",
+                 "adaptive", "--out", str(tmp_path / "o2")]) == 2
+    assert _error(capsys).startswith("--t-final: (the default) with controller.sample_time")
+
+
+def test_horizon_overrides_keep_the_studys_budget():
+    from gyroctl.config import scenario_data
+    from gyroctl.studies.operation import _budget, horizon_overrides
+
+    data, _ = scenario_data("benchmark")
+    base = load_scenario("benchmark")
+    moved = load_scenario("benchmark", overrides=horizon_overrides(data, 5000.0))
+    assert moved.simulation.t_final == 5000.0
+    assert _budget(moved, 5000.0) == _budget(base, 5000.0) > base.simulation.max_evaluations
+    assert horizon_overrides({"simulation": {"t_final": -1.0}}, 5000.0) == {}
+
+
 def test_load_scenario_overrides_are_checked_together():
     with pytest.raises(HorizonError, match="controller.sample_time"):
         load_scenario("fei2012").with_overrides({"controller": {"sample_time": 1.5e-5}})

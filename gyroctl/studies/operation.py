@@ -38,12 +38,12 @@ from ..bandwidth import (
 from ..config import Scenario
 from ..controllers import resolve_controllers
 from ..errors import ParameterError
-from ..settings import ENGINES
+from ..settings import DEFAULT_MAX_EVALUATIONS, ENGINES
 from .conditions import condition_overrides
 
 __all__ = ["RateBandwidth", "rate_bandwidth", "default_frequencies", "AllanStudy",
            "allan_study", "BANDWIDTH_FRACTIONS", "DEFAULT_ALLAN_T_FINAL", "SampleTimeLimit",
-           "sample_time_limit"]
+           "sample_time_limit", "horizon_overrides"]
 
 #: Default test frequencies as fractions of the drive frequency, the lower reference
 #: frequency ``min(x_frequency, y_frequency) w0 / 2 pi`` (Hz): the estimate follows
@@ -65,8 +65,36 @@ _LONGEST_PERIOD, _SHORTEST_PERIOD = 1e5, 0.05
 def _budget(scenario: Scenario, t_final: float) -> int:
     """The scenario's work budget, scaled from its horizon to ``t_final`` (never less)."""
     sim = scenario.simulation
-    return int(min(10**12, max(sim.max_evaluations,
-                               math.ceil(sim.max_evaluations * t_final / sim.t_final))))
+    return _scaled_budget(sim.max_evaluations, sim.t_final, t_final)
+
+
+def _scaled_budget(max_evaluations: int, horizon: float, t_final: float) -> int:
+    return int(min(10**12, max(max_evaluations,
+                               math.ceil(max_evaluations * t_final / horizon))))
+
+
+def horizon_overrides(data: dict, t_final: float) -> dict:
+    """The overrides that load the scenario of ``data`` (:func:`gyroctl.config.scenario_data`)
+    on a study's horizon ``t_final``: its work budget scaled as the study scales it.
+
+    Loaded with them, every limit that depends on the horizon (sample counts, hold
+    intervals, the rate's extremes) is judged on the horizon that runs, not on the
+    file's. Where the file's own horizon or budget is not a positive number the
+    overrides are empty, so that loading names the user's key.
+
+    Examples
+    --------
+    >>> from gyroctl.config import scenario_data
+    >>> horizon_overrides(scenario_data("benchmark")[0], 5000.0)["simulation"]["t_final"]
+    5000.0
+    """
+    sim = data.get("simulation", {})
+    horizon, budget = sim.get("t_final"), sim.get("max_evaluations", DEFAULT_MAX_EVALUATIONS)
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+               and math.isfinite(v) and v > 0 for v in (horizon, budget)):
+        return {}
+    return {"simulation": {"t_final": float(t_final),
+                           "max_evaluations": _scaled_budget(int(budget), horizon, t_final)}}
 
 
 def default_frequencies(scenario: Scenario) -> tuple[float, ...]:
