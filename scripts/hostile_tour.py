@@ -2,8 +2,9 @@
 
 Run from the repository root::
 
-    python scripts/hostile_tour.py            # the full tour (several minutes on 2 cores)
-    python scripts/hostile_tour.py --quick    # a subset (about a minute)
+    python scripts/hostile_tour.py            # the full tour (about 15 minutes on 2 cores)
+    python scripts/hostile_tour.py --quick    # a subset (about two minutes)
+    python scripts/hostile_tour.py --quick --only tables,scheduler   # some new families
 
 It tries
 
@@ -18,10 +19,34 @@ It tries
 - SIGINT, SIGTERM and SIGKILL during ``simulate``, ``compare`` and ``monte-carlo``,
   and two concurrent ``--force`` writers,
 
+and the newer seams (issue 19; ``--only FAMILY,...`` runs just these families):
+
+- tables: ``[rate] profile = "table"`` with empty, header-only, NaN/inf/huge,
+  non-monotonic, duplicate, one-row, 100,000-row and non-UTF-8 files, a directory,
+  ``/dev/zero`` (under a memory limit), a missing file, a relative path, and the
+  ``<law>_scenario.toml`` that ``simulate`` writes, reloaded from another folder;
+- sensing: ``[sensing]`` and ``[controller] sample_time`` against the horizon (1.5e-5
+  with ``--t-final 1`` must run), and rate sines the run cannot resolve (refused);
+- operation: ``bandwidth`` and ``allan`` with hostile ``--frequencies``,
+  ``--amplitude``, ``--t-final``, ``--transient``, ``--condition``, ``--engine`` and
+  ``--workers`` (those in their own watched process group: never more workers than
+  CPUs);
+- controller: duplicate ``--controller`` spellings on every command (the verdicts
+  must agree);
+- scheduler: ``--scheduler`` on ``compare`` and ``monte-carlo`` with loopback or
+  malformed addresses only (exit 2 naming ``--scheduler`` within 10 s);
+- config files: ``--config`` on ``/dev/zero``, a FIFO, a directory, a 50 MB file, a
+  non-UTF-8 file and TOML bombs, under a memory limit and a short bound;
+- messages: a user error must name the option or key the user set;
+- announcements: ``bandwidth --frequencies 0.01`` and ``allan --t-final 99999`` must
+  warn up front or refuse (a run silent after 10 s counts),
+
 and counts what must never happen: tracebacks, exit-1 crashes (1 means "a design
 check failed"), internal errors (exit 4), runs past the time bound, false
-divergences, orphaned processes and temporary files left behind. It exits 0 when
-every count is 0.
+divergences, orphaned processes and temporary files left behind, and for the newer
+seams wrong verdicts, errors naming a key the user did not set, slow failures,
+workers beyond the CPUs, unbounded reads, silent long runs and ``--controller``
+inconsistencies. It exits 0 when every count is 0.
 """
 
 from __future__ import annotations
@@ -477,6 +502,611 @@ def concurrent_writers(tmp: Path) -> list[dict]:
     return results
 
 
+# --- the newer seams (issue 19) ----------------------------------------------------------
+#
+# Each case is a dict: ``family``, ``case`` (its name), ``argv`` and what it must do:
+# ``expect`` (the acceptable exit codes), ``names`` (an exit-2 message must name one
+# of them: the option or key the user set), ``blames_not`` (keys it must not blame),
+# ``max_seconds`` (it must end sooner), ``workers_limit`` (at most that many worker
+# processes at once), ``memory`` (an address-space limit: the run must not read
+# without bound), ``announce`` (seconds after which a run still going must have
+# warned on stderr), ``cwd``, and ``mode`` ("main": gyroctl.cli.main in a tour
+# worker; "process": ``python -m gyroctl`` in its own process group, watched).
+# :func:`classify` turns an outcome and its case into the labels of what went wrong.
+
+#: Labels of the new counts, in the summary's order.
+SEAM_DEFECTS = ("wrong verdicts", "errors naming the wrong key", "slow failures",
+                "workers beyond the CPUs", "unbounded reads", "silent long runs")
+#: Loopback only: the tour never contacts another address.
+SCHEDULERS = ("tls://127.0.0.1:1", "ucx://127.0.0.1:1", "tcp://127.0.0.1:1", "inproc://x",
+              "", "garbage", "tcp://127.0.0.1:99999")
+QUICK_SCHEDULERS = ("tcp://127.0.0.1:1", "inproc://x", "", "garbage", "tcp://127.0.0.1:99999")
+SPELLINGS = ("both,all", "all,adaptive", "adaptive,adaptive")
+MORE_SPELLINGS = ("adaptive", "both,both", "all,all", "sliding,both", " adaptive , sliding ")
+MEMORY = 1536 * 2**20       # address space of a run that must not read without bound
+ANNOUNCE = 10.0             # seconds within which a long run must have warned
+FAST = ["--t-final", "0.05"]
+# Cheap runs of the operation commands (a bandwidth frequency with a 40-unit run, a
+# 20-unit Allan run), one law each unless the case says otherwise.
+BANDWIDTH_RUN = ["--frequencies", "150"]
+ALLAN_RUN = ["--t-final", "20"]
+
+
+def _cpus() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _seam(family: str, case: str, argv: list[str], **spec) -> dict:
+    return {"family": family, "case": case, "argv": argv, "mode": "main", **spec}
+
+
+def classify(outcome: dict, spec: dict) -> list[str]:
+    """What went wrong in ``outcome`` for the case ``spec`` (labels of SEAM_DEFECTS).
+
+    The old counts (tracebacks, exit 1 and 4, runs past the bound) are counted from
+    the outcome itself; these are the new ones.
+    """
+    defects = []
+    code = outcome.get("code")
+    text = outcome.get("stderr") or ""
+    clean = (code in (0, 2, 3) and not outcome.get("escaped")
+             and not outcome.get("traceback_printed") and not outcome.get("timeout"))
+    expect = spec.get("expect")
+    if clean and expect is not None and code not in expect and not outcome.get("stopped"):
+        defects.append("wrong verdicts")
+    if code == 2:
+        names = spec.get("names") or ()
+        errors = [line for line in text.splitlines() if "error" in line] or [text]
+        last = errors[-1]
+        if (names and not any(n in last for n in names)) or any(
+                b in last for b in spec.get("blames_not", ())):
+            defects.append("errors naming the wrong key")
+    if spec.get("max_seconds") is not None and outcome.get("seconds", 0.0) > spec["max_seconds"]:
+        defects.append("slow failures")
+    if spec.get("workers_limit") is not None and outcome.get("workers", 0) > spec["workers_limit"]:
+        defects.append("workers beyond the CPUs")
+    if spec.get("memory") or spec.get("unbounded_if_timeout"):
+        if (outcome.get("timeout") or "MemoryError" in text
+                or (isinstance(code, int) and code < 0) or code == 4 and "Memory" in text):
+            defects.append("unbounded reads")
+    if spec.get("announce") is not None and outcome.get("silent"):
+        defects.append("silent long runs")
+    return defects
+
+
+def _group(pgid: int) -> list[int]:
+    """The live processes of process group ``pgid``."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if len(fields) > 2 and fields[0] != "Z" and fields[2] == str(pgid):
+            found.append(int(entry))
+    return found
+
+
+def _workers_of(pgid: int) -> int:
+    """Worker processes of the command leading group ``pgid`` (not its resource tracker)."""
+    n = 0
+    for pid in _group(pgid):
+        if pid == pgid:
+            continue
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as fh:
+                if b"resource_tracker" in fh.read():
+                    continue
+        except OSError:
+            continue
+        n += 1
+    return n
+
+
+def _end_group(pgid: int) -> int:
+    """SIGKILL every process of the group until none is left; how many were left."""
+    left = _group(pgid)
+    deadline = time.time() + 10.0
+    while left and time.time() < deadline:
+        with contextlib.suppress(OSError):
+            os.killpg(pgid, signal.SIGKILL)
+        time.sleep(0.05)
+        left = _group(pgid)
+    return len(left)
+
+
+def run_process(argv: list[str], bound: float, *, cwd: str | None = None,
+                memory: int | None = None, workers_limit: int | None = None,
+                announce: float | None = None) -> dict:
+    """``python -m gyroctl argv`` in its own process group, watched until ``bound``.
+
+    With ``memory`` the command runs under that address-space limit (``setrlimit`` in
+    ``preexec_fn``). With ``workers_limit`` the group is watched every 10 ms and ended
+    as soon as it has more worker processes than that (a fork bomb stays a few dozen
+    processes). With ``announce`` a run still going after that many seconds is
+    stopped, ``silent`` unless it wrote a warning on stderr.
+    """
+    import resource
+
+    def limit() -> None:  # in the child, before exec
+        if memory is not None:
+            resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+
+    err = tempfile.TemporaryFile()
+    start = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "gyroctl", *argv], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=err, cwd=cwd,
+                            start_new_session=True, preexec_fn=limit)
+    outcome = {"argv": argv[:6], "code": None, "escaped": None, "timeout": False,
+               "stopped": False, "silent": False, "workers": 0}
+    while proc.poll() is None:
+        elapsed = time.perf_counter() - start
+        if workers_limit is not None:
+            outcome["workers"] = max(outcome["workers"], _workers_of(proc.pid))
+            if outcome["workers"] > workers_limit:
+                outcome["stopped"] = True
+                break
+        if announce is not None and elapsed > announce:
+            err.seek(0)
+            outcome["silent"] = "warning" not in err.read().decode(errors="replace").lower()
+            outcome["stopped"] = True
+            break
+        if elapsed > bound:
+            outcome["timeout"] = True
+            break
+        time.sleep(0.01 if workers_limit is not None else 0.05)
+    outcome["seconds"] = time.perf_counter() - start
+    if proc.poll() is not None:  # it ended by itself: what of its group outlives it?
+        deadline = time.time() + 5.0
+        while _group(proc.pid) and time.time() < deadline:
+            time.sleep(0.1)
+        outcome["orphans"] = len(_group(proc.pid))
+    _end_group(proc.pid)  # leave nothing running after the case
+    proc.wait()
+    outcome["code"] = proc.returncode
+    if outcome["stopped"] or outcome["timeout"]:
+        outcome["code"] = None  # ended by the tour: no verdict of its own
+    err.seek(0)
+    text = err.read().decode(errors="replace")
+    err.close()
+    outcome["traceback_printed"] = "Traceback (most recent call last)" in text
+    if outcome["stopped"] or outcome["timeout"]:
+        text += (f"\n[tour: ended after {outcome['seconds']:.1f} s"
+                 + (f", {outcome['workers']} workers seen" if outcome["workers"] else "")
+                 + (", nothing on stderr" if outcome["silent"] else "") + "]")
+    outcome["stderr"] = text[-600:]
+    return outcome
+
+
+def _seam_case(spec: dict) -> dict:
+    """Run one case of the newer seams and classify it."""
+    bound = spec["bound"]
+    if spec.get("reload"):
+        return _reload_case(spec)
+    if spec["mode"] == "process":
+        r = run_process(spec["argv"], bound, cwd=spec.get("cwd"), memory=spec.get("memory"),
+                        workers_limit=spec.get("workers_limit"), announce=spec.get("announce"))
+    else:
+        here = os.getcwd()
+        try:
+            if spec.get("cwd"):
+                os.chdir(spec["cwd"])
+            r = run_main(spec["argv"], bound)
+        finally:
+            os.chdir(here)
+    r["case"] = f"[{spec['family']}] {spec['case']}"
+    r["command"] = spec["argv"][0] if spec["argv"] else ""
+    r["family"] = spec["family"]
+    for key in ("spelling",):
+        if key in spec:
+            r[key] = spec[key]
+    r["defects"] = classify(r, spec)
+    return r
+
+
+def _reload_case(spec: dict) -> dict:
+    """``simulate`` in the table's folder, then its ``<law>_scenario.toml`` from elsewhere."""
+    first = dict(spec, reload=False, case=spec["case"] + " (first run)")
+    r = _seam_case(first)
+    if r["code"] == 0:
+        again = dict(spec, reload=False, argv=spec["again"], cwd=spec["again_cwd"])
+        r = _seam_case(again)
+    r["case"] = f"[{spec['family']}] {spec['case']}"
+    return r
+
+
+def _config_text(folder: Path, name: str, text: str) -> str:
+    path = folder / name
+    path.write_text(text, encoding="utf-8")
+    return str(path)
+
+
+def table_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """``[rate] profile = "table"`` with hostile CSV files."""
+    root = tmp / "tables"
+    root.mkdir(exist_ok=True)
+    good = b"t,rate\n0,5\n0.00001,5.5\n0.00002,5\n"
+    files = {  # name: (contents, expected exit codes, in --quick)
+        "good": (good, (0,), True),
+        "empty": (b"", (2,), True),
+        "header only": (b"t,rate\n", (2,), True),
+        "nan": (b"0,5\n1,nan\n", (2,), True),
+        "inf": (b"0,5\n1,inf\n", (2,), False),
+        "huge": (b"0,5\n1,1e300\n", (2,), True),
+        "beyond float": (b"0,5\n1," + b"9" * 400 + b"\n", (2,), False),
+        "rate beyond the model": (b"0,5\n0.00001,1e5\n", (2,), False),
+        "non-monotonic": (b"0,5\n1,6\n0.5,7\n", (2,), True),
+        "duplicate times": (b"0,5\n1,6\n1,7\n", (2,), False),
+        "negative time": (b"-1,5\n1,6\n", (2,), False),
+        "one row": (b"0,5\n", (0, 2), True),
+        "three columns": (b"0,5,1\n1,6,1\n", (2,), False),
+        "semicolons": (b"0;5\n1;6\n", (2,), False),
+        "100000 rows": ("".join(f"{i * 1e-7:.7g},{5 + (i % 7) * 0.01:g}\n"
+                                for i in range(100_000)).encode(), (0, 2), True),
+        "100001 rows": ("".join(f"{i * 1e-7:.7g},5\n" for i in range(100_001)).encode(),
+                        (2,), False),
+        "non-UTF-8": (b"t,r\xe9\xff\n0,5\n1,6\n", (2,), True),
+        "binary": (bytes(range(256)) * 8, (2,), False),
+        "UTF-8 BOM": (b"\xef\xbb\xbft,rate\n0,5\n1,6\n", (0,), False),
+    }
+    cases = []
+    sim = ["simulate", "--controller", "adaptive", "--t-final", "0.05", "--no-plots", "--force"]
+    for i, (name, (data, expect, in_quick)) in enumerate(files.items()):
+        if quick and not in_quick:
+            continue
+        folder = root / f"c{i}"
+        folder.mkdir(exist_ok=True)
+        (folder / "rate.csv").write_bytes(data)
+        cfg = _config_text(folder, "case.toml",
+                           f'[rate]\nprofile = "table"\nfile = "{folder / "rate.csv"}"\n')
+        t_final = "0.5" if name.startswith("100000") else "0.05"
+        argv = [*sim, "--t-final", t_final, "--config", cfg, "--out", str(folder / "out")]
+        cases.append(_seam(family="tables", case=name, argv=argv, expect=expect,
+                           names=("rate.file",), bound=bound))
+    (root / "adir").mkdir(exist_ok=True)
+    specials = {  # name: (file = ..., expected, in --quick, own process under a memory limit)
+        "a directory": (str(root / "adir"), (2,), True, False),
+        "/dev/zero": ("/dev/zero", (2,), True, True),
+        "a missing file": (str(root / "no" / "such.csv"), (2,), True, False),
+        "an empty name": ("", (2,), False, False),
+        "/dev/null": ("/dev/null", (2,), False, False),
+    }
+    for name, (file, expect, in_quick, own) in specials.items():
+        if quick and not in_quick:
+            continue
+        folder = root / f"s{len(cases)}"
+        folder.mkdir(exist_ok=True)
+        cfg = _config_text(folder, "case.toml", f'[rate]\nprofile = "table"\nfile = "{file}"\n')
+        argv = [*sim, "--config", cfg, "--out", str(folder / "out")]
+        cases.append(_seam(family="tables", case=name, argv=argv, expect=expect,
+                           names=("rate.file",), bound=min(bound, 30.0),
+                           **({"mode": "process", "memory": MEMORY} if own else {})))
+    # a relative file name: relative to the configuration file, wherever the run starts
+    rel = root / "relative"
+    rel.mkdir(exist_ok=True)
+    (rel / "rate.csv").write_bytes(good)
+    _config_text(rel, "case.toml", '[rate]\nprofile = "table"\nfile = "rate.csv"\n')
+    elsewhere = root / "elsewhere"
+    elsewhere.mkdir(exist_ok=True)
+    cases.append(_seam("tables", "a relative path, run from another folder",
+                       [*sim, "--config", str(rel / "case.toml"), "--out", str(rel / "o1")],
+                       expect=(0,), names=("rate.file",), cwd=str(elsewhere), bound=bound))
+    if not quick:
+        cases.append(_seam("tables", "a relative path and a relative --config",
+                           [*sim, "--config", "relative/case.toml", "--out",
+                            str(rel / "o2")], expect=(0,), names=("rate.file",),
+                           cwd=str(root), bound=bound))
+    # the scenario simulate writes must reload, from another working folder
+    for variant, config in (("relative --config", "case.toml"),
+                            ("absolute --config", str(rel / "case.toml"))):
+        if quick and variant.startswith("absolute"):
+            continue
+        out = f"reload-{variant[:3]}"
+        cases.append(_seam(
+            "tables", f"reloading adaptive_scenario.toml ({variant}) from another folder",
+            [*sim, "--config", config, "--out", out], cwd=str(rel), reload=True,
+            again=[*sim, "--config", str(rel / out / "adaptive_scenario.toml"), "--out",
+                   str(elsewhere / out)], again_cwd=str(elsewhere),
+            expect=(0,), names=("rate.file",), bound=bound))
+    return cases
+
+
+def sensing_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """[sensing] and sampled control: hostile values and their interaction with the horizon."""
+    root = tmp / "sensing"
+    root.mkdir(exist_ok=True)
+    sim = ["simulate", "--controller", "adaptive", "--no-plots", "--force"]
+    rows = [  # name, TOML, --t-final, expected, names, in --quick
+        ("sample_time 1.5e-5 with --t-final 1", "[controller]\nsample_time = 1.5e-5\n", "1",
+         (0,), ("controller.sample_time", "--t-final"), True),
+        ("sample_time 1e-9 with --t-final 1", "[controller]\nsample_time = 1e-9\n", "1",
+         (2,), ("controller.sample_time", "--t-final"), True),
+        ("sample_time 5e-324", "[controller]\nsample_time = 5e-324\n", "0.05", (2,),
+         ("controller.sample_time",), False),
+        ("sample_time longer than the run", "[controller]\nsample_time = 10.0\n", "0.05",
+         (0, 2, 3), ("controller.sample_time",), True),
+        ("sample_time nan", "[controller]\nsample_time = nan\n", "0.05", (2,),
+         ("controller.sample_time",), False),
+        ("sample_time -1", "[controller]\nsample_time = -1.0\n", "0.05", (2,),
+         ("controller.sample_time",), False),
+        ("sensing every 1e-9 with --t-final 1",
+         "[sensing]\nposition_noise = 0.01\nsample_time = 1e-9\n", "1", (2,),
+         ("sensing.sample_time", "--t-final"), True),
+        ("sensing every 1.5e-5 with --t-final 1",
+         "[sensing]\nposition_noise = 0.01\nsample_time = 1.5e-5\n", "1", (0, 3),
+         ("sensing.sample_time", "--t-final"), False),
+        ("noise 1e300", "[sensing]\nposition_noise = 1e300\n", "0.05", (2, 3),
+         ("sensing.position_noise",), True),
+        ("noise nan", "[sensing]\nvelocity_noise = nan\n", "0.05", (2,),
+         ("sensing.velocity_noise",), False),
+        ("noise -1", "[sensing]\nposition_noise = -1.0\n", "0.05", (2,),
+         ("sensing.position_noise",), False),
+        ("seed beyond int64", f"[sensing]\nposition_noise = 0.01\nseed = {HUGE}\n", "0.05",
+         (2,), ("sensing.seed",), True),
+        ("sampled and sensed", "[sensing]\nposition_noise = 0.01\nsample_time = 0.01\n"
+         "[controller]\nsample_time = 0.001\n", "0.5", (0, 3), (), False),
+        ("rate sine at 1e9 Hz", '[rate]\nprofile = "sine"\namplitude = 1.0\nfrequency = 1e9\n',
+         "0.05", (2,), ("rate.frequency",), True),
+        ("rate sine at 1e300 Hz",
+         '[rate]\nprofile = "sine"\namplitude = 1.0\nfrequency = 1e300\n', "0.05", (2,),
+         ("rate.frequency",), False),
+        ("rate sine at 1e6 Hz with a sampled law",
+         '[rate]\nprofile = "sine"\namplitude = 1.0\nfrequency = 1e6\n'
+         "[controller]\nsample_time = 0.01\n", "0.05", (2,), ("rate.frequency",), False),
+    ]
+    cases = []
+    for i, (name, text, t_final, expect, names, in_quick) in enumerate(rows):
+        if quick and not in_quick:
+            continue
+        cfg = _config_text(root, f"c{i}.toml", text)
+        cases.append(_seam("sensing", name, [*sim, "--t-final", t_final, "--config", cfg,
+                                             "--out", str(root / f"o{i}")],
+                           expect=expect, names=names, bound=bound))
+    return cases
+
+
+def operation_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """``bandwidth`` and ``allan``: hostile options; worker counts watched in their own process."""
+    out = str(tmp / "operation")
+    common = ["--controller", "adaptive", "--force", "--out", out]
+    bw, al = ["bandwidth", *common], ["allan", *common]
+    cases = []
+
+    def add(name, argv, expect, names, quick_too, **spec):
+        if quick_too or not quick:
+            cases.append(_seam("operation", name, argv, expect=expect, names=names,
+                               bound=spec.pop("bound", bound), **spec))
+
+    one = ["--workers", "1"]
+    for f, expect, q in (("0", (2,), True), ("-1", (2,), False), ("1e9", (2,), True),
+                         ("nan", (2,), False), ("1e-300", (2,), False), ("150,150", (2,), True),
+                         ("abc", (2,), False), ("1e308", (2,), False), ("150,nan", (2,), True),
+                         ("", (2,), False), ("150;300", (2,), False)):
+        add(f"bandwidth --frequencies {f!r}", [*bw, *one, "--frequencies", f], expect,
+            ("--frequencies",), q)
+    for a, expect, q in (("0", (2,), True), ("-1", (2,), False), ("nan", (2,), True),
+                         ("inf", (2,), False), ("1e308", (2,), True), ("1e-300", (0, 2), False),
+                         ("1e6", (2,), False)):
+        add(f"bandwidth --amplitude {a}", [*bw, *one, *BANDWIDTH_RUN, "--amplitude", a],
+            expect, ("--amplitude",), q)
+    for t, expect, q in (("0", (2,), True), ("-1", (2,), False), ("nan", (2,), False),
+                         ("inf", (2,), True), ("1e-6", (2,), True), ("1e308", (2,), False),
+                         ("1e7", (2,), True), ("0.5", (0, 2), False)):
+        add(f"allan --t-final {t}", [*al, *one, "--t-final", t], expect, ("--t-final",), q,
+            blames_not=("simulation.n_points", "simulation.t_final"))
+    for t0, expect, q in (("-1", (2,), True), ("nan", (2,), False), ("inf", (2,), False),
+                          ("20", (2,), True), ("1e308", (2,), False), ("0", (0,), False)):
+        add(f"allan --t-final 20 --transient {t0}", [*al, *one, *ALLAN_RUN, "--transient", t0],
+            expect, ("--transient",), q)
+    for cmd, run in (("bandwidth", [*bw, *BANDWIDTH_RUN]), ("allan", [*al, *ALLAN_RUN])):
+        add(f"{cmd} --condition garbage", [*run, *one, "--condition", "garbage"], (2,),
+            ("--condition",), cmd == "bandwidth")
+        add(f"{cmd} --engine garbage", [*run, *one, "--engine", "garbage"], (2,),
+            ("--engine",), cmd == "allan")
+        for engine in ("compiled", "fused", "interconnect", "scenario"):
+            add(f"{cmd} --engine {engine}", [*run, *one, "--engine", engine], (0,), (),
+                engine == "fused")
+        for condition in ("uncertain", "disturbed", "both"):
+            if cmd == "bandwidth":
+                add(f"bandwidth --condition {condition}", [*run, *one, "--condition",
+                                                           condition], (0, 3), (),
+                    condition == "both")
+        # worker counts: in their own process, watched (never more workers than CPUs)
+        for w, expect, q in (("0", (2,), True), ("-1", (2,), False), ("100000", (0, 2), True),
+                             (str(10**29), (0, 2), True), ("abc", (2,), True),
+                             ("2", (0,), False)):
+            add(f"{cmd} --workers {w}", [*run, "--workers", w], expect, ("--workers",),
+                q, mode="process",
+                workers_limit=_cpus(), bound=min(bound, 60.0))
+    return cases
+
+
+def controller_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """Duplicate --controller spellings on every command: the verdicts must agree."""
+    root = tmp / "spellings"
+    runs = {
+        "design-check": ["design-check"],
+        "simulate": ["simulate", *FAST, "--no-plots", "--force"],
+        "compare": ["compare", *FAST, "--scenarios", "nominal", "--no-plots", "--force"],
+        "monte-carlo": ["monte-carlo", *FAST, "--runs", "1", "--workers", "1", "--force"],
+        "bandwidth": ["bandwidth", *BANDWIDTH_RUN, "--workers", "1", "--force"],
+        "allan": ["allan", *ALLAN_RUN, "--workers", "1", "--force"],
+    }
+    spellings = SPELLINGS if quick else SPELLINGS + MORE_SPELLINGS
+    cases = []
+    for i, spelling in enumerate(spellings):
+        for command, argv in runs.items():
+            out = [] if command == "design-check" else ["--out", str(root / f"{i}-{command}")]
+            cases.append(_seam("controller", f"{command} --controller {spelling!r}",
+                               [*argv, "--controller", spelling, *out], expect=None,
+                               names=("--controller",), spelling=spelling, bound=bound))
+    return cases
+
+
+def _verdict(outcome: dict) -> str:
+    code = outcome.get("code")
+    if outcome.get("escaped") or outcome.get("timeout") or code not in (0, 1, 2, 3):
+        return "broken"
+    return "refused" if code == 2 else "accepted"
+
+
+def controller_inconsistencies(outcomes: list[dict]) -> dict[str, dict[str, str]]:
+    """The spellings some commands accept and others refuse: ``{spelling: {command: verdict}}``."""
+    verdicts: dict[str, dict[str, str]] = {}
+    for o in outcomes:
+        if o.get("family") == "controller":
+            verdicts.setdefault(o["spelling"], {})[o["command"]] = _verdict(o)
+    return {s: v for s, v in verdicts.items() if len(set(v.values())) > 1}
+
+
+def scheduler_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """--scheduler with unreachable or malformed addresses (loopback only)."""
+    out = tmp / "schedulers"
+    runs = {"monte-carlo": ["monte-carlo", *FAST, "--runs", "2", "--controller", "adaptive",
+                            "--force"],
+            "compare": ["compare", *FAST, "--scenarios", "nominal", "--controller", "adaptive",
+                        "--no-plots", "--force"]}
+    cases = []
+    for command, argv in runs.items():
+        for i, address in enumerate(SCHEDULERS):
+            if quick and (address not in QUICK_SCHEDULERS
+                          or command == "compare" and address != "tcp://127.0.0.1:1"):
+                continue
+            cases.append(_seam("scheduler", f"{command} --scheduler {address!r}",
+                               [*argv, "--scheduler", address, "--out",
+                                str(out / f"{command}-{i}")],
+                               expect=(2,), names=("--scheduler",), max_seconds=10.0,
+                               mode="process", bound=15.0))
+    return cases
+
+
+def config_file_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """--config naming what is not a small text file: each read must stay bounded."""
+    root = tmp / "configs"
+    root.mkdir(exist_ok=True)
+    fifo = root / "fifo.toml"
+    with contextlib.suppress(FileExistsError):
+        os.mkfifo(fifo)
+    (root / "adir.toml").mkdir(exist_ok=True)
+    big = root / "big.toml"
+    with open(big, "wb") as fh:  # 50 MB: comment lines, then one key
+        line = b"# " + b"x" * 1021 + b"\n"
+        fh.write(line * (50 * 1024))
+        fh.write(b"[simulation]\nt_final = 0.05\n")
+    (root / "latin1.toml").write_bytes(b"# r\xe9glage\n[simulation]\nt_final = 0.05\n")
+    depth = 100_000
+    (root / "inline-bomb.toml").write_text("a = " + "{b = " * depth + "1" + "}" * depth + "\n")
+    (root / "dotted-bomb.toml").write_text("[" + ".".join(["a"] * depth) + "]\nb = 1\n")
+    (root / "array-bomb.toml").write_text("a = " + "[" * depth + "]" * depth + "\n")
+    (root / "headers.toml").write_text("".join(f"[t{i}]\n" for i in range(200_000)))
+    files = {  # name: (path, in --quick)
+        "/dev/zero": ("/dev/zero", True),
+        "a FIFO nobody writes": (str(fifo), True),
+        "a directory": (str(root / "adir.toml"), True),
+        "a 50 MB file": (str(big), True),
+        "a non-UTF-8 file": (str(root / "latin1.toml"), True),
+        "a TOML bomb of nested inline tables": (str(root / "inline-bomb.toml"), True),
+        "a TOML bomb of a dotted header": (str(root / "dotted-bomb.toml"), False),
+        "a TOML bomb of nested arrays": (str(root / "array-bomb.toml"), False),
+        "200,000 tables": (str(root / "headers.toml"), False),
+        "/dev/urandom": ("/dev/urandom", False),
+    }
+    cases = []
+    for name, (path, in_quick) in files.items():
+        if quick and not in_quick:
+            continue
+        expect = (0, 2) if name.startswith("a 50 MB") else (2,)
+        names = ("--config", path)
+        cases.append(_seam("config files", f"design-check --config {name}",
+                           ["design-check", "--controller", "adaptive", "--config", path],
+                           expect=expect, names=names, mode="process", memory=MEMORY,
+                           unbounded_if_timeout=True, bound=15.0))
+        if name in ("/dev/zero", "a FIFO nobody writes") and not quick:
+            cases.append(_seam("config files", f"simulate --config {name}",
+                               ["simulate", *FAST, "--config", path, "--out",
+                                str(root / "out")], expect=expect, names=names,
+                               mode="process", memory=MEMORY, unbounded_if_timeout=True,
+                               bound=20.0))
+    return cases
+
+
+def message_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """User errors: the message must name the option or key the user set."""
+    root = tmp / "messages"
+    root.mkdir(exist_ok=True)
+    out = ["--force", "--out", str(root / "o")]
+    one = ["--controller", "adaptive", "--workers", "1"]
+    rows = [  # name, argv, names, blames_not, in --quick
+        ("allan --t-final 1e-6", ["allan", *one, "--t-final", "1e-6", *out], ("--t-final",),
+         ("simulation.n_points",), True),
+        ("allan --t-final 1e-300", ["allan", *one, "--t-final", "1e-300", *out],
+         ("--t-final",), ("simulation.",), False),
+        ("allan --t-final 100 --transient 95",
+         ["allan", *one, "--t-final", "100", "--transient", "95", *out], ("--transient",),
+         ("simulation.",), True),
+        ("bandwidth --frequencies 1e-9", ["bandwidth", *one, "--frequencies", "1e-9", *out],
+         ("--frequencies",), ("simulation.", "rate."), True),
+        ("bandwidth --frequencies 1e5", ["bandwidth", *one, "--frequencies", "1e5", *out],
+         ("--frequencies",), ("simulation.", "rate."), False),
+        ("bandwidth --amplitude 1e5", ["bandwidth", *one, *BANDWIDTH_RUN, "--amplitude", "1e5",
+                                       *out], ("--amplitude",), ("rate.",), True),
+        ("design-check --controller adaptive,adaptive",
+         ["design-check", "--controller", "adaptive,adaptive"], ("--controller",),
+         (), True),
+        ("monte-carlo --runs 0", ["monte-carlo", *FAST, "--runs", "0", *out], ("--runs",), (),
+         False),
+        ("simulate --t-final 1e7 with sensing noise",
+         ["simulate", "--controller", "adaptive", "--t-final", "1e7", "--no-plots", "--config",
+          _config_text(root, "noise.toml", "[sensing]\nposition_noise = 0.01\n"), *out],
+         ("--t-final", "sensing.sample_time"), ("simulation.n_points",), False),
+    ]
+    return [_seam("messages", name, argv, expect=(2,), names=names, blames_not=blames,
+                  bound=bound)
+            for name, argv, names, blames, in_quick in rows if in_quick or not quick]
+
+
+def announcement_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """Big work: a warning up front, or a refusal; a silent long run counts.
+
+    A run still going after ``ANNOUNCE`` seconds without a warning on stderr is a
+    silent long run (it is ended then).
+    """
+    out = tmp / "announce"
+    one = ["--controller", "adaptive", "--workers", "1"]
+    rows = [
+        ("bandwidth --frequencies 0.01", ["bandwidth", *one, "--frequencies", "0.01"]),
+        ("allan --t-final 99999", ["allan", *one, "--t-final", "99999"]),
+    ]
+    if not quick:
+        rows += [("bandwidth --frequencies 0.01 (all laws, a pool)",
+                  ["bandwidth", "--frequencies", "0.01"]),
+                 ("allan --t-final 99999 (all laws, a pool)", ["allan", "--t-final", "99999"]),
+                 ("bandwidth --frequencies 0.01,0.02,0.05", ["bandwidth", *one, "--frequencies",
+                                                             "0.01,0.02,0.05"])]
+    return [_seam("announcements", name, [*argv, "--force", "--out", str(out / f"{i}")],
+                  expect=(0, 2), names=(), mode="process", announce=ANNOUNCE, bound=bound,
+                  workers_limit=_cpus())
+            for i, (name, argv) in enumerate(rows)]
+
+
+#: The families of the newer seams, in the order they run.
+SEAM_FAMILIES = {"tables": table_cases, "sensing": sensing_cases,
+                 "operation": operation_cases, "controller": controller_cases,
+                 "scheduler": scheduler_cases, "config files": config_file_cases,
+                 "messages": message_cases, "announcements": announcement_cases}
+
+
+def seam_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
+    """Every case of the newer seams (``--quick``: a subset of each family)."""
+    return [c for make in SEAM_FAMILIES.values() for c in make(quick, tmp, bound)]
+
+
 # --- the tour -------------------------------------------------------------------------
 
 
@@ -486,46 +1116,113 @@ def _laws() -> tuple[str, ...]:
     return gyroctl.controller_names()
 
 
+def older_cases(pool, args, bound: float, tmp: Path) -> list[dict]:
+    """The cases of issue 14: configurations, solver methods, arguments, API calls."""
+    from gyroctl.settings import ENGINES, SOLVER_METHODS
+
+    outcomes: list[dict] = []
+    cfg = config_cases(args.quick, bound)
+    print(f"configurations: {len(cfg)} x (design-check, simulate)", flush=True)
+    for rs in pool.map(_config_case, cfg, chunksize=4):
+        outcomes += rs
+    if not args.quick:
+        edges = edge_cases(bound)
+        print(f"keys at the edges of their ranges: {len(edges)}", flush=True)
+        for rs in pool.map(_config_case, edges):
+            outcomes += rs
+    methods = [(m, e, c, bound) for m in SOLVER_METHODS for e in ENGINES
+               for c in _laws() if e != "compiled" or m == "LSODA"
+               if not (args.quick and (e == "interconnect" or c == "sliding"))
+               or m == "DOP853"]
+    print(f"solver methods on loops that do not diverge: {len(methods)}", flush=True)
+    outcomes += list(pool.map(_methods_case, methods))
+    clis = cli_cases(tmp)
+    print(f"command-line arguments: {len(clis)}", flush=True)
+    outcomes += list(pool.map(_cli_case, [(c, bound) for c in clis]))
+    n_api = len(api_cases())
+    print(f"API calls with wrong types: {n_api}", flush=True)
+    chunks = [list(range(i, n_api, args.jobs)) for i in range(max(1, args.jobs))]
+    for rs in pool.map(_api_chunk, chunks):
+        outcomes += rs
+    return outcomes
+
+
+def failures(o: dict) -> list[str]:
+    """The counts one outcome adds to (the --controller inconsistencies aside)."""
+    out = []
+    if o.get("escaped") or o.get("traceback_printed"):
+        out.append("tracebacks")
+    if o.get("code") == 1 and o.get("command") != "design-check":
+        out.append("exit-1 crashes")
+    if o.get("code") == 4:
+        out.append("internal errors (exit 4)")
+    for key, name in (("timeout", "runs past the bound"), ("false_divergence",
+                      "false divergences"), ("orphans", "orphaned processes"),
+                      ("temp_files", "temporary files left"),
+                      ("numpy_scalar_refused", "numpy scalars refused")):
+        if o.get(key):
+            out.append(name)
+    if o.get("command") == "writers" and o.get("code") != 0:
+        out.append("failed writers")
+    return out + list(o.get("defects", ()))
+
+
+def tally(outcomes: list[dict]) -> dict[str, int]:
+    """The summary's counts: each must be 0."""
+    counts = {
+        "tracebacks": sum(bool(o.get("escaped") or o.get("traceback_printed"))
+                          for o in outcomes),
+        "exit-1 crashes": sum(o.get("code") == 1 and o.get("command") != "design-check"
+                              for o in outcomes),
+        "internal errors (exit 4)": sum(o.get("code") == 4 for o in outcomes),
+        "runs past the bound": sum(bool(o.get("timeout")) for o in outcomes),
+        "false divergences": sum(bool(o.get("false_divergence")) for o in outcomes),
+        "orphaned processes": sum(o.get("orphans", 0) for o in outcomes),
+        "temporary files left": sum(o.get("temp_files", 0) for o in outcomes),
+        "numpy scalars refused": sum(bool(o.get("numpy_scalar_refused")) for o in outcomes),
+        "failed writers": sum(o.get("command") == "writers" and o.get("code") != 0
+                              for o in outcomes),
+    }
+    for name in SEAM_DEFECTS:
+        counts[name] = sum(name in o.get("defects", ()) for o in outcomes)
+    counts["--controller inconsistencies"] = len(controller_inconsistencies(outcomes))
+    return counts
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a subset, about a minute")
+    parser.add_argument("--quick", action="store_true", help="a subset, about two minutes")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--bound", type=float, default=None,
                         help="time bound per run in seconds (default 60; 30 with --quick)")
     parser.add_argument("--no-kills", action="store_true", help="skip the kill cases")
+    parser.add_argument("--only", metavar="FAMILIES",
+                        help="run only these comma-separated families of the newer seams ("
+                        + ", ".join(SEAM_FAMILIES) + "), not the older cases")
     parser.add_argument("--json", metavar="FILE", help="write every outcome as JSON")
     args = parser.parse_args(argv)
     bound = args.bound or (30.0 if args.quick else 60.0)
     start = time.perf_counter()
     outcomes: list[dict] = []
     tmp = Path(tempfile.mkdtemp(prefix="gyroctl-tour-"))
-    from gyroctl.settings import ENGINES, SOLVER_METHODS
-
-    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        cfg = config_cases(args.quick, bound)
-        print(f"configurations: {len(cfg)} x (design-check, simulate)", flush=True)
-        for rs in pool.map(_config_case, cfg, chunksize=4):
-            outcomes += rs
-        if not args.quick:
-            edges = edge_cases(bound)
-            print(f"keys at the edges of their ranges: {len(edges)}", flush=True)
-            for rs in pool.map(_config_case, edges):
-                outcomes += rs
-        methods = [(m, e, c, bound) for m in SOLVER_METHODS for e in ENGINES
-                   for c in _laws() if e != "compiled" or m == "LSODA"
-                   if not (args.quick and (e == "interconnect" or c == "sliding"))
-                   or m == "DOP853"]
-        print(f"solver methods on loops that do not diverge: {len(methods)}", flush=True)
-        outcomes += list(pool.map(_methods_case, methods))
-        clis = cli_cases(tmp)
-        print(f"command-line arguments: {len(clis)}", flush=True)
-        outcomes += list(pool.map(_cli_case, [(c, bound) for c in clis]))
-        n_api = len(api_cases())
-        print(f"API calls with wrong types: {n_api}", flush=True)
-        chunks = [list(range(i, n_api, args.jobs)) for i in range(max(1, args.jobs))]
-        for rs in pool.map(_api_chunk, chunks):
-            outcomes += rs
-    if not args.no_kills:
+    only = None if args.only is None else [f.strip() for f in args.only.split(",")]
+    if only is not None and not set(only) <= set(SEAM_FAMILIES):
+        parser.error(f"--only: families are {', '.join(SEAM_FAMILIES)}")
+    # The cases in their own processes mostly wait (on a scheduler, a FIFO, a time
+    # bound): they run in a pool of their own, alongside the others.
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool, \
+            ProcessPoolExecutor(max_workers=max(1, args.jobs)) as waits:
+        seams = [c for c in seam_cases(args.quick, tmp, bound)
+                 if only is None or c["family"] in only]
+        families = {f: sum(c["family"] == f for c in seams) for f in SEAM_FAMILIES}
+        print("newer seams: " + ", ".join(f"{f} {n}" for f, n in families.items() if n),
+              flush=True)
+        watched = waits.map(_seam_case, [c for c in seams if c["mode"] == "process"])
+        inline = pool.map(_seam_case, [c for c in seams if c["mode"] != "process"])
+        if only is None:
+            outcomes += older_cases(pool, args, bound, tmp)
+        outcomes += list(inline) + list(watched)
+    if not args.no_kills and only is None:
         kills = []
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             kills += [
@@ -543,34 +1240,20 @@ def main(argv: list[str] | None = None) -> int:
         (tmp / "readonly").chmod(0o700)
     _remove_tree(tmp)
 
-    counts = {
-        "tracebacks": sum(bool(o.get("escaped") or o.get("traceback_printed"))
-                          for o in outcomes),
-        "exit-1 crashes": sum(o.get("code") == 1 and o.get("command") != "design-check"
-                              for o in outcomes),
-        "internal errors (exit 4)": sum(o.get("code") == 4 for o in outcomes),
-        "runs past the bound": sum(bool(o.get("timeout")) for o in outcomes),
-        "false divergences": sum(bool(o.get("false_divergence")) for o in outcomes),
-        "orphaned processes": sum(o.get("orphans", 0) for o in outcomes),
-        "temporary files left": sum(o.get("temp_files", 0) for o in outcomes),
-        "numpy scalars refused": sum(bool(o.get("numpy_scalar_refused")) for o in outcomes),
-        "failed writers": sum(o.get("command") == "writers" and o.get("code") != 0
-                              for o in outcomes),
-    }
+    counts = tally(outcomes)
     exit2 = sum(o.get("code") == 2 for o in outcomes)
     print(f"\n{len(outcomes)} cases in {time.perf_counter() - start:.0f} s "
           f"({exit2} clean exit-2 errors)")
     for name, n in counts.items():
-        print(f"  {name:<28} {n}")
-    bad = [o for o in outcomes if o.get("escaped") or o.get("traceback_printed")
-           or (o.get("code") == 1 and o.get("command") != "design-check")
-           or o.get("code") == 4 or o.get("timeout") or o.get("false_divergence")
-           or o.get("orphans") or o.get("temp_files") or o.get("numpy_scalar_refused")
-           or (o.get("command") == "writers" and o.get("code") != 0)]
-    for o in bad[:40]:
+        print(f"  {name:<32} {n}")
+    bad = [o for o in outcomes if failures(o)]
+    for o in bad[:60]:
         detail = o.get("escaped") or o.get("stderr", "").strip().splitlines()[-1:] or ""
-        print(f"  FAIL {o['case']}: code {o.get('code')}, {o.get('seconds', 0):.1f} s: "
-              f"{detail}")
+        print(f"  FAIL {o['case']}: {', '.join(failures(o))}; code {o.get('code')}, "
+              f"{o.get('seconds', 0):.1f} s: {detail}")
+    for spelling, verdicts in controller_inconsistencies(outcomes).items():
+        print(f"  FAIL --controller {spelling!r}: " + ", ".join(
+            f"{c} {v}" for c, v in verdicts.items()))
     if args.json:
         Path(args.json).write_text(json.dumps(outcomes, indent=1, default=str))
     return 0 if not any(counts.values()) else 1
