@@ -443,7 +443,8 @@ def kill_case(command: list[str], sig: int, after: float, tmp: Path) -> dict:
     text = _read_pty(master, b"%" if command[0] != "monte-carlo" else b"", 120.0)
     family = _descendants(proc.pid)
     deadline = time.time() + 120.0
-    while command[0] == "monte-carlo" and len(family) < 3 and time.time() < deadline:
+    # a study's two workers up (a forked pool has no resource tracker: two processes)
+    while command[0] == "monte-carlo" and len(family) < 2 and time.time() < deadline:
         time.sleep(0.2)
         family |= _descendants(proc.pid)
     time.sleep(after)
@@ -765,7 +766,7 @@ def table_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
         (folder / "rate.csv").write_bytes(data)
         cfg = _config_text(folder, "case.toml",
                            f'[rate]\nprofile = "table"\nfile = "{folder / "rate.csv"}"\n')
-        t_final = "0.5" if name.startswith("100000") else "0.05"
+        t_final = "0.5" if name.startswith("100000") and not quick else "0.05"
         argv = [*sim, "--t-final", t_final, "--config", cfg, "--out", str(folder / "out")]
         cases.append(_seam(family="tables", case=name, argv=argv, expect=expect,
                            names=("rate.file",), bound=bound))
@@ -918,9 +919,9 @@ def operation_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
                                                            condition], (0, 3), (),
                     condition == "both")
         # worker counts: in their own process, watched (never more workers than CPUs)
-        for w, expect, q in (("0", (2,), True), ("-1", (2,), False), ("100000", (0, 2), True),
-                             (str(10**29), (0, 2), True), ("abc", (2,), True),
-                             ("2", (0,), False)):
+        for w, expect, q in (("0", (2,), cmd == "allan"), ("-1", (2,), False),
+                             ("100000", (0, 2), True), (str(10**29), (0, 2), cmd == "bandwidth"),
+                             ("abc", (2,), cmd == "allan"), ("2", (0,), False)):
             add(f"{cmd} --workers {w}", [*run, "--workers", w], expect, ("--workers",),
                 q, mode="process",
                 workers_limit=_cpus(), bound=min(bound, 60.0))
@@ -982,7 +983,7 @@ def scheduler_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
                                [*argv, "--scheduler", address, "--out",
                                 str(out / f"{command}-{i}")],
                                expect=(2,), names=("--scheduler",), max_seconds=10.0,
-                               mode="process", bound=15.0))
+                               mode="process", bound=12.0))
     return cases
 
 
@@ -1221,7 +1222,9 @@ def main(argv: list[str] | None = None) -> int:
         inline = pool.map(_seam_case, [c for c in seams if c["mode"] != "process"])
         if only is None:
             outcomes += older_cases(pool, args, bound, tmp)
+            print(f"  (older cases done at {time.perf_counter() - start:.0f} s)", flush=True)
         outcomes += list(inline) + list(watched)
+        print(f"  (newer seams done at {time.perf_counter() - start:.0f} s)", flush=True)
     if not args.no_kills and only is None:
         kills = []
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
