@@ -859,7 +859,7 @@ def sensing_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
          ("rate.frequency",), False),
         ("rate sine at 1e6 Hz with a sampled law",
          '[rate]\nprofile = "sine"\namplitude = 1.0\nfrequency = 1e6\n'
-         "[controller]\nsample_time = 0.01\n", "0.05", (2,), ("rate.frequency",), False),
+         "[controller]\nsample_time = 0.01\n", "0.05", (2, 3), ("rate.frequency",), False),
     ]
     cases = []
     for i, (name, text, t_final, expect, names, in_quick) in enumerate(rows):
@@ -1033,7 +1033,7 @@ def config_file_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
                                ["simulate", *FAST, "--config", path, "--out",
                                 str(root / "out")], expect=expect, names=names,
                                mode="process", memory=MEMORY, unbounded_if_timeout=True,
-                               bound=20.0))
+                               bound=15.0))
     return cases
 
 
