@@ -2,8 +2,8 @@
 
 Run from the repository root::
 
-    python scripts/hostile_tour.py            # the full tour (about 15 minutes on 2 cores)
-    python scripts/hostile_tour.py --quick    # a subset (about two minutes)
+    python scripts/hostile_tour.py            # the full tour (about 10 minutes on 2 cores)
+    python scripts/hostile_tour.py --quick    # a subset (about two and a half minutes)
     python scripts/hostile_tour.py --quick --only tables,scheduler   # some new families
 
 It tries
