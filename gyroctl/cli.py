@@ -115,9 +115,9 @@ def _parser() -> _Parser:
     mc.add_argument("--controller", default="all", metavar="NAMES",
                     help="identification law(s): a registered name, a comma-separated list, "
                     "'all' (default) or 'both' (the paper's two); see 'gyroctl controllers'")
-    mc.add_argument("--runs", type=int, default=32, metavar="N",
+    mc.add_argument("--runs", default="32", metavar="N",
                     help="runs per controller (default: 32)")
-    mc.add_argument("--seed", type=int, default=0, metavar="S",
+    mc.add_argument("--seed", default="0", metavar="S",
                     help="seed of the study (default: 0)")
     mc.add_argument("--vary", choices=["both", "uncertainty", "disturbance"], default="both",
                     help="what is redrawn per run (default: both)")
@@ -442,6 +442,7 @@ def _cmd_monte_carlo(args) -> int:
     import warnings
     from concurrent.futures import ThreadPoolExecutor
 
+    from ._checks import integer_text
     from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.studies import (
@@ -453,6 +454,9 @@ def _cmd_monte_carlo(args) -> int:
     from .studies.montecarlo import MAX_RUNS, monte_carlo
 
     _check_t_final(args)
+    # Read here, not by argparse's int(): the house message, never an OverflowError.
+    args.runs = integer_text("--runs", args.runs)
+    args.seed = integer_text("--seed", args.seed)
     if args.runs < 1:
         raise ParameterError("--runs", f"must be an integer >= 1, got {args.runs}")
     if args.seed < 0:

@@ -184,3 +184,16 @@ def test_table_rows_unchanged_by_the_estimate(tmp_path):
     s = load_scenario("fei2012", cfg)
     steps, _ = work_estimate(s)
     assert steps == pytest.approx(400 + 200 + 999)
+
+
+@pytest.mark.parametrize(("argv", "head"), [
+    (["--runs", "1.5"], "--runs: expected an integer, got '1.5'"),
+    (["--runs", "9" * 40], "--runs: at most 100,000 runs"),
+    (["--runs", "9" * 5000], "--runs: expected an integer, got one of 5000 digits"),
+    (["--seed", "abc"], "--seed: expected an integer, got 'abc'"),
+    (["--seed", "-1"], "--seed: must be an integer >= 0"),
+])
+def test_runs_and_seed_are_read_by_the_house_rule(tmp_path, capsys, argv, head):
+    # argparse's int() said "argument --runs: invalid int value" (and overflowed).
+    assert main(["monte-carlo", *argv, "--out", str(tmp_path / "o")]) == 2
+    assert _error(capsys).startswith(head)
