@@ -26,7 +26,7 @@ and the newer seams (issue 19; ``--only FAMILY,...`` runs just these families):
   ``/dev/zero`` (under a memory limit), a missing file, a relative path, and the
   ``<law>_scenario.toml`` that ``simulate`` writes, reloaded from another folder;
 - sensing: ``[sensing]`` and ``[controller] sample_time`` against the horizon (1.5e-5
-  with ``--t-final 1`` must run), and rate sines the run cannot resolve (refused);
+  with ``--t-final 0.2`` must run), and rate sines the run cannot resolve (refused);
 - operation: ``bandwidth`` and ``allan`` with hostile ``--frequencies``,
   ``--amplitude``, ``--t-final``, ``--transient``, ``--condition``, ``--engine`` and
   ``--workers`` (those in their own watched process group: never more workers than
@@ -824,8 +824,11 @@ def sensing_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
     root.mkdir(exist_ok=True)
     sim = ["simulate", "--controller", "adaptive", "--no-plots", "--force"]
     rows = [  # name, TOML, --t-final, expected, names, in --quick
-        ("sample_time 1.5e-5 with --t-final 1", "[controller]\nsample_time = 1.5e-5\n", "1",
-         (0,), ("controller.sample_time", "--t-final"), True),
+        # Issue 19's case is --t-final 1 (66,667 samples, about 35 s on the Python loop);
+        # 0.2 was refused the same way (judged on the preset's t_final = 20) and runs in
+        # the tour's time bound.
+        ("sample_time 1.5e-5 with --t-final 0.2", "[controller]\nsample_time = 1.5e-5\n",
+         "0.2", (0,), ("controller.sample_time", "--t-final"), True),
         ("sample_time 1e-9 with --t-final 1", "[controller]\nsample_time = 1e-9\n", "1",
          (2,), ("controller.sample_time", "--t-final"), True),
         ("sample_time 5e-324", "[controller]\nsample_time = 5e-324\n", "0.05", (2,),
@@ -839,8 +842,8 @@ def sensing_cases(quick: bool, tmp: Path, bound: float) -> list[dict]:
         ("sensing every 1e-9 with --t-final 1",
          "[sensing]\nposition_noise = 0.01\nsample_time = 1e-9\n", "1", (2,),
          ("sensing.sample_time", "--t-final"), True),
-        ("sensing every 1.5e-5 with --t-final 1",
-         "[sensing]\nposition_noise = 0.01\nsample_time = 1.5e-5\n", "1", (0, 3),
+        ("sensing every 1.5e-5 with --t-final 0.2",
+         "[sensing]\nposition_noise = 0.01\nsample_time = 1.5e-5\n", "0.2", (0, 3),
          ("sensing.sample_time", "--t-final"), False),
         ("noise 1e300", "[sensing]\nposition_noise = 1e300\n", "0.05", (2, 3),
          ("sensing.position_noise",), True),

@@ -49,7 +49,7 @@ def test_the_newer_seams_have_their_families(tmp_path):
                  "100000 rows", "non-UTF-8", "a directory", "/dev/zero", "a missing file",
                  "a relative path, run from another folder",
                  "reloading adaptive_scenario.toml (relative --config) from another folder",
-                 "sample_time 1.5e-5 with --t-final 1", "rate sine at 1e9 Hz",
+                 "sample_time 1.5e-5 with --t-final 0.2", "rate sine at 1e9 Hz",
                  "allan --t-final 1e-6", "bandwidth --frequencies 0.01",
                  "allan --t-final 99999", "design-check --config a FIFO nobody writes",
                  "design-check --config a TOML bomb of nested inline tables"):
@@ -61,7 +61,7 @@ def test_the_newer_seams_have_their_families(tmp_path):
     for spelling in ("both,all", "all,adaptive", "adaptive,adaptive"):
         assert {c["argv"][0] for c in quick if c.get("spelling") == spelling} == commands
     by_case = {c["case"]: c for c in full}
-    assert by_case["sample_time 1.5e-5 with --t-final 1"]["expect"] == (0,)
+    assert by_case["sample_time 1.5e-5 with --t-final 0.2"]["expect"] == (0,)
     assert by_case["rate sine at 1e9 Hz"]["expect"] == (2,)
     assert by_case["/dev/zero"]["memory"] and by_case["/dev/zero"]["mode"] == "process"
 
