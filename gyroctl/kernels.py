@@ -13,6 +13,16 @@ Compiled kernels are inlined into the kernels that call them (numba's
 code, with no arrays passed from kernel to kernel at every evaluation (measured in
 ``benchmarks/PROFILE.md``).
 
+With ``GYROCTL_FAST_COMPILE=1`` (:data:`FAST_COMPILE`, a prototype, off by default),
+a slice store (``J[0:4, :] = value``, ``fu[0:8, 0:4] += dX``, ``ys[j, :] =
+row``) is a plain loop: the kernel's compiled form is its source with every store
+into a slice rewritten as a call of :func:`put` (``+=``: :func:`put_add`), whose
+compiled form loops over the value's shape (:func:`compiled_source`). numba's own
+slice assignment generates broadcasting checks, an overlap test, a copying path and
+a formatted shape-mismatch error at every store, a large part of numba's compile
+time (``benchmarks/PROFILE.md``); the loop stores the same
+values, so the numbers do not change. The Python form is the source as written.
+
 Compilation is lazy: numba compiles a kernel at its first compiled call and keeps
 the machine code on disk (``cache=True``), so only the first process that uses the
 compiled engine pays for it. Without numba, :func:`kernel` returns the function
@@ -22,6 +32,10 @@ Python speed (:data:`HAVE_NUMBA` says which).
 
 from __future__ import annotations
 
+import ast
+import inspect
+import os
+import textwrap
 import types
 from collections.abc import Callable
 
@@ -32,12 +46,22 @@ try:  # numba is a dependency; the fallback keeps gyroctl usable where it has no
 except ImportError:  # pragma: no cover - exercised only without numba
     _numba = None
 
-__all__ = ["HAVE_NUMBA", "kernel", "dot", "plant_derivative", "state_out_of_bound",
+__all__ = ["HAVE_NUMBA", "kernel", "dot", "put", "put_add", "put_column", "put_add_column",
+           "compiled_source", "plant_derivative", "state_out_of_bound",
            "reference_derivative", "rate_offset", "rate_coupling", "gain_law_derivative",
            "gain_law_jacobian", "control_gain_jacobian"]
 
 #: Whether numba is installed (the compiled engine then runs compiled code).
 HAVE_NUMBA = _numba is not None
+
+#: The compile-time prototype of issue 21 (``GYROCTL_FAST_COMPILE=1`` in the
+#: environment; off by default, measured in ``benchmarks/PROFILE.md``): the compiled
+#: forms store into slices by loops (:func:`compiled_source`) and :func:`dot` and the
+#: stores are compiled once per signature and called (LLVM inlines them) instead of
+#: being inlined into every caller by numba. The numbers are the same. numba's disk
+#: cache does not tell the two apart for a kernel without slice stores: clear it
+#: (``NUMBA_CACHE_DIR``) when switching.
+FAST_COMPILE = os.environ.get("GYROCTL_FAST_COMPILE", "") not in ("", "0")
 
 
 class _PythonNamespace(dict):
@@ -86,13 +110,195 @@ def kernel(function: Callable) -> Callable:
     if _numba is None:  # pragma: no cover
         function.python = function
         return function
-    dispatcher = _numba.njit(cache=True, inline="always")(function)
+    dispatcher = _numba.njit(cache=True, inline="always")(
+        _compiled_form(function) if FAST_COMPILE else function)
     dispatcher.python = types.FunctionType(
         function.__code__, _PythonNamespace(function.__globals__), function.__name__,
         function.__defaults__, function.__closure__)
     dispatcher.python.__doc__ = function.__doc__
     dispatcher.python.__qualname__ = function.__qualname__
     return dispatcher
+
+
+class _SliceStores(ast.NodeTransformer):
+    """Rewrites ``a[i:, j:k] = v`` as ``put(a, v, i, j)`` and ``+=`` as ``put_add``.
+
+    Only stores whose index is one slice, two slices, or an index and a slice (a
+    row) are rewritten; any other store is left to numba.
+    """
+
+    rewritten = 0
+
+    @staticmethod
+    def _starts(index):
+        """``(starts, column)`` of a store's index, or None if it is not rewritten."""
+        parts = index.elts if isinstance(index, ast.Tuple) else [index]
+        slices = [isinstance(p, ast.Slice) for p in parts]
+        if len(parts) not in (1, 2) or not any(slices) \
+                or any(p.step is not None for p in parts if isinstance(p, ast.Slice)) \
+                or any(isinstance(p, ast.Starred) for p in parts):
+            return None
+        starts = [(p.lower or ast.Constant(0)) if isinstance(p, ast.Slice) else p
+                  for p in parts]
+        return starts, slices == [True, False]  # a slice of a column
+
+    def _store(self, node, target, value, helper):
+        if not isinstance(target, ast.Subscript) or isinstance(value, ast.Constant):
+            return node
+        found = self._starts(target.slice)
+        if found is None:
+            return node
+        starts, column = found
+        self.rewritten += 1
+        name = helper + ("_column" if column else "")
+        call = ast.Call(ast.Name(name, ast.Load()), [target.value, value, *starts], [])
+        return ast.copy_location(ast.Expr(call), node)
+
+    def visit_Assign(self, node):
+        if len(node.targets) != 1:
+            return node
+        return self._store(node, node.targets[0], node.value, "_kernel_put")
+
+    def visit_AugAssign(self, node):
+        if not isinstance(node.op, ast.Add):
+            return node
+        return self._store(node, node.target, node.value, "_kernel_put_add")
+
+
+def compiled_source(function: Callable) -> str:
+    """The source of ``function``'s compiled form: slice stores as :func:`put` calls.
+
+    Parameters
+    ----------
+    function : callable
+        A kernel's Python form (a plain function, its source in a file).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> print(compiled_source(rate_coupling.python).splitlines()[-1])
+        return dX
+    >>> print(compiled_source(control_gain_jacobian.python).splitlines()[-3])
+        _kernel_put(dk, X, 0, 0)
+    """
+    tree, _ = _rewritten(function)
+    return ast.unparse(tree)
+
+
+def _rewritten(function: Callable):
+    lines, first = inspect.getsourcelines(function)
+    tree = ast.parse(textwrap.dedent("".join(lines)))
+    ast.increment_lineno(tree, first - 1)
+    definition = tree.body[0]
+    definition.decorator_list = []
+    definition.body = [s for i, s in enumerate(definition.body)  # no docstring
+                       if not (i == 0 and isinstance(s, ast.Expr)
+                               and isinstance(s.value, ast.Constant))] or [ast.Pass()]
+    stores = _SliceStores()
+    tree = ast.fix_missing_locations(stores.visit(tree))
+    return tree, stores.rewritten
+
+
+def _compiled_form(function: Callable) -> Callable:
+    """``function`` with its slice stores rewritten (:func:`compiled_source`).
+
+    The same function when it has none (or its source cannot be read). The new
+    function has the same name, file, line numbers and module globals, which gain
+    the two helpers: numba's cache finds it by its file and name.
+    """
+    try:
+        tree, rewritten = _rewritten(function)
+    except (OSError, TypeError, SyntaxError):  # pragma: no cover - no source
+        return function
+    if not rewritten or function.__closure__:
+        return function
+    namespace = function.__globals__
+    namespace.setdefault("_kernel_put", put)
+    namespace.setdefault("_kernel_put_add", put_add)
+    namespace.setdefault("_kernel_put_column", put_column)
+    namespace.setdefault("_kernel_put_add_column", put_add_column)
+    code = compile(tree, function.__code__.co_filename, "exec")
+    scope: dict = {}
+    exec(code, namespace, scope)
+    compiled = scope[function.__name__]
+    compiled.__defaults__ = function.__defaults__
+    compiled.__qualname__ = function.__qualname__
+    compiled.__doc__ = function.__doc__
+    compiled.__module__ = function.__module__
+    return compiled
+
+
+def put(dest: np.ndarray, value: np.ndarray, i, j=0) -> None:
+    """``dest[i:i + m] = value`` (1-D), ``dest[i:i + m, j:j + n] = value``, ``dest[i, j:j + n]``.
+
+    The slice store of a kernel's compiled form (:func:`compiled_source`): the
+    block of ``dest`` that starts at ``i`` (row ``i``, column ``j`` of a matrix) and
+    has ``value``'s shape (a vector ``value`` into a matrix: part of row ``i``).
+    As Python it is NumPy's slice assignment; compiled, a loop (no shape checks:
+    the kernels' shapes are fixed).
+
+    Parameters
+    ----------
+    dest : ndarray, 1-D or 2-D
+        Changed in place.
+    value : ndarray
+        The values.
+    i, j : int
+        Where the block starts.
+
+    Examples
+    --------
+    >>> a = np.zeros((2, 3))
+    >>> put(a, np.ones(2), 1, 1)
+    >>> a
+    array([[0., 0., 0.],
+           [0., 1., 1.]])
+    """
+    if dest.ndim == 1:
+        dest[i:i + value.shape[0]] = value
+    elif value.ndim == 1:
+        dest[i, j:j + value.shape[0]] = value
+    else:
+        dest[i:i + value.shape[0], j:j + value.shape[1]] = value
+
+
+def put_add(dest: np.ndarray, value: np.ndarray, i, j=0) -> None:
+    """:func:`put` with ``+=``: the block of ``dest`` plus ``value``, element by element.
+
+    Examples
+    --------
+    >>> a = np.ones(3)
+    >>> put_add(a, np.ones(2), 1)
+    >>> a
+    array([1., 2., 2.])
+    """
+    if dest.ndim == 1:
+        dest[i:i + value.shape[0]] += value
+    elif value.ndim == 1:
+        dest[i, j:j + value.shape[0]] += value
+    else:
+        dest[i:i + value.shape[0], j:j + value.shape[1]] += value
+
+
+def put_column(dest: np.ndarray, value: np.ndarray, i, j) -> None:
+    """``dest[i:i + m, j] = value``: a vector into part of column ``j`` (as :func:`put`).
+
+    Examples
+    --------
+    >>> a = np.zeros((3, 2))
+    >>> put_column(a, np.ones(2), 1, 1)
+    >>> a[:, 1]
+    array([0., 1., 1.])
+    """
+    dest[i:i + value.shape[0], j] = value
+
+
+def put_add_column(dest: np.ndarray, value: np.ndarray, i, j) -> None:
+    """``dest[i:i + m, j] += value`` (as :func:`put_column`)."""
+    dest[i:i + value.shape[0], j] += value
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -125,7 +331,7 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 if _numba is not None:
     from numba.extending import overload as _overload
 
-    @_overload(dot, inline="always")
+    @_overload(dot, inline="never" if FAST_COMPILE else "always")
     def _dot_compiled(a, b):
         if b.ndim == 1:
             def matvec(a, b):
@@ -145,6 +351,42 @@ if _numba is not None:
                         out[i, j] += aik * b[k, j]
             return out
         return matmat
+
+
+    def _store_loops(add: bool):
+        def overload_store(dest, value, i, j=0):
+            if dest.ndim == 1:
+                def store1(dest, value, i, j=0):
+                    for k in range(value.shape[0]):
+                        dest[i + k] = dest[i + k] + value[k] if add else value[k]
+                return store1
+            if value.ndim == 1:
+                def store_row(dest, value, i, j=0):
+                    for k in range(value.shape[0]):
+                        dest[i, j + k] = dest[i, j + k] + value[k] if add else value[k]
+                return store_row
+
+            def store2(dest, value, i, j=0):
+                for r in range(value.shape[0]):
+                    for c in range(value.shape[1]):
+                        dest[i + r, j + c] = (dest[i + r, j + c] + value[r, c] if add
+                                              else value[r, c])
+            return store2
+        return overload_store
+
+    def _column_loop(add: bool):
+        def overload_column(dest, value, i, j):
+            def store_column(dest, value, i, j):
+                for k in range(value.shape[0]):
+                    dest[i + k, j] = dest[i + k, j] + value[k] if add else value[k]
+            return store_column
+        return overload_column
+
+    _INL = "never"  # each store compiled once per signature; LLVM inlines the loops
+    _overload(put, inline=_INL)(_store_loops(False))
+    _overload(put_add, inline=_INL)(_store_loops(True))
+    _overload(put_column, inline=_INL)(_column_loop(False))
+    _overload(put_add_column, inline=_INL)(_column_loop(True))
 
 
 @kernel

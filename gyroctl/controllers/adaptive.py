@@ -496,7 +496,7 @@ def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     ys = np.empty((qs.shape[0], 9))
     for j in range(qs.shape[0]):
         q = qs[j]
-        ys[j] = adaptive_output(q[8:16], q[0:4], q[4:8], Kf, E, E_offset)
+        ys[j, :] = adaptive_output(q[8:16], q[0:4], q[4:8], Kf, E, E_offset)
     return ys
 
 

@@ -534,7 +534,7 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     ys = np.empty((qs.shape[0], 11))
     for j in range(qs.shape[0]):
         q = qs[j]
-        ys[j] = composite_output(q[8:22], q[0:4], q[4:8], Kf, a, Bp, Am, E, E_offset)
+        ys[j, :] = composite_output(q[8:22], q[0:4], q[4:8], Kf, a, Bp, Am, E, E_offset)
     return ys
 
 

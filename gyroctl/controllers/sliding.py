@@ -663,7 +663,7 @@ def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     ys = np.empty((qs.shape[0], 11))
     for j in range(qs.shape[0]):
         q = qs[j]
-        ys[j] = sliding_output(q[8:18], q[0:4], q[4:8], lam, Ke, switching, eps, E, E_offset)
+        ys[j, :] = sliding_output(q[8:18], q[0:4], q[4:8], lam, Ke, switching, eps, E, E_offset)
     return ys
 
 

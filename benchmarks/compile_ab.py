@@ -1,0 +1,118 @@
+"""A/B check of a change to the compiled kernels: the same numbers, the same speed.
+
+Two source trees of gyroctl (``--a`` and ``--b``, each a directory holding the
+``gyroctl`` package; e.g. ``git archive HEAD gyroctl | tar -x -C /tmp/orig`` and
+the worktree), each in its own interpreters with its own warm numba cache:
+
+- numbers: the final state of a 20-unit compiled run of every built-in law on
+  both presets (``fei2012``, ``benchmark``), nominal, and the largest relative
+  difference between A and B (relative to the largest entry of the state);
+- speed: a warm compiled run of every law (``fei2012``, 20 units, nominal), the best
+  of ``--repeat`` runs in one process, A and B alternating over ``--rounds``
+  processes each, so both meet the same load.
+
+Run::
+
+    python benchmarks/compile_ab.py --a /tmp/orig --b . [--rounds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+LAWS = ("adaptive", "sliding", "composite")
+PRESETS = ("fei2012", "benchmark")
+
+
+def child(mode: str, repeat: int) -> dict:
+    import numpy as np
+
+    import gyroctl
+    from gyroctl.simulation import build_closed_loop, run_closed_loop
+
+    out = {"file": gyroctl.__file__}
+    for preset in PRESETS if mode == "states" else ("fei2012",):
+        s = gyroctl.load_scenario(preset).with_overrides(
+            {"simulation": {"engine": "compiled", "t_final": 20.0}})
+        for law in LAWS:
+            r = run_closed_loop(build_closed_loop(s, law))  # compiles or loads the cache
+            if mode == "states":
+                out[f"{preset}/{law}"] = [float(v[-1]) for v in r.states.values()] + [
+                    float(v[-1]) for v in r.signals.values()]
+                continue
+            best = np.inf
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                run_closed_loop(build_closed_loop(s, law))
+                best = min(best, time.perf_counter() - t0)
+            out[law] = best
+    return out
+
+
+def run(tree: str, cache: str, mode: str, repeat: int) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(Path(tree).resolve()))
+    p = subprocess.run([sys.executable, __file__, "--child", mode, "--repeat", str(repeat)],
+                       env=env, capture_output=True, text=True, cwd=tempfile.gettempdir())
+    if p.returncode:
+        raise RuntimeError(p.stderr)
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--a", required=True)
+    ap.add_argument("--b", required=True)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=10)
+    ap.add_argument("--skip-states", action="store_true")
+    args = ap.parse_args(argv)
+    import numpy as np
+
+    with tempfile.TemporaryDirectory() as ca, tempfile.TemporaryDirectory() as cb:
+        caches = {"A": (args.a, ca), "B": (args.b, cb)}
+        states = {k: run(tree, cache, "states", 1) for k, (tree, cache) in caches.items()}
+        print("A:", states["A"].pop("file"), " B:", states["B"].pop("file"))
+        if not args.skip_states:
+            worst = 0.0
+            for key in states["A"]:
+                a, b = np.array(states["A"][key]), np.array(states["B"][key])
+                d = float(np.max(np.abs(a - b)) / np.max(np.abs(a)))
+                worst = max(worst, d)
+                print(f"  {key:20s} max |B - A| / max |A| = {d:.3g}"
+                      f"{'  (bit for bit)' if np.array_equal(a, b) else ''}")
+            print(f"  worst {worst:.3g}")
+        with open("/proc/loadavg") as f:
+            print("load average:", f.read().strip())
+        best = {k: {law: np.inf for law in LAWS} for k in caches}
+        for i in range(args.rounds):
+            for k, (tree, cache) in caches.items():
+                r = run(tree, cache, "warm", args.repeat)
+                for law in LAWS:
+                    best[k][law] = min(best[k][law], r[law])
+                print(f"  round {i} {k}: " + "  ".join(f"{law} {r[law] * 1e3:6.1f} ms"
+                                                      for law in LAWS), flush=True)
+        for law in LAWS:
+            print(f"  warm {law:10s} A {best['A'][law] * 1e3:6.1f} ms  "
+                  f"B {best['B'][law] * 1e3:6.1f} ms  B/A {best['B'][law] / best['A'][law]:.3f}")
+        with open("/proc/loadavg") as f:
+            print("load average:", f.read().strip())
+    return 0
+
+
+if __name__ == "__main__":
+    if "--child" in sys.argv:
+        ap = argparse.ArgumentParser()
+        ap.add_argument("--child")
+        ap.add_argument("--repeat", type=int, default=10)
+        a = ap.parse_args()
+        print(json.dumps(child(a.child, a.repeat)))
+        sys.exit(0)
+    sys.exit(main())
