@@ -408,9 +408,10 @@ def build_closed_loop(scenario: Scenario, controller: str, t_final: float | None
 
 
 #: A command whose runs need more solver steps than this (:func:`work_estimate`,
-#: summed over its runs) gets a warning: about 10,000 time units at max_step = 0.05,
-#: minutes to an hour (measured: fei2012, adaptive, 200 time units in 20 s of CPU).
-WORK_WARNING = 2e5
+#: summed over its runs) gets a warning: about 3,000 time units at max_step = 0.05 with
+#: the paper's held disturbance, some minutes of work on the default engine (measured:
+#: fei2012, adaptive, 200 time units, 6,000 steps by this estimate, in 20 s of CPU).
+WORK_WARNING = 1e5
 #: A command whose runs need more solver steps than this is refused (days of work).
 WORK_CEILING = 1e8
 #: Solver steps per period of the fastest oscillation (reference or sine rate), at least.
