@@ -726,6 +726,18 @@ def scenario_data(preset: str = "fei2012", config: str | Path | None = None
     horizon than the file's reads it here, so that its limits are judged on the
     horizon it runs (``gyroctl allan``).
 
+    Parameters
+    ----------
+    preset : str
+        Name of a shipped preset (see :data:`PRESETS`).
+    config : path, optional
+        A TOML file setting any subset of keys (as :func:`load_scenario`).
+
+    Returns
+    -------
+    (dict, str)
+        ``{section: {key: value}}`` and the scenario's name.
+
     Examples
     --------
     >>> data, name = scenario_data("benchmark")

@@ -268,6 +268,15 @@ def put(dest: np.ndarray, value: np.ndarray, i, j=0) -> None:
 def put_add(dest: np.ndarray, value: np.ndarray, i, j=0) -> None:
     """:func:`put` with ``+=``: the block of ``dest`` plus ``value``, element by element.
 
+    Parameters
+    ----------
+    dest : ndarray, 1-D or 2-D
+        Changed in place.
+    value : ndarray
+        The block added.
+    i, j : int
+        Where the block starts: its first row (and column; ``j`` unused for a 1-D ``dest``).
+
     Examples
     --------
     >>> a = np.ones(3)
@@ -286,6 +295,15 @@ def put_add(dest: np.ndarray, value: np.ndarray, i, j=0) -> None:
 def put_column(dest: np.ndarray, value: np.ndarray, i, j) -> None:
     """``dest[i:i + m, j] = value``: a vector into part of column ``j`` (as :func:`put`).
 
+    Parameters
+    ----------
+    dest : ndarray, 1-D or 2-D
+        Changed in place.
+    value : ndarray
+        The block, a vector.
+    i, j : int
+        Where the block starts: its first row (and the column).
+
     Examples
     --------
     >>> a = np.zeros((3, 2))
@@ -297,7 +315,17 @@ def put_column(dest: np.ndarray, value: np.ndarray, i, j) -> None:
 
 
 def put_add_column(dest: np.ndarray, value: np.ndarray, i, j) -> None:
-    """``dest[i:i + m, j] += value`` (as :func:`put_column`)."""
+    """``dest[i:i + m, j] += value`` (as :func:`put_column`).
+
+    Parameters
+    ----------
+    dest : ndarray, 1-D or 2-D
+        Changed in place.
+    value : ndarray
+        The block added, a vector.
+    i, j : int
+        Where the block starts: its first row (and the column).
+    """
     dest[i:i + value.shape[0], j] += value
 
 

@@ -82,6 +82,19 @@ def horizon_overrides(data: dict, t_final: float) -> dict:
     file's. Where the file's own horizon or budget is not a positive number the
     overrides are empty, so that loading names the user's key.
 
+    Parameters
+    ----------
+    data : dict
+        The merged keys of a preset and a file, as :func:`gyroctl.config.scenario_data`
+        returns them.
+    t_final : float
+        The study's horizon (time units).
+
+    Returns
+    -------
+    dict
+        ``{"simulation": {"t_final": ..., "max_evaluations": ...}}``, or ``{}``.
+
     Examples
     --------
     >>> from gyroctl.config import scenario_data
