@@ -482,7 +482,21 @@ def _merge(base: dict, override: dict) -> dict:
     return merged
 
 
+#: The most dotted parts a TOML key or table header may have. A scenario's keys have
+#: two (``[section] key``); tomllib's time grows with the square of the parts (a header
+#: of 100,000 parts took 52 s), so a longer one is refused before parsing.
+MAX_KEY_PARTS = 64
+
+
 def _read_toml(text: str, origin: str) -> dict:
+    for number, line in enumerate(text.splitlines(), 1):
+        stripped = line.lstrip()
+        key = stripped.split("]", 1)[0] if stripped.startswith("[") else (
+            stripped.split("=", 1)[0] if "=" in stripped else "")
+        if key.count(".") >= MAX_KEY_PARTS:
+            raise ConfigError(origin, f"not usable TOML: line {number} has a key or table "
+                              f"header of more than {MAX_KEY_PARTS} dotted parts (a "
+                              "scenario's keys are '[section]' and 'key')")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

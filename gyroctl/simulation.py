@@ -422,7 +422,8 @@ def work_estimate(scenario: Scenario, t_final: float | None = None) -> tuple[flo
     """The solver steps one run of ``scenario`` needs at least, and the key that drives it.
 
     The steps are the most of ``t_final / max_step``, 10 steps per period of the
-    reference's fastest frequency and of a sine rate, plus one restart per
+    reference's fastest frequency, of a sine rate and of the plant's Coriolis coupling
+    ``2 omega_z``, plus one restart per
     solver segment (rate breaks, sensing and controller samples, disturbance holds).
     A lower bound, so honest: a stiff loop takes smaller steps than these.
 
@@ -445,7 +446,11 @@ def work_estimate(scenario: Scenario, t_final: float | None = None) -> tuple[flo
     ref = scenario.reference
     rate = rate_profile(scenario.rate, scenario.plant.omega_z, scenario.plant.w0)
     per_period = T * _STEPS_PER_PERIOD / (2.0 * math.pi)
+    plant = scenario.plant.nondimensional()
     steps = {"simulation.max_step": T / sim.max_step,
+             # the Coriolis coupling 2 omega_z turns the modes at that rate: a rate of
+             # 1e9 rad/s (w0 = 1000 rad/s) a million times a time unit
+             "plant.omega_z": per_period * 2.0 * abs(plant.omega_z),
              "reference.x_frequency": per_period * ref.x_frequency,
              "reference.y_frequency": per_period * ref.y_frequency,
              "rate.frequency": per_period * rate.omega}

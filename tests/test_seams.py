@@ -197,3 +197,27 @@ def test_runs_and_seed_are_read_by_the_house_rule(tmp_path, capsys, argv, head):
     # argparse's int() said "argument --runs: invalid int value" (and overflowed).
     assert main(["monte-carlo", *argv, "--out", str(tmp_path / "o")]) == 2
     assert _error(capsys).startswith(head)
+
+
+def test_a_dotted_toml_bomb_is_refused_before_parsing(tmp_path, capsys):
+    # tomllib took 52 s on a header of 100,000 dotted parts (the hostile tour's bomb).
+    import time
+
+    for text in ("[" + ".".join(["a"] * 100_000) + "]\nb = 1\n", "a." * 100_000 + "b = 1\n"):
+        cfg = _toml(tmp_path, text)
+        start = time.perf_counter()
+        assert main(["design-check", "--config", cfg]) == 2
+        assert time.perf_counter() - start < 5.0  # far below: parsing never starts
+        assert "more than 64 dotted parts" in _error(capsys)
+
+
+def test_the_work_estimate_counts_the_coriolis_coupling():
+    from gyroctl.simulation import work_estimate
+
+    base = load_scenario("fei2012")
+    fast = base.with_overrides({"plant": {"omega_z": 1e9}})  # 1e6 per time unit
+    steps, key = work_estimate(fast, 0.5)
+    assert key == "plant.omega_z"
+    assert steps == pytest.approx(0.5 * 10 * 2e6 / (2 * 3.141592653589793)
+                                  + work_estimate(base, 0.5)[0] - 0.5 / 0.05, rel=1e-6)
+    assert work_estimate(base)[1] == "simulation.max_step"  # the paper's rate: negligible
