@@ -26,6 +26,7 @@ def _script():
 
 # 0.2 time units excite the parameters poorly, as the study warns; expected here.
 @pytest.mark.filterwarnings("ignore::gyroctl.LowExcitationWarning")
+@pytest.mark.slow  # the script's whole study, ~6 s
 def test_script_writes_a_page_of_the_comparison(tmp_path):
     script = _script()
     assert script.main(["--presets", "benchmark", "--t-final", "0.2",

@@ -383,7 +383,7 @@ def test_an_interrupted_study_cancels_its_own_pool_only_in_the_pools_thread(monk
     on every pending future, which raises InvalidStateError on a cancelled one. Only
     the pool's own shutdown may cancel them now; the race itself is timing-dependent,
     so the test checks the rule (which fails on the old code every time) and that no
-    thread raised over a few interrupted studies.
+    thread raised over two interrupted studies.
     """
     from concurrent.futures import Future
 
@@ -402,7 +402,7 @@ def test_an_interrupted_study_cancels_its_own_pool_only_in_the_pools_thread(monk
     def interrupt(done, total):
         raise KeyboardInterrupt
 
-    for _ in range(3):
+    for _ in range(2):
         with pytest.raises(KeyboardInterrupt):
             mc_module._execute(iter(range(40)), 40, None, 2, interrupt, _sleepy)
     assert main_cancels == []

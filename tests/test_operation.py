@@ -227,7 +227,9 @@ def test_identification_metrics_use_the_truth_at_each_time():
     assert_allclose(dK, [[0, 0, 0, -0.02], [0, 0.02, 0, 0]], atol=1e-12)
 
 
-@pytest.mark.parametrize("profile", ["sine", "step", "table"])
+# The sine by default; the step and the table (each a whole simulate, ~8 s) with -m slow.
+@pytest.mark.parametrize("profile", ["sine", pytest.param("step", marks=pytest.mark.slow),
+                                     pytest.param("table", marks=pytest.mark.slow)])
 def test_simulate_cli_writes_the_truth_and_the_figure(capsys, write_config, tmp_path,
                                                        profile):
     from gyroctl.cli import EXIT_OK, main

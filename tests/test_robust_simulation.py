@@ -74,12 +74,13 @@ def test_the_budget_counts_each_evaluation_once(fei2012):
 
 @pytest.mark.parametrize("overrides", [
     {"sliding": {"epsilon": 1e-5}},  # the thinnest layer admitted at rho = 1e4
-    {"simulation": {"atol": 1e-20, "rtol": 2.3e-14}},
+    pytest.param({"simulation": {"atol": 1e-20, "rtol": 2.3e-14}},
+                 marks=pytest.mark.slow),  # ~3 s each on an idle machine (these two)
     {"sliding": {"rho": 1e8, "epsilon": 0.1}},
     {"reference": {"x_amplitude": 100.0, "y_frequency": 50.0}},
     {"plant": {"w0": 1e-3, "kxx": 1e-12, "kyy": 1e-12, "kxy": 0.0, "omega_z": 1e-5,
                 "dxx": 1e-9, "dyy": 1e-9, "dxy": 0.0}},
-    {"disturbance": {"hold": 1e-4, "matched_std": 1e6}},
+    pytest.param({"disturbance": {"hold": 1e-4, "matched_std": 1e6}}, marks=pytest.mark.slow),
 ])
 def test_extreme_but_valid_settings_end_in_bounded_time(fei2012, overrides):
     # Values at the edges of the admissible ranges (their extremes once ran for minutes
