@@ -236,6 +236,7 @@ def test_page_differences_catch_a_moved_number_and_changed_text():
     assert page_differences(page, "RMS = 6.664187e-06, x-0.8833702; **holds**; 11 of 14; never")
 
 
+@pytest.mark.slow  # the reproduction's 20-unit runs again, ~13 s (CI runs it)
 def test_committed_page_is_current(monkeypatch):
     import gyroctl.studies.reproduction as reproduction_module
 
