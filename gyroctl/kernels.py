@@ -13,7 +13,7 @@ Compiled kernels are inlined into the kernels that call them (numba's
 code, with no arrays passed from kernel to kernel at every evaluation (measured in
 ``benchmarks/PROFILE.md``).
 
-With ``GYROCTL_FAST_COMPILE=1`` (:data:`FAST_COMPILE`, a prototype, off by default),
+With ``GYROCTL_FAST_COMPILE=1`` (``kernels.FAST_COMPILE``, a prototype, off by default),
 a slice store (``J[0:4, :] = value``, ``fu[0:8, 0:4] += dX``, ``ys[j, :] =
 row``) is a plain loop: the kernel's compiled form is its source with every store
 into a slice rewritten as a call of :func:`put` (``+=``: :func:`put_add`), whose
