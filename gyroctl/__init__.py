@@ -6,98 +6,116 @@ through :mod:`gyroctl.controllers`. The public API is re-exported here, grouped 
 task in ``__all__``.
 """
 
+import importlib as _importlib
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
-from .allan import AllanResult, allan_deviation, allan_figure
-from .bandwidth import (
-    Bandwidth,
-    SinusoidResponse,
-    bandwidth_csv,
-    bandwidth_hz,
-    bandwidth_records,
-    bandwidth_rows,
-    bode_figure,
-    frequency_response,
-    half_power_bandwidth,
-    sinusoid_response,
-)
-from .baseline import (
-    DEFAULT_FILTER_POLE,
-    LeastSquaresEstimate,
-    RecursiveEstimate,
-    filtered_regression,
-    identify_from_result,
-    least_squares_identify,
-    recursive_least_squares,
-)
-from .blocks import Block, FusedSystem, NumericalJacobianWarning, fuse
-from .check import Check, DesignReport, check_design
-from .config import PRESETS, Scenario, load_scenario, scenario_from_dict, scenario_to_toml
-from .controllers import (
-    Controller,
-    DesignContext,
-    SectionKey,
-    controller_names,
-    get_controller,
-    load_plugin,
-    register_controller,
-    resolve_controllers,
-    unregister_controller,
-)
-from .controllers.adaptive import AdaptiveDesign, AdaptiveSettings, design_adaptive_gains
-from .controllers.composite import CompositeDesign, CompositeSettings
-from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, estimate_vector
-from .controllers.sliding import SlidingDesign, SlidingSettings, design_sliding_gains
-from .design import is_hurwitz, place_gain, rho_bound, solve_lyapunov
-from .disturbance import DisturbanceSettings, HeldDisturbance, held_disturbance
-from .errors import (
-    ConfigError,
-    DesignError,
-    DivergenceError,
-    GyroctlError,
-    MatchingError,
-    ParameterError,
-    WorkBudgetError,
-)
-from .information import THETA_NAMES, cramer_rao_bound, efficiency, fisher_information
-from .matching import (
-    MatchingResult,
-    estimates_from_gain,
-    ideal_gain,
-    matching_gain,
-    parameters_from_gain,
-)
-from .metrics import (
-    Estimates,
-    LowExcitationWarning,
-    RateTracking,
-    RunMetrics,
-    correlation_delay,
-    rate_tracking_error,
-    rms_tracking_error,
-    run_metrics,
-)
-from .plant import (
-    INPUT_NAMES,
-    PARAMETER_NAMES,
-    STATE_NAMES,
-    GyroParameters,
-    NondimensionalParameters,
-    plant_matrices,
-    plant_state_space,
-)
-from .rate import RATE_PROFILES, RateProfile, RateSettings, rate_profile
-from .reference import ReferenceModel
-from .results import SimulationResult
-from .sensing import ControllerSettings, SensingNoise, SensingSettings, sensing_noise
-from .settings import ENGINES, SOLVER_METHODS, SimulationSettings
-from .simulation import ClosedLoop, build_closed_loop, run_closed_loop, simulate
-from .studies.compare import Comparison, compare
-from .studies.montecarlo import MonteCarloResult, monte_carlo, run_seeds
-from .studies.reproduction import ReproductionReport, reproduction_report
-from .systems import REFERENCE_NAMES
-from .uncertainty import UncertaintySettings, draw_true_plant
+from . import _lazy
+
+# The public API is re-exported lazily (PEP 562): ``import gyroctl`` loads none of
+# python-control, SciPy, matplotlib or numba; the first use of a name imports the
+# module that defines it (issue 21: the command line's --help and a plain import no
+# longer pay 1.8 s). Each name is listed once, with its module.
+_EXPORTS: dict[str, tuple[str, ...]] = {
+    "allan": (
+        "AllanResult", "allan_deviation", "allan_figure",
+    ),
+    "bandwidth": (
+        "Bandwidth", "SinusoidResponse", "bandwidth_csv", "bandwidth_hz", "bandwidth_records",
+        "bandwidth_rows", "bode_figure", "frequency_response", "half_power_bandwidth",
+        "sinusoid_response",
+    ),
+    "baseline": (
+        "DEFAULT_FILTER_POLE", "LeastSquaresEstimate", "RecursiveEstimate",
+        "filtered_regression", "identify_from_result", "least_squares_identify",
+        "recursive_least_squares",
+    ),
+    "blocks": (
+        "Block", "FusedSystem", "NumericalJacobianWarning", "fuse",
+    ),
+    "check": (
+        "Check", "DesignReport", "check_design",
+    ),
+    "config": (
+        "PRESETS", "Scenario", "load_scenario", "scenario_from_dict", "scenario_to_toml",
+    ),
+    "controllers": (
+        "Controller", "DesignContext", "SectionKey", "controller_names", "get_controller",
+        "load_plugin", "register_controller", "resolve_controllers", "unregister_controller",
+    ),
+    "controllers.adaptive": (
+        "AdaptiveDesign", "AdaptiveSettings", "design_adaptive_gains",
+    ),
+    "controllers.composite": (
+        "CompositeDesign", "CompositeSettings",
+    ),
+    "controllers.gainlaw": (
+        "ESTIMATE_NAMES", "GAIN_STATE_NAMES", "estimate_vector",
+    ),
+    "controllers.sliding": (
+        "SlidingDesign", "SlidingSettings", "design_sliding_gains",
+    ),
+    "design": (
+        "is_hurwitz", "place_gain", "rho_bound", "solve_lyapunov",
+    ),
+    "disturbance": (
+        "DisturbanceSettings", "HeldDisturbance", "held_disturbance",
+    ),
+    "errors": (
+        "ConfigError", "DesignError", "DivergenceError", "GyroctlError", "MatchingError",
+        "ParameterError", "WorkBudgetError",
+    ),
+    "information": (
+        "THETA_NAMES", "cramer_rao_bound", "efficiency", "fisher_information",
+    ),
+    "matching": (
+        "MatchingResult", "estimates_from_gain", "ideal_gain", "matching_gain",
+        "parameters_from_gain",
+    ),
+    "metrics": (
+        "Estimates", "LowExcitationWarning", "RateTracking", "RunMetrics", "correlation_delay",
+        "rate_tracking_error", "rms_tracking_error", "run_metrics",
+    ),
+    "plant": (
+        "INPUT_NAMES", "PARAMETER_NAMES", "STATE_NAMES", "GyroParameters",
+        "NondimensionalParameters", "plant_matrices", "plant_state_space",
+    ),
+    "rate": (
+        "RATE_PROFILES", "RateProfile", "RateSettings", "rate_profile",
+    ),
+    "reference": (
+        "ReferenceModel",
+    ),
+    "results": (
+        "SimulationResult",
+    ),
+    "sensing": (
+        "ControllerSettings", "SensingNoise", "SensingSettings", "sensing_noise",
+    ),
+    "settings": (
+        "ENGINES", "SOLVER_METHODS", "SimulationSettings",
+    ),
+    "simulation": (
+        "ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
+    ),
+    "studies.compare": (
+        "Comparison", "compare",
+    ),
+    "studies.montecarlo": (
+        "MonteCarloResult", "monte_carlo", "run_seeds",
+    ),
+    "studies.reproduction": (
+        "ReproductionReport", "reproduction_report",
+    ),
+    "systems": (
+        "REFERENCE_NAMES",
+    ),
+    "uncertainty": (
+        "UncertaintySettings", "draw_true_plant",
+    ),
+}
+
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 try:  # the version is defined once, in pyproject.toml
     __version__ = _version("gyroctl")
@@ -152,3 +170,17 @@ __all__ = [
     "DivergenceError", "WorkBudgetError",
     "__version__",
 ]
+
+
+def __getattr__(name: str):
+    """A public name, or a submodule, imported on first use (PEP 562)."""
+    module = _MODULE_OF.get(name)
+    if module is not None:
+        value = getattr(_importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value  # later lookups skip this function
+        return value
+    return _lazy.submodule(__name__, name)
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

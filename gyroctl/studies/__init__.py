@@ -1,0 +1,7 @@
+"""Studies: submodules imported on first use (``gyroctl.studies.<module>``)."""
+
+from .._lazy import submodule as _submodule
+
+
+def __getattr__(name: str):
+    return _submodule(__name__, name)
