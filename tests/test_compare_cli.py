@@ -87,7 +87,9 @@ def test_compare_writes_every_file_and_prints_the_table(tmp_path, fast, capsys):
     assert err.startswith("gyroctl: warning: 8 of 8 runs excite") and err.count("\n") == 1
 
 
-@pytest.mark.parametrize("preset", sorted(PRESETS))
+# fei2012 by default; the other presets (~3 s each) with -m slow.
+@pytest.mark.parametrize("preset", [p if p == "fei2012" else pytest.param(p, marks=pytest.mark.slow)
+                                    for p in sorted(PRESETS)])
 def test_compare_runs_on_every_preset(tmp_path, capsys, preset):
     out = tmp_path / preset
     code, stdout, err = run(capsys, "compare", "--controller", "both", "--preset", preset, "--t-final", "0.2",
