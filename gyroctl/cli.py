@@ -589,13 +589,13 @@ def _cmd_allan(args) -> int:
     # Loaded on the study's horizon, so that every limit that depends on it judges the
     # horizon that runs (not the file's t_final, which allan does not run).
     T = DEFAULT_ALLAN_T_FINAL if args.t_final is None else args.t_final
+    shown = "(the default)" if args.t_final is None else f"{args.t_final:g}"
     data, _ = scenario_data(args.preset, args.config)
     try:
         scenario = load_scenario(args.preset, args.config,
                                  overrides=horizon_overrides(data, T) or None)
     except ParameterError as exc:
-        raise _horizon_blame(exc, "--t-final", "(the default)" if args.t_final is None
-                             else f"{args.t_final:g}") from None
+        raise _horizon_blame(exc, "--t-final", shown) from None
     out = _out(args)
     check_outputs(out, allan_files(out), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
@@ -609,8 +609,7 @@ def _cmd_allan(args) -> int:
                             progress=lambda done, total: progress.show(
                                 f"{done} / {total} laws"))
     except ParameterError as exc:
-        exc = _horizon_blame(exc, "--t-final", "(the default)" if args.t_final is None
-                             else f"{args.t_final:g}")
+        exc = _horizon_blame(exc, "--t-final", shown)
         raise _as_option(exc, {"t_final": "--t-final", "transient": "--transient"}) from None
     finally:
         progress.clear()

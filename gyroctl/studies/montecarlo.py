@@ -635,7 +635,7 @@ def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
     """
     own = executor is None
     pool = _default_executor(max_workers, n_tasks) if own else executor
-    workers = getattr(pool, "_max_workers", None) or max_workers or (os.cpu_count() or 1)
+    workers = getattr(pool, "_max_workers", None) or max_workers or _checks.cpu_count()
     limit = max(1, _IN_FLIGHT_PER_WORKER * int(workers))
     futures: dict[Future, int] = {}
     outcomes: list[dict | None] = [None] * n_tasks
