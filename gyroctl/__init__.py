@@ -7,8 +7,6 @@ task in ``__all__``.
 """
 
 import importlib as _importlib
-from importlib.metadata import PackageNotFoundError
-from importlib.metadata import version as _version
 
 from . import _lazy
 
@@ -117,10 +115,16 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
 
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
-try:  # the version is defined once, in pyproject.toml
-    __version__ = _version("gyroctl")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+
+def _package_version() -> str:
+    # The version is defined once, in pyproject.toml; read from the installed
+    # metadata on first use (importlib.metadata costs 50-90 ms at start-up).
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("gyroctl")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "0+unknown"
 
 __all__ = [
     # the model: plant, reference, matching
@@ -174,6 +178,9 @@ __all__ = [
 
 def __getattr__(name: str):
     """A public name, or a submodule, imported on first use (PEP 562)."""
+    if name == "__version__":
+        globals()[name] = value = _package_version()
+        return value
     module = _MODULE_OF.get(name)
     if module is not None:
         value = getattr(_importlib.import_module(f".{module}", __name__), name)

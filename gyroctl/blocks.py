@@ -20,9 +20,12 @@ import dataclasses
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
+
+if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
+    import control
 
 __all__ = ["Block", "FusedSystem", "fuse", "with_jacobians", "NumericalJacobianWarning"]
 
@@ -148,6 +151,8 @@ class Block:
         -------
         control.NonlinearIOSystem
         """
+        import control  # deferred: python-control loads scipy.signal (1.9 s)
+
         states = {"states": list(self.states)} if self.states else {}
         return control.nlsys(
             self.update, self.output, name=self.name, inputs=list(self.inputs),
@@ -373,6 +378,8 @@ class FusedSystem:
         -------
         control.NonlinearIOSystem
         """
+        import control  # deferred: python-control loads scipy.signal (1.9 s)
+
         return control.nlsys(
             lambda t, q, u, params: self.rhs(t, q, params),
             lambda t, q, u, params: self.outputs(t, q, params),

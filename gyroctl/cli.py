@@ -783,4 +783,9 @@ def _one_line(exc: BaseException) -> str:
 
 
 def console_main() -> None:  # pragma: no cover - thin wrapper for the console script
-    sys.exit(main())
+    try:
+        code = main()
+    except KeyboardInterrupt:  # a Ctrl-C before main's own handler is in place
+        print("gyroctl: interrupted", file=sys.stderr)
+        code = 130
+    sys.exit(code)

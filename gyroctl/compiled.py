@@ -37,6 +37,7 @@ import numpy as np
 
 from .kernels import (
     HAVE_NUMBA,
+    compiled,
     dot,
     kernel,
     plant_derivative,
@@ -89,6 +90,12 @@ class CompiledLaw:
     signals: Callable
     parameters: np.ndarray
     signal_names: tuple[str, ...]
+
+    def __post_init__(self):
+        # The kernels' numba dispatchers: the engine calls them, and the sampled
+        # walk takes them as arguments of compiled code.
+        for name in ("rhs", "jacobian", "signals"):
+            object.__setattr__(self, name, compiled(getattr(self, name)))
 
 
 def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,

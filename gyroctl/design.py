@@ -9,11 +9,15 @@ computed from it.
 
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import _checks
 from .errors import DesignError, ParameterError
+
+if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
+    pass
 
 __all__ = [
     "LYAPUNOV_RTOL",
@@ -136,6 +140,8 @@ def place_gain(Am: np.ndarray, B: np.ndarray, poles, *, fieldname: str = "poles"
     p = _poles(fieldname, poles)
     Am = _checks.array("Am", Am, shape=(4, 4), finite_entries=True)
     B = _checks.array("B", B, shape=(4, 2), finite_entries=True)
+    import control  # deferred: python-control loads scipy.signal (1.9 s)
+
     try:
         K = control.place(Am, B, np.array(p))
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -255,6 +261,8 @@ def solve_lyapunov(Acl: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, float]:
             "Lyapunov equation P Acl + Acl^T P = -Q has no unique solution: two eigenvalues "
             f"of Acl sum to {gap:.3g} (about zero)"
         )
+    import control  # deferred: python-control loads scipy.signal (1.9 s)
+
     try:
         # control.lyap(A, Q) solves A X + X A^T + Q = 0; here A = Acl^T.
         P = np.asarray(control.lyap(Acl.T, Q), dtype=float)

@@ -33,6 +33,8 @@ Python speed (:data:`HAVE_NUMBA` says which).
 from __future__ import annotations
 
 import ast
+import functools
+import importlib.util
 import inspect
 import os
 import textwrap
@@ -41,18 +43,19 @@ from collections.abc import Callable
 
 import numpy as np
 
-try:  # numba is a dependency; the fallback keeps gyroctl usable where it has no wheel
-    import numba as _numba
-except ImportError:  # pragma: no cover - exercised only without numba
-    _numba = None
+#: numba, once a kernel's compiled form is first needed (:func:`_numba_module`):
+#: importing it costs 0.3-0.5 s, which commands that compile nothing do not pay.
+_numba = None
 
 __all__ = ["HAVE_NUMBA", "kernel", "dot", "put", "put_add", "put_column", "put_add_column",
            "compiled_source", "plant_derivative", "state_out_of_bound",
            "reference_derivative", "rate_offset", "rate_coupling", "gain_law_derivative",
            "gain_law_jacobian", "control_gain_jacobian"]
 
-#: Whether numba is installed (the compiled engine then runs compiled code).
-HAVE_NUMBA = _numba is not None
+#: Whether numba is installed (the compiled engine then runs compiled code). numba is a
+#: dependency; without it (a platform with no wheel) everything runs, the compiled
+#: engine at Python speed.
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 #: The compile-time prototype of issue 21 (``GYROCTL_FAST_COMPILE=1`` in the
 #: environment; off by default, measured in ``benchmarks/PROFILE.md``): the compiled
@@ -107,17 +110,95 @@ def kernel(function: Callable) -> Callable:
     >>> reference_derivative.python(2.0 * np.eye(4), np.ones(4))
     array([2., 2., 2., 2.])
     """
-    if _numba is None:  # pragma: no cover
+    if not HAVE_NUMBA:  # pragma: no cover
         function.python = function
         return function
-    dispatcher = _numba.njit(cache=True, inline="always")(
-        _compiled_form(function) if FAST_COMPILE else function)
-    dispatcher.python = types.FunctionType(
+    python = types.FunctionType(
         function.__code__, _PythonNamespace(function.__globals__), function.__name__,
         function.__defaults__, function.__closure__)
-    dispatcher.python.__doc__ = function.__doc__
-    dispatcher.python.__qualname__ = function.__qualname__
-    return dispatcher
+    python.__doc__ = function.__doc__
+    python.__qualname__ = function.__qualname__
+    lazy = _Kernel(function, python)
+    _KERNELS.append(lazy)
+    return lazy
+
+
+#: Every kernel made by :func:`kernel`, in the order they were defined.
+_KERNELS: list[_Kernel] = []
+
+
+class _Kernel:
+    """A kernel whose numba dispatcher is made at its first compiled use.
+
+    Calling it, or asking for a dispatcher's attribute (``overloads``, ``compile``),
+    imports numba and replaces every kernel, in the module namespaces where the
+    kernels are defined, by its dispatcher (:func:`_materialize`): numba then finds
+    dispatchers where a kernel calls another. ``.python`` is the Python form.
+    """
+
+    def __init__(self, function: Callable, python: Callable):
+        functools.update_wrapper(self, function)
+        self.function = function
+        self.python = python
+        self.dispatcher = None
+
+    def __call__(self, *args, **kwargs):
+        return compiled(self)(*args, **kwargs)
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or name in ("function", "python", "dispatcher"):
+            raise AttributeError(name)
+        return getattr(compiled(self), name)
+
+    def __repr__(self) -> str:
+        return f"<kernel {self.__qualname__}>"
+
+
+def compiled(function: Callable) -> Callable:
+    """The numba dispatcher of a kernel (made, with every other kernel's, on first use).
+
+    Parameters
+    ----------
+    function : callable
+        A kernel made by :func:`kernel`; anything else is returned as it is.
+
+    Returns
+    -------
+    callable
+        The dispatcher (compiled at its first call, from numba's disk cache when
+        it is there).
+    """
+    if isinstance(function, _Kernel):
+        if function.dispatcher is None:
+            _materialize()
+        return function.dispatcher
+    return function
+
+
+def _numba_module():
+    """numba, imported (and :func:`dot` and the stores given their compiled forms) once."""
+    global _numba
+    if _numba is None:
+        import numba
+
+        _register_overloads(numba)
+        _numba = numba
+    return _numba
+
+
+def _materialize() -> None:
+    """Give every kernel its dispatcher and bind the dispatchers in the kernels' modules."""
+    numba = _numba_module()
+    for k in _KERNELS:
+        if k.dispatcher is None:
+            k.dispatcher = numba.njit(cache=True, inline="always")(
+                _compiled_form(k.function) if FAST_COMPILE else k.function)
+            k.dispatcher.python = k.python
+    for namespace in {id(k.function.__globals__): k.function.__globals__
+                      for k in _KERNELS}.values():
+        for name, value in list(namespace.items()):
+            if isinstance(value, _Kernel) and value.dispatcher is not None:
+                namespace[name] = value.dispatcher
 
 
 class _SliceStores(ast.NodeTransformer):
@@ -356,7 +437,8 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a @ b
 
 
-if _numba is not None:
+def _register_overloads(numba) -> None:
+    """The compiled forms of :func:`dot` and the stores (numba overloads)."""
     from numba.extending import overload as _overload
 
     @_overload(dot, inline="never" if FAST_COMPILE else "always")

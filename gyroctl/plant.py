@@ -15,12 +15,15 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from . import _checks
 from .errors import ParameterError
+
+if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
+    import control
 
 __all__ = [
     "GyroParameters",
@@ -343,6 +346,8 @@ def plant_state_space(params: NondimensionalParameters, name: str = "gyro") -> c
     >>> sys.state_labels, sys.input_labels
     (['x', 'x_dot', 'y', 'y_dot'], ['ux', 'uy'])
     """
+    import control  # deferred: python-control loads scipy.signal (1.9 s)
+
     A, B = plant_matrices(params)
     return control.ss(
         A,

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from . import _checks
 from .plant import STATE_NAMES
+
+if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
+    import control
 
 __all__ = ["ReferenceModel", "REFERENCE_STATE_NAMES"]
 
@@ -82,6 +85,8 @@ class ReferenceModel:
         control.StateSpace
             States and outputs named :data:`REFERENCE_STATE_NAMES`.
         """
+        import control  # deferred: python-control loads scipy.signal (1.9 s)
+
         return control.ss(
             self.Am,
             np.zeros((4, 0)),

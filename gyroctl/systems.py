@@ -12,8 +12,8 @@ Signals are named so that :func:`control.interconnect` wires them by name:
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from .blocks import Block
@@ -30,6 +30,9 @@ from .plant import INPUT_NAMES, STATE_NAMES, NondimensionalParameters, plant_mat
 from .rate import RateProfile
 from .reference import ReferenceModel
 from .sensing import MEASURED_NAMES, SensingNoise
+
+if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
+    import control
 
 __all__ = [
     "MATCHED_NAMES",
