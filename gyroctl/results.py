@@ -81,6 +81,10 @@ class SimulationResult:
         The law's design (``None`` for a result loaded from a file).
     V : ndarray, shape (n,)
         The Lyapunov function of the law's stability proof (nan when it has none).
+    engine : str
+        The engine that integrated the run (``[simulation] engine``, or ``"fused"``
+        where the compiled engine handed the run on: a law without compiled kernels,
+        or one whose kernels were compiling, :mod:`gyroctl.warmup`).
     """
 
     controller: str
@@ -96,6 +100,7 @@ class SimulationResult:
     wall_time: float
     design: object = None
     V: np.ndarray | None = None
+    engine: str = "fused"
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal or a state by name (``result["omega_z_hat"]``, ``result["sliding_z1"]``)."""
@@ -284,6 +289,7 @@ class SimulationResult:
             "alpha_m": self.alpha_m,
             "alpha_u": self.alpha_u,
             "wall_time_s": self.wall_time,
+            "engine": self.engine,
             "omega_z_true_final": truth_final["omega_z"],
             # How the estimate follows a time-varying rate, after the first half.
             "rate_tracking": None if not self.scenario.rate.varies else rate_tracking_error(

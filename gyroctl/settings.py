@@ -65,14 +65,20 @@ class SimulationSettings:
         on the trial stages of a step, which the solver may reject.
     engine : str
         How the closed loop's right-hand side is evaluated, one of :data:`ENGINES`.
-        ``"fused"`` (default) evaluates the same subsystem functions once each, in
-        dependency order, and hands implicit solvers the exact Jacobian chained from
-        the subsystems' Jacobians; ``"interconnect"`` integrates the
-        :func:`control.interconnect` system with :func:`control.input_output_response`
-        and finite-difference Jacobians; ``"compiled"`` runs the fused loop's
-        equations as numba-compiled kernels through :func:`scipy.integrate.odeint`
-        (LSODA, whose step loop is Fortran; :mod:`gyroctl.compiled`). All three
-        integrate the same equations.
+        ``"compiled"`` (default) runs the fused loop's equations as numba-compiled
+        kernels through :func:`scipy.integrate.odeint` (LSODA, whose step loop is
+        Fortran; :mod:`gyroctl.compiled`), 15-100x faster than ``"fused"``; a law
+        without compiled kernels (a plug-in), a continuous-time controller with
+        ``[sensing]`` noise, and a first run whose kernels are still compiling
+        (:mod:`gyroctl.warmup`) go on ``"fused"``, and the result says so
+        (``SimulationResult.engine``). ``"fused"`` evaluates the same subsystem
+        functions as Python once each, in dependency order, and hands implicit
+        solvers the exact Jacobian chained from the subsystems' Jacobians: the choice
+        for another solver ``method`` and for debugging a law in Python.
+        ``"interconnect"`` integrates the :func:`control.interconnect` system (the
+        model of record) with :func:`control.input_output_response` and
+        finite-difference Jacobians: the reference the other two are checked against,
+        the slowest. All three integrate the same equations.
     max_evaluations : int
         Work budget of one run: the most right-hand-side evaluations of the closed
         loop before the run stops with :class:`~gyroctl.errors.WorkBudgetError`, so
@@ -90,7 +96,7 @@ class SimulationSettings:
     max_step: float = 0.05
     n_points: int = 2001
     divergence_bound: float = 1e6
-    engine: str = "fused"
+    engine: str = "compiled"
     max_evaluations: int = DEFAULT_MAX_EVALUATIONS
 
     def __post_init__(self) -> None:
@@ -105,13 +111,6 @@ class SimulationSettings:
         if self.engine not in ENGINES:
             raise ParameterError(
                 pre + "engine", f"expected one of {', '.join(ENGINES)}, got {self.engine!r}")
-        if self.engine == "compiled" and self.method != "LSODA":
-            # Its kernels stop a run whose state runs away at any evaluation, trial
-            # stages included; LSODA (odeint) is the integrator it was measured and
-            # tested with (an explicit method's rejected stages gave false verdicts).
-            raise ParameterError(pre + "engine", f"the compiled engine integrates with "
-                                 f"LSODA only, got method = {self.method!r}; use method = "
-                                 "\"LSODA\" or engine = \"fused\"")
         for name in ("rtol", "atol", "divergence_bound"):
             object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
         if self.rtol < _MIN_RTOL:

@@ -18,12 +18,12 @@ import functools
 import time
 import warnings
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
-from . import _checks
+from . import _checks, warmup
 from .blocks import fuse
 from .compiled import (
     DISTURBANCE_SLICE,
@@ -39,6 +39,7 @@ from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.base import Controller, law_call
 from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
+from .controllers.registry import plugin_files
 from .disturbance import HeldDisturbance, held_disturbance, interval_indices
 from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .kernels import HAVE_NUMBA
@@ -61,6 +62,9 @@ from .systems import (
     sensor_block,
 )
 from .uncertainty import draw_true_plant
+
+if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
+    import control
 
 __all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
            "long_run_warning", "work_estimate", "check_work", "WORK_WARNING",
@@ -190,6 +194,13 @@ class ClosedLoop:
                         on_evaluation=self._count_evaluation, rate=self.rate),
             reference_block(ref), disturbance_block(self.held)) + sensed + (ctrl,)
         self.engine = sim.engine
+        if self.engine == "compiled" and sim.method != "LSODA":
+            # Its kernels judge a runaway state at every evaluation, trial stages
+            # included: with another method a rejected stage would stop the run (the
+            # false verdict of issue 14), so it integrates with LSODA only.
+            note_not_compiled(law.name, f"the compiled engine integrates with LSODA only, "
+                              f"and method = {sim.method!r}")
+            self.engine = "fused"
         if self.engine == "compiled" and self.noise is not None and self.sample_time == 0.0:
             note_not_compiled(law.name, "the compiled engine does not model [sensing] noise "
                               "for a continuous-time controller")
@@ -215,6 +226,8 @@ class ClosedLoop:
         Built when first used (the ``interconnect`` engine builds it with the loop):
         the other engines integrate the same blocks without it.
         """
+        import control  # deferred: python-control loads scipy.signal (1.9 s)
+
         return control.interconnect(
             [b.nlsys() for b in self.blocks], inplist=[], outlist=list(self.output_names),
             outputs=list(self.output_names), name=f"{self.law.name}_loop")
@@ -228,11 +241,24 @@ class ClosedLoop:
         if not HAVE_NUMBA:
             note_not_compiled(law.name, "numba is not installed; its kernels run as Python "
                               "through odeint")
-        self.compiled = compiled
         A, B = plant_matrices(self.truth)
-        self._compiled_p = loop_parameters(
+        p = loop_parameters(
             A, np.hstack([B, B, np.eye(4)]), ref.Am, self.scenario.simulation.divergence_bound,
             np.zeros(6), compiled.parameters)
+        # Compiled from numba's cache, now, or in the background while this run goes on
+        # fused (gyroctl.warmup): no command waits for a compile longer than fused takes.
+        n = len(self.x0)
+        calls = [(f, (np.zeros(n), 0.0, p, np.zeros(4))) for f in (compiled.rhs,
+                                                                  compiled.jacobian)]
+        calls.append((compiled.signals, (np.zeros((2, n)), p)))
+        if warmup.engine_for(law.name, calls, work_estimate(self.scenario, self.t_final)[0],
+                             plugin_files()) == "fused":
+            note_not_compiled(law.name, "first use: its kernels are being compiled in the "
+                              "background for the next runs")
+            self.engine = "fused"
+            return
+        self.compiled = compiled
+        self._compiled_p = p
         self._compiled_table = None if self.held is None else \
             np.hstack([self.held.matched, self.held.unmatched])
         # The recorded signals by name: plant and reference states, then the law's
@@ -692,6 +718,8 @@ class _DivergenceEvent:
 
 def _interconnect_segment(loop, T_seg, x, params, method, kwargs, progress):
     try:
+        import control  # deferred: python-control loads scipy.signal (1.9 s)
+
         resp = control.input_output_response(
             loop.system, T_seg, 0.0, x, params=params, return_x=True,
             solve_ivp_method=method, solve_ivp_kwargs=kwargs)
@@ -862,7 +890,8 @@ def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
         controller=loop.controller, scenario=loop.scenario, t=t, signals=signals,
         states=states, truth=loop.truth, nominal=loop.nominal, K_star=K_star,
         alpha_m=0.0 if held is None else held.alpha_m,
-        alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall, design=loop.design)
+        alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall, design=loop.design,
+        engine=loop.engine)
     K = result.K
     K_true = K_star if not loop.rate.varies else result.K_star_history
     V = loop.law.lyapunov(loop.design, result.e, None if K is None else K - K_true, signals)

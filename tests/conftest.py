@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+
+# The compiled engine (the default) compiles a law's kernels on first use, here and in
+# every command a test starts, whatever the cache holds: each test runs on the engine
+# it asks for (gyroctl.warmup; tests/test_warmup.py tests the default policy).
+os.environ["GYROCTL_COMPILE"] = "wait"
 
 from gyroctl import NondimensionalParameters, ParameterError, Scenario, load_scenario
 

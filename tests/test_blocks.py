@@ -380,9 +380,14 @@ def test_engine_round_trips(benchmark, engine):
     assert back == s and back.simulation.engine == engine
 
 
-def test_engine_default_is_fused(benchmark):
-    assert benchmark.simulation.engine == "fused"
-    assert build_closed_loop(benchmark, "adaptive", 0.1).engine == "fused"
+def test_engine_default_is_compiled(benchmark):
+    # The default engine (issue 21); the test suite compiles on first use
+    # (GYROCTL_COMPILE=wait, tests/conftest.py), so the loop is compiled.
+    from gyroctl.settings import SimulationSettings
+
+    assert benchmark.simulation.engine == "compiled"
+    assert SimulationSettings().engine == "compiled"
+    assert build_closed_loop(benchmark, "adaptive", 0.1).engine == "compiled"
 
 
 # ------------------------------------------------------------- sigma-modification

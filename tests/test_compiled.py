@@ -157,7 +157,8 @@ def test_a_law_without_kernels_runs_on_the_python_path(benchmark):
             == ["law 'python_only_law' is not compiled (its compiled() returns None): it runs "
                 "on the Python 'fused' engine"]
         r = run_closed_loop(loop)
-        ref = gyroctl.simulate(benchmark.with_overrides({"adaptive": {"poles": poles}}),
+        ref = gyroctl.simulate(benchmark.with_overrides({"adaptive": {"poles": poles},
+                                                         "simulation": {"engine": "fused"}}),
                                "adaptive", t_final=0.2)
         np.testing.assert_array_equal(r.X, ref.X)
     finally:

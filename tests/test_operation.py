@@ -290,7 +290,10 @@ def test_sensing_noise_is_seeded_and_changes_the_run():
     assert np.max(np.abs(a.X - simulate(base, "sliding").X)) > 1e-6
 
 
-def test_sensing_noise_runs_on_the_fused_engine_with_a_note():
+def test_sensing_noise_runs_on_the_fused_engine_with_a_note(monkeypatch):
+    from gyroctl import compiled
+
+    monkeypatch.setattr(compiled, "_NOTED", set())  # the note is given once a process
     s = scenario(disturbance=UNDISTURBED, uncertainty=NOMINAL,
                  sensing={"position_noise": 0.01}, simulation={"t_final": 0.5,
                                                                "engine": "compiled"})

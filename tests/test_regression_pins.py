@@ -3,7 +3,13 @@
 Recorded from the code before the open-architecture redesign (issue 10) and kept as
 the guard of every later refactor: both presets, both controllers, nominal and
 under the paper's conditions (``both``: +-10 % plant and the unit-variance held
-disturbance), over a short horizon, on the default engine.
+disturbance), over a short horizon, on the ``fused`` engine.
+
+The engine is named (issue 21): the pins were recorded on ``fused``, the default
+until ``compiled`` became it. The compiled engine drives the same LSODA through
+``odeint`` rather than ``solve_ivp`` and so differs from ``fused`` by about each run's
+own global error (up to 1e-4 relative, ``tests/test_compiled.py``), far beyond these
+tolerances: its numbers are checked against ``fused`` there, not pinned here.
 
 Tolerances (issue 19). Bit for bit the numbers hold only on the machine that recorded
 them: another CPU's SIMD kernels, BLAS kernels and libm change the last bits, and
@@ -42,6 +48,8 @@ PRESETS = ("fei2012", "benchmark")
 CONTROLLERS = ("adaptive", "sliding")
 CONDITIONS = ("nominal", "both")
 T_FINAL = 1.0
+#: The engine the pins were recorded on (see the notes above).
+ENGINE = "fused"
 SAFETY = 10.0
 REL_FLOOR = 1e-13
 # Environment variables that select another arithmetic path (tests/pin_spread.py).
@@ -58,7 +66,8 @@ def measure(preset: str, controller: str, condition: str) -> dict[str, list[str]
     from gyroctl.studies.conditions import condition_overrides
 
     base = gyroctl.load_scenario(preset)
-    scenario = base.with_overrides(condition_overrides(base, condition))
+    scenario = base.with_overrides(condition_overrides(base, condition)).with_overrides(
+        {"simulation": {"engine": ENGINE}})
     r = gyroctl.simulate(scenario, controller, t_final=T_FINAL)
     out = {
         "t": [float(r.t[-1])],

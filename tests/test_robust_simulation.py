@@ -66,7 +66,8 @@ def test_the_work_budget_ends_a_run(fei2012, engine):
 
 
 def test_the_budget_counts_each_evaluation_once(fei2012):
-    loop = build_closed_loop(fei2012, "adaptive", 0.2)
+    loop = build_closed_loop(fei2012.with_overrides({"simulation": {"engine": "fused"}}),
+                             "adaptive", 0.2)
     before = loop.fused.n_rhs
     run_closed_loop(loop)
     assert loop._evaluations == loop.fused.n_rhs - before
@@ -126,10 +127,14 @@ def test_studies_announce_a_very_long_run(tmp_path, write_config, capsys, monkey
     assert "reference at frequency 50" in capsys.readouterr().err  # before any run
 
 
-def test_the_compiled_engine_refuses_other_methods_than_lsoda(fei2012):
+def test_the_compiled_engine_hands_other_methods_than_lsoda_to_fused(fei2012, monkeypatch):
     # Its kernels judge a runaway state at every evaluation, trial stages included: with
     # an explicit method a rejected stage would stop the run (the false verdict of issue
-    # 14), so it integrates with LSODA only.
-    with pytest.raises(ParameterError, match="simulation.engine: the compiled engine "
-                       "integrates with LSODA only"):
-        fei2012.with_overrides({"simulation": {"engine": "compiled", "method": "DOP853"}})
+    # 14), so it integrates with LSODA only, and another method runs on fused, noted.
+    from gyroctl import compiled
+
+    monkeypatch.setattr(compiled, "_NOTED", set())
+    s = fei2012.with_overrides({"simulation": {"engine": "compiled", "method": "DOP853"}})
+    with pytest.warns(compiled.NotCompiledWarning, match="LSODA only, and method = 'DOP853'"):
+        loop = build_closed_loop(s, "adaptive", 0.1)
+    assert loop.engine == "fused" and loop.compiled is None

@@ -29,7 +29,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from .. import _checks
+from .. import _checks, warmup
 from ..baseline import identify_from_result
 from ..config import Scenario, scenario_from_dict
 from ..controllers import get_controller, resolve_controllers
@@ -39,7 +39,7 @@ from ..information import THETA_NAMES, RunBound, bound_reason, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
 from ..report.tables import csv_text, fixed_cell, markdown_records
-from ..simulation import build_closed_loop, run_closed_loop, simulate
+from ..simulation import build_closed_loop, run_closed_loop, simulate, work_estimate
 from ..uncertainty import draw_true_plant
 from .conditions import (
     CONDITIONS,
@@ -424,7 +424,10 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
             raise ParameterError("uncertainty", f"condition {c!r} draws an invalid plant: "
                                  f"{exc}; use a smaller fraction or another seed") from None
     # Built before any run, so design errors surface first.
-    loops = {(c, k): build_closed_loop(scenarios[c], k) for c in conditions for k in controllers}
+    # The compiled kernels are loaded or compiled by the comparison's whole work.
+    with warmup.planned({k: len(conditions) * work_estimate(scenario)[0] for k in controllers}):
+        loops = {(c, k): build_closed_loop(scenarios[c], k) for c in conditions
+                 for k in controllers}
 
     futures = None if executor is None else {
         key: executor.submit(_run_remote, scenarios[key[0]].to_dict(), scenarios[key[0]].name,

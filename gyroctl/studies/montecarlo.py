@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from .. import _checks
+from .. import _checks, warmup
 from ..config import Scenario, scenario_from_dict
 from ..controllers import ensure_registered, get_controller, plugin_files, resolve_controllers
 from ..errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
@@ -50,7 +50,7 @@ from ..information import THETA_NAMES, bound_reason, efficiency, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
 from ..metrics import _bands as _check_bands
 from ..metrics import _window as _check_window
-from ..simulation import build_closed_loop, simulate
+from ..simulation import build_closed_loop, simulate, work_estimate
 from ..uncertainty import draw_true_plant
 
 __all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "start_method", "PERCENTILES"]
@@ -595,8 +595,11 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
                 yield {"source": source, "name": run.name, "controller": c,
                        "metrics": options, "plugins": plugins, "laws": laws}
 
-    for c in controllers:  # design errors surface now, not in a worker
-        build_closed_loop(base, c)
+    # Design errors surface now, not in a worker; the compiled kernels are loaded or
+    # compiled here, judged by the study's whole work (gyroctl.warmup).
+    with warmup.planned({c: n_runs * work_estimate(base)[0] for c in controllers}):
+        for c in controllers:
+            build_closed_loop(base, c)
 
     outcomes = _execute(tasks(), n_runs * len(controllers), executor, max_workers, progress)
 

@@ -243,11 +243,30 @@ def _bandwidth_task(task: dict) -> dict:
     return {"fit": fit, "seconds": seconds}
 
 
+def _prepare_engines(tasks: list[dict]) -> None:
+    """Load or compile each law's compiled kernels here, judged by the study's whole
+    work (:mod:`gyroctl.warmup`), before any worker starts."""
+    from .. import warmup
+    from ..simulation import build_closed_loop, work_estimate
+
+    steps: dict[str, float] = {}
+    first: dict[str, Scenario] = {}
+    for task in tasks:
+        scenario = _task_scenario(task)
+        steps[task["law"]] = steps.get(task["law"], 0.0) + work_estimate(scenario)[0]
+        first.setdefault(task["law"], scenario)
+    with warmup.planned(steps):
+        for law, scenario in first.items():
+            if scenario.simulation.engine == "compiled":
+                build_closed_loop(scenario, law)
+
+
 def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> list[dict]:
     """``function`` over ``tasks``: in this process (``workers == 1``, or capped to 1) or a
     process pool of at most one worker per CPU and per task."""
     if workers is not None:
         workers = _checks.worker_count("workers", workers, len(tasks))
+    _prepare_engines(tasks)
     if workers == 1:
         out = []
         for i, task in enumerate(tasks):

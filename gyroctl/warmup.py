@@ -1,0 +1,363 @@
+"""When a law's compiled kernels are compiled: from numba's cache, now, or in the background.
+
+``compiled`` is the default engine. Its kernels are compiled by numba at their first
+use and kept in numba's disk cache, so every later process loads them in a fraction
+of a second. The first use on an empty cache, though, costs some seconds per law
+(:data:`COMPILE_SECONDS`, measured by ``benchmarks/profile_compile.py``), more than
+a short run costs on the ``fused`` engine. So that no command waits for a compilation
+longer than the same work takes on ``fused`` (issue 21), a law whose kernels are not
+in the cache is judged by the work the command asks of it:
+
+- if its ``fused`` cost (:func:`fused_seconds`, from the solver steps that
+  :func:`gyroctl.simulation.work_estimate` counts) is at least its compile time, the
+  kernels are compiled now and the runs go compiled;
+- otherwise the runs go on ``fused`` (the outputs record ``engine = "fused"``) and a
+  background process compiles the kernels into the cache for the next command
+  (:func:`start_background`), at a low priority; the command line says so in one
+  line.
+
+``GYROCTL_COMPILE=wait`` in the environment (:data:`MODE_VARIABLE`) always compiles
+now: the same engine whatever the cache holds (the test suite runs so).
+``GYROCTL_COMPILE=never`` runs such a law on ``fused`` without starting a background
+compile.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Sequence
+
+__all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP",
+           "MODE_VARIABLE", "MODES", "mode", "fused_seconds", "compile_now", "load_cached",
+           "start_background", "compiling", "planned", "engine_for"]
+
+#: CPU seconds of the first compiled run of each built-in law on an empty numba cache
+#: (``benchmarks/profile_compile.py`` on 2 shared cores; the benchmark reports them).
+COMPILE_SECONDS = {"adaptive": 6.7, "sliding": 11.0, "composite": 12.6}
+#: The same for a law not measured (a plug-in with compiled kernels).
+UNKNOWN_COMPILE_SECONDS = 15.0
+#: Seconds the ``fused`` engine takes per solver step that ``work_estimate`` counts, a
+#: lower bound over the built-in laws (``fei2012``, 20 time units, disturbed: adaptive
+#: 0.7 s, sliding 2.5 s for 600 estimated steps, measured on 2 shared cores). A low
+#: value errs towards running on ``fused``: never waiting longer than it.
+FUSED_SECONDS_PER_STEP = 1.0e-3
+#: The environment variable that sets the policy (:data:`MODES`; default ``auto``).
+MODE_VARIABLE = "GYROCTL_COMPILE"
+MODES = ("auto", "wait", "never")
+#: A background compile older than this is taken as dead (its lock is ignored).
+_LOCK_AGE = 900.0
+
+
+def mode() -> str:
+    """The compile policy of this process: ``auto`` (default), ``wait`` or ``never``.
+
+    Returns
+    -------
+    str
+        ``$GYROCTL_COMPILE``; an unknown value is ``auto``.
+
+    Examples
+    --------
+    >>> mode() in MODES
+    True
+    """
+    value = os.environ.get(MODE_VARIABLE, "auto").strip().lower()
+    return value if value in MODES else "auto"
+
+
+def fused_seconds(steps: float) -> float:
+    """A lower bound of the ``fused`` engine's time for ``steps`` estimated solver steps.
+
+    Parameters
+    ----------
+    steps : float
+        As :func:`gyroctl.simulation.work_estimate` counts them.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> fused_seconds(600.0)
+    0.6
+    """
+    return float(steps) * FUSED_SECONDS_PER_STEP
+
+
+def compile_now(law: str, steps: float) -> bool:
+    """Whether law ``law``'s kernels, absent from the cache, are compiled now.
+
+    Parameters
+    ----------
+    law : str
+        The law's name.
+    steps : float
+        The estimated solver steps the command asks of this law, over all its runs.
+
+    Returns
+    -------
+    bool
+        True under ``GYROCTL_COMPILE=wait``, or where the ``fused`` runs would take at
+        least the compile time; False sends the runs to ``fused``.
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ.get("GYROCTL_COMPILE", "auto") != "auto" or (
+    ...     compile_now("sliding", 1e3), compile_now("sliding", 1e5)) == (False, True)
+    True
+    """
+    policy = mode()
+    if policy != "auto":
+        return policy == "wait"
+    return fused_seconds(steps) >= COMPILE_SECONDS.get(law, UNKNOWN_COMPILE_SECONDS)
+
+
+def load_cached(calls: Iterable[tuple[Callable, tuple]]) -> bool:
+    """Load kernels' compiled versions from numba's disk cache, compiling nothing.
+
+    Parameters
+    ----------
+    calls : iterable of (kernel, args)
+        Each kernel with arguments of the types it will be called with.
+
+    Returns
+    -------
+    bool
+        True when every kernel is compiled for its arguments' types (already in the
+        process, or loaded from the cache now); False when one would need compiling.
+        Without numba, True (there is nothing to compile).
+    """
+    from .kernels import HAVE_NUMBA, compiled
+
+    if not HAVE_NUMBA:
+        return True
+    from numba import typeof
+
+    ready = True
+    for function, args in calls:
+        dispatcher = compiled(function)
+        signature = tuple(typeof(a) for a in args)
+        if signature in dispatcher.overloads:
+            continue
+        try:  # numba's own cache lookup (Dispatcher.compile's first step), compiling nothing
+            cres = dispatcher._cache.load_overload(signature, dispatcher.targetctx)
+        except Exception:  # noqa: BLE001 - an unreadable cache is an empty one
+            cres = None
+        if cres is None:
+            ready = False
+            continue
+        try:  # the cache-hit path of numba's Dispatcher.compile, without loading twice
+            from numba.core.compiler_lock import global_compiler_lock
+
+            with global_compiler_lock:
+                if not cres.objectmode:
+                    dispatcher.targetctx.insert_user_function(
+                        cres.entry_point, cres.fndesc, [cres.library])
+                dispatcher.add_overload(cres)
+        except Exception:  # noqa: BLE001 - numba's internals moved: load it its own way
+            dispatcher.compile(signature)
+    return ready
+
+
+#: Laws this process runs on ``fused`` while their kernels compile in the background:
+#: every run of one command goes on the same engine.
+_ON_FUSED: set[str] = set()
+#: Estimated solver steps the running command asks of each law (:func:`planned`).
+_PLANNED: dict[str, float] = {}
+
+
+class planned:
+    """Within this context, judge each law's compile by the command's whole work.
+
+    Parameters
+    ----------
+    steps : dict
+        Estimated solver steps per law, over all the command's runs of it.
+    """
+
+    def __init__(self, steps: dict[str, float]):
+        self.steps = dict(steps)
+
+    def __enter__(self):
+        self.saved = dict(_PLANNED)
+        for law, n in self.steps.items():
+            _PLANNED[law] = _PLANNED.get(law, 0.0) + float(n)
+        return self
+
+    def __exit__(self, *exc):
+        _PLANNED.clear()
+        _PLANNED.update(self.saved)
+        return False
+
+
+def engine_for(law: str, calls: Iterable[tuple[Callable, tuple]], steps: float,
+               plugins: Sequence[str] = ()) -> str:
+    """The engine a compiled run of ``law`` goes on, by the policy of the module notes.
+
+    Parameters
+    ----------
+    law : str
+        The law's name.
+    calls : iterable of (kernel, args)
+        Its kernels with arguments of their call types (as for :func:`load_cached`).
+    steps : float
+        This run's estimated solver steps (the command's plan, :class:`planned`,
+        counts instead where it is larger).
+    plugins : sequence of str
+        Plug-in files to load in a background compile.
+
+    Returns
+    -------
+    str
+        ``"compiled"`` (kernels loaded from the cache, or to be compiled now) or
+        ``"fused"`` (compiling in the background).
+    """
+    if law in _ON_FUSED:
+        return "fused"
+    calls = list(calls)
+    if load_cached(calls):
+        return "compiled"
+    if compile_now(law, max(steps, _PLANNED.get(law, 0.0))):
+        # Now, in this process: a study's workers then find the kernels in the cache
+        # (or, forked, in their memory) instead of each compiling them.
+        from numba import typeof
+
+        from .kernels import compiled
+
+        for function, args in calls:
+            compiled(function).compile(tuple(typeof(a) for a in args))
+        return "compiled"
+    _ON_FUSED.add(law)
+    start_background([law], plugins)
+    return "fused"
+
+
+def _lock_path(law: str) -> str:
+    user = os.getuid() if hasattr(os, "getuid") else os.getlogin()
+    return os.path.join(tempfile.gettempdir(), f"gyroctl-compile-{user}-{law}.lock")
+
+
+def compiling(law: str) -> bool:
+    """Whether a background compile of ``law`` is under way (its lock is fresh).
+
+    Parameters
+    ----------
+    law : str
+
+    Returns
+    -------
+    bool
+    """
+    try:
+        return time.time() - os.path.getmtime(_lock_path(law)) < _LOCK_AGE
+    except OSError:
+        return False
+
+
+def start_background(laws: Sequence[str], plugins: Sequence[str] = ()) -> list[str]:
+    """Compile ``laws``' kernels into the cache in a detached low-priority process.
+
+    A law whose background compile is already under way is left to it. Nothing is
+    started under ``GYROCTL_COMPILE=never``.
+
+    Parameters
+    ----------
+    laws : sequence of str
+        Registered laws with compiled kernels.
+    plugins : sequence of str
+        Plug-in files the laws come from (``gyroctl --plugin``), loaded by the process.
+
+    Returns
+    -------
+    list of str
+        The laws it compiles.
+    """
+    if mode() == "never":
+        return []
+    started = []
+    for law in laws:
+        try:
+            fd = os.open(_lock_path(law), os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+        except FileExistsError:
+            if compiling(law):
+                continue
+            try:  # a stale lock: a dead compile's
+                os.unlink(_lock_path(law))
+                fd = os.open(_lock_path(law), os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600)
+            except OSError:
+                continue
+        except OSError:
+            continue
+        os.close(fd)
+        started.append(law)
+    if not started:
+        return []
+    argv = [sys.executable, "-m", "gyroctl.warmup"]
+    for plugin in plugins:
+        argv += ["--plugin", str(plugin)]
+    env = dict(os.environ, **{MODE_VARIABLE: "wait"})
+    try:
+        subprocess.Popen(argv + started, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, env=env, start_new_session=True,
+                         close_fds=True)
+    except OSError:
+        for law in started:
+            _unlock(law)
+        return []
+    return started
+
+
+def _unlock(law: str) -> None:
+    try:
+        os.unlink(_lock_path(law))
+    except OSError:
+        pass
+
+
+def _compile(laws: Sequence[str], plugins: Sequence[str]) -> None:
+    """Compile each law's kernels by a short compiled run of the ``fei2012`` preset."""
+    from .config import load_scenario
+    from .controllers import load_plugin
+    from .simulation import build_closed_loop, run_closed_loop
+
+    for plugin in plugins:
+        load_plugin(plugin)
+    scenario = load_scenario("fei2012").with_overrides(
+        {"simulation": {"t_final": 0.1, "engine": "compiled"}})
+    for law in laws:
+        try:
+            run_closed_loop(build_closed_loop(scenario, law))
+        except Exception:  # noqa: BLE001 - a failed warm-up leaves the cache as it was
+            pass
+        finally:
+            _unlock(law)
+
+
+def _main(argv: Sequence[str]) -> int:  # pragma: no cover - the background process
+    plugins, laws, rest = [], [], list(argv)
+    while rest:
+        item = rest.pop(0)
+        if item == "--plugin" and rest:
+            plugins.append(rest.pop(0))
+        else:
+            laws.append(item)
+    try:
+        os.nice(10)
+    except (OSError, AttributeError):
+        pass
+    try:
+        _compile(laws, plugins)
+    finally:
+        for law in laws:
+            _unlock(law)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(_main(sys.argv[1:]))

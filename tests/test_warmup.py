@@ -1,0 +1,104 @@
+"""The compiled engine's first use (gyroctl.warmup): from the cache, now, or in the background."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gyroctl import warmup
+from gyroctl.kernels import HAVE_NUMBA
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize(("value", "expected"), [
+    ("auto", "auto"), ("wait", "wait"), ("never", "never"), (" WAIT ", "wait"),
+    ("bogus", "auto"), ("", "auto")])
+def test_the_policy_is_read_from_the_environment(monkeypatch, value, expected):
+    monkeypatch.setenv(warmup.MODE_VARIABLE, value)
+    assert warmup.mode() == expected
+
+
+def test_a_law_is_compiled_now_only_when_its_fused_runs_would_take_longer(monkeypatch):
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "auto")
+    cost = warmup.COMPILE_SECONDS["sliding"]
+    steps = cost / warmup.FUSED_SECONDS_PER_STEP  # fused work equal to the compile
+    assert not warmup.compile_now("sliding", 0.99 * steps)
+    assert warmup.compile_now("sliding", steps)
+    # A law not measured is judged by the unmeasured cost.
+    assert not warmup.compile_now("mine", 0.99 * warmup.UNKNOWN_COMPILE_SECONDS
+                                  / warmup.FUSED_SECONDS_PER_STEP)
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "wait")
+    assert warmup.compile_now("sliding", 0.0)
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "never")
+    assert not warmup.compile_now("sliding", 1e12)
+
+
+def test_a_study_plan_adds_up_and_is_undone():
+    with warmup.planned({"sliding": 10.0}):
+        with warmup.planned({"sliding": 5.0, "adaptive": 1.0}):
+            assert warmup._PLANNED == {"sliding": 15.0, "adaptive": 1.0}
+        assert warmup._PLANNED == {"sliding": 10.0}
+    assert warmup._PLANNED == {}
+
+
+def test_a_fresh_lock_marks_a_compile_under_way(monkeypatch, tmp_path):
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(warmup.tempfile, "tempdir", None)  # re-read TMPDIR
+    assert not warmup.compiling("sliding")
+    Path(warmup._lock_path("sliding")).write_text("")
+    assert warmup.compiling("sliding")
+    # A compile under way is not started twice (nothing is spawned).
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "auto")
+    assert warmup.start_background(["sliding"]) == []
+    old = time.time() - 2 * warmup._LOCK_AGE
+    os.utime(warmup._lock_path("sliding"), (old, old))
+    assert not warmup.compiling("sliding")
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "never")
+    assert warmup.start_background(["sliding"]) == []
+
+
+def _simulate(tmp_path: Path, mode: str, out: str) -> tuple[subprocess.CompletedProcess, dict]:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path),
+               PYTHONPATH=str(ROOT), **{warmup.MODE_VARIABLE: mode})
+    proc = subprocess.run(
+        [sys.executable, "-m", "gyroctl", "simulate", "--controller", "adaptive",
+         "--t-final", "1", "--no-plots", "--out", str(tmp_path / out)],
+        capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / out / "adaptive_summary.json").read_text())
+    return proc, summary
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="without numba there is nothing to compile")
+def test_a_first_short_run_goes_fused_while_the_kernels_compile_for_the_next(tmp_path):
+    # An empty numba cache of its own: the short run (fused work far below the
+    # compile time) goes on fused and says so, and a background process compiles.
+    first, summary = _simulate(tmp_path, "auto", "one")
+    assert summary["engine"] == "fused"
+    lock = Path(tmp_path) / f"gyroctl-compile-{os.getuid()}-adaptive.lock"
+    deadline = time.monotonic() + 240.0  # the compile: 7 s CPU measured, at low priority
+    while lock.exists() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert not lock.exists(), "the background compile did not finish in 240 s"
+    # The next command loads the kernels from the cache and runs compiled, with the
+    # same estimate to the engines' agreement (tests/test_compiled.py: 1e-6 relative).
+    second, again = _simulate(tmp_path, "auto", "two")
+    assert again["engine"] == "compiled"
+    a = summary["final_estimates"]["nondimensional"]["omega_z"]
+    b = again["final_estimates"]["nondimensional"]["omega_z"]
+    assert b == pytest.approx(a, rel=1e-6, abs=1e-12)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="without numba there is nothing to compile")
+def test_never_runs_on_fused_and_starts_no_compile(tmp_path):
+    _, summary = _simulate(tmp_path, "never", "one")
+    assert summary["engine"] == "fused"
+    assert not list(tmp_path.glob("gyroctl-compile-*.lock"))
+    assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("*.nbi"))
