@@ -26,7 +26,7 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from .. import _checks, warmup
@@ -120,6 +120,9 @@ class Comparison:
         Per ``(condition, controller)`` that diverged, the message.
     table : list of dict
         The rows (see :meth:`rows`).
+    engines : dict of str to str
+        Per controller, the engine its runs went on (``[simulation] engine``, or
+        ``"fused"`` where the compiled engine handed them on).
     """
 
     scenario: str
@@ -133,6 +136,7 @@ class Comparison:
     metrics: dict[tuple[str, str], RunMetrics]
     divergences: dict[tuple[str, str], str]
     table: list[dict]
+    engines: dict[str, str] = field(default_factory=dict)
 
     def rows(self) -> list[dict]:
         """The comparison table: one flat dict per condition and method.
@@ -204,12 +208,14 @@ class Comparison:
         dict
             ``scenario``, ``t_final``, ``controllers``, ``conditions`` (condition ->
             its overrides), ``truth`` (condition -> non-dimensional parameters),
-            ``rows`` (:meth:`rows`) and ``verdicts`` (:meth:`verdicts`).
+            ``engines`` (controller -> the engine that ran), ``rows`` (:meth:`rows`)
+            and ``verdicts`` (:meth:`verdicts`).
         """
         return {"scenario": self.scenario, "t_final": self.t_final,
                 "controllers": list(self.controllers),
                 "conditions": {c: self.overrides[c] for c in self.conditions},
                 "truth": {c: self.truth[c].as_dict() for c in self.conditions},
+                "engines": dict(self.engines),
                 "rows": self.rows(), "verdicts": self.verdicts()}
 
     def to_json(self) -> str:
@@ -476,7 +482,8 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     return Comparison(scenario=scenario.name, t_final=scenario.simulation.t_final,
                       conditions=conditions, controllers=controllers, overrides=overrides,
                       scenarios=scenarios, truth=truth, results=results, metrics=metrics,
-                      divergences=divergences, table=table)
+                      divergences=divergences, table=table,
+                      engines={k: loops[(conditions[0], k)].engine for k in controllers})
 
 
 def _portable_laws(controllers: Sequence[str]) -> tuple:

@@ -285,12 +285,12 @@ def _run_task(task: dict) -> dict:
 
     ``task`` holds ``source`` and ``name`` (the run's scenario, seeds applied),
     ``controller`` and ``metrics`` (the keyword options of ``run_metrics``). Returns
-    ``{"diverged", "divergence", "divergence_time", "metrics", "error"}``; a
+    ``{"diverged", "divergence", "divergence_time", "metrics", "error", "engine"}``; a
     divergence is an outcome, any other gyroctl error is reported in ``error``
     (gyroctl exceptions take several arguments and do not survive pickling).
     """
     out = {"diverged": False, "divergence": None, "divergence_time": None,
-           "metrics": None, "information": None, "error": None}
+           "metrics": None, "information": None, "error": None, "engine": None}
     try:
         # A worker process knows the laws its parent registered (plug-ins included).
         ensure_registered(task.get("plugins", ()), task.get("laws", ()))
@@ -306,6 +306,7 @@ def _run_task(task: dict) -> dict:
         return out
     # The low-excitation flag is in the metrics; the parent warns once for all runs
     # (warnings.catch_warnings is not thread-safe, so the worker does not warn).
+    out["engine"] = result.engine
     out["metrics"] = _run_metrics(result, warn=False, **task["metrics"]).flat()
     out["information"] = _run_information(result)
     return out
@@ -608,7 +609,7 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
         if outcome["error"] is not None:
             raise GyroctlError(f"run {record['run']} of the {record['controller']} "
                                f"controller failed: {outcome['error']}")
-        runs.append({**record, "diverged": outcome["diverged"],
+        runs.append({**record, "engine": outcome["engine"], "diverged": outcome["diverged"],
                      "divergence": outcome["divergence"],
                      "divergence_time": outcome["divergence_time"],
                      "metrics": outcome["metrics"],
