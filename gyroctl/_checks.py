@@ -307,6 +307,8 @@ RANGES: dict[str, Range] = {
     "disturbance.seed": Range(0, MAX_SEED, "a seed of numpy's generator"),
     "disturbance.psd": Range(0.0, 1e6, "kind = 'white': the matched channels' power "
                              "spectral density; larger disturbances overflow the gain laws"),
+    "disturbance.temperature": Range(0.0, 1e4, "a temperature in K (the thermomechanical "
+                                     "force 2 k_B T c); 0 for none"),
     "rate.step_to": Range(-1e9, 1e9, "an angular rate in rad/s (and |Omega_z| / w0 at most "
                           "0.1 of the lower natural frequency)"),
     "rate.step_time": Range(0.0, 1e4, "a time in s (w0 t in the model's time units)"),
@@ -324,6 +326,15 @@ RANGES: dict[str, Range] = {
     "sensing.sample_time": Range(1e-6, 1e7, "the noise is held over it; each sample is a "
                                  "solver segment (at most 1e6 per run)"),
     "sensing.seed": Range(0, MAX_SEED, "a seed of numpy's generator"),
+    "sensing.position_density": Range(0.0, 1.0, "a one-sided noise density in m/sqrt(Hz) "
+                                      "(MEMS pick-offs: 1e-15 to 1e-12)"),
+    "sensing.velocity_density": Range(0.0, 1e3, "a one-sided noise density in m/s/sqrt(Hz)"),
+    "sensing.flicker_corner": Range(0.0, 1e9, "a frequency in Hz, where the flicker "
+                                    "(1/f) part equals the white density; 0 for none"),
+    "sensing.adc_bits": Range(0, 32, "the ADC's resolution in bits (0: no quantisation); "
+                              "32 is beyond any pick-off converter"),
+    "sensing.adc_full_scale": Range(0.0, 1.0, "the ADC's range +-full scale in m (> 0 "
+                                    "with adc_bits > 0)"),
     "controller.sample_time": Range(0.0, 1e7, "0 for the continuous law; each sample is a "
                                     "solver segment (at most 1e6 per run)"),
     "uncertainty.fraction": Range(0.0, 1.0, "a relative perturbation of each parameter; "

@@ -8,9 +8,10 @@ Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
 ``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
 engine max_evaluations;
 ``[rate]`` profile step_to step_time slope start end amplitude frequency file (SI);
-``[sensing]`` position_noise velocity_noise sample_time seed;
+``[sensing]`` position_noise velocity_noise sample_time seed position_density
+velocity_density flicker_corner adc_bits adc_full_scale (the last five SI);
 ``[controller]`` sample_time;
-``[disturbance]`` matched_std unmatched_std hold seed kind psd;
+``[disturbance]`` matched_std unmatched_std hold seed kind psd temperature (K);
 ``[uncertainty]`` enabled fraction seed;
 and one section per registered identification law, named after it, with the keys
 its settings declare (:mod:`gyroctl.controllers`): ``[adaptive]`` Kf | poles, Q, M,
@@ -46,8 +47,9 @@ from .errors import ConfigError, HorizonError, ParameterError
 from .plant import GyroParameters
 from .rate import RateSettings, check_rate, check_resolved, rate_profile
 from .reference import ReferenceModel
-from .sensing import MAX_SAMPLES, ControllerSettings, SensingSettings
+from .sensing import MAX_SAMPLES, ControllerSettings, SensingSettings, check_pickoff
 from .settings import SimulationSettings
+from .thermal import check_thermal, held_realisation
 from .uncertainty import UncertaintySettings
 
 __all__ = [
@@ -90,10 +92,11 @@ _CORE_SCHEMA: dict[str, dict[str, str]] = {
     "rate": {"profile": _STR, "step_to": _NUM, "step_time": _NUM, "slope": _NUM,
              "start": _NUM, "end": _NUM, "amplitude": _NUM, "frequency": _NUM, "file": _STR},
     "sensing": {"position_noise": _NUM, "velocity_noise": _NUM, "sample_time": _NUM,
-                "seed": _INT},
+                "seed": _INT, "position_density": _NUM, "velocity_density": _NUM,
+                "flicker_corner": _NUM, "adc_bits": _INT, "adc_full_scale": _NUM},
     "controller": {"sample_time": _NUM},
     "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT,
-                    "kind": _STR, "psd": _NUM},
+                    "kind": _STR, "psd": _NUM, "temperature": _NUM},
     "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
 }
 _CORE_TYPES = {"plant": GyroParameters, "reference": ReferenceModel,
@@ -685,7 +688,10 @@ def _check_combinations(s: Scenario) -> None:
         raise HorizonError("controller.sample_time", f"t_final / sample_time = "
                              f"{sim.t_final / s.controller.sample_time:.3g} samples, more "
                              f"than {MAX_SAMPLES:g} solver segments; use a longer sample time")
-    if s.disturbance.active and sim.t_final / s.disturbance.hold > 1e6:
+    check_pickoff(s.sensing, s.controller)
+    check_thermal(s)
+    held = s.disturbance.active or held_realisation(s)  # thermal force held too
+    if held and sim.t_final / s.disturbance.hold > 1e6:
         raise HorizonError("disturbance.hold", f"t_final / hold = "
                              f"{sim.t_final / s.disturbance.hold:.3g} hold intervals, more "
                              "than 1e6 solver segments; use a longer hold")

@@ -55,6 +55,11 @@ class DisturbanceSettings:
     psd : float
         ``kind = "white"``: the power spectral density of each matched channel,
         ``>= 0`` (non-dimensional).
+    temperature : float
+        Temperature of the device [K], ``>= 0``: it adds the thermomechanical
+        (Brownian) force of the plant's own damping, two-sided PSD ``2 k_B T c`` [N^2/Hz]
+        per axis with ``c = dxx, dyy`` (:mod:`gyroctl.thermal`), on top of the other
+        channels. 0 (the default): none.
     """
 
     matched_std: float = 0.0
@@ -63,6 +68,7 @@ class DisturbanceSettings:
     seed: int = 0
     kind: str = "held"
     psd: float = 0.0
+    temperature: float = 0.0
 
     def __post_init__(self) -> None:
         pre = "disturbance."
@@ -77,6 +83,8 @@ class DisturbanceSettings:
                                  f"{', '.join(map(repr, DISTURBANCE_KINDS))}, got "
                                  f"{_checks.show(self.kind)}")
         object.__setattr__(self, "psd", _checks.nonnegative(pre + "psd", self.psd))
+        object.__setattr__(self, "temperature", _checks.nonnegative(pre + "temperature",
+                                                                    self.temperature))
         if self.kind == "held" and self.psd > 0.0:
             raise ParameterError(pre + "psd", "only kind = 'white' has a power spectral "
                                  "density (the held sequence has matched_std)")

@@ -13,6 +13,13 @@ would run it, while the plant stays continuous:
 3. it holds ``u_k`` (zero-order hold) until ``t_{k+1}``, while the plant and the
    reference are integrated continuously by the scenario's solver.
 
+With ``[disturbance] temperature > 0`` the plant also feels the thermomechanical force
+(:mod:`gyroctl.thermal`): at a constant rate the exact propagation adds, over every
+step ``h`` between two nodes (samples, holds, output times), the force's exact
+Gaussian increment ``L_h xi`` (``L_h`` the Cholesky factor of the step's Van Loan
+covariance, ``xi`` four seeded standard normals per step, in order), so a long noisy
+run is still one compiled loop; a time-varying rate integrates the held realisation.
+
 The result records, over ``[t_k, t_{k+1})``, the held output ``g(t_k, z_k, y_k)`` and
 the law's state ``z_k`` that produced it. Forward Euler is what a discrete adaptive
 law implements; the largest ``Ts`` that keeps a law stable is a property of this
@@ -30,12 +37,13 @@ from scipy.linalg import expm
 
 from .blocks import Block, fuse
 from .disturbance import interval_indices
-from .errors import DivergenceError, WorkBudgetError
+from .errors import DivergenceError, ParameterError, WorkBudgetError
 from .kernels import HAVE_NUMBA
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .sensing import MEASURED_NAMES
 from .settings import IMPLICIT_METHODS
 from .systems import REFERENCE_NAMES, divergence_reason
+from .thermal import noise_factor, van_loan
 
 __all__ = ["run_sampled"]
 
@@ -91,6 +99,9 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
     sim = loop.scenario.simulation
     T, Ts = loop.t_final, loop.sample_time
     grid = np.linspace(0.0, T, sim.n_points)
+    if _exact_thermal(loop) and not exact:
+        raise ParameterError("exact", "the thermomechanical force of a sampled loop at a "
+                             "constant rate is integrated by the exact step only")
     if loop.compiled is not None and HAVE_NUMBA and exact and not loop.rate.varies:
         return _run_compiled_exact(loop, grid, progress)
     grid_set = set(grid.tolist())
@@ -112,8 +123,8 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
         if k != sample:  # a sample instant: read, output, step the law's state
             sample = k
             t_k = k * Ts
-            meas = q[:4] if loop.noise is None else q[:4] + loop.noise.values[
-                loop.noise.index(t_k)]
+            meas = q[:4] if loop.noise is None else loop.noise.quantised(
+                q[:4] + loop.noise.values[loop.noise.index(t_k)])
             held_z = z
             held_out, dz = evaluate(t_k, z, meas, q[4:8], params)
             z = z + Ts * dz
@@ -160,7 +171,7 @@ def _sampled_result(loop, t, xs_plant, law_states, outs, out_names, wall):
     by_name = {n: xs_plant[:, i] for i, n in enumerate(STATE_NAMES + REFERENCE_NAMES)}
     by_name.update({n: outs[:, i] for i, n in enumerate(out_names)})
     if loop.noise is not None:
-        measured = xs_plant[:, :4] + loop.noise.at(t)
+        measured = loop.noise.quantised(xs_plant[:, :4] + loop.noise.at(t))
         by_name.update({n: measured[:, i] for i, n in enumerate(MEASURED_NAMES)})
     ys = np.column_stack([by_name[n] for n in loop.output_names])
     return _result(loop, t, xs, ys, wall)
@@ -206,6 +217,12 @@ def _run_compiled_exact(loop, grid, progress):
         step_noise = np.full(len(steps), -1, dtype=np.int64)
         step_noise[step_sample >= 0] = interval_indices(
             step_sample[step_sample >= 0] * Ts, loop.noise.sample_time, len(noise_values))
+    adc = np.zeros(3) if loop.noise is None or loop.noise.adc is None else np.array(
+        loop.noise.adc)
+    thermal = _exact_thermal(loop)
+    factors = (np.array([_thermal_factor(loop, float(h)) for h in lengths.tolist()])
+               if thermal else np.zeros((1, 4, 4)))
+    rng = loop.thermal.exact_draws() if thermal else None
     node_output = np.zeros(len(nodes), dtype=np.bool_)
     node_output[np.searchsorted(nodes, grid)] = True
     out_names = tuple(c.signal_names)
@@ -221,15 +238,23 @@ def _run_compiled_exact(loop, grid, progress):
     X_out = np.empty((len(grid), 8))
     z_out, y_out = np.empty((len(grid), nz)), np.empty((len(grid), len(out_names)))
     chunks = _progress_chunks(edges, nodes, T) if progress is not None else []
+    if thermal:  # the draws in chunks of at most _DRAW_CHUNK steps (the same stream)
+        cuts = sorted({j for j, _ in chunks} | set(range(_DRAW_CHUNK, len(steps),
+                                                         _DRAW_CHUNK)))
+        reported = dict(chunks)
+        chunks = [(j, reported.get(j)) for j in cuts]
     walk = _compiled_walk()
     loop._evaluations = 0
     start = time.perf_counter()
     j0 = 0
+    no_draws = np.zeros((0, 4))
     for j1, b in [*chunks, (len(steps), None)]:
+        draws = rng.standard_normal((j1 - j0, 4)) if thermal else no_draws
         walk(c.rhs, c.signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
              step_sample, step_noise, noise_values, node_output, parameters, disturbances,
              u_index, Ts, float(sim.divergence_bound), float(sim.max_evaluations), q, z,
-             held_z, held_out, counters, status, law_status, X_out, z_out, y_out)
+             held_z, held_out, counters, status, law_status, X_out, z_out, y_out,
+             adc, factors, draws)
         loop._evaluations = int(counters[0])
         if status[0] == 1.0:
             raise DivergenceError(loop.controller, float(status[1]),
@@ -267,7 +292,7 @@ def _progress_chunks(edges: np.ndarray, nodes: np.ndarray, T: float) -> list:
 def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
                   step_sample, step_noise, noise_values, node_output, parameters,
                   disturbances, u_index, Ts, bound, budget, q, z, held_z, held_out,
-                  counters, status, law_status, X_out, z_out, y_out):
+                  counters, status, law_status, X_out, z_out, y_out, adc, factors, draws):
     """Steps ``j0 .. j1 - 1`` of a sampled run over its tables (:func:`_run_compiled_exact`).
 
     At a step that starts a sample ``k``: read ``X(t_k)`` (plus its noise row) and
@@ -276,6 +301,9 @@ def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, s
     exponential, judged against ``bound``; output times record ``X``, the held ``z``
     and the held output. ``q, z, held_z, held_out, counters`` carry the run from one
     call to the next; ``status`` reports a stop as run_sampled would raise it.
+    ``adc = [step, lowest, highest code]`` quantises the measured positions (step 0:
+    none); with ``draws`` (one row per step of the call) each step adds the thermal
+    increment ``factors[length] @ draws[j - j0]`` to ``X``.
     """
     n = q.size + z.size
     qs = np.empty((1, n))
@@ -287,6 +315,9 @@ def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, s
             t_k = k * Ts
             for i in range(4):
                 qs[0, i] = q[i] if step_noise[j] < 0 else q[i] + noise_values[step_noise[j], i]
+            if adc[0] > 0.0:  # the ADC on the measured positions
+                for i in range(0, 4, 2):
+                    qs[0, i] = min(max(np.rint(qs[0, i] / adc[0]), adc[1]), adc[2]) * adc[0]
             qs[0, 4:8] = q[4:8]
             qs[0, 8:] = z
             p = parameters[h]
@@ -318,6 +349,13 @@ def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, s
                 state += E[i, m] * q[m]
                 held += E[i, 8 + m] * v[m]
             qs[0, i] = state + held
+        if draws.shape[0] > 0:  # the thermal force's exact increment over the step
+            L, r = factors[step_exponential[j]], j - j0
+            for i in range(4):
+                kick = 0.0
+                for m in range(4):
+                    kick += L[i, m] * draws[r, m]
+                qs[0, i] += kick
         q[:] = qs[0, 0:8]
         size = _largest(q)
         if not size <= bound:  # NaN is beyond too
@@ -410,10 +448,29 @@ def _step_exponential(M: np.ndarray, h: float) -> np.ndarray:
     return expm(M * h)[0:8]
 
 
+#: Most steps whose thermal draws are held in memory at once (4 MiB).
+_DRAW_CHUNK = 2**17
+
+
+def _exact_thermal(loop) -> bool:
+    """Whether the exact step carries the thermomechanical force (not held in ``held``)."""
+    return getattr(loop, "thermal", None) is not None and not loop.rate.varies
+
+
+def _thermal_factor(loop, h: float) -> np.ndarray:
+    """The 4 x 4 factor ``L_h`` of the force's increment over a step ``h`` (Van Loan)."""
+    A, _ = plant_matrices(loop.truth)
+    return noise_factor(van_loan(A, loop.thermal.plant_covariance(), h)[1])
+
+
 def _exact_propagator(loop):
-    """Plant and reference over a segment by the matrix exponential (constant rate)."""
+    """Plant and reference over a segment by the matrix exponential (constant rate), with
+    the thermal force's exact increment on every step (:func:`_exact_thermal`)."""
     M = _held_generator(loop)
     cache: dict[float, np.ndarray] = {}
+    thermal = _exact_thermal(loop)
+    factors: dict[float, np.ndarray] = {}
+    rng = loop.thermal.exact_draws() if thermal else None
     table = None if loop.held is None else np.hstack([loop.held.matched, loop.held.unmatched])
 
     def propagate(T_seg, q, u, params):
@@ -427,6 +484,11 @@ def _exact_propagator(loop):
             if E is None:
                 E = cache[h] = _step_exponential(M, h)
             out[j] = E[:, 0:8] @ out[j - 1] + E[:, 8:16] @ v
+            if thermal:
+                L = factors.get(h)
+                if L is None:
+                    L = factors[h] = _thermal_factor(loop, h)
+                out[j, 0:4] += L @ rng.standard_normal(4)
         return out
 
     return propagate

@@ -60,6 +60,7 @@ from .systems import (
     reference_block,
     sensor_block,
 )
+from .thermal import held_realisation, thermal_force
 from .uncertainty import draw_true_plant
 
 __all__ = ["ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
@@ -159,8 +160,14 @@ class ClosedLoop:
             if scenario.disturbance.active else None)
         self.rate: RateProfile = rate_profile(scenario.rate, scenario.plant.omega_z,
                                               scenario.plant.w0)
-        self.noise: SensingNoise | None = (sensing_noise(scenario.sensing, self.t_final)
-                                           if scenario.sensing.active else None)
+        self.noise: SensingNoise | None = (
+            sensing_noise(scenario.sensing, self.t_final, w0=scenario.plant.w0,
+                          q0=scenario.plant.q0) if scenario.sensing.active else None)
+        #: The thermomechanical force (``[disturbance] temperature``, :mod:`gyroctl.thermal`):
+        #: stepped exactly by a sampled loop at a constant rate, else held in ``held``.
+        self.thermal = thermal_force(scenario, self.truth)
+        if self.thermal is not None and held_realisation(scenario):
+            self.held = self.thermal.add_to(self.held, scenario.disturbance.hold, self.t_final)
         #: The controller's sample time (``[controller]``; 0: continuous).
         self.sample_time = scenario.controller.sample_time
         K0 = sim.k0_scale * ideal_gain(self.nominal, ref)
@@ -461,7 +468,7 @@ def work_estimate(scenario: Scenario, t_final: float | None = None) -> tuple[flo
         restarts["sensing.sample_time"] = math.ceil(T / scenario.sensing.sample_time)
     if scenario.controller.sampled:
         restarts["controller.sample_time"] = math.ceil(T / scenario.controller.sample_time)
-    if scenario.disturbance.active:
+    if scenario.disturbance.active or held_realisation(scenario):
         restarts["disturbance.hold"] = math.ceil(T / scenario.disturbance.hold)
     terms = {**steps, **restarts}
     return max(steps.values()) + sum(restarts.values()), max(terms, key=terms.get)
