@@ -18,8 +18,10 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.linalg import expm, solve_discrete_lyapunov
 
-from gyroctl import GyroParameters, ParameterError, load_scenario
+from gyroctl import GyroParameters, ParameterError, load_scenario, sampled
+from gyroctl.kernels import HAVE_NUMBA
 from gyroctl.plant import plant_matrices
+from gyroctl.simulation import build_closed_loop, run_closed_loop, simulate
 from gyroctl.thermal import (
     BOLTZMANN,
     ThermalForce,
@@ -191,3 +193,87 @@ def test_a_coarse_held_realisation_is_refused_naming_the_hold():
     ok = s.with_overrides({"disturbance": {"temperature": 300.0, "hold": 0.1},
                            "controller": {"sample_time": 0.01}})
     check_thermal(ok)
+
+
+# --- the force in the engines -------------------------------------------------------
+
+QUIET = {"matched_std": 0.0, "unmatched_std": 0.0}
+
+
+def _sampled(temperature=T_KELVIN, seed=3, t_final=1.0, Ts=0.01, **sections):
+    return load_scenario("benchmark-identify").with_overrides({
+        "uncertainty": {"enabled": False},
+        "disturbance": {**QUIET, "temperature": temperature, "seed": seed},
+        "controller": {"sample_time": Ts},
+        "simulation": {"t_final": t_final, "n_points": int(round(t_final / Ts)) + 1},
+        **sections})
+
+
+def test_the_sampled_engine_adds_the_van_loan_increment_of_the_documented_stream():
+    # Output times on the samples: each recorded step is X_{k+1} = E [X_k, Xm_k, u_k]
+    # + L_h xi_k, with xi_k the k-th row of the exact stream; recover xi_k from the
+    # record and compare with the stream (to round-off of the 8 x 16 product, carried
+    # through the division by L_h: the increments are ~1e-6 of the state).
+    s = _sampled()
+    loop = build_closed_loop(s, "adaptive")
+    r = run_closed_loop(loop)
+    Ts = s.controller.sample_time
+    E = sampled._step_exponential(sampled._held_generator(loop), Ts)
+    q = np.column_stack([r.X, r.Xm])
+    u = np.column_stack([r["ux"], r["uy"]])
+    v = np.hstack([u, np.zeros((len(u), 6))])
+    # the output recorded at t_{k+1} is the one held over [t_k, t_{k+1}] (a sample at
+    # t_{k+1} starts the next step)
+    predicted = q[:-1] @ E[:, :8].T + v[1:] @ E[:, 8:].T
+    increments = q[1:, :4] - predicted[:, :4]
+    L = sampled._thermal_factor(loop, Ts)
+    xi = np.linalg.solve(L, increments.T).T
+    expected = loop.thermal.exact_draws().standard_normal((len(xi), 4))
+    assert_allclose(xi, expected, rtol=0, atol=1e-6)
+    assert_allclose(q[1:, 4:], predicted[:, 4:], rtol=0, atol=1e-12)  # Xm: no noise
+
+
+def test_thermal_runs_are_seeded_and_zero_kelvin_is_the_unset_key():
+    a, b = (simulate(_sampled(seed=3), "adaptive") for _ in range(2))
+    c = simulate(_sampled(seed=4), "adaptive")
+    assert np.array_equal(a.X, b.X) and not np.array_equal(a.X, c.X)
+    cold = simulate(_sampled(temperature=0.0), "adaptive")
+    unset = simulate(load_scenario("benchmark-identify").with_overrides({
+        "uncertainty": {"enabled": False}, "disturbance": {**QUIET, "seed": 3},
+        "controller": {"sample_time": 0.01}, "simulation": {"t_final": 1.0,
+                                                          "n_points": 101}}), "adaptive")
+    assert np.array_equal(cold.X, unset.X) and not np.array_equal(cold.X, a.X)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="the compiled loop needs numba")
+def test_the_compiled_walk_with_every_noise_equals_the_python_loop(monkeypatch):
+    # Thermal force, pick-off densities with flicker and the ADC: the compiled walk and
+    # run_sampled's Python loop run the same draws in the same order; only the 8 x 16
+    # and 4 x 4 products' summation order differs (tests/test_sampled_compiled.py: 1e-10
+    # of max|signal| leaves three orders over 1000 samples).
+    pickoff = {"position_density": 2e-12, "velocity_density": 1e-9, "flicker_corner": 50.0,
+               "adc_bits": 16, "adc_full_scale": 5e-6, "sample_time": 1e-3, "seed": 2}
+    s = _sampled(Ts=1e-3, sensing=pickoff,
+                 simulation={"t_final": 1.0, "engine": "compiled", "n_points": 401})
+    a = simulate(s, "adaptive")
+    with monkeypatch.context() as m:
+        m.setattr(sampled, "HAVE_NUMBA", False)
+        b = sampled.run_sampled(build_closed_loop(s, "adaptive"))
+    assert a.names == b.names
+    for name in a.names:
+        scale = max(np.max(np.abs(b[name])), 1.0)
+        assert_allclose(a[name], b[name], rtol=0, atol=1e-10 * scale, err_msg=name)
+    assert not np.array_equal(a["x_meas"], a["x"])
+
+
+def test_the_continuous_engines_hold_the_force_in_the_disturbance():
+    s = load_scenario("benchmark-identify").with_overrides({
+        "uncertainty": {"enabled": False}, "simulation": {"t_final": 0.2},
+        "disturbance": {**QUIET, "temperature": T_KELVIN, "hold": 0.01, "seed": 1}})
+    loop = build_closed_loop(s, "adaptive")
+    assert loop.held is not None and loop.held.n_holds == 20
+    assert_allclose(loop.held.matched, loop.thermal.held(0.01, 20), rtol=0, atol=0)
+    assert not loop.held.unmatched.any()
+    hot = run_closed_loop(loop)
+    cold = simulate(s.with_overrides({"disturbance": {"temperature": 0.0}}), "adaptive")
+    assert not np.array_equal(hot.X, cold.X)
