@@ -208,6 +208,9 @@ class SensingNoise:
     sample_time : float
     values : ndarray, shape (n, 4)
         The noise on ``x, x', y, y'`` in each sample interval.
+    adc : tuple of float, optional
+        The ADC on the measured positions: the scaled step ``2 adc_full_scale / (q0
+        2^bits)`` and the lowest and highest codes; ``None``: no quantisation.
     """
 
     sample_time: float
@@ -385,7 +388,9 @@ def check_pickoff(sensing: SensingSettings, controller: ControllerSettings) -> N
     Parameters
     ----------
     sensing : SensingSettings
+        The ``[sensing]`` section.
     controller : ControllerSettings
+        The ``[controller]`` section.
 
     Raises
     ------

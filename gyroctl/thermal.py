@@ -201,6 +201,7 @@ def check_thermal(scenario) -> None:
     Parameters
     ----------
     scenario : Scenario
+        The validated scenario (its temperature, hold, controller and rate).
 
     Raises
     ------
