@@ -1,0 +1,64 @@
+"""Benchmark: the cost of a long noisy run per unit of simulated time, side by side.
+
+Today's ``gyroctl allan`` path: the paper's held disturbance (unit variance, hold 0.1: a
+solver restart at every hold), its default engine (``compiled``, LSODA through odeint),
+one output every 0.1 time units. The exact path of issue 22:
+the thermomechanical force at 300 K stepped exactly (Van Loan) in the sampled engine's
+compiled loop, the same output grid, no paper disturbance. Both on ``benchmark-identify``,
+nominal plant, each law; the compiled loop timed after its compilation (a warm-up run).
+
+Run::
+
+    python benchmarks/bench_noisy_run.py [--laws adaptive] [--t-final 500] [--ts 0.002]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # this checkout's gyroctl
+
+import gyroctl  # noqa: E402
+from gyroctl.simulation import simulate  # noqa: E402
+
+
+def _cases(preset: str, T: float, Ts: float) -> dict:
+    base = gyroctl.load_scenario(preset)
+    grid = {"t_final": T, "n_points": round(T / 0.1) + 1, "k0_scale": 1.0}
+    today = base.with_overrides({"uncertainty": {"enabled": False},
+                                 "disturbance": {"matched_std": 1.0, "hold": 0.1},
+                                 "simulation": {**grid, "engine": "compiled"}})
+    exact = base.with_overrides({
+        "uncertainty": {"enabled": False},
+        "disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "temperature": 300.0},
+        "controller": {"sample_time": Ts}, "simulation": {**grid, "engine": "compiled"}})
+    return {"today (held, restarts)": today, "exact sampled (300 K)": exact}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="benchmark-identify")
+    ap.add_argument("--laws", nargs="+", default=["adaptive"])
+    ap.add_argument("--t-final", type=float, default=500.0)
+    ap.add_argument("--ts", type=float, default=0.002)  # 0.01 diverges (adaptive, k0 = 1)
+    args = ap.parse_args(argv)
+    cases = _cases(args.preset, args.t_final, args.ts)
+    for law in args.laws:
+        simulate(cases["exact sampled (300 K)"].with_overrides(
+            {"simulation": {"t_final": 1.0, "n_points": 11}}), law)  # compile once
+        per_unit = {}
+        for name, scenario in cases.items():
+            start = time.perf_counter()
+            simulate(scenario, law)
+            per_unit[name] = (time.perf_counter() - start) / args.t_final
+            print(f"{law:10s} {name:26s} {per_unit[name] * 1e3:9.3f} ms per time unit")
+        a, b = per_unit.values()
+        print(f"{law:10s} ratio {a / b:.1f}x (target 15x)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
