@@ -277,3 +277,11 @@ def test_the_continuous_engines_hold_the_force_in_the_disturbance():
     hot = run_closed_loop(loop)
     cold = simulate(s.with_overrides({"disturbance": {"temperature": 0.0}}), "adaptive")
     assert not np.array_equal(hot.X, cold.X)
+
+
+def test_the_allan_study_takes_the_thermal_force_as_its_noise():
+    from gyroctl.studies.operation import allan_study
+
+    s = _sampled(Ts=0.002, t_final=20.0, simulation={"t_final": 20.0, "engine": "compiled"})
+    study = allan_study(s, "adaptive", t_final=20.0)
+    assert set(study.results) == {"adaptive"}

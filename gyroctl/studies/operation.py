@@ -550,7 +550,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     _checks.instance("scenario", scenario, Scenario)
     laws = resolve_controllers(controllers, "controllers")
     engine = _engine(engine)
-    if not scenario.disturbance.active and not scenario.sensing.active:
+    if not scenario.disturbance.active and not scenario.sensing.active \
+            and scenario.disturbance.temperature <= 0.0:  # the thermal force is noise too
         raise ParameterError("disturbance", "the scenario has neither a disturbance nor "
                              "sensing noise: the estimate is noise-free and its Allan "
                              "deviation says nothing; set [disturbance] or [sensing]")
