@@ -33,7 +33,7 @@ from collections.abc import Callable, Iterable, Sequence
 
 __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP",
            "MODE_VARIABLE", "MODES", "mode", "fused_seconds", "compile_now", "load_cached",
-           "start_background", "compiling", "planned", "engine_for"]
+           "start_background", "compiling", "release", "planned", "engine_for"]
 
 #: CPU seconds of the first compiled run of each built-in law on an empty numba cache
 #: (``benchmarks/profile_compile.py`` on 2 shared cores; the benchmark reports them).
@@ -298,7 +298,7 @@ def start_background(laws: Sequence[str], plugins: Sequence[str] = ()) -> list[s
         started.append(law)
     if not started:
         return []
-    argv = [sys.executable, "-m", "gyroctl.warmup"]
+    argv = [sys.executable, "-m", "gyroctl._warm_child"]
     for plugin in plugins:
         argv += ["--plugin", str(plugin)]
     env = dict(os.environ, **{MODE_VARIABLE: "wait"})
@@ -308,56 +308,19 @@ def start_background(laws: Sequence[str], plugins: Sequence[str] = ()) -> list[s
                          close_fds=True)
     except OSError:
         for law in started:
-            _unlock(law)
+            release(law)
         return []
     return started
 
 
-def _unlock(law: str) -> None:
+def release(law: str) -> None:
+    """Remove ``law``'s background-compile lock (the compile ended or failed).
+
+    Parameters
+    ----------
+    law : str
+    """
     try:
         os.unlink(_lock_path(law))
     except OSError:
         pass
-
-
-def _compile(laws: Sequence[str], plugins: Sequence[str]) -> None:
-    """Compile each law's kernels by a short compiled run of the ``fei2012`` preset."""
-    from .config import load_scenario
-    from .controllers import load_plugin
-    from .simulation import build_closed_loop, run_closed_loop
-
-    for plugin in plugins:
-        load_plugin(plugin)
-    scenario = load_scenario("fei2012").with_overrides(
-        {"simulation": {"t_final": 0.1, "engine": "compiled"}})
-    for law in laws:
-        try:
-            run_closed_loop(build_closed_loop(scenario, law))
-        except Exception:  # noqa: BLE001 - a failed warm-up leaves the cache as it was
-            pass
-        finally:
-            _unlock(law)
-
-
-def _main(argv: Sequence[str]) -> int:  # pragma: no cover - the background process
-    plugins, laws, rest = [], [], list(argv)
-    while rest:
-        item = rest.pop(0)
-        if item == "--plugin" and rest:
-            plugins.append(rest.pop(0))
-        else:
-            laws.append(item)
-    try:
-        os.nice(10)
-    except (OSError, AttributeError):
-        pass
-    try:
-        _compile(laws, plugins)
-    finally:
-        for law in laws:
-            _unlock(law)
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(_main(sys.argv[1:]))
