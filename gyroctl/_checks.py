@@ -257,7 +257,7 @@ ADAPTATION_RANGE = Range(1e-12, 1e6, "the adaptation gain; faster adaptation is 
 #: Admissible range of every numeric key of the core sections, ``"section.key" ->
 #: Range`` (one definition: the loader checks it, the configuration reference shows
 #: it); a law declares its own keys' ranges in its ``section``
-#: (:class:`gyroctl.SectionKey`), found by :func:`range_for`.
+#: (:class:`gyroctl.SectionKey`), found by :func:`gyroctl.config.range_for`.
 RANGES: dict[str, Range] = {
     "plant.m": Range(1e-15, 1e3, "a proof mass in kg; beyond, the scaled stiffness "
                      "k / (m w0^2) leaves float64's useful range", low_open=False),
@@ -363,32 +363,8 @@ def leaves(field: str, value: object):
             yield name, v
 
 
-def range_for(key: str) -> Range | None:
-    """The admissible range of config key ``"section.key"``: :data:`RANGES` for the
-    core sections, the law's :class:`~gyroctl.SectionKey` for a law's section.
-
-    Parameters
-    ----------
-    key : str
-        The key, ``"section.key"``.
-
-    Returns
-    -------
-    Range or None
-    """
-    if key in RANGES:
-        return RANGES[key]
-    section, _, name = key.partition(".")
-    from .controllers import controller_names, get_controller
-
-    if section in controller_names():
-        entry = get_controller(section).section_keys().get(name)
-        return None if entry is None else entry.range
-    return None
-
-
-def check_range(key: str, value: object) -> None:
-    """Check ``value`` of config key ``key`` (``"section.key"``) against :data:`RANGES`.
+def check_range(key: str, value: object, rng: Range | None) -> None:
+    """Check ``value`` of config key ``key`` (``"section.key"``) against its range.
 
     Parameters
     ----------
@@ -396,8 +372,9 @@ def check_range(key: str, value: object) -> None:
         The key, ``"section.key"``.
     value : number or nested list of numbers
         Its value as read from the file.
+    rng : Range or None
+        Its admissible range (:func:`gyroctl.config.range_for`); None checks nothing.
     """
-    rng = range_for(key)
     if rng is None:
         return
     for name, leaf in leaves(key, value):

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .controllers.checks import Check
 from .disturbance import held_disturbance
 from .errors import ParameterError
 from .matching import MatchingResult, matching_gain
@@ -18,26 +19,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from .controllers import DesignContext
 
 __all__ = ["Check", "DesignReport", "check_design", "design_context", "json_ready"]
-
-
-@dataclass(frozen=True)
-class Check:
-    """One condition: its name, whether it holds, and the numbers behind it.
-
-    Parameters
-    ----------
-    name : str
-        Name of the condition, for example ``"adaptive_hurwitz"`` (the checks are
-        listed in the CLI reference).
-    passed : bool
-        Whether the condition holds.
-    detail : str
-        One line with the numbers behind the verdict.
-    """
-
-    name: str
-    passed: bool
-    detail: str
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from . import _checks
 from ._files import read_user_text
+from .controllers.registry import controller_names, get_controller
 from .disturbance import DisturbanceSettings
 from .errors import ConfigError, HorizonError, ParameterError
 from .plant import GyroParameters
@@ -125,8 +126,6 @@ def schema() -> dict[str, dict[str, str]]:
     >>> schema()["sliding"]["lambda"]
     'array'
     """
-    from .controllers import controller_names, get_controller
-
     out = {s: dict(_CORE_SCHEMA[s]) for s in _HEAD}
     for name in controller_names():
         out[name] = {k: v.kind for k, v in get_controller(name).section_keys().items()}
@@ -137,8 +136,6 @@ def schema() -> dict[str, dict[str, str]]:
 def _alternatives(section: str) -> tuple[str, ...]:
     if section in _CORE_SCHEMA:
         return ()
-    from .controllers import controller_names, get_controller
-
     return get_controller(section).alternatives if section in controller_names() else ()
 
 
@@ -201,8 +198,6 @@ class Scenario:
                  name: str = "scenario", *, rate: RateSettings | None = None,
                  sensing: SensingSettings | None = None,
                  controller: ControllerSettings | None = None, **sections: Any) -> None:
-        from .controllers import get_controller
-
         rate = RateSettings() if rate is None else rate
         sensing = SensingSettings() if sensing is None else sensing
         controller = ControllerSettings() if controller is None else controller
@@ -234,8 +229,6 @@ class Scenario:
         # once the instance is built (unpickling looks up __setstate__ before that).
         if attr.startswith("__") or "controllers" not in self.__dict__:
             raise AttributeError(attr)
-        from .controllers import controller_names
-
         if attr in self.__dict__["controllers"] or attr in controller_names():
             return self.settings(attr)
         raise AttributeError(f"{type(self).__name__!r} has no attribute {attr!r}")
@@ -259,8 +252,6 @@ class Scenario:
             For an unknown law, or a law whose settings have no defaults and that the
             scenario does not set.
         """
-        from .controllers import get_controller
-
         if law in self.controllers:
             return self.controllers[law]
         controller = get_controller(law)
@@ -285,8 +276,6 @@ class Scenario:
         >>> load_scenario("fei2012").to_dict()["adaptive"]["M"]
         20.0
         """
-        from .controllers import controller_names, get_controller
-
         out = {s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _HEAD}
         laws = [c for c in controller_names() if c in self.controllers]
         laws += [c for c in self.controllers if c not in laws]
@@ -357,8 +346,6 @@ def _rebuild_scenario(plant, reference, simulation, disturbance, uncertainty, co
 
 def _with_defaults(controllers: dict) -> dict:
     """``controllers`` and, for every other registered law, its default settings."""
-    from .controllers import controller_names, get_controller
-
     out = dict(controllers)
     for law in controller_names():
         if law not in out:
@@ -579,8 +566,6 @@ def unset_law_sections(name: str) -> str:
     >>> print(unset_law_sections("fei2012").splitlines()[1])
     # [composite] is not set by this preset; it runs with these defaults:
     """
-    from .controllers import controller_names, get_controller
-
     data = preset_dict(name)
     out = []
     for law in controller_names():
@@ -606,6 +591,33 @@ def _build(section: str, factory, data: dict, rename: dict[str, str] | None = No
         raise ConfigError(section, f"incomplete section: {exc}") from None
 
 
+def range_for(key: str) -> _checks.Range | None:
+    """The admissible range of config key ``"section.key"``: :data:`gyroctl._checks.RANGES`
+    for the core sections, the law's :class:`~gyroctl.SectionKey` for a law's section.
+
+    Parameters
+    ----------
+    key : str
+        The key, ``"section.key"``.
+
+    Returns
+    -------
+    Range or None
+
+    Examples
+    --------
+    >>> range_for("plant.m").low, range_for("adaptive.M") is not None
+    (1e-15, True)
+    """
+    if key in _checks.RANGES:
+        return _checks.RANGES[key]
+    section, _, name = key.partition(".")
+    if section in controller_names():
+        entry = get_controller(section).section_keys().get(name)
+        return None if entry is None else entry.range
+    return None
+
+
 def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     """Validate merged scenario data (every section present) and build a :class:`Scenario`.
 
@@ -626,8 +638,6 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     ConfigError, ParameterError
         Naming the offending key.
     """
-    from .controllers import get_controller
-
     _check_types(data, name)
     for section in _CORE_SCHEMA:
         if section not in data and section not in _OPTIONAL:
@@ -638,7 +648,7 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
     scenario = Scenario(**core, controllers=laws, name=name)
     for section, table in data.items():  # the admissible ranges, with their reasons
         for key, value in table.items():
-            _checks.check_range(f"{section}.{key}", value)
+            _checks.check_range(f"{section}.{key}", value, range_for(f"{section}.{key}"))
     _check_combinations(scenario)
     return scenario
 

@@ -816,9 +816,10 @@ def run_metrics(result: SimulationResult, *, window: tuple[float, float] | None 
     >>> m.window, m.low_excitation, m.tracking_rms["x"] < 0.1
     ((0.0, 1.0), False, True)
     """
-    from .results import SimulationResult
-
-    _checks.instance("result", result, SimulationResult)
+    # A result by what it has (metrics sits below results, which it does not import).
+    if not all(hasattr(result, a) for a in ("t", "signals", "estimates", "e")):
+        raise ParameterError("result", f"expected a SimulationResult, got "
+                             f"{type(result).__name__} {_checks.show(result)}")
     return _run_metrics(result, window=window, bands=bands,
                         excitation_threshold=excitation_threshold, warn=True)
 

@@ -7,12 +7,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .check import json_ready
 from .config import Scenario
 from .controllers.gainlaw import GAIN_STATE_NAMES
+from .matching import ideal_gain
+from .metrics import Estimates, rate_tracking_error, relative_error, rms_tracking_error
 from .plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES, NondimensionalParameters
 from .systems import REFERENCE_NAMES
 
-__all__ = ["SimulationResult", "SI_UNITS", "si_scale"]
+__all__ = ["SimulationResult", "SI_UNITS", "si_scale", "build_result"]
 
 
 def si_scale(m: float, w0: float) -> dict[str, float]:
@@ -227,8 +230,6 @@ class SimulationResult:
         ``K*`` is affine in ``Omega_z`` (the Coriolis entries of ``A``), so it follows
         the rate: ``K*(t) = K* + (Omega_z(t) - Omega_z) dK*/dOmega_z``.
         """
-        from .matching import ideal_gain
-
         shifted = dataclasses.replace(self.truth, omega_z=self.truth.omega_z + 1.0)
         slope = ideal_gain(shifted, self.scenario.reference) - self.K_star
         offset = np.asarray(self.omega_z_true, dtype=float) - self.truth.omega_z
@@ -243,8 +244,6 @@ class SimulationResult:
         -------
         Estimates
         """
-        from .metrics import Estimates
-
         return Estimates(t=self.t, values=self.estimates, truth=self.true_values,
                          method=self.controller)
 
@@ -268,9 +267,6 @@ class SimulationResult:
         :func:`gyroctl.metrics.rate_tracking_error` of the ``omega_z`` estimate over
         the second half of the run (RMS, peak, delay; non-dimensional), else ``None``.
         """
-        from .check import json_ready
-        from .metrics import rate_tracking_error, relative_error, rms_tracking_error
-
         final = self.final_estimates()
         truth = self.truth_dict()
         truth_final = {k: float(v[-1]) for k, v in self.true_values.items()}
@@ -317,3 +313,42 @@ class SimulationResult:
 def _to_si(nd: dict[str, float], scenario: Scenario) -> dict[str, float]:
     scale = si_scale(scenario.plant.m, scenario.plant.w0)
     return {k: v * scale[k] for k, v in nd.items()}
+
+
+def build_result(loop, t, xs, ys, wall) -> SimulationResult:
+    """The :class:`SimulationResult` of a run of ``loop`` (every engine's, continuous or
+    sampled, is built here).
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The loop that ran (:func:`gyroctl.simulation.build_closed_loop`).
+    t : ndarray, shape (n,)
+        Output times.
+    xs : ndarray, shape (n, n_states)
+        The loop's states, in ``loop.state_names`` order.
+    ys : ndarray, shape (n, n_outputs)
+        Its outputs, in ``loop.output_names`` order.
+    wall : float
+        Seconds spent integrating.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    signals = {n: ys[:, i] for i, n in enumerate(loop.output_names)}
+    signals["omega_z_true"] = loop.rate.values(t)
+    states = {n: xs[:, i] for i, n in enumerate(loop.state_names)}
+    K_star = ideal_gain(loop.truth, loop.scenario.reference)
+    held = loop.held
+    result = SimulationResult(
+        controller=loop.controller, scenario=loop.scenario, t=t, signals=signals,
+        states=states, truth=loop.truth, nominal=loop.nominal, K_star=K_star,
+        alpha_m=0.0 if held is None else held.alpha_m,
+        alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall, design=loop.design,
+        engine=loop.engine)
+    K = result.K
+    K_true = K_star if not loop.rate.varies else result.K_star_history
+    V = loop.law.lyapunov(loop.design, result.e, None if K is None else K - K_true, signals)
+    object.__setattr__(result, "V", np.full(len(t), np.nan) if V is None else np.asarray(V))
+    return result

@@ -40,6 +40,7 @@ from .disturbance import interval_indices
 from .errors import DivergenceError, ParameterError, WorkBudgetError
 from .kernels import HAVE_NUMBA
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
+from .results import build_result
 from .sensing import MEASURED_NAMES
 from .settings import IMPLICIT_METHODS
 from .systems import REFERENCE_NAMES, divergence_reason
@@ -165,8 +166,6 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
 
 def _sampled_result(loop, t, xs_plant, law_states, outs, out_names, wall):
     """The :class:`SimulationResult` of a sampled run from its recorded arrays."""
-    from .simulation import _result
-
     xs = np.hstack([xs_plant, law_states])
     by_name = {n: xs_plant[:, i] for i, n in enumerate(STATE_NAMES + REFERENCE_NAMES)}
     by_name.update({n: outs[:, i] for i, n in enumerate(out_names)})
@@ -174,7 +173,7 @@ def _sampled_result(loop, t, xs_plant, law_states, outs, out_names, wall):
         measured = loop.noise.quantised(xs_plant[:, :4] + loop.noise.at(t))
         by_name.update({n: measured[:, i] for i, n in enumerate(MEASURED_NAMES)})
     ys = np.column_stack([by_name[n] for n in loop.output_names])
-    return _result(loop, t, xs, ys, wall)
+    return build_result(loop, t, xs, ys, wall)
 
 
 def _run_compiled_exact(loop, grid, progress):

@@ -46,7 +46,7 @@ from .kernels import HAVE_NUMBA
 from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .rate import RateProfile, rate_profile
-from .results import SimulationResult
+from .results import SimulationResult, build_result
 from .sensing import (
     MEASURED_NAMES,
     SensingNoise,
@@ -683,7 +683,7 @@ def run_closed_loop(loop: ClosedLoop, *,
     t = np.concatenate(times)
     xs = np.concatenate(states, axis=1).T
     ys = np.concatenate(outputs, axis=1).T
-    return _result(loop, t, xs, ys, wall)
+    return build_result(loop, t, xs, ys, wall)
 
 
 
@@ -885,22 +885,3 @@ def _check_law_state(law, block, x0, context) -> None:
             raise ParameterError(field, f"its {what} function returns shape {value.shape}, "
                                  f"expected ({n},) (one value per "
                                  f"{'state' if what == 'update' else 'output'})")
-
-
-def _result(loop: ClosedLoop, t, xs, ys, wall) -> SimulationResult:
-    signals = {n: ys[:, i] for i, n in enumerate(loop.output_names)}
-    signals["omega_z_true"] = loop.rate.values(t)
-    states = {n: xs[:, i] for i, n in enumerate(loop.state_names)}
-    K_star = ideal_gain(loop.truth, loop.scenario.reference)
-    held = loop.held
-    result = SimulationResult(
-        controller=loop.controller, scenario=loop.scenario, t=t, signals=signals,
-        states=states, truth=loop.truth, nominal=loop.nominal, K_star=K_star,
-        alpha_m=0.0 if held is None else held.alpha_m,
-        alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall, design=loop.design,
-        engine=loop.engine)
-    K = result.K
-    K_true = K_star if not loop.rate.varies else result.K_star_history
-    V = loop.law.lyapunov(loop.design, result.e, None if K is None else K - K_true, signals)
-    object.__setattr__(result, "V", np.full(len(t), np.nan) if V is None else np.asarray(V))
-    return result

@@ -19,9 +19,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gyroctl import ConfigError, GyroctlError, ParameterError, check_design, load_scenario
-from gyroctl._checks import json_text, range_for, show
+from gyroctl._checks import json_text, show
 from gyroctl.cli import main
-from gyroctl.config import scenario_from_dict, scenario_to_toml, schema
+from gyroctl.config import range_for, scenario_from_dict, scenario_to_toml, schema
 
 settings.register_profile("ci", max_examples=150, derandomize=True, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])

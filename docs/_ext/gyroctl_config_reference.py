@@ -2,7 +2,7 @@
 
 The table is generated from the code (:mod:`gyroctl_config_schema`): one row per key
 of ``gyroctl.config.schema()``, its kind, its value in each shipped preset, its
-admissible range with the reason (``gyroctl._checks.range_for``: the core sections'
+admissible range with the reason (``gyroctl.config.range_for``: the core sections'
 ``RANGES`` and each law's ``SectionKey.range``, which the loader checks)
 and the description of its parameter in the settings class's numpydoc docstring. A key
 added to the schema appears without editing the docs; a key whose parameter has no

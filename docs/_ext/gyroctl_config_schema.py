@@ -13,7 +13,7 @@ Pure Python (gyroctl and ``numpydoc.docscrape``, no Sphinx), so that both the
   ``_``, as :func:`gyroctl.config.scenario_from_dict` passes it.
 * The defaults are the values of each shipped preset (:data:`gyroctl.config.PRESETS`).
 * The admissible range of a numeric key, and its reason, is
-  ``gyroctl._checks.range_for(key)``: the very declaration the loader checks.
+  ``gyroctl.config.range_for(key)``: the very declaration the loader checks.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import keyword
 
 from numpydoc.docscrape import NumpyDocString
 
-from gyroctl import _checks, config
+from gyroctl import config
 
 #: Marks a key that is not set by a preset.
 NOT_SET = None
@@ -87,7 +87,7 @@ def config_reference() -> tuple[dict[str, list[KeyDoc]], list[str]]:
                                 f"in the docstring of {cls.__module__}.{cls.__qualname__}")
             defaults = {name: data.get(section, {}).get(key, NOT_SET)
                         for name, data in presets.items()}
-            rng = _checks.range_for(f"{section}.{key}")
+            rng = config.range_for(f"{section}.{key}")
             if kind in ("number", "integer", "array", "gain") and rng is None:
                 problems.append(f"[{section}] {key}: no admissible range (gyroctl._checks."
                                 "RANGES, or the law's SectionKey.range)")

@@ -36,10 +36,10 @@ from .gainlaw import GAIN_STATE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..blocks import Block
-    from ..check import Check
     from ..config import Scenario
     from ..plant import NondimensionalParameters
     from ..reference import ReferenceModel
+    from .checks import Check
 
 __all__ = ["Controller", "DesignContext", "SectionKey"]
 

@@ -1,18 +1,42 @@
 """The design conditions the laws share, as ``design-check`` lines.
 
-Each returns a :class:`~gyroctl.check.Check` named by the law that uses it, so a
-condition is computed and worded once however many laws check it.
+:class:`Check` is the value a law's design check returns (the law interface; the
+design report of :mod:`gyroctl.check` collects them). Each function here returns a
+``Check`` named by the law that uses it, so a condition is computed and worded once
+however many laws check it.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ..check import Check
 from ..design import LYAPUNOV_RTOL
 
-__all__ = ["hurwitz_check", "lyapunov_check", "m_check", "describe_matrix",
+__all__ = ["Check", "hurwitz_check", "lyapunov_check", "m_check", "describe_matrix",
            "eigenvalue_text"]
+
+
+
+@dataclass(frozen=True)
+class Check:
+    """One condition: its name, whether it holds, and the numbers behind it.
+
+    Parameters
+    ----------
+    name : str
+        Name of the condition, for example ``"adaptive_hurwitz"`` (the checks are
+        listed in the CLI reference).
+    passed : bool
+        Whether the condition holds.
+    detail : str
+        One line with the numbers behind the verdict.
+    """
+
+    name: str
+    passed: bool
+    detail: str
 
 
 def hurwitz_check(name: str, what: str, eig: np.ndarray) -> Check:

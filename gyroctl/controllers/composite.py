@@ -35,7 +35,6 @@ import numpy as np
 
 from .. import _checks
 from ..blocks import Block
-from ..check import Check
 from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
 from ..errors import DesignError
 from ..kernels import (
@@ -54,6 +53,7 @@ from .adaptive import (
     design_adaptive_gains,
 )
 from .base import DesignContext, SectionKey
+from .checks import Check
 from .gainlaw import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,

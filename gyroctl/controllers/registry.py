@@ -14,7 +14,6 @@ import importlib.util
 import re
 import sys
 from collections.abc import Iterable
-from importlib.metadata import entry_points
 from pathlib import Path
 
 from ..errors import ParameterError
@@ -121,6 +120,8 @@ def _load_entry_points() -> None:
     if _ENTRY_POINTS_LOADED[0]:
         return
     _ENTRY_POINTS_LOADED[0] = True
+    from importlib.metadata import entry_points  # deferred: 60 ms at start-up
+
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name in _REGISTRY:
             continue

@@ -21,7 +21,6 @@ import numpy as np
 
 from .. import _checks
 from ..blocks import Block
-from ..check import Check
 from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian, pack_rows
 from ..design import SINGULAR_CONDITION, gain_or_poles, is_hurwitz, place_gain, rho_bound
 from ..errors import DesignError, ParameterError
@@ -36,7 +35,7 @@ from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
-from .checks import describe_matrix, eigenvalue_text, hurwitz_check, m_check
+from .checks import Check, describe_matrix, eigenvalue_text, hurwitz_check, m_check
 from .gainlaw import (
     ESTIMATE_NAMES,
     GAIN_STATE_NAMES,
