@@ -428,6 +428,8 @@ def _cmd_compare(args) -> int:
     _report_warnings(caught)
     for (condition, controller), message in comparison.divergences.items():
         _warn(f"{condition}/{controller}: {message}; recorded as diverged in the table")
+    for (condition, controller), message in comparison.failures.items():
+        _warn(f"{condition}/{controller}: {message}; recorded as failed in the table")
     written = write_comparison(out, comparison, scenario, plots=not args.no_plots,
                                force=args.force)
     if args.json:
@@ -513,6 +515,11 @@ def _cmd_monte_carlo(args) -> int:
         if n:
             _warn(f"{n} of {mc.n_runs} runs of the {c} controller diverged; recorded in the "
                   "runs table, left out of the statistics")
+        failed = [r["failure"] for r in mc.runs if r["controller"] == c and r["failure"]]
+        if failed:
+            _warn(f"{len(failed)} of {mc.n_runs} runs of the {c} controller failed (the "
+                  f"first: {failed[0]}); recorded in the runs table, left out of the "
+                  "statistics")
     written = write_monte_carlo(out, mc, scenario, force=args.force)
     sys.stdout.write(monte_carlo_text(mc))
     print(f"wrote {len(written)} files to {out}/")
@@ -740,6 +747,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except GyroctlError as exc:
+        from .errors import LawError
+
+        if debug and isinstance(exc, LawError):  # a law's own bug: show where
+            import traceback
+
+            traceback.print_exception(exc)
         print(f"gyroctl: error: {_cli_text(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except _Terminated:

@@ -14,6 +14,8 @@ __all__ = [
     "DesignError",
     "MatchingError",
     "DivergenceError",
+    "NonFiniteSignalError",
+    "LawError",
     "WorkBudgetError",
 ]
 
@@ -99,6 +101,55 @@ class DivergenceError(GyroctlError, RuntimeError):
 
     def __reduce__(self):  # picklable across process pools
         return (type(self), (self.controller, self.time, self.reason))
+
+
+class NonFiniteSignalError(DivergenceError):
+    """A law produced NaN or inf from finite inputs: the run diverged there.
+
+    The one place that words this verdict: ``diverged: law '<name>' produced a
+    non-finite <signal> at t = <time>``.
+
+    Parameters
+    ----------
+    controller : str
+        Name of the law.
+    time : float
+        Non-dimensional time of the evaluation that produced it.
+    signal : str
+        The first non-finite value: an output (``ux``, ``omega_z_hat``) or a state's
+        derivative (``dK_ux_x/dt``).
+    """
+
+    def __init__(self, controller: str, time: float, signal: str) -> None:
+        self.controller = controller
+        self.time = time
+        self.signal = signal
+        self.reason = f"law {controller!r} produced a non-finite {signal}"
+        RuntimeError.__init__(self, f"diverged: {self.reason} at t = {time:.6g}")
+
+    def __reduce__(self):  # picklable across process pools
+        return (type(self), (self.controller, self.time, self.signal))
+
+
+class LawError(ParameterError):
+    """An identification law's own code raised (a plug-in's bug), at any time.
+
+    ``field`` is ``<law>.<method>`` (``"mylaw.update"``); the message names the
+    exception the law raised, which is kept as ``__cause__`` for the traceback
+    (``gyroctl --debug``). Built by :func:`gyroctl.controllers.base.law_failure`.
+
+    Parameters
+    ----------
+    field : str
+        ``<law>.<method>``.
+    message : str
+        What failed, when, and the exception.
+    """
+
+    @property
+    def controller(self) -> str:
+        """The law's name."""
+        return self.field.partition(".")[0]
 
 
 class WorkBudgetError(GyroctlError, RuntimeError):

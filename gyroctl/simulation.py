@@ -37,7 +37,7 @@ from .compiled import (
 )
 from .config import Scenario
 from .controllers import DesignContext, get_controller
-from .controllers.base import Controller, law_call
+from .controllers.base import Controller, guard_block, law_call, law_failure
 from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
 from .disturbance import HeldDisturbance, held_disturbance, interval_indices
 from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
@@ -173,6 +173,7 @@ class ClosedLoop:
         _check_law_block(law, ctrl)
         x0_law = np.asarray(law_call(law, "initial_state", self.context, ctrl), float)
         _check_law_state(law, ctrl, x0_law, self.context)
+        ctrl = guard_block(law.name, ctrl)  # a fault mid-run is the law's, said so
         self.x0 = np.concatenate([sim.x0, ref.state(0.0), x0_law])
         self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES + tuple(law.signals) \
             + ESTIMATE_NAMES + (MEASURED_NAMES if self.noise is not None else ())
@@ -843,9 +844,10 @@ def _check_law_state(law, block, x0, context) -> None:
             continue
         try:
             value = np.asarray(fn(0.0, x0, u, dict(block.params)), dtype=float)
-        except Exception as exc:
-            raise ParameterError(field, f"its {what} function fails at the initial state: "
-                                 f"{type(exc).__name__}: {exc}") from None
+        except GyroctlError:
+            raise
+        except (Exception, SystemExit) as exc:
+            raise law_failure(law.name, what, exc, 0.0) from exc
         if value.shape != (n,):
             raise ParameterError(field, f"its {what} function returns shape {value.shape}, "
                                  f"expected ({n},) (one value per "

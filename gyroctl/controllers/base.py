@@ -378,12 +378,40 @@ class Controller:
                 value.__doc__ = base.__doc__
 
 
+def law_failure(law: str, method: str, exc: BaseException, time: float | None = None
+                ) -> Exception:
+    """The error for ``exc`` raised by the law ``law``'s ``method`` (the one wording).
+
+    Parameters
+    ----------
+    law : str
+        The law's name.
+    method : str
+        What failed (``"design"``, ``"update"``, ``"output"``, ...).
+    exc : BaseException
+        What the law raised (``SystemExit`` included).
+    time : float, optional
+        The simulated time, for a failure during a run.
+
+    Returns
+    -------
+    LawError
+        Naming ``<law>.<method>``; raise it ``from exc`` to keep the traceback.
+    """
+    from ..errors import LawError
+
+    when = "" if time is None else f" at t = {float(time):.6g}"
+    return LawError(f"{law}.{method}", f"the law's {method} failed{when}: "
+                    f"{type(exc).__name__}: {exc}")
+
+
 def law_call(law: Controller, method: str, *args: Any) -> Any:
     """``law.<method>(*args)``, a failure of the law's own code reported as the law's.
 
-    gyroctl's errors pass through; any other exception (a plug-in's bug) becomes a
-    :class:`~gyroctl.errors.ParameterError` naming ``<law>.<method>``, so the command
-    line reports it in one line instead of a traceback.
+    gyroctl's errors pass through; any other exception (a plug-in's bug,
+    ``SystemExit`` included) becomes a :class:`~gyroctl.errors.LawError` naming
+    ``<law>.<method>`` (:func:`law_failure`), so the command line reports it in one
+    line instead of a traceback.
 
     Parameters
     ----------
@@ -405,9 +433,75 @@ def law_call(law: Controller, method: str, *args: Any) -> Any:
         return getattr(law, method)(*args)
     except GyroctlError:
         raise
-    except Exception as exc:
-        raise ParameterError(f"{law.name}.{method}", f"the law's {method} failed: "
-                             f"{type(exc).__name__}: {exc}") from None
+    except (Exception, SystemExit) as exc:
+        raise law_failure(law.name, method, exc) from exc
+
+
+def guard_block(law: str, block: Block) -> Block:
+    """``block`` with the law's functions guarded for use in a run.
+
+    A function that raises (``SystemExit`` included) raises :func:`law_failure`'s
+    error, with the time; one that returns NaN or inf from finite inputs raises
+    :class:`~gyroctl.errors.NonFiniteSignalError` naming the first non-finite value,
+    so that the run ends there (non-finite inputs come from elsewhere: the
+    engine's own checks judge them). The values returned are the function's own.
+
+    Parameters
+    ----------
+    law : str
+        The law's name.
+    block : Block
+        Its block.
+
+    Returns
+    -------
+    Block
+    """
+    import dataclasses
+    import math
+
+    from ..errors import GyroctlError, NonFiniteSignalError
+
+    def first_non_finite(value, names, method) -> str | None:
+        # Which entry is NaN or inf, if one is (a Jacobian is a pair of arrays).
+        for part in value if isinstance(value, tuple) else (value,):
+            try:
+                bad = np.flatnonzero(~np.isfinite(np.asarray(part, dtype=float).ravel()))
+            except (TypeError, ValueError):  # not real numbers: the engine reports it
+                return None
+            if bad.size:
+                return names[bad[0]] if bad[0] < len(names) else method
+        return None
+
+    def guarded(fn, method, names):
+        if fn is None:
+            return None
+
+        def call(t, x, u, params):
+            try:
+                value = fn(t, x, u, params)
+            except GyroctlError:
+                raise
+            except (Exception, SystemExit) as exc:
+                raise law_failure(law, method, exc, t) from exc
+            try:  # the hot path: NaN or inf make the sum so (overflow raises)
+                if math.isfinite(math.fsum(value.ravel().tolist())):
+                    return value
+            except (AttributeError, TypeError, ValueError, OverflowError):
+                pass  # not an array of real numbers, or huge ones: look closer
+            name = first_non_finite(value, names, method)
+            if name is not None and np.all(np.isfinite(u)):
+                raise NonFiniteSignalError(law, float(t), name)
+            return value
+
+        return call
+
+    derivatives = tuple(f"d{s}/dt" for s in block.states)
+    return dataclasses.replace(
+        block, update=guarded(block.update, "update", derivatives),
+        output=guarded(block.output, "output", block.outputs),
+        update_jacobian=guarded(block.update_jacobian, "update_jacobian", ()),
+        output_jacobian=guarded(block.output_jacobian, "output_jacobian", ()))
 
 
 def _field_kind(cls: type, f) -> str:
