@@ -209,7 +209,8 @@ def test_diverging_runs_are_reported_and_left_out(benchmark):
     assert (summary["n_runs"], summary["n_diverged"], summary["metrics"]) == (3, 3, {})
     json.dumps(mc.to_dict(), allow_nan=False)
     assert list(mc.run_rows()[0]) == ["run", "controller", "uncertainty_seed",
-                                      "disturbance_seed", "diverged", "divergence"]
+                                      "disturbance_seed", "diverged", "divergence",
+                                      "failure"]
 
 
 def test_one_diverged_run_among_others(benchmark, monkeypatch):

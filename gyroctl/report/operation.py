@@ -57,9 +57,10 @@ def allan_files(out: str | os.PathLike) -> list[Path]:
 
 
 def _rendered(out: Path, contents: dict[str, str | bytes]) -> list[tuple[Path, bytes]]:
-    """``contents`` (file name -> text or bytes) as :func:`write_atomically` takes it."""
+    """``contents`` (file name -> text or bytes) as :func:`write_atomically` takes it;
+    ``None``: not written (a figure or table of no law, when every law's runs failed)."""
     return [(out / k, v.encode("utf-8") if isinstance(v, str) else v)
-            for k, v in contents.items()]
+            for k, v in contents.items() if v is not None]
 
 
 def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,
@@ -92,8 +93,9 @@ def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,
              f"{study.condition})")
     contents = {
         "bandwidth.json": _checks.json_text(study.to_dict()) + "\n",
-        "bandwidth.csv": bandwidth_csv(study.responses),
-        "bandwidth_bode.png": _png(bode_figure(study.responses, title=title)),
+        "bandwidth.csv": bandwidth_csv(study.responses) if study.responses else None,
+        "bandwidth_bode.png": _png(bode_figure(study.responses, title=title))
+        if study.responses else None,
         "bandwidth_study.json": _checks.json_text(study.metadata()) + "\n",
         "bandwidth_scenario.toml": scenario_to_toml(study.scenario),
     }
@@ -134,7 +136,8 @@ def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = Fals
     contents = {
         "allan.json": _checks.json_text(study.to_dict()) + "\n",
         "allan.csv": csv_text(rows),
-        "allan.png": _png(allan_figure(study.results, title=title)),
+        "allan.png": _png(allan_figure(study.results, title=title)) if study.results
+        else None,
         "allan_scenario.toml": scenario_to_toml(study.scenario),
     }
     return write_atomically(out, _rendered(out, contents))

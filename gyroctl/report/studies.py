@@ -69,7 +69,8 @@ def monte_carlo_text(mc: MonteCarloResult) -> str:
              f"  redrawn per run: {', '.join(varied) or 'nothing'}"]
     lines.append("  " + "; ".join(
         f"{c}: {mc.summary[c]['n_diverged']} diverged, "
-        f"{mc.summary[c]['n_low_excitation']} low excitation" for c in mc.controllers))
+        + (f"{mc.summary[c]['n_failed']} failed, " if mc.summary[c].get("n_failed") else "")
+        + f"{mc.summary[c]['n_low_excitation']} low excitation" for c in mc.controllers))
     group = f"{'median':>9} {'p5':>9} {'p95':>9} {'n':>4}"
     width = len(group)
     lines.append(f"{'':<22}" + "".join(f"  {c:^{width}}" for c in mc.controllers))

@@ -26,7 +26,7 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from .. import _checks
@@ -34,7 +34,7 @@ from ..baseline import identify_from_result
 from ..config import Scenario, scenario_from_dict
 from ..controllers import get_controller, resolve_controllers
 from ..controllers.registry import ensure_registered, plugin_files
-from ..errors import DivergenceError, ParameterError
+from ..errors import DivergenceError, LawError, ParameterError
 from ..information import THETA_NAMES, RunBound, bound_reason, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
@@ -120,6 +120,10 @@ class Comparison:
         Per ``(condition, controller)`` that diverged, the message.
     table : list of dict
         The rows (see :meth:`rows`).
+    failures : dict of (str, str) to str
+        Per ``(condition, controller)`` whose law raised (a plug-in's bug,
+        :class:`~gyroctl.errors.LawError`), the message; its row's status is
+        ``"failed"``.
     """
 
     scenario: str
@@ -133,6 +137,7 @@ class Comparison:
     metrics: dict[tuple[str, str], RunMetrics]
     divergences: dict[tuple[str, str], str]
     table: list[dict]
+    failures: dict[tuple[str, str], str] = field(default_factory=dict)
 
     def rows(self) -> list[dict]:
         """The comparison table: one flat dict per condition and method.
@@ -430,7 +435,7 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
         key: executor.submit(_run_remote, scenarios[key[0]].to_dict(), scenarios[key[0]].name,
                              key[1], plugin_files(), _portable_laws(controllers))
         for key in loops}
-    results, metrics, divergences, table = {}, {}, {}, []
+    results, metrics, divergences, failures, table = {}, {}, {}, {}, []
     low = []
     T = scenario.simulation.t_final
     total = T * len(conditions) * len(controllers)
@@ -448,12 +453,14 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
                     result = _remote_result(futures[key].result())
                     if progress is not None:
                         progress(offset + T, total)
-            except DivergenceError as exc:
-                divergences[key] = str(exc)
-                rows.append(_failed_row(cond, ctrl, ctrl, "diverged", str(exc),
-                                        float(exc.time), truth[cond]))
+            except (DivergenceError, LawError) as exc:  # recorded, and the study goes on
+                diverged = isinstance(exc, DivergenceError)
+                status = "diverged" if diverged else "failed"
+                (divergences if diverged else failures)[key] = str(exc)
+                rows.append(_failed_row(cond, ctrl, ctrl, status, str(exc),
+                                        float(exc.time) if diverged else None, truth[cond]))
                 if baseline:
-                    ls_rows.append(_failed_row(cond, LEAST_SQUARES, ctrl, "diverged",
+                    ls_rows.append(_failed_row(cond, LEAST_SQUARES, ctrl, status,
                                                f"no data: {exc}", None, truth[cond]))
                 continue
             results[key] = result
@@ -473,7 +480,7 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     return Comparison(scenario=scenario.name, t_final=scenario.simulation.t_final,
                       conditions=conditions, controllers=controllers, overrides=overrides,
                       scenarios=scenarios, truth=truth, results=results, metrics=metrics,
-                      divergences=divergences, table=table)
+                      divergences=divergences, table=table, failures=failures)
 
 
 def _portable_laws(controllers: Sequence[str]) -> tuple:
@@ -484,17 +491,17 @@ def _portable_laws(controllers: Sequence[str]) -> tuple:
 
 
 def _run_remote(source: dict, name: str, controller: str, plugins: tuple, laws: tuple):
-    """One run of the comparison on a worker: ``("ok", result)`` or ``("diverged", ...)``."""
+    """One run of the comparison on a worker: ``("ok", result)`` or ``("raised", error)``."""
     ensure_registered(plugins, laws)
     try:
         return "ok", simulate(scenario_from_dict(source, name=name), controller)
-    except DivergenceError as exc:  # its arguments do not survive pickling: send them
-        return "diverged", exc.controller, exc.time, exc.reason
+    except (DivergenceError, LawError) as exc:  # an outcome (they pickle: __reduce__)
+        return "raised", exc
 
 
 def _remote_result(outcome: tuple):
-    if outcome[0] == "diverged":
-        raise DivergenceError(*outcome[1:])
+    if outcome[0] == "raised":
+        raise outcome[1]
     return outcome[1]
 
 

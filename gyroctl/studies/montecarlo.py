@@ -45,7 +45,7 @@ from scipy import stats
 from .. import _checks
 from ..config import Scenario, scenario_from_dict
 from ..controllers import ensure_registered, get_controller, plugin_files, resolve_controllers
-from ..errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
+from ..errors import DivergenceError, GyroctlError, LawError, ParameterError, WorkBudgetError
 from ..information import THETA_NAMES, bound_reason, efficiency, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
 from ..metrics import _bands as _check_bands
@@ -129,13 +129,15 @@ class MonteCarloResult:
         In the order (run index, then controller): ``run``, ``controller``,
         ``uncertainty_seed`` and ``disturbance_seed`` (``None`` when that source is
         not redrawn), ``diverged``, ``divergence`` (the message) and
-        ``divergence_time`` (``None`` unless diverged), and ``metrics``, the
+        ``divergence_time`` (``None`` unless diverged), ``failure`` (the message of a
+        law that raised, :class:`~gyroctl.errors.LawError`; else ``None``), and ``metrics``, the
         :meth:`~gyroctl.metrics.RunMetrics.flat` row (``None`` if diverged), and
         ``information`` (``None`` if diverged): ``crb_note`` (which bound, or why
         none) and ``crb`` (parameter -> the run's bound std, ``None`` where
         infinite; ``None`` without a bound).
     summary : dict
-        Per controller: ``n_runs``, ``n_diverged``, ``n_low_excitation`` (runs whose
+        Per controller: ``n_runs``, ``n_diverged``, ``n_failed`` (runs whose law
+        raised), ``n_low_excitation`` (runs whose
         regressor was poorly exciting on the window) and ``metrics``: for every
         numeric column of the flat row, ``{"median", "p5", "p95", "n"}`` over the runs
         that did not diverge and where the value exists (``n`` of them; a settling
@@ -177,7 +179,7 @@ class MonteCarloResult:
         ...                      window=(0.0, 1.0), executor=pool)
         >>> d = mc.to_dict()
         >>> sorted(d["summary"]["adaptive"]), len(d["runs"])
-        (['information', 'metrics', 'n_diverged', 'n_low_excitation', 'n_runs'], 1)
+        (['information', 'metrics', 'n_diverged', 'n_failed', 'n_low_excitation', 'n_runs'], 1)
         """
         return {"scenario": self.scenario, "controllers": list(self.controllers),
                 "n_runs": self.n_runs, "seed": self.seed, "t_final": self.t_final,
@@ -234,7 +236,7 @@ class MonteCarloResult:
         rows = []
         for r in self.runs:
             row = {k: r[k] for k in ("run", "controller", "uncertainty_seed",
-                                     "disturbance_seed", "diverged", "divergence")}
+                                     "disturbance_seed", "diverged", "divergence", "failure")}
             metrics = r["metrics"] or {}
             row.update({k: metrics.get(k) for k in columns})
             row.update(_information_cells(r.get("information"), columns != []))
@@ -285,11 +287,12 @@ def _run_task(task: dict) -> dict:
 
     ``task`` holds ``source`` and ``name`` (the run's scenario, seeds applied),
     ``controller`` and ``metrics`` (the keyword options of ``run_metrics``). Returns
-    ``{"diverged", "divergence", "divergence_time", "metrics", "error"}``; a
-    divergence is an outcome, any other gyroctl error is reported in ``error``
+    ``{"diverged", "divergence", "divergence_time", "failure", "metrics", "error"}``; a
+    divergence and a law's own failure are outcomes, any other gyroctl error is
+    reported in ``error``
     (gyroctl exceptions take several arguments and do not survive pickling).
     """
-    out = {"diverged": False, "divergence": None, "divergence_time": None,
+    out = {"diverged": False, "divergence": None, "divergence_time": None, "failure": None,
            "metrics": None, "information": None, "error": None}
     try:
         # A worker process knows the laws its parent registered (plug-ins included).
@@ -301,6 +304,9 @@ def _run_task(task: dict) -> dict:
         return out
     except WorkBudgetError:  # the run could not be completed: the study cannot be either
         raise
+    except LawError as exc:  # the law's bug, in this run: recorded, the study goes on
+        out["failure"] = str(exc)
+        return out
     except GyroctlError as exc:
         out["error"] = f"{type(exc).__name__}: {exc}"
         return out
@@ -608,7 +614,7 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
         runs.append({**record, "diverged": outcome["diverged"],
                      "divergence": outcome["divergence"],
                      "divergence_time": outcome["divergence_time"],
-                     "metrics": outcome["metrics"],
+                     "failure": outcome["failure"], "metrics": outcome["metrics"],
                      "information": outcome.get("information")})
     reason = bound_reason(base)
     summary = {c: _summarise([r for r in runs if r["controller"] == c], reason)
@@ -679,7 +685,7 @@ def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
 
 
 def _summarise(runs: list[dict], reason: str | None = None) -> dict:
-    ok = [r["metrics"] for r in runs if not r["diverged"]]
+    ok = [r["metrics"] for r in runs if r["metrics"] is not None]
     columns = [] if not ok else [
         k for k in ok[0]
         if not any(isinstance(m[k], (str, bool)) for m in ok)]
@@ -691,7 +697,8 @@ def _summarise(runs: list[dict], reason: str | None = None) -> dict:
         else:
             p5 = p50 = p95 = None
         metrics[k] = {"median": p50, "p5": p5, "p95": p95, "n": int(values.size)}
-    return {"n_runs": len(runs), "n_diverged": len(runs) - len(ok),
+    return {"n_runs": len(runs), "n_diverged": sum(bool(r["diverged"]) for r in runs),
+            "n_failed": sum(r.get("failure") is not None for r in runs),
             "n_low_excitation": sum(bool(m.get("low_excitation")) for m in ok),
             "metrics": metrics, "information": _summarise_information(runs, reason)}
 

@@ -162,6 +162,9 @@ class RateBandwidth:
         Per law, per frequency: the fit (its residuals flag a nonlinear response).
     run_seconds : dict of str to float
         Per law: the wall time of its runs.
+    failures : dict of str to str
+        Per law whose run at some frequency diverged or raised: why (the law is left
+        out of ``responses``, ``bandwidth`` and ``fits``).
     """
 
     scenario: Scenario
@@ -172,6 +175,7 @@ class RateBandwidth:
     bandwidth: dict[str, Bandwidth]
     fits: dict[str, list[SinusoidResponse]]
     run_seconds: dict[str, float] = field(default_factory=dict)
+    failures: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """``{law: {bandwidth_hz, frequencies_hz, gain, phase_deg, ...}}`` (``bandwidth.json``).
@@ -185,10 +189,12 @@ class RateBandwidth:
         """
         from ..bandwidth import bandwidth_records
 
-        records = bandwidth_records(self.responses)
+        records = bandwidth_records(self.responses) if self.responses else {}
         for law, rec in records.items():
             rec["reason"] = self.bandwidth[law].reason
             rec["largest_fit_residual"] = max(f.output_residual for f in self.fits[law])
+        records.update({law: {"bandwidth_hz": None, "reason": why}
+                        for law, why in self.failures.items()})
         return records
 
     def metadata(self) -> dict:
@@ -216,6 +222,7 @@ class RateBandwidth:
             value = f"{bw.hz:.4g} Hz" if bw.hz is not None else f"not found ({bw.reason})"
             lines.append(f"  {law:<10} -3 dB bandwidth {value}  "
                          f"({self.run_seconds.get(law, float('nan')):.1f} s of runs)")
+        lines += [f"  {law:<10} {why}" for law, why in self.failures.items()]
         return "\n".join(lines) + "\n"
 
 
@@ -236,11 +243,25 @@ def _task_scenario(task: dict) -> Scenario:
     return scenario_from_dict(task["source"], name=task["name"])
 
 
+def _run_outcome(run: Callable[[], dict]) -> dict:
+    """``run()``, or ``{"failure": why}`` when the run diverged or its law raised: an
+    outcome of the study, recorded, not the end of it."""
+    from ..errors import DivergenceError, LawError
+
+    try:
+        return run()
+    except (DivergenceError, LawError) as exc:
+        return {"failure": str(exc)}
+
+
 def _bandwidth_task(task: dict) -> dict:
     """One test frequency of one law, on a worker: plain data in and out."""
-    fit, seconds = _bandwidth_run(_task_scenario(task), task["law"], task["frequency"],
-                                  task["amplitude"], task["settle"])
-    return {"fit": fit, "seconds": seconds}
+    def run():
+        fit, seconds = _bandwidth_run(_task_scenario(task), task["law"], task["frequency"],
+                                      task["amplitude"], task["settle"])
+        return {"fit": fit, "seconds": seconds}
+
+    return _run_outcome(run)
 
 
 def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> list[dict]:
@@ -361,8 +382,9 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
     ------
     ParameterError
         For bad frequencies, amplitude or settings (naming the argument).
-    DivergenceError
-        If a run diverges.
+    WorkBudgetError
+        If a run cannot be completed within its work budget. A run that diverges,
+        or whose law raises, is recorded in ``failures`` and the study goes on.
     """
     _checks.instance("scenario", scenario, Scenario)
     laws = resolve_controllers(controllers, "controllers")
@@ -407,19 +429,26 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
     tasks = [_task(base, law=law, frequency=f, amplitude=amplitude, settle=settle)
              for law in laws for f in freqs]
     outcomes = iter(_run_tasks(_bandwidth_task, tasks, workers, progress))
-    responses, bandwidth, fits, seconds = {}, {}, {}, {}
+    responses, bandwidth, fits, seconds, failures = {}, {}, {}, {}, {}
     for law in laws:
         fits[law], seconds[law] = [], 0.0
-        for _ in freqs:
+        for f in freqs:
             outcome = next(outcomes)
+            if "failure" in outcome:
+                failures.setdefault(law, f"at {f:g} Hz: {outcome['failure']}")
+                continue
             fits[law].append(outcome["fit"])
             seconds[law] += outcome["seconds"]
+        if law in failures:
+            del fits[law]
+            continue
         responses[law] = frequency_response(freqs, [x.gain for x in fits[law]],
                                             [x.phase_deg for x in fits[law]], name=law)
         bandwidth[law] = half_power_bandwidth(responses[law])
     return RateBandwidth(scenario=base, condition=condition, frequencies_hz=freqs,
                          amplitude_rad_s=amplitude, responses=responses,
-                         bandwidth=bandwidth, fits=fits, run_seconds=seconds)
+                         bandwidth=bandwidth, fits=fits, run_seconds=seconds,
+                         failures=failures)
 
 
 #: Default horizon of the Allan-deviation runs (time units; 5 s at w0 = 1000 rad/s).
@@ -445,6 +474,8 @@ class AllanStudy:
         Allan deviation does not show).
     run_seconds : dict of str to float
         Per law: the wall time of its run.
+    failures : dict of str to str
+        Per law whose run diverged or raised: why (left out of the other fields).
     """
 
     scenario: Scenario
@@ -452,6 +483,7 @@ class AllanStudy:
     results: dict[str, AllanResult]
     mean_error_rad_s: dict[str, float]
     run_seconds: dict[str, float]
+    failures: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """``{law: AllanResult.to_dict() + mean_error_rad_s}`` (``allan.json``).
@@ -460,8 +492,9 @@ class AllanStudy:
         -------
         dict
         """
-        return {law: {**r.to_dict(), "mean_error_rad_s": self.mean_error_rad_s[law]}
-                for law, r in self.results.items()}
+        return {**{law: {**r.to_dict(), "mean_error_rad_s": self.mean_error_rad_s[law]}
+                   for law, r in self.results.items()},
+                **{law: {"failure": why} for law, why in self.failures.items()}}
 
     def to_text(self) -> str:
         """A short table: angle random walk and bias instability per law.
@@ -481,6 +514,7 @@ class AllanStudy:
             bi = f"{r.bias_instability_deg_per_h:.4g}" + ("*" if r.minimum_at_end else "")
             lines.append(f"  {law:<10} {arw:>17} {bi:>19} {r.tau_at_minimum_s:>11.4g} "
                          f"{self.mean_error_rad_s[law]:>19.4g}")
+        lines += [f"  {law:<10} {why}" for law, why in self.failures.items()]
         if any(r.minimum_at_end for r in self.results.values()):
             lines.append("  * the deviation still falls at the largest tau: an upper bound")
         return "\n".join(lines) + "\n"
@@ -493,7 +527,10 @@ def _allan_task(task: dict) -> dict:
     run = _task_scenario(task)
     w0, t0 = run.plant.w0, task["transient"]
     start = time.perf_counter()
-    r = simulate(run, task["law"])
+    outcome = _run_outcome(lambda: {"result": simulate(run, task["law"])})
+    if "failure" in outcome:
+        return outcome
+    r = outcome["result"]
     seconds = time.perf_counter() - start
     keep = r.t >= t0
     estimate = r.estimates["omega_z"][keep] * w0  # rad/s
@@ -543,8 +580,9 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     ------
     ParameterError
         Without any noise in the scenario, or for a bad horizon or transient.
-    DivergenceError
-        If a run diverges.
+    WorkBudgetError
+        If a run cannot be completed within its work budget. A run that diverges,
+        or whose law raises, is recorded in ``failures`` and the study goes on.
     """
 
     _checks.instance("scenario", scenario, Scenario)
@@ -577,12 +615,15 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     if work is not None:
         work(len(laws) * _work(run), f"{len(laws)} run(s) of {T:g} time units")
     tasks = [_task(run, law=law, transient=t0) for law in laws]
-    outcomes = _run_tasks(_allan_task, tasks, _workers(workers), progress)
-    results = {law: o["result"] for law, o in zip(laws, outcomes, strict=True)}
-    bias = {law: o["bias"] for law, o in zip(laws, outcomes, strict=True)}
-    seconds = {law: o["seconds"] for law, o in zip(laws, outcomes, strict=True)}
-    return AllanStudy(scenario=run, transient=t0, results=results, mean_error_rad_s=bias,
-                      run_seconds=seconds)
+    outcomes = dict(zip(laws, _run_tasks(_allan_task, tasks, _workers(workers), progress),
+                        strict=True))
+    done = {law: o for law, o in outcomes.items() if "failure" not in o}
+    return AllanStudy(scenario=run, transient=t0,
+                      results={law: o["result"] for law, o in done.items()},
+                      mean_error_rad_s={law: o["bias"] for law, o in done.items()},
+                      run_seconds={law: o["seconds"] for law, o in done.items()},
+                      failures={law: o["failure"] for law, o in outcomes.items()
+                                if "failure" in o})
 
 
 @dataclass(frozen=True)
