@@ -89,7 +89,8 @@ def register_controller(controller: Controller | type, *, replace: bool = False)
 
 
 def _check_law(law: Controller) -> None:
-    """A law declares what every command needs: description, settings, a block."""
+    """A law declares what every command needs: description, settings, a block, and a
+    design if its block reads one."""
     import dataclasses
 
     name = law.name
@@ -101,9 +102,34 @@ def _check_law(law: Controller) -> None:
     if type(law).block is Controller.block:
         raise ParameterError(f"{name}.block", "the law has no block: implement "
                              "Controller.block")
+    if type(law).design is Controller.design and _reads_argument(type(law).block, 2):
+        # Without a design, block would receive the settings as its design.
+        raise ParameterError(f"{name}.design", "the law's block reads its design argument, "
+                             "but the law has no design: implement Controller.design to "
+                             "return what block needs (its gains)")
     for attr in ("signals", "alternatives"):
         if not all(isinstance(s, str) for s in getattr(law, attr)):
             raise ParameterError(f"{name}.{attr}", "expected a tuple of names")
+
+
+def _reads_argument(function: object, index: int) -> bool:
+    """Whether the Python function ``function`` reads its positional argument ``index``
+    (in its body or in a function defined in it); ``False`` when it cannot be told."""
+    import dis
+
+    code = getattr(function, "__code__", None)
+    if code is None or code.co_argcount <= index:
+        return False
+    name = code.co_varnames[index]
+    if name in code.co_cellvars:  # read by a nested function
+        return True
+    for ins in dis.get_instructions(code):
+        if ins.opname.startswith("LOAD_FAST") or ins.opname in ("LOAD_DEREF",
+                                                                "LOAD_CLOSURE"):
+            names = ins.argval if isinstance(ins.argval, tuple) else (ins.argval,)
+            if name in names:
+                return True
+    return False
 
 
 def unregister_controller(name: str) -> None:
