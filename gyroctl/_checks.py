@@ -379,6 +379,9 @@ def range_for(key: str) -> Range | None:
 def check_range(key: str, value: object) -> None:
     """Check ``value`` of config key ``key`` (``"section.key"``) against :data:`RANGES`.
 
+    A number is finite whether or not its key declares a range (a plug-in law's key
+    may not), as every declared range is; ``simulation.max_step = inf`` means no limit.
+
     Parameters
     ----------
     key : str
@@ -387,14 +390,15 @@ def check_range(key: str, value: object) -> None:
         Its value as read from the file.
     """
     rng = range_for(key)
-    if rng is None:
-        return
     for name, leaf in leaves(key, value):
         if isinstance(leaf, bool) or not isinstance(leaf, (int, float)):
             continue  # kinds are checked elsewhere
         if key == "simulation.max_step" and leaf == math.inf:
             continue
-        rng.check(name, leaf)
+        if rng is None or rng.high is None:  # undeclared or unbounded: finite all the same
+            finite(name, leaf)
+        if rng is not None:
+            rng.check(name, leaf)
 
 
 def strict_json(value: object, path: str = "") -> tuple[object, list[str]]:
