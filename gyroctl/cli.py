@@ -37,7 +37,17 @@ class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error instead of usage text and ``sys.exit``."""
 
     def error(self, message: str):  # type: ignore[override]
+        if message.startswith("unrecognized arguments:"):
+            given = [a.partition("=")[0] for a in message.split(":", 1)[1].split()]
+            misplaced = [o for o in _GLOBAL_OPTIONS if o in given]
+            if misplaced:  # a global option after the command: say where it goes
+                message += (f" ({' and '.join(misplaced)} go{'es' * (len(misplaced) == 1)} "
+                            "before the command: gyroctl --plugin FILE COMMAND ...)")
         raise _UsageError(message)
+
+
+# Options of gyroctl itself, given before the command.
+_GLOBAL_OPTIONS = ("--plugin", "--debug")
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
@@ -259,6 +269,7 @@ def _cmd_simulate(args) -> int:
 
     from .blocks import NumericalJacobianWarning
     from .check import check_design
+    from .compiled import NotCompiledWarning
     from .controllers import resolve_controllers
     from .report.files import check_writable, write_outputs
     from .simulation import build_closed_loop, long_run_warning, run_closed_loop
@@ -271,9 +282,10 @@ def _cmd_simulate(args) -> int:
     # Built once, before any long run, so design errors surface first.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NumericalJacobianWarning)
+        warnings.simplefilter("always", NotCompiledWarning)
         loops = [build_closed_loop(scenario, controller) for controller in controllers]
     for w in caught:
-        if issubclass(w.category, NumericalJacobianWarning):
+        if issubclass(w.category, (NumericalJacobianWarning, NotCompiledWarning)):
             print(f"gyroctl: note: {w.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
@@ -297,7 +309,7 @@ def _cmd_simulate(args) -> int:
         summ = r.summary()
         print(f"  {r.controller:<10} {summ['rms_tracking_error']:>17.4g} "
               f"{summ['final_estimates']['nondimensional']['omega_z']:>13.5g} "
-              f"{r.truth.omega_z:>10.5g}")
+              f"{summ['omega_z_true_final']:>10.5g}")  # at the end, as the estimate
     print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
 
@@ -379,14 +391,18 @@ def _warn_long_runs(scenario, controllers) -> None:
 
 
 def _report_warnings(caught) -> None:
-    """gyroctl's own warnings (low excitation) as one-line CLI warnings.
+    """gyroctl's own warnings (low excitation; a law not compiled, as a note) as one-line
+    CLI messages.
 
     Warnings of numpy, scipy and python-control are shown with ``--debug`` only.
     """
+    from .compiled import NotCompiledWarning
     from .metrics import LowExcitationWarning
 
     for w in caught:
-        if issubclass(w.category, LowExcitationWarning) or _DEBUG[0]:
+        if issubclass(w.category, NotCompiledWarning):  # the engine the runs had
+            print(f"gyroctl: note: {w.message}", file=sys.stderr)
+        elif issubclass(w.category, LowExcitationWarning) or _DEBUG[0]:
             _warn(str(w.message))
 
 
