@@ -263,8 +263,10 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
         contents.append((out / f"{c}.npz", lambda r=r: _render_npz(r)))
         contents.append((out / f"{c}_summary.json",
                          lambda r=r: (json_text(r.summary()) + "\n").encode()))
-        contents.append((out / f"{c}_scenario.toml",
-                         lambda r=r: scenario_to_toml(r.scenario).encode("utf-8")))
+        # The law's own section too when the configuration left it to its defaults:
+        # the file pins what ran, whatever the law's defaults become.
+        contents.append((out / f"{c}_scenario.toml", lambda r=r, c=c: scenario_to_toml(
+            r.scenario.with_overrides({c: {}})).encode("utf-8")))
         if plots:
             for name in figures_for(c):
                 contents.append((out / f"{c}_{name}.png",
