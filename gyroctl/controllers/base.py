@@ -114,7 +114,8 @@ class Controller:
     ----------
     name : str
         Registry name, TOML section, block name and file prefix (lowercase letters,
-        digits, ``_`` and ``-``).
+        digits and ``_``, starting with a letter; not a name with another meaning,
+        such as ``all``, ``both``, a core section or a signal).
     description : str
         One line, shown by ``gyroctl controllers``.
     title : str
