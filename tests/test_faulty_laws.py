@@ -157,3 +157,108 @@ def test_law_errors_pickle_for_worker_processes():
     for exc in (NonFiniteSignalError("x", 0.5, "ux"), LawError("x.update", "boom")):
         back = pickle.loads(pickle.dumps(exc))
         assert (type(back), str(back)) == (type(exc), str(exc))
+
+
+# ------------------------------------------------------- the rest of the contract
+
+def test_a_law_whose_block_needs_a_design_it_lacks_is_refused_at_registration(faulty):
+    # Was: accepted, then "'FaultySettings' object is not subscriptable" in block.
+    law = type(gyroctl.get_controller("faulty"))
+    no_design = type("NoDesign", (law,), {"name": "no_design",
+                                          "design": gyroctl.Controller.design})
+    with pytest.raises(gyroctl.ParameterError, match=r"^no_design\.design: .*implement "
+                                                     r"Controller\.design"):
+        gyroctl.register_controller(no_design)
+    assert "no_design" not in gyroctl.controller_names()
+
+    def block(self, context, design, settings):  # reads no design: a law without gains
+        return law.block(self, context, law.design(self, context, settings), settings)
+
+    gyroctl.register_controller(type("Gainless", (law,), {
+        "name": "gainless", "design": gyroctl.Controller.design, "block": block}))
+    gyroctl.unregister_controller("gainless")
+
+
+def test_the_not_compiled_note_shows_without_debug(faulty, tmp_path, capsys, monkeypatch):
+    # Was: the note only under --debug.
+    import gyroctl.compiled
+
+    monkeypatch.setattr(gyroctl.compiled, "_NOTED", set())  # noted once per process
+    config = tmp_path / "compiled.toml"
+    config.write_text('[simulation]\nengine = "compiled"\n', encoding="utf-8")
+    assert main(["--plugin", str(PLUGIN), "simulate", "--preset", "benchmark", "--config",
+                 str(config), "--controller", "faulty", "--t-final", "0.1", "--no-plots",
+                 "--out", str(tmp_path / "out")]) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if "not compiled" in line]
+    assert notes == ["gyroctl: note: law 'faulty' is not compiled (its compiled() returns "
+                     "None): it runs on the Python 'fused' engine"]
+
+
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan"])
+def test_a_plugin_number_key_refuses_non_finite_values(faulty, value):
+    # Was: accepted (built-in keys refuse them through their ranges).
+    with pytest.raises(gyroctl.ParameterError, match=r"^faulty\.M: expected a finite number"):
+        gyroctl.load_scenario("benchmark", overrides={"faulty": {"M": float(value)}})
+    with pytest.raises(gyroctl.ParameterError, match=r"^faulty\.poles\[1\]: expected a finite"):
+        gyroctl.load_scenario("benchmark", overrides={"faulty": {
+            "poles": [-1.0, float(value), -3.0, -4.0]}})
+    gyroctl.load_scenario("benchmark", overrides={"simulation": {"max_step": float("inf")}})
+
+
+def test_plugin_after_the_command_says_where_it_goes(capsys):
+    # Was: "unrecognized arguments: --plugin x.py", no hint.
+    assert main(["controllers", "--plugin", "x.py"]) == EXIT_USAGE
+    assert capsys.readouterr().err.strip() == (
+        "gyroctl: error: unrecognized arguments: --plugin x.py (--plugin goes before the "
+        "command: gyroctl --plugin FILE COMMAND ...)")
+
+
+def test_simulate_table_shows_the_final_true_rate(tmp_path, capsys):
+    # Was: the base rate (0.1) in "truth" under a step to 0.15.
+    config = tmp_path / "step.toml"
+    config.write_text('[rate]\nprofile = "step"\nstep_to = 150.0\nstep_time = 1e-4\n',
+                      encoding="utf-8")
+    assert main(["simulate", "--preset", "benchmark", "--config", str(config), "--controller",
+                 "adaptive", "--t-final", "0.2", "--no-plots",
+                 "--out", str(tmp_path / "out")]) == 0
+    row = [line for line in capsys.readouterr().out.splitlines()
+           if line.split()[:1] == ["adaptive"]]
+    summary = (tmp_path / "out" / "adaptive_summary.json").read_text(encoding="utf-8")
+    import json
+
+    final = json.loads(summary)["omega_z_true_final"]
+    assert final != 0.1 and float(row[0].split()[-1]) == pytest.approx(final, rel=1e-4)
+
+
+def test_the_scenario_file_pins_the_section_of_the_law_that_ran(faulty, tmp_path):
+    # Was: no [faulty] in faulty_scenario.toml when the configuration did not set it.
+    import tomllib
+
+    assert main(["--plugin", str(PLUGIN), "simulate", "--preset", "benchmark", "--controller",
+                 "faulty", "--t-final", "0.1", "--no-plots",
+                 "--out", str(tmp_path / "out")]) == 0
+    written = tomllib.loads((tmp_path / "out" / "faulty_scenario.toml").read_text("utf-8"))
+    assert written["faulty"] == {"poles": [-1.0, -2.0, -3.0, -4.0], "M": 1000.0,
+                                 "fault": "none", "at": 0.3}
+
+
+def test_law_names_are_documented_as_the_registry_accepts_them():
+    # Was: Controller.name's docstring allowed "-", which the registry refuses.
+    doc = gyroctl.Controller.__doc__
+    assert "``-``" not in doc and "digits and ``_``" in doc
+    law = type("Dashed", (gyroctl.Controller,), {
+        "name": "my-law", "description": "d", "Settings": type(gyroctl.get_controller(
+            "adaptive")).Settings, "block": lambda self, c, d, s: None})
+    with pytest.raises(gyroctl.ParameterError, match="not a usable law name"):
+        gyroctl.register_controller(law)
+
+
+def test_the_docs_give_the_default_of_controller_as_help_does(capsys):
+    # Was: docs said the default of --controller is 'both'; --help says 'all'.
+    root = Path(__file__).parents[1] / "docs"
+    main(["simulate", "--help"])
+    assert "'all' (default)" in " ".join(capsys.readouterr().out.split())
+    for path in [root / "cli.rst", *sorted((root / "tutorials").glob("*.rst"))]:
+        text = " ".join(path.read_text(encoding="utf-8").split())
+        assert "``--controller both`` (the default)" not in text, path
+        assert "one or both controllers" not in text, path
