@@ -281,7 +281,7 @@ def test_a_malformed_block_is_refused_before_the_run(registered):
     scenario = gyroctl.load_scenario("benchmark")
 
     def short_output(self, context, design, settings):
-        b = _law("x").block(self, context, design, settings)
+        b = _law("x").block(self, context, None, settings)  # a law without a design
         return dataclasses.replace(b, output=lambda t, x, u, p: np.zeros(3))
     registered(_law("short", block=short_output))
     with pytest.raises(gyroctl.ParameterError, match=r"short.block: its output function "
@@ -291,7 +291,7 @@ def test_a_malformed_block_is_refused_before_the_run(registered):
 
 def test_a_law_without_gain_states_warns_and_draws_its_estimates(registered, tmp_path):
     def block(self, context, design, settings):
-        b = _law("x").block(self, context, design, settings)
+        b = _law("x").block(self, context, None, settings)  # a law without a design
         return dataclasses.replace(b, states=tuple(f"theta{i}" for i in range(8)))
     registered(_law("theta_law", block=block))
     with pytest.warns(UserWarning, match="every state starts at 0"):
