@@ -1,10 +1,11 @@
 """The ``gyroctl`` command line: a thin layer over the library.
 
-Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error;
-3 a simulation diverged or could not be completed within its work budget
-(``simulate``; the studies ``compare`` and ``monte-carlo`` record a diverged run in
-their tables, warn, and exit 0); 4 an internal error (a bug: please report it; the
-traceback is printed with ``--debug``); 130 interrupted by Ctrl-C, 143 by SIGTERM.
+Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error, or
+a law's own code raised (naming the law); 3 a simulation diverged (a law's NaN or inf
+included) or could not be completed within its work budget (``simulate``; the
+studies record a diverged or failed run in their tables, warn, and exit 0); 4 an
+internal error (a bug: please report it; the traceback is printed with ``--debug``);
+130 interrupted by Ctrl-C, 143 by SIGTERM.
 """
 
 from __future__ import annotations
