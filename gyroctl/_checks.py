@@ -366,6 +366,9 @@ def leaves(field: str, value: object):
 def check_range(key: str, value: object, rng: Range | None) -> None:
     """Check ``value`` of config key ``key`` (``"section.key"``) against its range.
 
+    A number is finite whether or not its key declares a range (a plug-in law's key
+    may not), as every declared range is; ``simulation.max_step = inf`` means no limit.
+
     Parameters
     ----------
     key : str
@@ -373,16 +376,18 @@ def check_range(key: str, value: object, rng: Range | None) -> None:
     value : number or nested list of numbers
         Its value as read from the file.
     rng : Range or None
-        Its admissible range (:func:`gyroctl.config.range_for`); None checks nothing.
+        Its admissible range (:func:`gyroctl.config.range_for`); None only asks a
+        number to be finite.
     """
-    if rng is None:
-        return
     for name, leaf in leaves(key, value):
         if isinstance(leaf, bool) or not isinstance(leaf, (int, float)):
             continue  # kinds are checked elsewhere
         if key == "simulation.max_step" and leaf == math.inf:
             continue
-        rng.check(name, leaf)
+        if rng is None or rng.high is None:  # undeclared or unbounded: finite all the same
+            finite(name, leaf)
+        if rng is not None:
+            rng.check(name, leaf)
 
 
 def strict_json(value: object, path: str = "") -> tuple[object, list[str]]:

@@ -1,10 +1,11 @@
 """The ``gyroctl`` command line: a thin layer over the library.
 
-Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error;
-3 a simulation diverged or could not be completed within its work budget
-(``simulate``; the studies ``compare`` and ``monte-carlo`` record a diverged run in
-their tables, warn, and exit 0); 4 an internal error (a bug: please report it; the
-traceback is printed with ``--debug``); 130 interrupted by Ctrl-C, 143 by SIGTERM.
+Exit codes: 0 success; 1 a design check failed; 2 usage or configuration error, or
+a law's own code raised (naming the law); 3 a simulation diverged (a law's NaN or inf
+included) or could not be completed within its work budget (``simulate``; the
+studies record a diverged or failed run in their tables, warn, and exit 0); 4 an
+internal error (a bug: please report it; the traceback is printed with ``--debug``);
+130 interrupted by Ctrl-C, 143 by SIGTERM.
 """
 
 from __future__ import annotations
@@ -37,7 +38,17 @@ class _Parser(argparse.ArgumentParser):
     """argparse with a one-line error instead of usage text and ``sys.exit``."""
 
     def error(self, message: str):  # type: ignore[override]
+        if message.startswith("unrecognized arguments:"):
+            given = [a.partition("=")[0] for a in message.split(":", 1)[1].split()]
+            misplaced = [o for o in _GLOBAL_OPTIONS if o in given]
+            if misplaced:  # a global option after the command: say where it goes
+                message += (f" ({' and '.join(misplaced)} go{'es' * (len(misplaced) == 1)} "
+                            "before the command: gyroctl --plugin FILE COMMAND ...)")
         raise _UsageError(message)
+
+
+# Options of gyroctl itself, given before the command.
+_GLOBAL_OPTIONS = ("--plugin", "--debug")
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
@@ -259,6 +270,7 @@ def _cmd_simulate(args) -> int:
 
     from .blocks import NumericalJacobianWarning
     from .check import check_design
+    from .compiled import NotCompiledWarning
     from .controllers import resolve_controllers
     from .report.files import check_writable, write_outputs
     from .simulation import build_closed_loop, long_run_warning, run_closed_loop
@@ -271,9 +283,10 @@ def _cmd_simulate(args) -> int:
     # Built once, before any long run, so design errors surface first.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NumericalJacobianWarning)
+        warnings.simplefilter("always", NotCompiledWarning)
         loops = [build_closed_loop(scenario, controller) for controller in controllers]
     for w in caught:
-        if issubclass(w.category, NumericalJacobianWarning):
+        if issubclass(w.category, (NumericalJacobianWarning, NotCompiledWarning)):
             print(f"gyroctl: note: {w.message}", file=sys.stderr)
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
@@ -297,7 +310,7 @@ def _cmd_simulate(args) -> int:
         summ = r.summary()
         print(f"  {r.controller:<10} {summ['rms_tracking_error']:>17.4g} "
               f"{summ['final_estimates']['nondimensional']['omega_z']:>13.5g} "
-              f"{r.truth.omega_z:>10.5g}")
+              f"{summ['omega_z_true_final']:>10.5g}")  # at the end, as the estimate
     print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
 
@@ -379,14 +392,18 @@ def _warn_long_runs(scenario, controllers) -> None:
 
 
 def _report_warnings(caught) -> None:
-    """gyroctl's own warnings (low excitation) as one-line CLI warnings.
+    """gyroctl's own warnings (low excitation; a law not compiled, as a note) as one-line
+    CLI messages.
 
     Warnings of numpy, scipy and python-control are shown with ``--debug`` only.
     """
+    from .compiled import NotCompiledWarning
     from .metrics import LowExcitationWarning
 
     for w in caught:
-        if issubclass(w.category, LowExcitationWarning) or _DEBUG[0]:
+        if issubclass(w.category, NotCompiledWarning):  # the engine the runs had
+            print(f"gyroctl: note: {w.message}", file=sys.stderr)
+        elif issubclass(w.category, LowExcitationWarning) or _DEBUG[0]:
             _warn(str(w.message))
 
 
@@ -428,6 +445,8 @@ def _cmd_compare(args) -> int:
     _report_warnings(caught)
     for (condition, controller), message in comparison.divergences.items():
         _warn(f"{condition}/{controller}: {message}; recorded as diverged in the table")
+    for (condition, controller), message in comparison.failures.items():
+        _warn(f"{condition}/{controller}: {message}; recorded as failed in the table")
     written = write_comparison(out, comparison, scenario, plots=not args.no_plots,
                                force=args.force)
     if args.json:
@@ -513,6 +532,11 @@ def _cmd_monte_carlo(args) -> int:
         if n:
             _warn(f"{n} of {mc.n_runs} runs of the {c} controller diverged; recorded in the "
                   "runs table, left out of the statistics")
+        failed = [r["failure"] for r in mc.runs if r["controller"] == c and r["failure"]]
+        if failed:
+            _warn(f"{len(failed)} of {mc.n_runs} runs of the {c} controller failed (the "
+                  f"first: {failed[0]}); recorded in the runs table, left out of the "
+                  "statistics")
     written = write_monte_carlo(out, mc, scenario, force=args.force)
     sys.stdout.write(monte_carlo_text(mc))
     print(f"wrote {len(written)} files to {out}/")
@@ -740,6 +764,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except GyroctlError as exc:
+        from .errors import LawError
+
+        if debug and isinstance(exc, LawError):  # a law's own bug: show where
+            import traceback
+
+            traceback.print_exception(exc)
         print(f"gyroctl: error: {_cli_text(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except _Terminated:

@@ -34,7 +34,7 @@ from ..baseline import identify_from_result
 from ..config import Scenario, scenario_from_dict
 from ..controllers import get_controller, resolve_controllers
 from ..controllers.registry import ensure_registered, plugin_files
-from ..errors import DivergenceError, ParameterError
+from ..errors import DivergenceError, LawError, ParameterError
 from ..information import THETA_NAMES, RunBound, bound_reason, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
@@ -123,6 +123,10 @@ class Comparison:
     engines : dict of str to str
         Per controller, the engine its runs went on (``[simulation] engine``, or
         ``"fused"`` where the compiled engine handed them on).
+    failures : dict of (str, str) to str
+        Per ``(condition, controller)`` whose law raised (a plug-in's bug,
+        :class:`~gyroctl.errors.LawError`), the message; its row's status is
+        ``"failed"``.
     """
 
     scenario: str
@@ -137,6 +141,7 @@ class Comparison:
     divergences: dict[tuple[str, str], str]
     table: list[dict]
     engines: dict[str, str] = field(default_factory=dict)
+    failures: dict[tuple[str, str], str] = field(default_factory=dict)
 
     def rows(self) -> list[dict]:
         """The comparison table: one flat dict per condition and method.
@@ -439,7 +444,7 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
         key: executor.submit(_run_remote, scenarios[key[0]].to_dict(), scenarios[key[0]].name,
                              key[1], plugin_files(), _portable_laws(controllers))
         for key in loops}
-    results, metrics, divergences, table = {}, {}, {}, []
+    results, metrics, divergences, failures, table = {}, {}, {}, {}, []
     low = []
     T = scenario.simulation.t_final
     total = T * len(conditions) * len(controllers)
@@ -457,12 +462,14 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
                     result = _remote_result(futures[key].result())
                     if progress is not None:
                         progress(offset + T, total)
-            except DivergenceError as exc:
-                divergences[key] = str(exc)
-                rows.append(_failed_row(cond, ctrl, ctrl, "diverged", str(exc),
-                                        float(exc.time), truth[cond]))
+            except (DivergenceError, LawError) as exc:  # recorded, and the study goes on
+                diverged = isinstance(exc, DivergenceError)
+                status = "diverged" if diverged else "failed"
+                (divergences if diverged else failures)[key] = str(exc)
+                rows.append(_failed_row(cond, ctrl, ctrl, status, str(exc),
+                                        float(exc.time) if diverged else None, truth[cond]))
                 if baseline:
-                    ls_rows.append(_failed_row(cond, LEAST_SQUARES, ctrl, "diverged",
+                    ls_rows.append(_failed_row(cond, LEAST_SQUARES, ctrl, status,
                                                f"no data: {exc}", None, truth[cond]))
                 continue
             results[key] = result
@@ -482,7 +489,7 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     return Comparison(scenario=scenario.name, t_final=scenario.simulation.t_final,
                       conditions=conditions, controllers=controllers, overrides=overrides,
                       scenarios=scenarios, truth=truth, results=results, metrics=metrics,
-                      divergences=divergences, table=table,
+                      divergences=divergences, table=table, failures=failures,
                       engines={k: loops[(conditions[0], k)].engine for k in controllers})
 
 
@@ -494,17 +501,17 @@ def _portable_laws(controllers: Sequence[str]) -> tuple:
 
 
 def _run_remote(source: dict, name: str, controller: str, plugins: tuple, laws: tuple):
-    """One run of the comparison on a worker: ``("ok", result)`` or ``("diverged", ...)``."""
+    """One run of the comparison on a worker: ``("ok", result)`` or ``("raised", error)``."""
     ensure_registered(plugins, laws)
     try:
         return "ok", simulate(scenario_from_dict(source, name=name), controller)
-    except DivergenceError as exc:  # its arguments do not survive pickling: send them
-        return "diverged", exc.controller, exc.time, exc.reason
+    except (DivergenceError, LawError) as exc:  # an outcome (they pickle: __reduce__)
+        return "raised", exc
 
 
 def _remote_result(outcome: tuple):
-    if outcome[0] == "diverged":
-        raise DivergenceError(*outcome[1:])
+    if outcome[0] == "raised":
+        raise outcome[1]
     return outcome[1]
 
 
