@@ -259,10 +259,11 @@ class ClosedLoop:
         calls = [(f, (np.zeros(n), 0.0, p, np.zeros(4))) for f in (compiled.rhs,
                                                                   compiled.jacobian)]
         calls.append((compiled.signals, (np.zeros((2, n)), p)))
-        if warmup.engine_for(law.name, calls, work_estimate(self.scenario, self.t_final)[0],
-                             plugin_files()) == "fused":
-            note_not_compiled(law.name, "first use: its kernels are being compiled in the "
-                              "background for the next runs")
+        engine, why = warmup.engine_for(law.name, calls,
+                                        work_estimate(self.scenario, self.t_final)[0],
+                                        plugin_files())
+        if engine == "fused":
+            note_not_compiled(law.name, why)
             self.engine = "fused"
             return
         self.compiled = compiled

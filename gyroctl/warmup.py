@@ -165,9 +165,9 @@ def load_cached(calls: Iterable[tuple[Callable, tuple]]) -> bool:
     return ready
 
 
-#: Laws this process runs on ``fused`` while their kernels compile in the background:
-#: every run of one command goes on the same engine.
-_ON_FUSED: set[str] = set()
+#: Laws this process runs on ``fused`` while their kernels compile in the background,
+#: with the reason: every run of one command goes on the same engine.
+_ON_FUSED: dict[str, str] = {}
 #: Estimated solver steps the running command asks of each law (:func:`planned`).
 _PLANNED: dict[str, float] = {}
 
@@ -214,15 +214,15 @@ def engine_for(law: str, calls: Iterable[tuple[Callable, tuple]], steps: float,
 
     Returns
     -------
-    str
-        ``"compiled"`` (kernels loaded from the cache, or to be compiled now) or
-        ``"fused"`` (compiling in the background).
+    (str, str or None)
+        ``("compiled", None)`` (kernels loaded from the cache, or compiled now) or
+        ``("fused", why)``, ``why`` the clause the note gives.
     """
     if law in _ON_FUSED:
-        return "fused"
+        return "fused", _ON_FUSED[law]
     calls = list(calls)
     if load_cached(calls):
-        return "compiled"
+        return "compiled", None
     if compile_now(law, max(steps, _PLANNED.get(law, 0.0))):
         # Now, in this process: a study's workers then find the kernels in the cache
         # (or, forked, in their memory) instead of each compiling them.
@@ -232,10 +232,15 @@ def engine_for(law: str, calls: Iterable[tuple[Callable, tuple]], steps: float,
 
         for function, args in calls:
             compiled(function).compile(tuple(typeof(a) for a in args))
-        return "compiled"
-    _ON_FUSED.add(law)
-    start_background([law], plugins)
-    return "fused"
+        return "compiled", None
+    if mode() == "never":
+        why = f"its kernels are not in numba's cache and {MODE_VARIABLE}=never"
+    elif start_background([law], plugins) or compiling(law):
+        why = "first use: its kernels are being compiled in the background for the next runs"
+    else:
+        why = "its kernels are not in numba's cache and a background compile could not start"
+    _ON_FUSED[law] = why
+    return "fused", why
 
 
 def _lock_path(law: str) -> str:

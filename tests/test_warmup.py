@@ -82,6 +82,8 @@ def test_a_first_short_run_goes_fused_while_the_kernels_compile_for_the_next(tmp
     # compile time) goes on fused and says so, and a background process compiles.
     first, summary = _simulate(tmp_path, "auto", "one")
     assert summary["engine"] == "fused"
+    assert ("gyroctl: note: law 'adaptive' is not compiled (first use: its kernels are "
+            "being compiled in the background for the next runs)") in first.stderr
     lock = Path(tmp_path) / f"gyroctl-compile-{os.getuid()}-adaptive.lock"
     deadline = time.monotonic() + 240.0  # the compile: 7 s CPU measured, at low priority
     while lock.exists() and time.monotonic() < deadline:
@@ -91,6 +93,7 @@ def test_a_first_short_run_goes_fused_while_the_kernels_compile_for_the_next(tmp
     # same estimate to the engines' agreement (tests/test_compiled.py: 1e-6 relative).
     second, again = _simulate(tmp_path, "auto", "two")
     assert again["engine"] == "compiled"
+    assert "not compiled" not in second.stderr
     a = summary["final_estimates"]["nondimensional"]["omega_z"]
     b = again["final_estimates"]["nondimensional"]["omega_z"]
     assert b == pytest.approx(a, rel=1e-6, abs=1e-12)
@@ -98,7 +101,8 @@ def test_a_first_short_run_goes_fused_while_the_kernels_compile_for_the_next(tmp
 
 @pytest.mark.skipif(not HAVE_NUMBA, reason="without numba there is nothing to compile")
 def test_never_runs_on_fused_and_starts_no_compile(tmp_path):
-    _, summary = _simulate(tmp_path, "never", "one")
+    proc, summary = _simulate(tmp_path, "never", "one")
     assert summary["engine"] == "fused"
+    assert "its kernels are not in numba's cache and GYROCTL_COMPILE=never" in proc.stderr
     assert not list(tmp_path.glob("gyroctl-compile-*.lock"))
     assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("*.nbi"))

@@ -142,12 +142,17 @@ def unregister_controller(name: str) -> None:
     _REGISTRY.pop(name, None)
 
 
+def entry_points(**selection):
+    """:func:`importlib.metadata.entry_points`, imported on first use (60 ms at start-up)."""
+    from importlib.metadata import entry_points as read
+
+    return read(**selection)
+
+
 def _load_entry_points() -> None:
     if _ENTRY_POINTS_LOADED[0]:
         return
     _ENTRY_POINTS_LOADED[0] = True
-    from importlib.metadata import entry_points  # deferred: 60 ms at start-up
-
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name in _REGISTRY:
             continue
