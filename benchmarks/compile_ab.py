@@ -11,9 +11,13 @@ the worktree), each in its own interpreters with its own warm numba cache:
   of ``--repeat`` runs in one process, A and B alternating over ``--rounds``
   processes each, so both meet the same load.
 
+With ``--cases all`` the numbers also cover the disturbed and uncertain plant, the
+leakage (``sigma = 0.1``) and a sine rate profile, 5 units each: every branch of the
+kernels. ``--cache-a DIR`` keeps A's numba cache between runs.
+
 Run::
 
-    python benchmarks/compile_ab.py --a /tmp/orig --b . [--rounds 3]
+    python benchmarks/compile_ab.py --a /tmp/orig --b . [--rounds 3] [--cases all]
 """
 
 from __future__ import annotations
@@ -31,7 +35,28 @@ LAWS = ("adaptive", "sliding", "composite")
 PRESETS = ("fei2012", "benchmark")
 
 
-def child(mode: str, repeat: int) -> dict:
+#: The further cases of the numbers (``--cases all``), 5 time units each: every branch
+#: of the kernels (held disturbance and uncertain plant, leakage, a time-varying rate).
+EXTRA = {
+    "both": lambda s, law: _both(s),
+    "sigma": lambda s, law: {law: {"sigma": 0.1}},
+    "sine-rate": lambda s, law: {"rate": {"profile": "sine", "amplitude": 0.2 * abs(
+        s.plant.omega_z) + 1.0, "frequency": 5.0}},
+}
+
+
+def _both(s):
+    from gyroctl.studies.conditions import condition_overrides
+
+    return condition_overrides(s, "both")
+
+
+def _final(r) -> list:
+    return [float(v[-1]) for v in r.states.values()] + [
+        float(v[-1]) for v in r.signals.values()]
+
+
+def child(mode: str, repeat: int, cases: str = "nominal") -> dict:
     import numpy as np
 
     import gyroctl
@@ -39,13 +64,17 @@ def child(mode: str, repeat: int) -> dict:
 
     out = {"file": gyroctl.__file__}
     for preset in PRESETS if mode == "states" else ("fei2012",):
-        s = gyroctl.load_scenario(preset).with_overrides(
-            {"simulation": {"engine": "compiled", "t_final": 20.0}})
+        base = gyroctl.load_scenario(preset)
+        s = base.with_overrides({"simulation": {"engine": "compiled", "t_final": 20.0}})
         for law in LAWS:
             r = run_closed_loop(build_closed_loop(s, law))  # compiles or loads the cache
             if mode == "states":
-                out[f"{preset}/{law}"] = [float(v[-1]) for v in r.states.values()] + [
-                    float(v[-1]) for v in r.signals.values()]
+                out[f"{preset}/{law}"] = _final(r)
+                for name, make in (EXTRA.items() if cases == "all" else ()):
+                    o = make(base, law)
+                    o.setdefault("simulation", {}).update(engine="compiled", t_final=5.0)
+                    out[f"{preset}/{law}/{name}"] = _final(run_closed_loop(
+                        build_closed_loop(base.with_overrides(o), law)))
                 continue
             best = np.inf
             for _ in range(repeat):
@@ -56,9 +85,10 @@ def child(mode: str, repeat: int) -> dict:
     return out
 
 
-def run(tree: str, cache: str, mode: str, repeat: int) -> dict:
+def run(tree: str, cache: str, mode: str, repeat: int, cases: str = "nominal") -> dict:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(Path(tree).resolve()))
-    p = subprocess.run([sys.executable, __file__, "--child", mode, "--repeat", str(repeat)],
+    p = subprocess.run([sys.executable, __file__, "--child", mode, "--repeat", str(repeat),
+                        "--cases", cases],
                        env=env, capture_output=True, text=True, cwd=tempfile.gettempdir())
     if p.returncode:
         raise RuntimeError(p.stderr)
@@ -73,12 +103,19 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeat", type=int, default=10)
     ap.add_argument("--skip-states", action="store_true")
+    ap.add_argument("--cases", choices=("nominal", "all"), default="nominal",
+                    help="all: also the disturbed and uncertain plant, leakage and a "
+                         "time-varying rate (5 units each)")
+    ap.add_argument("--cache-a", help="A's numba cache (kept: A compiles once)")
+    ap.add_argument("--cache-b", help="B's numba cache (kept)")
     args = ap.parse_args(argv)
     import numpy as np
 
-    with tempfile.TemporaryDirectory() as ca, tempfile.TemporaryDirectory() as cb:
+    with tempfile.TemporaryDirectory() as ta, tempfile.TemporaryDirectory() as tb:
+        ca, cb = args.cache_a or ta, args.cache_b or tb
         caches = {"A": (args.a, ca), "B": (args.b, cb)}
-        states = {k: run(tree, cache, "states", 1) for k, (tree, cache) in caches.items()}
+        states = {k: run(tree, cache, "states", 1, args.cases)
+                  for k, (tree, cache) in caches.items()}
         print("A:", states["A"].pop("file"), " B:", states["B"].pop("file"))
         if not args.skip_states:
             worst = 0.0
@@ -86,7 +123,7 @@ def main(argv=None) -> int:
                 a, b = np.array(states["A"][key]), np.array(states["B"][key])
                 d = float(np.max(np.abs(a - b)) / np.max(np.abs(a)))
                 worst = max(worst, d)
-                print(f"  {key:20s} max |B - A| / max |A| = {d:.3g}"
+                print(f"  {key:30s} max |B - A| / max |A| = {d:.3g}"
                       f"{'  (bit for bit)' if np.array_equal(a, b) else ''}")
             print(f"  worst {worst:.3g}")
         with open("/proc/loadavg") as f:
@@ -112,7 +149,8 @@ if __name__ == "__main__":
         ap = argparse.ArgumentParser()
         ap.add_argument("--child")
         ap.add_argument("--repeat", type=int, default=10)
+        ap.add_argument("--cases", default="nominal")
         a = ap.parse_args()
-        print(json.dumps(child(a.child, a.repeat)))
+        print(json.dumps(child(a.child, a.repeat, a.cases)))
         sys.exit(0)
     sys.exit(main())

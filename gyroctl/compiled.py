@@ -49,7 +49,8 @@ from .kernels import (
 __all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "DISTURBANCE_SLICE",
            "RATE_SLICE", "RUNAWAY", "OUT_OF_BUDGET",
            "RUNAWAY_BOUND", "loop_parameters",
-           "loop_derivative", "loop_jacobian", "unpack_plant", "direct_call", "pack_rows"]
+           "loop_derivative", "loop_jacobian", "loop_started", "plant_rhs", "plant_jacobian",
+           "unpack_plant", "direct_call", "pack_rows"]
 
 #: Length of the plant-reference-disturbance part of the parameter vector.
 PLANT_SIZE = 16 + 32 + 16 + 1 + 6 + 4
@@ -255,6 +256,112 @@ def loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
     J[8:, 0:8] = fu
     J[8:, 8:] += fx
     return J
+
+
+@kernel
+def loop_started(q: np.ndarray, t: float, status: np.ndarray) -> bool:
+    """The run-status checks of :func:`loop_derivative`, for the flat right-hand sides.
+
+    Counts the evaluation against the budget and stops the loop (``status``) when
+    the budget runs out or the plant state overflows, as :func:`loop_derivative` does.
+
+    Parameters
+    ----------
+    q : ndarray
+        Closed-loop state (the plant ``X`` first).
+    t : float
+        Time.
+    status : ndarray, shape (4,)
+        ``[stopped, time, evaluations, budget]`` (changed in place).
+
+    Returns
+    -------
+    bool
+        Whether the loop runs (``False``: its derivative is zero).
+    """
+    if status[0] != 0.0:
+        return False
+    status[2] += 1.0
+    if status[2] > status[3]:
+        status[0], status[1] = OUT_OF_BUDGET, t
+        return False
+    for i in range(4):  # state_out_of_bound(X, RUNAWAY_BOUND); NaN too
+        if not abs(q[i]) <= RUNAWAY_BOUND:
+            status[0], status[1] = RUNAWAY, t
+            return False
+    return True
+
+
+@kernel
+def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
+              uy: float) -> None:
+    """``dq[0:8]``, the plant and reference part of :func:`loop_derivative`, as loops.
+
+    The same products in the same order as :func:`loop_derivative`'s compiled form
+    (each :func:`~gyroctl.kernels.dot` a sum from 0 in index order), so the same
+    numbers, without a view or a temporary array: a flat kernel's plant part.
+
+    Parameters
+    ----------
+    q : ndarray
+        Closed-loop state.
+    t : float
+        Time.
+    p : ndarray
+        Parameter vector (:func:`loop_parameters`).
+    dq : ndarray
+        The derivative (entries 0-7 written).
+    ux, uy : float
+        The law's control.
+    """
+    for i in range(4):  # A X + [B, B, I4] [u, d]
+        ax = 0.0
+        for j in range(4):
+            ax += p[4 * i + j] * q[j]
+        bu = 0.0
+        bu += p[16 + 8 * i] * ux
+        bu += p[17 + 8 * i] * uy
+        for j in range(6):
+            bu += p[18 + 8 * i + j] * p[65 + j]
+        dq[i] = ax + bu
+    if p[71] != 0.0 or p[72] != 0.0 or p[73] != 0.0:  # a time-varying rate
+        rate_coupling(dq, q, rate_offset(t, p[71], p[72], p[73], p[74]))
+    for i in range(4):  # Am Xm
+        am = 0.0
+        for j in range(4):
+            am += p[48 + 4 * i + j] * q[4 + j]
+        dq[4 + i] = am
+
+
+@kernel
+def plant_jacobian(t: float, p: np.ndarray, J: np.ndarray, d_control: np.ndarray) -> None:
+    """Rows 0-7 of :func:`loop_jacobian`'s result, as loops (the same numbers).
+
+    Parameters
+    ----------
+    t : float
+        Time.
+    p : ndarray
+        Parameter vector.
+    J : ndarray, shape (n, n)
+        The Jacobian, zero on entry (rows 0-7 written).
+    d_control : ndarray, shape (2, n)
+        ``d [ux, uy] / d q``.
+    """
+    n = J.shape[0]
+    for i in range(4):  # B d_control + A
+        b0, b1 = p[16 + 8 * i], p[17 + 8 * i]
+        for c in range(n):
+            J[i, c] = (0.0 + b0 * d_control[0, c]) + b1 * d_control[1, c]
+        for j in range(4):
+            J[i, j] += p[4 * i + j]
+    if p[71] != 0.0 or p[72] != 0.0 or p[73] != 0.0:  # d A / d Omega_z, see rate_coupling
+        delta = rate_offset(t, p[71], p[72], p[73], p[74])
+        J[1, 3] += 2.0 * delta
+        J[3, 1] -= 2.0 * delta
+    for i in range(4):
+        for j in range(4):
+            J[4 + i, 4 + j] = p[48 + 4 * i + j]
 
 
 def pack_rows(arrays: list, width: int = 8) -> np.ndarray:

@@ -81,7 +81,7 @@ class _PythonNamespace(dict):
         return getattr(value, "python", value)
 
 
-def kernel(function: Callable) -> Callable:
+def kernel(function: Callable | None = None, **options) -> Callable:
     """``function`` compiled by numba (lazily, cached on disk); its Python form as ``.python``.
 
     The compiled form (the returned dispatcher) is compiled at its first call and
@@ -93,6 +93,8 @@ def kernel(function: Callable) -> Callable:
     ----------
     function : callable
         A plain function of arrays and floats in numba's subset of NumPy.
+    **options
+        Further options of ``numba.njit`` (``@kernel(error_model="numpy")``).
 
     Returns
     -------
@@ -107,10 +109,12 @@ def kernel(function: Callable) -> Callable:
     >>> reference_derivative.python(2.0 * np.eye(4), np.ones(4))
     array([2., 2., 2., 2.])
     """
+    if function is None:  # @kernel(error_model="numpy"): numba options
+        return lambda f: kernel(f, **options)
     if _numba is None:  # pragma: no cover
         function.python = function
         return function
-    dispatcher = _numba.njit(cache=True, inline="always")(
+    dispatcher = _numba.njit(cache=True, inline="always", **options)(
         _compiled_form(function) if FAST_COMPILE else function)
     dispatcher.python = types.FunctionType(
         function.__code__, _PythonNamespace(function.__globals__), function.__name__,

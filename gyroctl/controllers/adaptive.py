@@ -16,7 +16,14 @@ import numpy as np
 
 from .. import _checks
 from ..blocks import Block
-from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian, pack_rows
+from ..compiled import (
+    PLANT_SIZE,
+    CompiledLaw,
+    loop_started,
+    pack_rows,
+    plant_jacobian,
+    plant_rhs,
+)
 from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
 from ..kernels import (
@@ -425,9 +432,54 @@ def _adaptive_vector(a: dict) -> np.ndarray:
                                      "leaky")])
 
 
+# The compiled closed loop's kernels are flat: loops over the state and the parameter
+# vector, no views and no array temporaries but the result (and, for the Jacobian, the
+# control rows). They compute the products of the kernels above in the same order
+# (``dot`` compiled: a sum from 0 in index order, zero entries included), so their
+# numbers are those of the closed loop chained from the kernels above bit for bit,
+# at a fifth of numba's compile time (benchmarks/PROFILE.md, issue 21). The
+# parameter offsets are those of ``adaptive_parameters``: row r of the law's part at
+# ``PLANT_SIZE + 8 r``.
+_GAIN, _KF, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY = (PLANT_SIZE + 8 * r
+                                                      for r in (0, 2, 4, 11, 12, 20, 21))
+
+
+@kernel
+def adaptive_flat_control(q: np.ndarray, p: np.ndarray):
+    """``u = K^T X + Kf e`` (:func:`adaptive_control`) from the closed-loop state.
+
+    Parameters
+    ----------
+    q : ndarray, shape (16,)
+        Closed-loop state ``[X, Xm, vec(K^T)]``.
+    p : ndarray
+        Loop parameter vector.
+
+    Returns
+    -------
+    ux, uy : float
+    """
+    ux, uy = 0.0, 0.0
+    for i in range(2):
+        kx = 0.0
+        for j in range(4):
+            kx += q[8 + 4 * i + j] * q[j]
+        ke = 0.0
+        for j in range(4):
+            ke += p[_KF + 8 * i + j] * (q[j] - q[4 + j])
+        if i == 0:
+            ux = kx + ke
+        else:
+            uy = kx + ke
+    return ux, uy
+
+
 @kernel
 def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the adaptive closed loop ``[X, Xm, vec(K^T)]``.
+
+    :func:`gyroctl.compiled.loop_derivative` of :func:`adaptive_control` and
+    :func:`adaptive_update`, flat.
 
     Parameters
     ----------
@@ -444,16 +496,32 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
     -------
     ndarray, shape (16,)
     """
-    gain, Kf, E, E_offset, leak, k_prior, leaky = adaptive_parameters(p)
-    X, Xm, k = q[0:4], q[4:8], q[8:16]
-    control = adaptive_control(k, X, Xm, Kf)
-    return loop_derivative(q, t, p, status, control,
-                           adaptive_update(k, X, Xm, gain, leak, k_prior, leaky))
+    dq = np.zeros(q.shape[0])
+    if not loop_started(q, t, status):
+        return dq
+    ux, uy = adaptive_flat_control(q, p)
+    plant_rhs(q, t, p, dq, ux, uy)
+    for i in range(2):  # -vec(outer(gain e, X))
+        v = 0.0
+        for j in range(4):
+            v += p[_GAIN + 8 * i + j] * (q[j] - q[4 + j])
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(v * q[j])
+    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
+        for r in range(8):
+            lk = 0.0
+            for c in range(8):
+                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
+            dq[8 + r] = dq[8 + r] - lk
+    return dq
 
 
 @kernel
 def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``d(dq/dt)/dq`` of the adaptive closed loop.
+
+    :func:`gyroctl.compiled.loop_jacobian` of :func:`adaptive_update_jacobian` and
+    :func:`adaptive_output_jacobian`, flat.
 
     Parameters
     ----------
@@ -470,16 +538,40 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
     -------
     ndarray, shape (16, 16)
     """
-    gain, Kf, E, E_offset, leak, k_prior, leaky = adaptive_parameters(p)
-    X, Xm, k = q[0:4], q[4:8], q[8:16]
-    fx, fu = adaptive_update_jacobian(k, X, Xm, gain, -leak)
-    gx, gu = adaptive_output_jacobian(k, X, Xm, Kf, E)
-    return loop_jacobian(q, t, p, status, fx, fu, gx[0:2], gu[0:2])
+    n = q.shape[0]
+    J = np.zeros((n, n))
+    if status[0] != 0.0:
+        return J
+    d_control = np.zeros((2, n))  # d [ux, uy] / d q
+    for i in range(2):
+        for j in range(4):
+            d_control[i, j] = q[8 + 4 * i + j] + p[_KF + 8 * i + j]  # K^T + Kf
+            d_control[i, 4 + j] = -p[_KF + 8 * i + j]
+            d_control[i, 8 + 4 * i + j] = q[j]
+    plant_jacobian(t, p, J, d_control)
+    v0, v1 = 0.0, 0.0  # gain e
+    for j in range(4):
+        v0 += p[_GAIN + j] * (q[j] - q[4 + j])
+    for j in range(4):
+        v1 += p[_GAIN + 8 + j] * (q[j] - q[4 + j])
+    for r in range(8):  # fu = [dX + dv gain, -dv gain]; fx = -leak
+        dv0 = -q[r] if r < 4 else 0.0
+        dv1 = 0.0 if r < 4 else -q[r - 4]
+        for j in range(4):
+            d_e = (0.0 + dv0 * p[_GAIN + j]) + dv1 * p[_GAIN + 8 + j]
+            dX = (-v0 if j == r else 0.0) if r < 4 else (-v1 if j == r - 4 else 0.0)
+            J[8 + r, j] = dX + d_e
+            J[8 + r, 4 + j] = -d_e
+        for c in range(8):
+            J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c]
+    return J
 
 
 @kernel
 def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The adaptive block's outputs along a run: one row per closed-loop state of ``qs``.
+
+    :func:`adaptive_output`, flat.
 
     Parameters
     ----------
@@ -492,11 +584,15 @@ def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 9)
     """
-    gain, Kf, E, E_offset, leak, k_prior, leaky = adaptive_parameters(p)
     ys = np.empty((qs.shape[0], 9))
-    for j in range(qs.shape[0]):
-        q = qs[j]
-        ys[j, :] = adaptive_output(q[8:16], q[0:4], q[4:8], Kf, E, E_offset)
+    for row in range(qs.shape[0]):
+        q = qs[row]
+        ys[row, 0], ys[row, 1] = adaptive_flat_control(q, p)
+        for r in range(7):  # E k + E_offset
+            est = 0.0
+            for c in range(8):
+                est += p[_E + 8 * r + c] * q[8 + c]
+            ys[row, 2 + r] = est + p[_E_OFFSET + r]
     return ys
 
 

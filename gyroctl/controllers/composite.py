@@ -36,7 +36,7 @@ import numpy as np
 from .. import _checks
 from ..blocks import Block
 from ..check import Check
-from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian
+from ..compiled import PLANT_SIZE, CompiledLaw, loop_started, plant_jacobian, plant_rhs
 from ..errors import DesignError
 from ..kernels import (
     control_gain_jacobian,
@@ -459,9 +459,64 @@ def composite_parameters(p: np.ndarray):
             w[182:190].reshape(2, 4), w[190:198].reshape(2, 4))
 
 
+# The compiled closed loop's kernels are flat: loops over the state and the parameter
+# vector, no views and no array temporaries but the result (and, for the Jacobian, the
+# control rows). They compute the products of the kernels above in the same order
+# (``dot`` compiled: a sum from 0 in index order, zero entries included), so their
+# numbers are those of the closed loop chained from the kernels above bit for bit,
+# at a fraction of numba's compile time (benchmarks/PROFILE.md, issue 21). The
+# parameter offsets are those of ``composite_parameters`` (``PLANT_SIZE`` on).
+(_G, _KF, _A, _GAMMA, _BP, _AM, _M, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY, _DEPS_DXF,
+ _DEPS_DX) = (PLANT_SIZE + o for o in (0, 8, 16, 17, 18, 26, 42, 46, 102, 109, 173, 181,
+                                        182, 190))
+
+
+@kernel
+def composite_flat_parts(q: np.ndarray, p: np.ndarray):
+    """:func:`composite_parts`' control and prediction error from the closed-loop state.
+
+    Parameters
+    ----------
+    q : ndarray, shape (22,)
+        Closed-loop state ``[X, Xm, vec(K^T), X_f, u_f]``.
+    p : ndarray
+        Loop parameter vector.
+
+    Returns
+    -------
+    ux, uy, eps1, eps2 : float
+    """
+    a = p[_A]
+    ux, uy, eps0, eps1 = 0.0, 0.0, 0.0, 0.0
+    for i in range(2):
+        kx = 0.0  # u = K^T X + Kf e
+        for j in range(4):
+            kx += q[8 + 4 * i + j] * q[j]
+        ke = 0.0
+        for j in range(4):
+            ke += p[_KF + 4 * i + j] * (q[j] - q[4 + j])
+        bp = 0.0  # eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f
+        for j in range(4):
+            amx = 0.0
+            for k in range(4):
+                amx += p[_AM + 4 * j + k] * q[16 + k]
+            bp += p[_BP + 4 * i + j] * (a * (q[j] - q[16 + j]) - amx)
+        kxf = 0.0
+        for j in range(4):
+            kxf += q[8 + 4 * i + j] * q[16 + j]
+        if i == 0:
+            ux, eps0 = kx + ke, (bp - q[20]) + kxf
+        else:
+            uy, eps1 = kx + ke, (bp - q[21]) + kxf
+    return ux, uy, eps0, eps1
+
+
 @kernel
 def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the composite closed loop ``[X, Xm, vec(K^T), X_f, u_f]``.
+
+    :func:`gyroctl.compiled.loop_derivative` of :func:`composite_parts` and
+    :func:`composite_update`, flat.
 
     Parameters
     ----------
@@ -478,17 +533,40 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
     -------
     ndarray, shape (22,)
     """
-    (G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
-     deps_dX) = composite_parameters(p)
-    X, Xm, ql = q[0:4], q[4:8], q[8:22]
-    control = composite_parts(ql, X, Xm, Kf, a, Bp, Am)[4]
-    return loop_derivative(q, t, p, status, control, composite_update(
-        ql, X, Xm, G, Kf, a, gamma, Bp, Am, M, leak, k_prior, leaky))
+    dq = np.zeros(q.shape[0])
+    if not loop_started(q, t, status):
+        return dq
+    ux, uy, eps0, eps1 = composite_flat_parts(q, p)
+    plant_rhs(q, t, p, dq, ux, uy)
+    a, gamma = p[_A], p[_GAMMA]
+    for i in range(2):  # -vec(outer(G e, X)) + gamma (-vec(outer(M eps, X_f)))
+        vg = 0.0
+        for j in range(4):
+            vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
+        vm = 0.0
+        vm += p[_M + 2 * i] * eps0
+        vm += p[_M + 2 * i + 1] * eps1
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(vg * q[j]) + gamma * -(vm * q[16 + j])
+    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
+        for r in range(8):
+            lk = 0.0
+            for c in range(8):
+                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
+            dq[8 + r] = dq[8 + r] - lk
+    for j in range(4):  # X_f' = a (X - X_f)
+        dq[16 + j] = a * (q[j] - q[16 + j])
+    dq[20] = a * (ux - q[20])  # u_f' = a (u - u_f)
+    dq[21] = a * (uy - q[21])
+    return dq
 
 
 @kernel
 def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``d(dq/dt)/dq`` of the composite closed loop.
+
+    :func:`gyroctl.compiled.loop_jacobian` of :func:`composite_update_jacobian` and
+    :func:`composite_output_jacobian`, flat.
 
     Parameters
     ----------
@@ -505,18 +583,73 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     -------
     ndarray, shape (22, 22)
     """
-    (G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
-     deps_dX) = composite_parameters(p)
-    X, Xm, ql = q[0:4], q[4:8], q[8:22]
-    fx, fu = composite_update_jacobian(ql, X, Xm, G, Kf, a, gamma, Bp, Am, M, -leak,
-                                       deps_dxf_const, deps_dX)
-    gx, gu = composite_output_jacobian(ql, X, Xm, Kf, a, Bp, Am, E, deps_dxf_const, deps_dX)
-    return loop_jacobian(q, t, p, status, fx, fu, gx[0:2], gu[0:2])
+    n = q.shape[0]
+    J = np.zeros((n, n))
+    if status[0] != 0.0:
+        return J
+    a, gamma = p[_A], p[_GAMMA]
+    d_control = np.zeros((2, n))  # d [ux, uy] / d q
+    for i in range(2):
+        for j in range(4):
+            d_control[i, j] = q[8 + 4 * i + j] + p[_KF + 4 * i + j]  # K^T + Kf
+            d_control[i, 4 + j] = -p[_KF + 4 * i + j]
+            d_control[i, 8 + 4 * i + j] = q[j]
+    plant_jacobian(t, p, J, d_control)
+    _, _, eps0, eps1 = composite_flat_parts(q, p)
+    dke = np.empty((8, 2))  # dk_eps = (gamma dve) M, d dk / d eps
+    for r in range(8):
+        g0 = gamma * (-q[16 + r] if r < 4 else 0.0)
+        g1 = gamma * (0.0 if r < 4 else -q[16 + r - 4])
+        for j in range(2):
+            dke[r, j] = (0.0 + g0 * p[_M + j]) + g1 * p[_M + 2 + j]
+    for r in range(8):  # the gain law's rows
+        i = r // 4
+        vg = 0.0  # G e
+        for j in range(4):
+            vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
+        vm = 0.0  # M eps
+        vm += p[_M + 2 * i] * eps0
+        vm += p[_M + 2 * i + 1] * eps1
+        dv0 = -q[r] if r < 4 else 0.0
+        dv1 = 0.0 if r < 4 else -q[r - 4]
+        for c in range(8):  # fx[0:8, 0:8] = -leak + dk_eps deps_dk
+            deps0 = q[16 + c] if c < 4 else 0.0
+            deps1 = 0.0 if c < 4 else q[16 + c - 4]
+            J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c] + (
+                (0.0 + dke[r, 0] * deps0) + dke[r, 1] * deps1)
+        for j in range(4):  # fx[0:8, 8:12] = dk_eps (deps_dxf_const + K^T) + gamma dxfp
+            c0 = p[_DEPS_DXF + j] + q[8 + j]
+            c1 = p[_DEPS_DXF + 4 + j] + q[12 + j]
+            dxfp = -vm if j == r % 4 else 0.0
+            J[8 + r, 16 + j] += ((0.0 + dke[r, 0] * c0) + dke[r, 1] * c1) + gamma * dxfp
+        for j in range(2):  # fx[0:8, 12:14] = -dk_eps
+            J[8 + r, 20 + j] += -dke[r, j]
+        for j in range(4):  # fu[0:8] = [dXg + d_e + dk_eps deps_dX, -d_e]
+            d_e = (0.0 + dv0 * p[_G + j]) + dv1 * p[_G + 4 + j]
+            dxg = -vg if j == r % 4 else 0.0
+            J[8 + r, j] = (dxg + d_e) + (
+                (0.0 + dke[r, 0] * p[_DEPS_DX + j]) + dke[r, 1] * p[_DEPS_DX + 4 + j])
+            J[8 + r, 4 + j] = -d_e
+    for i in range(4):  # the filter X_f: fx = -a I, fu = [a I, 0]
+        for j in range(4):
+            J[16 + i, 16 + j] += -a * (1.0 if i == j else 0.0)
+            J[16 + i, j] = a * (1.0 if i == j else 0.0)
+    for i in range(2):  # the filter u_f: fx = [a du_dk, 0, -a I], fu = [a (K^T + Kf), -a Kf]
+        for c in range(8):
+            J[20 + i, 8 + c] += a * (q[c - 4 * i] if 4 * i <= c < 4 * i + 4 else 0.0)
+        for j in range(2):
+            J[20 + i, 20 + j] += -a * (1.0 if i == j else 0.0)
+        for j in range(4):
+            J[20 + i, j] = a * (q[8 + 4 * i + j] + p[_KF + 4 * i + j])
+            J[20 + i, 4 + j] = -a * p[_KF + 4 * i + j]
+    return J
 
 
 @kernel
 def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The composite block's outputs along a run: one row per closed-loop state of ``qs``.
+
+    :func:`composite_output`, flat.
 
     Parameters
     ----------
@@ -529,12 +662,15 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 11)
     """
-    (G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
-     deps_dX) = composite_parameters(p)
     ys = np.empty((qs.shape[0], 11))
-    for j in range(qs.shape[0]):
-        q = qs[j]
-        ys[j, :] = composite_output(q[8:22], q[0:4], q[4:8], Kf, a, Bp, Am, E, E_offset)
+    for row in range(qs.shape[0]):
+        q = qs[row]
+        ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)
+        for r in range(7):  # E k + E_offset
+            est = 0.0
+            for c in range(8):
+                est += p[_E + 8 * r + c] * q[8 + c]
+            ys[row, 2 + r] = est + p[_E_OFFSET + r]
     return ys
 
 

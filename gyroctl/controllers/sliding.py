@@ -22,7 +22,14 @@ import numpy as np
 from .. import _checks
 from ..blocks import Block
 from ..check import Check
-from ..compiled import PLANT_SIZE, CompiledLaw, loop_derivative, loop_jacobian, pack_rows
+from ..compiled import (
+    PLANT_SIZE,
+    CompiledLaw,
+    loop_started,
+    pack_rows,
+    plant_jacobian,
+    plant_rhs,
+)
 from ..design import SINGULAR_CONDITION, gain_or_poles, is_hurwitz, place_gain, rho_bound
 from ..errors import DesignError, ParameterError
 from ..kernels import (
@@ -589,9 +596,69 @@ def sliding_parameters(p: np.ndarray):
             w[31:33, 0:2], w[33:35])
 
 
+# The compiled closed loop's kernels are flat: loops over the state and the parameter
+# vector, no views and no array temporaries but the result (and, for the Jacobian, the
+# control rows). They compute the products of the kernels above in the same order
+# (``dot`` compiled: a sum from 0 in index order, zero entries included), so their
+# numbers are those of the closed loop chained from the kernels above bit for bit,
+# at a fraction of numba's compile time (benchmarks/PROFILE.md, issue 21). The
+# parameter offsets are those of ``sliding_parameters``: row r of the law's part at
+# ``PLANT_SIZE + 8 r``.
+(_SWITCHING, _LAM, _KE, _EPSILON, _GAIN, _LAM_ACL, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY,
+ _DS_DU, _DS_DZ, _DZ_DU) = (PLANT_SIZE + 8 * r for r in (0, 2, 4, 6, 7, 9, 11, 18, 19, 27,
+                                                         28, 29, 31, 33))
+
+
+@kernel
+def sliding_flat_control(q: np.ndarray, p: np.ndarray):
+    """:func:`sliding_control` from the closed-loop state: ``ux, uy`` and ``s``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (18,)
+        Closed-loop state ``[X, Xm, vec(K^T), z]``.
+    p : ndarray
+        Loop parameter vector.
+
+    Returns
+    -------
+    ux, uy, s1, s2 : float
+    """
+    s0, s1 = 0.0, 0.0  # s = lambda e - z
+    for i in range(2):
+        ls = 0.0
+        for j in range(4):
+            ls += p[_LAM + 8 * i + j] * (q[j] - q[4 + j])
+        if i == 0:
+            s0 = ls - q[16]
+        else:
+            s1 = ls - q[17]
+    denom = math.hypot(s0, s1) + p[_EPSILON]  # switching_direction
+    d0, d1 = (s0 / denom, s1 / denom) if denom > 0.0 else (0.0, 0.0)
+    ux, uy = 0.0, 0.0
+    for i in range(2):
+        kx = 0.0
+        for j in range(4):
+            kx += q[8 + 4 * i + j] * q[j]
+        ke = 0.0
+        for j in range(4):
+            ke += p[_KE + 8 * i + j] * (q[j] - q[4 + j])
+        sw = 0.0
+        sw += p[_SWITCHING + 8 * i] * d0
+        sw += p[_SWITCHING + 8 * i + 1] * d1
+        if i == 0:
+            ux = (kx + ke) - sw
+        else:
+            uy = (kx + ke) - sw
+    return ux, uy, s0, s1
+
+
 @kernel
 def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the sliding closed loop ``[X, Xm, vec(K^T), z]``.
+
+    :func:`gyroctl.compiled.loop_derivative` of :func:`sliding_control` and
+    :func:`sliding_update`, flat.
 
     Parameters
     ----------
@@ -608,17 +675,36 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
     -------
     ndarray, shape (18,)
     """
-    (switching, lam, Ke, eps, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
-     ds_du, ds_dz, dz_du) = sliding_parameters(p)
-    X, Xm, ql = q[0:4], q[4:8], q[8:18]
-    control, _ = sliding_control(ql, X, Xm, lam, Ke, switching, eps)
-    return loop_derivative(q, t, p, status, control,
-                           sliding_update(ql, X, Xm, lam, gain, lam_acl, leak, k_prior, leaky))
+    dq = np.zeros(q.shape[0])
+    if not loop_started(q, t, status):
+        return dq
+    ux, uy, s0, s1 = sliding_flat_control(q, p)
+    plant_rhs(q, t, p, dq, ux, uy)
+    for i in range(2):
+        v = 0.0  # M B^T lambda^T s
+        v += p[_GAIN + 8 * i] * s0
+        v += p[_GAIN + 8 * i + 1] * s1
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(v * q[j])
+        lz = 0.0  # z' = lambda Acl e
+        for j in range(4):
+            lz += p[_LAM_ACL + 8 * i + j] * (q[j] - q[4 + j])
+        dq[16 + i] = lz
+    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
+        for r in range(8):
+            lk = 0.0
+            for c in range(8):
+                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
+            dq[8 + r] = dq[8 + r] - lk
+    return dq
 
 
-@kernel
+@kernel(error_model="numpy")  # the division of switching_direction_jacobian's arrays
 def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``d(dq/dt)/dq`` of the sliding closed loop.
+
+    :func:`gyroctl.compiled.loop_jacobian` of :func:`sliding_update_jacobian` and
+    :func:`sliding_output_jacobian`, flat.
 
     Parameters
     ----------
@@ -635,17 +721,71 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     -------
     ndarray, shape (18, 18)
     """
-    (switching, lam, Ke, eps, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
-     ds_du, ds_dz, dz_du) = sliding_parameters(p)
-    X, Xm, ql = q[0:4], q[4:8], q[8:18]
-    fx, fu = sliding_update_jacobian(ql, X, Xm, lam, gain, -leak, ds_du, ds_dz, dz_du)
-    gx, gu = sliding_output_jacobian(ql, X, Xm, lam, Ke, switching, eps, E, ds_du, ds_dz)
-    return loop_jacobian(q, t, p, status, fx, fu, gx[0:2], gu[0:2])
+    n = q.shape[0]
+    J = np.zeros((n, n))
+    if status[0] != 0.0:
+        return J
+    s = np.empty(2)  # lambda e - z
+    for i in range(2):
+        ls = 0.0
+        for j in range(4):
+            ls += p[_LAM + 8 * i + j] * (q[j] - q[4 + j])
+        s[i] = ls - q[16 + i]
+    eps = p[_EPSILON]
+    norm = math.hypot(s[0], s[1])  # switching_direction_jacobian
+    denom = norm + eps
+    sj = np.zeros((2, 2))
+    if norm == 0.0:
+        if eps > 0.0:
+            for i in range(2):
+                for j in range(2):
+                    sj[i, j] = (1.0 if i == j else 0.0) / eps
+    else:
+        curvature = norm * denom * denom
+        for i in range(2):
+            for j in range(2):
+                sj[i, j] = (1.0 if i == j else 0.0) / denom - (s[i] * s[j]) / curvature
+    d_control = np.empty((2, n))  # d [ux, uy] / d q
+    for i in range(2):
+        w0 = (0.0 + p[_SWITCHING + 8 * i] * sj[0, 0]) + p[_SWITCHING + 8 * i + 1] * sj[1, 0]
+        w1 = (0.0 + p[_SWITCHING + 8 * i] * sj[0, 1]) + p[_SWITCHING + 8 * i + 1] * sj[1, 1]
+        for c in range(8):  # Ke [I, -I] - W ds_du + [K^T, 0]
+            ke = p[_KE + 8 * i + c] if c < 4 else -p[_KE + 8 * i + c - 4]
+            g = ke - ((0.0 + w0 * p[_DS_DU + c]) + w1 * p[_DS_DU + 8 + c])
+            d_control[i, c] = g + q[8 + 4 * i + c] if c < 4 else g
+        for c in range(8):  # d K^T X / d vec(K^T)
+            d_control[i, 8 + c] = q[c - 4 * i] if 4 * i <= c < 4 * i + 4 else 0.0
+        for c in range(2):  # -W ds_dz
+            d_control[i, 16 + c] = (0.0 + (-w0) * p[_DS_DZ + c]) + (-w1) * p[_DS_DZ + 8 + c]
+    plant_jacobian(t, p, J, d_control)
+    for r in range(8):  # the gain law's rows: fx = [-leak, dv gain ds_dz], fu
+        v = 0.0
+        v += p[_GAIN + 8 * (r // 4)] * s[0]
+        v += p[_GAIN + 8 * (r // 4) + 1] * s[1]
+        dv0 = -q[r] if r < 4 else 0.0
+        dv1 = 0.0 if r < 4 else -q[r - 4]
+        dg0 = (0.0 + dv0 * p[_GAIN]) + dv1 * p[_GAIN + 8]
+        dg1 = (0.0 + dv0 * p[_GAIN + 1]) + dv1 * p[_GAIN + 9]
+        for c in range(8):
+            fu = (0.0 + dg0 * p[_DS_DU + c]) + dg1 * p[_DS_DU + 8 + c]
+            if c < 4:
+                fu = fu + (-v if c == r % 4 else 0.0)
+            J[8 + r, c] = fu
+        for c in range(8):
+            J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c]
+        for c in range(2):
+            J[8 + r, 16 + c] += (0.0 + dg0 * p[_DS_DZ + c]) + dg1 * p[_DS_DZ + 8 + c]
+    for i in range(2):  # z' = lambda Acl e
+        for c in range(8):
+            J[16 + i, c] = p[_DZ_DU + 8 * i + c]
+    return J
 
 
 @kernel
 def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The sliding block's outputs along a run: one row per closed-loop state of ``qs``.
+
+    :func:`sliding_output`, flat.
 
     Parameters
     ----------
@@ -658,12 +798,15 @@ def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 11)
     """
-    (switching, lam, Ke, eps, gain, lam_acl, E, E_offset, leak, k_prior, leaky,
-     ds_du, ds_dz, dz_du) = sliding_parameters(p)
     ys = np.empty((qs.shape[0], 11))
-    for j in range(qs.shape[0]):
-        q = qs[j]
-        ys[j, :] = sliding_output(q[8:18], q[0:4], q[4:8], lam, Ke, switching, eps, E, E_offset)
+    for row in range(qs.shape[0]):
+        q = qs[row]
+        ys[row, 0], ys[row, 1], ys[row, 2], ys[row, 3] = sliding_flat_control(q, p)
+        for r in range(7):  # E k + E_offset
+            est = 0.0
+            for c in range(8):
+                est += p[_E + 8 * r + c] * q[8 + c]
+            ys[row, 4 + r] = est + p[_E_OFFSET + r]
     return ys
 
 
