@@ -33,6 +33,7 @@ Python speed (:data:`HAVE_NUMBA` says which).
 from __future__ import annotations
 
 import ast
+import gc
 import inspect
 import os
 import textwrap
@@ -45,6 +46,35 @@ try:  # numba is a dependency; the fallback keeps gyroctl usable where it has no
     import numba as _numba
 except ImportError:  # pragma: no cover - exercised only without numba
     _numba = None
+
+if _numba is not None:
+    from numba.core import event as _event
+
+    class _NoCollectionWhileCompiling(_event.Listener):
+        """Python's cyclic garbage collector off while numba compiles (issue 21).
+
+        numba's compiler makes millions of short-lived objects; in a process that
+        holds gyroctl, SciPy and numba, each of the collector's full passes walks
+        them all, about 15 % of a law's first compile (``benchmarks/PROFILE.md``).
+        The collector is switched off at the start of the outermost compile and
+        back on (if it was on) at its end; nothing else changes.
+        """
+
+        def __init__(self):
+            self.depth, self.was_enabled = 0, False
+
+        def on_start(self, ev):
+            if self.depth == 0:
+                self.was_enabled = gc.isenabled()
+                gc.disable()
+            self.depth += 1
+
+        def on_end(self, ev):
+            self.depth -= 1
+            if self.depth == 0 and self.was_enabled:
+                gc.enable()
+
+    _event.register("numba:compile", _NoCollectionWhileCompiling())
 
 __all__ = ["HAVE_NUMBA", "kernel", "dot", "put", "put_add", "put_column", "put_add_column",
            "compiled_source", "plant_derivative", "state_out_of_bound",
@@ -114,7 +144,7 @@ def kernel(function: Callable | None = None, **options) -> Callable:
     if _numba is None:  # pragma: no cover
         function.python = function
         return function
-    dispatcher = _numba.njit(cache=True, inline="always", **options)(
+    dispatcher = _numba.njit(**{"cache": True, "inline": "always", **options})(
         _compiled_form(function) if FAST_COMPILE else function)
     dispatcher.python = types.FunctionType(
         function.__code__, _PythonNamespace(function.__globals__), function.__name__,

@@ -439,7 +439,8 @@ def _adaptive_vector(a: dict) -> np.ndarray:
 # numbers are those of the closed loop chained from the kernels above bit for bit,
 # at a fifth of numba's compile time (benchmarks/PROFILE.md, issue 21). The
 # parameter offsets are those of ``adaptive_parameters``: row r of the law's part at
-# ``PLANT_SIZE + 8 r``.
+# ``PLANT_SIZE + 8 r``. Division is NumPy's (``error_model="numpy"``: no test for
+# zero), as in the kernels' array arithmetic.
 _GAIN, _KF, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY = (PLANT_SIZE + 8 * r
                                                       for r in (0, 2, 4, 11, 12, 20, 21))
 
@@ -474,7 +475,7 @@ def adaptive_flat_control(q: np.ndarray, p: np.ndarray):
     return ux, uy
 
 
-@kernel
+@kernel(error_model="numpy")
 def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the adaptive closed loop ``[X, Xm, vec(K^T)]``.
 
@@ -516,7 +517,7 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
     return dq
 
 
-@kernel
+@kernel(error_model="numpy")
 def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``d(dq/dt)/dq`` of the adaptive closed loop.
 
@@ -567,7 +568,7 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
     return J
 
 
-@kernel
+@kernel(error_model="numpy")
 def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The adaptive block's outputs along a run: one row per closed-loop state of ``qs``.
 
@@ -584,7 +585,7 @@ def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 9)
     """
-    ys = np.empty((qs.shape[0], 9))
+    ys = np.zeros((qs.shape[0], 9))
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1] = adaptive_flat_control(q, p)

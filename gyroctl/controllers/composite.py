@@ -465,7 +465,8 @@ def composite_parameters(p: np.ndarray):
 # (``dot`` compiled: a sum from 0 in index order, zero entries included), so their
 # numbers are those of the closed loop chained from the kernels above bit for bit,
 # at a fraction of numba's compile time (benchmarks/PROFILE.md, issue 21). The
-# parameter offsets are those of ``composite_parameters`` (``PLANT_SIZE`` on).
+# parameter offsets are those of ``composite_parameters`` (``PLANT_SIZE`` on). Division
+# is NumPy's (``error_model="numpy"``: no test for zero), as in the kernels' arrays.
 (_G, _KF, _A, _GAMMA, _BP, _AM, _M, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY, _DEPS_DXF,
  _DEPS_DX) = (PLANT_SIZE + o for o in (0, 8, 16, 17, 18, 26, 42, 46, 102, 109, 173, 181,
                                         182, 190))
@@ -511,7 +512,7 @@ def composite_flat_parts(q: np.ndarray, p: np.ndarray):
     return ux, uy, eps0, eps1
 
 
-@kernel
+@kernel(error_model="numpy")
 def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the composite closed loop ``[X, Xm, vec(K^T), X_f, u_f]``.
 
@@ -561,7 +562,7 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
     return dq
 
 
-@kernel
+@kernel(error_model="numpy")
 def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``d(dq/dt)/dq`` of the composite closed loop.
 
@@ -596,7 +597,7 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
             d_control[i, 8 + 4 * i + j] = q[j]
     plant_jacobian(t, p, J, d_control)
     _, _, eps0, eps1 = composite_flat_parts(q, p)
-    dke = np.empty((8, 2))  # dk_eps = (gamma dve) M, d dk / d eps
+    dke = np.zeros((8, 2))  # dk_eps = (gamma dve) M, d dk / d eps
     for r in range(8):
         g0 = gamma * (-q[16 + r] if r < 4 else 0.0)
         g1 = gamma * (0.0 if r < 4 else -q[16 + r - 4])
@@ -645,7 +646,7 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     return J
 
 
-@kernel
+@kernel(error_model="numpy")
 def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The composite block's outputs along a run: one row per closed-loop state of ``qs``.
 
@@ -662,7 +663,7 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 11)
     """
-    ys = np.empty((qs.shape[0], 11))
+    ys = np.zeros((qs.shape[0], 11))
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)

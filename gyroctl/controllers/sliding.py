@@ -603,7 +603,8 @@ def sliding_parameters(p: np.ndarray):
 # numbers are those of the closed loop chained from the kernels above bit for bit,
 # at a fraction of numba's compile time (benchmarks/PROFILE.md, issue 21). The
 # parameter offsets are those of ``sliding_parameters``: row r of the law's part at
-# ``PLANT_SIZE + 8 r``.
+# ``PLANT_SIZE + 8 r``. Division is NumPy's (``error_model="numpy"``: no test for
+# zero), as in the kernels' array arithmetic.
 (_SWITCHING, _LAM, _KE, _EPSILON, _GAIN, _LAM_ACL, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY,
  _DS_DU, _DS_DZ, _DZ_DU) = (PLANT_SIZE + 8 * r for r in (0, 2, 4, 6, 7, 9, 11, 18, 19, 27,
                                                          28, 29, 31, 33))
@@ -653,7 +654,7 @@ def sliding_flat_control(q: np.ndarray, p: np.ndarray):
     return ux, uy, s0, s1
 
 
-@kernel
+@kernel(error_model="numpy")
 def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the sliding closed loop ``[X, Xm, vec(K^T), z]``.
 
@@ -699,7 +700,7 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
     return dq
 
 
-@kernel(error_model="numpy")  # the division of switching_direction_jacobian's arrays
+@kernel(error_model="numpy")
 def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``d(dq/dt)/dq`` of the sliding closed loop.
 
@@ -725,30 +726,31 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     J = np.zeros((n, n))
     if status[0] != 0.0:
         return J
-    s = np.empty(2)  # lambda e - z
+    s0, s1 = 0.0, 0.0  # s = lambda e - z
     for i in range(2):
         ls = 0.0
         for j in range(4):
             ls += p[_LAM + 8 * i + j] * (q[j] - q[4 + j])
-        s[i] = ls - q[16 + i]
+        if i == 0:
+            s0 = ls - q[16]
+        else:
+            s1 = ls - q[17]
     eps = p[_EPSILON]
-    norm = math.hypot(s[0], s[1])  # switching_direction_jacobian
+    norm = math.hypot(s0, s1)  # switching_direction_jacobian: sj
     denom = norm + eps
-    sj = np.zeros((2, 2))
     if norm == 0.0:
-        if eps > 0.0:
-            for i in range(2):
-                for j in range(2):
-                    sj[i, j] = (1.0 if i == j else 0.0) / eps
+        sj00 = sj11 = (1.0 / eps if eps > 0.0 else 0.0)
+        sj01 = sj10 = (0.0 / eps if eps > 0.0 else 0.0)
     else:
         curvature = norm * denom * denom
-        for i in range(2):
-            for j in range(2):
-                sj[i, j] = (1.0 if i == j else 0.0) / denom - (s[i] * s[j]) / curvature
-    d_control = np.empty((2, n))  # d [ux, uy] / d q
+        sj00 = 1.0 / denom - (s0 * s0) / curvature
+        sj01 = 0.0 / denom - (s0 * s1) / curvature
+        sj10 = 0.0 / denom - (s1 * s0) / curvature
+        sj11 = 1.0 / denom - (s1 * s1) / curvature
+    d_control = np.zeros((2, n))  # d [ux, uy] / d q
     for i in range(2):
-        w0 = (0.0 + p[_SWITCHING + 8 * i] * sj[0, 0]) + p[_SWITCHING + 8 * i + 1] * sj[1, 0]
-        w1 = (0.0 + p[_SWITCHING + 8 * i] * sj[0, 1]) + p[_SWITCHING + 8 * i + 1] * sj[1, 1]
+        w0 = (0.0 + p[_SWITCHING + 8 * i] * sj00) + p[_SWITCHING + 8 * i + 1] * sj10
+        w1 = (0.0 + p[_SWITCHING + 8 * i] * sj01) + p[_SWITCHING + 8 * i + 1] * sj11
         for c in range(8):  # Ke [I, -I] - W ds_du + [K^T, 0]
             ke = p[_KE + 8 * i + c] if c < 4 else -p[_KE + 8 * i + c - 4]
             g = ke - ((0.0 + w0 * p[_DS_DU + c]) + w1 * p[_DS_DU + 8 + c])
@@ -760,8 +762,8 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     plant_jacobian(t, p, J, d_control)
     for r in range(8):  # the gain law's rows: fx = [-leak, dv gain ds_dz], fu
         v = 0.0
-        v += p[_GAIN + 8 * (r // 4)] * s[0]
-        v += p[_GAIN + 8 * (r // 4) + 1] * s[1]
+        v += p[_GAIN + 8 * (r // 4)] * s0
+        v += p[_GAIN + 8 * (r // 4) + 1] * s1
         dv0 = -q[r] if r < 4 else 0.0
         dv1 = 0.0 if r < 4 else -q[r - 4]
         dg0 = (0.0 + dv0 * p[_GAIN]) + dv1 * p[_GAIN + 8]
@@ -781,7 +783,7 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     return J
 
 
-@kernel
+@kernel(error_model="numpy")
 def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The sliding block's outputs along a run: one row per closed-loop state of ``qs``.
 
@@ -798,7 +800,7 @@ def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 11)
     """
-    ys = np.empty((qs.shape[0], 11))
+    ys = np.zeros((qs.shape[0], 11))
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1], ys[row, 2], ys[row, 3] = sliding_flat_control(q, p)
