@@ -76,7 +76,8 @@ if _numba is not None:
 
     _event.register("numba:compile", _NoCollectionWhileCompiling())
 
-__all__ = ["HAVE_NUMBA", "kernel", "dot", "put", "put_add", "put_column", "put_add_column",
+__all__ = ["HAVE_NUMBA", "kernel", "dot", "zeros", "put", "put_add", "put_column",
+           "put_add_column",
            "compiled_source", "plant_derivative", "state_out_of_bound",
            "reference_derivative", "rate_offset", "rate_coupling", "gain_law_derivative",
            "gain_law_jacobian", "control_gain_jacobian"]
@@ -390,8 +391,44 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a @ b
 
 
+def zeros(rows: int, columns: int) -> np.ndarray:
+    """``np.zeros((rows, columns))``: every array the flat closed-loop kernels make.
+
+    As Python it is ``np.zeros``. Compiled, it is ``np.empty`` of a pair zeroed by
+    a loop, compiled once and called (a numba overload, which types its arguments
+    without their literal values): one allocation of one type for all the kernels
+    of a law, so numba compiles NumPy's allocation once, not once per shape type
+    (``np.zeros`` and ``np.empty`` of a vector and of a pair, about 0.1 s each;
+    ``benchmarks/PROFILE.md``, issue 21). A kernel takes row 0 for a vector.
+
+    Parameters
+    ----------
+    rows, columns : int
+
+    Returns
+    -------
+    ndarray, shape (rows, columns)
+
+    Examples
+    --------
+    >>> zeros(1, 3)[0]
+    array([0., 0., 0.])
+    """
+    return np.zeros((rows, columns))
+
+
 if _numba is not None:
     from numba.extending import overload as _overload
+
+    @_overload(zeros, inline="never")
+    def _zeros_compiled(rows, columns):
+        def zeros_loop(rows, columns):
+            a = np.empty((rows, columns))
+            for i in range(rows):
+                for j in range(columns):
+                    a[i, j] = 0.0
+            return a
+        return zeros_loop
 
     @_overload(dot, inline="never" if FAST_COMPILE else "always")
     def _dot_compiled(a, b):

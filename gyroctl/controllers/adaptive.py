@@ -32,6 +32,7 @@ from ..kernels import (
     gain_law_derivative,
     gain_law_jacobian,
     kernel,
+    zeros,
 )
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
@@ -497,7 +498,7 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
     -------
     ndarray, shape (16,)
     """
-    dq = np.zeros(q.shape[0])
+    dq = zeros(1, q.shape[0])[0]
     if not loop_started(q, t, status):
         return dq
     ux, uy = adaptive_flat_control(q, p)
@@ -540,10 +541,10 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
     ndarray, shape (16, 16)
     """
     n = q.shape[0]
-    J = np.zeros((n, n))
+    J = zeros(n, n)
     if status[0] != 0.0:
         return J
-    d_control = np.zeros((2, n))  # d [ux, uy] / d q
+    d_control = zeros(2, n)  # d [ux, uy] / d q
     for i in range(2):
         for j in range(4):
             d_control[i, j] = q[8 + 4 * i + j] + p[_KF + 8 * i + j]  # K^T + Kf
@@ -585,7 +586,7 @@ def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 9)
     """
-    ys = np.zeros((qs.shape[0], 9))
+    ys = zeros(qs.shape[0], 9)
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1] = adaptive_flat_control(q, p)

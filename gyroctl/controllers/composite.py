@@ -36,7 +36,13 @@ import numpy as np
 from .. import _checks
 from ..blocks import Block
 from ..check import Check
-from ..compiled import PLANT_SIZE, CompiledLaw, loop_started, plant_jacobian, plant_rhs
+from ..compiled import (
+    PLANT_SIZE,
+    CompiledLaw,
+    loop_started,
+    plant_jacobian,
+    plant_rhs,
+)
 from ..errors import DesignError
 from ..kernels import (
     control_gain_jacobian,
@@ -44,6 +50,7 @@ from ..kernels import (
     gain_law_derivative,
     gain_law_jacobian,
     kernel,
+    zeros,
 )
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..systems import REFERENCE_NAMES
@@ -534,7 +541,7 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
     -------
     ndarray, shape (22,)
     """
-    dq = np.zeros(q.shape[0])
+    dq = zeros(1, q.shape[0])[0]
     if not loop_started(q, t, status):
         return dq
     ux, uy, eps0, eps1 = composite_flat_parts(q, p)
@@ -585,11 +592,11 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     ndarray, shape (22, 22)
     """
     n = q.shape[0]
-    J = np.zeros((n, n))
+    J = zeros(n, n)
     if status[0] != 0.0:
         return J
     a, gamma = p[_A], p[_GAMMA]
-    d_control = np.zeros((2, n))  # d [ux, uy] / d q
+    d_control = zeros(2, n)  # d [ux, uy] / d q
     for i in range(2):
         for j in range(4):
             d_control[i, j] = q[8 + 4 * i + j] + p[_KF + 4 * i + j]  # K^T + Kf
@@ -597,7 +604,7 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
             d_control[i, 8 + 4 * i + j] = q[j]
     plant_jacobian(t, p, J, d_control)
     _, _, eps0, eps1 = composite_flat_parts(q, p)
-    dke = np.zeros((8, 2))  # dk_eps = (gamma dve) M, d dk / d eps
+    dke = zeros(8, 2)  # dk_eps = (gamma dve) M, d dk / d eps
     for r in range(8):
         g0 = gamma * (-q[16 + r] if r < 4 else 0.0)
         g1 = gamma * (0.0 if r < 4 else -q[16 + r - 4])
@@ -663,7 +670,7 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 11)
     """
-    ys = np.zeros((qs.shape[0], 11))
+    ys = zeros(qs.shape[0], 11)
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)

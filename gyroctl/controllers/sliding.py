@@ -38,6 +38,7 @@ from ..kernels import (
     gain_law_derivative,
     gain_law_jacobian,
     kernel,
+    zeros,
 )
 from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
@@ -676,7 +677,7 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
     -------
     ndarray, shape (18,)
     """
-    dq = np.zeros(q.shape[0])
+    dq = zeros(1, q.shape[0])[0]
     if not loop_started(q, t, status):
         return dq
     ux, uy, s0, s1 = sliding_flat_control(q, p)
@@ -723,7 +724,7 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     ndarray, shape (18, 18)
     """
     n = q.shape[0]
-    J = np.zeros((n, n))
+    J = zeros(n, n)
     if status[0] != 0.0:
         return J
     s0, s1 = 0.0, 0.0  # s = lambda e - z
@@ -747,7 +748,7 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
         sj01 = 0.0 / denom - (s0 * s1) / curvature
         sj10 = 0.0 / denom - (s1 * s0) / curvature
         sj11 = 1.0 / denom - (s1 * s1) / curvature
-    d_control = np.zeros((2, n))  # d [ux, uy] / d q
+    d_control = zeros(2, n)  # d [ux, uy] / d q
     for i in range(2):
         w0 = (0.0 + p[_SWITCHING + 8 * i] * sj00) + p[_SWITCHING + 8 * i + 1] * sj10
         w1 = (0.0 + p[_SWITCHING + 8 * i] * sj01) + p[_SWITCHING + 8 * i + 1] * sj11
@@ -800,7 +801,7 @@ def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, 11)
     """
-    ys = np.zeros((qs.shape[0], 11))
+    ys = zeros(qs.shape[0], 11)
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1], ys[row, 2], ys[row, 3] = sliding_flat_control(q, p)
