@@ -258,12 +258,13 @@ def loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
     return J
 
 
-@kernel
+@kernel(macro=True)
 def loop_started(q: np.ndarray, t: float, status: np.ndarray) -> bool:
     """The run-status checks of :func:`loop_derivative`, for the flat right-hand sides.
 
     Counts the evaluation against the budget and stops the loop (``status``) when
     the budget runs out or the plant state overflows, as :func:`loop_derivative` does.
+    A macro kernel (:func:`gyroctl.kernels.kernel`): it returns at its end only.
 
     Parameters
     ----------
@@ -279,27 +280,29 @@ def loop_started(q: np.ndarray, t: float, status: np.ndarray) -> bool:
     bool
         Whether the loop runs (``False``: its derivative is zero).
     """
-    if status[0] != 0.0:
-        return False
-    status[2] += 1.0
-    if status[2] > status[3]:
-        status[0], status[1] = OUT_OF_BUDGET, t
-        return False
-    for i in range(4):  # state_out_of_bound(X, RUNAWAY_BOUND); NaN too
-        if not abs(q[i]) <= RUNAWAY_BOUND:
-            status[0], status[1] = RUNAWAY, t
-            return False
-    return True
+    running = status[0] == 0.0
+    if running:
+        status[2] += 1.0
+        if status[2] > status[3]:
+            status[0], status[1] = OUT_OF_BUDGET, t
+            running = False
+    if running:
+        for i in range(4):  # state_out_of_bound(X, RUNAWAY_BOUND); NaN too
+            if not abs(q[i]) <= RUNAWAY_BOUND:
+                status[0], status[1] = RUNAWAY, t
+                running = False
+    return running
 
 
-@kernel
+@kernel(macro=True)
 def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
               uy: float) -> None:
     """``dq[0:8]``, the plant and reference part of :func:`loop_derivative`, as loops.
 
     The same products in the same order as :func:`loop_derivative`'s compiled form
     (each :func:`~gyroctl.kernels.dot` a sum from 0 in index order), so the same
-    numbers, without a view or a temporary array: a flat kernel's plant part.
+    numbers, without a view or a temporary array: a flat kernel's plant part (a
+    macro kernel, :func:`gyroctl.kernels.kernel`).
 
     Parameters
     ----------
@@ -325,7 +328,11 @@ def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
             bu += p[18 + 8 * i + j] * p[65 + j]
         dq[i] = ax + bu
     if p[71] != 0.0 or p[72] != 0.0 or p[73] != 0.0:  # a time-varying rate
-        rate_coupling(dq, q, rate_offset(t, p[71], p[72], p[73], p[74]))
+        # rate_coupling(dq, q, rate_offset(t, *p[71:75])), written out (a kernel call
+        # is an inlining of its IR by numba, which costs more than these lines)
+        delta = p[71] + p[72] * t + p[73] * np.sin(p[74] * t)
+        dq[1] += 2.0 * delta * q[3]
+        dq[3] -= 2.0 * delta * q[1]
     for i in range(4):  # Am Xm
         am = 0.0
         for j in range(4):
@@ -333,9 +340,9 @@ def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
         dq[4 + i] = am
 
 
-@kernel
+@kernel(macro=True)
 def plant_jacobian(t: float, p: np.ndarray, J: np.ndarray, d_control: np.ndarray) -> None:
-    """Rows 0-7 of :func:`loop_jacobian`'s result, as loops (the same numbers).
+    """Rows 0-7 of :func:`loop_jacobian`'s result, as loops (the same numbers; a macro).
 
     Parameters
     ----------
@@ -356,7 +363,7 @@ def plant_jacobian(t: float, p: np.ndarray, J: np.ndarray, d_control: np.ndarray
         for j in range(4):
             J[i, j] += p[4 * i + j]
     if p[71] != 0.0 or p[72] != 0.0 or p[73] != 0.0:  # d A / d Omega_z, see rate_coupling
-        delta = rate_offset(t, p[71], p[72], p[73], p[74])
+        delta = p[71] + p[72] * t + p[73] * np.sin(p[74] * t)  # rate_offset, written out
         J[1, 3] += 2.0 * delta
         J[3, 1] -= 2.0 * delta
     for i in range(4):

@@ -13,15 +13,14 @@ Compiled kernels are inlined into the kernels that call them (numba's
 code, with no arrays passed from kernel to kernel at every evaluation (measured in
 ``benchmarks/PROFILE.md``).
 
-With ``GYROCTL_FAST_COMPILE=1`` (``kernels.FAST_COMPILE``, a prototype, off by default),
-a slice store (``J[0:4, :] = value``, ``fu[0:8, 0:4] += dX``, ``ys[j, :] =
-row``) is a plain loop: the kernel's compiled form is its source with every store
-into a slice rewritten as a call of :func:`put` (``+=``: :func:`put_add`), whose
-compiled form loops over the value's shape (:func:`compiled_source`). numba's own
-slice assignment generates broadcasting checks, an overlap test, a copying path and
-a formatted shape-mismatch error at every store, a large part of numba's compile
-time (``benchmarks/PROFILE.md``); the loop stores the same
-values, so the numbers do not change. The Python form is the source as written.
+The compiled engine's closed-loop kernels (each law's right-hand side, Jacobian and
+signals) are *flat*: loops over the state and the parameter vector that compute the
+products of the block kernels in the same order, without views or array
+temporaries, which numba compiles in a fraction of the time (``benchmarks/PROFILE.md``,
+issue 21). Their helpers are *macros* (``@kernel(macro=True)``): in a kernel's compiled
+form each call of one is replaced by the helper's statements (:func:`compiled_source`),
+since numba's own inlining copies the helper's IR and re-runs its passes at every
+call site. The Python form calls the helper.
 
 Compilation is lazy: numba compiles a kernel at its first compiled call and keeps
 the machine code on disk (``cache=True``), so only the first process that uses the
@@ -33,9 +32,9 @@ Python speed (:data:`HAVE_NUMBA` says which).
 from __future__ import annotations
 
 import ast
+import copy
 import gc
 import inspect
-import os
 import textwrap
 import types
 from collections.abc import Callable
@@ -76,23 +75,14 @@ if _numba is not None:
 
     _event.register("numba:compile", _NoCollectionWhileCompiling())
 
-__all__ = ["HAVE_NUMBA", "kernel", "dot", "zeros", "put", "put_add", "put_column",
-           "put_add_column",
-           "compiled_source", "plant_derivative", "state_out_of_bound",
+__all__ = ["HAVE_NUMBA", "kernel", "dot", "zeros", "compiled_source", "plant_derivative",
+           "state_out_of_bound",
            "reference_derivative", "rate_offset", "rate_coupling", "gain_law_derivative",
            "gain_law_jacobian", "control_gain_jacobian"]
 
 #: Whether numba is installed (the compiled engine then runs compiled code).
 HAVE_NUMBA = _numba is not None
 
-#: The compile-time prototype of issue 21 (``GYROCTL_FAST_COMPILE=1`` in the
-#: environment; off by default, measured in ``benchmarks/PROFILE.md``): the compiled
-#: forms store into slices by loops (:func:`compiled_source`) and :func:`dot` and the
-#: stores are compiled once per signature and called (LLVM inlines them) instead of
-#: being inlined into every caller by numba. The numbers are the same. numba's disk
-#: cache does not tell the two apart for a kernel without slice stores: clear it
-#: (``NUMBA_CACHE_DIR``) when switching.
-FAST_COMPILE = os.environ.get("GYROCTL_FAST_COMPILE", "") not in ("", "0")
 
 
 class _PythonNamespace(dict):
@@ -112,7 +102,8 @@ class _PythonNamespace(dict):
         return getattr(value, "python", value)
 
 
-def kernel(function: Callable | None = None, **options) -> Callable:
+def kernel(function: Callable | None = None, *, macro: bool = False,
+           **options) -> Callable:
     """``function`` compiled by numba (lazily, cached on disk); its Python form as ``.python``.
 
     The compiled form (the returned dispatcher) is compiled at its first call and
@@ -124,6 +115,10 @@ def kernel(function: Callable | None = None, **options) -> Callable:
     ----------
     function : callable
         A plain function of arrays and floats in numba's subset of NumPy.
+    macro : bool
+        A helper of the flat kernels: in other kernels' compiled forms a call of it
+        is replaced by its statements (:func:`compiled_source`). Its body may
+        return only at its end and may not rebind its parameters.
     **options
         Further options of ``numba.njit`` (``@kernel(error_model="numpy")``).
 
@@ -141,89 +136,24 @@ def kernel(function: Callable | None = None, **options) -> Callable:
     array([2., 2., 2., 2.])
     """
     if function is None:  # @kernel(error_model="numpy"): numba options
-        return lambda f: kernel(f, **options)
+        return lambda f: kernel(f, macro=macro, **options)
     if _numba is None:  # pragma: no cover
         function.python = function
         return function
     dispatcher = _numba.njit(**{"cache": True, "inline": "always", **options})(
-        _compiled_form(function) if FAST_COMPILE else function)
+        _compiled_form(function))
     dispatcher.python = types.FunctionType(
         function.__code__, _PythonNamespace(function.__globals__), function.__name__,
         function.__defaults__, function.__closure__)
     dispatcher.python.__doc__ = function.__doc__
     dispatcher.python.__qualname__ = function.__qualname__
+    if macro:
+        dispatcher.macro = _macro_body(function)
     return dispatcher
 
 
-class _SliceStores(ast.NodeTransformer):
-    """Rewrites ``a[i:, j:k] = v`` as ``put(a, v, i, j)`` and ``+=`` as ``put_add``.
-
-    Only stores whose index is one slice, two slices, or an index and a slice (a
-    row) are rewritten; any other store is left to numba.
-    """
-
-    rewritten = 0
-
-    @staticmethod
-    def _starts(index):
-        """``(starts, column)`` of a store's index, or None if it is not rewritten."""
-        parts = index.elts if isinstance(index, ast.Tuple) else [index]
-        slices = [isinstance(p, ast.Slice) for p in parts]
-        if len(parts) not in (1, 2) or not any(slices) \
-                or any(p.step is not None for p in parts if isinstance(p, ast.Slice)) \
-                or any(isinstance(p, ast.Starred) for p in parts):
-            return None
-        starts = [(p.lower or ast.Constant(0)) if isinstance(p, ast.Slice) else p
-                  for p in parts]
-        return starts, slices == [True, False]  # a slice of a column
-
-    def _store(self, node, target, value, helper):
-        if not isinstance(target, ast.Subscript) or isinstance(value, ast.Constant):
-            return node
-        found = self._starts(target.slice)
-        if found is None:
-            return node
-        starts, column = found
-        self.rewritten += 1
-        name = helper + ("_column" if column else "")
-        call = ast.Call(ast.Name(name, ast.Load()), [target.value, value, *starts], [])
-        return ast.copy_location(ast.Expr(call), node)
-
-    def visit_Assign(self, node):
-        if len(node.targets) != 1:
-            return node
-        return self._store(node, node.targets[0], node.value, "_kernel_put")
-
-    def visit_AugAssign(self, node):
-        if not isinstance(node.op, ast.Add):
-            return node
-        return self._store(node, node.target, node.value, "_kernel_put_add")
-
-
-def compiled_source(function: Callable) -> str:
-    """The source of ``function``'s compiled form: slice stores as :func:`put` calls.
-
-    Parameters
-    ----------
-    function : callable
-        A kernel's Python form (a plain function, its source in a file).
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> print(compiled_source(rate_coupling.python).splitlines()[-1])
-        return dX
-    >>> print(compiled_source(control_gain_jacobian.python).splitlines()[-3])
-        _kernel_put(dk, X, 0, 0)
-    """
-    tree, _ = _rewritten(function)
-    return ast.unparse(tree)
-
-
-def _rewritten(function: Callable):
+def _function_tree(function: Callable):
+    """``function``'s source as a module tree and its definition (no decorator, docstring)."""
     lines, first = inspect.getsourcelines(function)
     tree = ast.parse(textwrap.dedent("".join(lines)))
     ast.increment_lineno(tree, first - 1)
@@ -232,136 +162,174 @@ def _rewritten(function: Callable):
     definition.body = [s for i, s in enumerate(definition.body)  # no docstring
                        if not (i == 0 and isinstance(s, ast.Expr)
                                and isinstance(s.value, ast.Constant))] or [ast.Pass()]
-    stores = _SliceStores()
-    tree = ast.fix_missing_locations(stores.visit(tree))
-    return tree, stores.rewritten
+    return tree, definition
+
+
+class _Rename(ast.NodeTransformer):
+    def __init__(self, mapping: dict):
+        self.mapping = mapping
+
+    def visit_Name(self, node):
+        if node.id in self.mapping:
+            return ast.copy_location(ast.Name(self.mapping[node.id], node.ctx), node)
+        return node
+
+
+def _names(nodes, ctx) -> set:
+    return {n.id for node in nodes for n in ast.walk(node)
+            if isinstance(n, ast.Name) and isinstance(n.ctx, ctx)}
+
+
+class _Macro:
+    """A macro kernel's parameters, statements, result and globals (``kernel(macro=True)``)."""
+
+    def __init__(self, function: Callable):
+        _, definition = _function_tree(function)
+        self.name, self.module = function.__name__, function.__globals__
+        _expand(definition, self.module)  # macros it calls
+        self.params = [a.arg for a in definition.args.args]
+        body, self.result = definition.body, None
+        if isinstance(body[-1], ast.Return):
+            body, self.result = body[:-1], body[-1].value
+        self.body = body
+        if any(isinstance(n, ast.Return) for s in body for n in ast.walk(s)):
+            raise ValueError(f"macro kernel {self.name}: it may return only at its end")
+        self.locals = _names(body, ast.Store)
+        if self.locals & set(self.params):
+            raise ValueError(f"macro kernel {self.name}: it may not rebind its parameters")
+        parts = body + ([self.result] if self.result is not None else [])
+        self.free = _names(parts, ast.Load) - self.locals - set(self.params)
+        self.expansions = 0
+
+    def expand(self, call: ast.Call, target, caller_globals: dict) -> list:
+        """The statements that replace ``target = call`` (``target`` None: ``call``)."""
+        if call.keywords or len(call.args) != len(self.params):
+            raise ValueError(f"macro kernel {self.name}: call it with all its arguments, "
+                             "by position")
+        self.expansions += 1
+        prefix = f"_{self.name}{self.expansions}_"
+        mapping, statements = {}, []
+        for param, arg in zip(self.params, call.args, strict=True):
+            if isinstance(arg, ast.Name):
+                mapping[param] = arg.id
+            else:  # evaluated once, as a call does
+                mapping[param] = prefix + param
+                statements.append(ast.Assign([ast.Name(prefix + param, ast.Store())], arg))
+        mapping.update({name: prefix + name for name in self.locals})
+        for name in self.free & set(self.module):  # its module's globals, by their objects
+            value = self.module[name]
+            if caller_globals.get(name, self) is not value:
+                alias = f"_{self.name}_{name}"
+                caller_globals.setdefault(alias, value)
+                mapping[name] = alias
+        rename = _Rename(mapping)
+        statements += [rename.visit(copy.deepcopy(s)) for s in self.body]
+        if target is not None:
+            if self.result is None:
+                raise ValueError(f"macro kernel {self.name} returns nothing")
+            statements.append(ast.Assign([target], rename.visit(copy.deepcopy(self.result))))
+        for statement in statements:
+            for node in ast.walk(statement):
+                if "lineno" in node._attributes:
+                    ast.copy_location(node, call)
+        return statements
+
+
+def _macro_of(node, module: dict):
+    """The :class:`_Macro` that ``node`` calls, or None."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+        return getattr(module.get(node.func.id), "macro", None)
+    return None
+
+
+def _expand(definition, module: dict) -> int:
+    """Replaces, in place, every call of a macro kernel in ``definition``'s statements.
+
+    Returns the number of calls replaced. A call of a macro must be a statement of its
+    own or the whole value of an assignment to one target.
+    """
+    count = 0
+
+    def block(statements):
+        nonlocal count
+        out = []
+        for s in statements:
+            if isinstance(s, ast.Expr) and (m := _macro_of(s.value, module)):
+                out += m.expand(s.value, None, module)
+                count += 1
+                continue
+            if isinstance(s, ast.Assign) and len(s.targets) == 1 and (
+                    m := _macro_of(s.value, module)):
+                out += m.expand(s.value, s.targets[0], module)
+                count += 1
+                continue
+            for field in ("body", "orelse", "finalbody"):
+                if isinstance(getattr(s, field, None), list):
+                    setattr(s, field, block(getattr(s, field)))
+            if any(_macro_of(n, module) for n in ast.walk(s)):
+                raise ValueError(f"a macro kernel called inside an expression "
+                                 f"(line {s.lineno}): call it as a statement or assign "
+                                 "its result")
+            out.append(s)
+        return out
+
+    definition.body = block(definition.body)
+    return count
+
+
+def _macro_body(function: Callable) -> _Macro:
+    return _Macro(function)
+
+
+def _calls_macro(function: Callable) -> bool:
+    module = function.__globals__
+    return any(getattr(module.get(name), "macro", None) is not None
+               for name in function.__code__.co_names)
+
+
+def compiled_source(function: Callable) -> str:
+    """The source of a kernel's compiled form: every call of a macro kernel expanded.
+
+    Parameters
+    ----------
+    function : callable
+        A kernel (or the plain function it was made from).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from gyroctl.controllers.adaptive import adaptive_loop_signals
+    >>> "adaptive_flat_control(" in compiled_source(adaptive_loop_signals)  # expanded
+    False
+    """
+    function = getattr(function, "py_func", function)
+    tree, definition = _function_tree(function)
+    _expand(definition, function.__globals__)
+    return ast.unparse(tree)
 
 
 def _compiled_form(function: Callable) -> Callable:
-    """``function`` with its slice stores rewritten (:func:`compiled_source`).
+    """``function`` with its calls of macro kernels expanded (:func:`compiled_source`).
 
-    The same function when it has none (or its source cannot be read). The new
-    function has the same name, file, line numbers and module globals, which gain
-    the two helpers: numba's cache finds it by its file and name.
+    The same function when it calls none. The new function has the same name, file,
+    line numbers and module globals: numba's cache finds it by its file and name.
     """
-    try:
-        tree, rewritten = _rewritten(function)
-    except (OSError, TypeError, SyntaxError):  # pragma: no cover - no source
+    if not _calls_macro(function) or function.__closure__:
         return function
-    if not rewritten or function.__closure__:
-        return function
-    namespace = function.__globals__
-    namespace.setdefault("_kernel_put", put)
-    namespace.setdefault("_kernel_put_add", put_add)
-    namespace.setdefault("_kernel_put_column", put_column)
-    namespace.setdefault("_kernel_put_add_column", put_add_column)
-    code = compile(tree, function.__code__.co_filename, "exec")
+    tree, definition = _function_tree(function)
+    _expand(definition, function.__globals__)
+    code = compile(ast.fix_missing_locations(tree), function.__code__.co_filename, "exec")
     scope: dict = {}
-    exec(code, namespace, scope)
+    exec(code, function.__globals__, scope)
     compiled = scope[function.__name__]
     compiled.__defaults__ = function.__defaults__
     compiled.__qualname__ = function.__qualname__
     compiled.__doc__ = function.__doc__
     compiled.__module__ = function.__module__
     return compiled
-
-
-def put(dest: np.ndarray, value: np.ndarray, i, j=0) -> None:
-    """``dest[i:i + m] = value`` (1-D), ``dest[i:i + m, j:j + n] = value``, ``dest[i, j:j + n]``.
-
-    The slice store of a kernel's compiled form (:func:`compiled_source`): the
-    block of ``dest`` that starts at ``i`` (row ``i``, column ``j`` of a matrix) and
-    has ``value``'s shape (a vector ``value`` into a matrix: part of row ``i``).
-    As Python it is NumPy's slice assignment; compiled, a loop (no shape checks:
-    the kernels' shapes are fixed).
-
-    Parameters
-    ----------
-    dest : ndarray, 1-D or 2-D
-        Changed in place.
-    value : ndarray
-        The values.
-    i, j : int
-        Where the block starts.
-
-    Examples
-    --------
-    >>> a = np.zeros((2, 3))
-    >>> put(a, np.ones(2), 1, 1)
-    >>> a
-    array([[0., 0., 0.],
-           [0., 1., 1.]])
-    """
-    if dest.ndim == 1:
-        dest[i:i + value.shape[0]] = value
-    elif value.ndim == 1:
-        dest[i, j:j + value.shape[0]] = value
-    else:
-        dest[i:i + value.shape[0], j:j + value.shape[1]] = value
-
-
-def put_add(dest: np.ndarray, value: np.ndarray, i, j=0) -> None:
-    """:func:`put` with ``+=``: the block of ``dest`` plus ``value``, element by element.
-
-    Parameters
-    ----------
-    dest : ndarray, 1-D or 2-D
-        Changed in place.
-    value : ndarray
-        The block added.
-    i, j : int
-        Where the block starts: its first row (and column; ``j`` unused for a 1-D ``dest``).
-
-    Examples
-    --------
-    >>> a = np.ones(3)
-    >>> put_add(a, np.ones(2), 1)
-    >>> a
-    array([1., 2., 2.])
-    """
-    if dest.ndim == 1:
-        dest[i:i + value.shape[0]] += value
-    elif value.ndim == 1:
-        dest[i, j:j + value.shape[0]] += value
-    else:
-        dest[i:i + value.shape[0], j:j + value.shape[1]] += value
-
-
-def put_column(dest: np.ndarray, value: np.ndarray, i, j) -> None:
-    """``dest[i:i + m, j] = value``: a vector into part of column ``j`` (as :func:`put`).
-
-    Parameters
-    ----------
-    dest : ndarray, 1-D or 2-D
-        Changed in place.
-    value : ndarray
-        The block, a vector.
-    i, j : int
-        Where the block starts: its first row (and the column).
-
-    Examples
-    --------
-    >>> a = np.zeros((3, 2))
-    >>> put_column(a, np.ones(2), 1, 1)
-    >>> a[:, 1]
-    array([0., 1., 1.])
-    """
-    dest[i:i + value.shape[0], j] = value
-
-
-def put_add_column(dest: np.ndarray, value: np.ndarray, i, j) -> None:
-    """``dest[i:i + m, j] += value`` (as :func:`put_column`).
-
-    Parameters
-    ----------
-    dest : ndarray, 1-D or 2-D
-        Changed in place.
-    value : ndarray
-        The block added, a vector.
-    i, j : int
-        Where the block starts: its first row (and the column).
-    """
-    dest[i:i + value.shape[0], j] += value
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -430,7 +398,7 @@ if _numba is not None:
             return a
         return zeros_loop
 
-    @_overload(dot, inline="never" if FAST_COMPILE else "always")
+    @_overload(dot, inline="always")
     def _dot_compiled(a, b):
         if b.ndim == 1:
             def matvec(a, b):
@@ -450,42 +418,6 @@ if _numba is not None:
                         out[i, j] += aik * b[k, j]
             return out
         return matmat
-
-
-    def _store_loops(add: bool):
-        def overload_store(dest, value, i, j=0):
-            if dest.ndim == 1:
-                def store1(dest, value, i, j=0):
-                    for k in range(value.shape[0]):
-                        dest[i + k] = dest[i + k] + value[k] if add else value[k]
-                return store1
-            if value.ndim == 1:
-                def store_row(dest, value, i, j=0):
-                    for k in range(value.shape[0]):
-                        dest[i, j + k] = dest[i, j + k] + value[k] if add else value[k]
-                return store_row
-
-            def store2(dest, value, i, j=0):
-                for r in range(value.shape[0]):
-                    for c in range(value.shape[1]):
-                        dest[i + r, j + c] = (dest[i + r, j + c] + value[r, c] if add
-                                              else value[r, c])
-            return store2
-        return overload_store
-
-    def _column_loop(add: bool):
-        def overload_column(dest, value, i, j):
-            def store_column(dest, value, i, j):
-                for k in range(value.shape[0]):
-                    dest[i + k, j] = dest[i + k, j] + value[k] if add else value[k]
-            return store_column
-        return overload_column
-
-    _INL = "never"  # each store compiled once per signature; LLVM inlines the loops
-    _overload(put, inline=_INL)(_store_loops(False))
-    _overload(put_add, inline=_INL)(_store_loops(True))
-    _overload(put_column, inline=_INL)(_column_loop(False))
-    _overload(put_add_column, inline=_INL)(_column_loop(True))
 
 
 @kernel

@@ -446,7 +446,7 @@ _GAIN, _KF, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY = (PLANT_SIZE + 8 * r
                                                       for r in (0, 2, 4, 11, 12, 20, 21))
 
 
-@kernel
+@kernel(macro=True)
 def adaptive_flat_control(q: np.ndarray, p: np.ndarray):
     """``u = K^T X + Kf e`` (:func:`adaptive_control`) from the closed-loop state.
 
@@ -499,7 +499,8 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
     ndarray, shape (16,)
     """
     dq = zeros(1, q.shape[0])[0]
-    if not loop_started(q, t, status):
+    running = loop_started(q, t, status)
+    if not running:
         return dq
     ux, uy = adaptive_flat_control(q, p)
     plant_rhs(q, t, p, dq, ux, uy)

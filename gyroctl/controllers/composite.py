@@ -479,7 +479,7 @@ def composite_parameters(p: np.ndarray):
                                         182, 190))
 
 
-@kernel
+@kernel(macro=True)
 def composite_flat_parts(q: np.ndarray, p: np.ndarray):
     """:func:`composite_parts`' control and prediction error from the closed-loop state.
 
@@ -542,7 +542,8 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
     ndarray, shape (22,)
     """
     dq = zeros(1, q.shape[0])[0]
-    if not loop_started(q, t, status):
+    running = loop_started(q, t, status)
+    if not running:
         return dq
     ux, uy, eps0, eps1 = composite_flat_parts(q, p)
     plant_rhs(q, t, p, dq, ux, uy)

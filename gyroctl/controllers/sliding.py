@@ -611,7 +611,7 @@ def sliding_parameters(p: np.ndarray):
                                                          28, 29, 31, 33))
 
 
-@kernel
+@kernel(macro=True)
 def sliding_flat_control(q: np.ndarray, p: np.ndarray):
     """:func:`sliding_control` from the closed-loop state: ``ux, uy`` and ``s``.
 
@@ -678,7 +678,8 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
     ndarray, shape (18,)
     """
     dq = zeros(1, q.shape[0])[0]
-    if not loop_started(q, t, status):
+    running = loop_started(q, t, status)
+    if not running:
         return dq
     ux, uy, s0, s1 = sliding_flat_control(q, p)
     plant_rhs(q, t, p, dq, ux, uy)
