@@ -605,14 +605,12 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
             d_control[i, 8 + 4 * i + j] = q[j]
     plant_jacobian(t, p, J, d_control)
     _, _, eps0, eps1 = composite_flat_parts(q, p)
-    dke = zeros(8, 2)  # dk_eps = (gamma dve) M, d dk / d eps
-    for r in range(8):
-        g0 = gamma * (-q[16 + r] if r < 4 else 0.0)
-        g1 = gamma * (0.0 if r < 4 else -q[16 + r - 4])
-        for j in range(2):
-            dke[r, j] = (0.0 + g0 * p[_M + j]) + g1 * p[_M + 2 + j]
     for r in range(8):  # the gain law's rows
         i = r // 4
+        g0 = gamma * (-q[16 + r] if r < 4 else 0.0)  # row r of dk_eps = (gamma dve) M
+        g1 = gamma * (0.0 if r < 4 else -q[16 + r - 4])
+        dke0 = (0.0 + g0 * p[_M]) + g1 * p[_M + 2]
+        dke1 = (0.0 + g0 * p[_M + 1]) + g1 * p[_M + 3]
         vg = 0.0  # G e
         for j in range(4):
             vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
@@ -625,19 +623,19 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
             deps0 = q[16 + c] if c < 4 else 0.0
             deps1 = 0.0 if c < 4 else q[16 + c - 4]
             J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c] + (
-                (0.0 + dke[r, 0] * deps0) + dke[r, 1] * deps1)
+                (0.0 + dke0 * deps0) + dke1 * deps1)
         for j in range(4):  # fx[0:8, 8:12] = dk_eps (deps_dxf_const + K^T) + gamma dxfp
             c0 = p[_DEPS_DXF + j] + q[8 + j]
             c1 = p[_DEPS_DXF + 4 + j] + q[12 + j]
             dxfp = -vm if j == r % 4 else 0.0
-            J[8 + r, 16 + j] += ((0.0 + dke[r, 0] * c0) + dke[r, 1] * c1) + gamma * dxfp
-        for j in range(2):  # fx[0:8, 12:14] = -dk_eps
-            J[8 + r, 20 + j] += -dke[r, j]
+            J[8 + r, 16 + j] += ((0.0 + dke0 * c0) + dke1 * c1) + gamma * dxfp
+        J[8 + r, 20] += -dke0  # fx[0:8, 12:14] = -dk_eps
+        J[8 + r, 21] += -dke1
         for j in range(4):  # fu[0:8] = [dXg + d_e + dk_eps deps_dX, -d_e]
             d_e = (0.0 + dv0 * p[_G + j]) + dv1 * p[_G + 4 + j]
             dxg = -vg if j == r % 4 else 0.0
             J[8 + r, j] = (dxg + d_e) + (
-                (0.0 + dke[r, 0] * p[_DEPS_DX + j]) + dke[r, 1] * p[_DEPS_DX + 4 + j])
+                (0.0 + dke0 * p[_DEPS_DX + j]) + dke1 * p[_DEPS_DX + 4 + j])
             J[8 + r, 4 + j] = -d_e
     for i in range(4):  # the filter X_f: fx = -a I, fu = [a I, 0]
         for j in range(4):

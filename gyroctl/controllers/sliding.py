@@ -757,8 +757,8 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
             ke = p[_KE + 8 * i + c] if c < 4 else -p[_KE + 8 * i + c - 4]
             g = ke - ((0.0 + w0 * p[_DS_DU + c]) + w1 * p[_DS_DU + 8 + c])
             d_control[i, c] = g + q[8 + 4 * i + c] if c < 4 else g
-        for c in range(8):  # d K^T X / d vec(K^T)
-            d_control[i, 8 + c] = q[c - 4 * i] if 4 * i <= c < 4 * i + 4 else 0.0
+        for j in range(4):  # d K^T X / d vec(K^T) (zero elsewhere)
+            d_control[i, 8 + 4 * i + j] = q[j]
         for c in range(2):  # -W ds_dz
             d_control[i, 16 + c] = (0.0 + (-w0) * p[_DS_DZ + c]) + (-w1) * p[_DS_DZ + 8 + c]
     plant_jacobian(t, p, J, d_control)
