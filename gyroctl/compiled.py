@@ -12,7 +12,13 @@ block (measured in ``benchmarks/bench_compiled.py``).
 
 A law takes part when its :meth:`~gyroctl.controllers.base.Controller.compiled` returns a
 :class:`CompiledLaw`: three kernels over one flat parameter vector (built by
-:func:`loop_parameters`) and the names of its output signals. A law that returns
+:func:`loop_parameters`) and the names of its output signals. :func:`loop_derivative`
+and :func:`loop_jacobian` chain a law's block kernels into the closed loop; the
+built-in laws' kernels are *flat* instead (:func:`loop_started`, :func:`plant_rhs`,
+:func:`plant_jacobian` and the law's own loops): the same products in the same order,
+so the same numbers bit for bit, without views or array temporaries, which numba
+compiles about six times faster on an empty cache (``benchmarks/PROFILE.md``,
+issue 21). A law that returns
 ``None`` (a plug-in written for the Python path) runs on the ``fused`` engine, with a
 one-line :class:`NotCompiledWarning`.
 
