@@ -9,7 +9,8 @@ the worktree), each in its own interpreters with its own warm numba cache:
   difference between A and B (relative to the largest entry of the state);
 - speed: a warm compiled run of every law (``fei2012``, 20 units, nominal), the best
   of ``--repeat`` runs in one process, A and B alternating over ``--rounds``
-  processes each, so both meet the same load.
+  processes each, so both meet the same load; wall and CPU time (``/cpu``: the
+  process's own, less sensitive to the other users of a shared machine).
 
 With ``--cases all`` the numbers also cover the disturbed and uncertain plant, the
 leakage (``sigma = 0.1``) and a sine rate profile, 5 units each: every branch of the
@@ -76,12 +77,13 @@ def child(mode: str, repeat: int, cases: str = "nominal") -> dict:
                     out[f"{preset}/{law}/{name}"] = _final(run_closed_loop(
                         build_closed_loop(base.with_overrides(o), law)))
                 continue
-            best = np.inf
+            best, best_cpu = np.inf, np.inf
             for _ in range(repeat):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 run_closed_loop(build_closed_loop(s, law))
                 best = min(best, time.perf_counter() - t0)
-            out[law] = best
+                best_cpu = min(best_cpu, time.process_time() - c0)
+            out[law], out[f"{law}/cpu"] = best, best_cpu
     return out
 
 
@@ -128,17 +130,19 @@ def main(argv=None) -> int:
             print(f"  worst {worst:.3g}")
         with open("/proc/loadavg") as f:
             print("load average:", f.read().strip())
-        best = {k: {law: np.inf for law in LAWS} for k in caches}
+        keys = [*LAWS, *(f"{law}/cpu" for law in LAWS)]
+        best = {k: {key: np.inf for key in keys} for k in caches}
         for i in range(args.rounds):
             for k, (tree, cache) in caches.items():
                 r = run(tree, cache, "warm", args.repeat)
-                for law in LAWS:
-                    best[k][law] = min(best[k][law], r[law])
-                print(f"  round {i} {k}: " + "  ".join(f"{law} {r[law] * 1e3:6.1f} ms"
-                                                      for law in LAWS), flush=True)
-        for law in LAWS:
-            print(f"  warm {law:10s} A {best['A'][law] * 1e3:6.1f} ms  "
-                  f"B {best['B'][law] * 1e3:6.1f} ms  B/A {best['B'][law] / best['A'][law]:.3f}")
+                for key in keys:
+                    best[k][key] = min(best[k][key], r[key])
+                print(f"  round {i} {k}: " + "  ".join(
+                    f"{law} {r[law] * 1e3:6.1f} ms (CPU {r[law + '/cpu'] * 1e3:6.1f})"
+                    for law in LAWS), flush=True)
+        for key in keys:  # the CPU time: the machine is shared
+            print(f"  warm {key:14s} A {best['A'][key] * 1e3:6.1f} ms  "
+                  f"B {best['B'][key] * 1e3:6.1f} ms  B/A {best['B'][key] / best['A'][key]:.3f}")
         with open("/proc/loadavg") as f:
             print("load average:", f.read().strip())
     return 0

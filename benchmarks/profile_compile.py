@@ -35,6 +35,10 @@ Run from the repository root::
 
     PYTHONPATH=. python benchmarks/profile_compile.py [--laws sliding] [--repeat 2]
     PYTHONPATH=. NUMBA_OPT=0 python benchmarks/profile_compile.py
+    python benchmarks/profile_compile.py --trees /tmp/orig . --repeat 3
+
+``--trees`` compares source trees (e.g. one from ``git archive``): the trees take
+turns, law by law, so that they meet the same load on a shared machine.
 """
 
 from __future__ import annotations
@@ -155,15 +159,40 @@ def child(law: str, t_final: float, top: int) -> dict:
             "final_state": [float(v[-1]) for v in first.states.values()]}
 
 
-def run_child(law: str, t_final: float, top: int, env_extra: dict) -> dict:
+def run_child(law: str, t_final: float, top: int, env_extra: dict, tree=ROOT) -> dict:
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT), **env_extra)
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(tree), **env_extra)
         out = subprocess.run([sys.executable, __file__, "--child", law, "--t-final",
                               str(t_final), "--top", str(top)], env=env,
                              capture_output=True, text=True, cwd=ROOT)
     if out.returncode:
         raise RuntimeError(out.stderr)
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def compare_trees(args) -> int:
+    """``--trees``: the first run of every law in every tree, interleaved."""
+    import statistics
+
+    with open("/proc/loadavg") as f:
+        print("load average:", f.read().strip())
+    runs: dict = defaultdict(list)
+    for _ in range(args.repeat):
+        for law in args.laws:
+            for spec in args.trees:
+                tree, _, setting = spec.partition("@")
+                extra = dict([setting.split("=", 1)]) if setting else {}
+                r = run_child(law, args.t_final, 0, extra, Path(tree).resolve())
+                runs[law, spec].append((r["first_cpu_s"], r["first_s"]))
+    for law in args.laws:
+        for spec in args.trees:
+            cpu, wall = zip(*runs[law, spec], strict=True)
+            print(f"{law:10s} {spec:40s} CPU min {min(cpu):6.2f} s median "
+                  f"{statistics.median(cpu):6.2f} s   wall min {min(wall):6.2f} s median "
+                  f"{statistics.median(wall):6.2f} s")
+    with open("/proc/loadavg") as f:
+        print("load average:", f.read().strip())
+    return 0
 
 
 def main(argv=None) -> int:
@@ -174,11 +203,18 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--top", type=int, default=8)
     ap.add_argument("--json", help="write every measurement to this file")
+    ap.add_argument("--trees", nargs="+", metavar="DIR",
+                    help="compare source trees (each a directory holding gyroctl; "
+                         "DIR@NAME=VALUE sets an environment variable): every law in "
+                         "every tree, the trees alternating, --repeat rounds; the "
+                         "smallest and the median CPU and wall time")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         print(json.dumps(child(args.child, args.t_final, args.top)))
         return 0
+    if args.trees:
+        return compare_trees(args)
     with open("/proc/loadavg") as f:
         print("load average:", f.read().strip())
     rows = []
