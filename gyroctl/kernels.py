@@ -372,6 +372,7 @@ def zeros(rows: int, columns: int) -> np.ndarray:
     Parameters
     ----------
     rows, columns : int
+        The shape.
 
     Returns
     -------
