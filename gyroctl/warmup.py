@@ -36,8 +36,8 @@ __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP
            "start_background", "compiling", "release", "planned", "engine_for"]
 
 #: CPU seconds of the first compiled run of each built-in law on an empty numba cache
-#: (``benchmarks/profile_compile.py`` on 2 shared cores; the benchmark reports them).
-COMPILE_SECONDS = {"adaptive": 6.7, "sliding": 11.0, "composite": 12.6}
+#: (``benchmarks/profile_compile.py`` on 2 shared cores, flat kernels; docs/performance).
+COMPILE_SECONDS = {"adaptive": 2.8, "sliding": 3.7, "composite": 4.4}
 #: The same for a law not measured (a plug-in with compiled kernels).
 UNKNOWN_COMPILE_SECONDS = 15.0
 #: Seconds the ``fused`` engine takes per solver step that ``work_estimate`` counts, a

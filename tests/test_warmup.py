@@ -85,7 +85,7 @@ def test_a_first_short_run_goes_fused_while_the_kernels_compile_for_the_next(tmp
     assert ("gyroctl: note: law 'adaptive' is not compiled (first use: its kernels are "
             "being compiled in the background for the next runs)") in first.stderr
     lock = Path(tmp_path) / f"gyroctl-compile-{os.getuid()}-adaptive.lock"
-    deadline = time.monotonic() + 240.0  # the compile: 7 s CPU measured, at low priority
+    deadline = time.monotonic() + 240.0  # the compile: 2.8 s CPU measured, at low priority
     while lock.exists() and time.monotonic() < deadline:
         time.sleep(0.5)
     assert not lock.exists(), "the background compile did not finish in 240 s"
