@@ -30,9 +30,9 @@ import math
 from pathlib import Path
 
 import gyroctl
-from gyroctl.allan import allan_figure
-from gyroctl.bandwidth import bode_figure
 from gyroctl.metrics import rate_tracking_error
+from gyroctl.report.figures import allan_figure, bode_figure
+from gyroctl.report.operation import allan_text, bandwidth_text
 from gyroctl.studies.conditions import condition_overrides
 from gyroctl.studies.operation import (
     DEFAULT_ALLAN_T_FINAL,
@@ -153,7 +153,7 @@ def main(argv=None) -> None:
     else:
         freqs = list(default_frequencies(scenario))[-1:] if smoke else None
     bw = rate_bandwidth(scenario, frequencies_hz=freqs)
-    print(bw.to_text(), end="")
+    print(bandwidth_text(bw), end="")
     bode_figure(bw.responses, title=f"Rate estimate: frequency response, {shipped.name}"
                 ).savefig(args.out / "operation_3_bode.png", dpi=150)
 
@@ -166,7 +166,7 @@ def main(argv=None) -> None:
     if allan_T is None:
         allan_T = 100.0 if smoke else DEFAULT_ALLAN_T_FINAL
     allan = allan_study(noisy, t_final=allan_T)
-    print(allan.to_text(), end="")
+    print(allan_text(allan), end="")
     noise = "the preset's disturbance" if args.white_psd is None \
         else f"white noise, S = {args.white_psd:g}"
     allan_figure(allan.results, title=f"Allan deviation of the rate estimate\n"

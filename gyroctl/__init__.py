@@ -16,12 +16,11 @@ from . import _lazy
 # longer pay 1.8 s). Each name is listed once, with its module.
 _EXPORTS: dict[str, tuple[str, ...]] = {
     "allan": (
-        "AllanResult", "allan_deviation", "allan_figure",
+        "AllanResult", "allan_deviation",
     ),
     "bandwidth": (
-        "Bandwidth", "SinusoidResponse", "bandwidth_csv", "bandwidth_hz", "bandwidth_records",
-        "bandwidth_rows", "bode_figure", "frequency_response", "half_power_bandwidth",
-        "sinusoid_response",
+        "Bandwidth", "SinusoidResponse", "bandwidth_hz", "bandwidth_records", "bandwidth_rows",
+        "frequency_response", "half_power_bandwidth", "sinusoid_response",
     ),
     "baseline": (
         "DEFAULT_FILTER_POLE", "LeastSquaresEstimate", "RecursiveEstimate",
@@ -156,10 +155,10 @@ __all__ = [
     # the gyroscope in operation: rate tracking, Allan deviation, information bound,
     # bandwidth
     "RateTracking", "rate_tracking_error", "correlation_delay", "AllanResult",
-    "allan_deviation", "allan_figure", "THETA_NAMES", "fisher_information",
+    "allan_deviation", "THETA_NAMES", "fisher_information",
     "cramer_rao_bound", "efficiency", "SinusoidResponse", "sinusoid_response",
     "frequency_response", "Bandwidth", "half_power_bandwidth", "bandwidth_hz",
-    "bandwidth_records", "bandwidth_rows", "bandwidth_csv", "bode_figure",
+    "bandwidth_records", "bandwidth_rows",
     # baseline
     "DEFAULT_FILTER_POLE", "LeastSquaresEstimate", "RecursiveEstimate",
     "filtered_regression", "identify_from_result", "least_squares_identify",

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +46,6 @@ __all__ = [
     "MIN_SAMPLES",
     "AllanResult",
     "allan_deviation",
-    "allan_figure",
     "arw_to_deg_per_sqrt_h",
     "rate_to_deg_per_h",
 ]
@@ -353,61 +351,3 @@ def allan_deviation(rate: object, sample_rate_hz: float, *, taus: object = "octa
         arw_rad_per_sqrt_s=n_arw, arw_tau_range_s=arw_range, arw_reason=reason,
         bias_instability_rad_s=float(adev[k] / BIAS_INSTABILITY_FACTOR),
         tau_at_minimum_s=float(tau_out[k]), minimum_at_end=k == tau_out.size - 1)
-
-
-def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviation of the "
-                 "rate estimate", ax=None):
-    """``sigma(tau)`` of each law overlaid (log-log), with its ARW line and BI marker.
-
-    The dashed line is ``N / sqrt(tau)`` over the fitted region extended to
-    ``tau = 1 s`` (where it reads ``N``); the marker is ``sigma_min`` (hollow when
-    the minimum sits at the largest tau, an upper bound of ``B``).
-
-    Parameters
-    ----------
-    results : mapping of str to AllanResult
-        Label (a law's name) -> its Allan deviation.
-    title : str
-        The axes' title.
-    ax : Axes, optional
-        Where to draw; a new figure when omitted.
-
-    Returns
-    -------
-    Figure
-        The figure drawn on.
-
-    Raises
-    ------
-    ParameterError
-        If ``results`` is empty or holds something else than :class:`AllanResult`.
-    """
-    if not results:
-        raise ParameterError("results", "expected at least one AllanResult")
-    for name, res in results.items():
-        _checks.instance(f"results[{name!r}]", res, AllanResult)
-    if ax is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(7, 4.5), layout="tight")
-        ax = fig.subplots()
-    fig = ax.figure
-    for name, res in results.items():
-        (line,) = ax.loglog(res.tau_s, res.adev_rad_s, marker=".", lw=1.0, label=name)
-        color = line.get_color()
-        if res.arw_rad_per_sqrt_s is not None:
-            lo, hi = res.arw_tau_range_s
-            span = np.geomspace(min(lo, 1.0), max(hi, 1.0), 20)
-            ax.loglog(span, res.arw_rad_per_sqrt_s / np.sqrt(span), ls="--", lw=0.8,
-                      color=color, label=f"{name}: N = {res.arw_deg_per_sqrt_h:.3g} deg/sqrt(h)")
-        bound = " (upper bound)" if res.minimum_at_end else ""
-        ax.loglog([res.tau_at_minimum_s], [res.bias_instability_rad_s * BIAS_INSTABILITY_FACTOR],
-                  ls="none", marker="o", ms=7, color=color,
-                  markerfacecolor="none" if res.minimum_at_end else color,
-                  label=f"{name}: B = {res.bias_instability_deg_per_h:.3g} deg/h{bound}")
-    ax.set_xlabel("averaging time tau (s)")
-    ax.set_ylabel("Allan deviation sigma(tau) (rad/s)")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="small")
-    return fig

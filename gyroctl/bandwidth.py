@@ -5,8 +5,10 @@ true rate ``Omega_z(t) = Omega_0 + A sin(2 pi f t)`` at several frequencies, and
 for each run passes the true rate ``u`` and the estimate ``y`` after the transient
 to :func:`sinusoid_response` (gain and phase at ``f``). :func:`frequency_response`
 collects them into a :class:`control.FrequencyResponseData`, :func:`half_power_bandwidth`
-reads its -3 dB frequency, :func:`bode_figure` draws it, and
-:func:`bandwidth_records` / :func:`bandwidth_rows` give its JSON and CSV forms.
+reads its -3 dB frequency, and :func:`bandwidth_records` / :func:`bandwidth_rows` give
+its JSON and tabular forms. The writers are in :mod:`gyroctl.report`:
+:func:`gyroctl.report.figures.bode_figure` draws it and
+:func:`gyroctl.report.operation.bandwidth_csv` writes its CSV.
 
 Units: :func:`sinusoid_response` works in the units of ``t`` (``frequency`` in
 cycles per unit of ``t``). Everything else is in Hz: a frequency of ``f`` cycles per
@@ -36,11 +38,10 @@ __all__ = [
     "Bandwidth",
     "SinusoidResponse",
     "half_power_bandwidth",
-    "bandwidth_csv",
     "bandwidth_hz",
+    "check_responses",
     "bandwidth_records",
     "bandwidth_rows",
-    "bode_figure",
     "frequency_response",
     "sinusoid_response",
 ]
@@ -187,7 +188,8 @@ def frequency_response(frequencies_hz: object, gains: object, phases_deg: object
     phases_deg : array_like, shape (k,)
         Phases in degrees (negative: lag).
     name : str, optional
-        The system's name (a law's name: :func:`bode_figure`'s legend).
+        The system's name (a law's name: the legend of
+        :func:`gyroctl.report.figures.bode_figure`).
 
     Returns
     -------
@@ -329,7 +331,24 @@ def bandwidth_hz(response: object) -> float | None:
     return half_power_bandwidth(response).hz
 
 
-def _responses(responses: object) -> Mapping:
+def check_responses(responses: object) -> Mapping:
+    """``responses`` if it is a non-empty mapping of label to frequency response.
+
+    Parameters
+    ----------
+    responses : mapping of str to control.FrequencyResponseData
+        Label (a law's name) -> its measured response.
+
+    Returns
+    -------
+    Mapping
+        ``responses`` itself.
+
+    Raises
+    ------
+    ParameterError
+        For an empty mapping or a value that is not a frequency response.
+    """
     import control
 
     if not isinstance(responses, Mapping) or not responses:
@@ -368,7 +387,7 @@ def bandwidth_records(responses: Mapping[str, object]) -> dict[str, dict]:
     [0.0, -45.0]
     """
     out = {}
-    for name, r in _responses(responses).items():
+    for name, r in check_responses(responses).items():
         f, g, p = _measured(r)
         # 12 digits: the frequencies as given, not as 2 pi f / 2 pi rounds them.
         out[name] = {"bandwidth_hz": bandwidth_hz(r),
@@ -401,76 +420,3 @@ def bandwidth_rows(responses: Mapping[str, object]) -> list[dict]:
             rows.append({"law": name, "frequency_hz": f, "gain": g, "phase_deg": p,
                          "bandwidth_hz": rec["bandwidth_hz"]})
     return rows
-
-
-def bandwidth_csv(responses: Mapping[str, object]) -> str:
-    """:func:`bandwidth_rows` as CSV text (:func:`gyroctl.report.tables.csv_text`).
-
-    Parameters
-    ----------
-    responses : mapping of str to control.FrequencyResponseData
-        Label (a law's name) -> its measured response.
-
-    Returns
-    -------
-    str
-        A header ``law,frequency_hz,gain,phase_deg,bandwidth_hz`` and the rows.
-
-    Raises
-    ------
-    ParameterError
-        As for :func:`bandwidth_records`.
-    """
-    from .report.tables import csv_text
-
-    return csv_text(bandwidth_rows(responses),
-                    ["law", "frequency_hz", "gain", "phase_deg", "bandwidth_hz"])
-
-
-def bode_figure(responses: Mapping[str, object], title: str = "Rate estimate: frequency "
-                "response", ax=None):
-    """Bode plot of each law's measured response overlaid, -3 dB points marked.
-
-    Drawn by :func:`control.bode_plot` with the frequency in Hz; each law's
-    bandwidth is an ``x`` on its magnitude curve (at ``1/sqrt(2)`` of its
-    reference gain).
-
-    Parameters
-    ----------
-    responses : mapping of str to control.FrequencyResponseData
-        Label (a law's name) -> its measured response.
-    title : str
-        The figure's title.
-    ax : array of Axes, shape (2, 1), optional
-        Magnitude and phase axes; a new figure when omitted.
-
-    Returns
-    -------
-    Figure
-        The figure drawn on.
-
-    Raises
-    ------
-    ParameterError
-        For an empty mapping or a value that is not a frequency response.
-    """
-    import control
-
-    responses = _responses(responses)
-    if ax is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(7, 5.5), layout="tight")
-        ax = fig.subplots(2, 1, sharex=True, squeeze=False)
-    ax = np.asarray(ax).reshape(2, 1)
-    cplt = control.bode_plot(list(responses.values()), Hz=True, ax=ax,
-                             label=list(responses), title=title)
-    mag = ax[0, 0]
-    for k, r in enumerate(responses.values()):
-        bw = half_power_bandwidth(r)
-        if bw.hz is not None:
-            color = cplt.lines[0, 0][k].get_color()
-            mag.plot([bw.hz], [bw.reference_gain * HALF_POWER], ls="none", marker="x",
-                     ms=9, mew=2, color=color, label=f"-3 dB: {bw.hz:.3g} Hz")
-    mag.legend(fontsize="small")
-    return cplt.figure

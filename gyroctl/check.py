@@ -1,4 +1,9 @@
-"""``design-check``: every number and condition of a design, before any simulation."""
+"""``design-check``: every number and condition of a design, before any simulation.
+
+:func:`check_design` returns a :class:`DesignReport` (data, with its JSON form);
+:func:`gyroctl.report.check.design_text` renders it as ``gyroctl design-check``
+prints it.
+"""
 
 from __future__ import annotations
 
@@ -106,28 +111,6 @@ class DesignReport:
             out[name] = data
         return json_ready(out)
 
-    def to_text(self) -> str:
-        """The human-readable report."""
-        out = [f"gyroctl design-check: {self.scenario.name}", ""]
-        nd = self.nominal.as_dict()
-        out.append("plant (non-dimensional): "
-                   + ", ".join(f"{k} = {v:.6g}" for k, v in nd.items()))
-        out += _block("A", self.A) + _block("B", self.B) + _block("Am", self.Am)
-        out += _block("K*^T (rows ux, uy)", self.matching.K_star)
-        out.append(f"matching residual ||A + B K*^T - Am|| = {self.matching.residual:.3e}")
-        from .controllers import get_controller
-
-        for name, (lines, _) in self.descriptions.items():
-            out += ["", f"{name}: {get_controller(name).description}"]
-            out += lines
-        out += ["", "checks"]
-        width = max(len(c.name) for c in self.checks)
-        for c in self.checks:
-            out.append(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:<{width}}  {c.detail}")
-        n_fail = len(self.failed())
-        out += ["", "all checks passed" if n_fail == 0 else f"{n_fail} check(s) FAILED"]
-        return "\n".join(out)
-
 
 def json_ready(value: object) -> object:
     """``value`` with arrays as lists, complex eigenvalues as sorted ``[re, im]`` pairs
@@ -158,12 +141,6 @@ def json_ready(value: object) -> object:
     if isinstance(value, np.integer):
         return int(value)
     return value
-
-
-def _block(label: str, m: np.ndarray) -> list[str]:
-    from .controllers.checks import describe_matrix
-
-    return describe_matrix(label, m)
 
 
 def design_context(scenario: Scenario, t_final: float | None = None) -> DesignContext:

@@ -176,13 +176,14 @@ def _cmd_design_check(args) -> int:
     from .check import check_design
     from .config import load_scenario
     from .controllers import resolve_controllers
+    from .report.check import design_text
 
     scenario = load_scenario(args.preset, args.config)
     report = check_design(scenario, resolve_controllers(args.controller, "--controller"))
     if args.json:
         print(json_text(report.to_dict()))  # non-finite numbers as null, flagged
     else:
-        print(report.to_text())
+        print(design_text(report))
     return EXIT_OK if report.passed else EXIT_CHECK_FAILED
 
 
@@ -411,7 +412,7 @@ def _cmd_compare(args) -> int:
     import warnings
 
     from .controllers import resolve_controllers
-    from .report.studies import check_outputs, comparison_files, write_comparison
+    from .report.studies import check_outputs, comparison_files, comparison_text, write_comparison
     from .studies.compare import compare
     from .studies.conditions import CONDITIONS, parse_conditions
 
@@ -452,7 +453,7 @@ def _cmd_compare(args) -> int:
     if args.json:
         sys.stdout.write(comparison.to_json())
     else:
-        sys.stdout.write(comparison.to_text())
+        sys.stdout.write(comparison_text(comparison))
         print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
 
@@ -563,7 +564,7 @@ def _cmd_bandwidth(args) -> int:
 
     from .controllers import resolve_controllers
     from .errors import ParameterError
-    from .report.operation import bandwidth_files, write_bandwidth
+    from .report.operation import bandwidth_files, bandwidth_text, write_bandwidth
     from .report.studies import check_outputs
     from .studies.operation import rate_bandwidth
 
@@ -590,7 +591,7 @@ def _cmd_bandwidth(args) -> int:
     finally:
         progress.clear()
     written = write_bandwidth(out, study, force=args.force)
-    sys.stdout.write(study.to_text())
+    sys.stdout.write(bandwidth_text(study))
     print(f"{len(controllers) * len(study.frequencies_hz)} runs in "
           f"{time.perf_counter() - start:.1f} s; wrote {len(written)} files to {out}/")
     return EXIT_OK
@@ -603,7 +604,7 @@ def _cmd_allan(args) -> int:
     from .config import load_scenario, scenario_data
     from .controllers import resolve_controllers
     from .errors import ParameterError
-    from .report.operation import allan_files, write_allan
+    from .report.operation import allan_files, allan_text, write_allan
     from .report.studies import check_outputs
     from .studies.operation import DEFAULT_ALLAN_T_FINAL, allan_study, horizon_overrides
 
@@ -638,7 +639,7 @@ def _cmd_allan(args) -> int:
     finally:
         progress.clear()
     written = write_allan(out, study, force=args.force)
-    sys.stdout.write(study.to_text())
+    sys.stdout.write(allan_text(study))
     print(f"{len(controllers)} runs in {time.perf_counter() - start:.1f} s; wrote "
           f"{len(written)} files to {out}/")
     return EXIT_OK

@@ -31,6 +31,7 @@ import numpy as np
 
 from gyroctl import load_scenario
 from gyroctl.report.files import write_atomically
+from gyroctl.report.reproduction import reproduction_markdown, reproduction_rst
 from gyroctl.studies.reproduction import ReproductionReport, reproduction_report
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -117,7 +118,7 @@ def write_report(report: ReproductionReport, docs: Path, *, json_path: Path | No
     """Write the page and the figures under ``docs`` (and the optional forms)."""
     written = []
     page = docs / PAGE
-    _atomic_write(page, report.to_rst().encode())
+    _atomic_write(page, reproduction_rst(report).encode())
     written.append(page)
     for name, make in (("tracking_error.png", tracking_figure), ("omega_z.png", omega_figure)):
         path = docs / FIGURES / name
@@ -127,7 +128,7 @@ def write_report(report: ReproductionReport, docs: Path, *, json_path: Path | No
         _atomic_write(json_path, report.to_json().encode())
         written.append(json_path)
     if markdown_path is not None:
-        _atomic_write(markdown_path, report.to_markdown().encode())
+        _atomic_write(markdown_path, reproduction_markdown(report).encode())
         written.append(markdown_path)
     return written
 

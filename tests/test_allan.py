@@ -24,10 +24,10 @@ from gyroctl.allan import (
     BIAS_INSTABILITY_FACTOR,
     AllanResult,
     allan_deviation,
-    allan_figure,
     arw_to_deg_per_sqrt_h,
     rate_to_deg_per_h,
 )
+from gyroctl.report.figures import allan_figure
 
 # alpha of the power-law noise of the rate (freq) data: white FM 0, random-walk FM -2.
 WHITE, RANDOM_WALK = 0, -2

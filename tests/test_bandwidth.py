@@ -16,14 +16,14 @@ from scipy.integrate import solve_ivp
 from gyroctl import ParameterError
 from gyroctl.bandwidth import (
     HALF_POWER,
-    bandwidth_csv,
     bandwidth_hz,
     bandwidth_records,
-    bode_figure,
     frequency_response,
     half_power_bandwidth,
     sinusoid_response,
 )
+from gyroctl.report.figures import bode_figure
+from gyroctl.report.operation import bandwidth_csv
 
 TAU = 1.0 / (2.0 * math.pi)  # corner at 1 cycle per unit of t
 # fc itself is measured, and the lowest frequency is fc / 100 (gain 1 - 5e-5).

@@ -18,6 +18,7 @@ from gyroctl import (
     rho_bound,
 )
 from gyroctl.design import LYAPUNOV_RTOL
+from gyroctl.report.check import design_text
 
 EPS = np.finfo(float).eps
 CHECK_NAMES = [
@@ -126,7 +127,7 @@ def test_report_dict_for_a_singular_design(write_config):
 
 
 def test_text_report_has_a_line_per_check(preset):
-    text = check_design(preset).to_text()
+    text = design_text(check_design(preset))
     for name in CHECK_NAMES:
         assert any(line.split()[:2] == ["PASS", name] for line in text.splitlines()), name
     assert text.rstrip().endswith("all checks passed")

@@ -18,6 +18,7 @@ import gyroctl
 from gyroctl.cli import EXIT_DIVERGED, EXIT_USAGE, main
 from gyroctl.controllers import load_plugin, registry
 from gyroctl.errors import LawError, NonFiniteSignalError
+from gyroctl.report.operation import allan_text
 
 # Short runs of a law without a Jacobian or kernels: the notes are expected.
 pytestmark = [pytest.mark.filterwarnings("ignore::gyroctl.metrics.LowExcitationWarning"),
@@ -147,7 +148,7 @@ def test_bandwidth_and_allan_record_failed_laws(faulty, tmp_path):
     write_bandwidth(tmp_path / "bw", bw)
     allan = allan_study(_scenario("raise"), "faulty", t_final=100.0, workers=1)
     assert allan.failures["faulty"].startswith("faulty.update: the law's update failed")
-    assert "faulty.update" in allan.to_text()
+    assert "faulty.update" in allan_text(allan)
     write_allan(tmp_path / "allan", allan)
 
 

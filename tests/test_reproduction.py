@@ -24,6 +24,7 @@ from scripts_and_rst import load_script, rst_problems
 
 import gyroctl
 from gyroctl import ParameterError, load_scenario
+from gyroctl.report.reproduction import reproduction_markdown, reproduction_rst
 from gyroctl.studies.reproduction import (
     CONDITIONS,
     VERDICTS,
@@ -113,7 +114,7 @@ def test_transient_numbers_match_the_arrays(report):
 
 
 def test_outputs_contain_every_claim(report):
-    md, rst, js = report.to_markdown(), report.to_rst(), json.loads(report.to_json())
+    md, rst, js = reproduction_markdown(report), reproduction_rst(report), json.loads(report.to_json())
     rst_text = docutils.core.publish_doctree(
         rst, settings_overrides={"report_level": 5}).astext()
     assert [c["key"] for c in js["claims"]] == list(KEYS)
@@ -130,7 +131,7 @@ def test_outputs_contain_every_claim(report):
 
 
 def test_rst_parses_without_warnings(report):
-    assert rst_problems(report.to_rst()) == []
+    assert rst_problems(reproduction_rst(report)) == []
 
 
 def test_overshoot_and_rise_time():
@@ -167,7 +168,7 @@ def test_a_diverged_run_makes_its_claims_not_measurable(monkeypatch):
     rep = reproduction_report(s, t_final=0.5)
     assert set(rep.verdicts().values()) == {"not measurable"}
     assert all("failed" in c.reason for c in rep.claims)
-    assert rst_problems(rep.to_rst()) == []
+    assert rst_problems(reproduction_rst(rep)) == []
 
 
 def test_script_writes_the_page_and_figures(tmp_path):
@@ -176,7 +177,7 @@ def test_script_writes_the_page_and_figures(tmp_path):
     assert script.main(["--t-final", "0.5", "--docs", str(tmp_path), "--quiet",
                         "--json", str(out_json), "--markdown", str(out_md)]) == 0
     page = (tmp_path / "reproduction_report.rst").read_text()
-    assert page == reproduction_report(load_scenario("fei2012"), t_final=0.5).to_rst()
+    assert page == reproduction_rst(reproduction_report(load_scenario("fei2012"), t_final=0.5))
     for name in ("tracking_error.png", "omega_z.png"):
         assert (tmp_path / "_static" / "reproduction" / name).read_bytes()[:8] \
             == b"\x89PNG\r\n\x1a\n"
@@ -197,7 +198,7 @@ _NUMBER = re.compile(r"\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
 def _unrounded(x):
-    """``reproduction._f`` without the rounding: every digit of the fresh numbers."""
+    """``reproduction.short_number`` without the rounding: every digit of the fresh numbers."""
     if x is None:
         return "never"
     return "0" if x == 0.0 else repr(float(x))
@@ -238,6 +239,7 @@ def test_page_differences_catch_a_moved_number_and_changed_text():
 
 @pytest.mark.slow  # the reproduction's 20-unit runs again, ~13 s (CI runs it)
 def test_committed_page_is_current(monkeypatch):
+    import gyroctl.report.reproduction as report_module
     import gyroctl.studies.reproduction as reproduction_module
 
     committed = (ROOT / "docs" / "reproduction_report.rst").read_text()
@@ -245,8 +247,9 @@ def test_committed_page_is_current(monkeypatch):
     assert f"gyroctl {gyroctl.__version__}" in committed
     assert rst_problems(committed) == []
     # the fresh page with every digit: its numbers against the committed, rounded ones
-    monkeypatch.setattr(reproduction_module, "_f", _unrounded)
-    problems = page_differences(committed, reproduction_report().to_rst())
+    monkeypatch.setattr(reproduction_module, "_f", _unrounded)  # the claims' summaries
+    monkeypatch.setattr(report_module, "short_number", _unrounded)  # their measured rows
+    problems = page_differences(committed, reproduction_rst(reproduction_report()))
     assert not problems, (
         "docs/reproduction_report.rst is out of date: run "
         "`python scripts/make_reproduction_report.py` and commit the result; "

@@ -29,6 +29,7 @@ from gyroctl.report.figures import (
     plot_parameter_error_comparison,
     plot_tracking_comparison,
 )
+from gyroctl.report.studies import comparison_csv, comparison_markdown, comparison_text
 from gyroctl.studies.compare import COLUMNS, LEAST_SQUARES, compare
 from gyroctl.studies.conditions import (
     CONDITIONS,
@@ -69,7 +70,7 @@ def study(scenario):
 
 
 def parse_csv_value(column: str, text: str):
-    """The inverse of Comparison.to_csv's cell format."""
+    """The inverse of comparison_csv's cell format."""
     if column in STRING_COLUMNS:
         return text or None
     if text == "":
@@ -228,7 +229,7 @@ def test_verdicts_pick_the_smaller_value(study):
 
 
 def test_csv_reads_back_as_the_rows(study):
-    reader = csv.DictReader(io.StringIO(study.to_csv()))
+    reader = csv.DictReader(io.StringIO(comparison_csv(study)))
     assert reader.fieldnames == list(COLUMNS)
     parsed = [{k: parse_csv_value(k, v) for k, v in row.items()} for row in reader]
     assert parsed == study.rows()  # exact: numbers are written with repr
@@ -246,7 +247,7 @@ def test_json_reads_back_as_the_rows(study):
 
 
 def test_markdown_table_holds_the_rows_to_four_digits(study):
-    md = study.to_markdown()
+    md = comparison_markdown(study)
     parsed = parse_markdown_table(md, "Results")
     rows = study.rows()
     assert len(parsed) == len(rows)
@@ -268,7 +269,7 @@ def test_markdown_table_holds_the_rows_to_four_digits(study):
 
 
 def test_text_table_is_compact_and_complete(study):
-    text = study.to_text()
+    text = comparison_text(study)
     lines = text.splitlines()
     assert max(map(len, lines)) <= 100
     assert lines[0] == f"gyroctl compare: benchmark, t_final = {T:g}"
@@ -304,7 +305,7 @@ def test_a_diverging_controller_is_recorded_not_raised(scenario):
         assert v["values"]["sliding"] is None
     # the formats still read back
     assert json.loads(study.to_json())["rows"] == study.rows()
-    assert "diverged at t = " in study.to_text()
+    assert "diverged at t = " in comparison_text(study)
 
 
 def test_compare_validates_its_arguments(scenario, raises_field):
@@ -347,7 +348,7 @@ def test_held_and_undisturbed_runs_report_no_bound(study):
         held = r["condition"] in ("disturbed", "both")
         assert r["crb_note"] == NO_BOUND["held" if held else "undisturbed"]
         assert all(r[f"crb_{p}"] is None and r[f"crb_ratio_{p}"] is None for p in THETA_NAMES)
-    text = study.to_text()
+    text = comparison_text(study)
     assert "disturbed n/a: held disturbance, no finite bound" in text
     assert "nominal   n/a: no noise (undisturbed), no finite bound" in text
 
@@ -376,6 +377,6 @@ def test_white_runs_report_the_bound_of_their_own_record(white_study):
     assert_allclose(ls["crb_ratio_omega_z"], abs(ls_error) / bound["omega_z"], rtol=1e-12)
     assert law["crb_note"] == "exact-state bound"
     assert rows[("nominal", "adaptive")]["crb_note"] == NO_BOUND["undisturbed"]
-    text = white_study.to_text()
+    text = comparison_text(white_study)
     assert f"disturbed adaptive      {bound['omega_z']:>10.3g}" in text
-    assert "Cramer-Rao (exact state)" in white_study.to_markdown()
+    assert "Cramer-Rao (exact state)" in comparison_markdown(white_study)

@@ -1,16 +1,22 @@
-"""Figures of a simulation, after the paper's Figs 4-11.
+"""Figures of a simulation, after the paper's Figs 4-11, and of the operation studies.
 
 Only this module imports matplotlib, and lazily. Every function takes ``ax=`` (or
-creates a figure) and returns the figure.
+creates a figure) and returns the figure. :func:`bode_figure` draws a rate-bandwidth
+study's frequency responses (:mod:`gyroctl.bandwidth`), :func:`allan_figure` an Allan
+deviation (:mod:`gyroctl.allan`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import _checks
+from ..allan import BIAS_INSTABILITY_FACTOR, AllanResult
+from ..bandwidth import HALF_POWER, check_responses, half_power_bandwidth
+from ..errors import ParameterError
 from ..plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -30,6 +36,8 @@ __all__ = [
     "plot_omega_comparison",
     "plot_parameter_error_comparison",
     "COMPARISON_FIGURES",
+    "bode_figure",
+    "allan_figure",
 ]
 
 def _title(result: SimulationResult) -> str:
@@ -466,3 +474,112 @@ COMPARISON_FIGURES = {
     "omega_z": plot_omega_comparison,
     "parameter_errors": plot_parameter_error_comparison,
 }
+
+
+# ------------------------------------------------------------------ operation studies
+
+def bode_figure(responses: Mapping[str, object], title: str = "Rate estimate: frequency "
+                "response", ax=None):
+    """Bode plot of each law's measured response overlaid, -3 dB points marked.
+
+    Drawn by :func:`control.bode_plot` with the frequency in Hz; each law's
+    bandwidth is an ``x`` on its magnitude curve (at ``1/sqrt(2)`` of its
+    reference gain).
+
+    Parameters
+    ----------
+    responses : mapping of str to control.FrequencyResponseData
+        Label (a law's name) -> its measured response.
+    title : str
+        The figure's title.
+    ax : array of Axes, shape (2, 1), optional
+        Magnitude and phase axes; a new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    ParameterError
+        For an empty mapping or a value that is not a frequency response.
+    """
+    import control
+
+    responses = check_responses(responses)
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7, 5.5), layout="tight")
+        ax = fig.subplots(2, 1, sharex=True, squeeze=False)
+    ax = np.asarray(ax).reshape(2, 1)
+    cplt = control.bode_plot(list(responses.values()), Hz=True, ax=ax,
+                             label=list(responses), title=title)
+    mag = ax[0, 0]
+    for k, r in enumerate(responses.values()):
+        bw = half_power_bandwidth(r)
+        if bw.hz is not None:
+            color = cplt.lines[0, 0][k].get_color()
+            mag.plot([bw.hz], [bw.reference_gain * HALF_POWER], ls="none", marker="x",
+                     ms=9, mew=2, color=color, label=f"-3 dB: {bw.hz:.3g} Hz")
+    mag.legend(fontsize="small")
+    return cplt.figure
+
+
+def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviation of the "
+                 "rate estimate", ax=None):
+    """``sigma(tau)`` of each law overlaid (log-log), with its ARW line and BI marker.
+
+    The dashed line is ``N / sqrt(tau)`` over the fitted region extended to
+    ``tau = 1 s`` (where it reads ``N``); the marker is ``sigma_min`` (hollow when
+    the minimum sits at the largest tau, an upper bound of ``B``).
+
+    Parameters
+    ----------
+    results : mapping of str to AllanResult
+        Label (a law's name) -> its Allan deviation.
+    title : str
+        The axes' title.
+    ax : Axes, optional
+        Where to draw; a new figure when omitted.
+
+    Returns
+    -------
+    Figure
+        The figure drawn on.
+
+    Raises
+    ------
+    ParameterError
+        If ``results`` is empty or holds something else than :class:`AllanResult`.
+    """
+    if not results:
+        raise ParameterError("results", "expected at least one AllanResult")
+    for name, res in results.items():
+        _checks.instance(f"results[{name!r}]", res, AllanResult)
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(7, 4.5), layout="tight")
+        ax = fig.subplots()
+    fig = ax.figure
+    for name, res in results.items():
+        (line,) = ax.loglog(res.tau_s, res.adev_rad_s, marker=".", lw=1.0, label=name)
+        color = line.get_color()
+        if res.arw_rad_per_sqrt_s is not None:
+            lo, hi = res.arw_tau_range_s
+            span = np.geomspace(min(lo, 1.0), max(hi, 1.0), 20)
+            ax.loglog(span, res.arw_rad_per_sqrt_s / np.sqrt(span), ls="--", lw=0.8,
+                      color=color, label=f"{name}: N = {res.arw_deg_per_sqrt_h:.3g} deg/sqrt(h)")
+        bound = " (upper bound)" if res.minimum_at_end else ""
+        ax.loglog([res.tau_at_minimum_s], [res.bias_instability_rad_s * BIAS_INSTABILITY_FACTOR],
+                  ls="none", marker="o", ms=7, color=color,
+                  markerfacecolor="none" if res.minimum_at_end else color,
+                  label=f"{name}: B = {res.bias_instability_deg_per_h:.3g} deg/h{bound}")
+    ax.set_xlabel("averaging time tau (s)")
+    ax.set_ylabel("Allan deviation sigma(tau) (rad/s)")
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize="small")
+    return fig

@@ -1,29 +1,108 @@
-"""The files of the operation studies: the rate bandwidth and the Allan deviation.
+"""The tables and files of the operation studies: the rate bandwidth and the Allan deviation.
 
-Written as every study is (:mod:`gyroctl.report.studies`): the folder is checked for
-the whole set before any run, each file is rendered in memory, then all are written
-atomically.
+:func:`bandwidth_text` and :func:`allan_text` are what ``gyroctl bandwidth`` and
+``gyroctl allan`` print. The files are written as every study is
+(:mod:`gyroctl.report.studies`): the folder is checked for the whole set before any
+run, each file is rendered in memory, then all are written atomically.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import _checks
+from ..bandwidth import bandwidth_rows
 from ..config import scenario_to_toml
+from .figures import allan_figure, bode_figure
 from .files import write_atomically
 from .studies import _png, check_outputs
+from .tables import csv_text
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..studies.operation import AllanStudy, RateBandwidth
 
-__all__ = ["bandwidth_files", "write_bandwidth", "allan_files", "write_allan"]
+__all__ = ["bandwidth_text", "bandwidth_csv", "bandwidth_files", "write_bandwidth",
+           "allan_text", "allan_files", "write_allan"]
 
 _BANDWIDTH = ("bandwidth.json", "bandwidth.csv", "bandwidth_bode.png",
               "bandwidth_study.json", "bandwidth_scenario.toml")
 _ALLAN = ("allan.json", "allan.csv", "allan.png", "allan_scenario.toml")
+
+
+def bandwidth_csv(responses: Mapping[str, object]) -> str:
+    """:func:`gyroctl.bandwidth.bandwidth_rows` as CSV text (``bandwidth.csv``).
+
+    Parameters
+    ----------
+    responses : mapping of str to control.FrequencyResponseData
+        Label (a law's name) -> its measured response.
+
+    Returns
+    -------
+    str
+        A header ``law,frequency_hz,gain,phase_deg,bandwidth_hz`` and the rows.
+
+    Raises
+    ------
+    ParameterError
+        As for :func:`gyroctl.bandwidth.bandwidth_records`.
+    """
+    return csv_text(bandwidth_rows(responses),
+                    ["law", "frequency_hz", "gain", "phase_deg", "bandwidth_hz"])
+
+
+def bandwidth_text(study: RateBandwidth) -> str:
+    """What ``gyroctl bandwidth`` prints: the bandwidth of each law and its run time.
+
+    Parameters
+    ----------
+    study : RateBandwidth
+        From :func:`gyroctl.studies.operation.rate_bandwidth`.
+
+    Returns
+    -------
+    str
+    """
+    lines = [f"rate bandwidth: {study.scenario.name}, condition {study.condition}, "
+             f"test sine {study.amplitude_rad_s:g} rad/s about the base rate"]
+    for law, bw in study.bandwidth.items():
+        value = f"{bw.hz:.4g} Hz" if bw.hz is not None else f"not found ({bw.reason})"
+        lines.append(f"  {law:<10} -3 dB bandwidth {value}  "
+                     f"({study.run_seconds.get(law, float('nan')):.1f} s of runs)")
+    lines += [f"  {law:<10} {why}" for law, why in study.failures.items()]
+    return "\n".join(lines) + "\n"
+
+
+def allan_text(study: AllanStudy) -> str:
+    """What ``gyroctl allan`` prints: angle random walk and bias instability per law.
+
+    Parameters
+    ----------
+    study : AllanStudy
+        From :func:`gyroctl.studies.operation.allan_study`.
+
+    Returns
+    -------
+    str
+    """
+    sim = study.scenario.simulation
+    lines = [f"Allan deviation of the rate estimate: {study.scenario.name}, "
+             f"t_final = {sim.t_final:g} ({sim.t_final / study.scenario.plant.w0:g} s), "
+             f"after t = {study.transient:g}",
+             f"  {'law':<10} {'ARW (deg/sqrt h)':>17} {'bias inst. (deg/h)':>19} "
+             f"{'at tau (s)':>11} {'mean error (rad/s)':>19}"]
+    for law, r in study.results.items():
+        arw = "-" if r.arw_deg_per_sqrt_h is None else f"{r.arw_deg_per_sqrt_h:.4g}"
+        bi = f"{r.bias_instability_deg_per_h:.4g}" + ("*" if r.minimum_at_end else "")
+        lines.append(f"  {law:<10} {arw:>17} {bi:>19} {r.tau_at_minimum_s:>11.4g} "
+                     f"{study.mean_error_rad_s[law]:>19.4g}")
+    lines += [f"  {law:<10} {why}" for law, why in study.failures.items()]
+    if any(r.minimum_at_end for r in study.results.values()):
+        lines.append("  * the deviation still falls at the largest tau: an upper bound")
+    return "\n".join(lines) + "\n"
 
 
 def bandwidth_files(out: str | os.PathLike) -> list[Path]:
@@ -85,8 +164,6 @@ def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,
     OutputError
         If ``out`` is unusable or (without ``force``) an output exists.
     """
-    from ..bandwidth import bandwidth_csv, bode_figure
-
     out = Path(out)
     check_outputs(out, bandwidth_files(out), force)
     title = (f"Rate estimate: frequency response ({study.scenario.name}, "
@@ -124,9 +201,6 @@ def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = Fals
     OutputError
         If ``out`` is unusable or (without ``force``) an output exists.
     """
-    from ..allan import allan_figure
-    from .tables import csv_text
-
     out = Path(out)
     check_outputs(out, allan_files(out), force)
     rows = [{"law": law, "tau_s": float(tau), "adev_rad_s": float(sigma)}

@@ -1,9 +1,12 @@
-"""The files of the comparison and Monte Carlo studies, and their text tables.
+"""The tables and files of the comparison and Monte Carlo studies.
 
-:func:`write_comparison` and :func:`write_monte_carlo` write a study atomically, as
-:mod:`gyroctl.report.files` does for single runs: every file is rendered in memory
-first, then written to a temporary file and renamed into place; the folder is
-checked for every file of the set before any run (:func:`check_outputs`).
+:func:`comparison_text`, :func:`comparison_markdown` and :func:`comparison_csv`
+render a :class:`~gyroctl.studies.compare.Comparison`, :func:`monte_carlo_text` a
+:class:`~gyroctl.studies.montecarlo.MonteCarloResult`. :func:`write_comparison` and
+:func:`write_monte_carlo` write a study atomically, as :mod:`gyroctl.report.files`
+does for single runs: every file is rendered in memory first, then written to a
+temporary file and renamed into place; the folder is checked for every file of the
+set before any run (:func:`check_outputs`).
 """
 
 from __future__ import annotations
@@ -16,8 +19,9 @@ from typing import TYPE_CHECKING
 
 from .. import _checks
 from ..config import Scenario, scenario_to_toml
-from ..information import THETA_NAMES
+from ..information import THETA_NAMES, bound_reason
 from ..plant import PARAMETER_NAMES
+from ..studies.compare import COLUMNS, LEAST_SQUARES
 from ..studies.conditions import CONDITIONS
 from .files import OutputError, check_writable, write_atomically
 from .tables import csv_text, fixed_cell, markdown_records
@@ -26,8 +30,159 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..studies.compare import Comparison
     from ..studies.montecarlo import MonteCarloResult
 
-__all__ = ["MONTE_CARLO_KEY_METRICS", "comparison_files", "check_outputs",
+__all__ = ["MONTE_CARLO_KEY_METRICS", "comparison_text", "comparison_markdown",
+           "comparison_csv", "comparison_files", "check_outputs",
            "write_comparison", "monte_carlo_text", "monte_carlo_files", "write_monte_carlo"]
+
+_OTHER_PARAMETERS = tuple(p for p in PARAMETER_NAMES if p != "omega_z")
+
+
+# ------------------------------------------------------------------ comparison tables
+
+def comparison_csv(comparison: Comparison) -> str:
+    """The comparison's rows as CSV: a header of :data:`~gyroctl.studies.compare.COLUMNS`,
+    one line per row (``comparison.csv``).
+
+    Numbers are written with ``repr`` (so they read back exactly), ``None`` as an
+    empty field and booleans as ``true``/``false``.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        The study (:func:`gyroctl.studies.compare.compare`).
+
+    Returns
+    -------
+    str
+        CSV text (``\\n`` line ends).
+    """
+    return csv_text(comparison.table, COLUMNS)
+
+
+def comparison_markdown(comparison: Comparison) -> str:
+    """A Markdown report: settings, the conditions, the full table, the verdicts
+    (``comparison.md``).
+
+    Parameters
+    ----------
+    comparison : Comparison
+        The study (:func:`gyroctl.studies.compare.compare`).
+
+    Returns
+    -------
+    str
+        Markdown text; numbers in the table to 4 significant digits, ``n/a`` for
+        missing values.
+    """
+    c = comparison
+    lines = [f"# gyroctl compare: {c.scenario}", "",
+             f"Horizon t_final = {c.t_final:g} (non-dimensional); controllers: "
+             f"{', '.join(c.controllers)}; least-squares rows identify the plant "
+             "from each controller's closed-loop data.", "", "## Conditions", ""]
+    lines += markdown_records([_condition_summary(cond, c.scenarios[cond])
+                              for cond in c.conditions])
+    lines += ["", "## Results", ""]
+    lines += markdown_records(c.table, COLUMNS)
+    lines += ["", "## Verdicts", ""]
+    lines += markdown_records(
+        [{"condition": v["condition"], "criterion": v["criterion"],
+          "metric": v["metric"], **v["values"], "best": v["best"], "ratio": v["ratio"]}
+         for v in c.verdicts()])
+    return "\n".join(lines) + "\n"
+
+
+def comparison_text(comparison: Comparison) -> str:
+    """The table printed by ``gyroctl compare``: a compact subset, within 100 columns.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        The study (:func:`gyroctl.studies.compare.compare`).
+
+    Returns
+    -------
+    str
+        A header, one line per row, the information bound, the verdicts, and a
+        legend of the columns.
+    """
+    c = comparison
+    head = (f"{'condition':<9} {'method':<12} {'rms e_x':>9} {'rms e_y':>9} "
+            f"{'wz est.':>10} {'err wz':>8} {'t5% wz':>7} {'err p max':>9} "
+            f"{'rms |u|':>9} {'wall s':>6}")
+    lines = [f"gyroctl compare: {c.scenario}, t_final = {c.t_final:g}", head,
+             "-" * len(head)]
+    for r in c.table:
+        method = _method(r)
+        if r["status"] != "ok":
+            when = ("" if r["divergence_time"] is None
+                    else f" at t = {r['divergence_time']:.4g}")
+            lines.append(f"{r['condition']:<9} {method:<12} {r['status']}{when}")
+            continue
+        others = [r[f"final_rel_err_{p}"] for p in _OTHER_PARAMETERS]
+        others = [v for v in others if v is not None]
+        cells = ((r["rms_e_x"], 9, 3), (r["rms_e_y"], 9, 3), (r["omega_z_estimate"], 10, 5),
+                 (r["final_rel_err_omega_z"], 8, 2), (r["settle_5pct_omega_z"], 7, 3),
+                 (max(others) if others else None, 9, 2), (r["rms_u_norm"], 9, 3),
+                 (r["wall_time_s"], 6, 2))
+        lines.append(f"{r['condition']:<9} {method:<12} "
+                     + " ".join(fixed_cell(v, w, d) for v, w, d in cells))
+    lines += _bound_text(c)
+    lines += ["", "better (smaller) per condition:"]
+    for v in c.verdicts():
+        ratio = "" if v["ratio"] is None else f" (x {v['ratio']:.3g})"
+        lines.append(f"  {v['condition']:<9} {v['criterion']:<8} "
+                     f"{v['best'] or 'n/a'}{ratio}")
+    omega = c.truth[c.conditions[0]].omega_z  # never perturbed (uncertainty)
+    lines += ["",
+              "rms e_x, e_y: RMS tracking error on the last 10 % of the horizon; "
+              "wz est.: final omega_z",
+              f"estimate (truth {omega:.5g}); err wz, err p max: final relative error "
+              "of omega_z and the",
+              "largest of the other six; t5% wz: time omega_z settles into 5 %; "
+              "-: never or n/a;",
+              "LS(c): least squares on c's closed-loop data. Every column is in "
+              "comparison.csv."]
+    return "\n".join(lines) + "\n"
+
+
+def _method(row: dict) -> str:
+    """A row's method as the text table shows it: the law, or ``LS(<law>)``."""
+    return row["method"] if row["method"] != LEAST_SQUARES else f"LS({row['data']})"
+
+
+def _bound_text(c: Comparison) -> list[str]:
+    # omega_z's bound per run; a condition without a bound is one line, its reason.
+    lines = ["", "information bound of omega_z (Cramer-Rao, from each run's own state "
+             "record):", f"{'condition':<9} {'method':<13} {'crb wz':>10} "
+             f"{'|err wz|/crb':>12}"]
+    for cond in c.conditions:
+        reason = bound_reason(c.scenarios[cond])
+        if reason is not None:
+            lines.append(f"{cond:<9} {reason}")
+            continue
+        for r in c.table:
+            if r["condition"] != cond or r["status"] != "ok":
+                continue
+            lines.append(f"{cond:<9} {_method(r):<13} {fixed_cell(r['crb_omega_z'], 10)} "
+                         f"{fixed_cell(r['crb_ratio_omega_z'], 12)}")
+    return lines
+
+
+def _condition_summary(condition: str, scenario: Scenario) -> dict:
+    u, d = scenario.uncertainty, scenario.disturbance
+    if not d.active:
+        disturbance = "none"
+    elif d.kind == "white":
+        disturbance = (f"white, matched psd {d.psd:g} (held steps of {d.hold:g}), "
+                       f"unmatched std {d.unmatched_std:g} (seed {d.seed})")
+    else:
+        disturbance = (f"held, matched std {d.matched_std:g}, unmatched std "
+                       f"{d.unmatched_std:g}, hold {d.hold:g} (seed {d.seed})")
+    return {"condition": condition,
+            "true plant": (f"drawn within +-{100 * u.fraction:g} % (seed {u.seed})"
+                           if u.enabled and u.fraction > 0.0 else "nominal"),
+            "disturbance": disturbance,
+            "information bound": bound_reason(scenario) or "Cramer-Rao (exact state)"}
 
 
 # ------------------------------------------------------------------ Monte Carlo tables
@@ -253,8 +408,8 @@ def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: S
     check_outputs(out, _every_comparison_file(out), force)
     if scenario.simulation.t_final != comparison.t_final:
         scenario = scenario.with_overrides({"simulation": {"t_final": comparison.t_final}})
-    rendered = [(out / "comparison.md", comparison.to_markdown().encode("utf-8")),
-                (out / "comparison.csv", comparison.to_csv().encode("utf-8")),
+    rendered = [(out / "comparison.md", comparison_markdown(comparison).encode("utf-8")),
+                (out / "comparison.csv", comparison_csv(comparison).encode("utf-8")),
                 (out / "comparison.json", comparison.to_json().encode("utf-8")),
                 (out / "comparison_scenario.toml", scenario_to_toml(scenario).encode("utf-8"))]
     if plots:

@@ -15,7 +15,8 @@ diverges in a condition is recorded as ``diverged`` in the table (robustness is
 what the study measures) rather than stopping the study; a design that cannot be
 built at all stops it before any run.
 
-The study's files, and those of a Monte Carlo study, are written by
+The study returns data (:class:`Comparison`, with its JSON form); its tables (text,
+Markdown, CSV) and files, and those of a Monte Carlo study, are written by
 :mod:`gyroctl.report.studies`.
 """
 
@@ -35,10 +36,9 @@ from ..config import Scenario, scenario_from_dict
 from ..controllers import get_controller, resolve_controllers
 from ..controllers.registry import ensure_registered, plugin_files
 from ..errors import DivergenceError, LawError, ParameterError
-from ..information import THETA_NAMES, RunBound, bound_reason, run_bound
+from ..information import THETA_NAMES, RunBound, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
-from ..report.tables import csv_text, fixed_cell, markdown_records
 from ..simulation import build_closed_loop, run_closed_loop, simulate, work_estimate
 from ..uncertainty import draw_true_plant
 from .conditions import (
@@ -54,8 +54,6 @@ __all__ = ["COLUMNS", "LEAST_SQUARES", "Comparison", "compare"]
 
 #: Method name of the least-squares rows (the ``data`` column names the run).
 LEAST_SQUARES = "least-squares"
-
-_OTHER_PARAMETERS = tuple(p for p in PARAMETER_NAMES if p != "omega_z")
 
 #: Columns of :meth:`Comparison.rows`, in order.
 COLUMNS = (
@@ -232,125 +230,6 @@ class Comparison:
             ``json.loads(c.to_json())["rows"] == c.rows()``.
         """
         return _checks.json_text(self.to_dict()) + "\n"  # non-finite as null, flagged
-
-    def to_csv(self) -> str:
-        """The rows as CSV: a header of :data:`COLUMNS`, one line per row.
-
-        Numbers are written with ``repr`` (so they read back exactly), ``None`` as an
-        empty field and booleans as ``true``/``false``.
-
-        Returns
-        -------
-        str
-            CSV text (``\\n`` line ends).
-        """
-        return csv_text(self.table, COLUMNS)
-
-    def to_markdown(self) -> str:
-        """A Markdown report: settings, the conditions, the full table, the verdicts.
-
-        Returns
-        -------
-        str
-            Markdown text; numbers in the table to 4 significant digits, ``n/a``
-            for missing values.
-        """
-        lines = [f"# gyroctl compare: {self.scenario}", "",
-                 f"Horizon t_final = {self.t_final:g} (non-dimensional); controllers: "
-                 f"{', '.join(self.controllers)}; least-squares rows identify the plant "
-                 "from each controller's closed-loop data.", "", "## Conditions", ""]
-        lines += markdown_records([_condition_summary(c, self.scenarios[c])
-                                  for c in self.conditions])
-        lines += ["", "## Results", ""]
-        lines += markdown_records(self.table, COLUMNS)
-        lines += ["", "## Verdicts", ""]
-        lines += markdown_records(
-            [{"condition": v["condition"], "criterion": v["criterion"],
-              "metric": v["metric"], **v["values"], "best": v["best"], "ratio": v["ratio"]}
-             for v in self.verdicts()])
-        return "\n".join(lines) + "\n"
-
-    def to_text(self) -> str:
-        """The table printed by ``gyroctl compare``: a compact subset, within 100 columns.
-
-        Returns
-        -------
-        str
-            A header, one line per row, the verdicts, and a legend of the columns.
-        """
-        head = (f"{'condition':<9} {'method':<12} {'rms e_x':>9} {'rms e_y':>9} "
-                f"{'wz est.':>10} {'err wz':>8} {'t5% wz':>7} {'err p max':>9} "
-                f"{'rms |u|':>9} {'wall s':>6}")
-        lines = [f"gyroctl compare: {self.scenario}, t_final = {self.t_final:g}", head,
-                 "-" * len(head)]
-        for r in self.table:
-            method = r["method"] if r["method"] != LEAST_SQUARES else f"LS({r['data']})"
-            if r["status"] != "ok":
-                when = ("" if r["divergence_time"] is None
-                        else f" at t = {r['divergence_time']:.4g}")
-                lines.append(f"{r['condition']:<9} {method:<12} {r['status']}{when}")
-                continue
-            others = [r[f"final_rel_err_{p}"] for p in _OTHER_PARAMETERS]
-            others = [v for v in others if v is not None]
-            cells = ((r["rms_e_x"], 9, 3), (r["rms_e_y"], 9, 3), (r["omega_z_estimate"], 10, 5),
-                     (r["final_rel_err_omega_z"], 8, 2), (r["settle_5pct_omega_z"], 7, 3),
-                     (max(others) if others else None, 9, 2), (r["rms_u_norm"], 9, 3),
-                     (r["wall_time_s"], 6, 2))
-            lines.append(f"{r['condition']:<9} {method:<12} "
-                         + " ".join(fixed_cell(v, w, d) for v, w, d in cells))
-        lines += self._bound_text()
-        lines += ["", "better (smaller) per condition:"]
-        for v in self.verdicts():
-            ratio = "" if v["ratio"] is None else f" (x {v['ratio']:.3g})"
-            lines.append(f"  {v['condition']:<9} {v['criterion']:<8} "
-                         f"{v['best'] or 'n/a'}{ratio}")
-        omega = self.truth[self.conditions[0]].omega_z  # never perturbed (uncertainty)
-        lines += ["",
-                  "rms e_x, e_y: RMS tracking error on the last 10 % of the horizon; "
-                  "wz est.: final omega_z",
-                  f"estimate (truth {omega:.5g}); err wz, err p max: final relative error "
-                  "of omega_z and the",
-                  "largest of the other six; t5% wz: time omega_z settles into 5 %; "
-                  "-: never or n/a;",
-                  "LS(c): least squares on c's closed-loop data. Every column is in "
-                  "comparison.csv."]
-        return "\n".join(lines) + "\n"
-
-
-    def _bound_text(self) -> list[str]:
-        # omega_z's bound per run; a condition without a bound is one line, its reason.
-        lines = ["", "information bound of omega_z (Cramer-Rao, from each run's own state "
-                 "record):", f"{'condition':<9} {'method':<13} {'crb wz':>10} "
-                 f"{'|err wz|/crb':>12}"]
-        for cond in self.conditions:
-            reason = bound_reason(self.scenarios[cond])
-            if reason is not None:
-                lines.append(f"{cond:<9} {reason}")
-                continue
-            for r in self.table:
-                if r["condition"] != cond or r["status"] != "ok":
-                    continue
-                method = r["method"] if r["method"] != LEAST_SQUARES else f"LS({r['data']})"
-                lines.append(f"{cond:<9} {method:<13} {fixed_cell(r['crb_omega_z'], 10)} "
-                             f"{fixed_cell(r['crb_ratio_omega_z'], 12)}")
-        return lines
-
-
-def _condition_summary(condition: str, scenario: Scenario) -> dict:
-    u, d = scenario.uncertainty, scenario.disturbance
-    if not d.active:
-        disturbance = "none"
-    elif d.kind == "white":
-        disturbance = (f"white, matched psd {d.psd:g} (held steps of {d.hold:g}), "
-                       f"unmatched std {d.unmatched_std:g} (seed {d.seed})")
-    else:
-        disturbance = (f"held, matched std {d.matched_std:g}, unmatched std "
-                       f"{d.unmatched_std:g}, hold {d.hold:g} (seed {d.seed})")
-    return {"condition": condition,
-            "true plant": (f"drawn within +-{100 * u.fraction:g} % (seed {u.seed})"
-                           if u.enabled and u.fraction > 0.0 else "nominal"),
-            "disturbance": disturbance,
-            "information bound": bound_reason(scenario) or "Cramer-Rao (exact state)"}
 
 
 def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,

@@ -209,22 +209,6 @@ class RateBandwidth:
                 "frequencies_hz": list(self.frequencies_hz),
                 "engine": self.scenario.simulation.engine, "run_seconds": self.run_seconds}
 
-    def to_text(self) -> str:
-        """A short table: the bandwidth of each law and its gain at each frequency.
-
-        Returns
-        -------
-        str
-        """
-        lines = [f"rate bandwidth: {self.scenario.name}, condition {self.condition}, "
-                 f"test sine {self.amplitude_rad_s:g} rad/s about the base rate"]
-        for law, bw in self.bandwidth.items():
-            value = f"{bw.hz:.4g} Hz" if bw.hz is not None else f"not found ({bw.reason})"
-            lines.append(f"  {law:<10} -3 dB bandwidth {value}  "
-                         f"({self.run_seconds.get(law, float('nan')):.1f} s of runs)")
-        lines += [f"  {law:<10} {why}" for law, why in self.failures.items()]
-        return "\n".join(lines) + "\n"
-
 
 def _task(scenario: Scenario, **fields) -> dict:
     """A worker's task: the scenario as plain data, the registered laws, ``fields``."""
@@ -514,29 +498,6 @@ class AllanStudy:
         return {**{law: {**r.to_dict(), "mean_error_rad_s": self.mean_error_rad_s[law]}
                    for law, r in self.results.items()},
                 **{law: {"failure": why} for law, why in self.failures.items()}}
-
-    def to_text(self) -> str:
-        """A short table: angle random walk and bias instability per law.
-
-        Returns
-        -------
-        str
-        """
-        sim = self.scenario.simulation
-        lines = [f"Allan deviation of the rate estimate: {self.scenario.name}, "
-                 f"t_final = {sim.t_final:g} ({sim.t_final / self.scenario.plant.w0:g} s), "
-                 f"after t = {self.transient:g}",
-                 f"  {'law':<10} {'ARW (deg/sqrt h)':>17} {'bias inst. (deg/h)':>19} "
-                 f"{'at tau (s)':>11} {'mean error (rad/s)':>19}"]
-        for law, r in self.results.items():
-            arw = "-" if r.arw_deg_per_sqrt_h is None else f"{r.arw_deg_per_sqrt_h:.4g}"
-            bi = f"{r.bias_instability_deg_per_h:.4g}" + ("*" if r.minimum_at_end else "")
-            lines.append(f"  {law:<10} {arw:>17} {bi:>19} {r.tau_at_minimum_s:>11.4g} "
-                         f"{self.mean_error_rad_s[law]:>19.4g}")
-        lines += [f"  {law:<10} {why}" for law, why in self.failures.items()]
-        if any(r.minimum_at_end for r in self.results.values()):
-            lines.append("  * the deviation still falls at the largest tau: an upper bound")
-        return "\n".join(lines) + "\n"
 
 
 def _allan_task(task: dict) -> dict:
