@@ -44,7 +44,7 @@ from gyroctl.controllers.sliding import design_sliding_gains, sliding_block
 from gyroctl.disturbance import held_disturbance
 from gyroctl.matching import ideal_gain
 from gyroctl.simulation import build_closed_loop, run_closed_loop
-from gyroctl.systems import disturbance_system
+from gyroctl.systems import disturbance_block
 
 CASES = ("adaptive-nominal", "adaptive-disturbed", "sliding-nominal", "sliding-disturbed")
 
@@ -92,7 +92,7 @@ def straightforward(scenario: gyroctl.Scenario, controller: str):
         xc = np.concatenate([K0.reshape(8), np.zeros(2)])
     counter = [0]
     _counted(ctrl, counter)
-    loop = control.interconnect([gyro, reference, disturbance_system(held), ctrl],
+    loop = control.interconnect([gyro, reference, disturbance_block(held).nlsys(), ctrl],
                                 inplist=[], outlist=list(gyroctl.STATE_NAMES))
     x0 = np.concatenate([sim.x0, ref.state(0.0), xc])
     max_step = scenario.disturbance.hold if held is not None else np.inf
@@ -174,7 +174,7 @@ def monte_carlo_throughput(n_runs: int, hold: float, t_final: float, n_straight:
     straight_rate = n_straight / (time.perf_counter() - t0)
     t0 = time.perf_counter()
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        list(pool.map(_mc_task, [(scenario.source, seed) for seed in range(n_runs)]))
+        list(pool.map(_mc_task, [(scenario.to_dict(), seed) for seed in range(n_runs)]))
     rate = n_runs / (time.perf_counter() - t0)
     print(f"\nMonte Carlo, sliding disturbed, {t_final:g} time units:"
           f" straightforward {straight_rate:.4f} runs/s ({n_straight} runs one after another),"

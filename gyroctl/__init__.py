@@ -19,8 +19,8 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "AllanResult", "allan_deviation",
     ),
     "bandwidth": (
-        "Bandwidth", "SinusoidResponse", "bandwidth_hz", "bandwidth_records", "bandwidth_rows",
-        "frequency_response", "half_power_bandwidth", "sinusoid_response",
+        "Bandwidth", "SinusoidResponse", "bandwidth_hz", "frequency_response",
+        "half_power_bandwidth", "sinusoid_response",
     ),
     "baseline": (
         "DEFAULT_FILTER_POLE", "LeastSquaresEstimate", "RecursiveEstimate",
@@ -28,7 +28,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "recursive_least_squares",
     ),
     "blocks": (
-        "Block", "FusedSystem", "NumericalJacobianWarning", "fuse",
+        "Block",
     ),
     "check": (
         "Check", "DesignReport", "check_design",
@@ -93,13 +93,17 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "ENGINES", "SOLVER_METHODS", "SimulationSettings",
     ),
     "simulation": (
-        "ClosedLoop", "build_closed_loop", "run_closed_loop", "simulate",
+        "simulate",
     ),
     "studies.compare": (
         "Comparison", "compare",
     ),
     "studies.montecarlo": (
         "MonteCarloResult", "monte_carlo", "run_seeds",
+    ),
+    "studies.operation": (
+        "AllanStudy", "RateBandwidth", "SampleTimeLimit", "allan_study", "rate_bandwidth",
+        "sample_time_limit",
     ),
     "studies.reproduction": (
         "ReproductionReport", "reproduction_report",
@@ -125,49 +129,48 @@ def _package_version() -> str:
     except PackageNotFoundError:  # pragma: no cover - running from a source tree
         return "0+unknown"
 
+
+# Grouped by task, as docs/reference.rst is. Engine internals (the fused system, the
+# closed loop's build and run steps) and the writers (tables, figures, files, in
+# gyroctl.report) stay in their modules.
 __all__ = [
-    # the model: plant, reference, matching
+    # the scenario: configuration, presets and the settings of each section
+    "Scenario", "PRESETS", "load_scenario", "scenario_from_dict", "scenario_to_toml",
+    "SimulationSettings", "SOLVER_METHODS", "ENGINES", "DisturbanceSettings",
+    "UncertaintySettings", "RateSettings", "RATE_PROFILES", "SensingSettings",
+    "ControllerSettings",
+    # the model: plant, reference, matching, disturbance, uncertainty, rate, sensing
     "GyroParameters", "NondimensionalParameters", "ReferenceModel", "STATE_NAMES",
     "INPUT_NAMES", "PARAMETER_NAMES", "plant_matrices", "plant_state_space",
     "MatchingResult", "matching_gain", "ideal_gain", "estimates_from_gain",
-    "parameters_from_gain",
-    # design
+    "parameters_from_gain", "HeldDisturbance", "held_disturbance", "draw_true_plant",
+    "RateProfile", "rate_profile", "SensingNoise", "sensing_noise",
+    # design and its checks
     "place_gain", "solve_lyapunov", "is_hurwitz", "rho_bound", "Check", "DesignReport",
     "check_design",
-    # identification laws (controllers)
-    "Controller", "DesignContext", "SectionKey", "register_controller",
-    "unregister_controller", "get_controller", "controller_names", "resolve_controllers",
-    "load_plugin", "GAIN_STATE_NAMES", "ESTIMATE_NAMES", "REFERENCE_NAMES",
-    "estimate_vector", "AdaptiveSettings", "AdaptiveDesign", "design_adaptive_gains",
-    "SlidingSettings", "SlidingDesign", "design_sliding_gains", "CompositeSettings",
-    "CompositeDesign",
-    # simulation
-    "Block", "FusedSystem", "fuse", "NumericalJacobianWarning", "ClosedLoop",
-    "build_closed_loop", "run_closed_loop",
-    "simulate", "SimulationSettings", "SOLVER_METHODS", "ENGINES", "DisturbanceSettings",
-    "HeldDisturbance", "held_disturbance", "UncertaintySettings", "draw_true_plant",
-    # the gyroscope in operation: a time-varying rate, sensing noise, a sampled controller
-    "RateSettings", "RateProfile", "RATE_PROFILES", "rate_profile", "SensingSettings",
-    "SensingNoise", "sensing_noise", "ControllerSettings",
+    # simulate
+    "simulate",
     # results and metrics
     "SimulationResult", "Estimates", "RunMetrics", "run_metrics", "rms_tracking_error",
     "LowExcitationWarning",
-    # the gyroscope in operation: rate tracking, Allan deviation, information bound,
-    # bandwidth
-    "RateTracking", "rate_tracking_error", "correlation_delay", "AllanResult",
-    "allan_deviation", "THETA_NAMES", "fisher_information",
-    "cramer_rao_bound", "efficiency", "SinusoidResponse", "sinusoid_response",
-    "frequency_response", "Bandwidth", "half_power_bandwidth", "bandwidth_hz",
-    "bandwidth_records", "bandwidth_rows",
-    # baseline
-    "DEFAULT_FILTER_POLE", "LeastSquaresEstimate", "RecursiveEstimate",
-    "filtered_regression", "identify_from_result", "least_squares_identify",
-    "recursive_least_squares",
     # studies
     "Comparison", "compare", "MonteCarloResult", "monte_carlo", "run_seeds",
-    "ReproductionReport", "reproduction_report",
-    # configuration
-    "Scenario", "PRESETS", "load_scenario", "scenario_from_dict", "scenario_to_toml",
+    "ReproductionReport", "reproduction_report", "RateBandwidth", "rate_bandwidth",
+    "AllanStudy", "allan_study", "SampleTimeLimit", "sample_time_limit",
+    # analysis: rate tracking, Allan deviation, information bound, bandwidth, baseline
+    "RateTracking", "rate_tracking_error", "correlation_delay", "AllanResult",
+    "allan_deviation", "THETA_NAMES", "fisher_information", "cramer_rao_bound",
+    "efficiency", "SinusoidResponse", "sinusoid_response", "frequency_response",
+    "Bandwidth", "half_power_bandwidth", "bandwidth_hz", "DEFAULT_FILTER_POLE",
+    "LeastSquaresEstimate", "RecursiveEstimate", "filtered_regression",
+    "identify_from_result", "least_squares_identify", "recursive_least_squares",
+    # identification laws and their registry (what a plug-in law is written with)
+    "Controller", "DesignContext", "SectionKey", "register_controller",
+    "unregister_controller", "get_controller", "controller_names", "resolve_controllers",
+    "load_plugin", "Block", "GAIN_STATE_NAMES", "ESTIMATE_NAMES", "REFERENCE_NAMES",
+    "estimate_vector", "AdaptiveSettings", "AdaptiveDesign", "design_adaptive_gains",
+    "SlidingSettings", "SlidingDesign", "design_sliding_gains", "CompositeSettings",
+    "CompositeDesign",
     # errors
     "GyroctlError", "ConfigError", "ParameterError", "DesignError", "MatchingError",
     "DivergenceError", "WorkBudgetError",

@@ -286,11 +286,6 @@ class Scenario:
         out.update({s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _TAIL})
         return out
 
-    @property
-    def source(self) -> dict:
-        """Deprecated alias of :meth:`to_dict`."""
-        return self.to_dict()
-
     def with_overrides(self, overrides: dict) -> Scenario:
         """A new scenario: this one with ``overrides`` (``{section: {key: value}}``) merged.
 

@@ -1,6 +1,7 @@
-"""The open-loop subsystems as python-control ``NonlinearIOSystem`` objects.
+"""The open-loop subsystems as blocks (:class:`gyroctl.blocks.Block`).
 
-Signals are named so that :func:`control.interconnect` wires them by name:
+Signals are named so that :func:`gyroctl.blocks.fuse` and, through
+:meth:`~gyroctl.blocks.Block.nlsys`, :func:`control.interconnect` wire them by name:
 
 - plant ``gyro``: inputs ``ux, uy`` (control), ``fm1, fm2`` (matched disturbance),
   ``fu1 .. fu4`` (unmatched disturbance); states and outputs ``x, x_dot, y, y_dot``;
@@ -12,7 +13,6 @@ Signals are named so that :func:`control.interconnect` wires them by name:
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,19 +31,13 @@ from .rate import RateProfile
 from .reference import ReferenceModel
 from .sensing import MEASURED_NAMES, SensingNoise
 
-if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
-    import control
-
 __all__ = [
     "MATCHED_NAMES",
     "UNMATCHED_NAMES",
     "REFERENCE_NAMES",
     "plant_block",
-    "plant_system",
     "reference_block",
-    "reference_system",
     "disturbance_block",
-    "disturbance_system",
     "sensor_block",
     "divergence_reason",
 ]
@@ -207,39 +201,6 @@ def divergence_reason(largest: float, divergence_bound: float) -> str:
     return f"|state| = {largest:.3g} > divergence_bound = {divergence_bound:g}"
 
 
-def plant_system(params: NondimensionalParameters, *, divergence_bound: float = np.inf,
-                 label: str = "closed loop", name: str = "gyro") -> control.NonlinearIOSystem:
-    """The gyroscope ``X' = A X + B (u + fm) + fu`` as a ``NonlinearIOSystem``.
-
-    Parameters
-    ----------
-    params : NondimensionalParameters
-        The *true* plant.
-    divergence_bound : float
-        The right-hand side raises :class:`~gyroctl.errors.DivergenceError` when a
-        state is not finite or exceeds this in magnitude.
-    label : str
-        Name of the controller, for the divergence message.
-    name : str
-        Name of the subsystem.
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-        :func:`plant_block` as a system.
-
-    Examples
-    --------
-    >>> from gyroctl import NondimensionalParameters
-    >>> p = NondimensionalParameters(0.01, 0.01, 0.002, 355.3, 532.9, 70.99, 0.1)
-    >>> sys = plant_system(p)
-    >>> sys.ninputs, sys.nstates, sys.noutputs
-    (8, 4, 4)
-    """
-    return plant_block(params, divergence_bound=divergence_bound, label=label,
-                       name=name).nlsys()
-
-
 def reference_block(reference: ReferenceModel, name: str = "reference", *,
                     integrated: bool = True) -> Block:
     """The reference model (eq 6) as a block with outputs ``xm, xm_dot, ym, ym_dot``.
@@ -291,26 +252,6 @@ def reference_block(reference: ReferenceModel, name: str = "reference", *,
     return Block(name, inputs=(), states=(), outputs=REFERENCE_NAMES, output=output)
 
 
-def reference_system(reference: ReferenceModel, name: str = "reference", *,
-                     integrated: bool = False) -> control.NonlinearIOSystem:
-    """:func:`reference_block` as a ``NonlinearIOSystem`` (closed form by default).
-
-    Parameters
-    ----------
-    reference : ReferenceModel
-        The reference trajectory's amplitudes and frequencies.
-    name : str
-        Name of the subsystem.
-    integrated : bool
-        See :func:`reference_block`.
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-    """
-    return reference_block(reference, name, integrated=integrated).nlsys()
-
-
 def disturbance_block(held: HeldDisturbance | None, name: str = "disturbance") -> Block:
     """A static block whose outputs are ``fm (2), fu (4)`` of the held sequence.
 
@@ -345,21 +286,3 @@ def disturbance_block(held: HeldDisturbance | None, name: str = "disturbance") -
 
     return Block(name, inputs=(), states=(), outputs=MATCHED_NAMES + UNMATCHED_NAMES,
                  output=output, params={"hold_index": None})
-
-
-def disturbance_system(held: HeldDisturbance | None,
-                       name: str = "disturbance") -> control.NonlinearIOSystem:
-    """:func:`disturbance_block` as a ``NonlinearIOSystem``.
-
-    Parameters
-    ----------
-    held : HeldDisturbance or None
-        ``None`` gives a zero disturbance.
-    name : str
-        Name of the subsystem.
-
-    Returns
-    -------
-    control.NonlinearIOSystem
-    """
-    return disturbance_block(held, name).nlsys()

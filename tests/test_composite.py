@@ -143,7 +143,7 @@ def test_jacobian_check_detects_a_wrong_entry():
 @pytest.mark.parametrize("preset", ["fei2012-identify", "benchmark-identify"])
 def test_gamma_zero_is_the_adaptive_law(preset):
     base = gyroctl.load_scenario(preset)
-    adaptive = base.source["adaptive"]
+    adaptive = base.to_dict()["adaptive"]
     sections = dict(NOMINAL, simulation=dict(TIGHTER, t_final=2.0, n_points=201))
     composite = {"poles": adaptive["poles"], "Q": adaptive["Q"], "M": adaptive["M"],
                  "gamma": 0.0, "filter_pole": 20.0}

@@ -54,7 +54,7 @@ def test_the_two_presets_differ_only_in_the_plant(fei2012, benchmark):
     assert fei2012 != benchmark
     for section in DOCUMENTED_KEYS:
         if section != "plant":
-            assert fei2012.source[section] == benchmark.source[section], section
+            assert fei2012.to_dict()[section] == benchmark.to_dict()[section], section
 
 
 def test_default_preset_is_fei2012(fei2012):
@@ -71,7 +71,7 @@ def test_a_config_sets_a_subset_and_the_rest_comes_from_the_preset(fei2012, writ
     assert s.plant.replace(omega_z=5.0) == fei2012.plant
     assert_array_equal(s.sliding.lambda_, fei2012.sliding.lambda_)
     for section in ("reference", "adaptive", "simulation", "disturbance", "uncertainty"):
-        assert s.source[section] == fei2012.source[section], section
+        assert s.to_dict()[section] == fei2012.to_dict()[section], section
     assert s != fei2012
     assert s.name == "fei2012 + mine.toml"
 
@@ -85,7 +85,7 @@ def test_benchmark_with_overrides(benchmark, write_config):
     assert_array_equal(s.adaptive.M, 2000.0 * np.eye(2))
     assert_array_equal(s.adaptive.Q, benchmark.adaptive.Q)
     for section in ("reference", "sliding", "simulation", "disturbance", "uncertainty"):
-        assert s.source[section] == benchmark.source[section], section
+        assert s.to_dict()[section] == benchmark.to_dict()[section], section
 
 
 @pytest.mark.parametrize("section, gain", [("adaptive", "Kf"), ("sliding", "Ke")])
@@ -94,7 +94,7 @@ def test_poles_in_a_config_override_the_preset_gain(section, gain, fei2012, writ
     settings = getattr(s, section)
     assert getattr(settings, gain) is None
     assert len(settings.poles) == 4
-    assert gain not in s.source[section]
+    assert gain not in s.to_dict()[section]
     # The other keys of the section still come from the preset.
     assert_array_equal(settings.M, getattr(fei2012, section).M)
 

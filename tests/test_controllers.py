@@ -20,6 +20,7 @@ from gyroctl.cli import main
 from gyroctl.config import scenario_from_dict
 from gyroctl.controllers import load_plugin
 from gyroctl.metrics import LowExcitationWarning
+from gyroctl.simulation import build_closed_loop, run_closed_loop
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "custom_controller.py"
 
@@ -95,8 +96,8 @@ def test_numerical_jacobian_gives_the_same_trajectory():
     # numerically. LSODA's Jacobian only steers Newton's iteration, so both runs meet
     # rtol 1e-6 and agree to a few times that of max|X| (measured 4e-7).
     scenario = gyroctl.load_scenario("benchmark")
-    exact = gyroctl.build_closed_loop(scenario, "adaptive", 2.0)
-    numeric = gyroctl.build_closed_loop(scenario, "adaptive", 2.0)
+    exact = build_closed_loop(scenario, "adaptive", 2.0)
+    numeric = build_closed_loop(scenario, "adaptive", 2.0)
     ctrl = dataclasses.replace(numeric.blocks[-1], name="adaptive_fd", update_jacobian=None,
                                output_jacobian=None)
     with pytest.warns(NumericalJacobianWarning, match="adaptive_fd"):
@@ -105,8 +106,8 @@ def test_numerical_jacobian_gives_the_same_trajectory():
     J_fd = numeric.fused.jacobian(0.3, exact.x0 + 0.1)
     # central differences: truncation ~ h^2 f''' with h = eps^(1/3) ~ 6e-6, relative
     assert_allclose(J_fd, J_exact, rtol=1e-6, atol=1e-6 * np.abs(J_exact).max())
-    a = gyroctl.run_closed_loop(exact)
-    b = gyroctl.run_closed_loop(numeric)
+    a = run_closed_loop(exact)
+    b = run_closed_loop(numeric)
     assert_allclose(b.X[-1], a.X[-1], rtol=0, atol=1e-4 * np.abs(a.X).max())
 
 
@@ -115,8 +116,8 @@ def test_replace_edits_survive_everywhere():
     s2 = dataclasses.replace(s, adaptive=dataclasses.replace(s.adaptive, M=5.0))
     assert np.array_equal(s2.adaptive.M, 5.0 * np.eye(2))
     assert s2 != s
-    assert np.array_equal(gyroctl.build_closed_loop(s2, "adaptive").design.M, 5.0 * np.eye(2))
-    assert np.array_equal(gyroctl.build_closed_loop(s2, "adaptive", t_final=1.0).design.M,
+    assert np.array_equal(build_closed_loop(s2, "adaptive").design.M, 5.0 * np.eye(2))
+    assert np.array_equal(build_closed_loop(s2, "adaptive", t_final=1.0).design.M,
                           5.0 * np.eye(2))
     again = gyroctl.config.tomllib.loads(gyroctl.scenario_to_toml(s2))
     assert scenario_from_dict(again) == s2

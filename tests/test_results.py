@@ -26,7 +26,7 @@ ROUNDOFF = 1e-12
 
 
 def scenario_for(controller: str) -> gyroctl.Scenario:
-    data = copy.deepcopy(gyroctl.load_scenario("benchmark").source)
+    data = copy.deepcopy(gyroctl.load_scenario("benchmark").to_dict())
     gains = {"adaptive": {"poles": [-1.0, -2.0, -3.0, -4.0], "M": 100.0},
              "sliding": {"poles": [-1.0, -2.0, -3.0, -4.0], "rho": 5.0, "epsilon": 0.5,
                          "M": 1.0}}[controller]

@@ -48,7 +48,7 @@ GLOBAL_ERROR_FACTOR = 100.0
 
 def make_scenario(preset: str = "benchmark", **sections: dict) -> gyroctl.Scenario:
     """``preset`` with the keys of ``sections`` replaced (a given gain replaces poles)."""
-    data = copy.deepcopy(gyroctl.load_scenario(preset).source)
+    data = copy.deepcopy(gyroctl.load_scenario(preset).to_dict())
     for section, table in sections.items():
         if {"Kf", "Ke", "poles"} & set(table):
             for key in ("Kf", "Ke", "poles"):
@@ -294,7 +294,7 @@ def test_agreement_check_detects_a_wrong_model(sensitivity_run, wrong):
         shift = 1
     else:
         sections = {"adaptive": MODERATE_ADAPTIVE,
-                    "simulation": dict(scenario.source["simulation"])}
+                    "simulation": dict(scenario.to_dict()["simulation"])}
         if wrong == "no disturbance":
             sections["disturbance"] = UNDISTURBED
         else:

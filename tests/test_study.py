@@ -121,7 +121,7 @@ def test_conditions_differ_as_documented(study, scenario):
         # everything else is the scenario's: the same gains, reference and solver settings
         for c in CONDITIONS:
             for section in ("plant", "reference", "adaptive", "sliding"):
-                assert r[c].scenario.source[section] == scenario.source[section]
+                assert r[c].scenario.to_dict()[section] == scenario.to_dict()[section]
             assert r[c].scenario.simulation.t_final == T
         # the conditions' runs really differ
         assert not np.array_equal(r["nominal"].X, r["disturbed"].X)

@@ -28,9 +28,9 @@ from gyroctl.systems import (
     MATCHED_NAMES,
     REFERENCE_NAMES,
     UNMATCHED_NAMES,
-    disturbance_system,
-    plant_system,
-    reference_system,
+    disturbance_block,
+    plant_block,
+    reference_block,
 )
 
 B = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [0.0, 1.0]])
@@ -63,14 +63,14 @@ POINTS = [(float(t), RNG_POINTS.normal(size=4) * [1, 7, 1, 6], RNG_POINTS.normal
 
 
 def test_plant_signal_names(benchmark_plant):
-    sys = plant_system(benchmark_plant)
+    sys = plant_block(benchmark_plant).nlsys()
     assert sys.input_labels == ["ux", "uy", *MATCHED_NAMES, *UNMATCHED_NAMES]
     assert sys.state_labels == STATES and sys.output_labels == STATES
 
 
 @pytest.mark.parametrize("t, x, u", POINTS)
 def test_plant_right_hand_side_is_eq5_with_disturbance(benchmark_plant, t, x, u):
-    sys = plant_system(benchmark_plant)
+    sys = plant_block(benchmark_plant).nlsys()
     A = plant_matrix(benchmark_plant)
     expected = A @ x + B @ (u[0:2] + u[2:4]) + u[4:8]
     scale = magnitude((A, x), (B, np.abs(u[0:2]) + np.abs(u[2:4])), (np.eye(4), u[4:8]))
@@ -79,7 +79,7 @@ def test_plant_right_hand_side_is_eq5_with_disturbance(benchmark_plant, t, x, u)
 
 
 def test_plant_raises_divergence_beyond_the_bound(benchmark_plant):
-    sys = plant_system(benchmark_plant, divergence_bound=10.0, label="adaptive")
+    sys = plant_block(benchmark_plant, divergence_bound=10.0, label="adaptive").nlsys()
     sys.dynamics(0.5, [10.0, -10.0, 0.0, 0.0], np.zeros(8))  # at the bound: still fine
     with pytest.raises(DivergenceError, match="adaptive controller diverged at t = 0.5") as info:
         sys.dynamics(0.5, [0.0, 10.5, 0.0, 0.0], np.zeros(8))
@@ -93,7 +93,7 @@ def test_plant_raises_divergence_beyond_the_bound(benchmark_plant):
 
 def test_reference_outputs_closed_form_of_eq6(benchmark):
     ref = benchmark.reference
-    sys = reference_system(ref)
+    sys = reference_block(ref, integrated=False).nlsys()
     assert sys.nstates == 0 and sys.ninputs == 0
     assert sys.output_labels == list(REFERENCE_NAMES)
     assert_array_equal(sys.output(0.0, [], []), ref.initial_state())
@@ -104,7 +104,7 @@ def test_reference_outputs_closed_form_of_eq6(benchmark):
 
 def test_reference_satisfies_xm_dot_equals_am_xm(benchmark):
     ref = benchmark.reference
-    sys = reference_system(ref)
+    sys = reference_block(ref, integrated=False).nlsys()
     h = 1e-4
     # Central difference: truncation h**2/6 max|Xm'''| <= h**2/6 a w**4, plus the
     # round-off eps max|Xm| / h of the difference quotient.
@@ -125,13 +125,13 @@ def held():
 
 
 def test_no_disturbance_is_zero():
-    sys = disturbance_system(None)
+    sys = disturbance_block(None).nlsys()
     assert sys.output_labels == list(MATCHED_NAMES + UNMATCHED_NAMES) and sys.nstates == 0
     assert_array_equal(sys.output(0.3, [], []), np.zeros(6))
 
 
 def test_disturbance_is_held_on_each_interval(held):
-    sys = disturbance_system(held)
+    sys = disturbance_block(held).nlsys()
     assert held.n_holds == 10
     for k in range(held.n_holds):
         value = np.concatenate([held.matched[k], held.unmatched[k]])
@@ -145,7 +145,7 @@ def test_disturbance_is_held_on_each_interval(held):
 def test_hold_index_parameter_selects_the_interval(held):
     # A solver segment [k h, (k+1) h] passes hold_index = k so that its right end
     # still sees interval k, not the next one.
-    sys = disturbance_system(held)
+    sys = disturbance_block(held).nlsys()
     boundary = 0.3
     assert_array_equal(sys.output(boundary, [], []),
                        np.concatenate([held.matched[3], held.unmatched[3]]))
