@@ -254,6 +254,7 @@ def compiling(law: str) -> bool:
     Parameters
     ----------
     law : str
+        The law's name.
 
     Returns
     -------
@@ -324,6 +325,7 @@ def release(law: str) -> None:
     Parameters
     ----------
     law : str
+        The law's name.
     """
     try:
         os.unlink(_lock_path(law))
