@@ -306,12 +306,16 @@ def start_background(laws: Sequence[str], plugins: Sequence[str] = ()) -> list[s
         return []
     argv = [sys.executable, "-m", "gyroctl._warm_child"]
     for plugin in plugins:
-        argv += ["--plugin", str(plugin)]
+        argv += ["--plugin", os.path.abspath(plugin)]
     env = dict(os.environ, **{MODE_VARIABLE: "wait"})
+    # Started in the directory that holds this gyroctl package, so that ``-m`` imports
+    # this very package (not one in the user's current directory): numba's cache is
+    # kept per source file.
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     try:
         subprocess.Popen(argv + started, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL, env=env, start_new_session=True,
-                         close_fds=True)
+                         close_fds=True, cwd=here)
     except OSError:
         for law in started:
             release(law)
