@@ -65,12 +65,21 @@ def test_a_fresh_lock_marks_a_compile_under_way(monkeypatch, tmp_path):
 
 
 def _simulate(tmp_path: Path, mode: str, out: str) -> tuple[subprocess.CompletedProcess, dict]:
+    # The console script, from a directory holding another package named gyroctl (a
+    # user's checkout, say): the background compile must fill the cache of the
+    # gyroctl that runs, not import the one in the working directory.
+    decoy = tmp_path / "work"
+    (decoy / "gyroctl").mkdir(parents=True, exist_ok=True)
+    (decoy / "gyroctl" / "__init__.py").write_text("raise ImportError('the decoy')\n")
+    script = Path(sys.executable).with_name("gyroctl")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), TMPDIR=str(tmp_path),
-               PYTHONPATH=str(ROOT), **{warmup.MODE_VARIABLE: mode})
+               **{warmup.MODE_VARIABLE: mode})
+    env.pop("PYTHONPATH", None)
+    argv = [str(script)] if script.exists() else [sys.executable, "-m", "gyroctl"]
     proc = subprocess.run(
-        [sys.executable, "-m", "gyroctl", "simulate", "--controller", "adaptive",
-         "--t-final", "1", "--no-plots", "--out", str(tmp_path / out)],
-        capture_output=True, text=True, env=env, timeout=300)
+        argv + ["simulate", "--controller", "adaptive", "--t-final", "1", "--no-plots",
+                "--out", str(tmp_path / out)],
+        capture_output=True, text=True, env=env, timeout=300, cwd=decoy)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / out / "adaptive_summary.json").read_text())
     return proc, summary
