@@ -266,6 +266,21 @@ class GyroParameters:
             omega_z=self.omega_z / w0,
         )
 
+    @property
+    def force_scale(self) -> float:
+        """Newtons per unit of non-dimensional force: ``m w0**2 q0`` [N].
+
+        A control or disturbance force ``u`` of eqs (3)-(4) is ``u * force_scale`` N.
+
+        Examples
+        --------
+        >>> p = GyroParameters(m=1.8e-7, dxx=1.8e-6, dyy=1.8e-6, dxy=3.6e-7,
+        ...                    kxx=63.955, kyy=95.92, kxy=12.779, omega_z=100.0)
+        >>> p.force_scale  # 1.8e-7 kg (1000 rad/s)^2 1e-6 m
+        1.8e-07
+        """
+        return self.m * self.w0**2 * self.q0
+
     def as_dict(self) -> dict[str, float]:
         """All fields as a plain dict."""
         return dataclasses.asdict(self)

@@ -36,7 +36,8 @@ from .errors import HorizonError, ParameterError
 from .kernels import rate_offset
 
 __all__ = ["RATE_PROFILES", "RateSettings", "RateProfile", "rate_profile",
-           "read_rate_table", "MAX_TABLE_ROWS", "MAX_TABLE_BYTES", "SAMPLES_PER_PERIOD"]
+           "read_rate_table", "MAX_TABLE_ROWS", "MAX_TABLE_BYTES", "SAMPLES_PER_PERIOD",
+           "model_rate_limit"]
 
 #: The profiles ``[rate] profile`` may name.
 RATE_PROFILES = ("constant", "step", "ramp", "sine", "table")
@@ -394,6 +395,32 @@ def rate_profile(settings: RateSettings, omega_z: float, w0: float) -> RateProfi
     return RateProfile(base=base, breaks=breaks, a=a, b=b, amplitude=amplitude, omega=omega)
 
 
+def model_rate_limit(wx2: float, wy2: float) -> float:
+    """The largest ``|Omega_z| / w0`` under which the plant's model holds.
+
+    The model neglects the centrifugal terms ``Omega_z^2 x, Omega_z^2 y`` of the
+    rotating frame: they stay below 1 % of the stiffness while ``|Omega_z|`` is at
+    most ``0.1 sqrt(min(wx2, wy2))`` (the rule :func:`check_rate` applies).
+
+    Parameters
+    ----------
+    wx2, wy2 : float
+        The nominal plant's scaled stiffnesses, ``> 0``.
+
+    Returns
+    -------
+    float
+        The limit, non-dimensional (times ``w0`` for rad/s).
+
+    Examples
+    --------
+    >>> round(model_rate_limit(355.3, 532.9), 4)
+    1.885
+    """
+    return _MAX_RATE_FRACTION * math.sqrt(min(_checks.positive("wx2", wx2),
+                                               _checks.positive("wy2", wy2)))
+
+
 def check_rate(profile: RateProfile, settings: RateSettings, wx2: float, wy2: float,
                t_final: float) -> None:
     """Refuse a profile under which the plant's model is not valid.
@@ -422,7 +449,7 @@ def check_rate(profile: RateProfile, settings: RateSettings, wx2: float, wy2: fl
     if not settings.varies:
         return
     low, high = profile.extremes(t_final)
-    limit = _MAX_RATE_FRACTION * math.sqrt(min(wx2, wy2))
+    limit = model_rate_limit(wx2, wy2)
     largest = max(abs(low), abs(high))
     if largest > limit:
         key = {"step": "step_to", "ramp": "slope", "sine": "amplitude",

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -263,16 +264,28 @@ def _prepare_engines(tasks: list[dict]) -> None:
     with warmup.planned(steps):
         for law, scenario in first.items():
             if scenario.simulation.engine == "compiled":
-                build_closed_loop(scenario, law)
+                loop = build_closed_loop(scenario, law)
+                if loop.sample_time and loop.compiled is not None and not scenario.rate.varies:
+                    _compile_sampled_walk(scenario, law)
 
 
-def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> list[dict]:
-    """``function`` over ``tasks``: in this process (``workers == 1``, or capped to 1) or a
-    process pool of at most one worker per CPU and per task."""
+def _compile_sampled_walk(scenario: Scenario, law: str) -> None:
+    """Compile the sampled loop's walk for ``law`` here by a run of a few samples: numba
+    cannot cache it on disk (:mod:`gyroctl.sampled`), and forked workers inherit it."""
+    from ..simulation import simulate
+
+    Ts = scenario.controller.sample_time
+    simulate(scenario.with_overrides({"simulation": {"t_final": 8 * Ts, "n_points": 2}}), law)
+
+
+def _run_tasks(function, tasks: list[dict], workers: int | None, progress,
+               executor: Executor | None = None) -> list[dict]:
+    """``function`` over ``tasks``: in this process (``workers == 1``, or capped to 1), a
+    process pool of at most one worker per CPU and per task, or ``executor``'s workers."""
     if workers is not None:
         workers = _checks.worker_count("workers", workers, len(tasks))
     _prepare_engines(tasks)
-    if workers == 1:
+    if workers == 1 and executor is None:
         out = []
         for i, task in enumerate(tasks):
             out.append(function(task))
@@ -281,7 +294,7 @@ def _run_tasks(function, tasks: list[dict], workers: int | None, progress) -> li
         return out
     from .montecarlo import _execute
 
-    return _execute(iter(tasks), len(tasks), None, workers, progress, function)
+    return _execute(iter(tasks), len(tasks), executor, workers, progress, function)
 
 
 def _workers(workers: int | None) -> int | None:
@@ -336,7 +349,8 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
                    engine: str | None = "compiled", settle: float | None = None,
                    workers: int | None = None,
                    progress: Callable[[int, int], None] | None = None,
-                   work: Callable[[float, str], None] | None = None) -> RateBandwidth:
+                   work: Callable[[float, str], None] | None = None,
+                   executor: Executor | None = None) -> RateBandwidth:
     """The frequency response of each law's rate estimate to a sinusoidal rate.
 
     For each frequency ``f`` the plant turns at ``Omega_0 + a sin(2 pi f t)``; each
@@ -376,6 +390,9 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
         Called before any run as ``work(steps, what)`` with the solver steps all the
         runs need at least (:func:`gyroctl.simulation.work_estimate`); it may raise to
         refuse them (the command line's :func:`gyroctl.simulation.check_work`).
+    executor : concurrent.futures.Executor, optional
+        Run the runs on it (a Dask client's ``get_executor()``) instead of a pool of
+        ``workers`` processes.
 
     Returns
     -------
@@ -431,7 +448,7 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
              f"{sum(T for _, T, _ in runs) / len(freqs):.3g} time units on average")
     tasks = [_task(base, law=law, frequency=f, amplitude=amplitude, settle=settle)
              for law in laws for f in freqs]
-    outcomes = iter(_run_tasks(_bandwidth_task, tasks, workers, progress))
+    outcomes = iter(_run_tasks(_bandwidth_task, tasks, workers, progress, executor))
     responses, bandwidth, fits, seconds, failures = {}, {}, {}, {}, {}
     for law in laws:
         fits[law], seconds[law] = [], 0.0
@@ -523,7 +540,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
                 t_final: float | None = None, transient: float | None = None,
                 engine: str | None = "compiled", workers: int | None = None,
                 progress: Callable[[int, int], None] | None = None,
-                work: Callable[[float, str], None] | None = None) -> AllanStudy:
+                work: Callable[[float, str], None] | None = None,
+                executor: Executor | None = None) -> AllanStudy:
     """The overlapping Allan deviation of each law's rate estimate in a long run.
 
     One run per law on ``scenario`` as given (its disturbance and sensing noise are
@@ -551,6 +569,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         Called as ``progress(done, total)`` after each law's run.
     work : callable, optional
         Called before any run as ``work(steps, what)`` (as in :func:`rate_bandwidth`).
+    executor : concurrent.futures.Executor, optional
+        Run the runs on it instead of a pool of ``workers`` processes.
 
     Returns
     -------
@@ -596,7 +616,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     if work is not None:
         work(len(laws) * _work(run), f"{len(laws)} run(s) of {T:g} time units")
     tasks = [_task(run, law=law, transient=t0) for law in laws]
-    outcomes = dict(zip(laws, _run_tasks(_allan_task, tasks, _workers(workers), progress),
+    outcomes = dict(zip(laws, _run_tasks(_allan_task, tasks, _workers(workers), progress,
+                                      executor),
                         strict=True))
     done = {law: o for law, o in outcomes.items() if "failure" not in o}
     return AllanStudy(scenario=run, transient=t0,
