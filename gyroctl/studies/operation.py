@@ -696,15 +696,14 @@ class SampleTimeLimit:
 def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float
                      ) -> tuple[bool, str]:
     from ..errors import DivergenceError, WorkBudgetError
-    from ..metrics import relative_error, rms_tracking_error
+    from ..metrics import relative_error
     from ..simulation import simulate
 
     try:
         r = simulate(scenario.with_overrides({"controller": {"sample_time": Ts}}), law)
     except (DivergenceError, WorkBudgetError) as exc:
         return False, f"diverged: {exc}"
-    e = rms_tracking_error(r.t, r.e)
-    reference = float(np.sqrt(np.mean(np.sum(r.Xm**2, axis=1))))
+    e, reference = _tracking(r)
     if not e <= _TRACKING_FRACTION * reference:
         return False, (f"tracking lost: rms error {e:.3g} > {_TRACKING_FRACTION:g} of the "
                        f"reference's rms {reference:.3g}")
@@ -717,6 +716,15 @@ def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float
 #: "Tracking stable": the RMS tracking error over the last 10 % of the horizon at most
 #: this fraction of the reference's RMS.
 _TRACKING_FRACTION = 0.1
+
+
+def _tracking(result) -> tuple[float, float]:
+    """The RMS tracking error over the last 10 % of ``result`` and the reference's RMS
+    (tracking holds while the first is at most :data:`_TRACKING_FRACTION` of the second)."""
+    from ..metrics import rms_tracking_error
+
+    return (rms_tracking_error(result.t, result.e),
+            float(np.sqrt(np.mean(np.sum(result.Xm**2, axis=1)))))
 
 
 def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float = 0.01,
