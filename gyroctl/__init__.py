@@ -98,6 +98,9 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     "studies.compare": (
         "Comparison", "compare",
     ),
+    "studies.datasheet": (
+        "Datasheet", "datasheet", "datasheet_conditions",
+    ),
     "studies.montecarlo": (
         "MonteCarloResult", "monte_carlo", "run_seeds",
     ),
@@ -157,6 +160,7 @@ __all__ = [
     "Comparison", "compare", "MonteCarloResult", "monte_carlo", "run_seeds",
     "ReproductionReport", "reproduction_report", "RateBandwidth", "rate_bandwidth",
     "AllanStudy", "allan_study", "SampleTimeLimit", "sample_time_limit",
+    "Datasheet", "datasheet", "datasheet_conditions",
     # analysis: rate tracking, Allan deviation, information bound, bandwidth, baseline
     "RateTracking", "rate_tracking_error", "correlation_delay", "AllanResult",
     "allan_deviation", "THETA_NAMES", "fisher_information", "cramer_rao_bound",

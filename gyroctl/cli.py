@@ -163,6 +163,22 @@ def _parser() -> _Parser:
                     help="time units left out at the start (default: 10 %% of the horizon)")
     _add_operation_options(al)
 
+    ds = sub.add_parser("datasheet", help="the gyroscope's datasheet under its own noise "
+                        "(300 K, pick-off noise, a digital controller): range, scale factor, "
+                        "bias, bandwidth, ARW, bias instability, noise density, turn-on, force")
+    _add_scenario_options(ds)
+    ds.add_argument("--controller", default="all", metavar="NAMES",
+                    help="identification law(s) (default: all registered laws)")
+    ds.add_argument("--quick", action="store_true",
+                    help="fewer rates and shorter runs (CI, docs: about a minute)")
+    ds.add_argument("--workers", metavar="W",
+                    help="worker processes (default: one per CPU, at most one per CPU and "
+                    "per run; 1 runs in this process)")
+    ds.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
+    ds.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    ds.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
     sub.add_parser("controllers", help="list the registered identification laws")
 
     pr = sub.add_parser("presets", help="list the shipped presets, or show one as TOML")
@@ -645,6 +661,53 @@ def _cmd_allan(args) -> int:
     return EXIT_OK
 
 
+def _cmd_datasheet(args) -> int:
+    import shlex
+    import time
+
+    from .controllers import resolve_controllers
+    from .errors import ParameterError
+    from .report.datasheet import datasheet_files, datasheet_text, write_datasheet
+    from .report.studies import check_outputs
+    from .simulation import check_work
+    from .studies.datasheet import datasheet
+
+    workers = _workers(args.workers)
+    if args.scheduler is not None and workers is not None:
+        raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
+                             "the cluster's workers run the study")
+    scenario = _scenario_only(args)
+    out = _out(args)
+    check_outputs(out, datasheet_files(out), args.force)
+    controllers = resolve_controllers(args.controller, "--controller")
+    progress = _StudyProgress("datasheet")
+    command = " ".join(["gyroctl", *(f"--plugin {shlex.quote(p)}" for p in args.plugin),
+                        "datasheet", "--preset", shlex.quote(args.preset),
+                        *(["--config", shlex.quote(args.config)] if args.config else []),
+                        *(["--controller", shlex.quote(args.controller)]
+                          if args.controller != "all" else []),
+                        *(["--quick"] if args.quick else []), "--out", shlex.quote(args.out)])
+    start = time.perf_counter()
+    try:
+        with _study_executor(args.scheduler) as executor:
+            # The sampled runs' sample count is what drives the work: refused beyond the
+            # ceiling, naming it; no warning (every datasheet is millions of samples).
+            sheet = datasheet(scenario, controllers, quick=args.quick, workers=workers,
+                              executor=executor, work=lambda steps, what: check_work(
+                                  "controller.sample_time", steps, what),
+                              progress=lambda done, total: progress.show(
+                                  f"{done} / {total} runs"))
+    except ParameterError as exc:
+        raise _as_option(exc, {}) from None
+    finally:
+        progress.clear()
+    written = write_datasheet(out, sheet, command=command, force=args.force)
+    sys.stdout.write(datasheet_text(sheet))
+    print(f"measured in {time.perf_counter() - start:.1f} s; wrote {len(written)} files to "
+          f"{out}/")
+    return EXIT_OK
+
+
 def _as_option(exc, names: dict[str, str]):
     """``exc`` naming the option that set its argument (``--workers`` and ``names``)."""
     from .errors import ParameterError
@@ -709,7 +772,7 @@ _DEBUG = [False]
 
 _COMMANDS = {"design-check": _cmd_design_check, "simulate": _cmd_simulate,
              "compare": _cmd_compare, "monte-carlo": _cmd_monte_carlo,
-             "bandwidth": _cmd_bandwidth, "allan": _cmd_allan,
+             "bandwidth": _cmd_bandwidth, "allan": _cmd_allan, "datasheet": _cmd_datasheet,
              "controllers": _cmd_controllers, "presets": _cmd_presets}
 
 

@@ -414,7 +414,7 @@ def model_rate_limit(wx2: float, wy2: float) -> float:
 
     Examples
     --------
-    >>> round(model_rate_limit(355.3, 532.9), 4)
+    >>> round(model_rate_limit(355.3, 532.9), 3)  # 0.1 sqrt(355.3)
     1.885
     """
     return _MAX_RATE_FRACTION * math.sqrt(min(_checks.positive("wx2", wx2),

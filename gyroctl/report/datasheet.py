@@ -29,8 +29,8 @@ from .tables import cell_text, markdown_escape, markdown_table
 if TYPE_CHECKING:  # pragma: no cover
     from ..studies.datasheet import Datasheet
 
-__all__ = ["datasheet_files", "write_datasheet", "datasheet_markdown", "datasheet_html",
-           "datasheet_figures", "scale_factor_figure"]
+__all__ = ["datasheet_files", "write_datasheet", "datasheet_text", "datasheet_markdown",
+           "datasheet_html", "datasheet_figures", "scale_factor_figure"]
 
 #: The figures, by file name: Allan deviation, Bode plot, Omega_hat against Omega.
 FIGURES = ("datasheet_allan.png", "datasheet_bode.png", "datasheet_scale_factor.png")
@@ -293,6 +293,34 @@ def _turn_on_lines(sheet: Datasheet) -> list[str]:
     return out
 
 
+def datasheet_text(sheet: Datasheet) -> str:
+    """The table ``gyroctl datasheet`` prints: one line per row, one column per law.
+
+    Parameters
+    ----------
+    sheet : Datasheet
+        From :func:`gyroctl.studies.datasheet.datasheet`.
+
+    Returns
+    -------
+    str
+        A header, the rows (``-`` where a row does not apply: the reasons are in the
+        files) and the conditions in one line.
+    """
+    s = sheet.scenario
+    width = max(12, *(len(c) for c in sheet.columns))
+    lines = [f"datasheet: {s.name}, {s.disturbance.temperature:g} K, controller sample "
+             f"time {s.controller.sample_time:g} ({s.controller.sample_time / s.plant.w0 * 1e6:.3g}"
+             f" us){', quick' if sheet.quick else ''}",
+             f"  {'row':<36}" + "".join(f" {c:>{width}}" for c in sheet.columns)]
+    for row in ROWS:
+        name = f"{row.name} ({row.unit})" if row.unit else row.name
+        lines.append(f"  {name:<36}" + "".join(
+            f" {_value(sheet.values[c][row.key]):>{width}}" for c in sheet.columns))
+    lines.append("  (- : does not apply or could not be measured; why: datasheet.md)")
+    return "\n".join(lines) + "\n"
+
+
 def datasheet_markdown(sheet: Datasheet, command: str | None = None) -> str:
     """The datasheet as Markdown, the figures as the PNG files next to it.
 
@@ -321,7 +349,7 @@ def datasheet_markdown(sheet: Datasheet, command: str | None = None) -> str:
                   + "; ".join(noise) + ".", ""]
     lines += ["## Definitions and what measured each row", ""]
     lines += markdown_table(["row", "definition", "measured by"],
-                            [[r.name, esc(r.definition), esc(r.measured_by)] for r in ROWS])
+                            [[r.name, r.definition, r.measured_by] for r in ROWS])
     lines += ["", "## Figures", ""]
     for name in FIGURES:
         lines += [f"![{_CAPTIONS[name]}]({name})", "", f"*{esc(_CAPTIONS[name])}*", ""]

@@ -241,7 +241,8 @@ def datasheet_conditions(scenario: Scenario, temperature: float = DATASHEET_TEMP
     The scenario's device, reference, gains and start, with
 
     * the thermomechanical force at ``temperature`` (``[disturbance] temperature``);
-    * the pick-off noise its ``[sensing]`` section sets (unchanged);
+    * the pick-off noise its ``[sensing]`` section sets (its densities, in SI, sampled
+      at the controller's rate);
     * no paper disturbance (``matched_std = unmatched_std = 0``, ``psd = 0``);
     * no uncertainty (the true plant is the nominal one);
     * a constant rate, the base rate ``[plant] omega_z`` (a ``[rate]`` profile is
@@ -277,12 +278,15 @@ def datasheet_conditions(scenario: Scenario, temperature: float = DATASHEET_TEMP
     _checks.instance("scenario", scenario, Scenario)
     temperature = _checks.nonnegative("temperature", temperature)
     Ts = scenario.controller.sample_time or DATASHEET_SAMPLE_TIME
-    return scenario.with_overrides({
+    overrides = {
         "disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "psd": 0.0,
                         "temperature": temperature},
         "uncertainty": {"enabled": False},
         "rate": {"profile": "constant"},
-        "controller": {"sample_time": Ts}})
+        "controller": {"sample_time": Ts}}
+    if scenario.sensing.has_density:  # pick-off densities are sampled at the controller's rate
+        overrides["sensing"] = {"sample_time": Ts}
+    return scenario.with_overrides(overrides)
 
 
 def bandwidth_conditions(conditions: Scenario) -> Scenario:
@@ -923,7 +927,7 @@ def _baseline_reasons(v: dict, why: dict, law: str | None) -> None:
             why.setdefault(k, "no law's scale-factor runs completed to fit it on")
     batch = "a batch fit over a record, not a rate output"
     why["range_deg_s"] = ("the baseline does not close the loop: no range of its own "
-                          f"(fitted on the {law or 'laws'}' runs, within that range)")
+                          f"(fitted on the {law or 'no'} law's runs, within its range)")
     why["bandwidth_hz"] = f"{batch}: no frequency response"
     for k in ("arw_deg_per_sqrt_h", "arw_floor_deg_per_sqrt_h", "arw_efficiency",
               "bias_instability_deg_h", "rate_noise_density_deg_s_per_sqrt_hz"):
