@@ -162,6 +162,7 @@ def datasheet_figures(sheet: Datasheet) -> dict[str, bytes]:
     Parameters
     ----------
     sheet : Datasheet
+        From :func:`gyroctl.studies.datasheet.datasheet`.
 
     Returns
     -------

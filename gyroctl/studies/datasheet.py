@@ -405,6 +405,7 @@ class Datasheet:
         Parameters
         ----------
         law : str
+            One of :attr:`laws`.
 
         Returns
         -------
