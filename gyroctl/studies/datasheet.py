@@ -520,8 +520,10 @@ def _rate_outcome(task: dict) -> dict:
         step = max(1, int(round(1.0 / _OUTPUT_STEP)) // 10)  # every 0.1 time units
         out["t"] = r.t[::step].tolist()
         out["trace"] = est[::step].tolist()
-        final = float(np.mean(est[r.t >= 0.8 * T]))
+        last = est[r.t >= 0.8 * T]
+        final = float(np.mean(last))
         out["final"] = final
+        out["final_std"] = float(np.std(last))
         out["turn_on"] = _turn_on(r.t, est, final, T)
     return out
 
@@ -855,10 +857,12 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
         if on["diverged"]:
             why["turn_on_time_ms"] = f"the turn-on run diverged: {on['diverged']}"
         elif on["turn_on"] is None:
-            why["turn_on_time_ms"] = (f"Omega_hat does not stay within 1 % of its final value "
-                                      f"before the last 20 % of the {plan.turn_on_t_final:g} "
-                                      "time units of the run" if on["final"] != 0.0 else
-                                      "the base rate is 0: 1 % of it is no band")
+            why["turn_on_time_ms"] = (
+                f"Omega_hat does not stay within 1 % of its final value before the last 20 % "
+                f"of the {plan.turn_on_t_final:g} time units of the run (its std over them "
+                f"{rate_to_deg_per_s(on['final_std']):.3g} deg/s, the band +-"
+                f"{rate_to_deg_per_s(0.01 * abs(on['final'])):.3g} deg/s)"
+                if on["final"] != 0.0 else "the base rate is 0: 1 % of it is no band")
         else:
             v["turn_on_time_ms"] = time_to_ms(on["turn_on"], w0)
         if forces:
