@@ -21,8 +21,9 @@ The measurements, for each law:
   (``[simulation] x0``, ``K(0) = k0_scale K*`` of that rate), ``Omega_hat`` averaged
   over a window after a settling time; the least-squares line through them, and the
   baseline's estimate from the same records (:func:`gyroctl.baseline.least_squares_identify`);
-* **turn-on time and peak force**: a power-on run at the base rate; the peak is the
-  largest ``|u_x|`` or ``|u_y|`` over it and the scale-factor runs, in N
+* **turn-on time and peak force**: a power-on run at the base rate, noise off
+  (:func:`noise_free`); the peak is the largest ``|u_x|`` or ``|u_y|`` over it and the
+  scale-factor runs, in N
   (:attr:`gyroctl.plant.GyroParameters.force_scale`);
 * **bandwidth**: :func:`~gyroctl.studies.operation.rate_bandwidth` of the
   continuous-time law with the noise off (see :func:`bandwidth_conditions`);
@@ -69,7 +70,8 @@ from .operation import (
 
 __all__ = ["ROWS", "ROW_KEYS", "Row", "BASELINE", "DATASHEET_TEMPERATURE",
            "DATASHEET_SAMPLE_TIME", "DatasheetPlan", "FULL_PLAN", "QUICK_PLAN",
-           "datasheet_conditions", "bandwidth_conditions", "Datasheet", "datasheet"]
+           "datasheet_conditions", "noise_free", "bandwidth_conditions", "Datasheet",
+           "datasheet"]
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,9 @@ ROWS: tuple[Row, ...] = (
     Row("turn_on_time_ms", "turn-on time (1 %)", "ms",
         "from power-on (the scenario's x0 and K(0) = k0_scale K*) at the base rate to the "
         "first time from which Omega_hat stays within 1 % of its final value (the mean "
-        "over the run's last 20 %)", "datasheet(): turn-on run"),
+        "over the run's last 20 %); the sampled law with the noise off (noise_free): the "
+        "noise's own spread is the ARW's, and may exceed 1 % of the rate",
+        "datasheet(): turn-on run"),
     Row("peak_control_force_n", "peak control force", "N",
         "the largest |u_x| or |u_y| over the turn-on run and the scale-factor runs (full "
         "scale included), times m w0^2 q0", "datasheet(): turn-on and scale-factor runs"),
@@ -289,6 +293,35 @@ def datasheet_conditions(scenario: Scenario, temperature: float = DATASHEET_TEMP
     return scenario.with_overrides(overrides)
 
 
+def noise_free(conditions: Scenario) -> Scenario:
+    """``conditions`` without the thermomechanical force and the pick-off noise.
+
+    The datasheet's turn-on run: the estimator's own convergence, which the noise would
+    hide once its spread exceeds the 1 % band.
+
+    Parameters
+    ----------
+    conditions : Scenario
+        From :func:`datasheet_conditions`.
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario
+    >>> q = noise_free(datasheet_conditions(load_scenario("benchmark-identify")))
+    >>> q.disturbance.temperature, q.sensing.active, q.controller.sample_time
+    (0.0, False, 0.0005)
+    """
+    _checks.instance("conditions", conditions, Scenario)
+    return conditions.with_overrides({
+        "disturbance": {"temperature": 0.0},
+        "sensing": {"position_noise": 0.0, "velocity_noise": 0.0, "position_density": 0.0,
+                    "velocity_density": 0.0, "flicker_corner": 0.0, "adc_bits": 0}})
+
+
 def bandwidth_conditions(conditions: Scenario) -> Scenario:
     """The datasheet's conditions for the rate bandwidth: the continuous law, noise off.
 
@@ -315,11 +348,7 @@ def bandwidth_conditions(conditions: Scenario) -> Scenario:
     >>> b.controller.sample_time, b.disturbance.temperature, b.sensing.active
     (0.0, 0.0, False)
     """
-    _checks.instance("conditions", conditions, Scenario)
-    return conditions.with_overrides({
-        "disturbance": {"temperature": 0.0}, "controller": {"sample_time": 0.0},
-        "sensing": {"position_noise": 0.0, "velocity_noise": 0.0, "position_density": 0.0,
-                    "velocity_density": 0.0, "flicker_corner": 0.0, "adc_bits": 0}})
+    return noise_free(conditions).with_overrides({"controller": {"sample_time": 0.0}})
 
 
 class _Floor(NamedTuple):
@@ -743,7 +772,7 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
             for rate in np.linspace(-R, R, plan.rates)[1:-1]:
                 tasks.append(task(law, rate=float(rate), baseline=True))
                 owners.append((law, "sf"))
-        tasks.append(_task(conditions, law=law, rate=conditions.plant.omega_z,
+        tasks.append(_task(noise_free(conditions), law=law, rate=conditions.plant.omega_z,
                            t_final=plan.turn_on_t_final, window_start=0.0, record=True))
         owners.append((law, "on"))
     outcomes = _run_tasks(_rate_outcome, tasks, workers, ticks.part(), executor)
