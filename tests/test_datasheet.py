@@ -223,6 +223,32 @@ def test_refuses_noise_free_conditions(identify):
     assert info.value.field == "temperature"
 
 
+@pytest.mark.filterwarnings("ignore::gyroctl.compiled.NotCompiledWarning",
+                            "ignore::gyroctl.blocks.NumericalJacobianWarning")
+def test_a_failing_law_is_recorded_row_by_row(tmp_path):
+    # The faulty plug-in's update returns NaN from t = 0.3 on: every run of it fails,
+    # and each of its rows says so; the datasheet and its files are still written.
+    from gyroctl.controllers import registry
+
+    plugin = Path(__file__).with_name("plugins") / "faulty_law.py"
+    gyroctl.load_plugin(plugin)
+    try:
+        scenario = gyroctl.load_scenario("benchmark-identify",
+                                         overrides={"faulty": {"fault": "nan_update"}})
+        sheet = datasheet(scenario, ["faulty"], plan=TINY, workers=1)
+        write_datasheet(tmp_path, sheet)
+    finally:
+        gyroctl.unregister_controller("faulty")
+        registry._PLUGIN_FILES.remove(str(plugin.resolve()))
+    v, why = sheet.values["faulty"], sheet.reasons["faulty"]
+    assert all(v[k] is None for k in ROW_KEYS)
+    assert why["range_deg_s"].startswith("tracking fails at every rate tried")
+    for key in ("turn_on_time_ms", "bandwidth_hz", "arw_deg_per_sqrt_h"):
+        assert "failed" in why[key] and "non-finite" in why[key], key
+    assert json.loads((tmp_path / "datasheet.json").read_text())["laws"]["faulty"][
+        "reasons"] == why
+
+
 # ------------------------------------------------------------------ the files
 
 def test_files_are_written_all_or_nothing(sheet, tmp_path):

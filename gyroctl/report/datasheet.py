@@ -20,7 +20,7 @@ import numpy as np
 from .. import _checks
 from ..allan import arw_to_deg_per_sqrt_h
 from ..config import scenario_to_toml
-from ..studies.datasheet import BASELINE, ROWS, bandwidth_conditions
+from ..studies.datasheet import BASELINE, ROWS
 from ..units import rate_to_deg_per_s
 from .files import write_atomically
 from .studies import _png, check_outputs
@@ -72,9 +72,9 @@ def _no_data(ax, text: str) -> None:
 def _allan_figure(sheet: Datasheet):
     from matplotlib.figure import Figure
 
-    from ..allan import allan_figure
+    from .figures import allan_figure
 
-    if sheet.allan is None:
+    if not sheet.allan.results:
         fig = Figure(figsize=(7, 4.5), layout="tight")
         _no_data(fig.subplots(), "no Allan run completed")
         return fig
@@ -98,9 +98,9 @@ def _allan_figure(sheet: Datasheet):
 def _bode_figure(sheet: Datasheet):
     from matplotlib.figure import Figure
 
-    from ..bandwidth import bode_figure
+    from .figures import bode_figure
 
-    if sheet.bandwidth is None:
+    if not sheet.bandwidth.responses:
         fig = Figure(figsize=(7, 6), layout="tight")
         _no_data(fig.subplots(), "no bandwidth run completed")
         return fig
@@ -463,9 +463,7 @@ def write_datasheet(out: str | os.PathLike, sheet: Datasheet, *, command: str | 
         "datasheet.html": datasheet_html(sheet, figures, command),
         **figures,
         "datasheet_scenario.toml": scenario_to_toml(sheet.scenario),
-        "datasheet_bandwidth_scenario.toml": scenario_to_toml(
-            sheet.bandwidth.scenario if sheet.bandwidth is not None
-            else bandwidth_conditions(sheet.scenario)),
+        "datasheet_bandwidth_scenario.toml": scenario_to_toml(sheet.bandwidth.scenario),
     }
     rendered = [(out / k, v.encode("utf-8") if isinstance(v, str) else v)
                 for k, v in contents.items()]

@@ -48,7 +48,7 @@ from .. import _checks
 from ..allan import rate_to_deg_per_h
 from ..config import Scenario
 from ..controllers import resolve_controllers
-from ..errors import DivergenceError, ParameterError, WorkBudgetError
+from ..errors import DivergenceError, LawError, ParameterError, WorkBudgetError
 from ..rate import model_rate_limit
 from ..sensing import MAX_SAMPLES
 from ..units import rate_to_deg_per_s, time_to_ms, white_density
@@ -396,8 +396,11 @@ class Datasheet:
     turn_on : dict of str to dict
         Per law: ``t`` (time units), ``estimate_rad_s`` (the turn-on record, thinned),
         ``final_rad_s``, ``time`` (time units or ``None``), ``peak_force_n``.
-    bandwidth : RateBandwidth or None
-    allan : AllanStudy or None
+    bandwidth : RateBandwidth
+        The bandwidth study (:func:`bandwidth_conditions`; a law that failed is in its
+        ``failures``).
+    allan : AllanStudy
+        The Allan study on the conditions (likewise).
     baseline_law : str or None
         Whose records the baseline was fitted on.
     allan_t_final : float
@@ -416,8 +419,8 @@ class Datasheet:
     ranges: dict[str, dict]
     scale_factor: dict[str, dict]
     turn_on: dict[str, dict]
-    bandwidth: RateBandwidth | None
-    allan: AllanStudy | None
+    bandwidth: RateBandwidth
+    allan: AllanStudy
     baseline_law: str | None
     allan_t_final: float
     seconds: dict[str, float] = field(default_factory=dict)
@@ -440,7 +443,7 @@ class Datasheet:
         -------
         float or None
         """
-        if self.allan is None or law not in self.allan.results:
+        if law not in self.allan.results:
             return None
         n = self.allan.results[law].arw_rad_per_sqrt_s
         if n is None:
@@ -457,7 +460,6 @@ class Datasheet:
         s = self.scenario
         w0, Ts = s.plant.w0, s.controller.sample_time
         sens = s.sensing
-        bw = self.bandwidth
         return {
             "scenario": s.name,
             "temperature_k": s.disturbance.temperature,
@@ -485,7 +487,7 @@ class Datasheet:
             "allan_t_final": self.allan_t_final,
             "allan_t_final_s": self.allan_t_final / w0,
             "bandwidth_conditions": "the continuous-time law, noise off",
-            "bandwidth_frequencies_hz": None if bw is None else list(bw.frequencies_hz),
+            "bandwidth_frequencies_hz": list(self.bandwidth.frequencies_hz),
             "baseline_record": self.baseline_law,
             "seconds": dict(self.seconds),
         }
@@ -523,7 +525,7 @@ def _rate_outcome(task: dict) -> dict:
     start = time.perf_counter()
     try:
         r = simulate(run, law)
-    except (DivergenceError, WorkBudgetError) as exc:
+    except (DivergenceError, WorkBudgetError, LawError) as exc:  # recorded, the study goes on
         return {"rate": task["rate"], "diverged": str(exc),
                 "seconds": time.perf_counter() - start}
     seconds = time.perf_counter() - start
@@ -577,7 +579,7 @@ def _range_outcome(task: dict) -> dict:
         for sign in (-1.0, 1.0):
             o = _rate_outcome({**task, "rate": sign * R})
             if o["diverged"]:
-                tried.append([sign * R, False, f"diverged: {o['diverged']}"])
+                tried.append([sign * R, False, f"failed: {o['diverged']}"])
                 return False
             ok = o["tracking"] <= _TRACKING_FRACTION
             tried.append([sign * R, ok, f"rms tracking error {o['tracking']:.3g} of the "
@@ -632,20 +634,6 @@ def _bandwidth_frequencies(base: Scenario, fractions: tuple[float, ...] | None
     """The bandwidth study's default test frequencies (Hz) at ``fractions`` (all: None)."""
     return tuple(f for c, f in zip(BANDWIDTH_FRACTIONS, default_frequencies(base), strict=True)
                  if fractions is None or c in fractions)
-
-
-def _without_diverged(study, laws: list[str], reasons: dict[str, str]):
-    """Run ``study(laws)``, leaving out each law whose run diverges (its reason kept)."""
-    laws = list(laws)
-    while laws:
-        try:
-            return study(laws)
-        except (DivergenceError, WorkBudgetError) as exc:
-            if exc.controller not in laws:
-                raise
-            reasons[exc.controller] = f"diverged: {exc}"
-            laws.remove(exc.controller)
-    return None
 
 
 class _Progress:
@@ -789,23 +777,21 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         if ends[law]:
             scale_factor[law] = [ends[law][0], *scale_factor[law], ends[law][1]]
 
-    # 3. The rate bandwidth; 4. the Allan deviation: laws that diverged are left out.
-    failed: dict[str, dict[str, str]] = {"bandwidth": {}, "allan": {}}
+    # 3. The rate bandwidth; 4. the Allan deviation (each records a law that fails).
     start = time.perf_counter()
-    bandwidth = _without_diverged(lambda ls: rate_bandwidth(
-        bw_base, ls, frequencies_hz=freqs, engine=None, workers=workers, executor=executor,
-        progress=ticks.part()), laws, failed["bandwidth"]) if len(freqs) >= 2 else None
+    bandwidth = rate_bandwidth(bw_base, laws, frequencies_hz=freqs, engine=None,
+                               workers=workers, executor=executor, progress=ticks.part())
     ticks.finish(len(laws) * len(freqs))
     seconds["bandwidth"] = time.perf_counter() - start
     start = time.perf_counter()
-    allan = _without_diverged(lambda ls: allan_study(
-        conditions, ls, t_final=allan_T, engine=None, workers=workers, executor=executor,
-        progress=ticks.part()), laws, failed["allan"])
+    allan = allan_study(conditions, laws, t_final=allan_T, engine=None, workers=workers,
+                        executor=executor, progress=ticks.part())
     ticks.finish(len(laws))
     seconds["allan"] = time.perf_counter() - start
+    failed = {"bandwidth": bandwidth.failures, "allan": allan.failures}
 
     sheet = _assemble(conditions, laws, plan, limit, ranges, scale_factor, turn_on,
-                      bandwidth, allan, failed, len(freqs))
+                      bandwidth, allan, failed)
     return Datasheet(scenario=conditions, laws=tuple(laws), quick=plan == QUICK_PLAN,
                      plan=plan, model_limit_rad_s=limit, bandwidth=bandwidth, allan=allan,
                      allan_t_final=allan_T, seconds=seconds, **sheet)
@@ -834,7 +820,7 @@ def _scale_rows(rates: np.ndarray, estimates: np.ndarray, R: float, values: dict
 
 def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit: float,
               ranges: dict, runs: dict, turn_on: dict, bandwidth, allan, failed: dict,
-              n_freqs: int) -> dict:
+              ) -> dict:
     w0 = conditions.plant.w0
     values = {c: dict.fromkeys(ROW_KEYS) for c in (*laws, BASELINE)}
     reasons: dict[str, dict[str, str]] = {c: {} for c in (*laws, BASELINE)}
@@ -864,7 +850,7 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
                           "range_rad_s": R}
             if diverged:
                 text = (f"the run at {rate_to_deg_per_s(diverged[0]['rate']):.4g} deg/s "
-                        f"diverged: {diverged[0]['diverged']}")
+                        f"failed: {diverged[0]['diverged']}")
                 for k in ("scale_factor_error_pct", "scale_factor_nonlinearity_pct_fs",
                           "bias_deg_h"):
                     why[k] = text
@@ -884,7 +870,7 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
         on = turn_on[law]
         forces = [o["peak_force"] for o in (*runs[law], on) if not o["diverged"]]
         if on["diverged"]:
-            why["turn_on_time_ms"] = f"the turn-on run diverged: {on['diverged']}"
+            why["turn_on_time_ms"] = f"the turn-on run failed: {on['diverged']}"
         elif on["turn_on"] is None:
             why["turn_on_time_ms"] = (
                 f"Omega_hat does not stay within 1 % of its final value before the last 20 % "
@@ -897,11 +883,10 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
         if forces:
             v["peak_control_force_n"] = max(forces)
         else:
-            why["peak_control_force_n"] = "every run diverged"
+            why["peak_control_force_n"] = "every run failed"
         # Bandwidth.
-        if bandwidth is None or law not in bandwidth.bandwidth:
-            why["bandwidth_hz"] = failed["bandwidth"].get(law) or (
-                f"{n_freqs} test frequency(ies) fit the sampled controller's sample count")
+        if law not in bandwidth.bandwidth:
+            why["bandwidth_hz"] = f"a bandwidth run failed: {failed['bandwidth'].get(law)}"
         elif bandwidth.bandwidth[law].hz is None:
             why["bandwidth_hz"] = bandwidth.bandwidth[law].reason
         else:
@@ -922,13 +907,13 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
             "baseline_law": baseline_law}
 
 
-def _allan_rows(allan: AllanStudy | None, law: str, diverged: str | None, flicker: bool,
+def _allan_rows(allan: AllanStudy, law: str, diverged: str | None, flicker: bool,
                 v: dict, why: dict) -> None:
     keys = ("arw_deg_per_sqrt_h", "arw_floor_deg_per_sqrt_h", "arw_efficiency",
             "bias_instability_deg_h", "rate_noise_density_deg_s_per_sqrt_hz")
-    if allan is None or law not in allan.results:
+    if law not in allan.results:
         for k in keys:
-            why[k] = f"the Allan run {diverged or 'did not run'}"
+            why[k] = f"the Allan run failed: {diverged}"
         return
     r = allan.results[law]
     if r.arw_rad_per_sqrt_s is None:
