@@ -411,3 +411,296 @@ def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviati
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small")
     return fig
+
+
+# ------------------------------------------------- the physical limit on the Allan plot
+
+#: The physical conditions of ``gyroctl allan`` (its default; :func:`physical_overrides`):
+#: the device at room temperature under its thermomechanical force alone [K] ...
+DEFAULT_TEMPERATURE = 300.0
+#: ... run by the sampled controller at this sample time (time units; 1.5 us at w0 = 1000
+#: rad/s, 667 kHz): 20 % below the lowest limit that ``examples/sample_time_study.py``
+#: found for the adaptive and sliding laws on both -identify presets (1.88 us).
+DEFAULT_SAMPLE_TIME = 0.0015
+#: Longest averaging time the physical default reaches [s], and the ``--quick`` form's.
+PHYSICAL_TAU_MAX_S, QUICK_TAU_MAX_S = 100.0, 1.0
+#: Time units left out at the start of a physical run: it starts converged (on the
+#: reference, with the ideal gain), so 1 s of gyroscope time (at w0 = 1000) is ample.
+PHYSICAL_TRANSIENT = 1000.0
+#: Output interval of the rate record (time units; 10 kHz at w0 = 1000 rad/s).
+RECORD_DT = 0.1
+#: Longest block of the least-squares baseline's estimates (time units) and fewest blocks.
+LS_BLOCK, LS_MIN_BLOCKS = 1000.0, 16
+
+
+def physical_overrides(scenario, *, temperature: float | None = None,
+                       sample_time: float | None = None) -> dict:
+    """The overrides that put ``scenario`` under the physical conditions of ``gyroctl allan``.
+
+    The thermomechanical force at ``temperature`` (default: the scenario's, or
+    :data:`DEFAULT_TEMPERATURE` at 0 K), the sampled controller (default: the scenario's
+    sample time, or :data:`DEFAULT_SAMPLE_TIME` for a continuous one), no paper
+    disturbance, no uncertainty (the nominal device); the pick-off noise stays as the
+    configuration sets it, sampled at the controller's rate.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The configured scenario.
+    temperature : float, optional
+        [K], ``> 0``.
+    sample_time : float, optional
+        The controller's sample time (time units), ``> 0``.
+
+    Returns
+    -------
+    dict
+        For :meth:`Scenario.with_overrides`.
+    """
+    T = scenario.disturbance.temperature or DEFAULT_TEMPERATURE
+    T = T if temperature is None else _checks.positive("temperature", temperature)
+    Ts = scenario.controller.sample_time or DEFAULT_SAMPLE_TIME
+    Ts = Ts if sample_time is None else _checks.positive("sample_time", sample_time)
+    out = {"disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "temperature": T},
+           "uncertainty": {"enabled": False}, "controller": {"sample_time": Ts},
+           "simulation": {"engine": "compiled"}}
+    if scenario.sensing.active:
+        out["sensing"] = {"sample_time": Ts}
+    return out
+
+
+def physical_horizon(w0: float, tau_max_s: float, transient: float = PHYSICAL_TRANSIENT
+                     ) -> float:
+    """The horizon (time units) whose record after ``transient`` reaches ``tau_max_s``.
+
+    The overlapping ADEV is computed up to a quarter of the record (the stop ratio 4), so
+    the record after the transient is ``4 tau_max`` seconds, ``4 tau_max w0`` time units.
+
+    Parameters
+    ----------
+    w0 : float
+        [rad/s].
+    tau_max_s : float
+        The longest averaging time [s].
+    transient : float
+        Time units left out at the start.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> physical_horizon(1000.0, 100.0)  # 400 s of record after 1 s
+    401000.0
+    """
+    return _STOP_RATIO * _checks.positive("tau_max_s", tau_max_s) * w0 + transient
+
+
+def record_taus(n: int, rate_hz: float) -> np.ndarray:
+    """The octave taus up to a quarter of the record, and the quarter itself [s]."""
+    m_max = n // _STOP_RATIO
+    m = 2.0 ** np.arange(int(math.log2(m_max)) + 1)
+    return np.unique(np.concatenate([m, [float(m_max)]])) / rate_hz
+
+
+@dataclass(frozen=True)
+class FloorComparison:
+    """An estimator's ARW against the thermomechanical floor (:class:`AllanRecorder`).
+
+    Attributes
+    ----------
+    arw_deg_per_sqrt_h : float or None
+        The estimator's angle random walk (``None`` without one).
+    floor : ThermalFloor or None
+        The floor of the record (``None`` with ``floor_reason``).
+    floor_reason : str or None
+        Why there is no floor.
+    how : str
+        How the ARW was measured.
+    """
+
+    arw_deg_per_sqrt_h: float | None
+    floor: object
+    floor_reason: str | None
+    how: str
+
+    @property
+    def floor_deg_per_sqrt_h(self) -> float | None:
+        """The ARW floor [deg/sqrt(h)], or ``None``."""
+        return None if self.floor is None else self.floor.arw_floor_deg_per_sqrt_h
+
+    @property
+    def efficiency(self) -> float | None:
+        """``(floor / ARW)^2``: 1 at the floor; ``None`` without either."""
+        if self.floor is None or not self.arw_deg_per_sqrt_h:
+            return None
+        return (self.floor_deg_per_sqrt_h / self.arw_deg_per_sqrt_h) ** 2
+
+    @property
+    def efficiency_reason(self) -> str | None:
+        """Why :attr:`efficiency` is ``None`` (``None`` when it is not)."""
+        if self.floor is None:
+            return self.floor_reason
+        if not self.arw_deg_per_sqrt_h:
+            return "no ARW measured"
+        return None
+
+    def to_dict(self) -> dict:
+        """``arw_floor_deg_per_sqrt_h``, ``arw_efficiency`` (with reasons) and the floor's
+        fields (:meth:`ThermalFloor.to_dict`; ``None`` without a floor).
+
+        Returns
+        -------
+        dict
+        """
+        floor = None if self.floor is None else self.floor.to_dict()
+        return {"arw_floor_deg_per_sqrt_h": self.floor_deg_per_sqrt_h,
+                "arw_floor_reason": self.floor_reason,
+                "arw_efficiency": self.efficiency,
+                "arw_efficiency_reason": self.efficiency_reason,
+                "floor": floor, "arw_how": self.how}
+
+
+class AllanRecorder:
+    """Reduce a long run's output, chunk by chunk, to its Allan record, floor and baseline.
+
+    Consumes ``(t, X, u, omega_hat)`` chunks in time order (a whole record is one chunk)
+    and keeps, after ``transient``: the rate estimate (for :func:`allan_deviation`), the
+    Fisher information of the state under the force of PSD matrix ``psd``
+    (:func:`gyroctl.information.information_sum`, trapezoid across chunk edges) and the
+    least-squares baseline's ``Omega_z`` estimate on consecutive blocks of ``block`` time
+    units (:func:`gyroctl.baseline.least_squares_identify` on the same ``X`` and ``u``).
+    Memory: the rate record and one block.
+
+    Parameters
+    ----------
+    transient : float
+        Time units left out at the start.
+    w0 : float
+        [rad/s].
+    omega_true : float
+        The (constant) true rate, non-dimensional.
+    psd : ndarray, shape (2, 2), or None
+        The force pair's PSD matrix (``None``: no floor, see ``floor_reason``).
+    block : float or None
+        The baseline's block length (time units); ``None``: no baseline.
+    """
+
+    def __init__(self, transient: float, w0: float, omega_true: float, psd, block):
+        from .information import _psd_weight
+
+        self.transient, self.w0, self.omega_true = transient, w0, omega_true
+        self.W = None if psd is None else _psd_weight(psd)
+        self.block = block
+        self._rate: list[np.ndarray] = []
+        self.F = np.zeros((7, 7))
+        self._last: tuple | None = None  # the last kept sample (t, X), for the trapezoid
+        self._first_t: float | None = None
+        self._block_rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._block_n = 0
+        self.ls_estimates: list[float] = []
+        self.ls_failures: list[str] = []
+
+    def consume(self, t: np.ndarray, X: np.ndarray, u: np.ndarray, omega_hat: np.ndarray
+                ) -> None:
+        """Take the next chunk (time order): times, states (4 columns), control, estimate.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+        X : ndarray, shape (n, >= 4)
+        u : ndarray, shape (n, 2)
+        omega_hat : ndarray, shape (n,)
+        """
+        from .information import _trapezoid_weights, information_sum
+
+        keep = t >= self.transient - 1e-9
+        if not keep.any():
+            return
+        t, X, u, om = t[keep], np.asarray(X)[keep, :4], u[keep], omega_hat[keep]
+        self._rate.append(np.array(om, dtype=float))
+        if self._first_t is None:
+            self._first_t = float(t[0])
+        if self.W is not None:
+            tt, XX = (t, X) if self._last is None else (
+                np.concatenate([[self._last[0]], t]), np.vstack([self._last[1], X]))
+            self.F += information_sum(_trapezoid_weights(tt), XX, self.W)
+        self._last = (float(t[-1]), X[-1].copy())
+        self._last_t = float(t[-1])
+        if self.block is not None:
+            self._blocks(t, X, u)
+
+    def _blocks(self, t, X, u) -> None:
+        from .baseline import least_squares_identify  # deferred: scipy
+        from .errors import ParameterError as _PE
+
+        dt = float(t[1] - t[0]) if len(t) > 1 else RECORD_DT
+        per = round(self.block / dt) + 1  # samples per block (its two ends included)
+        a = 0
+        while a < len(t):
+            take = min(len(t) - a, per - self._block_n)
+            self._block_rows.append((t[a:a + take], X[a:a + take], u[a:a + take]))
+            self._block_n += take
+            a += take
+            if self._block_n == per:
+                bt, bX, bu = (np.concatenate([r[i] for r in self._block_rows]) for i in
+                              range(3))
+                try:
+                    est = least_squares_identify(bt, bX, bu)
+                    self.ls_estimates.append(float(est.estimates["omega_z"]))
+                except _PE as exc:
+                    self.ls_failures.append(str(exc))
+                self._block_rows, self._block_n = [], 0
+
+    @property
+    def duration(self) -> float:
+        """Time units of the kept record."""
+        return 0.0 if self._first_t is None else self._last_t - self._first_t
+
+    def rate_rad_s(self) -> np.ndarray:
+        """The kept rate estimate in rad/s."""
+        return np.concatenate(self._rate) * self.w0
+
+    def results(self, dt: float, *, floor_of) -> tuple[AllanResult, FloorComparison,
+                                                          FloorComparison | None, float]:
+        """The Allan deviation, the law's and the baseline's floor comparisons, the bias.
+
+        Parameters
+        ----------
+        dt : float
+            The record's interval (time units).
+        floor_of : callable
+            ``floor_of(F, duration)`` -> ``(ThermalFloor or None, reason or None)``.
+
+        Returns
+        -------
+        (AllanResult, FloorComparison, FloorComparison or None, float)
+            The last is the mean error of the estimate [rad/s].
+        """
+        rate = self.rate_rad_s()
+        fs = self.w0 / dt
+        res = allan_deviation(rate, fs, taus=record_taus(rate.size, fs))
+        floor, reason = floor_of(self.F, self.duration)
+        law = FloorComparison(res.arw_deg_per_sqrt_h, floor, reason,
+                              "the -1/2 line of the Allan deviation at tau = 1 s")
+        ls = None
+        if self.block is not None:
+            n = len(self.ls_estimates)
+            arw = None
+            if n >= 2:
+                tau_b = self.block / self.w0
+                spread = float(np.std(self.ls_estimates, ddof=1)) * self.w0  # rad/s
+                arw = arw_to_deg_per_sqrt_h(spread * math.sqrt(tau_b))
+            ls = FloorComparison(arw, floor, reason, (
+                f"sigma(tau_b) sqrt(tau_b): the spread of {n} least-squares estimates on "
+                f"consecutive blocks of tau_b = {self.block / self.w0:g} s (relative "
+                f"standard error {1 / math.sqrt(2 * max(n - 1, 1)):.2g})"))
+        bias = float(np.mean(rate - self.omega_true * self.w0))
+        return res, law, ls, bias
+
+
+def ls_block(window: float) -> float:
+    """The baseline's block (time units): :data:`LS_BLOCK`, or shorter so that a record
+    of ``window`` time units holds :data:`LS_MIN_BLOCKS` of them."""
+    return min(LS_BLOCK, window / (LS_MIN_BLOCKS + 1))

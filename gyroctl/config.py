@@ -47,7 +47,14 @@ from .errors import ConfigError, HorizonError, ParameterError
 from .plant import GyroParameters
 from .rate import RateSettings, check_rate, check_resolved, rate_profile
 from .reference import ReferenceModel
-from .sensing import MAX_SAMPLES, ControllerSettings, SensingSettings, check_pickoff
+from .sensing import (
+    MAX_SAMPLES,
+    MAX_STREAM_SAMPLES,
+    ControllerSettings,
+    SensingSettings,
+    check_pickoff,
+    streams,
+)
 from .settings import SimulationSettings
 from .thermal import check_thermal, held_realisation
 from .uncertainty import UncertaintySettings
@@ -680,14 +687,17 @@ def _check_combinations(s: Scenario) -> None:
                    sim.t_final)
     check_resolved(s.rate, rate_profile(s.rate, s.plant.omega_z, s.plant.w0),
                    sim.t_final / (sim.n_points - 1), s.controller.sample_time)
-    if s.sensing.active and sim.t_final / s.sensing.sample_time > MAX_SAMPLES:
+    limit, why = MAX_SAMPLES, "solver segments"
+    if streams(s):  # one compiled loop over chunks (gyroctl.sampled): bounded memory
+        limit, why = MAX_STREAM_SAMPLES, "samples of the streamed compiled loop"
+    if s.sensing.active and sim.t_final / s.sensing.sample_time > limit:
         raise HorizonError("sensing.sample_time", f"t_final / sample_time = "
                              f"{sim.t_final / s.sensing.sample_time:.3g} noise samples, more "
-                             f"than {MAX_SAMPLES:g} solver segments; use a longer sample time")
-    if s.controller.sampled and sim.t_final / s.controller.sample_time > MAX_SAMPLES:
+                             f"than {limit:g} {why}; use a longer sample time")
+    if s.controller.sampled and sim.t_final / s.controller.sample_time > limit:
         raise HorizonError("controller.sample_time", f"t_final / sample_time = "
                              f"{sim.t_final / s.controller.sample_time:.3g} samples, more "
-                             f"than {MAX_SAMPLES:g} solver segments; use a longer sample time")
+                             f"than {limit:g} {why}; use a longer sample time")
     check_pickoff(s.sensing, s.controller)
     check_thermal(s)
     held = s.disturbance.active or held_realisation(s)  # thermal force held too

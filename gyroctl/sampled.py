@@ -37,15 +37,15 @@ from scipy.linalg import expm
 
 from .blocks import Block, fuse
 from .disturbance import interval_indices
-from .errors import DivergenceError, ParameterError, WorkBudgetError
+from .errors import DivergenceError, HorizonError, ParameterError, WorkBudgetError
 from .kernels import HAVE_NUMBA
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
-from .sensing import MEASURED_NAMES
+from .sensing import MAX_SAMPLES, MEASURED_NAMES
 from .settings import IMPLICIT_METHODS
 from .systems import REFERENCE_NAMES, divergence_reason
 from .thermal import noise_factor, van_loan
 
-__all__ = ["run_sampled"]
+__all__ = ["run_sampled", "stream_sampled"]
 
 
 
@@ -102,6 +102,11 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
     if _exact_thermal(loop) and not exact:
         raise ParameterError("exact", "the thermomechanical force of a sampled loop at a "
                              "constant rate is integrated by the exact step only")
+    if T / Ts > MAX_SAMPLES:  # beyond the tables' cap: the streamed compiled loop only
+        if not exact:
+            raise ParameterError("exact", f"a run of {T / Ts:.3g} samples streams, which "
+                                 "needs the exact step")
+        return _run_streamed(loop, grid, progress)
     if loop.compiled is not None and HAVE_NUMBA and exact and not loop.rate.varies:
         return _run_compiled_exact(loop, grid, progress)
     grid_set = set(grid.tolist())
@@ -271,6 +276,164 @@ def _run_compiled_exact(loop, grid, progress):
         progress(T, T)
     wall = time.perf_counter() - start
     return _sampled_result(loop, grid.copy(), X_out, z_out, y_out, out_names, wall)
+
+
+#: Controller samples per chunk of a streamed run (a multiple of the output decimation).
+_STREAM_CHUNK = 2**17
+
+
+def _check_streamable(loop) -> None:
+    """Refuse a run beyond MAX_SAMPLES samples that cannot stream, naming the key."""
+    T, Ts = loop.t_final, loop.sample_time
+    why = None
+    if loop.compiled is None or not HAVE_NUMBA:
+        why = (f"it runs on the {loop.engine!r} engine (the compiled kernels are "
+               "not available to this run)")
+    elif loop.rate.varies:
+        why = "the rate varies"
+    elif loop.held is not None:
+        why = "a held disturbance is on (the paper's, or the force held)"
+    elif loop.noise is not None and loop.noise.sample_time != Ts:
+        why = "the sensing noise is sampled at another rate than the controller"
+    if why is not None:
+        raise HorizonError("controller.sample_time", f"t_final / sample_time = {T / Ts:.3g} "
+                           f"samples: beyond {MAX_SAMPLES:g} a sampled run streams as one "
+                           f"compiled loop, which this one cannot: {why}")
+
+
+def stream_sampled(loop, every: int, consume: Callable, progress: Callable | None = None
+                   ) -> float:
+    """Run a sampled loop in chunks, handing each chunk's outputs to ``consume``.
+
+    The exact compiled walk of :func:`run_sampled` (the same kernel, the same thermal
+    and pick-off streams, drawn chunk by chunk), with the tables of one chunk of
+    :data:`_STREAM_CHUNK` samples at a time: memory is bounded whatever the horizon.
+    Every step is one sample ``Ts`` (the output times are every ``every`` samples), so
+    one exponential and one noise factor serve the whole run.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        Built with ``[controller] sample_time = Ts > 0``, on compiled kernels, at a
+        constant rate, without a held disturbance; ``t_final / Ts`` a whole number.
+    every : int
+        Samples between two output times (``>= 1``).
+    consume : callable
+        ``consume(t, X, z, y)`` per chunk: the output times, the plant and reference
+        states (8 columns), the held law states and outputs (by
+        ``loop.compiled.signal_names``) at them; ``t = 0`` first.
+    progress : callable, optional
+        ``progress(t_done, t_final)`` after each chunk.
+
+    Returns
+    -------
+    float
+        Wall time of the walk (s).
+
+    Raises
+    ------
+    DivergenceError, WorkBudgetError
+        As :func:`run_sampled`.
+    HorizonError
+        If the loop cannot stream (naming the key).
+    """
+    _check_streamable(loop)
+    sim, c = loop.scenario.simulation, loop.compiled
+    T, Ts = loop.t_final, loop.sample_time
+    n_steps = round(T / Ts)
+    if abs(n_steps * Ts - T) > 1e-9 * T:
+        raise HorizonError("simulation.t_final", f"a streamed run covers whole samples: "
+                           f"t_final = {T:g} is not a multiple of sample_time = {Ts:g}")
+    every = int(every)
+    M = _held_generator(loop)
+    exponentials = _step_exponential(M, Ts)[None]
+    thermal = _exact_thermal(loop)
+    factors = _thermal_factor(loop, Ts)[None] if thermal else np.zeros((1, 4, 4))
+    rng = loop.thermal.exact_draws() if thermal else None
+    noise_rows = None if loop.noise is None else loop.noise.rows()
+    adc = np.zeros(3) if loop.noise is None or loop.noise.adc is None else np.array(
+        loop.noise.adc)
+    parameters = np.array([loop.compiled_parameters(None)])
+    disturbances = np.zeros((1, 6))
+    out_names = tuple(c.signal_names)
+    u_index = np.array([out_names.index(n) for n in INPUT_NAMES], dtype=np.int64)
+    nz = len(loop.x0) - 8
+    q = np.array(loop.x0[:8], dtype=float)
+    z = np.array(loop.x0[8:], dtype=float)
+    held_z, held_out = np.zeros(nz), np.zeros(len(out_names))
+    counters = np.zeros(3, dtype=np.int64)
+    counters[2] = -1
+    status = np.zeros(3)
+    law_status = np.array([0.0, 0.0, 0.0, np.inf])
+    chunk = every * max(1, _STREAM_CHUNK // every)
+    rows = chunk // every + 2
+    X_out, z_out = np.empty((rows, 8)), np.empty((rows, nz))
+    y_out = np.empty((rows, len(out_names)))
+    walk = _compiled_walk()
+    loop._evaluations = 0
+    start = time.perf_counter()
+    for k0 in range(0, n_steps, chunk):
+        k1 = min(n_steps, k0 + chunk)
+        o = 0 if k0 == 0 else 1  # later chunks: a dummy step 0, so the walk's j == 0
+        # (the initial record) happens once; local step j is global step k0 - o + j
+        n = k1 - k0 + o
+        k = np.arange(k0 - o, k1, dtype=np.int64)
+        nodes = np.arange(k0 - o, k1 + 1) * Ts
+        zeros = np.zeros(n, dtype=np.int64)
+        node_output = np.zeros(n + 1, dtype=np.bool_)
+        node_output[1:] = (k + 1) % every == 0
+        if noise_rows is None:
+            noise_values, step_noise = np.zeros((1, 4)), np.full(n, -1, dtype=np.int64)
+        else:
+            noise_values = np.zeros((n, 4))
+            noise_values[o:] = noise_rows(k1 - k0)
+            step_noise = np.arange(n, dtype=np.int64)
+        draws = rng.standard_normal((k1 - k0, 4)) if thermal else np.zeros((0, 4))
+        counters[1] = 0
+        walk(c.rhs, c.signals, o, n, nodes, exponentials, zeros, zeros, k, step_noise,
+             noise_values, node_output, parameters, disturbances, u_index, Ts,
+             float(sim.divergence_bound), float(sim.max_evaluations), q, z, held_z,
+             held_out, counters, status, law_status, X_out, z_out, y_out, adc, factors,
+             draws)
+        loop._evaluations = int(counters[0])
+        if status[0] == 1.0:
+            raise DivergenceError(loop.controller, float(status[1]),
+                                  divergence_reason(float(status[2]), sim.divergence_bound))
+        if status[0] == 2.0:
+            raise WorkBudgetError(loop.controller, float(status[1]), sim.max_evaluations)
+        if status[0] == 3.0:
+            raise DivergenceError(loop.controller, float(status[1]),
+                                  "NaN or inf in the sampled controller")
+        r = int(counters[1])
+        g = np.arange(k0 + 1, k1 + 1)
+        t_out = g[g % every == 0] * Ts
+        if k0 == 0:
+            t_out = np.concatenate([[0.0], t_out])
+        consume(t_out[:r], X_out[:r], z_out[:r], y_out[:r])
+        if progress is not None:
+            progress(k1 * Ts, T)
+    return time.perf_counter() - start
+
+
+def _run_streamed(loop, grid, progress):
+    """:func:`run_sampled` beyond MAX_SAMPLES samples: :func:`stream_sampled` on the grid."""
+    _check_streamable(loop)
+    T, Ts = loop.t_final, loop.sample_time
+    every = round((grid[1] - grid[0]) / Ts)
+    if every < 1 or abs(every * Ts * (len(grid) - 1) - T) > 1e-9 * T:
+        raise HorizonError("simulation.n_points", f"a streamed run records every few "
+                           f"samples: t_final / (n_points - 1) = {grid[1] - grid[0]:g} must "
+                           f"be a multiple of sample_time = {Ts:g}")
+    if loop.noise is not None:  # the measured outputs need the realised noise: not kept
+        raise HorizonError("simulation.t_final", "a streamed run with sensing noise is "
+                           "recorded by its consumer (gyroctl.sampled.stream_sampled), not "
+                           "as a SimulationResult")
+    parts: list = []
+    wall = stream_sampled(loop, every, lambda t, X, z, y: parts.append(
+        (X.copy(), z.copy(), y.copy())), progress)
+    X, z, y = (np.concatenate([p[i] for p in parts]) for i in range(3))
+    return _sampled_result(loop, grid.copy(), X, z, y, tuple(loop.compiled.signal_names),
+                           wall)
 
 
 def _progress_chunks(edges: np.ndarray, nodes: np.ndarray, T: float) -> list:

@@ -48,12 +48,17 @@ from .disturbance import interval_indices
 from .errors import HorizonError, ParameterError
 
 __all__ = ["SensingSettings", "ControllerSettings", "SensingNoise", "sensing_noise",
-           "MEASURED_NAMES", "MAX_SAMPLES"]
+           "MEASURED_NAMES", "MAX_SAMPLES", "MAX_STREAM_SAMPLES", "streams"]
 
 #: Signals of the measured state the controller sees (with ``[sensing]`` noise).
 MEASURED_NAMES = ("x_meas", "x_dot_meas", "y_meas", "y_dot_meas")
 #: Most noise samples (or controller samples) a run may have: each restarts the solver.
 MAX_SAMPLES = 1_000_000
+#: Most controller samples of a run that streams (:func:`streams`): one compiled loop
+#: over chunks, in bounded memory (the tables and noise of one chunk at a time), at about
+#: 1-5 us a sample: 1e9 samples bound a run to tens of minutes (10^6 time units at
+#: ``sample_time = 0.001``, 1000 s of gyroscope time at w0 = 1000 rad/s).
+MAX_STREAM_SAMPLES = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -173,6 +178,31 @@ class ControllerSettings:
         return self.sample_time > 0.0
 
 
+def streams(scenario) -> bool:
+    """Whether a run of ``scenario`` beyond :data:`MAX_SAMPLES` samples can stream.
+
+    A sampled controller on the compiled engine at a constant rate, without the paper's
+    held disturbance, with no pick-off noise or one sampled at the controller's rate
+    without a flicker part (white parts are drawn chunk by chunk from the same streams;
+    a flicker sequence is generated whole): :mod:`gyroctl.sampled` then runs it as one
+    compiled loop over chunks, up to :data:`MAX_STREAM_SAMPLES` samples.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's settings.
+
+    Returns
+    -------
+    bool
+    """
+    sens, ctrl = scenario.sensing, scenario.controller
+    return (ctrl.sampled and scenario.simulation.engine == "compiled"
+            and not scenario.rate.varies and not scenario.disturbance.active
+            and (not sens.active or (sens.sample_time == ctrl.sample_time
+                                     and sens.flicker_corner == 0.0)))
+
+
 def sample_count(field: str, t_final: float, sample_time: float) -> int:
     """The number of samples of period ``sample_time`` that cover ``[0, t_final]``.
 
@@ -216,6 +246,42 @@ class SensingNoise:
     sample_time: float
     values: np.ndarray
     adc: tuple[float, float, float] | None = None  # scaled step, lowest and highest code
+    #: A run beyond :data:`MAX_SAMPLES` draws its rows chunk by chunk (:meth:`rows`): the
+    #: white scales ``(std, density std)`` and the seed; ``values`` is then empty.
+    lazy: tuple | None = None
+
+    def rows(self):
+        """A generator's ``next_rows(n)``: the rows of ``values`` in order, ``n`` at a time.
+
+        For a pre-drawn sequence the rows of ``values``; for a long run's lazy one the
+        same numbers drawn chunk by chunk from the same streams (a numpy generator gives
+        the same sequence in chunks as in one draw).
+
+        Returns
+        -------
+        callable
+            ``next_rows(n) -> ndarray, shape (n, 4)``.
+        """
+        if self.lazy is None:
+            done = [0]
+
+            def stored(n: int) -> np.ndarray:
+                a = done[0]
+                done[0] += n
+                return self.values[a:a + n]
+
+            return stored
+        std, white, seed = self.lazy
+        held = np.random.default_rng(seed)
+        density = _stream(seed, _DENSITY_STREAM)
+
+        def drawn(n: int) -> np.ndarray:
+            out = std * held.standard_normal((n, 4))
+            if np.any(white > 0.0):
+                out = out + white * density.standard_normal((n, 4))
+            return out
+
+        return drawn
 
     def quantised(self, measured: np.ndarray) -> np.ndarray:
         """``measured`` (``..., 4``) with its positions through the ADC (if any).
@@ -311,9 +377,15 @@ def sensing_noise(settings: SensingSettings, t_final: float, *, w0: float = 1000
     ((4, 4), 0.0)
     """
     _checks.instance("settings", settings, SensingSettings)
-    n = sample_count("sensing.sample_time", t_final, settings.sample_time)
     std = np.array([settings.position_noise, settings.velocity_noise,
                     settings.position_noise, settings.velocity_noise])
+    n = max(1, math.ceil(t_final / settings.sample_time - 1e-12))
+    if MAX_SAMPLES < n <= MAX_STREAM_SAMPLES and settings.flicker_corner == 0.0:
+        # a streaming run's noise (gyroctl.sampled), drawn chunk by chunk as it runs
+        white = settings.density_std(w0, q0) if settings.has_density else np.zeros(4)
+        return SensingNoise(sample_time=settings.sample_time, values=np.zeros((0, 4)),
+                            adc=_adc(settings, q0), lazy=(std, white, settings.seed))
+    n = sample_count("sensing.sample_time", t_final, settings.sample_time)
     values = std * np.random.default_rng(settings.seed).standard_normal((n, 4))
     if settings.has_density:
         white = settings.density_std(w0, q0)
@@ -326,12 +398,17 @@ def sensing_noise(settings: SensingSettings, t_final: float, *, w0: float = 1000
                 flicker_noise(n, float(g), settings.seed, channel) if g > 0.0 else np.zeros(n)
                 for channel, g in enumerate(level)])
             values = values + flicker
-    adc = None
-    if settings.adc_bits > 0:
-        half = 2.0 ** (settings.adc_bits - 1)
-        adc = (settings.adc_full_scale / q0 / half, -half, half - 1.0)
     values.setflags(write=False)
-    return SensingNoise(sample_time=settings.sample_time, values=values, adc=adc)
+    return SensingNoise(sample_time=settings.sample_time, values=values,
+                        adc=_adc(settings, q0))
+
+
+def _adc(settings: SensingSettings, q0: float) -> tuple[float, float, float] | None:
+    """The ADC's scaled step and lowest and highest codes (``None``: no ADC)."""
+    if settings.adc_bits <= 0:
+        return None
+    half = 2.0 ** (settings.adc_bits - 1)
+    return (settings.adc_full_scale / q0 / half, -half, half - 1.0)
 
 
 # The seed streams (SeedSequence spawn keys) of the pick-off parts; the held sequence of

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _checks
-from ..allan import MIN_SAMPLES, AllanResult, allan_deviation
+from ..allan import MIN_SAMPLES, RECORD_DT, AllanRecorder, AllanResult, ls_block
 from ..bandwidth import (
     Bandwidth,
     SinusoidResponse,
@@ -444,7 +444,7 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
 #: Default horizon of the Allan-deviation runs (time units; 5 s at w0 = 1000 rad/s).
 DEFAULT_ALLAN_T_FINAL = 5000.0
 #: Default output interval of the Allan-deviation runs (time units; 10 kHz at w0 = 1000).
-_ALLAN_DT = 0.1
+_ALLAN_DT = RECORD_DT
 
 
 @dataclass(frozen=True, eq=False)
@@ -464,6 +464,10 @@ class AllanStudy:
         Allan deviation does not show).
     run_seconds : dict of str to float
         Per law: the wall time of its run.
+    floors : dict of str to FloorComparison
+        Per law: its ARW against the thermomechanical floor of its own record.
+    baseline : dict of str to FloorComparison or None
+        Per law: the least-squares baseline on the same record (``None``: too short).
     """
 
     scenario: Scenario
@@ -471,16 +475,30 @@ class AllanStudy:
     results: dict[str, AllanResult]
     mean_error_rad_s: dict[str, float]
     run_seconds: dict[str, float]
+    floors: dict = field(default_factory=dict)
+    baseline: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """``{law: AllanResult.to_dict() + mean_error_rad_s}`` (``allan.json``).
+        """``{law: AllanResult.to_dict() + mean_error_rad_s + the floor's fields +
+        least_squares}`` (``allan.json``; see :meth:`FloorComparison.to_dict`).
 
         Returns
         -------
         dict
         """
-        return {law: {**r.to_dict(), "mean_error_rad_s": self.mean_error_rad_s[law]}
-                for law, r in self.results.items()}
+        out = {}
+        for law, r in self.results.items():
+            floor = self.floors.get(law)
+            ls = self.baseline.get(law)
+            out[law] = {**r.to_dict(), "mean_error_rad_s": self.mean_error_rad_s[law],
+                        **({} if floor is None else floor.to_dict()),
+                        "least_squares": None if ls is None else {
+                            "arw_deg_per_sqrt_h": ls.arw_deg_per_sqrt_h,
+                            "arw_efficiency": ls.efficiency,
+                            "arw_efficiency_reason": ls.efficiency_reason,
+                            "arw_how": ls.how},
+                        "run_seconds": self.run_seconds[law]}
+        return out
 
     def to_text(self) -> str:
         """A short table: angle random walk and bias instability per law.
@@ -493,32 +511,86 @@ class AllanStudy:
         lines = [f"Allan deviation of the rate estimate: {self.scenario.name}, "
                  f"t_final = {sim.t_final:g} ({sim.t_final / self.scenario.plant.w0:g} s), "
                  f"after t = {self.transient:g}",
-                 f"  {'law':<10} {'ARW (deg/sqrt h)':>17} {'bias inst. (deg/h)':>19} "
-                 f"{'at tau (s)':>11} {'mean error (rad/s)':>19}"]
+                 f"  {'law':<14} {'ARW (deg/sqrt h)':>17} {'floor':>9} {'efficiency':>10} "
+                 f"{'bias inst. (deg/h)':>19} {'at tau (s)':>11} {'mean error (rad/s)':>19}"]
+
+        def num(v, fmt=".4g"):
+            return "-" if v is None else format(v, fmt)
+
         for law, r in self.results.items():
-            arw = "-" if r.arw_deg_per_sqrt_h is None else f"{r.arw_deg_per_sqrt_h:.4g}"
+            f = self.floors.get(law)
             bi = f"{r.bias_instability_deg_per_h:.4g}" + ("*" if r.minimum_at_end else "")
-            lines.append(f"  {law:<10} {arw:>17} {bi:>19} {r.tau_at_minimum_s:>11.4g} "
-                         f"{self.mean_error_rad_s[law]:>19.4g}")
+            lines.append(f"  {law:<14} {num(r.arw_deg_per_sqrt_h):>17} "
+                         f"{num(f and f.floor_deg_per_sqrt_h):>9} "
+                         f"{num(f and f.efficiency, '.3g'):>10} {bi:>19} "
+                         f"{r.tau_at_minimum_s:>11.4g} {self.mean_error_rad_s[law]:>19.4g}")
+            ls = self.baseline.get(law)
+            if ls is not None:
+                lines.append(f"  {'  LS (' + law + ')':<14} {num(ls.arw_deg_per_sqrt_h):>17} "
+                             f"{num(ls.floor_deg_per_sqrt_h):>9} "
+                             f"{num(ls.efficiency, '.3g'):>10}")
         if any(r.minimum_at_end for r in self.results.values()):
             lines.append("  * the deviation still falls at the largest tau: an upper bound")
+        reasons = {f.floor_reason for f in self.floors.values() if f.floor_reason}
+        for why in sorted(reasons):
+            lines.append(f"  floor: {why}")
+        if any(ls is not None for ls in self.baseline.values()):
+            lines.append("  LS: the least-squares baseline on the same record (its spread "
+                         "over blocks)")
         return "\n".join(lines) + "\n"
 
 
 def _allan_task(task: dict) -> dict:
-    """One law's long run and its Allan deviation, on a worker."""
-    from ..simulation import simulate
+    """One law's long run and its Allan deviation, floor and baseline, on a worker.
+
+    A run that streams (:func:`gyroctl.sensing.streams`: the exact sampled loop) is
+    reduced chunk by chunk (:class:`gyroctl.allan.AllanRecorder`, bounded memory); any
+    other is simulated whole and reduced in one chunk.
+    """
+    from ..information import floor_from_information, floor_note, floor_reason
+    from ..plant import INPUT_NAMES
+    from ..sensing import streams
+    from ..simulation import build_closed_loop, simulate
+    from ..thermal import thermal_force
 
     run = _task_scenario(task)
-    w0, t0 = run.plant.w0, task["transient"]
+    w0, t0, T = run.plant.w0, task["transient"], run.simulation.t_final
+    reason = floor_reason(run)
     start = time.perf_counter()
-    r = simulate(run, task["law"])
+    if streams(run):
+        from ..sampled import stream_sampled
+
+        loop = build_closed_loop(run, task["law"])
+        truth = loop.truth
+        psd = None if reason else thermal_force(run, truth).psd
+        rec = AllanRecorder(t0, w0, truth.omega_z, psd, ls_block(T - t0))
+        names = tuple(loop.compiled.signal_names)
+        iu = [names.index(n) for n in INPUT_NAMES]
+        iw = names.index("omega_z_hat")
+        every = max(1, round(_ALLAN_DT / run.controller.sample_time))
+        dt = every * run.controller.sample_time
+        stream_sampled(loop, every, lambda t, X, z, y: rec.consume(t, X, y[:, iu], y[:, iw]))
+    else:
+        r = simulate(run, task["law"])
+        truth = r.truth
+        psd = None if reason else thermal_force(run, truth).psd
+        rec = AllanRecorder(t0, w0, truth.omega_z, psd, ls_block(T - t0))
+        rec.consume(r.t, r.X, r.u, r.estimates["omega_z"])
+        dt = float(r.t[1] - r.t[0])
     seconds = time.perf_counter() - start
-    keep = r.t >= t0
-    estimate = r.estimates["omega_z"][keep] * w0  # rad/s
-    bias = float(np.mean(estimate - r.omega_z_true[keep] * w0))
-    return {"result": allan_deviation(estimate, w0 / _ALLAN_DT), "bias": bias,
-            "seconds": seconds}
+    truth_d = {k: float(getattr(truth, k)) for k in ("wx2", "dxx", "wxy", "dxy", "omega_z",
+                                                      "wy2", "dyy")}
+
+    def floor_of(F, duration):
+        if reason is not None:
+            return None, reason
+        return floor_from_information(F, duration, w0=w0, truth=truth_d,
+                                      temperature=run.disturbance.temperature,
+                                      note=floor_note(run)), None
+
+    res, law_floor, ls, bias = rec.results(dt, floor_of=floor_of)
+    return {"result": res, "bias": bias, "seconds": seconds, "floor": law_floor,
+            "baseline": ls}
 
 
 def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
@@ -587,13 +659,22 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         raise ParameterError(field, f"t_final = {T:g} after the transient {t0:g} leaves "
                              f"{max(kept, 0)} samples at {1 / _ALLAN_DT:g} per time unit; "
                              f"the Allan deviation needs at least {MIN_SAMPLES}")
-    if n > _MAX_POINTS:
+    from ..sensing import streams
+
+    engine_kw = {"engine": engine} if engine is not None else {}
+    streamed = streams(scenario.with_overrides({"simulation": engine_kw}))
+    if streamed:  # whole samples (stream_sampled); the rate record is the study's own
+        Ts = scenario.controller.sample_time
+        T = round(T / Ts) * Ts
+        n = scenario.simulation.n_points
+    elif n > _MAX_POINTS:
         raise ParameterError("t_final", f"{T:g} time units at {1 / _ALLAN_DT:g} samples "
-                             f"per unit is more than {_MAX_POINTS:g} samples")
+                             f"per unit is more than {_MAX_POINTS:g} samples (a longer run "
+                             "streams with a sampled controller on the compiled engine, no "
+                             "held disturbance: gyroctl allan's physical conditions)")
     run = scenario.with_overrides({"simulation": {
         "t_final": T, "n_points": n, "k0_scale": 1.0, "max_evaluations": _budget(scenario, T),
-        "x0": scenario.reference.state(0.0).tolist(),
-        **({"engine": engine} if engine is not None else {})}})
+        "x0": scenario.reference.state(0.0).tolist(), **engine_kw}})
     if work is not None:
         work(len(laws) * _work(run), f"{len(laws)} run(s) of {T:g} time units")
     tasks = [_task(run, law=law, transient=t0) for law in laws]
@@ -601,8 +682,10 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     results = {law: o["result"] for law, o in zip(laws, outcomes, strict=True)}
     bias = {law: o["bias"] for law, o in zip(laws, outcomes, strict=True)}
     seconds = {law: o["seconds"] for law, o in zip(laws, outcomes, strict=True)}
+    floors = {law: o["floor"] for law, o in zip(laws, outcomes, strict=True)}
+    baseline = {law: o["baseline"] for law, o in zip(laws, outcomes, strict=True)}
     return AllanStudy(scenario=run, transient=t0, results=results, mean_error_rad_s=bias,
-                      run_seconds=seconds)
+                      run_seconds=seconds, floors=floors, baseline=baseline)
 
 
 @dataclass(frozen=True)
