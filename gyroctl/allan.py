@@ -356,12 +356,14 @@ def allan_deviation(rate: object, sample_rate_hz: float, *, taus: object = "octa
 
 
 def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviation of the "
-                 "rate estimate", ax=None):
+                 "rate estimate", ax=None, floors: Mapping[str, object] | None = None):
     """``sigma(tau)`` of each law overlaid (log-log), with its ARW line and BI marker.
 
     The dashed line is ``N / sqrt(tau)`` over the fitted region extended to
     ``tau = 1 s`` (where it reads ``N``); the marker is ``sigma_min`` (hollow when
-    the minimum sits at the largest tau, an upper bound of ``B``).
+    the minimum sits at the largest tau, an upper bound of ``B``). With ``floors``, the
+    dotted black ``-1/2`` line is the thermomechanical floor ``N_floor / sqrt(tau)``
+    (:class:`gyroctl.information.ThermalFloor`): no unbiased estimator lies below it.
 
     Parameters
     ----------
@@ -371,6 +373,9 @@ def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviati
         The axes' title.
     ax : Axes, optional
         Where to draw; a new figure when omitted.
+    floors : mapping of str to ThermalFloor, optional
+        Label -> the floor of its record (the records of one study share one floor to
+        the digits shown: the lowest is drawn).
 
     Returns
     -------
@@ -405,6 +410,15 @@ def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviati
                   ls="none", marker="o", ms=7, color=color,
                   markerfacecolor="none" if res.minimum_at_end else color,
                   label=f"{name}: B = {res.bias_instability_deg_per_h:.3g} deg/h{bound}")
+    drawn = [f for f in (floors or {}).values() if f is not None]
+    if drawn:
+        floor = min(drawn, key=lambda f: f.arw_floor_rad_per_sqrt_s)
+        lo = min(float(r.tau_s[0]) for r in results.values())
+        hi = max(float(r.tau_s[-1]) for r in results.values())
+        span = np.geomspace(lo, hi, 20)
+        ax.loglog(span, floor.omega_sigma_rad_s(span), ls=":", lw=1.5, color="black",
+                  label=f"thermomechanical floor ({floor.temperature:g} K): "
+                  f"{floor.arw_floor_deg_per_sqrt_h:.3g} deg/sqrt(h)")
     ax.set_xlabel("averaging time tau (s)")
     ax.set_ylabel("Allan deviation sigma(tau) (rad/s)")
     ax.set_title(title)

@@ -146,10 +146,24 @@ def _parser() -> _Parser:
     al = sub.add_parser("allan", help="the Allan deviation of each law's rate estimate in "
                         "a long noisy run: angle random walk and bias instability")
     _add_scenario_options(al)
+    al.add_argument("--conditions", default="physical", choices=("physical", "paper"),
+                    help="physical (default): the thermomechanical force at 300 K, the "
+                    "sampled controller, no paper disturbance, nominal plant, to tau = 100 s; "
+                    "paper: the scenario as configured (its held disturbance), 5000 units")
+    al.add_argument("--quick", action="store_true",
+                    help="physical conditions to tau = 1 s only (CI and docs)")
+    al.add_argument("--sample-time", type=float, metavar="TS",
+                    help="the controller's sample time in time units under physical "
+                    "conditions (default: the scenario's, else 0.0015)")
+    al.add_argument("--temperature", type=float, metavar="K",
+                    help="temperature under physical conditions (default: the scenario's, "
+                    "else 300 K)")
     al.add_argument("--t-final", type=float, metavar="T",
-                    help="horizon in time units (default: 5000, 5 s at w0 = 1000 rad/s)")
+                    help="horizon in time units (default: physical 401000, tau = 100 s at "
+                    "w0 = 1000 rad/s; --quick 5000; paper 5000)")
     al.add_argument("--transient", type=float, metavar="T0",
-                    help="time units left out at the start (default: 10 %% of the horizon)")
+                    help="time units left out at the start (default: physical 1000; paper "
+                    "10 %% of the horizon)")
     _add_operation_options(al)
 
     sub.add_parser("controllers", help="list the registered identification laws")
@@ -576,6 +590,13 @@ def _cmd_allan(args) -> int:
     import time
 
     from ._checks import horizon
+    from .allan import (
+        PHYSICAL_TAU_MAX_S,
+        PHYSICAL_TRANSIENT,
+        QUICK_TAU_MAX_S,
+        physical_horizon,
+        physical_overrides,
+    )
     from .config import load_scenario, scenario_data
     from .controllers import resolve_controllers
     from .errors import ParameterError
@@ -585,25 +606,47 @@ def _cmd_allan(args) -> int:
 
     if args.t_final is not None:
         horizon("--t-final", args.t_final)
+    physical = args.conditions == "physical" or args.quick
+    if args.conditions == "paper" and (args.quick or args.sample_time is not None
+                                       or args.temperature is not None):
+        raise ParameterError("--conditions", "--quick, --sample-time and --temperature set "
+                             "the physical conditions; drop them with --conditions paper")
     workers = _workers(args.workers)
+    data, _ = scenario_data(args.preset, args.config)
+    transient = args.transient
+    T = DEFAULT_ALLAN_T_FINAL if args.t_final is None else args.t_final
+    if physical:
+        w0 = load_scenario(args.preset, args.config).plant.w0
+        if transient is None:  # converged from the start: 1 s, or 10 % of a short horizon
+            transient = PHYSICAL_TRANSIENT if args.t_final is None else min(
+                PHYSICAL_TRANSIENT, 0.1 * args.t_final)
+        if args.t_final is None:
+            T = physical_horizon(w0, QUICK_TAU_MAX_S if args.quick else PHYSICAL_TAU_MAX_S,
+                                 transient)
     # Loaded on the study's horizon, so that every limit that depends on it judges the
     # horizon that runs (not the file's t_final, which allan does not run).
-    T = DEFAULT_ALLAN_T_FINAL if args.t_final is None else args.t_final
     shown = "(the default)" if args.t_final is None else f"{args.t_final:g}"
-    data, _ = scenario_data(args.preset, args.config)
     try:
-        scenario = load_scenario(args.preset, args.config,
-                                 overrides=horizon_overrides(data, T) or None)
+        overrides = horizon_overrides(data, T)
+        if physical:  # the physical conditions over the configured scenario
+            extra = physical_overrides(load_scenario(args.preset, args.config),
+                                       temperature=args.temperature,
+                                       sample_time=args.sample_time)
+            for section, keys in extra.items():
+                overrides[section] = {**overrides.get(section, {}), **keys}
+        scenario = load_scenario(args.preset, args.config, overrides=overrides or None)
     except ParameterError as exc:
-        raise _horizon_blame(exc, "--t-final", shown) from None
+        exc = _horizon_blame(exc, "--t-final", shown)
+        raise _as_option(exc, {"temperature": "--temperature",
+                               "sample_time": "--sample-time"}) from None
     out = _out(args)
     check_outputs(out, allan_files(out), args.force)
     controllers = resolve_controllers(args.controller, "--controller")
     progress = _StudyProgress("allan")
     start = time.perf_counter()
     try:
-        study = allan_study(scenario, controllers, t_final=args.t_final,
-                            transient=args.transient,
+        study = allan_study(scenario, controllers, t_final=T,
+                            transient=transient,
                             engine=None if args.engine == "scenario" else args.engine,
                             workers=workers, work=_work_check("--t-final"),
                             progress=lambda done, total: progress.show(

@@ -125,6 +125,39 @@ def test_allan_study_on_a_short_noisy_run():
     d = study.to_dict()["adaptive"]
     assert {"tau_s", "adev_rad_s", "arw_deg_per_sqrt_h", "bias_instability_deg_per_h"} <= set(d)
     assert study.scenario.simulation.t_final == 200.0
+    # no thermomechanical force: the floor's fields are null, with the reason
+    assert d["arw_floor_deg_per_sqrt_h"] is None and d["arw_efficiency"] is None
+    assert d["arw_floor_reason"].startswith("n/a: temperature = 0 K")
+    assert d["least_squares"]["arw_efficiency"] is None
+
+
+def test_physical_allan_reports_the_floor_of_its_own_record():
+    # The streamed run's chunked Fisher information (trapezoid across the chunks' edges)
+    # is the whole record's: the same floor as run_floor on the same run simulated whole
+    # (its tables path, the same numbers to round-off) on the study's window.
+    from gyroctl import sampled
+    from gyroctl.allan import physical_overrides
+    from gyroctl.information import run_floor
+    from gyroctl.simulation import simulate
+
+    base = gyroctl.load_scenario("benchmark-identify")
+    s = base.with_overrides(physical_overrides(base))
+    chunk, sampled._STREAM_CHUNK = sampled._STREAM_CHUNK, 20_000  # several chunks
+    try:
+        # the record every 67 samples of Ts = 0.0015: dt = 0.1005, 1200 of them
+        study = allan_study(s, ["adaptive"], t_final=120.6, transient=20.1, workers=1)
+    finally:
+        sampled._STREAM_CHUNK = chunk
+    d = study.to_dict()["adaptive"]
+    whole = simulate(study.scenario.with_overrides({"simulation": {"n_points": 1201}}),
+                     "adaptive")
+    floor = run_floor(whole, (20.1, whole.t[-1]))
+    assert d["arw_floor_deg_per_sqrt_h"] == pytest.approx(floor.arw_floor_deg_per_sqrt_h,
+                                                          rel=1e-6)
+    assert 0.0 < d["arw_efficiency"] <= 1.0  # no unbiased estimator beats the floor
+    assert set(d["floor"]["parameter_floor_per_sqrt_s"]) == {
+        "wx2", "dxx", "wxy", "dxy", "omega_z", "wy2", "dyy"}
+    assert d["least_squares"]["arw_deg_per_sqrt_h"] > 0.0
 
 
 @pytest.mark.parametrize(("kwargs", "field"), [
@@ -195,7 +228,7 @@ def test_cli_operation_usage_errors(capsys, tmp_path, argv, needle):
 def test_cli_allan_without_noise_names_the_section(capsys, tmp_path, write_config):
     path = write_config("[disturbance]\nmatched_std = 0.0\n")
     code = main(["allan", "--preset", "benchmark", "--config", str(path), "--t-final", "50",
-                 "--out", str(tmp_path / "a")])
+                 "--conditions", "paper", "--out", str(tmp_path / "a")])
     assert code == EXIT_USAGE
     assert "disturbance" in capsys.readouterr().err
 
@@ -203,7 +236,8 @@ def test_cli_allan_without_noise_names_the_section(capsys, tmp_path, write_confi
 def test_cli_allan_writes_its_files(capsys, tmp_path):
     out = tmp_path / "a"
     code = main(["allan", "--preset", "benchmark-identify", "--controller", "adaptive",
-                 "--t-final", "100", "--workers", "1", "--out", str(out)])
+                 "--t-final", "100", "--workers", "1", "--conditions", "paper",
+                 "--out", str(out)])
     assert code == EXIT_OK, capsys.readouterr()
     data = json.loads((out / "allan.json").read_text())
     assert list(data) == ["adaptive"]

@@ -134,7 +134,8 @@ def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = Fals
     contents = {
         "allan.json": _checks.json_text(study.to_dict()) + "\n",
         "allan.csv": csv_text(rows),
-        "allan.png": _png(allan_figure(study.results, title=title)),
+        "allan.png": _png(allan_figure(study.results, title=title, floors={
+            law: f.floor for law, f in study.floors.items()})),
         "allan_scenario.toml": scenario_to_toml(study.scenario),
     }
     return write_atomically(out, _rendered(out, contents))

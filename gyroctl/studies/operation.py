@@ -468,6 +468,8 @@ class AllanStudy:
         Per law: its ARW against the thermomechanical floor of its own record.
     baseline : dict of str to FloorComparison or None
         Per law: the least-squares baseline on the same record (``None``: too short).
+    failed : dict of str to str
+        The laws whose streamed run diverged, and how (absent from the others).
     """
 
     scenario: Scenario
@@ -477,6 +479,7 @@ class AllanStudy:
     run_seconds: dict[str, float]
     floors: dict = field(default_factory=dict)
     baseline: dict = field(default_factory=dict)
+    failed: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """``{law: AllanResult.to_dict() + mean_error_rad_s + the floor's fields +
@@ -497,6 +500,11 @@ class AllanStudy:
                             "arw_efficiency": ls.efficiency,
                             "arw_efficiency_reason": ls.efficiency_reason,
                             "arw_how": ls.how},
+                        "run_seconds": self.run_seconds[law]}
+        for law, why in self.failed.items():
+            out[law] = {"failed": why, "arw_deg_per_sqrt_h": None,
+                        "arw_floor_deg_per_sqrt_h": None, "arw_efficiency": None,
+                        "arw_efficiency_reason": f"the run failed: {why}",
                         "run_seconds": self.run_seconds[law]}
         return out
 
@@ -529,6 +537,8 @@ class AllanStudy:
                 lines.append(f"  {'  LS (' + law + ')':<14} {num(ls.arw_deg_per_sqrt_h):>17} "
                              f"{num(ls.floor_deg_per_sqrt_h):>9} "
                              f"{num(ls.efficiency, '.3g'):>10}")
+        for law, why in self.failed.items():
+            lines.append(f"  {law:<14} failed: {why}")
         if any(r.minimum_at_end for r in self.results.values()):
             lines.append("  * the deviation still falls at the largest tau: an upper bound")
         reasons = {f.floor_reason for f in self.floors.values() if f.floor_reason}
@@ -558,6 +568,7 @@ def _allan_task(task: dict) -> dict:
     reason = floor_reason(run)
     start = time.perf_counter()
     if streams(run):
+        from ..errors import DivergenceError
         from ..sampled import stream_sampled
 
         loop = build_closed_loop(run, task["law"])
@@ -569,7 +580,11 @@ def _allan_task(task: dict) -> dict:
         iw = names.index("omega_z_hat")
         every = max(1, round(_ALLAN_DT / run.controller.sample_time))
         dt = every * run.controller.sample_time
-        stream_sampled(loop, every, lambda t, X, z, y: rec.consume(t, X, y[:, iu], y[:, iw]))
+        try:
+            stream_sampled(loop, every, lambda t, X, z, y: rec.consume(t, X, y[:, iu],
+                                                                       y[:, iw]))
+        except DivergenceError as exc:  # one law's failure: reported, the others go on
+            return {"failed": str(exc), "error": exc, "seconds": time.perf_counter() - start}
     else:
         r = simulate(run, task["law"])
         truth = r.truth
@@ -675,17 +690,20 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     run = scenario.with_overrides({"simulation": {
         "t_final": T, "n_points": n, "k0_scale": 1.0, "max_evaluations": _budget(scenario, T),
         "x0": scenario.reference.state(0.0).tolist(), **engine_kw}})
-    if work is not None:
+    if work is not None and not streamed:  # a streamed run has no solver steps
         work(len(laws) * _work(run), f"{len(laws)} run(s) of {T:g} time units")
     tasks = [_task(run, law=law, transient=t0) for law in laws]
     outcomes = _run_tasks(_allan_task, tasks, _workers(workers), progress)
-    results = {law: o["result"] for law, o in zip(laws, outcomes, strict=True)}
-    bias = {law: o["bias"] for law, o in zip(laws, outcomes, strict=True)}
+    done = [(law, o) for law, o in zip(laws, outcomes, strict=True) if "failed" not in o]
+    failed = {law: o["failed"] for law, o in zip(laws, outcomes, strict=True)
+              if "failed" in o}
     seconds = {law: o["seconds"] for law, o in zip(laws, outcomes, strict=True)}
-    floors = {law: o["floor"] for law, o in zip(laws, outcomes, strict=True)}
-    baseline = {law: o["baseline"] for law, o in zip(laws, outcomes, strict=True)}
-    return AllanStudy(scenario=run, transient=t0, results=results, mean_error_rad_s=bias,
-                      run_seconds=seconds, floors=floors, baseline=baseline)
+    if not done:  # every law failed: nothing to show
+        raise next(o["error"] for o in outcomes)
+    return AllanStudy(scenario=run, transient=t0, results={law: o["result"] for law, o in done},
+                      mean_error_rad_s={law: o["bias"] for law, o in done},
+                      run_seconds=seconds, floors={law: o["floor"] for law, o in done},
+                      baseline={law: o["baseline"] for law, o in done}, failed=failed)
 
 
 @dataclass(frozen=True)
