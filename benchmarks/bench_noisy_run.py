@@ -7,15 +7,26 @@ the thermomechanical force at 300 K stepped exactly (Van Loan) in the sampled en
 compiled loop, the same output grid, no paper disturbance. Both on ``benchmark-identify``,
 nominal plant, each law; the compiled loop timed after its compilation (a warm-up run).
 
+The default ``--ts`` is ``gyroctl allan``'s physical default (0.0015, 667 kHz).
+``--commands`` also times the whole commands of issue 22's budgets in fresh processes
+(default settings: two workers on two cores): ``gyroctl allan --quick`` (tau = 1 s,
+target <= 1 min) and ``gyroctl allan`` (tau = 100 s, 401000 time units, three laws,
+target <= 5 min), each on ``--preset``; ``--json FILE`` writes every number.
+
 Run::
 
-    python benchmarks/bench_noisy_run.py [--laws adaptive] [--t-final 500] [--ts 0.002]
+    python benchmarks/bench_noisy_run.py [--laws adaptive] [--t-final 500] [--ts 0.0015]
+    python benchmarks/bench_noisy_run.py --laws adaptive sliding --commands --json noisy.json
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -43,9 +54,15 @@ def main(argv=None) -> int:
     ap.add_argument("--preset", default="benchmark-identify")
     ap.add_argument("--laws", nargs="+", default=["adaptive"])
     ap.add_argument("--t-final", type=float, default=500.0)
-    ap.add_argument("--ts", type=float, default=0.002)  # 0.01 diverges (adaptive, k0 = 1)
+    ap.add_argument("--ts", type=float, default=0.0015)  # 0.01 diverges (adaptive, k0 = 1)
+    ap.add_argument("--commands", action="store_true",
+                    help="also time gyroctl allan --quick and gyroctl allan (fresh processes)")
+    ap.add_argument("--json", metavar="FILE", help="write the numbers as JSON")
     args = ap.parse_args(argv)
     cases = _cases(args.preset, args.t_final, args.ts)
+    report = {"preset": args.preset, "t_final": args.t_final, "ts": args.ts,
+              "load_average": os.getloadavg()[0], "per_unit_s": {}, "ratio": {},
+              "commands": {}}
     for law in args.laws:
         simulate(cases["exact sampled (300 K)"].with_overrides(
             {"simulation": {"t_final": 1.0, "n_points": 11}}), law)  # compile once
@@ -57,6 +74,28 @@ def main(argv=None) -> int:
             print(f"{law:10s} {name:26s} {per_unit[name] * 1e3:9.3f} ms per time unit")
         a, b = per_unit.values()
         print(f"{law:10s} ratio {a / b:.1f}x (target 15x)")
+        report["per_unit_s"][law] = per_unit
+        report["ratio"][law] = a / b
+    if args.commands:
+        for name, extra, target in (("allan --quick", ["--quick"], 60.0),
+                                    ("allan", [], 300.0)):
+            with tempfile.TemporaryDirectory() as out:
+                argv_ = [sys.executable, "-m", "gyroctl", "allan", "--preset", args.preset,
+                         *extra, "--out", out]
+                start = time.perf_counter()
+                done = subprocess.run(argv_, capture_output=True, text=True,
+                                      env={**os.environ, "PYTHONPATH": str(
+                                          Path(__file__).resolve().parent.parent)})
+                seconds = time.perf_counter() - start
+                table = json.loads((Path(out) / "allan.json").read_text()) \
+                    if done.returncode == 0 else None
+            report["commands"][name] = {"seconds": seconds, "target_s": target,
+                                        "returncode": done.returncode, "allan": table}
+            print(f"gyroctl {name:14s} {seconds:8.1f} s (target {target:g} s), exit "
+                  f"{done.returncode}")
+            sys.stdout.write(done.stdout)
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2, default=str) + "\n")
     return 0
 
 
