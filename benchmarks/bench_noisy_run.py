@@ -7,7 +7,9 @@ the thermomechanical force at 300 K stepped exactly (Van Loan) in the sampled en
 compiled loop, the same output grid, no paper disturbance. Both on ``benchmark-identify``,
 nominal plant, each law; the compiled loop timed after its compilation (a warm-up run).
 
-The default ``--ts`` is ``gyroctl allan``'s physical default (0.0015, 667 kHz).
+Wall and CPU time are both reported: on a shared machine the CPU time of the process
+(``time.process_time``, one thread) is the robust measure of the cost. The default
+``--ts`` is ``gyroctl allan``'s physical default (0.0015, 667 kHz).
 ``--commands`` also times the whole commands of issue 22's budgets in fresh processes
 (default settings: two workers on two cores): ``gyroctl allan --quick`` (tau = 1 s,
 target <= 1 min) and ``gyroctl allan`` (tau = 100 s, 401000 time units, three laws,
@@ -42,11 +44,26 @@ def _cases(preset: str, T: float, Ts: float) -> dict:
     today = base.with_overrides({"uncertainty": {"enabled": False},
                                  "disturbance": {"matched_std": 1.0, "hold": 0.1},
                                  "simulation": {**grid, "engine": "compiled"}})
+    # the record every `every` samples (as gyroctl allan's): output times on samples, so
+    # every step is one Ts (a grid off the samples would split steps into many lengths)
+    every = max(1, round(0.1 / Ts))
+    n_out = max(1, round(T / (every * Ts)))
     exact = base.with_overrides({
         "uncertainty": {"enabled": False},
         "disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "temperature": 300.0},
-        "controller": {"sample_time": Ts}, "simulation": {**grid, "engine": "compiled"}})
-    return {"today (held, restarts)": today, "exact sampled (300 K)": exact}
+        "controller": {"sample_time": Ts},
+        "simulation": {"t_final": n_out * every * Ts, "n_points": n_out + 1, "k0_scale": 1.0,
+                       "engine": "compiled"}})
+    return {"today (held, restarts)": today, "exact sampled (300 K)": exact,
+            "streamed (allan's path)": (exact, every)}
+
+
+def _streamed(scenario, law: str, every: int) -> float:
+    """The streamed run; returns the walk's own wall time (without building the loop)."""
+    from gyroctl.sampled import stream_sampled
+    from gyroctl.simulation import build_closed_loop
+
+    return stream_sampled(build_closed_loop(scenario, law), every, lambda *chunk: None)
 
 
 def main(argv=None) -> int:
@@ -66,16 +83,31 @@ def main(argv=None) -> int:
     for law in args.laws:
         simulate(cases["exact sampled (300 K)"].with_overrides(
             {"simulation": {"t_final": 1.0, "n_points": 11}}), law)  # compile once
-        per_unit = {}
-        for name, scenario in cases.items():
-            start = time.perf_counter()
-            simulate(scenario, law)
-            per_unit[name] = (time.perf_counter() - start) / args.t_final
-            print(f"{law:10s} {name:26s} {per_unit[name] * 1e3:9.3f} ms per time unit")
-        a, b = per_unit.values()
-        print(f"{law:10s} ratio {a / b:.1f}x (target 15x)")
+        per_unit, cpu_unit = {}, {}
+        for name, case in cases.items():
+            start, cpu = time.perf_counter(), time.process_time()
+            if isinstance(case, tuple):
+                walk = _streamed(*case[:1], law, case[1])
+                T = case[0].simulation.t_final
+                report.setdefault("walk_per_unit_s", {})[law] = walk / T
+                report.setdefault("walk_per_sample_s", {})[law] = walk / T * args.ts
+                print(f"{law:10s} {'  the walk alone':26s} {walk / T * 1e3:9.3f} ms per time "
+                      f"unit ({walk / T * args.ts * 1e6:.2f} us per sample)")
+            else:
+                simulate(case, law)
+                T = case.simulation.t_final
+            per_unit[name] = (time.perf_counter() - start) / T
+            cpu_unit[name] = (time.process_time() - cpu) / T
+            print(f"{law:10s} {name:26s} {per_unit[name] * 1e3:9.3f} ms per time unit "
+                  f"(CPU {cpu_unit[name] * 1e3:.3f} ms)")
+        a, b, c = per_unit.values()
+        ca, cb, cc = cpu_unit.values()
+        print(f"{law:10s} ratio {a / b:.1f}x (tables), {a / c:.1f}x (streamed); CPU time "
+              f"{ca / cb:.1f}x, {ca / cc:.1f}x (target 15x)")
         report["per_unit_s"][law] = per_unit
-        report["ratio"][law] = a / b
+        report.setdefault("cpu_per_unit_s", {})[law] = cpu_unit
+        report["ratio"][law] = {"tables": a / b, "streamed": a / c, "cpu_tables": ca / cb,
+                                "cpu_streamed": ca / cc}
     if args.commands:
         for name, extra, target in (("allan --quick", ["--quick"], 60.0),
                                     ("allan", [], 300.0)):
