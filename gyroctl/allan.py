@@ -541,13 +541,16 @@ class FloorComparison:
 
     @property
     def floor_deg_per_sqrt_h(self) -> float | None:
-        """The ARW floor [deg/sqrt(h)], or ``None``."""
-        return None if self.floor is None else self.floor.arw_floor_deg_per_sqrt_h
+        """The ARW floor [deg/sqrt(h)], or ``None`` (also for an unexcited ``Omega_z``,
+        whose floor is infinite)."""
+        if self.floor is None or not math.isfinite(self.floor.arw_floor_deg_per_sqrt_h):
+            return None
+        return self.floor.arw_floor_deg_per_sqrt_h
 
     @property
     def efficiency(self) -> float | None:
         """``(floor / ARW)^2``: 1 at the floor; ``None`` without either."""
-        if self.floor is None or not self.arw_deg_per_sqrt_h:
+        if self.floor_deg_per_sqrt_h is None or not self.arw_deg_per_sqrt_h:
             return None
         return (self.floor_deg_per_sqrt_h / self.arw_deg_per_sqrt_h) ** 2
 
@@ -556,6 +559,8 @@ class FloorComparison:
         """Why :attr:`efficiency` is ``None`` (``None`` when it is not)."""
         if self.floor is None:
             return self.floor_reason
+        if self.floor_deg_per_sqrt_h is None:
+            return "Omega_z is not excited on this record: no finite floor"
         if not self.arw_deg_per_sqrt_h:
             return "no ARW measured"
         return None

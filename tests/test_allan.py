@@ -176,3 +176,37 @@ def test_figure():
         allan_figure({})
     with pytest.raises(ParameterError, match="AllanResult"):
         allan_figure({"x": 1.0})
+
+
+def test_the_recorder_gives_the_same_record_in_chunks_as_whole():
+    # The trapezoid across chunk edges: the chunked Fisher information equals the whole
+    # record's to round-off, and so do the kept rate samples and their mean error.
+    from gyroctl.allan import AllanRecorder
+    from gyroctl.information import fisher_information
+
+    t = np.linspace(0.0, 60.0, 601)
+    X = np.column_stack([np.sin(6.7 * t), 6.7 * np.cos(6.7 * t), np.sin(5.1 * t),
+                         5.1 * np.cos(5.1 * t)])
+    u, om = np.zeros((601, 2)), 0.1 + 1e-3 * np.random.default_rng(4).standard_normal(601)
+    S = np.array([[2.0, 0.5], [0.5, 3.0]])
+    whole = AllanRecorder(10.0, 1000.0, 0.1, S, None)
+    whole.consume(t, X, u, om)
+    parts = AllanRecorder(10.0, 1000.0, 0.1, S, None)
+    for a in range(0, 601, 77):
+        parts.consume(t[a:a + 77], X[a:a + 77], u[a:a + 77], om[a:a + 77])
+    np.testing.assert_allclose(parts.F, whole.F, rtol=1e-12)
+    np.testing.assert_allclose(whole.F, fisher_information(t, X, S, (10.0, 60.0)),
+                               rtol=1e-12)
+    np.testing.assert_array_equal(parts.rate_rad_s(), whole.rate_rad_s())
+    assert parts.duration == whole.duration == 50.0
+
+
+def test_an_infinite_floor_has_no_efficiency():
+    from gyroctl.allan import FloorComparison
+    from gyroctl.information import THETA_NAMES, ThermalFloor
+
+    floor = ThermalFloor(std=dict.fromkeys(THETA_NAMES, math.inf), duration=10.0, w0=1000.0,
+                         truth=dict.fromkeys(THETA_NAMES, 1.0), temperature=300.0)
+    c = FloorComparison(1.0, floor, None, "test")
+    assert c.efficiency is None and "not excited" in c.efficiency_reason
+    assert c.to_dict()["arw_floor_deg_per_sqrt_h"] is None
