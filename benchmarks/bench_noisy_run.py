@@ -12,7 +12,7 @@ Wall and CPU time are both reported: on a shared machine the CPU time of the pro
 ``--ts`` is ``gyroctl allan``'s physical default (0.0015, 667 kHz).
 ``--commands`` also times the whole commands of issue 22's budgets in fresh processes
 (default settings: two workers on two cores): ``gyroctl allan --quick`` (tau = 1 s,
-target <= 1 min) and ``gyroctl allan`` (tau = 100 s, 401000 time units, three laws,
+target <= 1 min) and ``gyroctl allan`` (tau = 100 s, 401400 time units, three laws,
 target <= 5 min), each on ``--preset``; ``--json FILE`` writes every number.
 
 Run::

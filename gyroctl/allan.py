@@ -488,7 +488,9 @@ def physical_horizon(w0: float, tau_max_s: float, transient: float = PHYSICAL_TR
     """The horizon (time units) whose record after ``transient`` reaches ``tau_max_s``.
 
     The overlapping ADEV is computed up to a quarter of the record (the stop ratio 4), so
-    the record after the transient is ``4 tau_max`` seconds, ``4 tau_max w0`` time units.
+    the record after the transient is ``4 tau_max`` seconds, ``4 tau_max w0`` time units,
+    and 0.1 % more: the record's samples fall on the controller's (every 0.1005 time
+    units at the default sample time), so its last tau would otherwise end a hair short.
 
     Parameters
     ----------
@@ -505,10 +507,10 @@ def physical_horizon(w0: float, tau_max_s: float, transient: float = PHYSICAL_TR
 
     Examples
     --------
-    >>> physical_horizon(1000.0, 100.0)  # 400 s of record after 1 s
-    401000.0
+    >>> physical_horizon(1000.0, 100.0)  # 400.4 s of record after 1 s
+    401400.0
     """
-    return _STOP_RATIO * _checks.positive("tau_max_s", tau_max_s) * w0 + transient
+    return _STOP_RATIO * _checks.positive("tau_max_s", tau_max_s) * w0 * 1.001 + transient
 
 
 def record_taus(n: int, rate_hz: float) -> np.ndarray:

@@ -159,8 +159,8 @@ def _parser() -> _Parser:
                     help="temperature under physical conditions (default: the scenario's, "
                     "else 300 K)")
     al.add_argument("--t-final", type=float, metavar="T",
-                    help="horizon in time units (default: physical 401000, tau = 100 s at "
-                    "w0 = 1000 rad/s; --quick 5000; paper 5000)")
+                    help="horizon in time units (default: physical 401400, tau = 100 s at "
+                    "w0 = 1000 rad/s; --quick 5004; paper 5000)")
     al.add_argument("--transient", type=float, metavar="T0",
                     help="time units left out at the start (default: physical 1000; paper "
                     "10 %% of the horizon)")
