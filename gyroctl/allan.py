@@ -510,7 +510,8 @@ def physical_horizon(w0: float, tau_max_s: float, transient: float = PHYSICAL_TR
     >>> physical_horizon(1000.0, 100.0)  # 400.4 s of record after 1 s
     401400.0
     """
-    return _STOP_RATIO * _checks.positive("tau_max_s", tau_max_s) * w0 * 1.001 + transient
+    return round(_STOP_RATIO * 1.001 * _checks.positive("tau_max_s", tau_max_s) * w0, 6) \
+        + transient
 
 
 def record_taus(n: int, rate_hz: float) -> np.ndarray:
