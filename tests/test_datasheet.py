@@ -191,8 +191,12 @@ def test_rows_of_a_law(sheet, identify):
     # The peak force is the power-on transient's: |u| of a few hundred units of
     # m w0^2 q0 = 1.8e-7 N (measured 730 units, 1.3e-4 N).
     assert 1e-5 < v["peak_control_force_n"] < 1e-3
-    assert why["arw_floor_deg_per_sqrt_h"] == why["arw_efficiency"] \
-        == "the information-bound floor is not yet wired in"
+    # The floor of the Allan run's own record (AllanStudy.floors): below the measured
+    # ARW (no unbiased estimator beats it), so the efficiency is in (0, 1].
+    if v["arw_deg_per_sqrt_h"] is not None:
+        assert 0.0 < v["arw_floor_deg_per_sqrt_h"] <= v["arw_deg_per_sqrt_h"]
+        assert v["arw_efficiency"] == pytest.approx(
+            (v["arw_floor_deg_per_sqrt_h"] / v["arw_deg_per_sqrt_h"]) ** 2, rel=1e-12)
     assert "no flat" in why["bias_instability_deg_h"]
     if v["arw_deg_per_sqrt_h"] is not None:  # ARW and density: one line, one definition
         assert v["rate_noise_density_deg_s_per_sqrt_hz"] == pytest.approx(
@@ -261,7 +265,7 @@ def test_files_are_written_all_or_nothing(sheet, tmp_path):
     for name in ("datasheet_allan.png", "datasheet_bode.png", "datasheet_scale_factor.png"):
         assert f"]({name})" in md
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "gyroctl datasheet --out d" in md and "not yet wired in" in md
+    assert "gyroctl datasheet --out d" in md
     # Without --force nothing is overwritten.
     before = (out / "datasheet.md").stat().st_mtime_ns
     with pytest.raises(OutputError):

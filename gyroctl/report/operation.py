@@ -92,16 +92,33 @@ def allan_text(study: AllanStudy) -> str:
     lines = [f"Allan deviation of the rate estimate: {study.scenario.name}, "
              f"t_final = {sim.t_final:g} ({sim.t_final / study.scenario.plant.w0:g} s), "
              f"after t = {study.transient:g}",
-             f"  {'law':<10} {'ARW (deg/sqrt h)':>17} {'bias inst. (deg/h)':>19} "
-             f"{'at tau (s)':>11} {'mean error (rad/s)':>19}"]
+             f"  {'law':<14} {'ARW (deg/sqrt h)':>17} {'floor':>9} {'efficiency':>10} "
+             f"{'bias inst. (deg/h)':>19} {'at tau (s)':>11} {'mean error (rad/s)':>19}"]
+
+    def num(v, fmt=".4g"):
+        return "-" if v is None else format(v, fmt)
+
     for law, r in study.results.items():
-        arw = "-" if r.arw_deg_per_sqrt_h is None else f"{r.arw_deg_per_sqrt_h:.4g}"
+        f = study.floors.get(law)
         bi = f"{r.bias_instability_deg_per_h:.4g}" + ("*" if r.minimum_at_end else "")
-        lines.append(f"  {law:<10} {arw:>17} {bi:>19} {r.tau_at_minimum_s:>11.4g} "
-                     f"{study.mean_error_rad_s[law]:>19.4g}")
-    lines += [f"  {law:<10} {why}" for law, why in study.failures.items()]
+        lines.append(f"  {law:<14} {num(r.arw_deg_per_sqrt_h):>17} "
+                     f"{num(f and f.floor_deg_per_sqrt_h):>9} "
+                     f"{num(f and f.efficiency, '.3g'):>10} {bi:>19} "
+                     f"{r.tau_at_minimum_s:>11.4g} {study.mean_error_rad_s[law]:>19.4g}")
+        ls = study.baseline.get(law)
+        if ls is not None:
+            lines.append(f"  {'  LS (' + law + ')':<14} {num(ls.arw_deg_per_sqrt_h):>17} "
+                         f"{num(ls.floor_deg_per_sqrt_h):>9} "
+                         f"{num(ls.efficiency, '.3g'):>10}")
+    lines += [f"  {law:<14} {why}" for law, why in study.failures.items()]
     if any(r.minimum_at_end for r in study.results.values()):
         lines.append("  * the deviation still falls at the largest tau: an upper bound")
+    reasons = {f.floor_reason for f in study.floors.values() if f and f.floor_reason}
+    for why in sorted(reasons):
+        lines.append(f"  floor: {why}")
+    if any(ls is not None for ls in study.baseline.values()):
+        lines.append("  LS: the least-squares baseline on the same record (its spread "
+                     "over blocks)")
     return "\n".join(lines) + "\n"
 
 
@@ -210,8 +227,8 @@ def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = Fals
     contents = {
         "allan.json": _checks.json_text(study.to_dict()) + "\n",
         "allan.csv": csv_text(rows),
-        "allan.png": _png(allan_figure(study.results, title=title)) if study.results
-        else None,
+        "allan.png": _png(allan_figure(study.results, title=title, floors={
+            law: f.floor for law, f in study.floors.items()})) if study.results else None,
         "allan_scenario.toml": scenario_to_toml(study.scenario),
     }
     return write_atomically(out, _rendered(out, contents))

@@ -361,9 +361,14 @@ def _arw_floor(allan: AllanStudy, law: str, arw_deg_per_sqrt_h: float | None) ->
     """The ARW floor of ``law``'s Allan run (deg/sqrt(h)) and its efficiency (floor / ARW)^2.
 
     The one place the datasheet takes the information bound from: the floor of the
-    Allan study's own state record (issue 22, part 2), once the study computes it.
+    Allan study's own state record (issue 22, part 2: ``AllanStudy.floors``, the
+    Cramer-Rao bound of the thermomechanical force on that record).
     """
-    return _Floor(None, None, "the information-bound floor is not yet wired in")
+    comparison = allan.floors.get(law)
+    if comparison is None:
+        return _Floor(None, None, "the Allan run of this law has no floor")
+    return _Floor(comparison.floor_deg_per_sqrt_h, comparison.efficiency,
+                  comparison.efficiency_reason)
 
 
 @dataclass(frozen=True, eq=False)
