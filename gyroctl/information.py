@@ -577,7 +577,17 @@ class ThermalFloor:
         return {k: v * root for k, v in self.std.items()}
 
     def relative_at(self, tau_s: float = 1.0) -> dict[str, float | None]:
-        """``sigma_min(tau) / |truth|`` of each parameter (``None`` for a zero truth)."""
+        """``sigma_min(tau) / |truth|`` of each parameter (``None`` for a zero truth).
+
+        Parameters
+        ----------
+        tau_s : float
+            The averaging time [s], ``> 0``.
+
+        Returns
+        -------
+        dict of str to float or None
+        """
         tau = _checks.positive("tau_s", tau_s)
         return {k: (v / math.sqrt(tau) / abs(self.truth[k]) if self.truth[k] != 0.0
                     else None) for k, v in self.per_sqrt_s().items()}

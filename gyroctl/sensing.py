@@ -241,6 +241,9 @@ class SensingNoise:
     adc : tuple of float, optional
         The ADC on the measured positions: the scaled step ``2 adc_full_scale / (q0
         2^bits)`` and the lowest and highest codes; ``None``: no quantisation.
+    lazy : tuple, optional
+        A run beyond :data:`MAX_SAMPLES` draws its rows chunk by chunk (:meth:`rows`):
+        the white scales ``(std, density std)`` and the seed; ``values`` is then empty.
     """
 
     sample_time: float

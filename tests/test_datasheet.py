@@ -145,7 +145,7 @@ def test_bias_instability_only_from_a_flat():
     walk = allan_deviation(rng.standard_normal(2**14) + np.cumsum(
         0.02 * rng.standard_normal(2**14)), 100.0)
     assert white.minimum_at_end and not walk.minimum_at_end
-    allan = type("A", (), {"results": {"w": white, "f": walk}})()
+    allan = type("A", (), {"results": {"w": white, "f": walk}, "floors": {}})()
     for law, flicker, has in (("w", False, False), ("w", True, False), ("f", True, True),
                               ("f", False, False)):
         v, why = dict.fromkeys(ROW_KEYS), {}

@@ -561,6 +561,8 @@ def _allan_task(task: dict) -> dict:
         from ..sampled import stream_sampled
 
         loop = build_closed_loop(run, task["law"])
+        if loop.compiled is None:  # a law without compiled kernels: the whole record
+            return whole()
         rec = AllanRecorder(t0, w0, loop.truth.omega_z,
                             None if reason else thermal_force(run, loop.truth).psd,
                             ls_block(T - t0))
