@@ -16,11 +16,9 @@ from gyroctl import (
     DivergenceError,
     ParameterError,
     WorkBudgetError,
-    build_closed_loop,
-    run_closed_loop,
 )
 from gyroctl.settings import SOLVER_METHODS
-from gyroctl.simulation import simulate
+from gyroctl.simulation import build_closed_loop, run_closed_loop, simulate
 
 
 @pytest.mark.parametrize("method", SOLVER_METHODS)
