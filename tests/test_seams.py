@@ -41,11 +41,12 @@ def test_allan_judges_limits_on_its_own_horizon(tmp_path, capsys):
     # over allan's --t-final 3: it runs; over its default 5000 it is refused, naming it.
     cfg = _toml(tmp_path, "[controller]\nsample_time = 1.5e-5\n"
                 "[sensing]\nposition_noise = 1e-4\n")
-    assert main(["allan", "--preset", "benchmark", "--config", cfg, "--t-final", "3",
-                 "--controller", "adaptive", "--workers", "1",
+    # The scenario's own noise (--conditions paper): the physical default replaces it.
+    assert main(["allan", "--conditions", "paper", "--preset", "benchmark", "--config", cfg,
+                 "--t-final", "3", "--controller", "adaptive", "--workers", "1",
                  "--out", str(tmp_path / "o")]) == 0
-    assert main(["allan", "--preset", "benchmark", "--config", cfg, "--controller",
-                 "adaptive", "--out", str(tmp_path / "o2")]) == 2
+    assert main(["allan", "--conditions", "paper", "--preset", "benchmark", "--config", cfg,
+                 "--controller", "adaptive", "--out", str(tmp_path / "o2")]) == 2
     assert _error(capsys).startswith("--t-final: (the default) with controller.sample_time")
 
 
@@ -159,7 +160,7 @@ def test_work_estimate_and_its_judge():
 @pytest.mark.parametrize("argv, config, head", [
     (["bandwidth", "--frequencies", "0.01", "--workers", "1"],
      "[simulation]\nmax_step = 0.001\n", "--frequencies: 1 runs of 6e+05 time units"),
-    (["allan", "--t-final", "99999", "--workers", "1"],
+    (["allan", "--conditions", "paper", "--t-final", "99999", "--workers", "1"],
      _NOISY + "[simulation]\nmax_step = 0.001\n", "--t-final: 1 run(s) of 99999 time units"),
     (["monte-carlo", "--runs", "100000", "--t-final", "200"], "", "--runs: 100000 run(s)"),
     (["compare"], "[simulation]\nmax_step = 1e-7\n", "simulation.max_step: 4 run(s) of 20"),
