@@ -31,7 +31,10 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "Block",
     ),
     "check": (
-        "Check", "DesignReport", "check_design",
+        "DesignReport", "check_design",
+    ),
+    "controllers.checks": (
+        "Check",
     ),
     "config": (
         "PRESETS", "Scenario", "load_scenario", "scenario_from_dict", "scenario_to_toml",

@@ -43,9 +43,15 @@ __all__ = [
     "ARW_MIN_TAUS",
     "ARW_SLOPE_TOLERANCE",
     "BIAS_INSTABILITY_FACTOR",
+    "DEFAULT_SAMPLE_TIME",
+    "DEFAULT_TEMPERATURE",
     "MIN_SAMPLES",
+    "AllanRecorder",
     "AllanResult",
+    "FloorComparison",
     "allan_deviation",
+    "physical_overrides",
+    "physical_horizon",
     "arw_to_deg_per_sqrt_h",
     "rate_to_deg_per_h",
 ]
@@ -558,9 +564,13 @@ class AllanRecorder:
         Parameters
         ----------
         t : ndarray, shape (n,)
+            Output times (time units), increasing.
         X : ndarray, shape (n, >= 4)
+            The plant's state at those times (its first four columns are used).
         u : ndarray, shape (n, 2)
+            The control force.
         omega_hat : ndarray, shape (n,)
+            The law's Omega_z estimate (non-dimensional).
         """
         from .information import _trapezoid_weights, information_sum
 

@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .config import Scenario
     from .controllers import DesignContext
 
-__all__ = ["Check", "DesignReport", "check_design", "design_context", "json_ready"]
+__all__ = ["DesignReport", "check_design", "design_context", "json_ready"]
 
 
 @dataclass(frozen=True)

@@ -12,10 +12,10 @@ block (measured in ``benchmarks/bench_compiled.py``).
 
 A law takes part when its :meth:`~gyroctl.controllers.base.Controller.compiled` returns a
 :class:`CompiledLaw`: three kernels over one flat parameter vector (built by
-:func:`loop_parameters`) and the names of its output signals. :func:`loop_derivative`
-and :func:`loop_jacobian` chain a law's block kernels into the closed loop; the
-built-in laws' kernels are *flat* instead (:func:`loop_started`, :func:`plant_rhs`,
-:func:`plant_jacobian` and the law's own loops): the same products in the same order,
+:func:`loop_parameters`) and the names of its output signals. ``loop_derivative``
+and ``loop_jacobian`` chain a law's block kernels into the closed loop; the
+built-in laws' kernels are *flat* instead (``loop_started``, ``plant_rhs``,
+``plant_jacobian`` and the law's own loops): the same products in the same order,
 so the same numbers bit for bit, without views or array temporaries, which numba
 compiles about six times faster on an empty cache (``benchmarks/PROFILE.md``,
 issue 21). A law that returns
@@ -62,7 +62,7 @@ __all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "DISTURBANCE_SLICE
 #: Length of the plant-reference-disturbance part of the parameter vector.
 PLANT_SIZE = 16 + 32 + 16 + 1 + 6 + 4
 #: Where a segment's held disturbance ``[fm1, fm2, fu1 .. fu4]`` and the rate's
-#: ``[a, b, amplitude, omega]`` sit in the parameter vector (as :func:`unpack_plant`
+#: ``[a, b, amplitude, omega]`` sit in the parameter vector (as ``unpack_plant``
 #: reads them).
 DISTURBANCE_SLICE, RATE_SLICE = slice(65, 71), slice(71, 75)
 
@@ -79,7 +79,7 @@ class CompiledLaw:
     ----------
     rhs : callable
         ``rhs(q, t, p, status) -> dq/dt`` of the whole closed loop (numba kernel;
-        ``status`` as for :func:`loop_derivative`).
+        ``status`` as for ``loop_derivative``).
     jacobian : callable
         ``jacobian(q, t, p, status) -> d(dq/dt)/dq``.
     signals : callable
@@ -108,7 +108,7 @@ class CompiledLaw:
 def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,
                     divergence_bound: float, disturbance: np.ndarray,
                     law: np.ndarray, rate: np.ndarray | None = None) -> np.ndarray:
-    """The flat parameter vector the closed-loop kernels read (:func:`unpack_plant`).
+    """The flat parameter vector the closed-loop kernels read (``unpack_plant``).
 
     Parameters
     ----------
@@ -240,7 +240,7 @@ def loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
     p : ndarray
         Parameter vector.
     status : ndarray, shape (4,)
-        As for :func:`loop_derivative`; once stopped the Jacobian is zero.
+        As for ``loop_derivative``; once stopped the Jacobian is zero.
     fx, fu : ndarray
         The law's update Jacobians with respect to its states and ``[X, Xm]``.
     gx, gu : ndarray, shape (2, ...)
@@ -273,10 +273,10 @@ def loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray,
 
 @kernel(macro=True)
 def loop_started(q: np.ndarray, t: float, status: np.ndarray) -> bool:
-    """The run-status checks of :func:`loop_derivative`, for the flat right-hand sides.
+    """The run-status checks of ``loop_derivative``, for the flat right-hand sides.
 
     Counts the evaluation against the budget and stops the loop (``status``) when
-    the budget runs out or the plant state overflows, as :func:`loop_derivative` does.
+    the budget runs out or the plant state overflows, as ``loop_derivative`` does.
     A macro kernel (:func:`gyroctl.kernels.kernel`): it returns at its end only.
 
     Parameters
@@ -310,9 +310,9 @@ def loop_started(q: np.ndarray, t: float, status: np.ndarray) -> bool:
 @kernel(macro=True)
 def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
               uy: float) -> None:
-    """``dq[0:8]``, the plant and reference part of :func:`loop_derivative`, as loops.
+    """``dq[0:8]``, the plant and reference part of ``loop_derivative``, as loops.
 
-    The same products in the same order as :func:`loop_derivative`'s compiled form
+    The same products in the same order as ``loop_derivative``'s compiled form
     (each :func:`~gyroctl.kernels.dot` a sum from 0 in index order), so the same
     numbers, without a view or a temporary array: a flat kernel's plant part (a
     macro kernel, :func:`gyroctl.kernels.kernel`).
@@ -355,7 +355,7 @@ def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
 
 @kernel(macro=True)
 def plant_jacobian(t: float, p: np.ndarray, J: np.ndarray, d_control: np.ndarray) -> None:
-    """Rows 0-7 of :func:`loop_jacobian`'s result, as loops (the same numbers; a macro).
+    """Rows 0-7 of ``loop_jacobian``'s result, as loops (the same numbers; a macro).
 
     Parameters
     ----------

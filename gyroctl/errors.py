@@ -136,7 +136,7 @@ class LawError(ParameterError):
 
     ``field`` is ``<law>.<method>`` (``"mylaw.update"``); the message names the
     exception the law raised, which is kept as ``__cause__`` for the traceback
-    (``gyroctl --debug``). Built by :func:`gyroctl.controllers.base.law_failure`.
+    (``gyroctl --debug``). Built by ``gyroctl.controllers.base.law_failure``.
 
     Parameters
     ----------

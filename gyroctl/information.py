@@ -560,7 +560,7 @@ class ThermalFloor:
     temperature : float
         [K].
     note : str
-        What the floor counts (:func:`floor_note`).
+        What the floor counts (``floor_note``).
     """
 
     std: dict[str, float]

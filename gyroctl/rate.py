@@ -18,7 +18,7 @@ Everything is non-dimensionalised like the plant (:mod:`gyroctl.plant`): a rate
 :class:`RateProfile` writes the change from the base rate as a piecewise-linear part
 (one line ``a + b t`` per piece, the pieces split where the profile jumps or bends)
 plus a sine; the simulation restarts its solver at every piece's boundary and every
-engine evaluates the same pieces (:func:`gyroctl.kernels.rate_offset`).
+engine evaluates the same pieces (``gyroctl.kernels.rate_offset``).
 """
 
 from __future__ import annotations
@@ -400,7 +400,7 @@ def model_rate_limit(wx2: float, wy2: float) -> float:
 
     The model neglects the centrifugal terms ``Omega_z^2 x, Omega_z^2 y`` of the
     rotating frame: they stay below 1 % of the stiffness while ``|Omega_z|`` is at
-    most ``0.1 sqrt(min(wx2, wy2))`` (the rule :func:`check_rate` applies).
+    most ``0.1 sqrt(min(wx2, wy2))`` (the rule ``check_rate`` applies).
 
     Parameters
     ----------

@@ -306,7 +306,7 @@ def stream_sampled(loop, every: int, consume: Callable, progress: Callable | Non
 
     The exact compiled walk of :func:`run_sampled` (the same kernel, the same thermal
     and pick-off streams, drawn chunk by chunk), with the tables of one chunk of
-    :data:`_STREAM_CHUNK` samples at a time: memory is bounded whatever the horizon.
+    ``_STREAM_CHUNK`` samples at a time: memory is bounded whatever the horizon.
     Every step is one sample ``Ts`` (the output times are every ``every`` samples), so
     one exponential and one noise factor serve the whole run.
 

@@ -75,7 +75,7 @@ def plant_block(params: NondimensionalParameters, *, divergence_bound: float | N
         (the simulation's work budget counts them).
     rate : RateProfile, optional
         A time-varying angular rate: ``A`` then carries ``Omega_z(t)`` (the base rate
-        of ``params`` plus the profile's offset, :func:`gyroctl.kernels.rate_coupling`).
+        of ``params`` plus the profile's offset, ``gyroctl.kernels.rate_coupling``).
         The parameter ``rate_index`` selects the profile's piece (a simulation passes
         the piece of each solver segment, so no step straddles a jump); ``None``
         finds it from ``t``.

@@ -47,6 +47,7 @@ UNKNOWN_COMPILE_SECONDS = 15.0
 FUSED_SECONDS_PER_STEP = 1.0e-3
 #: The environment variable that sets the policy (:data:`MODES`; default ``auto``).
 MODE_VARIABLE = "GYROCTL_COMPILE"
+#: The policies: compile as the work decides, always first, never in the background.
 MODES = ("auto", "wait", "never")
 #: A background compile older than this is taken as dead (its lock is ignored).
 _LOCK_AGE = 900.0

@@ -513,7 +513,7 @@ class AllanStudy:
 
     def to_dict(self) -> dict:
         """``{law: AllanResult.to_dict() + mean_error_rad_s + the floor's fields +
-        least_squares}`` (``allan.json``; see :meth:`FloorComparison.to_dict`).
+        least_squares}`` (``allan.json``; see :meth:`gyroctl.allan.FloorComparison.to_dict`).
 
         Returns
         -------
