@@ -103,13 +103,19 @@ def whole_process() -> dict:
     path in its own process; nominal and as shipped."""
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
+        # The straightforward path's scenarios (bench_engines.scenario_for): the nominal
+        # plant, undisturbed or under the paper's held disturbance (hold 0.1).
         nominal = Path(tmp) / "nominal.toml"
         nominal.write_text("[disturbance]\nmatched_std = 0.0\nunmatched_std = 0.0\n"
                            "[uncertainty]\nenabled = false\n", encoding="utf-8")
+        disturbed = Path(tmp) / "disturbed.toml"
+        disturbed.write_text("[disturbance]\nmatched_std = 1.0\nunmatched_std = 0.0\n"
+                             "hold = 0.1\n[uncertainty]\nenabled = false\n", encoding="utf-8")
         for case, extra, config in (
                 ("sliding-nominal", "", ["--config", str(nominal)]),
                 ("sliding-disturbed",
-                 "s = s.with_overrides({'disturbance': {'matched_std': 1.0}})", [])):
+                 "s = s.with_overrides({'disturbance': {'matched_std': 1.0}})",
+                 ["--config", str(disturbed)])):
             d = Path(tmp) / case
             args = ["simulate", "--preset", "fei2012", *config, "--controller", "sliding",
                     "--t-final", "60", "--no-plots", "--force", "--out", str(d)]
