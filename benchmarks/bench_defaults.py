@@ -109,7 +109,7 @@ def whole_process() -> dict:
         nominal.write_text("[disturbance]\nmatched_std = 0.0\nunmatched_std = 0.0\n"
                            "[uncertainty]\nenabled = false\n", encoding="utf-8")
         disturbed = Path(tmp) / "disturbed.toml"
-        disturbed.write_text("[disturbance]\nmatched_std = 1.0\nunmatched_std = 0.0\n"
+        disturbed.write_text("[disturbance]\nmatched_std = 1.0\n"
                              "hold = 0.1\n[uncertainty]\nenabled = false\n", encoding="utf-8")
         for case, extra, config in (
                 ("sliding-nominal", "", ["--config", str(nominal)]),
