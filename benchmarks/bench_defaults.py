@@ -5,6 +5,11 @@ numba cache; compilation is measured apart, per law, in a fresh process with an 
 cache). "Today's default" is the same command with ``[simulation] engine = "fused"``,
 the default before issue 21. Printed, with the targets of issue 21:
 
+- fused: the ``fused`` engine's CPU seconds per solver step that ``work_estimate``
+  counts, per law, on both presets (20 time units, as shipped), after a warm-up call:
+  the calibration of ``gyroctl.warmup.FUSED_SECONDS_PER_STEP``;
+- first: the README's first command (``design-check`` then ``simulate --controller
+  both``, default policy) on an empty numba cache, whole commands (target 9 s);
 - compile: the first compiled run of each built-in law in a fresh interpreter with an
   empty ``NUMBA_CACHE_DIR`` (CPU and wall seconds; target 3 s each);
 - ``gyroctl simulate`` of 60 time units of the literal ``fei2012`` sliding loop, whole
@@ -66,6 +71,22 @@ print(json.dumps({{"seconds": seconds, "omega_z": float(omega)}}))
 """
 
 
+_FUSED = """
+import json, time, gyroctl
+from gyroctl.simulation import work_estimate
+out = {}
+for preset in ('fei2012', 'benchmark'):
+    s = gyroctl.load_scenario(preset).with_overrides({'simulation': {'engine': 'fused'}})
+    gyroctl.simulate(s, 'adaptive', t_final=0.5)  # imports and first-call costs
+    for law in ('adaptive', 'sliding', 'composite'):
+        steps, _ = work_estimate(s)
+        c = time.process_time()
+        gyroctl.simulate(s, law)
+        out[preset + '/' + law] = {'steps': steps, 'cpu_s': time.process_time() - c}
+print(json.dumps(out))
+"""
+
+
 def _json_of(argv, env=None) -> dict:
     out = subprocess.run(argv, check=True, capture_output=True, text=True, env=env).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -80,6 +101,40 @@ def compile_cost() -> dict:
         print(f"compile {law:10s} cpu {row['cpu_s']:6.2f} s  wall {row['wall_s']:6.2f} s  "
               f"(target {TARGETS['compile_s']:g} s)", flush=True)
     return out
+
+
+def fused_cost() -> dict:
+    """Per law and preset: the fused engine's CPU seconds per estimated solver step."""
+    from gyroctl import warmup
+
+    out = _json_of([sys.executable, "-c", _FUSED])
+    for key, row in out.items():
+        law = key.split("/")[1]
+        row["ms_per_step"] = 1e3 * row["cpu_s"] / row["steps"]
+        print(f"fused {key:20s} {row['cpu_s']:6.2f} s CPU for {row['steps']:.0f} steps: "
+              f"{row['ms_per_step']:5.2f} ms a step (warmup uses "
+              f"{1e3 * warmup.FUSED_SECONDS_PER_STEP[law]:g})", flush=True)
+    return out
+
+
+def first_command() -> dict:
+    """The README's first command (pip excluded) on an empty numba cache."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "cache"))
+        env.pop("GYROCTL_COMPILE", None)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "gyroctl", "design-check"], check=True,
+                       capture_output=True, env=env)
+        done = subprocess.run([sys.executable, "-m", "gyroctl", "simulate", "--controller",
+                               "both", "--out", str(Path(tmp) / "out"), "--force"],
+                              check=True, capture_output=True, text=True, env=env)
+        seconds = time.perf_counter() - t0
+        engines = {law: json.loads((Path(tmp) / "out" / f"{law}_summary.json").read_text()
+                                   )["engine"] for law in ("adaptive", "sliding")}
+    notes = [line for line in done.stderr.splitlines() if "note" in line]
+    print(f"first command  {seconds:6.2f} s (target 9 s); engines {engines}; "
+          f"{len(notes)} note(s)", flush=True)
+    return {"seconds": seconds, "engines": engines, "notes": notes}
 
 
 def _gyroctl(args, tmp, engine=None) -> float:
@@ -217,10 +272,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=Path, help="write every number to this file")
     p.add_argument("--skip-search", action="store_true", help="leave out the design search")
-    p.add_argument("--only", choices=("compile", "whole", "inprocess", "mc", "search"),
+    p.add_argument("--only", choices=("fused", "first", "compile", "whole", "inprocess",
+                                      "mc", "search"),
                    action="append", help="run only these sections")
     args = p.parse_args(argv)
-    sections = {"compile": compile_cost, "whole": whole_process, "inprocess": in_process,
+    sections = {"fused": fused_cost, "first": first_command, "compile": compile_cost,
+                "whole": whole_process, "inprocess": in_process,
                 "mc": monte_carlo, "search": design_search}
     chosen = args.only or [k for k in sections if not (k == "search" and args.skip_search)]
     report = {"cpus": os.cpu_count(), "load_before": os.getloadavg(), "targets": TARGETS}

@@ -32,6 +32,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 
 __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP",
+           "UNKNOWN_FUSED_SECONDS_PER_STEP",
            "MODE_VARIABLE", "MODES", "mode", "fused_seconds", "compile_now", "load_cached",
            "start_background", "compiling", "release", "planned", "engine_for"]
 
@@ -40,11 +41,14 @@ __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP
 COMPILE_SECONDS = {"adaptive": 2.8, "sliding": 3.7, "composite": 4.4}
 #: The same for a law not measured (a plug-in with compiled kernels).
 UNKNOWN_COMPILE_SECONDS = 15.0
-#: Seconds the ``fused`` engine takes per solver step that ``work_estimate`` counts, a
-#: lower bound over the built-in laws (``fei2012``, 20 time units, disturbed: adaptive
-#: 0.7 s, sliding 2.5 s for 600 estimated steps, measured on 2 shared cores). A low
-#: value errs towards running on ``fused``: never waiting longer than it.
-FUSED_SECONDS_PER_STEP = 1.0e-3
+#: CPU seconds the ``fused`` engine takes per solver step that ``work_estimate`` counts,
+#: per built-in law: the least over both presets, 20 time units under the paper's
+#: conditions, on an idle machine (``benchmarks/bench_defaults.py --only fused``; fei2012:
+#: adaptive 4.3 ms, sliding 15.7 ms, composite 8.9 ms; benchmark: 9.6, 14.5, 12.8 ms).
+#: Rounded down, so that a law errs towards running on ``fused``: never waiting longer.
+FUSED_SECONDS_PER_STEP = {"adaptive": 4.0e-3, "sliding": 14.0e-3, "composite": 8.5e-3}
+#: The same for a law not measured (a plug-in with compiled kernels): a low bound.
+UNKNOWN_FUSED_SECONDS_PER_STEP = 1.0e-3
 #: The environment variable that sets the policy (:data:`MODES`; default ``auto``).
 MODE_VARIABLE = "GYROCTL_COMPILE"
 #: The policies: compile as the work decides, always first, never in the background.
@@ -70,11 +74,14 @@ def mode() -> str:
     return value if value in MODES else "auto"
 
 
-def fused_seconds(steps: float) -> float:
+def fused_seconds(law: str, steps: float) -> float:
     """A lower bound of the ``fused`` engine's time for ``steps`` estimated solver steps.
 
     Parameters
     ----------
+    law : str
+        The law's name (:data:`FUSED_SECONDS_PER_STEP`; another law costs
+        :data:`UNKNOWN_FUSED_SECONDS_PER_STEP` a step).
     steps : float
         As :func:`gyroctl.simulation.work_estimate` counts them.
 
@@ -84,10 +91,10 @@ def fused_seconds(steps: float) -> float:
 
     Examples
     --------
-    >>> fused_seconds(600.0)
-    0.6
+    >>> round(fused_seconds("sliding", 600.0), 6), fused_seconds("mine", 600.0)
+    (8.4, 0.6)
     """
-    return float(steps) * FUSED_SECONDS_PER_STEP
+    return float(steps) * FUSED_SECONDS_PER_STEP.get(law, UNKNOWN_FUSED_SECONDS_PER_STEP)
 
 
 def compile_now(law: str, steps: float) -> bool:
@@ -110,13 +117,13 @@ def compile_now(law: str, steps: float) -> bool:
     --------
     >>> import os
     >>> os.environ.get("GYROCTL_COMPILE", "auto") != "auto" or (
-    ...     compile_now("sliding", 1e3), compile_now("sliding", 1e5)) == (False, True)
+    ...     compile_now("sliding", 100), compile_now("sliding", 600)) == (False, True)
     True
     """
     policy = mode()
     if policy != "auto":
         return policy == "wait"
-    return fused_seconds(steps) >= COMPILE_SECONDS.get(law, UNKNOWN_COMPILE_SECONDS)
+    return fused_seconds(law, steps) >= COMPILE_SECONDS.get(law, UNKNOWN_COMPILE_SECONDS)
 
 
 def load_cached(calls: Iterable[tuple[Callable, tuple]]) -> bool:

@@ -28,12 +28,12 @@ def test_the_policy_is_read_from_the_environment(monkeypatch, value, expected):
 def test_a_law_is_compiled_now_only_when_its_fused_runs_would_take_longer(monkeypatch):
     monkeypatch.setenv(warmup.MODE_VARIABLE, "auto")
     cost = warmup.COMPILE_SECONDS["sliding"]
-    steps = cost / warmup.FUSED_SECONDS_PER_STEP  # fused work equal to the compile
+    steps = cost / warmup.FUSED_SECONDS_PER_STEP["sliding"]  # fused work = the compile
     assert not warmup.compile_now("sliding", 0.99 * steps)
     assert warmup.compile_now("sliding", steps)
     # A law not measured is judged by the unmeasured cost.
     assert not warmup.compile_now("mine", 0.99 * warmup.UNKNOWN_COMPILE_SECONDS
-                                  / warmup.FUSED_SECONDS_PER_STEP)
+                                  / warmup.UNKNOWN_FUSED_SECONDS_PER_STEP)
     monkeypatch.setenv(warmup.MODE_VARIABLE, "wait")
     assert warmup.compile_now("sliding", 0.0)
     monkeypatch.setenv(warmup.MODE_VARIABLE, "never")
