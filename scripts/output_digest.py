@@ -13,12 +13,16 @@ folder::
 ``compare`` prints every file whose bytes differ, with the first differing line of
 text files, and exits 1 if any does. Lines that carry wall-clock times or versions
 are not outputs of the computation; files holding them are listed with the lines
-that differ, so that a reader can judge them.
+that differ, so that a reader can judge them. The run's wall time
+(``wall_time_s``: a JSON key, a CSV or Markdown column) is not an output of the
+computation and is left out of the digest.
 """
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import json
 import os
 import subprocess
@@ -37,6 +41,55 @@ COMMANDS = {
 PRESETS = ("fei2012", "benchmark")
 
 
+#: Keys and columns that measure the machine, not the computation.
+VOLATILE = ("wall_time_s",)
+
+
+def _drop_volatile(value):
+    if isinstance(value, dict):
+        return {k: _drop_volatile(v) for k, v in value.items() if k not in VOLATILE}
+    if isinstance(value, list):
+        return [_drop_volatile(v) for v in value]
+    return value
+
+
+def normal(path: Path) -> bytes:
+    """The bytes of an output file with the volatile fields left out."""
+    data = path.read_bytes()
+    if path.suffix == ".json":
+        try:
+            return json.dumps(_drop_volatile(json.loads(data)), indent=1).encode()
+        except ValueError:
+            return data
+    if path.suffix == ".csv":
+        rows = list(csv.reader(io.StringIO(data.decode())))
+        if rows and any(v in rows[0] for v in VOLATILE):
+            keep = [i for i, name in enumerate(rows[0]) if name not in VOLATILE]
+            buf = io.StringIO()
+            csv.writer(buf).writerows([[r[i] for i in keep if i < len(r)] for r in rows])
+            return buf.getvalue().encode()
+        return data
+    if path.suffix == ".md":
+        out, drop = [], None
+        for line in data.decode().splitlines():
+            cells = line.split("|")
+            if line.startswith("|") and any(c.strip() in VOLATILE for c in cells):
+                drop = [i for i, c in enumerate(cells) if c.strip() in VOLATILE]
+            elif not line.startswith("|"):
+                drop = None
+            if drop and line.startswith("|"):
+                cells = [c for i, c in enumerate(cells) if i not in drop]
+            out.append("|".join(cells))
+        return "\n".join(out).encode()
+    return data
+
+
+def digest(folder: Path) -> dict:
+    """SHA-256 of every output file under ``folder``, volatile fields left out."""
+    return {str(p.relative_to(folder)): hashlib.sha256(normal(p)).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "digest.json"}
+
+
 def record(folder: Path) -> None:
     env = dict(os.environ, GYROCTL_COMPILE="wait")
     for preset in PRESETS:
@@ -51,14 +104,12 @@ def record(folder: Path) -> None:
                 target.write_text(done.stdout, encoding="utf-8")
             (folder / (name + ".exit")).write_text(f"{done.returncode}\n", encoding="utf-8")
             print(f"{name}: exit {done.returncode}", flush=True)
-    digests = {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-               for p in sorted(folder.rglob("*")) if p.is_file() and p.name != "digest.json"}
-    (folder / "digest.json").write_text(json.dumps(digests, indent=1), encoding="utf-8")
+    (folder / "digest.json").write_text(json.dumps(digest(folder), indent=1),
+                                        encoding="utf-8")
 
 
 def compare(old: Path, new: Path) -> int:
-    a = json.loads((old / "digest.json").read_text())
-    b = json.loads((new / "digest.json").read_text())
+    a, b = digest(old), digest(new)
     bad = 0
     for name in sorted(set(a) | set(b)):
         if a.get(name) == b.get(name):
@@ -69,8 +120,8 @@ def compare(old: Path, new: Path) -> int:
             continue
         print(f"{name}: differs")
         try:
-            x = (old / name).read_text().splitlines()
-            y = (new / name).read_text().splitlines()
+            x = normal(old / name).decode().splitlines()
+            y = normal(new / name).decode().splitlines()
         except UnicodeDecodeError:
             continue
         for i, (u, v) in enumerate(zip(x, y)):
