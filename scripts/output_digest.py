@@ -124,7 +124,7 @@ def compare(old: Path, new: Path) -> int:
             y = normal(new / name).decode().splitlines()
         except UnicodeDecodeError:
             continue
-        for i, (u, v) in enumerate(zip(x, y)):
+        for i, (u, v) in enumerate(zip(x, y, strict=False)):
             if u != v:
                 print(f"  line {i + 1}: {u.strip()[:100]!r} -> {v.strip()[:100]!r}")
                 break
