@@ -15,7 +15,8 @@ text files, and exits 1 if any does. Lines that carry wall-clock times or versio
 are not outputs of the computation; files holding them are listed with the lines
 that differ, so that a reader can judge them. The run's wall time
 (``wall_time_s``: a JSON key, a CSV or Markdown column) is not an output of the
-computation and is left out of the digest.
+computation and is left out of the digest; an ``.npz`` is digested by its arrays (the
+archive records the time it was written).
 """
 
 from __future__ import annotations
@@ -56,6 +57,12 @@ def _drop_volatile(value):
 def normal(path: Path) -> bytes:
     """The bytes of an output file with the volatile fields left out."""
     data = path.read_bytes()
+    if path.suffix == ".npz":  # the archive's member dates are the time of writing
+        import numpy as np
+
+        with np.load(path) as arrays:
+            return b"".join(name.encode() + str(arrays[name].dtype).encode()
+                            + arrays[name].tobytes() for name in sorted(arrays.files))
     if path.suffix == ".json":
         try:
             return json.dumps(_drop_volatile(json.loads(data)), indent=1).encode()
@@ -122,7 +129,7 @@ def compare(old: Path, new: Path) -> int:
         try:
             x = normal(old / name).decode().splitlines()
             y = normal(new / name).decode().splitlines()
-        except UnicodeDecodeError:
+        except UnicodeDecodeError:  # binary: an array or a figure
             continue
         for i, (u, v) in enumerate(zip(x, y, strict=False)):
             if u != v:
