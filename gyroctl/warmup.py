@@ -44,9 +44,10 @@ UNKNOWN_COMPILE_SECONDS = 15.0
 #: CPU seconds the ``fused`` engine takes per solver step that ``work_estimate`` counts,
 #: per built-in law: the least over both presets, 20 time units under the paper's
 #: conditions, on an idle machine (``benchmarks/bench_defaults.py --only fused``; fei2012:
-#: adaptive 4.3 ms, sliding 15.7 ms, composite 8.9 ms; benchmark: 9.6, 14.5, 12.8 ms).
-#: Rounded down, so that a law errs towards running on ``fused``: never waiting longer.
-FUSED_SECONDS_PER_STEP = {"adaptive": 4.0e-3, "sliding": 14.0e-3, "composite": 8.5e-3}
+#: adaptive 4.3-4.5 ms, sliding 15.4-15.7, composite 8.9-10.0; benchmark: 4.8, 10.3-14.5,
+#: 12.8-14.1 ms over two runs). Rounded down, so that a law errs towards running on
+#: ``fused``: never waiting longer than it would.
+FUSED_SECONDS_PER_STEP = {"adaptive": 4.0e-3, "sliding": 10.0e-3, "composite": 8.5e-3}
 #: The same for a law not measured (a plug-in with compiled kernels): a low bound.
 UNKNOWN_FUSED_SECONDS_PER_STEP = 1.0e-3
 #: The environment variable that sets the policy (:data:`MODES`; default ``auto``).
@@ -92,7 +93,7 @@ def fused_seconds(law: str, steps: float) -> float:
     Examples
     --------
     >>> round(fused_seconds("sliding", 600.0), 6), fused_seconds("mine", 600.0)
-    (8.4, 0.6)
+    (6.0, 0.6)
     """
     return float(steps) * FUSED_SECONDS_PER_STEP.get(law, UNKNOWN_FUSED_SECONDS_PER_STEP)
 
