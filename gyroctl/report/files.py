@@ -223,6 +223,71 @@ def _render_png(result: SimulationResult, name: str) -> bytes:
     return buf.getvalue()
 
 
+#: Figures fewer than this are drawn in this process (forking costs more than it saves).
+_PARALLEL_FIGURES = 4
+#: The renderers of the figures a forked worker draws (set in the parent just before
+#: the fork, so that the workers inherit them instead of receiving pickled results).
+_JOBS: list[Callable[[], bytes]] = []
+
+
+def _run_job(index: int) -> bytes:
+    return _JOBS[index]()
+
+
+def _workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def render_all(makers: Sequence[Callable[[], bytes]], figures: Sequence[bool]) -> list[bytes]:
+    """Each maker's bytes, in order; the figures drawn in forked processes where safe.
+
+    A figure costs 0.3-1.1 s to draw (the tight layout draws it twice), most of a short
+    ``simulate``'s time: with several figures and several CPUs, they are drawn by
+    ``fork``-ed workers, which inherit the results instead of receiving them pickled.
+    Only where ``fork`` exists and this process runs no other thread (a fork then
+    copies no lock held by another thread); otherwise, and for fewer than
+    ``_PARALLEL_FIGURES`` figures, here. The bytes are the same either way.
+
+    Parameters
+    ----------
+    makers : sequence of callable
+        Each returns one file's bytes.
+    figures : sequence of bool
+        Which makers draw a figure (the others run here).
+
+    Returns
+    -------
+    list of bytes
+    """
+    import threading
+
+    heavy = [i for i, f in enumerate(figures) if f]
+    out: list[bytes | None] = [None] * len(makers)
+    workers = min(_workers(), len(heavy) // 2)
+    if (len(heavy) >= _PARALLEL_FIGURES and workers >= 2 and hasattr(os, "fork")
+            and threading.active_count() == 1):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        global _JOBS
+        _JOBS = [makers[i] for i in heavy]
+        try:
+            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(
+                    "fork")) as pool:
+                for i, data in zip(heavy, pool.map(_run_job, range(len(heavy))),
+                                   strict=True):
+                    out[i] = data
+        finally:
+            _JOBS = []
+    for i, make in enumerate(makers):
+        if out[i] is None:
+            out[i] = make()
+    return out
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -258,21 +323,27 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
     controllers = [r.controller for r in results]
     check_writable(out, controllers, plots, force)
     contents: list[tuple[Path, Callable[[], bytes]]] = []
+    figures: list[bool] = []
     for r in results:
         c = r.controller
         contents.append((out / f"{c}.npz", lambda r=r: _render_npz(r)))
+        figures.append(False)
         contents.append((out / f"{c}_summary.json",
                          lambda r=r: (json_text(r.summary()) + "\n").encode()))
+        figures.append(False)
         # The law's own section too when the configuration left it to its defaults:
         # the file pins what ran, whatever the law's defaults become.
         contents.append((out / f"{c}_scenario.toml", lambda r=r, c=c: scenario_to_toml(
             r.scenario.with_overrides({c: {}})).encode("utf-8")))
+        figures.append(False)
         if plots:
             for name in figures_for(c):
                 contents.append((out / f"{c}_{name}.png",
                                  lambda r=r, name=name: _render_png(r, name)))
+                figures.append(True)
     # Render everything first: a failure here writes nothing.
-    rendered = [(path, make()) for path, make in contents]
+    data = render_all([make for _, make in contents], figures)
+    rendered = [(path, d) for (path, _), d in zip(contents, data, strict=True)]
     stale = set(output_files(out, controllers, True)) - {p for p, _ in rendered}
     return write_atomically(out, rendered, stale)
 
