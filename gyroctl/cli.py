@@ -305,34 +305,38 @@ def _cmd_simulate(args) -> int:
     from .controllers import resolve_controllers
     from .report.files import check_writable, write_outputs
     from .simulation import build_closed_loop, long_run_warning, run_closed_loop
+    from .warmup import overlapped
 
     _check_t_final(args)
     scenario = _scenario(args)
     controllers = list(resolve_controllers(args.controller, "--controller"))
     out = _out(args)
     check_writable(out, controllers, not args.no_plots, args.force)
-    # Built once, before any long run, so design errors surface first.
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", NumericalJacobianWarning)
-        warnings.simplefilter("always", NotCompiledWarning)
-        loops = [build_closed_loop(scenario, controller) for controller in controllers]
-    for w in caught:
-        if issubclass(w.category, (NumericalJacobianWarning, NotCompiledWarning)):
-            print(f"gyroctl: note: {w.message}", file=sys.stderr)
-        else:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    for c in check_design(scenario, controllers).failed():
-        print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}", file=sys.stderr)
-    warned = _judge_work(args, scenario, len(loops))
-    results = []
-    for loop in loops:
-        long_run = None if warned else long_run_warning(loop)
-        if long_run:
-            _warn(long_run)
-        progress = _Progress(loop.controller)
-        result = run_closed_loop(loop, progress=progress)
-        progress.done(result.wall_time)
-        results.append(result)
+    # Built once, before any long run, so design errors surface first. A law compiled
+    # now compiles in a forked child while the laws before it run (warmup.overlapped).
+    with overlapped():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", NumericalJacobianWarning)
+            warnings.simplefilter("always", NotCompiledWarning)
+            loops = [build_closed_loop(scenario, controller) for controller in controllers]
+        for w in caught:
+            if issubclass(w.category, (NumericalJacobianWarning, NotCompiledWarning)):
+                print(f"gyroctl: note: {w.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        for c in check_design(scenario, controllers).failed():
+            print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}",
+                  file=sys.stderr)
+        warned = _judge_work(args, scenario, len(loops))
+        results = []
+        for loop in loops:
+            long_run = None if warned else long_run_warning(loop)
+            if long_run:
+                _warn(long_run)
+            progress = _Progress(loop.controller)
+            result = run_closed_loop(loop, progress=progress)
+            progress.done(result.wall_time)
+            results.append(result)
     written = write_outputs(out, results, plots=not args.no_plots, force=args.force)
     print(f"gyroctl simulate: {scenario.name}, t_final = {results[0].t[-1]:g}")
     header = f"  {'controller':<10} {'rms e (last 10%)':>17} {'omega_z est.':>13} {'truth':>10}"

@@ -640,6 +640,8 @@ def run_closed_loop(loop: ClosedLoop, *,
                              f"{type(loop).__name__}")
     if progress is not None and not callable(progress):
         raise ParameterError("progress", f"expected a callable, got {progress!r}")
+    if loop.engine == "compiled":  # its kernels may still be compiling (warmup.overlapped)
+        warmup.settle(loop.controller)
     if loop.sample_time > 0.0:  # a sampled-data controller
         from .sampled import run_sampled
 

@@ -16,6 +16,10 @@ in the cache is judged by the work the command asks of it:
   (:func:`start_background`), at a low priority; the command line says so in one
   line.
 
+Within :class:`overlapped` (``gyroctl simulate`` of several laws), a law compiled now
+is compiled by a forked child while this process goes on with the laws before it
+(e.g. one running on ``fused``); its first run waits for the child (:func:`settle`).
+
 ``GYROCTL_COMPILE=wait`` in the environment (:data:`MODE_VARIABLE`) always compiles
 now: the same engine whatever the cache holds (the test suite runs so).
 ``GYROCTL_COMPILE=never`` runs such a law on ``fused`` without starting a background
@@ -34,7 +38,8 @@ from collections.abc import Callable, Iterable, Sequence
 __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP",
            "UNKNOWN_FUSED_SECONDS_PER_STEP",
            "MODE_VARIABLE", "MODES", "mode", "fused_seconds", "compile_now", "load_cached",
-           "start_background", "compiling", "release", "planned", "engine_for"]
+           "start_background", "compiling", "release", "planned", "engine_for", "overlapped",
+           "settle"]
 
 #: CPU seconds of the first compiled run of each built-in law on an empty numba cache
 #: (``benchmarks/profile_compile.py`` on 2 shared cores, flat kernels; docs/performance).
@@ -232,15 +237,14 @@ def engine_for(law: str, calls: Iterable[tuple[Callable, tuple]], steps: float,
     calls = list(calls)
     if load_cached(calls):
         return "compiled", None
+    if law in _FORKED:
+        return "compiled", None
     if compile_now(law, max(steps, _PLANNED.get(law, 0.0))):
         # Now, in this process: a study's workers then find the kernels in the cache
-        # (or, forked, in their memory) instead of each compiling them.
-        from numba import typeof
-
-        from .kernels import compiled
-
-        for function, args in calls:
-            compiled(function).compile(tuple(typeof(a) for a in args))
+        # (or, forked, in their memory) instead of each compiling them. Or in a forked
+        # child, where the command overlaps it with its other work (overlapped).
+        if not (_OVERLAP and mode() == "auto" and _fork_compile(law, calls)):
+            _compile(calls)
         return "compiled", None
     if mode() == "never":
         why = f"its kernels are not in numba's cache and {MODE_VARIABLE}=never"
@@ -250,6 +254,96 @@ def engine_for(law: str, calls: Iterable[tuple[Callable, tuple]], steps: float,
         why = "its kernels are not in numba's cache and a background compile could not start"
     _ON_FUSED[law] = why
     return "fused", why
+
+
+def _compile(calls: Iterable[tuple[Callable, tuple]]) -> None:
+    from numba import typeof
+
+    from .kernels import compiled
+
+    for function, args in calls:
+        compiled(function).compile(tuple(typeof(a) for a in args))
+
+
+#: Laws whose kernels a forked child is compiling: (the forking process, the child,
+#: the kernel calls), for :func:`settle`.
+_FORKED: dict[str, tuple[int, int, list]] = {}
+#: Depth of :class:`overlapped` contexts (non-empty: compiles now go to forked children).
+_OVERLAP: list[None] = []
+
+
+def _fork_compile(law: str, calls: list) -> bool:
+    """Compile ``calls`` into numba's disk cache in a forked child; False if it can't."""
+    import threading
+
+    from .kernels import HAVE_NUMBA
+
+    # A fork copies no lock that another thread holds only when there is no other thread.
+    if not HAVE_NUMBA or not hasattr(os, "fork") or threading.active_count() > 1:
+        return False
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        pid = os.fork()
+    except OSError:
+        return False
+    if pid == 0:  # the child: compile, and leave without running the parent's exit code
+        code = 1
+        try:
+            _compile(calls)
+            code = 0
+        except BaseException:  # noqa: BLE001, S110 - the parent compiles it then
+            pass
+        finally:
+            os._exit(code)
+    _FORKED[law] = (os.getpid(), pid, calls)
+    return True
+
+
+def settle(law: str) -> None:
+    """Wait for the forked compile of ``law``, if any, and load its kernels.
+
+    Where the child failed, they are compiled here. A no-op for a law with no forked
+    compile.
+
+    Parameters
+    ----------
+    law : str
+        The law's name.
+    """
+    entry = _FORKED.pop(law, None)
+    if entry is None:
+        return
+    owner, pid, calls = entry
+    if owner == os.getpid():
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass
+    if not load_cached(calls):
+        _compile(calls)
+
+
+class overlapped:
+    """Within this context, a law compiled now is compiled by a forked child.
+
+    The process goes on meanwhile (building and running the laws before it); the
+    law's first run waits for the child (:func:`settle`, called by
+    :func:`gyroctl.simulation.run_closed_loop`), and leaving the context waits for
+    every child. Only under ``GYROCTL_COMPILE=auto``, where ``fork`` exists and the
+    process runs no other thread; otherwise the compile happens in this process.
+    """
+
+    def __enter__(self):
+        _OVERLAP.append(None)
+        return self
+
+    def __exit__(self, *exc):
+        _OVERLAP.pop()
+        if not _OVERLAP:
+            for law in list(_FORKED):
+                settle(law)
+        return False
 
 
 def _lock_path(law: str) -> str:

@@ -115,3 +115,39 @@ def test_never_runs_on_fused_and_starts_no_compile(tmp_path):
     assert "its kernels are not in numba's cache and GYROCTL_COMPILE=never" in proc.stderr
     assert not list(tmp_path.glob("gyroctl-compile-*.lock"))
     assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").rglob("*.nbi"))
+
+
+_OVERLAPPED = """
+import json, os, sys
+from gyroctl import load_scenario, warmup
+from gyroctl.simulation import build_closed_loop, run_closed_loop
+s = load_scenario("fei2012")
+with warmup.overlapped():
+    with warmup.planned({"sliding": 1e9}):  # work that pays for compiling now
+        loop = build_closed_loop(s, "sliding", t_final=0.2)
+    forked = "sliding" in warmup._FORKED and warmup._FORKED["sliding"][1] != os.getpid()
+    r = run_closed_loop(loop)
+    settled = "sliding" not in warmup._FORKED
+print(json.dumps({"forked": forked, "settled": settled, "engine": r.engine,
+                  "omega_z": float(r.estimates["omega_z"][-1])}))
+"""
+
+
+@pytest.mark.slow  # a compile on an empty cache of its own
+@pytest.mark.skipif(not HAVE_NUMBA or not hasattr(os, "fork"),
+                    reason="needs numba and fork")
+def test_an_overlapped_compile_goes_to_a_forked_child_and_the_run_waits_for_it(tmp_path):
+    # An empty cache: the compile goes to a forked child; the run waits for it, loads
+    # its kernels from the cache and gives the in-process compile's numbers exactly.
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               **{warmup.MODE_VARIABLE: "auto"})
+    proc = subprocess.run([sys.executable, "-c", _OVERLAPPED], capture_output=True,
+                          text=True, env=env, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert got["forked"] and got["settled"] and got["engine"] == "compiled"
+    import gyroctl
+
+    here = gyroctl.simulate(gyroctl.load_scenario("fei2012"), "sliding", t_final=0.2)
+    assert here.engine == "compiled"
+    assert got["omega_z"] == float(here.estimates["omega_z"][-1])
