@@ -26,6 +26,7 @@ from ..results import SimulationResult
 from .figures import draw_figure, figures_for
 
 __all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically",
+           "render_all",
            "probe_writable", "sweep_stale_temporaries"]
 
 
