@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import json
 import math
 import types
@@ -48,6 +49,8 @@ from .errors import ConfigError, HorizonError, ParameterError
 from .plant import GyroParameters
 from .rate import RateSettings, check_rate, check_resolved, rate_profile
 from .reference import ReferenceModel
+from .schema import Range, SectionKey, check_kind, is_number
+from .schema import section_keys as section_keys_of
 from .sensing import (
     MAX_SAMPLES,
     MAX_STREAM_SAMPLES,
@@ -86,27 +89,9 @@ PRESETS = {
 
 _NUM, _INT, _BOOL, _STR, _ARRAY, _GAIN = "number", "integer", "boolean", "string", "array", "gain"
 
-# section -> key -> expected kind, for the sections every scenario has; "array" and
-# "gain" leaves must be numbers (a gain may also be a single number). The laws'
-# sections come from the registry (:func:`schema`).
-_CORE_SCHEMA: dict[str, dict[str, str]] = {
-    "plant": dict.fromkeys(("m", "dxx", "dyy", "dxy", "kxx", "kyy", "kxy", "omega_z",
-                            "w0", "q0"), _NUM),
-    "reference": dict.fromkeys(("x_amplitude", "x_frequency", "y_amplitude", "y_frequency"),
-                               _NUM),
-    "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
-                   "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
-                   "divergence_bound": _NUM, "engine": _STR, "max_evaluations": _INT},
-    "rate": {"profile": _STR, "step_to": _NUM, "step_time": _NUM, "slope": _NUM,
-             "start": _NUM, "end": _NUM, "amplitude": _NUM, "frequency": _NUM, "file": _STR},
-    "sensing": {"position_noise": _NUM, "velocity_noise": _NUM, "sample_time": _NUM,
-                "seed": _INT, "position_density": _NUM, "velocity_density": _NUM,
-                "flicker_corner": _NUM, "adc_bits": _INT, "adc_full_scale": _NUM},
-    "controller": {"sample_time": _NUM},
-    "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT,
-                    "kind": _STR, "psd": _NUM, "temperature": _NUM},
-    "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
-}
+# The core sections, each the settings class that declares its keys (gyroctl.schema.key:
+# kind, unit, default, admissible range and reason, doc); the laws' sections come from
+# the registry (:func:`sections`).
 _CORE_TYPES = {"plant": GyroParameters, "reference": ReferenceModel,
                "simulation": SimulationSettings, "disturbance": DisturbanceSettings,
                "uncertainty": UncertaintySettings, "rate": RateSettings,
@@ -120,28 +105,103 @@ _HEAD, _TAIL = ("plant", "reference"), ("simulation", "rate", "sensing", "contro
                                          "disturbance", "uncertainty")
 
 
+@functools.cache
+def _core_keys(section: str) -> types.MappingProxyType:
+    # A core section's declaration never changes: read it once.
+    return types.MappingProxyType(section_keys_of(_CORE_TYPES[section]))
+
+
+def section_keys(section: str) -> dict[str, SectionKey]:
+    """The declared keys of one section: a core section's or a registered law's.
+
+    Parameters
+    ----------
+    section : str
+        A section name (``"plant"``, ``"adaptive"``, ...).
+
+    Returns
+    -------
+    dict of str to SectionKey
+        Each key's kind, unit, default, admissible range and doc, in the order a
+        written scenario lists them.
+
+    Raises
+    ------
+    ParameterError
+        For a section that is neither a core section nor a registered law.
+
+    Examples
+    --------
+    >>> k = section_keys("plant")["m"]
+    >>> k.kind, k.unit, k.range.text()
+    ('number', 'kg', '1e-15 <= v <= 1000')
+    """
+    if section in _CORE_TYPES:
+        return dict(_core_keys(section))
+    return get_controller(section, "section").section_keys()
+
+
+def sections() -> dict[str, dict[str, SectionKey]]:
+    """Every section a scenario file may have, with its declared keys.
+
+    The one schema that the loader checks, the configuration reference documents,
+    ``gyroctl presets show`` completes and :func:`ranges` tabulates.
+
+    Returns
+    -------
+    dict
+        ``{section: {key: SectionKey}}``: the core sections and one per registered
+        law, in the order a written scenario lists them.
+
+    Examples
+    --------
+    >>> list(sections())[:3]
+    ['plant', 'reference', 'adaptive']
+    """
+    order = (*_HEAD, *controller_names(), *_TAIL)
+    return {s: section_keys(s) for s in order}
+
+
 def schema() -> dict[str, dict[str, str]]:
     """Every section and key a scenario file may set, with its kind.
 
     Returns
     -------
     dict
-        ``{section: {key: kind}}``: the core sections and one per registered law.
+        ``{section: {key: kind}}``: the core sections and one per registered law
+        (:func:`sections`, kinds only).
 
     Examples
     --------
     >>> schema()["sliding"]["lambda"]
     'array'
     """
-    out = {s: dict(_CORE_SCHEMA[s]) for s in _HEAD}
-    for name in controller_names():
-        out[name] = {k: v.kind for k, v in get_controller(name).section_keys().items()}
-    out.update({s: dict(_CORE_SCHEMA[s]) for s in _TAIL})
-    return out
+    return {s: {k: v.kind for k, v in keys.items()} for s, keys in sections().items()}
+
+
+def ranges() -> dict[str, Range]:
+    """The range table: the admissible range of every key that declares one.
+
+    Returns
+    -------
+    dict
+        ``{"section.key": Range}``, derived from the declarations (:func:`sections`).
+
+    Examples
+    --------
+    >>> ranges()["plant.kxx"].text()
+    '0 < v <= 1e+12'
+    """
+    return {f"{s}.{k}": v.range for s, keys in sections().items() for k, v in keys.items()
+            if v.range is not None}
+
+
+def _kinds(section: str) -> dict[str, str]:
+    return {k: v.kind for k, v in section_keys(section).items()}
 
 
 def _alternatives(section: str) -> tuple[str, ...]:
-    if section in _CORE_SCHEMA:
+    if section in _CORE_TYPES:
         return ()
     return get_controller(section).alternatives if section in controller_names() else ()
 
@@ -283,14 +343,14 @@ class Scenario:
         >>> load_scenario("fei2012").to_dict()["adaptive"]["M"]
         20.0
         """
-        out = {s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _HEAD}
+        out = {s: _section_dict(getattr(self, s), _kinds(s)) for s in _HEAD}
         laws = [c for c in controller_names() if c in self.controllers]
         laws += [c for c in self.controllers if c not in laws]
         for law in laws:
             keys = get_controller(law).section_keys()
             out[law] = _section_dict(self.controllers[law], {k: v.kind for k, v in keys.items()},
                                      {k: v.attribute for k, v in keys.items() if v.attribute})
-        out.update({s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _TAIL})
+        out.update({s: _section_dict(getattr(self, s), _kinds(s)) for s in _TAIL})
         return out
 
     def with_overrides(self, overrides: dict) -> Scenario:
@@ -396,7 +456,7 @@ def _section_dict(settings: Any, kinds: dict[str, str],
 def _canonical(d: dict) -> str:
     # 5 and 5.0 are the same value of a numeric key; integer keys (seeds) stay exact.
     def num(v: Any) -> Any:
-        return [num(x) for x in v] if isinstance(v, list) else float(v) if _is_number(v) else v
+        return [num(x) for x in v] if isinstance(v, list) else float(v) if is_number(v) else v
 
     kinds = schema()
     norm = {sec: {k: v if kinds.get(sec, {}).get(k) == _INT else num(v)
@@ -405,60 +465,35 @@ def _canonical(d: dict) -> str:
     return json.dumps(norm, sort_keys=True, default=float)
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _check_leaves(key: str, value: Any) -> None:
-    try:
-        for name, leaf in _checks.leaves(key, value):  # iterative: no RecursionError
-            if not _is_number(leaf):
-                raise ConfigError(name, f"expected numbers in the array, got "
-                                  f"{_checks.show(leaf)}")
-    except ParameterError as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(exc.field, str(exc).split(": ", 1)[1]) from None
-
-
 def _check_types(data: dict, origin: str) -> None:
     """Unknown sections/keys and wrong kinds of value are errors naming the key."""
     if not isinstance(data, dict):
         raise ConfigError(origin, "a scenario must be a TOML table")
-    _SCHEMA = schema()
+    declared = sections()
     for section, table in data.items():
-        if section not in _SCHEMA:
-            raise ConfigError(section, f"unknown section in {origin}; known sections: "
-                              + ", ".join(f"[{s}]" for s in _SCHEMA)
-                              + " (a plug-in law's section needs the law registered first, "
-                              "e.g. with --plugin)")
-        if not isinstance(table, dict):
-            raise ConfigError(section, f"expected a [{section}] table, got {table!r}")
+        keys = _known_section(declared, section, table, origin)
         for key, value in table.items():
-            name = f"{section}.{key}"
-            kind = _SCHEMA[section].get(key)
-            if kind is None:
-                raise ConfigError(name, f"unknown key in {origin}; known keys of [{section}]: "
-                                  + ", ".join(_SCHEMA[section]))
-            shown = _checks.show(value)
-            if kind == _NUM and not _is_number(value):
-                raise ConfigError(name, f"expected a number, got {shown}")
-            if kind == _INT and (isinstance(value, bool) or not isinstance(value, int)):
-                raise ConfigError(name, f"expected an integer, got {shown}")
-            if kind == _BOOL and not isinstance(value, bool):
-                raise ConfigError(name, f"expected true or false, got {shown}")
-            if kind == _STR and not isinstance(value, str):
-                raise ConfigError(name, f"expected a string, got {shown}")
-            if kind == _ARRAY:
-                if not isinstance(value, list):
-                    raise ConfigError(name, f"expected an array, got {shown}")
-                _check_leaves(name, value)
-            if kind == _GAIN:
-                _check_leaves(name, value)
+            if key not in keys:
+                raise ConfigError(f"{section}.{key}", f"unknown key in {origin}; known keys "
+                                  f"of [{section}]: " + ", ".join(keys))
+            check_kind(f"{section}.{key}", keys[key].kind, value)
         a, b = _alternatives(section) or (None, None)
         if a in table and b in table:
             raise ConfigError(f"{section}.{a}", f"give either {a} or {b}, not both "
                               f"(in {origin})")
+
+
+def _known_section(declared: dict, section: str, table: Any, origin: str) -> dict:
+    """The declared keys of ``section``, or the error for an unknown section or a value
+    that is not a table."""
+    if section not in declared:
+        raise ConfigError(section, f"unknown section in {origin}; known sections: "
+                          + ", ".join(f"[{s}]" for s in declared)
+                          + " (a plug-in law's section needs the law registered first, "
+                          "e.g. with --plugin)")
+    if not isinstance(table, dict):
+        raise ConfigError(section, f"expected a [{section}] table, got {table!r}")
+    return declared[section]
 
 
 def _merge(base: dict, override: dict) -> dict:
@@ -593,9 +628,9 @@ def _build(section: str, factory, data: dict, rename: dict[str, str] | None = No
         raise ConfigError(section, f"incomplete section: {exc}") from None
 
 
-def range_for(key: str) -> _checks.Range | None:
-    """The admissible range of config key ``"section.key"``: :data:`gyroctl._checks.RANGES`
-    for the core sections, the law's :class:`~gyroctl.SectionKey` for a law's section.
+def range_for(key: str) -> Range | None:
+    """The admissible range of config key ``"section.key"``, as its section declares it
+    (:func:`section_keys`: a core section's settings class, or a law's).
 
     Parameters
     ----------
@@ -611,13 +646,11 @@ def range_for(key: str) -> _checks.Range | None:
     >>> range_for("plant.m").low, range_for("adaptive.M") is not None
     (1e-15, True)
     """
-    if key in _checks.RANGES:
-        return _checks.RANGES[key]
     section, _, name = key.partition(".")
-    if section in controller_names():
-        entry = get_controller(section).section_keys().get(name)
-        return None if entry is None else entry.range
-    return None
+    if section not in _CORE_TYPES and section not in controller_names():
+        return None
+    entry = section_keys(section).get(name)
+    return None if entry is None else entry.range
 
 
 def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
@@ -641,12 +674,12 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
         Naming the offending key.
     """
     _check_types(data, name)
-    for section in _CORE_SCHEMA:
+    for section in _CORE_TYPES:
         if section not in data and section not in _OPTIONAL:
             raise ConfigError(section, f"missing section [{section}]")
-    core = {s: _build(s, _CORE_TYPES[s], data) for s in _CORE_SCHEMA}
+    core = {s: _build(s, _CORE_TYPES[s], data) for s in _CORE_TYPES}
     laws = {s: get_controller(s).settings_from_section(table)
-            for s, table in data.items() if s not in _CORE_SCHEMA}
+            for s, table in data.items() if s not in _CORE_TYPES}
     scenario = Scenario(**core, controllers=laws, name=name)
     for section, table in data.items():  # the admissible ranges, with their reasons
         for key, value in table.items():

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import _checks
 from .errors import HorizonError, ParameterError
+from .schema import Range, key
 
 __all__ = ["DISTURBANCE_KINDS", "DisturbanceSettings", "HeldDisturbance", "held_disturbance",
            "interval_indices"]
@@ -62,13 +63,21 @@ class DisturbanceSettings:
         channels. 0 (the default): none.
     """
 
-    matched_std: float = 0.0
-    unmatched_std: float = 0.0
-    hold: float = 0.1
-    seed: int = 0
-    kind: str = "held"
-    psd: float = 0.0
-    temperature: float = 0.0
+    # Each key of [disturbance], declared once (gyroctl.schema.key).
+    matched_std: float = key(0.0, unit="m w0^2 q0", range=Range(
+        0.0, 1e6, "larger disturbances overflow the gain laws"))
+    unmatched_std: float = key(0.0, unit="m w0^2 q0", range=Range(
+        0.0, 1e6, "larger disturbances overflow the gain laws"))
+    hold: float = key(0.1, unit="1/w0", range=Range(
+        1e-6, 1e7, "each hold interval is a solver segment; at most 1e6 of them per run "
+        "(t_final / hold)"))
+    seed: int = key(0, range=Range(0, _checks.MAX_SEED, "a seed of numpy's generator"))
+    kind: str = key("held")
+    psd: float = key(0.0, unit="non-dimensional", range=Range(
+        0.0, 1e6, "kind = 'white': the matched channels' power spectral density; larger "
+        "disturbances overflow the gain laws"))
+    temperature: float = key(0.0, unit="K", range=Range(
+        0.0, 1e4, "a temperature in K (the thermomechanical force 2 k_B T c); 0 for none"))
 
     def __post_init__(self) -> None:
         pre = "disturbance."

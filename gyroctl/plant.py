@@ -21,6 +21,7 @@ import numpy as np
 
 from . import _checks
 from .errors import ParameterError
+from .schema import Range, key
 
 if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
     import control
@@ -219,16 +220,32 @@ class GyroParameters:
     (355.31, 0.01, 0.1)
     """
 
-    m: float
-    dxx: float
-    dyy: float
-    dxy: float
-    kxx: float
-    kyy: float
-    kxy: float
-    omega_z: float
-    w0: float = 1000.0
-    q0: float = 1e-6
+    # Each key of [plant], declared once: unit and admissible range, with the reason
+    # (gyroctl.schema.key); the loader, the configuration reference and ``presets
+    # show`` read them from here.
+    m: float = key(unit="kg", range=Range(1e-15, 1e3, "a proof mass in kg; beyond, the "
+                                          "scaled stiffness k / (m w0^2) leaves float64's "
+                                          "useful range"))
+    dxx: float = key(unit="N s/m", range=Range(0.0, 1e6, "damping in N s/m; also the scaled "
+                                               "dxx / (m w0) <= 1e4"))
+    dyy: float = key(unit="N s/m", range=Range(0.0, 1e6, "damping in N s/m; also the scaled "
+                                               "dyy / (m w0) <= 1e4"))
+    dxy: float = key(unit="N s/m", range=Range(-1e6, 1e6, "cross damping in N s/m (|dxy| <= "
+                                               "sqrt(dxx dyy)); also the scaled |dxy| / "
+                                               "(m w0) <= 1e4"))
+    kxx: float = key(unit="N/m", range=Range(0.0, 1e12, "spring constant in N/m; also the "
+                                             "scaled kxx / (m w0^2) <= 1e8", low_open=True))
+    kyy: float = key(unit="N/m", range=Range(0.0, 1e12, "spring constant in N/m; also the "
+                                             "scaled kyy / (m w0^2) <= 1e8", low_open=True))
+    kxy: float = key(unit="N/m", range=Range(-1e12, 1e12, "cross stiffness in N/m (|kxy| < "
+                                             "sqrt(kxx kyy)); also the scaled |kxy| / "
+                                             "(m w0^2) <= 1e8"))
+    omega_z: float = key(unit="rad/s", range=Range(-1e9, 1e9, "an angular rate in rad/s; also "
+                                                   "|omega_z| / w0 <= 1e8"))
+    w0: float = key(1000.0, unit="rad/s", range=Range(1e-3, 1e9, "the scaling frequency in "
+                                                      "rad/s; w0^2 must not underflow or "
+                                                      "overflow"))
+    q0: float = key(1e-6, unit="m", range=Range(1e-15, 1e3, "the scaling length in m"))
 
     def __post_init__(self) -> None:
         pre = "plant."

@@ -34,6 +34,7 @@ from . import _checks
 from ._files import read_user_text
 from .errors import HorizonError, ParameterError
 from .kernels import rate_offset
+from .schema import Range, key
 
 __all__ = ["RATE_PROFILES", "RateSettings", "RateProfile", "rate_profile",
            "read_rate_table", "MAX_TABLE_ROWS", "MAX_TABLE_BYTES", "SAMPLES_PER_PERIOD",
@@ -98,15 +99,25 @@ class RateSettings:
         from ``file`` when not given; not a key of the file).
     """
 
-    profile: str = "constant"
-    step_to: float | None = None
-    step_time: float | None = None
-    slope: float | None = None
-    start: float | None = None
-    end: float | None = None
-    amplitude: float | None = None
-    frequency: float | None = None
-    file: str | None = None
+    # Each key of [rate], declared once (gyroctl.schema.key); ``table`` is not a key.
+    profile: str = key("constant")
+    step_to: float | None = key(None, unit="rad/s", range=Range(
+        -1e9, 1e9, "an angular rate in rad/s (and |Omega_z| / w0 at most 0.1 of the lower "
+        "natural frequency)"))
+    step_time: float | None = key(None, unit="s", range=Range(
+        0.0, 1e4, "a time in s (w0 t in the model's time units)"))
+    slope: float | None = key(None, unit="rad/s^2", range=Range(
+        -1e12, 1e12, "an angular acceleration in rad/s^2"))
+    start: float | None = key(None, unit="s", range=Range(0.0, 1e4, "a time in s"))
+    end: float | None = key(None, unit="s", range=Range(0.0, 1e4, "a time in s, after start",
+                                                         low_open=True))
+    amplitude: float | None = key(None, unit="rad/s", range=Range(
+        0.0, 1e9, "an angular rate in rad/s (the sine's peak, with omega_z, at most 0.1 of "
+        "the lower natural frequency times w0)"))
+    frequency: float | None = key(None, unit="Hz", range=Range(
+        0.0, 1e9, "in Hz; each period must span at least 4 output intervals and, sampled, 4 "
+        "sample times", low_open=True))
+    file: str | None = key(None)
     table: tuple | None = None
 
     def __post_init__(self) -> None:
@@ -115,22 +126,22 @@ class RateSettings:
                                  f"{', '.join(map(repr, RATE_PROFILES))}, got "
                                  f"{_checks.show(self.profile)}")
         needed = _PROFILE_KEYS[self.profile]
-        for key in _ALL_KEYS:
-            value = getattr(self, key)
-            if key in needed and value is None:
-                raise ParameterError(f"rate.{key}", f"profile {self.profile!r} needs it "
+        for name in _ALL_KEYS:
+            value = getattr(self, name)
+            if name in needed and value is None:
+                raise ParameterError(f"rate.{name}", f"profile {self.profile!r} needs it "
                                      f"(it needs {', '.join(needed)})")
-            if key not in needed and value is not None:
-                raise ParameterError(f"rate.{key}", f"not a key of profile "
+            if name not in needed and value is not None:
+                raise ParameterError(f"rate.{name}", f"not a key of profile "
                                      f"{self.profile!r}" + (f" (it takes {', '.join(needed)})"
                                                             if needed else " (it takes none)"))
         checks = {"step_to": _checks.finite, "step_time": _checks.nonnegative,
                   "slope": _checks.finite, "start": _checks.nonnegative,
                   "end": _checks.positive, "amplitude": _checks.nonnegative,
                   "frequency": _checks.positive}
-        for key, check in checks.items():
-            if getattr(self, key) is not None:
-                object.__setattr__(self, key, check(f"rate.{key}", getattr(self, key)))
+        for name, check in checks.items():
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, check(f"rate.{name}", getattr(self, name)))
         if self.profile == "ramp" and not self.start < self.end:
             raise ParameterError("rate.end", f"the ramp must end after it starts, got start "
                                  f"= {self.start:g} s, end = {self.end:g} s")

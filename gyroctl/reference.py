@@ -9,6 +9,7 @@ import numpy as np
 
 from . import _checks
 from .plant import STATE_NAMES
+from .schema import Range, key
 
 if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.signal)
     import control
@@ -17,6 +18,14 @@ __all__ = ["ReferenceModel", "REFERENCE_STATE_NAMES"]
 
 #: Names of the reference states ``Xm = [xm, xm', ym, ym']``.
 REFERENCE_STATE_NAMES = tuple(f"{name}_m" for name in STATE_NAMES)
+
+
+# Measured: the sliding loop over 0.5 time units takes 5.8 s at amplitude 100, 39 s at 1000.
+_AMPLITUDE = Range(0.0, 100.0, "non-dimensional (units of q0); the gains are tuned for "
+                   "amplitudes of order 1 and the sliding loop slows down as the amplitude "
+                   "grows; also amplitude times max(1, frequency) below divergence_bound / 2")
+_FREQUENCY = Range(0.0, _checks.MAX_SCALED_RATE, "non-dimensional (units of w0); "
+                   + _checks.STIFF, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -47,10 +56,10 @@ class ReferenceModel:
     array([0.   , 6.71 , 0.   , 6.132])
     """
 
-    x_amplitude: float
-    x_frequency: float
-    y_amplitude: float
-    y_frequency: float
+    x_amplitude: float = key(unit="q0", range=_AMPLITUDE)
+    x_frequency: float = key(unit="w0", range=_FREQUENCY)
+    y_amplitude: float = key(unit="q0", range=_AMPLITUDE)
+    y_frequency: float = key(unit="w0", range=_FREQUENCY)
 
     def __post_init__(self) -> None:
         pre = "reference."

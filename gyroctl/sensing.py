@@ -46,6 +46,7 @@ import numpy as np
 from . import _checks
 from .disturbance import interval_indices
 from .errors import HorizonError, ParameterError
+from .schema import Range, key
 
 __all__ = ["SensingSettings", "ControllerSettings", "SensingNoise", "sensing_noise",
            "MEASURED_NAMES", "MAX_SAMPLES", "MAX_STREAM_SAMPLES", "streams"]
@@ -91,26 +92,38 @@ class SensingSettings:
         ``> 0`` when ``adc_bits > 0``.
     """
 
-    position_noise: float = 0.0
-    velocity_noise: float = 0.0
-    sample_time: float = 0.01
-    seed: int = 0
-    position_density: float = 0.0
-    velocity_density: float = 0.0
-    flicker_corner: float = 0.0
-    adc_bits: int = 0
-    adc_full_scale: float = 0.0
+    # Each key of [sensing], declared once (gyroctl.schema.key).
+    position_noise: float = key(0.0, unit="q0", range=Range(
+        0.0, 1e6, "a standard deviation of the measured x, y (non-dimensional)"))
+    velocity_noise: float = key(0.0, unit="q0 w0", range=Range(
+        0.0, 1e6, "a standard deviation of the measured x', y' (non-dimensional)"))
+    sample_time: float = key(0.01, unit="1/w0", range=Range(
+        1e-6, 1e7, "the noise is held over it; each sample is a solver segment (at most 1e6 "
+        "per run)"))
+    seed: int = key(0, range=Range(0, _checks.MAX_SEED, "a seed of numpy's generator"))
+    position_density: float = key(0.0, unit="m/sqrt(Hz)", range=Range(
+        0.0, 1.0, "a one-sided noise density in m/sqrt(Hz) (MEMS pick-offs: 1e-15 to 1e-12)"))
+    velocity_density: float = key(0.0, unit="m/s/sqrt(Hz)", range=Range(
+        0.0, 1e3, "a one-sided noise density in m/s/sqrt(Hz)"))
+    flicker_corner: float = key(0.0, unit="Hz", range=Range(
+        0.0, 1e9, "a frequency in Hz, where the flicker (1/f) part equals the white "
+        "density; 0 for none"))
+    adc_bits: int = key(0, unit="bit", range=Range(
+        0, 32, "the ADC's resolution in bits (0: no quantisation); 32 is beyond any "
+        "pick-off converter"))
+    adc_full_scale: float = key(0.0, unit="m", range=Range(
+        0.0, 1.0, "the ADC's range +-full scale in m (> 0 with adc_bits > 0)"))
 
     def __post_init__(self) -> None:
         pre = "sensing."
-        for key in ("position_noise", "velocity_noise"):
-            object.__setattr__(self, key, _checks.nonnegative(pre + key, getattr(self, key)))
+        for name in ("position_noise", "velocity_noise"):
+            object.__setattr__(self, name, _checks.nonnegative(pre + name, getattr(self, name)))
         object.__setattr__(self, "sample_time", _checks.positive(pre + "sample_time",
                                                                  self.sample_time))
         object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
-        for key in ("position_density", "velocity_density", "flicker_corner",
-                    "adc_full_scale"):
-            object.__setattr__(self, key, _checks.nonnegative(pre + key, getattr(self, key)))
+        for name in ("position_density", "velocity_density", "flicker_corner",
+                     "adc_full_scale"):
+            object.__setattr__(self, name, _checks.nonnegative(pre + name, getattr(self, name)))
         if isinstance(self.adc_bits, (bool, np.bool_)) or not isinstance(
                 self.adc_bits, (int, np.integer)) or self.adc_bits < 0:
             raise ParameterError(pre + "adc_bits", f"expected an integer >= 0, got "
@@ -166,7 +179,9 @@ class ControllerSettings:
         unit is 1 ms) and holds ``u`` in between (:mod:`gyroctl.sampled`).
     """
 
-    sample_time: float = 0.0
+    sample_time: float = key(0.0, unit="1/w0", range=Range(
+        0.0, 1e7, "0 for the continuous law; each sample is a solver segment (at most 1e6 "
+        "per run)"))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "sample_time", _checks.nonnegative(

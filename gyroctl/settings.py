@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import _checks
 from .errors import HorizonError, ParameterError
+from .schema import Range, key
 
 __all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES", "DEFAULT_MAX_EVALUATIONS",
            "MAX_EVALUATIONS", "MAX_POINTS"]
@@ -87,17 +89,31 @@ class SimulationSettings:
         presets need.
     """
 
-    t_final: float = 20.0
-    x0: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    k0_scale: float = 0.95
-    method: str = "LSODA"
-    rtol: float = 1e-6
-    atol: float = 1e-9
-    max_step: float = 0.05
-    n_points: int = 2001
-    divergence_bound: float = 1e6
-    engine: str = "compiled"
-    max_evaluations: int = DEFAULT_MAX_EVALUATIONS
+    # Each key of [simulation], declared once (gyroctl.schema.key).
+    t_final: float = key(20.0, unit="1/w0", range=Range(
+        1e-6, 1e7, "the horizon must span a few solver steps (shorter ones are below the "
+        "step-size control's resolution) and end within the work budget"))
+    x0: np.ndarray = key(default_factory=lambda: np.zeros(4), unit="non-dimensional",
+                         range=Range(None, 1e6, "an initial state beyond divergence_bound "
+                                     "has diverged before it starts", entries=True))
+    k0_scale: float = key(0.95, range=Range(-1e3, 1e3, "K(0) = k0_scale K*; larger initial "
+                                            "gains overflow the control"))
+    method: str = key("LSODA")
+    rtol: float = key(1e-6, range=Range(100 * float(np.finfo(float).eps), 0.1, "solve_ivp "
+                                        "cannot resolve below 100 eps, and rtol near 1 or "
+                                        "above controls no error at all"))
+    atol: float = key(1e-9, unit="non-dimensional", range=Range(
+        1e-20, 1.0, "below 1e-20 the error test asks for digits the states (of order 1) do "
+        "not have; above 1 it resolves nothing"))
+    max_step: float = key(0.05, unit="1/w0", range=Range(
+        0.0, math.inf, "> 0 (inf for no limit), and at least 1e-9 t_final", low_open=True))
+    n_points: int = key(2001, range=Range(2, 1_000_000, "output times, each stored"))
+    divergence_bound: float = key(1e6, unit="non-dimensional", range=Range(
+        1e-6, 1e100, "beyond 1e100, squares of the states overflow float64 before the bound "
+        "is reached"))
+    engine: str = key("compiled")
+    max_evaluations: int = key(DEFAULT_MAX_EVALUATIONS, range=Range(
+        1, 10**12, "right-hand-side evaluations of one run"))
 
     def __post_init__(self) -> None:
         pre = "simulation."

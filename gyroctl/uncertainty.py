@@ -16,6 +16,7 @@ import numpy as np
 from . import _checks
 from .errors import ParameterError
 from .plant import NondimensionalParameters
+from .schema import Range, key
 
 __all__ = ["UncertaintySettings", "UNCERTAIN_PARAMETERS", "draw_true_plant"]
 
@@ -37,9 +38,12 @@ class UncertaintySettings:
         Seed of the draw, ``>= 0``.
     """
 
-    enabled: bool = False
-    fraction: float = 0.1
-    seed: int = 0
+    # Each key of [uncertainty], declared once (gyroctl.schema.key).
+    enabled: bool = key(False)
+    fraction: float = key(0.1, range=Range(
+        0.0, 1.0, "a relative perturbation of each parameter; from 1 on a parameter may "
+        "vanish or change sign", high_open=True))
+    seed: int = key(0, range=Range(0, _checks.MAX_SEED, "a seed of numpy's generator"))
 
     def __post_init__(self) -> None:
         pre = "uncertainty."

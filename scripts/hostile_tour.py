@@ -188,10 +188,13 @@ def config_cases(quick: bool, bound: float) -> list[tuple]:
 
 def edge_cases(bound: float) -> list[tuple]:
     """Every numeric key at the edges of its admissible range (valid, extreme values)."""
-    from gyroctl._checks import RANGES
+    from gyroctl.config import ranges
+    from gyroctl.controllers import controller_names
 
     cases = []
-    for name, rng in RANGES.items():
+    laws = set(controller_names())
+    core = {k: r for k, r in ranges().items() if k.split(".")[0] not in laws}
+    for name, rng in core.items():
         section, key = name.split(".")
         if key in ("seed", "max_evaluations", "n_points"):
             continue  # no effect on how long a run takes, beyond what is measured

@@ -1,11 +1,12 @@
 """``.. gyroctl-config-reference:: SECTION``: the key table of a configuration section.
 
 The table is generated from the code (:mod:`gyroctl_config_schema`): one row per key
-of ``gyroctl.config.schema()``, its kind, its value in each shipped preset, its
-admissible range with the reason (``gyroctl.config.range_for``: the core sections'
-``RANGES`` and each law's ``SectionKey.range``, which the loader checks)
-and the description of its parameter in the settings class's numpydoc docstring. A key
-added to the schema appears without editing the docs; a key whose parameter has no
+of ``gyroctl.config.sections()``, from the key's one declaration (its
+``gyroctl.schema.SectionKey``): its kind and unit, its value in each shipped preset
+(or the default it runs with), its admissible range with the reason (what the loader
+checks) and its doc, the description of its parameter in the settings class's
+numpydoc docstring. A key added to the schema appears without editing the docs; a
+key whose parameter has no
 description, a section no directive renders and an unknown section are build
 warnings (errors under ``-W``, as in CI), so the reference cannot silently drift
 from the code.
@@ -59,16 +60,16 @@ class ConfigReference(SphinxDirective):
                  "     - description", ""]
         for row in rows:
             lines.append(f"   * - ``{row.key}``")
-            lines.append(f"     - {row.kind}")
+            lines.append(f"     - {row.kind}" + (f" ({row.unit})" if row.unit else ""))
             by_value: dict[str, list[str]] = {}
             for name, v in row.defaults.items():
-                by_value.setdefault(schema.format_value(v), []).append(name)
+                by_value.setdefault(schema.preset_cell(row, v), []).append(name)
             if len(by_value) == 1:
-                lines.append(f"     - ``{next(iter(by_value))}`` (all)")
+                lines.append(f"     - {next(iter(by_value))} (all)")
             else:
                 for i, (value, names) in enumerate(by_value.items()):
                     lines.append(("     - " if i == 0 else "       ")
-                                 + f"| ``{value}``: {', '.join(names)}")
+                                 + f"| {value}: {', '.join(names)}")
             desc = row.description or ["**undocumented**"]
             lines.append("     - " + desc[0].strip())
             lines += _indent([line.strip() for line in desc[1:]], "       ")
@@ -80,9 +81,9 @@ class ConfigReference(SphinxDirective):
 
 def _check_all_rendered(app, env) -> None:
     rendered = getattr(env, "gyroctl_config_sections", {})
-    for section in schema.config.schema():
+    for section in schema.config.sections():
         if section not in rendered:
-            logger.warning("configuration reference: section [%s] is in gyroctl.config.schema() "
+            logger.warning("configuration reference: section [%s] is in gyroctl.config.sections() "
                            "but no '.. gyroctl-config-reference:: %s' renders it",
                            section, section, type="gyroctl", subtype="config")
 

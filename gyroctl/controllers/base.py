@@ -26,12 +26,14 @@ The contract of the block
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from .. import schema
 from ..errors import ParameterError
+from ..schema import SectionKey
 from .gainlaw import GAIN_STATE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -42,29 +44,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from .checks import Check
 
 __all__ = ["Controller", "DesignContext", "SectionKey"]
-
-
-@dataclass(frozen=True)
-class SectionKey:
-    """One key of a law's TOML section: its kind and the settings field it fills.
-
-    Parameters
-    ----------
-    kind : str
-        ``"number"``, ``"integer"``, ``"boolean"``, ``"string"``, ``"array"`` (numbers,
-        possibly nested) or ``"gain"`` (a number, a list of diagonal entries or a
-        matrix).
-    attribute : str, optional
-        The settings field, when it differs from the key (``lambda`` is
-        ``lambda_``).
-    range : Range, optional
-        The admissible values and why (``gyroctl._checks.Range``), checked when a
-        file is read and shown in the configuration reference.
-    """
-
-    kind: str
-    attribute: str | None = None
-    range: Any = None
 
 
 @dataclass(frozen=True)
@@ -124,8 +103,11 @@ class Controller:
         A frozen dataclass whose fields are the TOML section's keys; every field has
         a default or the section must give it.
     section : dict of str to SectionKey
-        The section's keys (derived from ``Settings`` when empty: numbers, with
-        array-valued defaults as arrays).
+        The section's keys, with their kinds and admissible ranges
+        (:class:`~gyroctl.schema.Range`). When empty, they are derived from
+        ``Settings``: the fields declared with :func:`gyroctl.schema.key` (kind,
+        unit, range), else every field, of the kind its annotation or default tells
+        (:func:`gyroctl.schema.field_kind`).
     alternatives : tuple of str
         Two keys of which a file gives one (a later file's one replaces the other),
         e.g. ``("Kf", "poles")``.
@@ -146,15 +128,16 @@ class Controller:
 
     # --------------------------------------------------------------- settings
     def section_keys(self) -> dict[str, SectionKey]:
-        """The keys of this law's TOML section (:attr:`section`, or from ``Settings``).
+        """The keys of this law's TOML section (:attr:`section`, or from ``Settings``),
+        with each key's default and doc read from ``Settings``.
 
         Returns
         -------
         dict of str to SectionKey
         """
         if self.section:
-            return dict(self.section)
-        return {f.name: SectionKey(_field_kind(self.Settings, f)) for f in fields(self.Settings)}
+            return schema.bind(self.section, self.Settings)
+        return schema.section_keys(self.Settings)
 
     def settings_from_section(self, table: dict) -> Any:
         """Build the settings from a TOML table (validated by ``Settings`` itself).
@@ -503,48 +486,6 @@ def guard_block(law: str, block: Block) -> Block:
         output=guarded(block.output, "output", block.outputs),
         update_jacobian=guarded(block.update_jacobian, "update_jacobian", ()),
         output_jacobian=guarded(block.output_jacobian, "output_jacobian", ()))
-
-
-def _field_kind(cls: type, f) -> str:
-    """The TOML kind of a settings field, from its annotation, else from its default.
-
-    The settings are not built for this (a field may have no default). A float
-    field given an integer default is a number; a square matrix default is a gain (a
-    number, a diagonal or a matrix); ``X | None`` is the kind of ``X``.
-    """
-    import dataclasses
-    import typing
-
-    try:
-        hint = typing.get_type_hints(cls).get(f.name)
-    except Exception:  # unresolvable forward references: fall back on the default
-        hint = None
-    args = [a for a in typing.get_args(hint) if a is not type(None)] if hint is not None else []
-    base = args[0] if len(args) == 1 and typing.get_origin(hint) is not None else hint
-    base = typing.get_origin(base) or base
-    if base is bool:
-        return "boolean"
-    if base is int:
-        return "integer"
-    if base is float:
-        return "number"
-    if base is str:
-        return "string"
-    if f.default is not dataclasses.MISSING:
-        value = f.default
-    elif f.default_factory is not dataclasses.MISSING:
-        value = f.default_factory()
-    else:
-        value = None
-    if isinstance(value, np.ndarray) and value.ndim == 2 and value.shape[0] == value.shape[1]:
-        return "gain"
-    if base in (list, tuple, np.ndarray) or isinstance(value, (np.ndarray, list, tuple)):
-        return "array"
-    if isinstance(value, bool):
-        return "boolean"
-    if isinstance(value, str):
-        return "string"
-    return "number"
 
 
 def gain_lyapunov_term(M: np.ndarray, K_tilde: np.ndarray) -> np.ndarray | None:
