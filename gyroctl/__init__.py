@@ -40,7 +40,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "PRESETS", "Scenario", "load_scenario", "scenario_from_dict", "scenario_to_toml",
     ),
     "controllers": (
-        "Controller", "DesignContext", "SectionKey", "controller_names", "get_controller",
+        "Controller", "DesignContext", "controller_names", "get_controller",
         "load_plugin", "register_controller", "resolve_controllers", "unregister_controller",
     ),
     "controllers.adaptive": (
@@ -88,6 +88,9 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     ),
     "results": (
         "SimulationResult",
+    ),
+    "schema": (
+        "Range", "SectionKey",
     ),
     "sensing": (
         "ControllerSettings", "SensingNoise", "SensingSettings", "sensing_noise",
@@ -172,7 +175,7 @@ __all__ = [
     "LeastSquaresEstimate", "RecursiveEstimate", "filtered_regression",
     "identify_from_result", "least_squares_identify", "recursive_least_squares",
     # identification laws and their registry (what a plug-in law is written with)
-    "Controller", "DesignContext", "SectionKey", "register_controller",
+    "Controller", "DesignContext", "SectionKey", "Range", "register_controller",
     "unregister_controller", "get_controller", "controller_names", "resolve_controllers",
     "load_plugin", "Block", "GAIN_STATE_NAMES", "ESTIMATE_NAMES", "REFERENCE_NAMES",
     "estimate_vector", "AdaptiveSettings", "AdaptiveDesign", "design_adaptive_gains",

@@ -218,7 +218,7 @@ def _cmd_design_check(args) -> int:
 
 
 def _cmd_presets(args) -> int:
-    from .config import PRESETS, preset_text, unset_law_sections
+    from .config import PRESETS, shown_preset
 
     if args.action == "list":
         if args.name is not None:
@@ -229,8 +229,7 @@ def _cmd_presets(args) -> int:
         return EXIT_OK
     if args.name is None:
         raise _UsageError("'presets show' needs a preset name: " + ", ".join(PRESETS))
-    sys.stdout.write(preset_text(args.name))
-    sys.stdout.write(unset_law_sections(args.name))
+    sys.stdout.write(shown_preset(args.name))
     return EXIT_OK
 
 

@@ -72,7 +72,10 @@ __all__ = [
     "scenario_from_dict",
     "scenario_to_toml",
     "preset_text",
-    "unset_law_sections",
+    "shown_preset",
+    "sections",
+    "section_keys",
+    "ranges",
     "preset_dict",
 ]
 
@@ -585,8 +588,15 @@ def preset_dict(name: str) -> dict:
     return _read_toml(preset_text(name), f"preset {name}")
 
 
-def unset_law_sections(name: str) -> str:
-    """TOML of the registered laws a preset does not set: the defaults it runs them with.
+def shown_preset(name: str) -> str:
+    """The TOML that ``gyroctl presets show NAME`` prints: the preset, completed.
+
+    The preset's file as written, with every declared key (:func:`sections`) that it
+    leaves out and the value the preset runs with: inside a section the file has,
+    after the section's last key; a section it does not have (an optional core
+    section, a registered law), as a table after the file. A key without a value (a
+    ``[rate]`` key of another profile) is named in a comment. Loading the text gives
+    the preset's scenario.
 
     Parameters
     ----------
@@ -596,28 +606,66 @@ def unset_law_sections(name: str) -> str:
     Returns
     -------
     str
-        One commented section per such law (empty when the preset sets them all).
+
+    Raises
+    ------
+    ConfigError
+        If there is no preset of that name.
 
     Examples
     --------
-    >>> print(unset_law_sections("fei2012").splitlines()[1])
-    # [composite] is not set by this preset; it runs with these defaults:
+    >>> text = shown_preset("fei2012")
+    >>> "max_evaluations = 5000000" in text and "[composite]" in text
+    True
     """
     data = preset_dict(name)
-    out = []
-    for law in controller_names():
-        if law in data:
+    scenario = load_scenario(name)
+    runs = dataclasses.replace(scenario, controllers=_with_defaults(
+        dict(scenario.controllers))).to_dict()
+    declared = sections()
+    lines = preset_text(name).splitlines()
+    for section, end in reversed(_section_ends(lines)):  # bottom-up: the indices hold
+        missing = _unset_lines(section, declared.get(section, {}), data[section],
+                               runs.get(section, {}))
+        if missing:
+            lines[end:end] = ["# not in the preset's file: the defaults it runs with", *missing]
+    for section, keys in declared.items():
+        if section not in data and section in runs:
+            lines += ["", f"# [{section}] is not set by this preset; it runs with these "
+                      "defaults:", f"[{section}]", *_unset_lines(section, keys, {},
+                                                                   runs[section])]
+    return "\n".join(lines) + "\n"
+
+
+def _section_ends(lines: list[str]) -> list[tuple[str, int]]:
+    """``(section, index after its last line that is not a comment)`` of a TOML text."""
+    out: list[tuple[str, int]] = []
+    for i, line in enumerate(lines):
+        text = line.split("#", 1)[0].strip()
+        if text.startswith("[") and not text.startswith("[["):
+            out.append((text.strip("[] "), i + 1))
+        elif text and out:
+            out[-1] = (out[-1][0], i + 1)
+    return out
+
+
+def _unset_lines(section: str, keys: dict[str, SectionKey], given: dict, runs: dict
+                 ) -> list[str]:
+    """``key = value  # unit`` for each declared key not in ``given``, with the value
+    it runs with (``runs``); a comment naming the keys without one."""
+    alternatives = _alternatives(section)
+    lines, unset = [], []
+    for key, declared in keys.items():
+        if key in given:
             continue
-        try:
-            settings = get_controller(law).Settings()
-        except (TypeError, ParameterError):
-            continue
-        keys = get_controller(law).section_keys()
-        table = _section_dict(settings, {k: v.kind for k, v in keys.items()},
-                              {k: v.attribute for k, v in keys.items() if v.attribute})
-        out += ["", f"# [{law}] is not set by this preset; it runs with these defaults:",
-                f"[{law}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
-    return "\n".join(out) + "\n" if out else ""
+        if key in runs:
+            unit = f"  # {declared.unit}" if declared.unit else ""
+            lines.append(f"{key} = {_toml_value(runs[key])}{unit}")
+        elif not (key in alternatives and any(a in given or a in runs for a in alternatives)):
+            unset.append(key)
+    if unset:
+        lines.append(f"# not set: {', '.join(unset)}")
+    return lines
 
 
 def _build(section: str, factory, data: dict, rename: dict[str, str] | None = None):

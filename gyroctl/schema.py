@@ -451,6 +451,11 @@ def bind(keys: dict[str, SectionKey], settings: type) -> dict[str, SectionKey]:
     Returns
     -------
     dict of str to SectionKey
+
+    Raises
+    ------
+    ParameterError
+        For a key declared twice: in ``keys`` and by :func:`key` on its field.
     """
     is_class = dataclasses.is_dataclass(settings)
     fields = {f.name: f for f in dataclasses.fields(settings)} if is_class else {}
@@ -458,6 +463,10 @@ def bind(keys: dict[str, SectionKey], settings: type) -> dict[str, SectionKey]:
     out = {}
     for name, k in keys.items():
         f = fields.get(k.attribute or name)
+        if f is not None and _METADATA in f.metadata:
+            raise ParameterError(f"{settings.__name__}.{f.name}", f"key {name!r} is declared "
+                                 "twice, in the law's section and by gyroctl.schema.key on "
+                                 "the settings field; declare it once")
         default = k.default if k.default is not NO_DEFAULT or f is None else _field_default(f)
         doc = k.doc or docs.get(k.attribute or name, "") or docs.get(name, "")
         out[name] = dataclasses.replace(k, default=default, doc=doc)

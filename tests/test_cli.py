@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 
 from gyroctl import check_design, load_scenario
 from gyroctl.cli import EXIT_CHECK_FAILED, EXIT_OK, EXIT_USAGE, main
-from gyroctl.config import preset_text, scenario_from_dict, tomllib, unset_law_sections
+from gyroctl.config import preset_text, scenario_from_dict, sections, shown_preset, tomllib
 from gyroctl.controllers import controller_names
 from gyroctl.design import LYAPUNOV_RTOL
 
@@ -208,10 +208,18 @@ def test_presets_lists_both(capsys, argv):
 def test_presets_show_prints_the_toml(capsys, name):
     code, out, err = run(capsys, "presets", "show", name)
     assert code == EXIT_OK and err == ""
-    # The preset file, then the registered laws it does not set, with the defaults
-    # it runs them with: loading what is shown gives the preset's scenario.
-    assert out == preset_text(name) + unset_law_sections(name)
+    # The preset file, completed with every declared key it leaves out and the value
+    # it runs with: loading what is shown gives the preset's scenario.
+    assert out == shown_preset(name)
+    assert out.startswith(preset_text(name).split("[simulation]")[0])
     assert "[plant]" in out and "# kg" in out
+    shown_data = tomllib.loads(out)
+    for section, keys in sections().items():
+        unset = [line for line in out.splitlines() if line.startswith("# not set: ")]
+        named = {k for line in unset for k in line.removeprefix("# not set: ").split(", ")}
+        for key in keys:
+            assert key in shown_data.get(section, {}) or key in named or key in {
+                "poles", "Kf", "Ke"}, (section, key)
     shown = scenario_from_dict(tomllib.loads(out))
     assert shown == load_scenario(name)
     assert {law: shown.settings(law) for law in controller_names()}.keys() == set(

@@ -109,6 +109,7 @@ def _check_law(law: Controller) -> None:
     for attr in ("signals", "alternatives"):
         if not all(isinstance(s, str) for s in getattr(law, attr)):
             raise ParameterError(f"{name}.{attr}", "expected a tuple of names")
+    law.section_keys()  # its section's declaration is usable (no key declared twice)
 
 
 def _reads_argument(function: object, index: int) -> bool:
