@@ -1,21 +1,14 @@
 """Scenarios: one TOML file with the sections of a complete study.
 
-A scenario file may set any subset of keys; the rest come from a shipped preset.
-Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
-
-``[plant]`` m dxx dyy dxy kxx kyy kxy omega_z w0 q0;
-``[reference]`` x_amplitude x_frequency y_amplitude y_frequency;
-``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
-engine max_evaluations;
-``[rate]`` profile step_to step_time slope start end amplitude frequency file (SI);
-``[sensing]`` position_noise velocity_noise sample_time seed position_density
-velocity_density flicker_corner adc_bits adc_full_scale (the last five SI);
-``[controller]`` sample_time;
-``[disturbance]`` matched_std unmatched_std hold seed kind psd temperature (K);
-``[uncertainty]`` enabled fraction seed;
-and one section per registered identification law, named after it, with the keys
-its settings declare (:mod:`gyroctl.controllers`): ``[adaptive]`` Kf | poles, Q, M,
-sigma; ``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta, sigma; ...
+A scenario file may set any subset of keys; the rest come from a shipped preset. The
+sections are ``[plant]`` (SI), ``[reference]``, ``[simulation]``, ``[rate]``,
+``[sensing]``, ``[controller]``, ``[disturbance]``, ``[uncertainty]`` and one per
+registered identification law, named after it (:mod:`gyroctl.controllers`). Each key
+is declared once (:mod:`gyroctl.schema`): a core section's keys are the fields of its
+settings class, a law's those of its settings or its ``section``; :func:`sections`
+lists them all, with kind, unit, default, admissible range and doc, and the loader,
+the configuration reference, ``gyroctl presets show`` and :func:`ranges` derive from
+it.
 
 A :class:`Scenario` holds its settings once, typed; its dict and TOML forms are
 derived from them (:meth:`Scenario.to_dict`, :func:`scenario_to_toml`).
