@@ -230,7 +230,7 @@ class SectionKey:
     default : object, optional
         The value a file that leaves the key out runs with; :data:`NO_DEFAULT` when
         every file must give it. Filled in from the settings field by
-        :func:`section_keys`.
+        :func:`section_keys`. Like ``doc``, not compared by ``==``.
     doc : str, optional
         What the key means: the description of its parameter in the settings class's
         docstring (filled in by :func:`section_keys`).
@@ -240,8 +240,10 @@ class SectionKey:
     attribute: str | None = None
     range: Range | None = None
     unit: str = ""
-    default: Any = NO_DEFAULT
-    doc: str = ""
+    # Read from the settings, not part of what the key is (and an array default
+    # would make the key unhashable).
+    default: Any = dataclasses.field(default=NO_DEFAULT, compare=False)
+    doc: str = dataclasses.field(default="", compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
