@@ -621,7 +621,7 @@ def shown_preset(name: str) -> str:
         missing = _unset_lines(section, declared.get(section, {}), data[section],
                                runs.get(section, {}))
         if missing:
-            lines[end:end] = ["# not in the preset's file: the defaults it runs with", *missing]
+            lines[end:end] = ["# not in the preset file: the defaults it runs with", *missing]
     for section, keys in declared.items():
         if section not in data and section in runs:
             lines += ["", f"# [{section}] is not set by this preset; it runs with these "

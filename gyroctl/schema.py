@@ -230,10 +230,10 @@ class SectionKey:
     default : object, optional
         The value a file that leaves the key out runs with; :data:`NO_DEFAULT` when
         every file must give it. Filled in from the settings field by
-        :func:`section_keys`. Like ``doc``, not compared by ``==``.
+        :func:`gyroctl.schema.section_keys`. Like ``doc``, not compared by ``==``.
     doc : str, optional
         What the key means: the description of its parameter in the settings class's
-        docstring (filled in by :func:`section_keys`).
+        docstring (filled in by :func:`gyroctl.schema.section_keys`).
     """
 
     kind: str
