@@ -1,21 +1,14 @@
 """Scenarios: one TOML file with the sections of a complete study.
 
-A scenario file may set any subset of keys; the rest come from a shipped preset.
-Sections and keys (SI in ``[plant]``, non-dimensional elsewhere):
-
-``[plant]`` m dxx dyy dxy kxx kyy kxy omega_z w0 q0;
-``[reference]`` x_amplitude x_frequency y_amplitude y_frequency;
-``[simulation]`` t_final x0 k0_scale method rtol atol max_step n_points divergence_bound
-engine max_evaluations;
-``[rate]`` profile step_to step_time slope start end amplitude frequency file (SI);
-``[sensing]`` position_noise velocity_noise sample_time seed position_density
-velocity_density flicker_corner adc_bits adc_full_scale (the last five SI);
-``[controller]`` sample_time;
-``[disturbance]`` matched_std unmatched_std hold seed kind psd temperature (K);
-``[uncertainty]`` enabled fraction seed;
-and one section per registered identification law, named after it, with the keys
-its settings declare (:mod:`gyroctl.controllers`): ``[adaptive]`` Kf | poles, Q, M,
-sigma; ``[sliding]`` Ke | poles, lambda, rho, epsilon, M, eta, sigma; ...
+A scenario file may set any subset of keys; the rest come from a shipped preset. The
+sections are ``[plant]`` (SI), ``[reference]``, ``[simulation]``, ``[rate]``,
+``[sensing]``, ``[controller]``, ``[disturbance]``, ``[uncertainty]`` and one per
+registered identification law, named after it (:mod:`gyroctl.controllers`). Each key
+is declared once (:mod:`gyroctl.schema`): a core section's keys are the fields of its
+settings class, a law's those of its settings or its ``section``; :func:`sections`
+lists them all, with kind, unit, default, admissible range and doc, and the loader,
+the configuration reference, ``gyroctl presets show`` and :func:`ranges` derive from
+it.
 
 A :class:`Scenario` holds its settings once, typed; its dict and TOML forms are
 derived from them (:meth:`Scenario.to_dict`, :func:`scenario_to_toml`).
@@ -25,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import json
 import math
 import types
@@ -48,6 +42,8 @@ from .errors import ConfigError, HorizonError, ParameterError
 from .plant import GyroParameters
 from .rate import RateSettings, check_rate, check_resolved, rate_profile
 from .reference import ReferenceModel
+from .schema import Range, SectionKey, check_kind, is_number
+from .schema import section_keys as section_keys_of
 from .sensing import (
     MAX_SAMPLES,
     MAX_STREAM_SAMPLES,
@@ -69,7 +65,10 @@ __all__ = [
     "scenario_from_dict",
     "scenario_to_toml",
     "preset_text",
-    "unset_law_sections",
+    "shown_preset",
+    "sections",
+    "section_keys",
+    "ranges",
     "preset_dict",
 ]
 
@@ -86,27 +85,9 @@ PRESETS = {
 
 _NUM, _INT, _BOOL, _STR, _ARRAY, _GAIN = "number", "integer", "boolean", "string", "array", "gain"
 
-# section -> key -> expected kind, for the sections every scenario has; "array" and
-# "gain" leaves must be numbers (a gain may also be a single number). The laws'
-# sections come from the registry (:func:`schema`).
-_CORE_SCHEMA: dict[str, dict[str, str]] = {
-    "plant": dict.fromkeys(("m", "dxx", "dyy", "dxy", "kxx", "kyy", "kxy", "omega_z",
-                            "w0", "q0"), _NUM),
-    "reference": dict.fromkeys(("x_amplitude", "x_frequency", "y_amplitude", "y_frequency"),
-                               _NUM),
-    "simulation": {"t_final": _NUM, "x0": _ARRAY, "k0_scale": _NUM, "method": _STR,
-                   "rtol": _NUM, "atol": _NUM, "max_step": _NUM, "n_points": _INT,
-                   "divergence_bound": _NUM, "engine": _STR, "max_evaluations": _INT},
-    "rate": {"profile": _STR, "step_to": _NUM, "step_time": _NUM, "slope": _NUM,
-             "start": _NUM, "end": _NUM, "amplitude": _NUM, "frequency": _NUM, "file": _STR},
-    "sensing": {"position_noise": _NUM, "velocity_noise": _NUM, "sample_time": _NUM,
-                "seed": _INT, "position_density": _NUM, "velocity_density": _NUM,
-                "flicker_corner": _NUM, "adc_bits": _INT, "adc_full_scale": _NUM},
-    "controller": {"sample_time": _NUM},
-    "disturbance": {"matched_std": _NUM, "unmatched_std": _NUM, "hold": _NUM, "seed": _INT,
-                    "kind": _STR, "psd": _NUM, "temperature": _NUM},
-    "uncertainty": {"enabled": _BOOL, "fraction": _NUM, "seed": _INT},
-}
+# The core sections, each the settings class that declares its keys (gyroctl.schema.key:
+# kind, unit, default, admissible range and reason, doc); the laws' sections come from
+# the registry (:func:`sections`).
 _CORE_TYPES = {"plant": GyroParameters, "reference": ReferenceModel,
                "simulation": SimulationSettings, "disturbance": DisturbanceSettings,
                "uncertainty": UncertaintySettings, "rate": RateSettings,
@@ -120,28 +101,103 @@ _HEAD, _TAIL = ("plant", "reference"), ("simulation", "rate", "sensing", "contro
                                          "disturbance", "uncertainty")
 
 
+@functools.cache
+def _core_keys(section: str) -> types.MappingProxyType:
+    # A core section's declaration never changes: read it once.
+    return types.MappingProxyType(section_keys_of(_CORE_TYPES[section]))
+
+
+def section_keys(section: str) -> dict[str, SectionKey]:
+    """The declared keys of one section: a core section's or a registered law's.
+
+    Parameters
+    ----------
+    section : str
+        A section name (``"plant"``, ``"adaptive"``, ...).
+
+    Returns
+    -------
+    dict of str to SectionKey
+        Each key's kind, unit, default, admissible range and doc, in the order a
+        written scenario lists them.
+
+    Raises
+    ------
+    ParameterError
+        For a section that is neither a core section nor a registered law.
+
+    Examples
+    --------
+    >>> k = section_keys("plant")["m"]
+    >>> k.kind, k.unit, k.range.text()
+    ('number', 'kg', '1e-15 <= v <= 1000')
+    """
+    if section in _CORE_TYPES:
+        return dict(_core_keys(section))
+    return get_controller(section, "section").section_keys()
+
+
+def sections() -> dict[str, dict[str, SectionKey]]:
+    """Every section a scenario file may have, with its declared keys.
+
+    The one schema that the loader checks, the configuration reference documents,
+    ``gyroctl presets show`` completes and :func:`ranges` tabulates.
+
+    Returns
+    -------
+    dict
+        ``{section: {key: SectionKey}}``: the core sections and one per registered
+        law, in the order a written scenario lists them.
+
+    Examples
+    --------
+    >>> list(sections())[:3]
+    ['plant', 'reference', 'adaptive']
+    """
+    order = (*_HEAD, *controller_names(), *_TAIL)
+    return {s: section_keys(s) for s in order}
+
+
 def schema() -> dict[str, dict[str, str]]:
     """Every section and key a scenario file may set, with its kind.
 
     Returns
     -------
     dict
-        ``{section: {key: kind}}``: the core sections and one per registered law.
+        ``{section: {key: kind}}``: the core sections and one per registered law
+        (:func:`sections`, kinds only).
 
     Examples
     --------
     >>> schema()["sliding"]["lambda"]
     'array'
     """
-    out = {s: dict(_CORE_SCHEMA[s]) for s in _HEAD}
-    for name in controller_names():
-        out[name] = {k: v.kind for k, v in get_controller(name).section_keys().items()}
-    out.update({s: dict(_CORE_SCHEMA[s]) for s in _TAIL})
-    return out
+    return {s: {k: v.kind for k, v in keys.items()} for s, keys in sections().items()}
+
+
+def ranges() -> dict[str, Range]:
+    """The range table: the admissible range of every key that declares one.
+
+    Returns
+    -------
+    dict
+        ``{"section.key": Range}``, derived from the declarations (:func:`sections`).
+
+    Examples
+    --------
+    >>> ranges()["plant.kxx"].text()
+    '0 < v <= 1e+12'
+    """
+    return {f"{s}.{k}": v.range for s, keys in sections().items() for k, v in keys.items()
+            if v.range is not None}
+
+
+def _kinds(section: str) -> dict[str, str]:
+    return {k: v.kind for k, v in section_keys(section).items()}
 
 
 def _alternatives(section: str) -> tuple[str, ...]:
-    if section in _CORE_SCHEMA:
+    if section in _CORE_TYPES:
         return ()
     return get_controller(section).alternatives if section in controller_names() else ()
 
@@ -283,14 +339,14 @@ class Scenario:
         >>> load_scenario("fei2012").to_dict()["adaptive"]["M"]
         20.0
         """
-        out = {s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _HEAD}
+        out = {s: _section_dict(getattr(self, s), _kinds(s)) for s in _HEAD}
         laws = [c for c in controller_names() if c in self.controllers]
         laws += [c for c in self.controllers if c not in laws]
         for law in laws:
             keys = get_controller(law).section_keys()
             out[law] = _section_dict(self.controllers[law], {k: v.kind for k, v in keys.items()},
                                      {k: v.attribute for k, v in keys.items() if v.attribute})
-        out.update({s: _section_dict(getattr(self, s), _CORE_SCHEMA[s]) for s in _TAIL})
+        out.update({s: _section_dict(getattr(self, s), _kinds(s)) for s in _TAIL})
         return out
 
     def with_overrides(self, overrides: dict) -> Scenario:
@@ -396,7 +452,7 @@ def _section_dict(settings: Any, kinds: dict[str, str],
 def _canonical(d: dict) -> str:
     # 5 and 5.0 are the same value of a numeric key; integer keys (seeds) stay exact.
     def num(v: Any) -> Any:
-        return [num(x) for x in v] if isinstance(v, list) else float(v) if _is_number(v) else v
+        return [num(x) for x in v] if isinstance(v, list) else float(v) if is_number(v) else v
 
     kinds = schema()
     norm = {sec: {k: v if kinds.get(sec, {}).get(k) == _INT else num(v)
@@ -405,60 +461,35 @@ def _canonical(d: dict) -> str:
     return json.dumps(norm, sort_keys=True, default=float)
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _check_leaves(key: str, value: Any) -> None:
-    try:
-        for name, leaf in _checks.leaves(key, value):  # iterative: no RecursionError
-            if not _is_number(leaf):
-                raise ConfigError(name, f"expected numbers in the array, got "
-                                  f"{_checks.show(leaf)}")
-    except ParameterError as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise ConfigError(exc.field, str(exc).split(": ", 1)[1]) from None
-
-
 def _check_types(data: dict, origin: str) -> None:
     """Unknown sections/keys and wrong kinds of value are errors naming the key."""
     if not isinstance(data, dict):
         raise ConfigError(origin, "a scenario must be a TOML table")
-    _SCHEMA = schema()
+    declared = sections()
     for section, table in data.items():
-        if section not in _SCHEMA:
-            raise ConfigError(section, f"unknown section in {origin}; known sections: "
-                              + ", ".join(f"[{s}]" for s in _SCHEMA)
-                              + " (a plug-in law's section needs the law registered first, "
-                              "e.g. with --plugin)")
-        if not isinstance(table, dict):
-            raise ConfigError(section, f"expected a [{section}] table, got {table!r}")
+        keys = _known_section(declared, section, table, origin)
         for key, value in table.items():
-            name = f"{section}.{key}"
-            kind = _SCHEMA[section].get(key)
-            if kind is None:
-                raise ConfigError(name, f"unknown key in {origin}; known keys of [{section}]: "
-                                  + ", ".join(_SCHEMA[section]))
-            shown = _checks.show(value)
-            if kind == _NUM and not _is_number(value):
-                raise ConfigError(name, f"expected a number, got {shown}")
-            if kind == _INT and (isinstance(value, bool) or not isinstance(value, int)):
-                raise ConfigError(name, f"expected an integer, got {shown}")
-            if kind == _BOOL and not isinstance(value, bool):
-                raise ConfigError(name, f"expected true or false, got {shown}")
-            if kind == _STR and not isinstance(value, str):
-                raise ConfigError(name, f"expected a string, got {shown}")
-            if kind == _ARRAY:
-                if not isinstance(value, list):
-                    raise ConfigError(name, f"expected an array, got {shown}")
-                _check_leaves(name, value)
-            if kind == _GAIN:
-                _check_leaves(name, value)
+            if key not in keys:
+                raise ConfigError(f"{section}.{key}", f"unknown key in {origin}; known keys "
+                                  f"of [{section}]: " + ", ".join(keys))
+            check_kind(f"{section}.{key}", keys[key].kind, value)
         a, b = _alternatives(section) or (None, None)
         if a in table and b in table:
             raise ConfigError(f"{section}.{a}", f"give either {a} or {b}, not both "
                               f"(in {origin})")
+
+
+def _known_section(declared: dict, section: str, table: Any, origin: str) -> dict:
+    """The declared keys of ``section``, or the error for an unknown section or a value
+    that is not a table."""
+    if section not in declared:
+        raise ConfigError(section, f"unknown section in {origin}; known sections: "
+                          + ", ".join(f"[{s}]" for s in declared)
+                          + " (a plug-in law's section needs the law registered first, "
+                          "e.g. with --plugin)")
+    if not isinstance(table, dict):
+        raise ConfigError(section, f"expected a [{section}] table, got {table!r}")
+    return declared[section]
 
 
 def _merge(base: dict, override: dict) -> dict:
@@ -550,8 +581,15 @@ def preset_dict(name: str) -> dict:
     return _read_toml(preset_text(name), f"preset {name}")
 
 
-def unset_law_sections(name: str) -> str:
-    """TOML of the registered laws a preset does not set: the defaults it runs them with.
+def shown_preset(name: str) -> str:
+    """The TOML that ``gyroctl presets show NAME`` prints: the preset, completed.
+
+    The preset's file as written, with every declared key (:func:`sections`) that it
+    leaves out and the value the preset runs with: inside a section the file has,
+    after the section's last key; a section it does not have (an optional core
+    section, a registered law), as a table after the file. A key without a value (a
+    ``[rate]`` key of another profile) is named in a comment. Loading the text gives
+    the preset's scenario.
 
     Parameters
     ----------
@@ -561,28 +599,66 @@ def unset_law_sections(name: str) -> str:
     Returns
     -------
     str
-        One commented section per such law (empty when the preset sets them all).
+
+    Raises
+    ------
+    ConfigError
+        If there is no preset of that name.
 
     Examples
     --------
-    >>> print(unset_law_sections("fei2012").splitlines()[1])
-    # [composite] is not set by this preset; it runs with these defaults:
+    >>> text = shown_preset("fei2012")
+    >>> "max_evaluations = 5000000" in text and "[composite]" in text
+    True
     """
     data = preset_dict(name)
-    out = []
-    for law in controller_names():
-        if law in data:
+    scenario = load_scenario(name)
+    runs = dataclasses.replace(scenario, controllers=_with_defaults(
+        dict(scenario.controllers))).to_dict()
+    declared = sections()
+    lines = preset_text(name).splitlines()
+    for section, end in reversed(_section_ends(lines)):  # bottom-up: the indices hold
+        missing = _unset_lines(section, declared.get(section, {}), data[section],
+                               runs.get(section, {}))
+        if missing:
+            lines[end:end] = ["# not in the preset file: the defaults it runs with", *missing]
+    for section, keys in declared.items():
+        if section not in data and section in runs:
+            lines += ["", f"# [{section}] is not set by this preset; it runs with these "
+                      "defaults:", f"[{section}]", *_unset_lines(section, keys, {},
+                                                                   runs[section])]
+    return "\n".join(lines) + "\n"
+
+
+def _section_ends(lines: list[str]) -> list[tuple[str, int]]:
+    """``(section, index after its last line that is not a comment)`` of a TOML text."""
+    out: list[tuple[str, int]] = []
+    for i, line in enumerate(lines):
+        text = line.split("#", 1)[0].strip()
+        if text.startswith("[") and not text.startswith("[["):
+            out.append((text.strip("[] "), i + 1))
+        elif text and out:
+            out[-1] = (out[-1][0], i + 1)
+    return out
+
+
+def _unset_lines(section: str, keys: dict[str, SectionKey], given: dict, runs: dict
+                 ) -> list[str]:
+    """``key = value  # unit`` for each declared key not in ``given``, with the value
+    it runs with (``runs``); a comment naming the keys without one."""
+    alternatives = _alternatives(section)
+    lines, unset = [], []
+    for key, declared in keys.items():
+        if key in given:
             continue
-        try:
-            settings = get_controller(law).Settings()
-        except (TypeError, ParameterError):
-            continue
-        keys = get_controller(law).section_keys()
-        table = _section_dict(settings, {k: v.kind for k, v in keys.items()},
-                              {k: v.attribute for k, v in keys.items() if v.attribute})
-        out += ["", f"# [{law}] is not set by this preset; it runs with these defaults:",
-                f"[{law}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
-    return "\n".join(out) + "\n" if out else ""
+        if key in runs:
+            unit = f"  # {declared.unit}" if declared.unit else ""
+            lines.append(f"{key} = {_toml_value(runs[key])}{unit}")
+        elif not (key in alternatives and any(a in given or a in runs for a in alternatives)):
+            unset.append(key)
+    if unset:
+        lines.append(f"# not set: {', '.join(unset)}")
+    return lines
 
 
 def _build(section: str, factory, data: dict, rename: dict[str, str] | None = None):
@@ -593,9 +669,9 @@ def _build(section: str, factory, data: dict, rename: dict[str, str] | None = No
         raise ConfigError(section, f"incomplete section: {exc}") from None
 
 
-def range_for(key: str) -> _checks.Range | None:
-    """The admissible range of config key ``"section.key"``: :data:`gyroctl._checks.RANGES`
-    for the core sections, the law's :class:`~gyroctl.SectionKey` for a law's section.
+def range_for(key: str) -> Range | None:
+    """The admissible range of config key ``"section.key"``, as its section declares it
+    (:func:`section_keys`: a core section's settings class, or a law's).
 
     Parameters
     ----------
@@ -611,13 +687,11 @@ def range_for(key: str) -> _checks.Range | None:
     >>> range_for("plant.m").low, range_for("adaptive.M") is not None
     (1e-15, True)
     """
-    if key in _checks.RANGES:
-        return _checks.RANGES[key]
     section, _, name = key.partition(".")
-    if section in controller_names():
-        entry = get_controller(section).section_keys().get(name)
-        return None if entry is None else entry.range
-    return None
+    if section not in _CORE_TYPES and section not in controller_names():
+        return None
+    entry = section_keys(section).get(name)
+    return None if entry is None else entry.range
 
 
 def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
@@ -641,12 +715,12 @@ def scenario_from_dict(data: dict, *, name: str = "scenario") -> Scenario:
         Naming the offending key.
     """
     _check_types(data, name)
-    for section in _CORE_SCHEMA:
+    for section in _CORE_TYPES:
         if section not in data and section not in _OPTIONAL:
             raise ConfigError(section, f"missing section [{section}]")
-    core = {s: _build(s, _CORE_TYPES[s], data) for s in _CORE_SCHEMA}
+    core = {s: _build(s, _CORE_TYPES[s], data) for s in _CORE_TYPES}
     laws = {s: get_controller(s).settings_from_section(table)
-            for s, table in data.items() if s not in _CORE_SCHEMA}
+            for s, table in data.items() if s not in _CORE_TYPES}
     scenario = Scenario(**core, controllers=laws, name=name)
     for section, table in data.items():  # the admissible ranges, with their reasons
         for key, value in table.items():
