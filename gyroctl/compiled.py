@@ -90,6 +90,14 @@ class CompiledLaw:
         :data:`PLANT_SIZE` entries).
     signal_names : tuple of str
         Names of the entries of ``signals``' result, as the law's block names them.
+    step : callable, optional
+        The law's own discrete step for a sampled controller (an opt-in capability):
+        ``step(q, t, p, Ts, u, dq)`` with ``q = [X measured, Xm, law states]`` at a
+        sample writes the sample's control ``[ux, uy]`` into ``u`` and advances the
+        law part of ``q`` in place to the next sample (``dq``: scratch of ``q``'s
+        size), without allocating. Without one, :mod:`gyroctl.sampled` steps the law
+        by forward Euler on ``rhs`` (the same numbers, at the cost of the two kernels'
+        allocations per sample).
     """
 
     rhs: Callable
@@ -97,12 +105,14 @@ class CompiledLaw:
     signals: Callable
     parameters: np.ndarray
     signal_names: tuple[str, ...]
+    step: Callable | None = None
 
     def __post_init__(self):
         # The kernels' numba dispatchers: the engine calls them, and the sampled
         # walk takes them as arguments of compiled code.
-        for name in ("rhs", "jacobian", "signals"):
-            object.__setattr__(self, name, compiled(getattr(self, name)))
+        for name in ("rhs", "jacobian", "signals", "step"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, compiled(getattr(self, name)))
 
 
 def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,

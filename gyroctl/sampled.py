@@ -132,8 +132,7 @@ def run_sampled(loop, progress: Callable[[float, float], None] | None = None, *,
             meas = q[:4] if loop.noise is None else loop.noise.quantised(
                 q[:4] + loop.noise.values[loop.noise.index(t_k)])
             held_z = z
-            held_out, dz = evaluate(t_k, z, meas, q[4:8], params)
-            z = z + Ts * dz
+            held_out, z = evaluate(t_k, z, meas, q[4:8], params)
             loop._evaluations += 1
             if loop._evaluations > budget:
                 raise WorkBudgetError(loop.controller, float(t_k), budget)
@@ -238,7 +237,6 @@ def _run_compiled_exact(loop, grid, progress):
     counters = np.zeros(3, dtype=np.int64)  # samples taken, outputs written, last sample
     counters[2] = -1
     status = np.zeros(3)  # [stopped (1 diverged, 2 out of budget, 3 NaN in the law), t, size]
-    law_status = np.array([0.0, 0.0, 0.0, np.inf])  # the kernels' own, as _law_evaluator's
     X_out = np.empty((len(grid), 8))
     z_out, y_out = np.empty((len(grid), nz)), np.empty((len(grid), len(out_names)))
     chunks = _progress_chunks(edges, nodes, T) if progress is not None else []
@@ -247,17 +245,17 @@ def _run_compiled_exact(loop, grid, progress):
                                                          _DRAW_CHUNK)))
         reported = dict(chunks)
         chunks = [(j, reported.get(j)) for j in cuts]
-    walk = _compiled_walk()
+    walk, law_step = _compiled_walk(), _law_step(c)
     loop._evaluations = 0
     start = time.perf_counter()
     j0 = 0
     no_draws = np.zeros((0, 4))
     for j1, b in [*chunks, (len(steps), None)]:
         draws = rng.standard_normal((j1 - j0, 4)) if thermal else no_draws
-        walk(c.rhs, c.signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
+        walk(law_step, c.signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
              step_sample, step_noise, noise_values, node_output, parameters, disturbances,
              u_index, Ts, float(sim.divergence_bound), float(sim.max_evaluations), q, z,
-             held_z, held_out, counters, status, law_status, X_out, z_out, y_out,
+             held_z, held_out, counters, status, X_out, z_out, y_out,
              adc, factors, draws)
         loop._evaluations = int(counters[0])
         if status[0] == 1.0:
@@ -344,56 +342,43 @@ def stream_sampled(loop, every: int, consume: Callable, progress: Callable | Non
         raise HorizonError("simulation.t_final", f"a streamed run covers whole samples: "
                            f"t_final = {T:g} is not a multiple of sample_time = {Ts:g}")
     every = int(every)
-    M = _held_generator(loop)
-    exponentials = _step_exponential(M, Ts)[None]
+    E = _step_exponential(_held_generator(loop), Ts)
+    # The step's blocks that act (the rest of the 8 x 16 exponential is zero here: the
+    # reference is autonomous and no disturbance is held): X <- Phi X + Gamma u, Xm <-
+    # Phi_m Xm; and the thermal force's increment L xi (L lower triangular).
+    Phi, Gam = np.ascontiguousarray(E[0:4, 0:4]), np.ascontiguousarray(E[0:4, 8:10])
+    Phim = np.ascontiguousarray(E[4:8, 4:8])
     thermal = _exact_thermal(loop)
-    factors = _thermal_factor(loop, Ts)[None] if thermal else np.zeros((1, 4, 4))
+    L = _thermal_factor(loop, Ts) if thermal else np.zeros((4, 4))
     rng = loop.thermal.exact_draws() if thermal else None
     noise_rows = None if loop.noise is None else loop.noise.rows()
     adc = np.zeros(3) if loop.noise is None or loop.noise.adc is None else np.array(
         loop.noise.adc)
-    parameters = np.array([loop.compiled_parameters(None)])
-    disturbances = np.zeros((1, 6))
-    out_names = tuple(c.signal_names)
-    u_index = np.array([out_names.index(n) for n in INPUT_NAMES], dtype=np.int64)
+    p = loop.compiled_parameters(None)
     nz = len(loop.x0) - 8
     q = np.array(loop.x0[:8], dtype=float)
     z = np.array(loop.x0[8:], dtype=float)
-    held_z, held_out = np.zeros(nz), np.zeros(len(out_names))
-    counters = np.zeros(3, dtype=np.int64)
-    counters[2] = -1
-    status = np.zeros(3)
-    law_status = np.array([0.0, 0.0, 0.0, np.inf])
+    held_z, held_out = np.zeros(nz), np.zeros(len(c.signal_names))
+    counters = np.zeros(2, dtype=np.int64)  # samples taken, rows written in the chunk
+    status = np.zeros(3)  # [stopped (1 diverged, 2 out of budget, 3 NaN in the law), t, size]
     chunk = every * max(1, _STREAM_CHUNK // every)
     rows = chunk // every + 2
     X_out, z_out = np.empty((rows, 8)), np.empty((rows, nz))
-    y_out = np.empty((rows, len(out_names)))
-    walk = _compiled_walk()
+    y_out = np.empty((rows, len(c.signal_names)))
+    draws = np.empty((chunk if thermal else 0, 4))
+    no_rows = np.zeros((0, 4))
+    walk, step = _compiled_stream_walk(), _law_step(c)
     loop._evaluations = 0
     start = time.perf_counter()
     for k0 in range(0, n_steps, chunk):
-        k1 = min(n_steps, k0 + chunk)
-        o = 0 if k0 == 0 else 1  # later chunks: a dummy step 0, so the walk's j == 0
-        # (the initial record) happens once; local step j is global step k0 - o + j
-        n = k1 - k0 + o
-        k = np.arange(k0 - o, k1, dtype=np.int64)
-        nodes = np.arange(k0 - o, k1 + 1) * Ts
-        zeros = np.zeros(n, dtype=np.int64)
-        node_output = np.zeros(n + 1, dtype=np.bool_)
-        node_output[1:] = (k + 1) % every == 0
-        if noise_rows is None:
-            noise_values, step_noise = np.zeros((1, 4)), np.full(n, -1, dtype=np.int64)
-        else:
-            noise_values = np.zeros((n, 4))
-            noise_values[o:] = noise_rows(k1 - k0)
-            step_noise = np.arange(n, dtype=np.int64)
-        draws = rng.standard_normal((k1 - k0, 4)) if thermal else np.zeros((0, 4))
+        n = min(n_steps, k0 + chunk) - k0
+        if thermal:  # the same stream whatever the chunk: numpy draws in order
+            rng.standard_normal(out=draws[:n])
+        noise = no_rows if noise_rows is None else noise_rows(n)
         counters[1] = 0
-        walk(c.rhs, c.signals, o, n, nodes, exponentials, zeros, zeros, k, step_noise,
-             noise_values, node_output, parameters, disturbances, u_index, Ts,
-             float(sim.divergence_bound), float(sim.max_evaluations), q, z, held_z,
-             held_out, counters, status, law_status, X_out, z_out, y_out, adc, factors,
-             draws)
+        walk(step, c.signals, k0, n, Ts, Phi, Gam, Phim, L, draws, noise, adc, p,
+             float(sim.divergence_bound), float(sim.max_evaluations), every, q, z,
+             held_z, held_out, counters, status, X_out, z_out, y_out)
         loop._evaluations = int(counters[0])
         if status[0] == 1.0:
             raise DivergenceError(loop.controller, float(status[1]),
@@ -404,14 +389,110 @@ def stream_sampled(loop, every: int, consume: Callable, progress: Callable | Non
             raise DivergenceError(loop.controller, float(status[1]),
                                   "NaN or inf in the sampled controller")
         r = int(counters[1])
-        g = np.arange(k0 + 1, k1 + 1)
+        g = np.arange(k0 + 1, k0 + n + 1)
         t_out = g[g % every == 0] * Ts
         if k0 == 0:
             t_out = np.concatenate([[0.0], t_out])
         consume(t_out[:r], X_out[:r], z_out[:r], y_out[:r])
         if progress is not None:
-            progress(k1 * Ts, T)
+            progress((k0 + n) * Ts, T)
     return time.perf_counter() - start
+
+
+def _stream_walk(step, signals, k0, n, Ts, Phi, Gam, Phim, L, draws, noise, adc, p, bound,
+                 budget, every, q, z, held_z, held_out, counters, status, X_out, z_out,
+                 y_out):
+    """Samples ``k0 .. k0 + n - 1`` of a streamed run, one compiled loop (:func:`stream_sampled`).
+
+    Each sample ``k``: read ``X(t_k)`` (plus its pick-off row ``noise[k - k0]``, through
+    the ADC ``adc = [step, lowest, highest code]``; step 0: none) and ``Xm(t_k)``; the
+    law's discrete ``step`` gives the held control and the next law state; the plant
+    moves by the exact step ``X <- Phi X + Gamma u + L xi_k`` (``xi_k = draws[k - k0]``,
+    none when ``draws`` is empty) and the reference by ``Phi_m``. The law's outputs
+    (``signals``) are evaluated only at the samples whose hold ends on an output time
+    (every ``every`` samples, and ``t = 0``), which are recorded with ``X`` and the held
+    ``z``. Nothing is allocated per sample; ``q, z, counters, status`` carry the run
+    across calls, and ``status`` reports a stop as :func:`run_sampled` would raise it.
+    """
+    nz = z.size
+    m = 8 + nz
+    qs = np.empty((1, m))
+    buf = qs[0]
+    u, dq, x = np.empty(2), np.empty(m), np.empty(4)
+    noisy, thermal = noise.shape[0] > 0, draws.shape[0] > 0
+    for j in range(n):
+        k = k0 + j
+        t_k = k * Ts
+        for i in range(4):
+            buf[i] = q[i] + noise[j, i] if noisy else q[i]
+        if adc[0] > 0.0:  # the ADC on the measured positions
+            for i in range(0, 4, 2):
+                buf[i] = min(max(np.rint(buf[i] / adc[0]), adc[1]), adc[2]) * adc[0]
+        for i in range(4):
+            buf[4 + i] = q[4 + i]
+        for i in range(nz):
+            buf[8 + i] = z[i]
+        output = k == 0 or (k + 1) % every == 0
+        if output:  # the held outputs of a recorded hold
+            held_out[:] = signals(qs, p)[0]
+            held_z[:] = z
+        step(buf, t_k, p, Ts, u, dq)
+        counters[0] += 1
+        if counters[0] > budget:
+            status[0], status[1] = 2.0, t_k
+            return
+        total = u[0] + u[1]
+        for i in range(nz):
+            total += buf[8 + i]
+        if not np.isfinite(total):
+            status[0], status[1] = 3.0, t_k
+            return
+        for i in range(nz):
+            z[i] = buf[8 + i]
+        if k == 0:  # the initial state: judged and recorded after the first sample
+            size = _largest(q)
+            if not size <= bound:
+                status[0], status[1], status[2] = 1.0, 0.0, size
+                return
+            _record(counters, q, held_z, held_out, X_out, z_out, y_out)
+        for i in range(4):  # the plant's exact step, with the thermal increment
+            acc = Gam[i, 0] * u[0] + Gam[i, 1] * u[1]
+            for c in range(4):
+                acc += Phi[i, c] * q[c]
+            if thermal:
+                for c in range(i + 1):
+                    acc += L[i, c] * draws[j, c]
+            x[i] = acc
+        for i in range(4):
+            acc = 0.0
+            for c in range(4):
+                acc += Phim[i, c] * q[4 + c]
+            dq[i] = acc
+        for i in range(4):
+            q[i] = x[i]
+            q[4 + i] = dq[i]
+        size = _largest(q)
+        if not size <= bound:  # NaN is beyond too
+            status[0], status[1], status[2] = 1.0, (k + 1) * Ts, size
+            return
+        if (k + 1) % every == 0:
+            _record(counters, q, held_z, held_out, X_out, z_out, y_out)
+
+
+_STREAM_WALK = None
+
+
+def _compiled_stream_walk():
+    """:func:`_stream_walk` compiled by numba (once per process, as :func:`_compiled_walk`)."""
+    global _STREAM_WALK
+    if _STREAM_WALK is None:
+        import numba
+
+        helpers = {f.__name__: numba.njit(f) for f in (_largest, _record)}
+        namespace = {**_stream_walk.__globals__, **helpers}
+        walk = type(_stream_walk)(_stream_walk.__code__, namespace, "_stream_walk")
+        _STREAM_WALK = numba.njit(walk)
+    return _STREAM_WALK
 
 
 def _run_streamed(loop, grid, progress):
@@ -451,15 +532,15 @@ def _progress_chunks(edges: np.ndarray, nodes: np.ndarray, T: float) -> list:
         i += 1
 
 
-def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
+def _sampled_walk(step, signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
                   step_sample, step_noise, noise_values, node_output, parameters,
                   disturbances, u_index, Ts, bound, budget, q, z, held_z, held_out,
-                  counters, status, law_status, X_out, z_out, y_out, adc, factors, draws):
+                  counters, status, X_out, z_out, y_out, adc, factors, draws):
     """Steps ``j0 .. j1 - 1`` of a sampled run over its tables (:func:`_run_compiled_exact`).
 
     At a step that starts a sample ``k``: read ``X(t_k)`` (plus its noise row) and
-    ``Xm(t_k)``, evaluate the law's kernels, hold their output and step ``z`` by
-    forward Euler. Every step: ``[X, Xm] <- E [X, Xm, u, fm, fu]`` by the step's
+    ``Xm(t_k)``, evaluate the law's outputs, hold them and advance ``z`` by the law's
+    discrete step (:func:`_law_step`). Every step: ``[X, Xm] <- E [X, Xm, u, fm, fu]`` by the step's
     exponential, judged against ``bound``; output times record ``X``, the held ``z``
     and the held output. ``q, z, held_z, held_out, counters`` carry the run from one
     call to the next; ``status`` reports a stop as run_sampled would raise it.
@@ -470,6 +551,7 @@ def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, s
     n = q.size + z.size
     qs = np.empty((1, n))
     v = np.empty(8)
+    u, dq = np.empty(2), np.empty(n)
     for j in range(j0, j1):
         h = step_hold[j]
         k = step_sample[j]
@@ -484,10 +566,10 @@ def _sampled_walk(rhs, signals, j0, j1, nodes, exponentials, step_exponential, s
             qs[0, 8:] = z
             p = parameters[h]
             out = signals(qs, p)[0]
-            dz = rhs(qs[0], t_k, p, law_status)[8:]
             held_z[:] = z
             held_out[:] = out
-            z[:] = z + Ts * dz
+            step(qs[0], t_k, p, Ts, u, dq)
+            z[:] = qs[0, 8:]
             counters[0] += 1
             if counters[0] > budget:
                 status[0], status[1] = 2.0, t_k
@@ -569,15 +651,69 @@ def _compiled_walk():
     return _WALK
 
 
+
+def _euler_step(q, t, p, Ts, u, dq, rhs, signals, iu0, iu1):
+    """A law's discrete step without its own (:attr:`~gyroctl.compiled.CompiledLaw.step`):
+    its control from ``signals``, its states by forward Euler on ``rhs``."""
+    ys = signals(q.reshape((1, q.size)), p)
+    u[0], u[1] = ys[0, iu0], ys[0, iu1]
+    status = np.zeros(4)
+    status[3] = np.inf
+    d = rhs(q, t, p, status)
+    for i in range(8, q.size):
+        q[i] = q[i] + Ts * d[i]
+
+
+_EULER_STEPS: dict = {}
+
+
+def _law_step(c):
+    """``step(q, t, p, Ts, u, dq)``: the compiled law's own discrete step, or a compiled
+    forward-Euler step on its ``rhs`` and ``signals`` (a plug-in without one)."""
+    if c.step is not None:
+        return c.step
+    key = (id(c.rhs), id(c.signals))
+    if key not in _EULER_STEPS:
+        import numba
+
+        rhs, signals = c.rhs, c.signals
+        iu0, iu1 = (c.signal_names.index(n) for n in INPUT_NAMES)
+        euler = numba.njit(_euler_step)
+
+        @numba.njit
+        def step(q, t, p, Ts, u, dq):
+            euler(q, t, p, Ts, u, dq, rhs, signals, iu0, iu1)
+
+        _EULER_STEPS[key] = (step, c)  # c keeps the kernels (and so the id) alive
+    return _EULER_STEPS[key][0]
+
+
+def _python_step(c):
+    """:func:`_law_step` without numba: the law's kernels run as Python."""
+    iu0, iu1 = (c.signal_names.index(n) for n in INPUT_NAMES)
+    if c.step is not None:
+        return c.step
+    return lambda q, t, p, Ts, u, dq: _euler_step(q, t, p, Ts, u, dq, c.rhs, c.signals,
+                                                  iu0, iu1)
+
+
 def _law_evaluator(loop):
-    """``(evaluate(t, z, X_measured, Xm, params) -> (outputs, dz/dt), output names)``."""
+    """``(evaluate(t, z, X_measured, Xm, params) -> (outputs, next z), output names)``.
+
+    The next law state is the law's discrete step (:func:`_law_step`) on compiled
+    kernels, and forward Euler on its block otherwise.
+    """
+    Ts = loop.sample_time
     if loop.compiled is not None:  # the law's compiled kernels
-        c, status = loop.compiled, np.array([0.0, 0.0, 0.0, np.inf])
+        c = loop.compiled
+        step = _law_step(c) if HAVE_NUMBA else _python_step(c)
 
         def evaluate(t, z, meas, Xm, params):
             p = loop.compiled_parameters(params)
             q = np.concatenate([meas, Xm, z])
-            return c.signals(q[None, :], p)[0], c.rhs(q, t, p, status)[8:]
+            out = c.signals(q[None, :], p)[0]
+            step(q, t, p, Ts, np.empty(2), np.empty(q.size))
+            return out, q[8:]
 
         return evaluate, tuple(c.signal_names)
     law = loop.blocks[-1]
@@ -588,9 +724,9 @@ def _law_evaluator(loop):
         y = read(meas, Xm)
         out = (np.asarray(law.output(t, z, y, law_params), dtype=float)
                if law.output is not None else z.copy())
-        dz = (np.asarray(law.update(t, z, y, law_params), dtype=float) if law.states
-              else z)
-        return out, dz
+        if not law.states:
+            return out, z
+        return out, z + Ts * np.asarray(law.update(t, z, y, law_params), dtype=float)
 
     return evaluate, tuple(law.outputs)
 

@@ -476,6 +476,33 @@ def adaptive_flat_control(q: np.ndarray, p: np.ndarray):
     return ux, uy
 
 
+@kernel(macro=True)
+def adaptive_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> None:
+    """``dq[8:16]``: the gain law ``d vec(K^T)/dt`` (:func:`adaptive_update`) as loops.
+
+    Parameters
+    ----------
+    q : ndarray, shape (16,)
+        Closed-loop state ``[X, Xm, vec(K^T)]``.
+    p : ndarray
+        Loop parameter vector.
+    dq : ndarray, shape (16,)
+        The derivative (entries 8-15 written).
+    """
+    for i in range(2):  # -vec(outer(gain e, X))
+        v = 0.0
+        for j in range(4):
+            v += p[_GAIN + 8 * i + j] * (q[j] - q[4 + j])
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(v * q[j])
+    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
+        for r in range(8):
+            lk = 0.0
+            for c in range(8):
+                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
+            dq[8 + r] = dq[8 + r] - lk
+
+
 @kernel(error_model="numpy")
 def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the adaptive closed loop ``[X, Xm, vec(K^T)]``.
@@ -504,18 +531,7 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
         return dq
     ux, uy = adaptive_flat_control(q, p)
     plant_rhs(q, t, p, dq, ux, uy)
-    for i in range(2):  # -vec(outer(gain e, X))
-        v = 0.0
-        for j in range(4):
-            v += p[_GAIN + 8 * i + j] * (q[j] - q[4 + j])
-        for j in range(4):
-            dq[8 + 4 * i + j] = -(v * q[j])
-    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
-        for r in range(8):
-            lk = 0.0
-            for c in range(8):
-                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
-            dq[8 + r] = dq[8 + r] - lk
+    adaptive_flat_update(q, p, dq)
     return dq
 
 
@@ -599,6 +615,37 @@ def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     return ys
 
 
+@kernel(error_model="numpy")
+def adaptive_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.ndarray,
+                       dq: np.ndarray) -> None:
+    """One sample of the sampled adaptive law: ``u = K^T X + Kf e``, then ``K^T`` by Euler.
+
+    The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`): the control of
+    the sample, and ``vec(K^T) <- vec(K^T) + Ts d vec(K^T)/dt`` (forward Euler, what a
+    discrete gradient law implements), in place and without allocating.
+
+    Parameters
+    ----------
+    q : ndarray, shape (16,)
+        ``[X measured, Xm, vec(K^T)]`` at the sample; its law part is advanced in place.
+    t : float
+        The sample's time.
+    p : ndarray
+        Loop parameter vector.
+    Ts : float
+        The sample time.
+    u : ndarray, shape (2,)
+        The control (written).
+    dq : ndarray, shape (16,)
+        Scratch.
+    """
+    ux, uy = adaptive_flat_control(q, p)
+    u[0], u[1] = ux, uy
+    adaptive_flat_update(q, p, dq)
+    for i in range(8, 16):
+        q[i] = q[i] + Ts * dq[i]
+
+
 class AdaptiveController(Controller):
     """The paper's model-reference adaptive law (Section 3) as a registered controller."""
 
@@ -650,7 +697,8 @@ class AdaptiveController(Controller):
     def compiled(self, context, design, settings):
         a = _adaptive_arrays(design, context.B, context.reference, settings.sigma, context.K0)
         return CompiledLaw(adaptive_loop_rhs, adaptive_loop_jacobian, adaptive_loop_signals,
-                           _adaptive_vector(a), INPUT_NAMES + ESTIMATE_NAMES)
+                           _adaptive_vector(a), INPUT_NAMES + ESTIMATE_NAMES,
+                           step=adaptive_loop_step)
 
     def lyapunov(self, design, e, K_tilde, signals):
         # ``V = e^T P e / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 1); nan for singular M.

@@ -29,6 +29,7 @@ paper's adaptive law (16) exactly.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -519,6 +520,72 @@ def composite_flat_parts(q: np.ndarray, p: np.ndarray):
     return ux, uy, eps0, eps1
 
 
+@kernel(macro=True)
+def composite_flat_gain_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0: float,
+                               eps1: float) -> None:
+    """``dq[8:16]``: the composite gain law ``d vec(K^T)/dt`` (:func:`composite_update`).
+
+    Parameters
+    ----------
+    q : ndarray, shape (22,)
+        Closed-loop state ``[X, Xm, vec(K^T), X_f, u_f]``.
+    p : ndarray
+        Loop parameter vector.
+    dq : ndarray, shape (22,)
+        The derivative (entries 8-15 written).
+    eps0, eps1 : float
+        The prediction error (:func:`composite_flat_parts`).
+    """
+    gamma = p[_GAMMA]
+    for i in range(2):  # -vec(outer(G e, X)) + gamma (-vec(outer(M eps, X_f)))
+        vg = 0.0
+        for j in range(4):
+            vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
+        vm = 0.0
+        vm += p[_M + 2 * i] * eps0
+        vm += p[_M + 2 * i + 1] * eps1
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(vg * q[j]) + gamma * -(vm * q[16 + j])
+    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
+        for r in range(8):
+            lk = 0.0
+            for c in range(8):
+                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
+            dq[8 + r] = dq[8 + r] - lk
+
+
+@kernel
+def filter_step(state: float, held: float, decay: float) -> float:
+    """The exact step of the filter ``a / (s + a)`` over ``Ts`` with its input held.
+
+    ``w' = a (v - w)`` with ``v`` constant over the step is linear: its matrix
+    exponential gives ``w(Ts) = decay w(0) + (1 - decay) v``, ``decay = exp(-a Ts)``
+    (what ``scipy.signal.cont2discrete(..., method="zoh")`` gives), with no error of
+    the step's own. Written as ``v + decay (w - v)``, which is exact for ``w = v``.
+
+    Parameters
+    ----------
+    state : float
+        ``w`` at the start of the step.
+    held : float
+        The input ``v`` over the step.
+    decay : float
+        ``exp(-a Ts)``.
+
+    Returns
+    -------
+    float
+        ``w`` at the end of the step.
+
+    Examples
+    --------
+    >>> import math
+    >>> filter_step.python(0.0, 1.0, math.exp(-20.0 * 0.05))  # 1 - e^-1
+    0.6321205588285577
+    """
+    return held + decay * (state - held)
+
+
 @kernel(error_model="numpy")
 def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the composite closed loop ``[X, Xm, vec(K^T), X_f, u_f]``.
@@ -547,22 +614,8 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
         return dq
     ux, uy, eps0, eps1 = composite_flat_parts(q, p)
     plant_rhs(q, t, p, dq, ux, uy)
-    a, gamma = p[_A], p[_GAMMA]
-    for i in range(2):  # -vec(outer(G e, X)) + gamma (-vec(outer(M eps, X_f)))
-        vg = 0.0
-        for j in range(4):
-            vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
-        vm = 0.0
-        vm += p[_M + 2 * i] * eps0
-        vm += p[_M + 2 * i + 1] * eps1
-        for j in range(4):
-            dq[8 + 4 * i + j] = -(vg * q[j]) + gamma * -(vm * q[16 + j])
-    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
-        for r in range(8):
-            lk = 0.0
-            for c in range(8):
-                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
-            dq[8 + r] = dq[8 + r] - lk
+    composite_flat_gain_update(q, p, dq, eps0, eps1)
+    a = p[_A]
     for j in range(4):  # X_f' = a (X - X_f)
         dq[16 + j] = a * (q[j] - q[16 + j])
     dq[20] = a * (ux - q[20])  # u_f' = a (u - u_f)
@@ -681,6 +734,46 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     return ys
 
 
+@kernel(error_model="numpy")
+def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.ndarray,
+                        dq: np.ndarray) -> None:
+    """One sample of the sampled composite law: control, ``K^T`` by Euler, filters exactly.
+
+    The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`): the control
+    and prediction error of the sample (:func:`composite_parts`), ``vec(K^T) <-
+    vec(K^T) + Ts d vec(K^T)/dt`` (forward Euler, as the other laws' gains), and the
+    regressor filters ``X_f' = a (X - X_f)``, ``u_f' = a (u - u_f)`` by their exact
+    step over ``Ts`` with the sample's measured ``X`` and control ``u`` held
+    (:func:`filter_step`): the matrix exponential of their linear dynamics, so the
+    filters carry no Euler error (the held ``u`` is the plant's input exactly).
+
+    Parameters
+    ----------
+    q : ndarray, shape (22,)
+        ``[X measured, Xm, vec(K^T), X_f, u_f]`` at the sample; its law part is advanced.
+    t : float
+        The sample's time.
+    p : ndarray
+        Loop parameter vector.
+    Ts : float
+        The sample time.
+    u : ndarray, shape (2,)
+        The control (written).
+    dq : ndarray, shape (22,)
+        Scratch.
+    """
+    ux, uy, eps0, eps1 = composite_flat_parts(q, p)
+    u[0], u[1] = ux, uy
+    composite_flat_gain_update(q, p, dq, eps0, eps1)
+    for i in range(8, 16):
+        q[i] = q[i] + Ts * dq[i]
+    decay = math.exp(-p[_A] * Ts)
+    for j in range(4):
+        q[16 + j] = filter_step(q[16 + j], q[j], decay)
+    q[20] = filter_step(q[20], ux, decay)
+    q[21] = filter_step(q[21], uy, decay)
+
+
 class CompositeController(AdaptiveController):
     """Composite (tracking + prediction error) MRAC with filtered regressors, registered.
 
@@ -732,7 +825,8 @@ class CompositeController(AdaptiveController):
         c = _composite_arrays(design, context, settings.sigma)
         return CompiledLaw(composite_loop_rhs, composite_loop_jacobian, composite_loop_signals,
                            _composite_vector(c),
-                           INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES)
+                           INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
+                           step=composite_loop_step)
 
     def search_grid(self, quick: bool = False) -> dict:
         """The design search's grid for this law (:mod:`gyroctl.studies.designsearch`).

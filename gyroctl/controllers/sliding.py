@@ -654,6 +654,40 @@ def sliding_flat_control(q: np.ndarray, p: np.ndarray):
     return ux, uy, s0, s1
 
 
+@kernel(macro=True)
+def sliding_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, s0: float,
+                        s1: float) -> None:
+    """``dq[8:18]``: the gain law and the surface's integral (:func:`sliding_update`).
+
+    Parameters
+    ----------
+    q : ndarray, shape (18,)
+        Closed-loop state ``[X, Xm, vec(K^T), z]``.
+    p : ndarray
+        Loop parameter vector.
+    dq : ndarray, shape (18,)
+        The derivative (entries 8-17 written).
+    s0, s1 : float
+        The sliding surface (:func:`sliding_flat_control`).
+    """
+    for i in range(2):
+        v = 0.0  # M B^T lambda^T s
+        v += p[_GAIN + 8 * i] * s0
+        v += p[_GAIN + 8 * i + 1] * s1
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(v * q[j])
+        lz = 0.0  # z' = lambda Acl e
+        for j in range(4):
+            lz += p[_LAM_ACL + 8 * i + j] * (q[j] - q[4 + j])
+        dq[16 + i] = lz
+    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
+        for r in range(8):
+            lk = 0.0
+            for c in range(8):
+                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
+            dq[8 + r] = dq[8 + r] - lk
+
+
 @kernel(error_model="numpy")
 def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray):
     """``dq/dt`` of the sliding closed loop ``[X, Xm, vec(K^T), z]``.
@@ -682,22 +716,7 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
         return dq
     ux, uy, s0, s1 = sliding_flat_control(q, p)
     plant_rhs(q, t, p, dq, ux, uy)
-    for i in range(2):
-        v = 0.0  # M B^T lambda^T s
-        v += p[_GAIN + 8 * i] * s0
-        v += p[_GAIN + 8 * i + 1] * s1
-        for j in range(4):
-            dq[8 + 4 * i + j] = -(v * q[j])
-        lz = 0.0  # z' = lambda Acl e
-        for j in range(4):
-            lz += p[_LAM_ACL + 8 * i + j] * (q[j] - q[4 + j])
-        dq[16 + i] = lz
-    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
-        for r in range(8):
-            lk = 0.0
-            for c in range(8):
-                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
-            dq[8 + r] = dq[8 + r] - lk
+    sliding_flat_update(q, p, dq, s0, s1)
     return dq
 
 
@@ -813,6 +832,37 @@ def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     return ys
 
 
+@kernel(error_model="numpy")
+def sliding_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.ndarray,
+                      dq: np.ndarray) -> None:
+    """One sample of the sampled sliding law: its control, then its states by Euler.
+
+    The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`): ``u`` of
+    :func:`sliding_control`, and ``[vec(K^T), z] <- [vec(K^T), z] + Ts d/dt [...]``
+    (forward Euler), in place and without allocating.
+
+    Parameters
+    ----------
+    q : ndarray, shape (18,)
+        ``[X measured, Xm, vec(K^T), z]`` at the sample; its law part is advanced.
+    t : float
+        The sample's time.
+    p : ndarray
+        Loop parameter vector.
+    Ts : float
+        The sample time.
+    u : ndarray, shape (2,)
+        The control (written).
+    dq : ndarray, shape (18,)
+        Scratch.
+    """
+    ux, uy, s0, s1 = sliding_flat_control(q, p)
+    u[0], u[1] = ux, uy
+    sliding_flat_update(q, p, dq, s0, s1)
+    for i in range(8, 18):
+        q[i] = q[i] + Ts * dq[i]
+
+
 class SlidingController(Controller):
     """The paper's adaptive sliding-mode law with a PI surface (Section 4), registered."""
 
@@ -906,7 +956,8 @@ class SlidingController(Controller):
     def compiled(self, context, design, settings):
         a = _sliding_arrays(design, context.B, context.reference, settings.sigma, context.K0)
         return CompiledLaw(sliding_loop_rhs, sliding_loop_jacobian, sliding_loop_signals,
-                           _sliding_vector(a), INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES)
+                           _sliding_vector(a), INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES,
+                           step=sliding_loop_step)
 
     def lyapunov(self, design, e, K_tilde, signals):
         # ``V = s^T s / 2 + tr(K~ M^-1 K~^T) / 2`` (Theorem 2); nan for singular M.
