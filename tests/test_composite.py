@@ -345,3 +345,96 @@ def test_gamma_zero_fails_the_prediction_gain_check():
     check = {c.name: c for c in gyroctl.check_design(s, "composite").checks}
     assert not check["composite_prediction_gain"].passed
     assert "gradient law" in check["composite_prediction_gain"].detail
+
+
+# --------------------------------------------------------------- the sampled law's step
+
+def _sampled_loop(Ts=0.0015, **composite):
+    s = gyroctl.load_scenario("benchmark-identify").with_overrides({
+        **NOMINAL, "composite": composite, "controller": {"sample_time": Ts},
+        "simulation": {"t_final": 1.0, "engine": "compiled"}})
+    return build_closed_loop(s, "composite")
+
+
+def test_the_filter_step_is_the_exact_discrete_response_of_a_first_order_filter():
+    # a / (s + a) with its input held over each step: the ZOH discretisation
+    # (scipy's cont2discrete) is exact; from rest under a held 1 the response is
+    # 1 - exp(-a t) at every sample. Round-off only: 1e-14.
+    from scipy.signal import cont2discrete, lfilter
+
+    from gyroctl.controllers.composite import filter_step
+
+    a, Ts = 20.0, 0.0015
+    v = np.sin(np.arange(400) * 0.07) + 1.0  # a held input sequence
+    w, out = 0.0, []
+    for vk in v:
+        w = filter_step.python(w, vk, np.exp(-a * Ts))
+        out.append(w)
+    num, den, _ = cont2discrete(([a], [1.0, a]), Ts, method="zoh")
+    # lfilter's output k is the filter at sample k; filter_step's, at the next one
+    assert_allclose(out[:-1], lfilter(num.ravel(), den, v)[1:], rtol=0, atol=1e-14)
+    step, w = [], 0.0
+    for _ in range(200):
+        w = filter_step.python(w, 1.0, np.exp(-a * Ts))
+        step.append(w)
+    assert_allclose(step, 1.0 - np.exp(-a * Ts * np.arange(1, 201)), rtol=0, atol=1e-14)
+
+
+def test_the_sampled_gain_step_is_the_matrix_exponential_of_the_held_gain_law():
+    # With X, Xm, X_f and u_f held over Ts the gain law is affine in vec(K^T):
+    # K' = F - gamma M (c + K X_f) X_f^T, F = -G e X^T. Its exact step is the
+    # exponential of the augmented 9 x 9 matrix; the law's step must give it to
+    # round-off (rtol 1e-10 of |K|: the exponentials' own error is 1e-13), with a
+    # full 2 x 2 M (its eigenvectors are used) and N = gamma |X_f|^2 Ts M well past
+    # forward Euler's limit of 2.
+    from scipy.linalg import expm
+
+    from gyroctl.controllers import composite as comp
+
+    loop = _sampled_loop(M=[[1000.0, 300.0], [300.0, 700.0]], gamma=0.03)
+    p = loop.compiled_parameters(None)
+    rng = np.random.default_rng(4)
+    q = np.concatenate([rng.normal(size=8), 300.0 * rng.normal(size=8), 3.0 * rng.normal(size=4),
+                        rng.normal(size=2)])
+    Ts, gamma = 0.0015, 0.03
+    ux, uy, e0, e1 = comp.composite_flat_parts.python(q, p)
+    dq = np.zeros(22)
+    comp.composite_flat_gradient.python(q, p, dq)
+    F, K, v = dq[8:16].reshape(2, 4), q[8:16].reshape(2, 4), q[16:20]
+    M = np.array([[1000.0, 300.0], [300.0, 700.0]])
+    c = np.array([e0, e1]) - K @ v
+    assert gamma * (v @ v) * Ts * np.linalg.eigvalsh(M).max() > 2.0
+    A8 = -gamma * np.kron(M, np.outer(v, v))  # row-major vec(K): index 4 i + j
+    b8 = (F - gamma * np.outer(M @ c, v)).ravel()
+    aug = np.zeros((9, 9))
+    aug[:8, :8], aug[:8, 8] = A8, b8
+    exact = (expm(aug * Ts) @ np.concatenate([K.ravel(), [1.0]]))[:8]
+    stepped, u = q.copy(), np.zeros(2)
+    comp.composite_loop_step.python(stepped, 0.0, p, Ts, u, np.zeros(22))
+    assert_allclose(u, [ux, uy], rtol=0, atol=0)
+    assert_allclose(stepped[8:16], exact, rtol=0, atol=1e-10 * np.abs(K).max())
+    decay = np.exp(-20.0 * Ts)  # and the filters, exactly
+    assert_allclose(stepped[16:20], q[0:4] + decay * (q[16:20] - q[0:4]), rtol=1e-15)
+    assert_allclose(stepped[20:22], [ux, uy] + decay * (q[20:22] - [ux, uy]), rtol=1e-15)
+    # the compiled step is the same computation
+    compiled, u2 = q.copy(), np.zeros(2)
+    loop.compiled.step(compiled, 0.0, p, Ts, u2, np.zeros(22))
+    assert_allclose(compiled, stepped, rtol=1e-13, atol=1e-13 * np.abs(q).max())
+
+
+def test_the_sampled_composite_law_converges_at_the_physical_sample_time():
+    # Before its exact step the sampled composite law diverged at t = 0.61 on this
+    # preset at Ts = 0.0015 (forward Euler of its prediction term, N = 3.3 > 2). Now it
+    # runs 300 time units under the thermal force at 300 K from the converged start
+    # and its Omega_z estimate stays within 0.5 % of the truth (the noise's spread of
+    # the mean over the last 100 units is ~0.05 %).
+    base = gyroctl.load_scenario("benchmark-identify")
+    s = base.with_overrides({
+        **NOMINAL, "disturbance": {"matched_std": 0.0, "temperature": 300.0},
+        "controller": {"sample_time": 0.0015},
+        "simulation": {"t_final": 300.0, "n_points": 3001, "k0_scale": 1.0,
+                       "x0": base.reference.state(0.0).tolist(), "engine": "compiled"}})
+    r = simulate(s, "composite")
+    late = r.t >= 200.0
+    assert np.all(np.isfinite(r.X))
+    assert abs(np.mean(r.estimates["omega_z"][late]) / r.truth.omega_z - 1.0) < 5e-3

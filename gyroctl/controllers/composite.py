@@ -374,7 +374,9 @@ def _composite_arrays(design: CompositeDesign, context: DesignContext, sigma: fl
             "leak": np.zeros((8, 8)) if leak is None else leak,
             "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None,
             "deps_dxf_const": -Bp @ (a * np.eye(4) + Am),  # d eps / d xf without K^T
-            "deps_dX": a * Bp}
+            "deps_dX": a * Bp,
+            # the sampled step's exact prediction-error decay (composite_loop_step)
+            **dict(zip(("M_eigenvalues", "M_eigenvectors"), np.linalg.eigh(M), strict=True))}
 
 
 def composite_block(design: CompositeDesign, context: DesignContext, name: str = "composite",
@@ -437,7 +439,8 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
 # then the loop's right-hand side, Jacobian and signals from the kernels above.
 _COMPOSITE_VECTOR = ("G", "Kf", "a", "gamma", "Bp", "Am", "M", "E", "E_offset", "leak",
-                     "k_prior", "leaky", "deps_dxf_const", "deps_dX")
+                     "k_prior", "leaky", "deps_dxf_const", "deps_dX", "M_eigenvalues",
+                     "M_eigenvectors")
 
 
 def _composite_vector(c: dict) -> np.ndarray:
@@ -458,13 +461,15 @@ def composite_parameters(p: np.ndarray):
     -------
     tuple
         ``G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
-        deps_dX``.
+        deps_dX, M_eigenvalues, M_eigenvectors`` (the last two: ``M``'s
+        eigen-decomposition, for the sampled step :func:`composite_loop_step`).
     """
     w = p[PLANT_SIZE:]
     return (w[0:8].reshape(2, 4), w[8:16].reshape(2, 4), w[16], w[17], w[18:26].reshape(2, 4),
             w[26:42].reshape(4, 4), w[42:46].reshape(2, 2), w[46:102].reshape(7, 8),
             w[102:109], w[109:173].reshape(8, 8), w[173:181], w[181] != 0.0,
-            w[182:190].reshape(2, 4), w[190:198].reshape(2, 4))
+            w[182:190].reshape(2, 4), w[190:198].reshape(2, 4), w[198:200],
+            w[200:204].reshape(2, 2))
 
 
 # The compiled closed loop's kernels are flat: loops over the state and the parameter
@@ -476,8 +481,9 @@ def composite_parameters(p: np.ndarray):
 # parameter offsets are those of ``composite_parameters`` (``PLANT_SIZE`` on). Division
 # is NumPy's (``error_model="numpy"``: no test for zero), as in the kernels' arrays.
 (_G, _KF, _A, _GAMMA, _BP, _AM, _M, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY, _DEPS_DXF,
- _DEPS_DX) = (PLANT_SIZE + o for o in (0, 8, 16, 17, 18, 26, 42, 46, 102, 109, 173, 181,
-                                        182, 190))
+ _DEPS_DX, _M_EIGENVALUES, _M_EIGENVECTORS) = (
+    PLANT_SIZE + o for o in (0, 8, 16, 17, 18, 26, 42, 46, 102, 109, 173, 181, 182, 190,
+                             198, 200))
 
 
 @kernel(macro=True)
@@ -521,9 +527,8 @@ def composite_flat_parts(q: np.ndarray, p: np.ndarray):
 
 
 @kernel(macro=True)
-def composite_flat_gain_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0: float,
-                               eps1: float) -> None:
-    """``dq[8:16]``: the composite gain law ``d vec(K^T)/dt`` (:func:`composite_update`).
+def composite_flat_gradient(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> None:
+    """``dq[8:16] = -vec(outer(G e, X))``: the gradient part of the gain law.
 
     Parameters
     ----------
@@ -533,25 +538,81 @@ def composite_flat_gain_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps
         Loop parameter vector.
     dq : ndarray, shape (22,)
         The derivative (entries 8-15 written).
+    """
+    for i in range(2):
+        vg = 0.0
+        for j in range(4):
+            vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(vg * q[j])
+
+
+@kernel(macro=True)
+def composite_flat_prediction(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0: float,
+                              eps1: float) -> None:
+    """``dq[8:16] += gamma (-vec(outer(M eps, X_f)))``: the prediction part of the gain law.
+
+    Parameters
+    ----------
+    q, p, dq : ndarray
+        As for :func:`composite_flat_gradient` (``dq[8:16]`` updated).
     eps0, eps1 : float
         The prediction error (:func:`composite_flat_parts`).
     """
     gamma = p[_GAMMA]
-    for i in range(2):  # -vec(outer(G e, X)) + gamma (-vec(outer(M eps, X_f)))
-        vg = 0.0
-        for j in range(4):
-            vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
+    for i in range(2):
         vm = 0.0
         vm += p[_M + 2 * i] * eps0
         vm += p[_M + 2 * i + 1] * eps1
         for j in range(4):
-            dq[8 + 4 * i + j] = -(vg * q[j]) + gamma * -(vm * q[16 + j])
-    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
+            dq[8 + 4 * i + j] = dq[8 + 4 * i + j] + gamma * -(vm * q[16 + j])
+
+
+@kernel(macro=True)
+def composite_flat_leak(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> None:
+    """``dq[8:16] -= leak (k - k_prior)``: the sigma-modification, when it is on.
+
+    Parameters
+    ----------
+    q, p, dq : ndarray
+        As for :func:`composite_flat_gradient` (``dq[8:16]`` updated).
+    """
+    if p[_LEAKY] != 0.0:
         for r in range(8):
             lk = 0.0
             for c in range(8):
                 lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
             dq[8 + r] = dq[8 + r] - lk
+
+
+@kernel
+def decay_integrals(x: float) -> tuple[float, float]:
+    """``phi1(x) = (1 - e^-x) / x`` and ``phi2(x) = (x - 1 + e^-x) / x^2``, for ``x >= 0``.
+
+    The integrals of the exact step of ``r' = -x r / h + f`` over ``h``:
+    ``r(h) = e^-x r0 + h phi1(x) f`` and ``int_0^h r = h phi1(x) r0 + h^2 phi2(x) f``;
+    ``phi1(0) = 1``, ``phi2(0) = 1 / 2`` (forward Euler's).
+
+    Parameters
+    ----------
+    x : float
+        ``>= 0``.
+
+    Returns
+    -------
+    phi1, phi2 : float
+
+    Examples
+    --------
+    >>> [round(v, 12) for v in decay_integrals.python(0.0)]
+    [1.0, 0.5]
+    >>> [round(v, 12) for v in decay_integrals.python(1.0)]  # 1 - 1/e, 1/e
+    [0.632120558829, 0.367879441171]
+    """
+    if x < 1e-2:  # the series: x + expm1(-x) cancels
+        return (1.0 - x / 2.0 + x * x / 6.0 - x * x * x / 24.0,
+                0.5 - x / 6.0 + x * x / 24.0 - x * x * x / 120.0)
+    return -math.expm1(-x) / x, (x + math.expm1(-x)) / (x * x)
 
 
 @kernel
@@ -614,7 +675,9 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
         return dq
     ux, uy, eps0, eps1 = composite_flat_parts(q, p)
     plant_rhs(q, t, p, dq, ux, uy)
-    composite_flat_gain_update(q, p, dq, eps0, eps1)
+    composite_flat_gradient(q, p, dq)
+    composite_flat_prediction(q, p, dq, eps0, eps1)
+    composite_flat_leak(q, p, dq)
     a = p[_A]
     for j in range(4):  # X_f' = a (X - X_f)
         dq[16 + j] = a * (q[j] - q[16 + j])
@@ -737,15 +800,23 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
 @kernel(error_model="numpy")
 def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.ndarray,
                         dq: np.ndarray) -> None:
-    """One sample of the sampled composite law: control, ``K^T`` by Euler, filters exactly.
+    """One sample of the sampled composite law, every linear part stepped exactly.
 
-    The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`): the control
-    and prediction error of the sample (:func:`composite_parts`), ``vec(K^T) <-
-    vec(K^T) + Ts d vec(K^T)/dt`` (forward Euler, as the other laws' gains), and the
-    regressor filters ``X_f' = a (X - X_f)``, ``u_f' = a (u - u_f)`` by their exact
-    step over ``Ts`` with the sample's measured ``X`` and control ``u`` held
-    (:func:`filter_step`): the matrix exponential of their linear dynamics, so the
-    filters carry no Euler error (the held ``u`` is the plant's input exactly).
+    The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`), with the
+    sample's measured ``X``, its control ``u`` and the filters' ``X_f`` held over ``Ts``:
+
+    * the control and prediction error of the sample (:func:`composite_parts`);
+    * the gain law ``K' = F - gamma M (c + K X_f) X_f^T``, where the gradient part
+      ``F = -G e X^T`` (and the leak) is held as in the other laws' Euler step and the
+      prediction error ``eps = c + K X_f`` is linear in ``K``: ``eps`` then obeys
+      ``eps' = F X_f - gamma |X_f|^2 M eps``, whose exact step over ``Ts``
+      (:func:`decay_integrals` of ``N = gamma |X_f|^2 Ts M`` by ``M``'s
+      eigenvectors) gives ``K(Ts) = K + Ts F - gamma Ts M (phi1(N) eps + Ts phi2(N) F
+      X_f) X_f^T``. Forward Euler (``phi1 = 1``, ``phi2 = 0``) is unstable once
+      ``N > 2``, which the benchmark's design reaches at ``Ts = 0.001``; the exact step
+      is a contraction for every ``Ts``;
+    * the regressor filters ``X_f' = a (X - X_f)``, ``u_f' = a (u - u_f)`` by their
+      exact step (:func:`filter_step`): the matrix exponential of their linear dynamics.
 
     Parameters
     ----------
@@ -754,7 +825,7 @@ def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np
     t : float
         The sample's time.
     p : ndarray
-        Loop parameter vector.
+        Loop parameter vector (with ``M``'s eigen-decomposition after the kernels' part).
     Ts : float
         The sample time.
     u : ndarray, shape (2,)
@@ -764,15 +835,33 @@ def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np
     """
     ux, uy, eps0, eps1 = composite_flat_parts(q, p)
     u[0], u[1] = ux, uy
-    composite_flat_gain_update(q, p, dq, eps0, eps1)
-    for i in range(8, 16):
-        q[i] = q[i] + Ts * dq[i]
+    composite_flat_gradient(q, p, dq)
+    composite_flat_leak(q, p, dq)  # dq[8:16] = F, held over the step
+    gamma = p[_GAMMA]
+    v2 = 0.0
+    for j in range(4):
+        v2 += q[16 + j] * q[16 + j]
+    f0, f1 = 0.0, 0.0  # F X_f
+    for j in range(4):
+        f0 += dq[8 + j] * q[16 + j]
+        f1 += dq[12 + j] * q[16 + j]
+    # gamma Ts M (phi1(N) eps + Ts phi2(N) F X_f), N = gamma |X_f|^2 Ts M = V diag V^T
+    c0, c1 = 0.0, 0.0
+    for m in range(2):
+        mu = p[_M_EIGENVALUES + m]
+        w0, w1 = p[_M_EIGENVECTORS + m], p[_M_EIGENVECTORS + 2 + m]  # column m
+        phi1, phi2 = decay_integrals(gamma * v2 * Ts * mu)
+        along = w0 * (phi1 * eps0 + Ts * phi2 * f0) + w1 * (phi1 * eps1 + Ts * phi2 * f1)
+        c0 += gamma * Ts * mu * w0 * along
+        c1 += gamma * Ts * mu * w1 * along
+    for j in range(4):
+        q[8 + j] = q[8 + j] + Ts * dq[8 + j] - c0 * q[16 + j]
+        q[12 + j] = q[12 + j] + Ts * dq[12 + j] - c1 * q[16 + j]
     decay = math.exp(-p[_A] * Ts)
     for j in range(4):
         q[16 + j] = filter_step(q[16 + j], q[j], decay)
     q[20] = filter_step(q[20], ux, decay)
     q[21] = filter_step(q[21], uy, decay)
-
 
 class CompositeController(AdaptiveController):
     """Composite (tracking + prediction error) MRAC with filtered regressors, registered.
