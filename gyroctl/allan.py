@@ -362,12 +362,17 @@ def allan_deviation(rate: object, sample_rate_hz: float, *, taus: object = "octa
 
 # ------------------------------------------------- the physical limit on the Allan plot
 
-#: The physical conditions of ``gyroctl allan`` (its default; :func:`physical_overrides`):
-#: the device at room temperature under its thermomechanical force alone [K] ...
+#: The physical conditions (:func:`physical_overrides`: ``gyroctl allan``'s default and
+#: ``gyroctl datasheet``'s conditions): the device at room temperature under its
+#: thermomechanical force alone [K] ...
 DEFAULT_TEMPERATURE = 300.0
 #: ... run by the sampled controller at this sample time (time units; 1.5 us at w0 = 1000
-#: rad/s, 667 kHz): 20 % below the lowest limit that ``examples/sample_time_study.py``
-#: found for the adaptive and sliding laws on both -identify presets (1.88 us).
+#: rad/s, 667 kHz). Why this value: it is 20 % below the lowest limit that
+#: ``examples/sample_time_study.py`` found for the adaptive and sliding laws on both
+#: -identify presets (1.88 us), and the composite law runs at it since its sampled step
+#: is exact (its prediction-error term diverged under forward Euler beyond about 0.9 us;
+#: ``tests/test_composite.py``). A shorter step would buy nothing the noise can show and
+#: cost in proportion: 2.7e8 samples per law to tau = 100 s already.
 DEFAULT_SAMPLE_TIME = 0.0015
 #: Longest averaging time the physical default reaches [s], and the ``--quick`` form's.
 PHYSICAL_TAU_MAX_S, QUICK_TAU_MAX_S = 100.0, 1.0
@@ -382,20 +387,23 @@ LS_BLOCK, LS_MIN_BLOCKS = 1000.0, 16
 
 def physical_overrides(scenario, *, temperature: float | None = None,
                        sample_time: float | None = None) -> dict:
-    """The overrides that put ``scenario`` under the physical conditions of ``gyroctl allan``.
+    """The overrides that put ``scenario`` under the physical conditions (the one definition).
 
-    The thermomechanical force at ``temperature`` (default: the scenario's, or
-    :data:`DEFAULT_TEMPERATURE` at 0 K), the sampled controller (default: the scenario's
-    sample time, or :data:`DEFAULT_SAMPLE_TIME` for a continuous one), no paper
-    disturbance, no uncertainty (the nominal device); the pick-off noise stays as the
-    configuration sets it, sampled at the controller's rate.
+    ``gyroctl allan``'s default and :func:`gyroctl.studies.datasheet.datasheet_conditions`
+    both apply them: the thermomechanical force at ``temperature`` (default: the
+    scenario's, or :data:`DEFAULT_TEMPERATURE` at 0 K), the sampled controller at
+    ``sample_time`` (default: the scenario's, or :data:`DEFAULT_SAMPLE_TIME` for a
+    continuous one; the reason for that value is given there), no paper disturbance
+    (``matched_std = unmatched_std = psd = 0``), no uncertainty (the nominal device), a
+    constant rate (the base ``[plant] omega_z``); the pick-off noise stays as the
+    configuration sets it, sampled at the controller's rate. The engine is the caller's.
 
     Parameters
     ----------
     scenario : Scenario
         The configured scenario.
     temperature : float, optional
-        [K], ``> 0``.
+        [K], ``>= 0``.
     sample_time : float, optional
         The controller's sample time (time units), ``> 0``.
 
@@ -403,15 +411,23 @@ def physical_overrides(scenario, *, temperature: float | None = None,
     -------
     dict
         For :meth:`Scenario.with_overrides`.
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario
+    >>> o = physical_overrides(load_scenario("benchmark-identify"))
+    >>> o["controller"], o["disturbance"]["temperature"]
+    ({'sample_time': 0.0015}, 300.0)
     """
     T = scenario.disturbance.temperature or DEFAULT_TEMPERATURE
-    T = T if temperature is None else _checks.positive("temperature", temperature)
+    T = T if temperature is None else _checks.nonnegative("temperature", temperature)
     Ts = scenario.controller.sample_time or DEFAULT_SAMPLE_TIME
     Ts = Ts if sample_time is None else _checks.positive("sample_time", sample_time)
-    out = {"disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "temperature": T},
-           "uncertainty": {"enabled": False}, "controller": {"sample_time": Ts},
-           "simulation": {"engine": "compiled"}}
-    if scenario.sensing.active:
+    out = {"disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "psd": 0.0,
+                           "temperature": T},
+           "uncertainty": {"enabled": False}, "rate": {"profile": "constant"},
+           "controller": {"sample_time": Ts}}
+    if scenario.sensing.active:  # pick-off noise is sampled at the controller's rate
         out["sensing"] = {"sample_time": Ts}
     return out
 

@@ -345,15 +345,17 @@ def _foh_filter_matrices(a: float, dt: float) -> tuple[np.ndarray, np.ndarray, n
 
 def _filter(signals: np.ndarray, a: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """``H[w]`` and ``s H[w]`` of each column of ``signals`` (n, m), filters at rest."""
+    from scipy.signal import lfilter  # deferred: scipy.signal takes 0.3 s to import
+
     Phi, G0, G1 = _foh_filter_matrices(a, dt)
     n, m = signals.shape
-    z = np.zeros((n, 2, m))
     drive = G0[None, :, None] * signals[:-1, None, :] + G1[None, :, None] * signals[1:, None, :]
-    zk = np.zeros((2, m))
-    for k in range(n - 1):
-        zk = Phi @ zk + drive[k]
-        z[k + 1] = zk
-    return z[:, 1, :], a * (z[:, 0, :] - z[:, 1, :])
+    # z[k + 1] = Phi z[k] + drive[k] from rest, Phi lower triangular: two first-order
+    # recursions (z0 first, then z1 driven by it) run by lfilter, not a Python loop.
+    z0, z1 = np.zeros((n, m)), np.zeros((n, m))
+    z0[1:] = lfilter([1.0], [1.0, -Phi[0, 0]], drive[:, 0, :], axis=0)
+    z1[1:] = lfilter([1.0], [1.0, -Phi[1, 1]], drive[:, 1, :] + Phi[1, 0] * z0[:-1], axis=0)
+    return z1, a * (z0 - z1)
 
 
 def filtered_regression(
@@ -578,14 +580,18 @@ def least_squares_identify(
     scale = np.linalg.norm(Phi, axis=0)
     silent = scale == 0.0
     scale[silent] = 1.0
-    theta_s, _, rank, sv = np.linalg.lstsq(Phi / scale, y2.reshape(-1), rcond=None)
+    # By QR, not lstsq: the same solution of a full-rank problem, and LAPACK's gelsd
+    # runs 20x slower than QR on a loaded machine's threads (a tall 20000 x 11 system).
+    Qf, R = np.linalg.qr(Phi / scale)
+    sv = np.linalg.svd(R, compute_uv=False)  # those of Phi / scale
+    rank = int(np.sum(sv > sv[0] * max(Phi.shape) * np.finfo(float).eps))  # lstsq's rcond
     if rank < width:
         weak = [PARAMETER_NAMES[i] for i in np.flatnonzero(silent[:_N])]
         hint = f" (no signal at all for {', '.join(weak)})" if weak else ""
         raise ParameterError(
             "X", f"the filtered regressor has rank {rank} < {width}: the data in the window "
             f"do not excite every parameter{hint}; use a richer input or a longer window")
-    coef = theta_s / scale
+    coef = np.linalg.solve(R, Qf.T @ y2.reshape(-1)) / scale
     theta = coef[:_N]
     resid = y2 - Phi3 @ coef
     # Conditioning of the parameters alone: their scaled columns with the nuisance
@@ -595,7 +601,7 @@ def least_squares_identify(
         Q, _ = np.linalg.qr(Phi[:, _N:])
         Pp = Pp - Q @ (Q.T @ Pp)
     Pp = Pp / np.linalg.norm(Pp, axis=0)
-    sv = np.linalg.svd(Pp, compute_uv=False)
+    sv = np.linalg.svd(np.linalg.qr(Pp, mode="r"), compute_uv=False)  # those of Pp
     return LeastSquaresEstimate(
         theta=theta,
         estimates=dict(zip(PARAMETER_NAMES, theta.tolist(), strict=True)),

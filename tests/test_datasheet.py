@@ -169,7 +169,7 @@ def test_json_has_the_shape_of_the_issue(sheet):
     json.dumps(data, allow_nan=False)  # strict JSON
     c = data["conditions"]
     assert c["temperature_k"] == 300.0 and c["paper_disturbance"] is False
-    assert c["controller_sample_time_us"] == pytest.approx(0.5)
+    assert c["controller_sample_time_us"] == pytest.approx(1.5)
 
 
 def test_rows_of_a_law(sheet, identify):

@@ -45,12 +45,12 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import _checks
-from ..allan import rate_to_deg_per_h
+from ..allan import DEFAULT_SAMPLE_TIME, physical_overrides, rate_to_deg_per_h
 from ..config import Scenario
 from ..controllers import resolve_controllers
 from ..errors import DivergenceError, LawError, ParameterError, WorkBudgetError
 from ..rate import model_rate_limit
-from ..sensing import MAX_SAMPLES
+from ..sensing import MAX_SAMPLES, MAX_STREAM_SAMPLES, streams
 from ..units import rate_to_deg_per_s, time_to_ms, white_density
 from .operation import (
     _TRACKING_FRACTION,
@@ -160,13 +160,10 @@ BASELINE = "least_squares"
 #: The datasheet's temperature by default, K.
 DATASHEET_TEMPERATURE = 300.0
 
-#: The controller's sample time of the datasheet (time units; 0.5 us, 2 MHz at
-#: ``w0 = 1000`` rad/s) unless the scenario sets ``[controller] sample_time``. Below
-#: every law's limit on the shipped presets: the sample-time study found 1.9 to 3.2 us
-#: for the adaptive and sliding laws (docs/tutorials/operation.rst); the sampled
-#: composite law (its filters stepped by forward Euler) diverges at 1 us on
-#: ``benchmark-identify`` from a converged start and runs at 0.5 us.
-DATASHEET_SAMPLE_TIME = 5e-4
+#: The controller's sample time of the datasheet unless the scenario sets
+#: ``[controller] sample_time``: the physical conditions' one value
+#: (:data:`gyroctl.allan.DEFAULT_SAMPLE_TIME`, with its reason).
+DATASHEET_SAMPLE_TIME = DEFAULT_SAMPLE_TIME
 
 # Output interval of the rate runs (time units): fine enough for the baseline's
 # filtered regression (its equation error grows as (w dt)^4) and the turn-on time.
@@ -254,6 +251,9 @@ def datasheet_conditions(scenario: Scenario, temperature: float = DATASHEET_TEMP
     * a digital controller: ``[controller] sample_time`` if the scenario sets one,
       else :data:`DATASHEET_SAMPLE_TIME`.
 
+    These are the physical conditions of :func:`gyroctl.allan.physical_overrides`, their
+    one definition (``gyroctl allan`` runs under the same).
+
     Parameters
     ----------
     scenario : Scenario
@@ -277,20 +277,10 @@ def datasheet_conditions(scenario: Scenario, temperature: float = DATASHEET_TEMP
     >>> c.disturbance.temperature, c.disturbance.active, c.uncertainty.enabled
     (300.0, False, False)
     >>> c.controller.sample_time
-    0.0005
+    0.0015
     """
     _checks.instance("scenario", scenario, Scenario)
-    temperature = _checks.nonnegative("temperature", temperature)
-    Ts = scenario.controller.sample_time or DATASHEET_SAMPLE_TIME
-    overrides = {
-        "disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "psd": 0.0,
-                        "temperature": temperature},
-        "uncertainty": {"enabled": False},
-        "rate": {"profile": "constant"},
-        "controller": {"sample_time": Ts}}
-    if scenario.sensing.has_density:  # pick-off densities are sampled at the controller's rate
-        overrides["sensing"] = {"sample_time": Ts}
-    return scenario.with_overrides(overrides)
+    return scenario.with_overrides(physical_overrides(scenario, temperature=temperature))
 
 
 def noise_free(conditions: Scenario) -> Scenario:
@@ -313,7 +303,7 @@ def noise_free(conditions: Scenario) -> Scenario:
     >>> from gyroctl import load_scenario
     >>> q = noise_free(datasheet_conditions(load_scenario("benchmark-identify")))
     >>> q.disturbance.temperature, q.sensing.active, q.controller.sample_time
-    (0.0, False, 0.0005)
+    (0.0, False, 0.0015)
     """
     _checks.instance("conditions", conditions, Scenario)
     return conditions.with_overrides({
@@ -626,10 +616,13 @@ def _temperature(scenario: Scenario, temperature: float | None) -> float:
 
 def _allan_horizon(conditions: Scenario, wanted: float) -> float:
     """``wanted``, shortened to the samples the sampled controller (and the pick-off
-    noise) may take in one run (:data:`gyroctl.sensing.MAX_SAMPLES`), on the Allan grid."""
-    caps = [conditions.controller.sample_time * MAX_SAMPLES]
+    noise) may take in one run (:data:`gyroctl.sensing.MAX_SAMPLES`, or
+    :data:`~gyroctl.sensing.MAX_STREAM_SAMPLES` for a run that streams), on the Allan
+    grid."""
+    most = MAX_STREAM_SAMPLES if streams(conditions) else MAX_SAMPLES
+    caps = [conditions.controller.sample_time * most]
     if conditions.sensing.active:
-        caps.append(conditions.sensing.sample_time * MAX_SAMPLES)
+        caps.append(conditions.sensing.sample_time * most)
     longest = math.floor(min(caps) * (1.0 - 1e-9) / _ALLAN_STEP) * _ALLAN_STEP
     return float(min(wanted, longest))
 
