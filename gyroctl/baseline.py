@@ -516,6 +516,23 @@ def _relative_errors(estimates: Mapping[str, float],
 # --------------------------------------------------------------------------- estimators
 
 
+# Rows per block of _r_factor: each block's QR stays below OpenBLAS's threading threshold.
+_QR_ROWS = 512
+
+
+def _r_factor(A: np.ndarray) -> np.ndarray:
+    """The triangular factor ``R`` of ``A = Q R`` (``A`` tall), by QR of row blocks.
+
+    The R factors of blocks of rows, stacked, have the same ``R^T R = A^T A`` (TSQR), so
+    the QR of the stack gives ``A``'s ``R`` (up to the signs of its rows) with the
+    stability of QR, in small single-threaded LAPACK calls.
+    """
+    while A.shape[0] > _QR_ROWS:
+        A = np.vstack([np.linalg.qr(A[i:i + _QR_ROWS], mode="r")
+                       for i in range(0, A.shape[0], _QR_ROWS)])
+    return np.linalg.qr(A, mode="r")
+
+
 def least_squares_identify(
     t: np.ndarray,
     X: np.ndarray,
@@ -580,9 +597,11 @@ def least_squares_identify(
     scale = np.linalg.norm(Phi, axis=0)
     silent = scale == 0.0
     scale[silent] = 1.0
-    # By QR, not lstsq: the same solution of a full-rank problem, and LAPACK's gelsd
-    # runs 20x slower than QR on a loaded machine's threads (a tall 20000 x 11 system).
-    Qf, R = np.linalg.qr(Phi / scale)
+    # By the R factor of [Phi / scale, y] (R's last column holds Q^T y), not lstsq: the
+    # same solution of a full-rank problem, without LAPACK's many threaded level-2 calls
+    # on the tall matrix (20x slower under a loaded machine's BLAS threads).
+    Ry = _r_factor(np.column_stack([Phi / scale, y2.reshape(-1)]))
+    R = Ry[:width, :width]
     sv = np.linalg.svd(R, compute_uv=False)  # those of Phi / scale
     rank = int(np.sum(sv > sv[0] * max(Phi.shape) * np.finfo(float).eps))  # lstsq's rcond
     if rank < width:
@@ -591,17 +610,16 @@ def least_squares_identify(
         raise ParameterError(
             "X", f"the filtered regressor has rank {rank} < {width}: the data in the window "
             f"do not excite every parameter{hint}; use a richer input or a longer window")
-    coef = np.linalg.solve(R, Qf.T @ y2.reshape(-1)) / scale
+    coef = np.linalg.solve(R, Ry[:width, width]) / scale
     theta = coef[:_N]
     resid = y2 - Phi3 @ coef
     # Conditioning of the parameters alone: their scaled columns with the nuisance
     # columns projected out (the matrix whose inverse maps equation error to theta).
+    # With Q R = [nuisance, parameters], the parameters' columns less their projection
+    # on the nuisance ones are Q2 R22: their normalised singular values are R22's.
     Pp = Phi[:, :_N] / scale[:_N]
-    if width > _N:
-        Q, _ = np.linalg.qr(Phi[:, _N:])
-        Pp = Pp - Q @ (Q.T @ Pp)
-    Pp = Pp / np.linalg.norm(Pp, axis=0)
-    sv = np.linalg.svd(np.linalg.qr(Pp, mode="r"), compute_uv=False)  # those of Pp
+    R22 = _r_factor(np.column_stack([Phi[:, _N:], Pp]))[width - _N:, width - _N:]
+    sv = np.linalg.svd(R22 / np.linalg.norm(R22, axis=0), compute_uv=False)
     return LeastSquaresEstimate(
         theta=theta,
         estimates=dict(zip(PARAMETER_NAMES, theta.tolist(), strict=True)),

@@ -85,3 +85,35 @@ def test_a_run_that_cannot_stream_keeps_the_old_cap():
         _physical(position_density=1e-14, flicker_corner=10.0).with_overrides(
             {"simulation": {"t_final": 4000.0}})
     assert info.value.field in ("sensing.sample_time", "controller.sample_time")
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="the streamed walk is the compiled one")
+def test_a_streamed_run_is_the_same_whatever_the_chunking(monkeypatch):
+    # Seeded and reproducible: the thermal draws and the pick-off rows come in order from
+    # their streams and the state carries across chunks, so chunks of 350 samples and
+    # one chunk give the same numbers bit for bit.
+    sc = _physical(position_density=1e-14, velocity_density=1e-11)
+
+    def run(chunk):
+        monkeypatch.setattr(sampled, "_STREAM_CHUNK", chunk)
+        parts = []
+        sampled.stream_sampled(build_closed_loop(sc, "sliding"), 50, lambda t, X, z, y:
+                               parts.append((t.copy(), X.copy(), z.copy(), y.copy())))
+        return [np.concatenate([p[i] for p in parts]) for i in range(4)]
+
+    for a, b in zip(run(350), run(2**17), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="the streamed walk is the compiled one")
+def test_the_allan_study_is_the_same_whatever_the_number_of_workers():
+    # Each law's run draws from its own seeded streams, whichever process runs it.
+    from gyroctl.studies.operation import allan_study
+
+    sc = _physical()
+    one, two = (allan_study(sc, ["adaptive", "sliding"], t_final=200.0, transient=20.0,
+                            workers=w).to_dict() for w in (1, 2))
+    for law in ("adaptive", "sliding"):
+        one[law].pop("run_seconds")
+        two[law].pop("run_seconds")
+    assert one == two
