@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -145,17 +146,20 @@ def main(argv=None) -> int:
                 argv_ = [sys.executable, "-m", "gyroctl", cmd, "--preset", args.preset,
                          *extra, "--out", out]
                 start = time.perf_counter()
+                before = resource.getrusage(resource.RUSAGE_CHILDREN)
                 done = subprocess.run(argv_, capture_output=True, text=True,
                                       env={**os.environ, "PYTHONPATH": str(
                                           Path(__file__).resolve().parent.parent)})
                 seconds = time.perf_counter() - start
+                after = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
                 table = json.loads((Path(out) / f"{cmd}.json").read_text()) \
                     if done.returncode == 0 else None
-            report["commands"][name] = {"seconds": seconds, "target_s": target,
+            report["commands"][name] = {"seconds": seconds, "cpu_s": cpu, "target_s": target,
                                         "returncode": done.returncode,
                                         "load_average": os.getloadavg(), cmd: table}
-            print(f"gyroctl {name:14s} {seconds:8.1f} s (target {target:g} s), exit "
-                  f"{done.returncode}")
+            print(f"gyroctl {name:18s} {seconds:8.1f} s wall, {cpu:8.1f} s CPU (target "
+                  f"{target:g} s), exit {done.returncode}, load {os.getloadavg()[0]:.1f}")
             sys.stdout.write(done.stdout)
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2, default=str) + "\n")

@@ -7,8 +7,11 @@ would run it, while the plant stays continuous:
    (``X(t_k)``, plus the ``[sensing]`` noise of that instant) and the reference
    ``Xm(t_k)``;
 2. it evaluates the law's output ``(u_k, estimates) = g(t_k, z_k, y_k)`` and steps the
-   law's state by forward Euler, ``z_{k+1} = z_k + Ts f(t_k, z_k, y_k)`` (the stated
-   discretisation: first order, so the sampled law converges to the continuous one as
+   law's state by the law's discrete step: its own
+   (:attr:`gyroctl.compiled.CompiledLaw.step`; the composite law's steps its filters
+   and its prediction-error term exactly), or forward Euler,
+   ``z_{k+1} = z_k + Ts f(t_k, z_k, y_k)`` (the stated discretisation of the gradient
+   laws: first order, so the sampled law converges to the continuous one as
    ``Ts -> 0`` with an error proportional to ``Ts``);
 3. it holds ``u_k`` (zero-order hold) until ``t_{k+1}``, while the plant and the
    reference are integrated continuously by the scenario's solver.
@@ -19,6 +22,10 @@ step ``h`` between two nodes (samples, holds, output times), the force's exact
 Gaussian increment ``L_h xi`` (``L_h`` the Cholesky factor of the step's Van Loan
 covariance, ``xi`` four seeded standard normals per step, in order), so a long noisy
 run is still one compiled loop; a time-varying rate integrates the held realisation.
+A run beyond :data:`~gyroctl.sensing.MAX_SAMPLES` samples streams
+(:func:`stream_sampled`): one compiled loop per chunk of samples (``_stream_walk``:
+the law's step, the plant's exact step, the noise and the record, nothing allocated
+per sample; docs/performance.rst, "Long noisy runs").
 
 The result records, over ``[t_k, t_{k+1})``, the held output ``g(t_k, z_k, y_k)`` and
 the law's state ``z_k`` that produced it. Forward Euler is what a discrete adaptive
