@@ -79,7 +79,8 @@ class SensingSettings:
         White density of the position pick-off noise [m/sqrt(Hz)], one-sided, ``>= 0``;
         per sample ``std = density sqrt(w0 / (2 sample_time))`` (module notes).
     velocity_density : float
-        White density of the velocity pick-off noise [m/s/sqrt(Hz)], one-sided, ``>= 0``.
+        White density of the velocity pick-off noise [m/s/sqrt(Hz)], one-sided, ``>= 0``;
+        per sample ``std = density sqrt(w0 / (2 sample_time))`` (module notes).
     flicker_corner : float
         Corner frequency [Hz] of a flicker (1/f) part of both densities, ``>= 0``: one-sided
         density ``density^2 (1 + flicker_corner / f)``. 0 (the default): white only.
