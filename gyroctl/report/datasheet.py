@@ -38,7 +38,9 @@ _FILES = ("datasheet.json", "datasheet.md", "datasheet.html", *FIGURES,
           "datasheet_scenario.toml", "datasheet_bandwidth_scenario.toml")
 _CAPTIONS = {
     "datasheet_allan.png": "Allan deviation of each law's rate estimate (dashed: the "
-                           "fitted -1/2 line; dotted: the information floor, when wired in)",
+                           "fitted -1/2 line; dotted: the information floor, the least "
+                           "deviation any unbiased estimator reaches on the law's own "
+                           "record)",
     "datasheet_bode.png": "Frequency response of the rate estimate to a small sinusoidal "
                           "rate (the continuous-time law, noise off)",
     "datasheet_scale_factor.png": "Omega_hat against Omega at the scale-factor rates with "
@@ -82,15 +84,20 @@ def _allan_figure(sheet: Datasheet):
                        f"({sheet.scenario.name}, {sheet.scenario.disturbance.temperature:g} K)")
     ax = fig.axes[0]
     per_unit = arw_to_deg_per_sqrt_h(1.0)  # deg/sqrt(h) per rad/sqrt(s)
-    for law in sheet.allan.results:
-        floor = sheet.values[law]["arw_floor_deg_per_sqrt_h"]
-        if floor is None:
-            continue
+    floors = {law: sheet.values[law]["arw_floor_deg_per_sqrt_h"] for law in sheet.allan.results
+              if sheet.values[law]["arw_floor_deg_per_sqrt_h"] is not None}
+    # Each law's floor is computed on its own run's record: where they agree to the
+    # three digits of the legend, one line stands for all of them.
+    shown = {f"{v:.3g}" for v in floors.values()}
+    for law, floor in floors.items():
         tau = sheet.allan.results[law].tau_s
-        ax.loglog(tau, floor / per_unit / np.sqrt(tau), ls=":", lw=1.2,
-                  label=f"{law}: floor {floor:.3g} deg/sqrt(h)")
-    if any(sheet.values[law]["arw_floor_deg_per_sqrt_h"] is not None
-           for law in sheet.allan.results):
+        label = (f"floor {floor:.3g} deg/sqrt(h)" if len(shown) == 1
+                 else f"{law}: floor {floor:.3g} deg/sqrt(h)")
+        ax.loglog(tau, floor / per_unit / np.sqrt(tau), ls=":", lw=1.2, label=label,
+                  **({"color": "k"} if len(shown) == 1 else {}))
+        if len(shown) == 1:
+            break
+    if floors:
         ax.legend(fontsize="small")
     return fig
 
