@@ -490,7 +490,6 @@ def _cmd_compare(args) -> int:
 
 def _cmd_monte_carlo(args) -> int:
     import warnings
-    from concurrent.futures import ThreadPoolExecutor
 
     from ._checks import integer_text
     from .controllers import resolve_controllers
@@ -525,38 +524,24 @@ def _cmd_monte_carlo(args) -> int:
     if args.scheduler is not None and args.workers is not None:
         raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
                              "the cluster's workers run the study")
-    # One worker: the runs go in this process (a thread), without starting a pool.
-    executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
-    cluster = _study_executor(args.scheduler)
-    try:
-        if args.scheduler is not None:
-            executor = cluster.__enter__()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            # One worker: the runs go in this process, without starting a pool.
+            with _study_executor(args.scheduler) as executor:
                 mc = monte_carlo(
                     scenario, controllers, args.runs, seed=args.seed,
                     uncertainty=args.vary in ("both", "uncertainty"),
                     disturbance=args.vary in ("both", "disturbance"), executor=executor,
-                    max_workers=None if executor is not None else args.workers,
+                    max_workers=args.workers,
                     progress=lambda done, total: progress.show(f"{done} / {total} runs"))
-            except ParameterError as exc:
-                if exc.field == "disturbance.matched_std":
-                    raise ParameterError(exc.field, "the scenario is undisturbed, so there "
-                                         "is nothing to redraw; set one in the config or "
-                                         "use --vary uncertainty") from None
-                if exc.field == "uncertainty.fraction":
-                    raise ParameterError(exc.field, "is 0, so every drawn plant is the "
-                                         "nominal one; set one in the config or use --vary "
-                                         "disturbance") from None
+        except ParameterError as exc:
+            hint = _redraw_hint(exc)
+            if hint is exc:
                 raise
-            finally:
-                progress.clear()
-    finally:
-        if args.scheduler is not None:
-            cluster.__exit__(None, None, None)
-        elif executor is not None:
-            executor.shutdown(wait=False, cancel_futures=True)
+            raise hint from None
+        finally:
+            progress.clear()
     _report_warnings(caught)
     for c in mc.controllers:
         n = mc.summary[c]["n_diverged"]
@@ -572,6 +557,19 @@ def _cmd_monte_carlo(args) -> int:
     sys.stdout.write(monte_carlo_text(mc))
     print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
+
+
+def _redraw_hint(exc):
+    """A Monte Carlo study's refusal to redraw a source, with the option that avoids it."""
+    from .errors import ParameterError
+
+    if exc.field == "disturbance.matched_std":
+        return ParameterError(exc.field, "the scenario is undisturbed, so there is nothing "
+                              "to redraw; set one in the config or use --vary uncertainty")
+    if exc.field == "uncertainty.fraction":
+        return ParameterError(exc.field, "is 0, so every drawn plant is the nominal one; "
+                              "set one in the config or use --vary disturbance")
+    return exc
 
 
 def _frequencies(text: str | None) -> list[float] | None:

@@ -22,6 +22,7 @@ from gyroctl.information import NO_BOUND, THETA_NAMES, cramer_rao_bound, efficie
 from gyroctl.metrics import LowExcitationWarning, run_metrics
 from gyroctl.report.studies import monte_carlo_text
 from gyroctl.studies import montecarlo as mc_module
+from gyroctl.studies import runner
 from gyroctl.studies.montecarlo import MonteCarloResult, monte_carlo, run_seeds
 
 T_SHORT = 0.5  # horizons stay short: the suite checks bookkeeping, not control quality
@@ -75,12 +76,12 @@ def test_same_numbers_with_one_and_two_worker_processes(benchmark):
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is chosen on Linux")
 def test_the_default_pool_forks_only_from_a_lone_main_thread():
     # A fresh interpreter runs no other thread (this one may: a cluster test's).
-    code = "from gyroctl.studies.montecarlo import start_method; print(start_method())"
+    code = "from gyroctl.studies.runner import start_method; print(start_method())"
     fresh = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True)
     assert fresh.stdout.strip() == "fork"
     seen = []
-    worker = threading.Thread(target=lambda: seen.append(mc_module.start_method()))
+    worker = threading.Thread(target=lambda: seen.append(runner.start_method()))
     worker.start()
     worker.join()
     assert seen == ["spawn"]  # called from another thread
@@ -88,7 +89,7 @@ def test_the_default_pool_forks_only_from_a_lone_main_thread():
     other = threading.Thread(target=release.wait)
     other.start()
     try:
-        assert mc_module.start_method() == "spawn"  # another thread is running
+        assert runner.start_method() == "spawn"  # another thread is running
     finally:
         release.set()
         other.join()
@@ -101,14 +102,19 @@ def test_a_forked_worker_does_not_keep_its_parents_signal_handlers(monkeypatch):
     def raising(signum, frame):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(mc_module, "start_method", lambda: "fork")
+    monkeypatch.setattr(runner, "start_method", lambda: "fork")
+    monkeypatch.setattr(runner._checks, "cpu_count", lambda: 2)  # a pool, not this process
     previous = signal.signal(signal.SIGTERM, raising)
     try:
-        seen = mc_module._execute(iter([signal.SIGTERM, signal.SIGINT]), 2, None, 1, None,
-                                  function=signal.getsignal)
+        seen = runner.run_tasks(_handler, [{"signal": signal.SIGTERM},
+                                           {"signal": signal.SIGINT}], workers=2)
     finally:
         signal.signal(signal.SIGTERM, previous)
-    assert seen == [signal.SIG_DFL, signal.SIG_IGN]
+    assert [o.value for o in seen] == [signal.SIG_DFL, signal.SIG_IGN]
+
+
+def _handler(task):
+    return signal.getsignal(task["signal"])
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is chosen on Linux")
@@ -397,6 +403,7 @@ def test_an_interrupted_study_cancels_its_own_pool_only_in_the_pools_thread(monk
         return original(self)
 
     monkeypatch.setattr(Future, "cancel", cancel)
+    monkeypatch.setattr(runner._checks, "cpu_count", lambda: 2)  # a pool, not this process
     raised = []
     monkeypatch.setattr(threading, "excepthook", lambda args: raised.append(args))
 
@@ -405,6 +412,7 @@ def test_an_interrupted_study_cancels_its_own_pool_only_in_the_pools_thread(monk
 
     for _ in range(2):
         with pytest.raises(KeyboardInterrupt):
-            mc_module._execute(iter(range(40)), 40, None, 2, interrupt, _sleepy)
+            runner.run_tasks(_sleepy, ({"i": i} for i in range(40)), 40, workers=2,
+                             progress=interrupt)
     assert main_cancels == []
     assert raised == []

@@ -112,13 +112,13 @@ def test_a_very_long_run_is_announced(fei2012, capsys):
 
 
 def test_studies_announce_a_very_long_run(tmp_path, write_config, capsys, monkeypatch):
-    import gyroctl.studies.montecarlo
+    import gyroctl.studies.runner
     from gyroctl.cli import main
 
     def stop(*args, **kwargs):  # the study stops at its first run
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(gyroctl.studies.montecarlo, "_execute", stop)
+    monkeypatch.setattr(gyroctl.studies.runner, "run_tasks", stop)
     cfg = write_config("[reference]\nx_frequency = 50.0\n[simulation]\nt_final = 20.0\n")
     assert main(["monte-carlo", "--config", str(cfg), "--controller", "adaptive",
                  "--workers", "1", "--out", str(tmp_path / "mc")]) == 130

@@ -12,7 +12,7 @@ import gyroctl
 from gyroctl import _checks
 from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.errors import ParameterError
-from gyroctl.studies import montecarlo
+from gyroctl.studies import runner
 from gyroctl.studies.operation import allan_study, rate_bandwidth
 
 HUGE = str(10**29 + 7)  # 30 digits
@@ -38,7 +38,7 @@ def pool_sizes(monkeypatch):
             sizes.append(max_workers)
             super().__init__(max_workers=max_workers, **kwargs)
 
-    monkeypatch.setattr(montecarlo, "ProcessPoolExecutor", Recording)
+    monkeypatch.setattr(runner, "ProcessPoolExecutor", Recording)
     return sizes
 
 
@@ -100,7 +100,7 @@ def test_library_allan_never_starts_more_workers_than_laws(identify, pool_sizes)
 @pytest.mark.filterwarnings("ignore::gyroctl.metrics.LowExcitationWarning")
 def test_library_monte_carlo_max_workers_is_capped(benchmark, pool_sizes):
     mc = gyroctl.monte_carlo(benchmark, "adaptive", 1, t_final=0.2, max_workers=10**30)
-    assert mc.n_runs == 1 and pool_sizes == [1]
+    assert mc.n_runs == 1 and pool_sizes == []  # one task: one worker, in this process
 
 
 @pytest.mark.parametrize("bad", [0, -1, 2.0, "4", True])

@@ -30,17 +30,17 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from .. import _checks, warmup
+from .. import _checks
 from ..baseline import identify_from_result
-from ..config import Scenario, scenario_from_dict
-from ..controllers import get_controller, resolve_controllers
-from ..controllers.registry import ensure_registered, plugin_files
-from ..errors import DivergenceError, LawError, ParameterError
+from ..config import Scenario
+from ..controllers import resolve_controllers
+from ..errors import ParameterError
 from ..information import THETA_NAMES, RunBound, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, RunMetrics, _run_metrics
 from ..plant import PARAMETER_NAMES, NondimensionalParameters
-from ..simulation import build_closed_loop, run_closed_loop, simulate, work_estimate
+from ..simulation import work_estimate
 from ..uncertainty import draw_true_plant
+from . import runner
 from .conditions import (
     CONDITIONS,
     _conditions,
@@ -301,97 +301,105 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     if t_final is not None:
         t_final = _checks.horizon("t_final", t_final)
         scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
-    if progress is not None and not callable(progress):
-        raise ParameterError("progress", f"expected a callable, got {progress!r}")
+    runner.check_progress(progress)
     overrides = {c: condition_overrides(scenario, c) for c in conditions}
     scenarios = {c: scenario.with_overrides(overrides[c]) for c in conditions}
-    nominal = scenario.plant.nondimensional()
-    truth = {}
-    for c in conditions:
-        try:
-            truth[c] = draw_true_plant(nominal, scenarios[c].uncertainty)
-        except ParameterError as exc:
-            raise ParameterError("uncertainty", f"condition {c!r} draws an invalid plant: "
-                                 f"{exc}; use a smaller fraction or another seed") from None
+    truth = _truths(scenario, scenarios)
+    keys = [(c, k) for c in conditions for k in controllers]
     # Built before any run, so design errors surface first.
     # The compiled kernels are loaded or compiled by the comparison's whole work.
-    with warmup.planned({k: len(conditions) * work_estimate(scenario)[0] for k in controllers}):
-        loops = {(c, k): build_closed_loop(scenarios[c], k) for c in conditions
-                 for k in controllers}
-
-    futures = None if executor is None else {
-        key: executor.submit(_run_remote, scenarios[key[0]].to_dict(), scenarios[key[0]].name,
-                             key[1], plugin_files(), _portable_laws(controllers))
-        for key in loops}
-    results, metrics, divergences, failures, table = {}, {}, {}, {}, []
-    low = []
-    T = scenario.simulation.t_final
-    total = T * len(conditions) * len(controllers)
-    for i_cond, cond in enumerate(conditions):
-        rows, ls_rows = [], []
-        for i_ctrl, ctrl in enumerate(controllers):
-            key = (cond, ctrl)
-            offset = T * (i_cond * len(controllers) + i_ctrl)
-            report = None if progress is None else (
-                lambda t, _T, offset=offset: progress(offset + t, total))
-            try:
-                if futures is None:
-                    result = run_closed_loop(loops[key], progress=report)
-                else:
-                    result = _remote_result(futures[key].result())
-                    if progress is not None:
-                        progress(offset + T, total)
-            except (DivergenceError, LawError) as exc:  # recorded, and the study goes on
-                diverged = isinstance(exc, DivergenceError)
-                status = "diverged" if diverged else "failed"
-                (divergences if diverged else failures)[key] = str(exc)
-                rows.append(_failed_row(cond, ctrl, ctrl, status, str(exc),
-                                        float(exc.time) if diverged else None, truth[cond]))
-                if baseline:
-                    ls_rows.append(_failed_row(cond, LEAST_SQUARES, ctrl, status,
-                                               f"no data: {exc}", None, truth[cond]))
-                continue
-            results[key] = result
-            m = _run_metrics(result, window=None, bands=(0.01, 0.05),
-                             excitation_threshold=DEFAULT_EXCITATION_THRESHOLD, warn=False)
-            metrics[key] = m
-            if m.low_excitation:
-                low.append(key)
-            rows.append(_controller_row(cond, result, m))
-            if baseline:
-                ls_rows.append(_baseline_row(cond, result))
-        table += rows + ls_rows
-    if low:
-        warnings.warn(f"{len(low)} of {len(results)} runs excite the parameters poorly on "
-                      "the metrics window (see low_excitation in the table)",
+    loops = dict(zip(keys, runner.prepare(
+        [(scenarios[c], k) for c, k in keys],
+        {k: len(conditions) * work_estimate(scenario)[0] for k in controllers}), strict=True))
+    # Without an executor the runs go one after the other in this process, where
+    # progress follows each run's simulated time.
+    outcomes = runner.run_tasks(runner.simulate_task,
+                                [runner.make_task(scenarios[c], k) for c, k in keys],
+                                executor=executor, workers=1 if executor is None else None,
+                                progress=progress, weight=scenario.simulation.t_final)
+    tally = _Tally(truth, baseline)
+    for key, outcome in zip(keys, outcomes, strict=True):
+        tally.add(key, outcome)
+    tally.close()
+    if tally.low:
+        warnings.warn(f"{len(tally.low)} of {len(tally.results)} runs excite the parameters "
+                      "poorly on the metrics window (see low_excitation in the table)",
                       LowExcitationWarning, stacklevel=2)
     return Comparison(scenario=scenario.name, t_final=scenario.simulation.t_final,
                       conditions=conditions, controllers=controllers, overrides=overrides,
-                      scenarios=scenarios, truth=truth, results=results, metrics=metrics,
-                      divergences=divergences, table=table, failures=failures,
+                      scenarios=scenarios, truth=truth, results=tally.results,
+                      metrics=tally.metrics, divergences=tally.divergences, table=tally.table,
+                      failures=tally.failures,
                       engines={k: loops[(conditions[0], k)].engine for k in controllers})
 
 
-def _portable_laws(controllers: Sequence[str]) -> tuple:
-    # Laws travel with the tasks so that a worker knows them; a plug-in file's laws are
-    # loaded from the file instead (its module cannot be imported by name there).
-    return tuple(law for law in (get_controller(c) for c in controllers)
-                 if not type(law).__module__.startswith("gyroctl_plugin_"))
+def _truths(scenario: Scenario, scenarios: dict[str, Scenario]
+            ) -> dict[str, NondimensionalParameters]:
+    """Per condition, the true plant its runs draw (refused before any run if invalid)."""
+    nominal = scenario.plant.nondimensional()
+    truth = {}
+    for c, s in scenarios.items():
+        try:
+            truth[c] = draw_true_plant(nominal, s.uncertainty)
+        except ParameterError as exc:
+            raise ParameterError("uncertainty", f"condition {c!r} draws an invalid plant: "
+                                 f"{exc}; use a smaller fraction or another seed") from None
+    return truth
 
 
-def _run_remote(source: dict, name: str, controller: str, plugins: tuple, laws: tuple):
-    """One run of the comparison on a worker: ``("ok", result)`` or ``("raised", error)``."""
-    ensure_registered(plugins, laws)
-    try:
-        return "ok", simulate(scenario_from_dict(source, name=name), controller)
-    except (DivergenceError, LawError) as exc:  # an outcome (they pickle: __reduce__)
-        return "raised", exc
+class _Tally:
+    """The comparison's runs as they are added, in order: results, metrics, the
+    recorded divergences and failures, and the table (per condition, its controllers'
+    rows, then their least-squares rows)."""
 
+    def __init__(self, truth: dict[str, NondimensionalParameters], baseline: bool):
+        self.truth, self.baseline = truth, baseline
+        self.results: dict = {}
+        self.metrics: dict = {}
+        self.divergences: dict = {}
+        self.failures: dict = {}
+        self.table: list[dict] = []
+        self.low: list = []
+        self.condition: str | None = None
+        self.rows: list[dict] = []
+        self.ls_rows: list[dict] = []
 
-def _remote_result(outcome: tuple):
-    if outcome[0] == "raised":
-        raise outcome[1]
-    return outcome[1]
+    def add(self, key: tuple[str, str], outcome: runner.Outcome) -> None:
+        cond, ctrl = key
+        if cond != self.condition:
+            self.close()
+            self.condition = cond
+        if outcome.error is not None:  # recorded, and the study goes on
+            self._failed(key, outcome)
+            return
+        result = outcome.value
+        self.results[key] = result
+        m = _run_metrics(result, window=None, bands=(0.01, 0.05),
+                         excitation_threshold=DEFAULT_EXCITATION_THRESHOLD, warn=False)
+        self.metrics[key] = m
+        if m.low_excitation:
+            self.low.append(key)
+        self.rows.append(_controller_row(cond, result, m))
+        if self.baseline:
+            self.ls_rows.append(_baseline_row(cond, result))
+
+    def _failed(self, key: tuple[str, str], outcome: runner.Outcome) -> None:
+        cond, ctrl = key
+        exc = outcome.error
+        diverged = outcome.diverged
+        status = "diverged" if diverged else "failed"
+        (self.divergences if diverged else self.failures)[key] = str(exc)
+        self.rows.append(_failed_row(cond, ctrl, ctrl, status, str(exc),
+                                     float(exc.time) if diverged else None,  # type: ignore
+                                     self.truth[cond]))
+        if self.baseline:
+            self.ls_rows.append(_failed_row(cond, LEAST_SQUARES, ctrl, status,
+                                            f"no data: {exc}", None, self.truth[cond]))
+
+    def close(self) -> None:
+        """End the current condition: its rows go to the table."""
+        self.table += self.rows + self.ls_rows
+        self.rows, self.ls_rows = [], []
 
 
 def _finite(v: object) -> float | None:

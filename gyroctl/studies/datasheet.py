@@ -52,17 +52,14 @@ from ..errors import DivergenceError, LawError, ParameterError, WorkBudgetError
 from ..rate import model_rate_limit
 from ..sensing import MAX_SAMPLES
 from ..units import rate_to_deg_per_s, time_to_ms, white_density
+from . import runner
 from .operation import (
     _TRACKING_FRACTION,
     BANDWIDTH_FRACTIONS,
     AllanStudy,
     RateBandwidth,
     _engine,
-    _run_tasks,
-    _task,
-    _task_scenario,
     _tracking,
-    _workers,
     allan_study,
     default_frequencies,
     rate_bandwidth,
@@ -515,13 +512,13 @@ class Datasheet:
 
 # ------------------------------------------------------------------ the runs (workers)
 
-def _rate_outcome(task: dict) -> dict:
+def _rate_outcome(task: dict, report=None) -> dict:
     """One power-on run at a constant rate, on a worker: plain data in and out."""
     from ..baseline import least_squares_identify
     from ..sensing import MEASURED_NAMES
     from ..simulation import simulate
 
-    scenario = _task_scenario(task)
+    scenario = runner.task_scenario(task)
     law, T, t0 = task["law"], task["t_final"], task["window_start"]
     w0 = scenario.plant.w0
     run = scenario.with_overrides({
@@ -574,7 +571,7 @@ def _turn_on(t: np.ndarray, est: np.ndarray, final: float, T: float) -> float | 
     return ts if ts is not None and ts < 0.8 * T else None
 
 
-def _range_outcome(task: dict) -> dict:
+def _range_outcome(task: dict, report=None) -> dict:
     """The range search of one law, on a worker (see the module notes)."""
     limit, refine = task["limit"], task["refine"]
     tried: list[list] = []
@@ -712,7 +709,7 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     if plan is None:
         plan = QUICK_PLAN if quick else FULL_PLAN
     _checks.instance("plan", plan, DatasheetPlan)
-    workers = _workers(workers)
+    workers = runner.check_workers(workers)
     conditions = datasheet_conditions(scenario, _temperature(scenario, temperature))
     if engine is not None:
         conditions = conditions.with_overrides({"simulation": {"engine": engine}})
@@ -743,13 +740,18 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     seconds: dict[str, float] = {}
 
     def task(law: str, **fields) -> dict:
-        return _task(rate_base, law=law, t_final=T, window_start=plan.settle, **fields)
+        return runner.make_task(rate_base, law, t_final=T, window_start=plan.settle, **fields)
+
+    def run(function, tasks: list[dict]) -> list[dict]:
+        # Each task function records its own failed runs (the range search goes on).
+        return [o.result() for o in runner.run_tasks(
+            function, tasks, executor=executor, workers=workers, progress=ticks.part(),
+            plan=True)]
 
     # 1. The range of each law.
     start = time.perf_counter()
-    outcomes = _run_tasks(_range_outcome, [task(law, limit=limit, refine=plan.refine,
-                                                baseline=True) for law in laws],
-                          workers, ticks.part(), executor)
+    outcomes = run(_range_outcome, [task(law, limit=limit, refine=plan.refine, baseline=True)
+                                    for law in laws])
     ticks.finish(len(laws))
     ranges = {law: {"range_rad_s": o["range"], "limited_by": o["limited_by"],
                     "tried": o["tried"]} for law, o in zip(laws, outcomes, strict=True)}
@@ -765,10 +767,12 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
             for rate in np.linspace(-R, R, plan.rates)[1:-1]:
                 tasks.append(task(law, rate=float(rate), baseline=True))
                 owners.append((law, "sf"))
-        tasks.append(_task(noise_free(conditions), law=law, rate=conditions.plant.omega_z,
-                           t_final=plan.turn_on_t_final, window_start=0.0, record=True))
+        tasks.append(runner.make_task(noise_free(conditions), law,
+                                      rate=conditions.plant.omega_z,
+                                      t_final=plan.turn_on_t_final, window_start=0.0,
+                                      record=True))
         owners.append((law, "on"))
-    outcomes = _run_tasks(_rate_outcome, tasks, workers, ticks.part(), executor)
+    outcomes = run(_rate_outcome, tasks)
     ticks.finish(len(tasks))
     seconds["scale_factor_and_turn_on"] = time.perf_counter() - start
     scale_factor = {law: [] for law in laws}

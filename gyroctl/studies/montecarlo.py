@@ -3,15 +3,15 @@
 Run ``i`` draws its own true plant (the ``[uncertainty]`` seed) and its own held
 disturbance (the ``[disturbance]`` seed), both derived from ``(seed, i)`` alone, and
 every controller runs on the same draws (common random numbers, so the controllers
-are compared run by run). Runs are independent tasks handed to a
-:class:`concurrent.futures.Executor`: a local process pool by default, or any
-executor passed in (a thread pool, the executor of a Dask ``distributed.Client``
-from ``client.get_executor()``, ...). A task is the top-level function
-``_run_task`` of plain data (the run's scenario as its ``source`` dict, the
-controller, the metric options): it rebuilds the scenario on the worker, simulates,
-and sends back only the flat metrics of :func:`gyroctl.metrics.run_metrics`. Results
-are stored by run index, never in completion order, so they are identical whatever
-the executor and the number of workers.
+are compared run by run). Runs are independent tasks of the study runner
+(:mod:`gyroctl.studies.runner`): a local process pool by default, or any executor
+passed in (a thread pool, the executor of a Dask ``distributed.Client`` from
+``client.get_executor()``, ...). A task is plain data (the run's scenario as its
+``source`` dict, the controller, the metric options): the worker rebuilds the
+scenario, simulates, and sends back only the flat metrics of
+:func:`gyroctl.metrics.run_metrics`. Results are stored by run index, never in
+completion order, so they are identical whatever the executor and the number of
+workers.
 
 Each run also sends back its final estimate errors and its information bound
 (:func:`gyroctl.information.run_bound`, from the run's own state record; only with a
@@ -26,32 +26,26 @@ interval of the std and of the efficiency.
 
 from __future__ import annotations
 
-import contextlib
-import multiprocessing
-import os
-import pickle
-import signal
-import sys
-import threading
-import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import stats
 
-from .. import _checks, warmup
-from ..config import Scenario, scenario_from_dict
-from ..controllers import ensure_registered, get_controller, plugin_files, resolve_controllers
+from .. import _checks
+from ..config import Scenario
+from ..controllers import resolve_controllers
 from ..errors import DivergenceError, GyroctlError, LawError, ParameterError, WorkBudgetError
 from ..information import THETA_NAMES, bound_reason, efficiency, run_bound
 from ..metrics import DEFAULT_EXCITATION_THRESHOLD, LowExcitationWarning, _run_metrics
 from ..metrics import _bands as _check_bands
 from ..metrics import _window as _check_window
-from ..simulation import build_closed_loop, simulate, work_estimate
+from ..simulation import simulate, work_estimate
 from ..uncertainty import draw_true_plant
+from . import runner
+from .runner import start_method, task_scenario
 
 __all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "start_method", "PERCENTILES"]
 
@@ -60,10 +54,6 @@ PERCENTILES = (5.0, 50.0, 95.0)
 
 #: Most runs per controller of one study (the runs table holds a row per run).
 MAX_RUNS = 100_000
-
-# Tasks in flight per worker: enough to keep every worker busy, few enough that
-# memory does not grow with the number of runs (tasks are made as they are submitted).
-_IN_FLIGHT_PER_WORKER = 4
 
 #: Statistics of each summarised metric, in this order.
 STATISTICS = ("median", "p5", "p95", "n")
@@ -279,34 +269,24 @@ def _percentiles(values: np.ndarray) -> dict:
     return {"median": p50, "p5": p5, "p95": p95, "n": int(values.size)}
 
 
-_positive_int = _checks.positive_int
-
-
-def _run_task(task: dict) -> dict:
+def _mc_task(task: dict, report=None) -> dict:
     """Simulate one run on a worker: plain data in, plain data out (picklable).
 
-    ``task`` holds ``source`` and ``name`` (the run's scenario, seeds applied),
-    ``controller`` and ``metrics`` (the keyword options of ``run_metrics``). Returns
-    ``{"diverged", "divergence", "divergence_time", "failure", "metrics", "error",
-    "engine"}``; a divergence and a law's own failure are outcomes, any other gyroctl
-    error is reported in ``error``
-    (gyroctl exceptions take several arguments and do not survive pickling).
+    ``task`` (:func:`gyroctl.studies.runner.make_task`) holds the run's scenario (seeds
+    applied), its ``law`` and ``metrics`` (the keyword options of ``run_metrics``).
+    Returns ``{"diverged", "divergence", "divergence_time", "failure", "metrics",
+    "information", "error", "engine"}``; a divergence and a law's own failure are
+    outcomes recorded by the runner, any other gyroctl error but the work budget's is
+    reported in ``error``.
     """
     out = {"diverged": False, "divergence": None, "divergence_time": None, "failure": None,
            "metrics": None, "information": None, "error": None, "engine": None}
     try:
-        # A worker process knows the laws its parent registered (plug-ins included).
-        ensure_registered(task.get("plugins", ()), task.get("laws", ()))
-        scenario = scenario_from_dict(task["source"], name=task["name"])
-        result = simulate(scenario, task["controller"])
-    except DivergenceError as exc:
-        out.update(diverged=True, divergence=str(exc), divergence_time=float(exc.time))
-        return out
-    except WorkBudgetError:  # the run could not be completed: the study cannot be either
+        result = simulate(task_scenario(task), task["law"])
+    except (DivergenceError, LawError, WorkBudgetError):
+        # An outcome of the run (the runner records it), or, for the work budget, the
+        # end of the study: the run could not be completed, so the study cannot be.
         raise
-    except LawError as exc:  # the law's bug, in this run: recorded, the study goes on
-        out["failure"] = str(exc)
-        return out
     except GyroctlError as exc:
         out["error"] = f"{type(exc).__name__}: {exc}"
         return out
@@ -324,98 +304,6 @@ def _run_information(result) -> dict:
     crb = None if bound.std is None else {
         p: (v if np.isfinite(v) else None) for p, v in bound.std.items()}
     return {"crb_note": bound.note, "crb": crb}
-
-
-def _watch_parent(parent: int) -> None:
-    while True:
-        time.sleep(0.2)
-        if os.getppid() != parent:  # re-parented: the study's process is gone
-            os._exit(1)
-
-
-def _worker_init(parent: int, plugins: tuple[str, ...] = ()) -> None:
-    """Initializer of a default pool's worker: it ends when the parent process dies,
-    and knows the plug-in laws of its parent (their files are loaded).
-
-    A watchdog thread polls the parent's pid, so a worker never outlives a parent
-    killed even by SIGKILL (no cleanup code of the parent runs then). Ctrl-C
-    reaches the whole process group: the parent handles it and ends the workers,
-    which therefore ignore SIGINT (no traceback of theirs is printed). SIGTERM
-    ends a worker at once, forked or spawned.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # A forked worker inherits its parent's handlers (the command line's SIGTERM
-    # handler raises, for its cleanup): the pool's terminate() must end it.
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
-                     name="gyroctl-parent-watchdog").start()
-    ensure_registered(plugins, ())
-
-
-def start_method() -> str:
-    """How the default pool starts its worker processes: ``"fork"`` or ``"spawn"``.
-
-    ``"fork"`` on Linux when the calling thread is the main thread and the process
-    runs no other Python thread: a worker is then a copy of the parent, with
-    gyroctl imported and the compiled kernels loaded, and starts in milliseconds.
-    Anywhere else ``"spawn"``: a fresh interpreter per worker, which imports
-    gyroctl (about 1.5 s), safe in a parent that has threads (a fork there can
-    copy a lock another thread holds and deadlock) and on macOS, where fork is
-    unsafe. The numbers do not depend on it: each run is rebuilt from its plain-
-    data task and every random signal is seeded.
-
-    Returns
-    -------
-    str
-        A start method of :mod:`multiprocessing`.
-
-    Examples
-    --------
-    >>> start_method() in ("fork", "spawn")
-    True
-    """
-    if (sys.platform.startswith("linux")
-            and "fork" in multiprocessing.get_all_start_methods()
-            and threading.current_thread() is threading.main_thread()
-            and threading.active_count() == 1):
-        return "fork"
-    return "spawn"
-
-
-def _default_executor(max_workers: int | None, n_tasks: int) -> ProcessPoolExecutor:
-    # One per CPU by default; at most one per CPU and per task in any case.
-    workers = _checks.worker_count("max_workers", max_workers or _checks.cpu_count(), n_tasks)
-    return ProcessPoolExecutor(max_workers=workers,
-                               mp_context=multiprocessing.get_context(start_method()),
-                               initializer=_worker_init,
-                               initargs=(os.getpid(), plugin_files()))
-
-
-@contextlib.contextmanager
-def _workers_ignore_sigint(own: bool):
-    """Workers started within ignore SIGINT from their first instruction.
-
-    A submit may start a worker process; an ignored SIGINT stays ignored across
-    exec, and Python then installs no KeyboardInterrupt handler, so a Ctrl-C during
-    a worker's start-up prints no traceback. The parent ignores SIGINT only for the
-    few milliseconds of the submit (a Ctrl-C exactly then is not seen).
-    """
-    if not own or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-def _end_workers(pool: ProcessPoolExecutor) -> None:
-    # shutdown() waits for running tasks; after a failure or Ctrl-C, end them now.
-    processes = getattr(pool, "_processes", None) or {}
-    for process in list(processes.values()):
-        if process.is_alive():
-            process.terminate()
 
 
 def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
@@ -461,8 +349,8 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
     max_workers : int, optional
         Size of the default pool, an integer >= 1 (default: one per CPU); capped to
         the CPUs this process may use and to the number of tasks
-        (the rule of every ``--workers``); only
-        without ``executor``.
+        (the rule of every ``--workers``); a single worker runs the tasks in this
+        process (:func:`gyroctl.studies.runner.run_tasks`). Only without ``executor``.
     progress : callable, optional
         Called as ``progress(done, total)`` in the calling thread after each task
         finishes (``total = n_runs * len(controllers)``).
@@ -518,7 +406,7 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
     if not isinstance(scenario, Scenario):
         raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
     controllers = resolve_controllers(controllers)
-    n_runs = _positive_int("n_runs", n_runs)
+    n_runs = _checks.positive_int("n_runs", n_runs)
     if n_runs > MAX_RUNS:
         raise ParameterError("n_runs", f"at most {MAX_RUNS:,} runs per controller, got "
                              f"{n_runs!r}")
@@ -526,100 +414,24 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
     for name, flag in (("uncertainty", uncertainty), ("disturbance", disturbance)):
         if not isinstance(flag, (bool, np.bool_)):
             raise ParameterError(name, f"expected True or False, got {flag!r}")
-    if t_final is None:
-        t_final = scenario.simulation.t_final
-    t_final = _checks.horizon("t_final", t_final)
-    if executor is not None and not isinstance(executor, Executor) \
-            and not callable(getattr(executor, "submit", None)):
-        raise ParameterError("executor", f"expected a concurrent.futures.Executor, got "
-                             f"{executor!r}")
-    if max_workers is not None:
-        if executor is not None:
-            raise ParameterError("max_workers", "sizes the default process pool only; "
-                                 "size the executor you pass yourself")
-        max_workers = _checks.worker_count("max_workers", max_workers,
-                                           n_runs * len(controllers))
-    if progress is not None and not callable(progress):
-        raise ParameterError("progress", f"expected a callable, got {progress!r}")
-    options = {"window": None if window is None
-               else _check_window(np.array([0.0, t_final]), window),
-               "bands": _check_bands(bands),
-               "excitation_threshold": _checks.nonnegative("excitation_threshold",
-                                                           excitation_threshold)}
-    if options["excitation_threshold"] > 1.0:
-        raise ParameterError("excitation_threshold", f"must be <= 1, got "
-                             f"{excitation_threshold!r}")
-    if uncertainty and scenario.uncertainty.fraction == 0.0:
-        raise ParameterError("uncertainty.fraction", "is 0, so every drawn plant is the "
-                             "nominal one; set a fraction > 0 or pass uncertainty=False")
-    if disturbance and not scenario.disturbance.active:
-        raise ParameterError("disturbance.matched_std", "the scenario is undisturbed "
-                             "(matched_std = unmatched_std = 0), so there is nothing to "
-                             "draw; set one (the paper uses matched_std = 1.0) or pass "
-                             "disturbance=False")
+    t_final = _checks.horizon("t_final", scenario.simulation.t_final if t_final is None
+                              else t_final)
+    _check_workers(executor, max_workers, n_runs * len(controllers))
+    runner.check_progress(progress)
+    options = _metric_options(t_final, window, bands, excitation_threshold)
+    _check_sources(scenario, uncertainty, disturbance)
 
     base = scenario.with_overrides({"simulation": {"t_final": t_final}})
-    nominal = base.plant.nondimensional()
-    plugins = plugin_files()
-    # Laws travel with the tasks so that a worker knows them; a plug-in file's laws are
-    # loaded from the file instead (its module cannot be imported by name there).
-    laws = tuple(law for law in (get_controller(c) for c in controllers)
-                 if not type(law).__module__.startswith("gyroctl_plugin_"))
-    if executor is None:  # the default pool pickles the tasks: say so now, not in a worker
-        for law in laws:
-            try:
-                pickle.dumps(law)
-            except Exception as exc:
-                raise ParameterError("controllers", f"{law.name}: the law cannot be sent to "
-                                     f"worker processes ({type(exc).__name__}: {exc}); "
-                                     "define it in an importable module or a plug-in file "
-                                     "(load_plugin), or pass an executor of threads"
-                                     ) from None
-    records: list[dict] = []  # filled as the tasks are made
-
-    def tasks() -> Iterator[dict]:
-        # Made as they are submitted, so that memory does not grow with the runs.
-        for i in range(n_runs):
-            u_seed, d_seed = run_seeds(seed, i)
-            for c in controllers:
-                records.append({"run": i, "controller": c,
-                                "uncertainty_seed": u_seed if uncertainty else None,
-                                "disturbance_seed": d_seed if disturbance else None})
-            overrides: dict[str, dict] = {}
-            if uncertainty:
-                overrides["uncertainty"] = {"enabled": True, "seed": u_seed}
-            if disturbance:
-                overrides["disturbance"] = {"seed": d_seed}
-            run = base.with_overrides(overrides) if overrides else base
-            try:
-                draw_true_plant(nominal, run.uncertainty)
-            except ParameterError as exc:
-                raise ParameterError("uncertainty", f"run {i} (seed {run.uncertainty.seed}) "
-                                     f"draws an invalid plant: {exc}; use a smaller "
-                                     "fraction") from None
-            source = run.to_dict()
-            for c in controllers:
-                yield {"source": source, "name": run.name, "controller": c,
-                       "metrics": options, "plugins": plugins, "laws": laws}
-
+    draws = _Draws(base, seed, uncertainty, disturbance)
     # Design errors surface now, not in a worker; the compiled kernels are loaded or
     # compiled here, judged by the study's whole work (gyroctl.warmup).
-    with warmup.planned({c: n_runs * work_estimate(base)[0] for c in controllers}):
-        for c in controllers:
-            build_closed_loop(base, c)
-
-    outcomes = _execute(tasks(), n_runs * len(controllers), executor, max_workers, progress)
-
-    runs = []
-    for record, outcome in zip(records, outcomes, strict=True):
-        if outcome["error"] is not None:
-            raise GyroctlError(f"run {record['run']} of the {record['controller']} "
-                               f"controller failed: {outcome['error']}")
-        runs.append({**record, "engine": outcome["engine"], "diverged": outcome["diverged"],
-                     "divergence": outcome["divergence"],
-                     "divergence_time": outcome["divergence_time"],
-                     "failure": outcome["failure"], "metrics": outcome["metrics"],
-                     "information": outcome.get("information")})
+    runner.prepare([(base, c) for c in controllers],
+                   {c: n_runs * work_estimate(base)[0] for c in controllers})
+    outcomes = runner.run_tasks(_mc_task, draws.tasks(n_runs, controllers, options),
+                                n_runs * len(controllers), executor=executor,
+                                workers=max_workers, field="max_workers", progress=progress)
+    runs = [_run_row(record, outcome)
+            for record, outcome in zip(draws.records, outcomes, strict=True)]
     reason = bound_reason(base)
     summary = {c: _summarise([r for r in runs if r["controller"] == c], reason)
                for c in controllers}
@@ -633,59 +445,99 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
                             disturbance=bool(disturbance), runs=runs, summary=summary)
 
 
-def _execute(tasks: Iterator[dict], n_tasks: int, executor: Executor | None,
-             max_workers: int | None, progress: Callable[[int, int], None] | None,
-             function: Callable[[dict], dict] = _run_task) -> list[dict]:
-    """Outcomes of ``function(task)`` for ``tasks``, in their order; the default pool is
-    created and shut down.
+def _check_workers(executor: object, max_workers: object, n_tasks: int) -> None:
+    runner.check_executor(executor)
+    if max_workers is not None:
+        if executor is not None:
+            raise ParameterError("max_workers", "sizes the default process pool only; "
+                                 "size the executor you pass yourself")
+        runner.resolve_workers(max_workers, n_tasks, "max_workers")  # refused now
 
-    Tasks are submitted lazily, a bounded number in flight at a time. Every study
-    that runs simulations in worker processes goes through here (``function`` a
-    module-level function of plain data).
-    """
-    own = executor is None
-    pool = _default_executor(max_workers, n_tasks) if own else executor
-    workers = getattr(pool, "_max_workers", None) or max_workers or _checks.cpu_count()
-    limit = max(1, _IN_FLIGHT_PER_WORKER * int(workers))
-    futures: dict[Future, int] = {}
-    outcomes: list[dict | None] = [None] * n_tasks
-    failed = True
-    try:
-        pending = enumerate(tasks)
-        exhausted = False
-        done = 0
-        while not exhausted or futures:
-            while not exhausted and len(futures) < limit:
-                item = next(pending, None)
-                if item is None:
-                    exhausted = True
-                    break
-                # Positional arguments only: some executors (Dask's) take keywords.
-                with _workers_ignore_sigint(own):
-                    futures[pool.submit(function, item[1])] = item[0]
-            if not futures:
-                break
-            finished, _ = wait(list(futures), return_when=FIRST_COMPLETED)
-            for future in finished:
-                outcomes[futures.pop(future)] = future.result()
-                done += 1
-                if progress is not None:
-                    progress(done, n_tasks)
-        failed = False
-    finally:
-        if own:
-            # The pool's own manager thread cancels the pending futures (shutdown's
-            # cancel_futures). Cancelling them here instead races with it: once a
-            # terminated worker breaks the pool, the manager thread sets an exception on
-            # every pending future, and on one cancelled from this thread that raises
-            # InvalidStateError, printed as a thread's traceback (issue 19).
-            if failed:
-                _end_workers(pool)  # type: ignore[arg-type]
-            pool.shutdown(wait=True, cancel_futures=True)
-        else:  # a user's executor: its workers are its own, only our futures are ours
-            for future in futures:
-                future.cancel()
-    return outcomes  # type: ignore[return-value]
+
+def _metric_options(t_final: float, window, bands, excitation_threshold) -> dict:
+    """The keyword options of every run's ``run_metrics``, checked."""
+    options = {"window": None if window is None
+               else _check_window(np.array([0.0, t_final]), window),
+               "bands": _check_bands(bands),
+               "excitation_threshold": _checks.nonnegative("excitation_threshold",
+                                                           excitation_threshold)}
+    if options["excitation_threshold"] > 1.0:
+        raise ParameterError("excitation_threshold", f"must be <= 1, got "
+                             f"{excitation_threshold!r}")
+    return options
+
+
+def _check_sources(scenario: Scenario, uncertainty: bool, disturbance: bool) -> None:
+    """Refuse to redraw a source the scenario does not have."""
+    if uncertainty and scenario.uncertainty.fraction == 0.0:
+        raise ParameterError("uncertainty.fraction", "is 0, so every drawn plant is the "
+                             "nominal one; set a fraction > 0 or pass uncertainty=False")
+    if disturbance and not scenario.disturbance.active:
+        raise ParameterError("disturbance.matched_std", "the scenario is undisturbed "
+                             "(matched_std = unmatched_std = 0), so there is nothing to "
+                             "draw; set one (the paper uses matched_std = 1.0) or pass "
+                             "disturbance=False")
+
+
+class _Draws:
+    """The runs' seeded scenarios, made as their tasks are submitted; the records of
+    the tasks made so far (run, controller, seeds) in ``records``."""
+
+    def __init__(self, base: Scenario, seed: int, uncertainty: bool, disturbance: bool):
+        self.base, self.seed = base, seed
+        self.uncertainty, self.disturbance = uncertainty, disturbance
+        self.nominal = base.plant.nondimensional()
+        self.records: list[dict] = []
+
+    def scenario(self, i: int) -> tuple[Scenario, int, int]:
+        """Run ``i``'s scenario and seeds; its drawn plant checked."""
+        u_seed, d_seed = run_seeds(self.seed, i)
+        overrides: dict[str, dict] = {}
+        if self.uncertainty:
+            overrides["uncertainty"] = {"enabled": True, "seed": u_seed}
+        if self.disturbance:
+            overrides["disturbance"] = {"seed": d_seed}
+        run = self.base.with_overrides(overrides) if overrides else self.base
+        try:
+            draw_true_plant(self.nominal, run.uncertainty)
+        except ParameterError as exc:
+            raise ParameterError("uncertainty", f"run {i} (seed {run.uncertainty.seed}) "
+                                 f"draws an invalid plant: {exc}; use a smaller "
+                                 "fraction") from None
+        return run, u_seed, d_seed
+
+    def tasks(self, n_runs: int, controllers: Sequence[str], options: dict
+              ) -> Iterator[dict]:
+        # Made as they are submitted, so that memory does not grow with the runs.
+        for i in range(n_runs):
+            run, u_seed, d_seed = self.scenario(i)
+            for c in controllers:
+                self.records.append({"run": i, "controller": c,
+                                     "uncertainty_seed": u_seed if self.uncertainty else None,
+                                     "disturbance_seed": d_seed if self.disturbance else None})
+            for c in controllers:
+                yield runner.make_task(run, c, metrics=options)
+
+
+def _run_row(record: dict, outcome: runner.Outcome) -> dict:
+    """The runs table's row of one task: its record and what the run gave."""
+    if outcome.error is not None:  # diverged, or the law raised: recorded
+        exc = outcome.error
+        diverged = outcome.diverged
+        got = {"engine": None, "diverged": diverged,
+               "divergence": str(exc) if diverged else None,
+               "divergence_time": float(exc.time) if diverged else None,  # type: ignore
+               "failure": None if diverged else str(exc), "metrics": None,
+               "information": None}
+        return {**record, **got}
+    got = outcome.value
+    if got["error"] is not None:
+        raise GyroctlError(f"run {record['run']} of the {record['controller']} "
+                           f"controller failed: {got['error']}")
+    return {**record, "engine": got["engine"], "diverged": got["diverged"],
+            "divergence": got["divergence"], "divergence_time": got["divergence_time"],
+            "failure": got["failure"], "metrics": got["metrics"],
+            "information": got.get("information")}
 
 
 def _summarise(runs: list[dict], reason: str | None = None) -> dict:

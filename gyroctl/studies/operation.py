@@ -38,8 +38,9 @@ from ..bandwidth import (
 )
 from ..config import Scenario
 from ..controllers import resolve_controllers
-from ..errors import ParameterError
+from ..errors import DivergenceError, LawError, ParameterError
 from ..settings import DEFAULT_MAX_EVALUATIONS, ENGINES
+from . import runner
 from .conditions import condition_overrides
 
 __all__ = ["RateBandwidth", "rate_bandwidth", "default_frequencies", "AllanStudy",
@@ -211,95 +212,18 @@ class RateBandwidth:
                 "engine": self.scenario.simulation.engine, "run_seconds": self.run_seconds}
 
 
-def _task(scenario: Scenario, **fields) -> dict:
-    """A worker's task: the scenario as plain data, the registered laws, ``fields``."""
-    from ..controllers import controller_names, get_controller, plugin_files
-
-    laws = tuple(get_controller(n) for n in controller_names())  # plug-ins included
-    return {"source": scenario.to_dict(), "name": scenario.name, "plugins": plugin_files(),
-            "laws": laws, **fields}
+def _recorded(outcomes: list[runner.Outcome]) -> list[dict]:
+    """The task functions' dicts, ``{"failure": why}`` for a run that diverged or whose
+    law raised: an outcome of the study, recorded, not the end of it."""
+    return [o.value if o.error is None else {"failure": str(o.error)} for o in outcomes]
 
 
-def _task_scenario(task: dict) -> Scenario:
-    from ..config import scenario_from_dict
-    from ..controllers import ensure_registered
-
-    ensure_registered(task["plugins"], task["laws"])  # a worker knows the parent's laws
-    return scenario_from_dict(task["source"], name=task["name"])
-
-
-def _run_outcome(run: Callable[[], dict]) -> dict:
-    """``run()``, or ``{"failure": why}`` when the run diverged or its law raised: an
-    outcome of the study, recorded, not the end of it."""
-    from ..errors import DivergenceError, LawError
-
-    try:
-        return run()
-    except (DivergenceError, LawError) as exc:
-        return {"failure": str(exc)}
-
-
-def _bandwidth_task(task: dict) -> dict:
+def _bandwidth_task(task: dict, report=None) -> dict:
     """One test frequency of one law, on a worker: plain data in and out."""
-    def run():
-        fit, seconds = _bandwidth_run(_task_scenario(task), task["law"], task["frequency"],
-                                      task["amplitude"], task["settle"])
-        return {"fit": fit, "seconds": seconds}
+    fit, seconds = _bandwidth_run(runner.task_scenario(task), task["law"], task["frequency"],
+                                  task["amplitude"], task["settle"])
+    return {"fit": fit, "seconds": seconds}
 
-    return _run_outcome(run)
-
-
-def _prepare_engines(tasks: list[dict]) -> None:
-    """Load or compile each law's compiled kernels here, judged by the study's whole
-    work (:mod:`gyroctl.warmup`), before any worker starts."""
-    from .. import warmup
-    from ..simulation import build_closed_loop, work_estimate
-
-    steps: dict[str, float] = {}
-    first: dict[str, Scenario] = {}
-    for task in tasks:
-        scenario = _task_scenario(task)
-        steps[task["law"]] = steps.get(task["law"], 0.0) + work_estimate(scenario)[0]
-        first.setdefault(task["law"], scenario)
-    with warmup.planned(steps):
-        for law, scenario in first.items():
-            if scenario.simulation.engine == "compiled":
-                loop = build_closed_loop(scenario, law)
-                if loop.sample_time and loop.compiled is not None and not scenario.rate.varies:
-                    _compile_sampled_walk(scenario, law)
-
-
-def _compile_sampled_walk(scenario: Scenario, law: str) -> None:
-    """Compile the sampled loop's walk for ``law`` here by a run of a few samples: numba
-    cannot cache it on disk (:mod:`gyroctl.sampled`), and forked workers inherit it."""
-    from ..simulation import simulate
-
-    Ts = scenario.controller.sample_time
-    simulate(scenario.with_overrides({"simulation": {"t_final": 8 * Ts, "n_points": 2}}), law)
-
-
-def _run_tasks(function, tasks: list[dict], workers: int | None, progress,
-               executor: Executor | None = None) -> list[dict]:
-    """``function`` over ``tasks``: in this process (``workers == 1``, or capped to 1), a
-    process pool of at most one worker per CPU and per task, or ``executor``'s workers."""
-    if workers is not None:
-        workers = _checks.worker_count("workers", workers, len(tasks))
-    _prepare_engines(tasks)
-    if workers == 1 and executor is None:
-        out = []
-        for i, task in enumerate(tasks):
-            out.append(function(task))
-            if progress is not None:
-                progress(i + 1, len(tasks))
-        return out
-    from .montecarlo import _execute
-
-    return _execute(iter(tasks), len(tasks), executor, workers, progress, function)
-
-
-def _workers(workers: int | None) -> int | None:
-    # The one rule for a worker count (capped again to the tasks in _run_tasks).
-    return None if workers is None else _checks.worker_count("workers", workers)
 
 
 def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
@@ -440,15 +364,17 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
                                "x0": scenario.reference.state(0.0).tolist(),
                                **({"engine": engine} if engine is not None else {})}
     base = scenario.with_overrides(overrides)
-    workers = _workers(workers)
+    workers = runner.check_workers(workers)
     if work is not None:
         runs = [_bandwidth_scenario(base, f, amplitude, settle) for f in freqs]
         work(len(laws) * sum(_work(run) for run, _, _ in runs),
              f"{len(laws) * len(freqs)} runs of "
              f"{sum(T for _, T, _ in runs) / len(freqs):.3g} time units on average")
-    tasks = [_task(base, law=law, frequency=f, amplitude=amplitude, settle=settle)
+    tasks = [runner.make_task(base, law, frequency=f, amplitude=amplitude, settle=settle)
              for law in laws for f in freqs]
-    outcomes = iter(_run_tasks(_bandwidth_task, tasks, workers, progress, executor))
+    outcomes = iter(_recorded(runner.run_tasks(_bandwidth_task, tasks, executor=executor,
+                                               workers=workers, progress=progress,
+                                               plan=True)))
     responses, bandwidth, fits, seconds, failures = {}, {}, {}, {}, {}
     for law in laws:
         fits[law], seconds[law] = [], 0.0
@@ -539,7 +465,7 @@ class AllanStudy:
         return out
 
 
-def _allan_task(task: dict) -> dict:
+def _allan_task(task: dict, report=None) -> dict:
     """One law's long run and its Allan deviation, floor and baseline, on a worker.
 
     A run that streams (:func:`gyroctl.sensing.streams`: the exact sampled loop) is
@@ -552,7 +478,7 @@ def _allan_task(task: dict) -> dict:
     from ..simulation import build_closed_loop, simulate
     from ..thermal import thermal_force
 
-    run = _task_scenario(task)
+    run = runner.task_scenario(task)
     w0, t0, T = run.plant.w0, task["transient"], run.simulation.t_final
     reason = floor_reason(run)
     start = time.perf_counter()
@@ -582,10 +508,12 @@ def _allan_task(task: dict) -> dict:
         rec.consume(r.t, r.X, r.u, r.estimates["omega_z"])
         return {"rec": rec, "truth": r.truth, "dt": float(r.t[1] - r.t[0])}
 
-    # One law's divergence or failure is an outcome: reported, the others go on.
-    outcome = _run_outcome(streamed if streams(run) else whole)
-    if "failure" in outcome:
-        return {**outcome, "seconds": time.perf_counter() - start}
+    # One law's divergence or failure is an outcome: reported, the others go on (caught
+    # here rather than by the runner, to report the run's time too).
+    try:
+        outcome = streamed() if streams(run) else whole()
+    except (DivergenceError, LawError) as exc:
+        return {"failure": str(exc), "seconds": time.perf_counter() - start}
     rec, truth, dt = outcome["rec"], outcome["truth"], outcome["dt"]
     seconds = time.perf_counter() - start
     truth_d = {k: float(getattr(truth, k)) for k in ("wx2", "dxx", "wxy", "dxy", "omega_z",
@@ -691,10 +619,10 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         "x0": scenario.reference.state(0.0).tolist(), **engine_kw}})
     if work is not None and not streamed:  # a streamed run has no solver steps
         work(len(laws) * _work(run), f"{len(laws)} run(s) of {T:g} time units")
-    tasks = [_task(run, law=law, transient=t0) for law in laws]
-    outcomes = dict(zip(laws, _run_tasks(_allan_task, tasks, _workers(workers), progress,
-                                      executor),
-                        strict=True))
+    tasks = [runner.make_task(run, law, transient=t0) for law in laws]
+    outcomes = dict(zip(laws, _recorded(runner.run_tasks(
+        _allan_task, tasks, executor=executor, workers=runner.check_workers(workers),
+        progress=progress, plan=True)), strict=True))
     done = {law: o for law, o in outcomes.items() if "failure" not in o}
     return AllanStudy(scenario=run, transient=t0,
                       results={law: o["result"] for law, o in done.items()},
@@ -773,13 +701,28 @@ class SampleTimeLimit:
 
 def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float
                      ) -> tuple[bool, str]:
-    from ..errors import DivergenceError, WorkBudgetError
+    """Whether ``law`` passes at sample time ``Ts``, and why (one task, in this process:
+    each sample time tried depends on the verdicts before it)."""
+    task = runner.make_task(scenario.with_overrides({"controller": {"sample_time": Ts}}),
+                            law, tolerance=tolerance)
+    (outcome,) = runner.run_tasks(_sampled_task, [task], workers=1)
+    if outcome.diverged:
+        return False, f"diverged: {outcome.error}"
+    if outcome.failed:  # the law raised: this sample time fails, the search goes on
+        return False, f"failed: {outcome.error}"
+    return outcome.value  # type: ignore[return-value]
+
+
+def _sampled_task(task: dict, report=None) -> tuple[bool, str]:
+    """The verdict of one sampled run: tracking kept and ``Omega_z`` identified."""
+    from ..errors import WorkBudgetError
     from ..metrics import relative_error
     from ..simulation import simulate
 
+    tolerance = task["tolerance"]
     try:
-        r = simulate(scenario.with_overrides({"controller": {"sample_time": Ts}}), law)
-    except (DivergenceError, WorkBudgetError) as exc:
+        r = simulate(runner.task_scenario(task), task["law"])
+    except WorkBudgetError as exc:
         return False, f"diverged: {exc}"
     e, reference = _tracking(r)
     if not e <= _TRACKING_FRACTION * reference:
