@@ -27,9 +27,9 @@ and the unit-variance held disturbance), the table of docs/identification.rst.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from gyroctl import PARAMETER_NAMES
@@ -38,7 +38,7 @@ from gyroctl.studies.conditions import CONDITIONS
 from gyroctl.studies.designsearch import (
     TARGET,
     candidate_from_section,
-    evaluate,
+    evaluate_all,
     pick,
     search_candidates,
     search_grids,
@@ -49,40 +49,28 @@ from gyroctl.studies.designsearch import (
 OPTIONS = {"engine": None, "scheduler": None}
 
 
-def _run(job):
-    preset, candidate, condition, t_final, engine = job
-    return evaluate(preset, candidate, condition=condition, t_final=t_final, engine=engine)
-
-
-def _pool(n_jobs):
+def _executor():
+    """The Dask cluster's executor with --scheduler; else none (a local pool of --jobs)."""
     if OPTIONS["scheduler"]:  # the runs go to the Dask cluster's workers
         from gyroctl.studies.cluster import scheduler_executor
 
         return scheduler_executor(OPTIONS["scheduler"])
-    return ProcessPoolExecutor(max_workers=n_jobs) if n_jobs > 1 else _Serial()
+    return contextlib.nullcontext(None)
 
 
 def run_all(jobs, n_jobs):
-    out = []
-    jobs = [job + (OPTIONS["engine"],) for job in jobs]
-    with _pool(n_jobs) as pool:
-        for i, ev in enumerate(pool.map(_run, jobs), 1):
-            out.append(ev)
-            print(f"  {i}/{len(jobs)} {ev.preset} {ev.condition} {ev.candidate.controller} "
-                  f"{ev.candidate.label}: {'meets' if ev.meets_target else 'misses'} "
-                  f"({ev.wall_time:.1f} s)", flush=True)
+    def progress(done, total):
+        print(f"  {done}/{total} runs done", end="\r", flush=True)
+
+    with _executor() as executor:
+        out = evaluate_all(jobs, engine=OPTIONS["engine"], executor=executor,
+                           workers=None if executor is not None else n_jobs,
+                           progress=progress)
+    for i, ev in enumerate(out, 1):
+        print(f"  {i}/{len(jobs)} {ev.preset} {ev.condition} {ev.candidate.controller} "
+              f"{ev.candidate.label}: {'meets' if ev.meets_target else 'misses'} "
+              f"({ev.wall_time:.1f} s)", flush=True)
     return out
-
-
-class _Serial:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def map(self, fn, items):
-        return map(fn, items)
 
 
 def _fmt(v, spec=".1e"):

@@ -491,7 +491,6 @@ def _cmd_compare(args) -> int:
 def _cmd_monte_carlo(args) -> int:
     import warnings
 
-    from ._checks import integer_text
     from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.studies import (
@@ -500,19 +499,10 @@ def _cmd_monte_carlo(args) -> int:
         monte_carlo_text,
         write_monte_carlo,
     )
-    from .studies.montecarlo import MAX_RUNS, monte_carlo
+    from .studies.montecarlo import monte_carlo
 
     _check_t_final(args)
-    # Read here, not by argparse's int(): the house message, never an OverflowError.
-    args.runs = integer_text("--runs", args.runs)
-    args.seed = integer_text("--seed", args.seed)
-    if args.runs < 1:
-        raise ParameterError("--runs", f"must be an integer >= 1, got {args.runs}")
-    if args.seed < 0:
-        raise ParameterError("--seed", f"must be an integer >= 0, got {args.seed}")
-    if args.runs > MAX_RUNS:
-        raise ParameterError("--runs", f"at most {MAX_RUNS:,} runs per controller, got "
-                             f"{args.runs}")
+    args.runs, args.seed = _runs_and_seed(args.runs, args.seed)
     args.workers = _workers(args.workers)
     scenario = _scenario(args)
     out = _out(args)
@@ -557,6 +547,24 @@ def _cmd_monte_carlo(args) -> int:
     sys.stdout.write(monte_carlo_text(mc))
     print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
+
+
+def _runs_and_seed(runs: str, seed: str) -> tuple[int, int]:
+    """``--runs`` and ``--seed`` of ``monte-carlo``, read here rather than by argparse's
+    ``int()``: the house message, never an ``OverflowError``."""
+    from ._checks import integer_text
+    from .errors import ParameterError
+    from .studies.montecarlo import MAX_RUNS
+
+    runs_n, seed_n = integer_text("--runs", runs), integer_text("--seed", seed)
+    if runs_n < 1:
+        raise ParameterError("--runs", f"must be an integer >= 1, got {runs_n}")
+    if seed_n < 0:
+        raise ParameterError("--seed", f"must be an integer >= 0, got {seed_n}")
+    if runs_n > MAX_RUNS:
+        raise ParameterError("--runs", f"at most {MAX_RUNS:,} runs per controller, got "
+                             f"{runs_n}")
+    return runs_n, seed_n
 
 
 def _redraw_hint(exc):

@@ -614,6 +614,15 @@ def _range_outcome(task: dict, report=None) -> dict:
 
 # ------------------------------------------------------------------ the study
 
+def _run(function, tasks: list[dict], executor: Executor | None, workers: int | None,
+         progress) -> list[dict]:
+    """The task functions' values (each records its own failed runs: the range search
+    goes on), on the study runner."""
+    return [o.result() for o in runner.run_tasks(function, tasks, executor=executor,
+                                                 workers=workers, progress=progress,
+                                                 plan=True)]
+
+
 def _temperature(scenario: Scenario, temperature: float | None) -> float:
     if temperature is None:  # the scenario's own, if it sets one
         t = scenario.disturbance.temperature
@@ -742,16 +751,10 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     def task(law: str, **fields) -> dict:
         return runner.make_task(rate_base, law, t_final=T, window_start=plan.settle, **fields)
 
-    def run(function, tasks: list[dict]) -> list[dict]:
-        # Each task function records its own failed runs (the range search goes on).
-        return [o.result() for o in runner.run_tasks(
-            function, tasks, executor=executor, workers=workers, progress=ticks.part(),
-            plan=True)]
-
     # 1. The range of each law.
     start = time.perf_counter()
-    outcomes = run(_range_outcome, [task(law, limit=limit, refine=plan.refine, baseline=True)
-                                    for law in laws])
+    outcomes = _run(_range_outcome, [task(law, limit=limit, refine=plan.refine, baseline=True)
+                                     for law in laws], executor, workers, ticks.part())
     ticks.finish(len(laws))
     ranges = {law: {"range_rad_s": o["range"], "limited_by": o["limited_by"],
                     "tried": o["tried"]} for law, o in zip(laws, outcomes, strict=True)}
@@ -772,7 +775,7 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
                                       t_final=plan.turn_on_t_final, window_start=0.0,
                                       record=True))
         owners.append((law, "on"))
-    outcomes = run(_rate_outcome, tasks)
+    outcomes = _run(_rate_outcome, tasks, executor, workers, ticks.part())
     ticks.finish(len(tasks))
     seconds["scale_factor_and_turn_on"] = time.perf_counter() - start
     scale_factor = {law: [] for law in laws}

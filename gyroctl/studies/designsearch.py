@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import time
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +40,7 @@ from ..errors import DivergenceError, ParameterError
 from ..metrics import LowExcitationWarning, run_metrics
 from ..plant import PARAMETER_NAMES
 from ..simulation import simulate
+from . import runner
 from .conditions import CONDITIONS, condition_overrides
 
 __all__ = [
@@ -58,6 +60,7 @@ __all__ = [
     "evaluate",
     "pick",
     "candidate_from_section",
+    "evaluate_all",
     "SEARCH_GRID",
     "QUICK_GRID",
     "search_grids",
@@ -438,6 +441,57 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
     return Evaluation(preset, condition, candidate, float(t_final), check_passed, rel,
                       settling, metrics.tracking_rms["norm"], metrics.control_peak["norm"],
                       wall)
+
+
+def evaluate_all(jobs: Iterable[tuple[str, Candidate, str, float]], *,
+                 engine: str | None = None, workers: int | None = 1,
+                 executor: Executor | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> list[Evaluation]:
+    """:func:`evaluate` of every job, on the study runner (:mod:`gyroctl.studies.runner`).
+
+    Parameters
+    ----------
+    jobs : iterable of (preset, candidate, condition, t_final)
+        The arguments of each :func:`evaluate`.
+    engine : str, optional
+        ``[simulation] engine`` of every run (default: the presets').
+    workers : int, optional
+        Worker processes (default 1: this process; None: one per CPU), capped to the
+        CPUs and to the jobs (the rule of every ``--workers``).
+    executor : concurrent.futures.Executor, optional
+        Run on it (a Dask client's ``get_executor()``) instead.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each job.
+
+    Returns
+    -------
+    list of Evaluation
+        In the order of ``jobs``, the same whatever the workers. A run that diverges,
+        or whose law raises, is recorded (``failure``), not raised.
+
+    Examples
+    --------
+    >>> from gyroctl.config import preset_dict
+    >>> c = candidate_from_section("adaptive", preset_dict("benchmark")["adaptive"])
+    >>> [ev.check_passed for ev in evaluate_all([("benchmark", c, "nominal", 0.5)])]
+    [True]
+    """
+    jobs = list(jobs)
+    tasks = [runner.make_task(None, candidate.controller, preset=preset, candidate=candidate,
+                              condition=condition, t_final=t_final, engine=engine)
+             for preset, candidate, condition, t_final in jobs]
+    outcomes = runner.run_tasks(_evaluate_task, tasks, executor=executor,
+                                workers=runner.check_workers(workers), progress=progress)
+    nan = float("nan")
+    return [o.value if o.error is None else  # the law raised: recorded as a failure
+            Evaluation(preset, condition, candidate, float(t_final), False, None, None, nan,
+                       nan, 0.0, str(o.error))
+            for (preset, candidate, condition, t_final), o in zip(jobs, outcomes, strict=True)]
+
+
+def _evaluate_task(task: dict, report=None) -> Evaluation:
+    return evaluate(task["preset"], task["candidate"], condition=task["condition"],
+                    t_final=task["t_final"], engine=task["engine"])
 
 
 def pick(evaluations: Sequence[Evaluation]) -> Evaluation | None:

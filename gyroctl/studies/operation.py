@@ -267,6 +267,33 @@ def _work(scenario: Scenario) -> float:
     return work_estimate(scenario)[0]
 
 
+def _test_frequencies(scenario: Scenario, frequencies_hz: Sequence[float] | None
+                      ) -> tuple[float, ...]:
+    """The bandwidth study's test frequencies (Hz): checked, sorted, within the periods
+    a run can resolve and afford."""
+    if frequencies_hz is None:
+        return default_frequencies(scenario)
+    freqs = tuple(_checks.array("frequencies_hz", frequencies_hz, ndim=1,
+                                finite_entries=True).tolist())
+    if not freqs or min(freqs) <= 0.0 or len(set(freqs)) != len(freqs):
+        raise ParameterError("frequencies_hz", f"expected distinct frequencies > 0 Hz, "
+                             f"got {_checks.show(list(freqs))}")
+    freqs = tuple(sorted(freqs))
+    w0 = scenario.plant.w0
+    slow, fast = w0 / freqs[0], w0 / freqs[-1]  # periods, time units
+    if slow > _LONGEST_PERIOD:
+        raise ParameterError("frequencies_hz", f"{freqs[0]:g} Hz has a period of "
+                             f"{slow:.3g} time units: its run would take more than "
+                             f"{_WINDOW_PERIODS + _SETTLE_PERIODS} x {_LONGEST_PERIOD:g}; "
+                             f"the lowest frequency allowed is {w0 / _LONGEST_PERIOD:.3g} Hz")
+    if fast < _SHORTEST_PERIOD:
+        raise ParameterError("frequencies_hz", f"{freqs[-1]:g} Hz has a period of "
+                             f"{fast:.3g} time units, below {_SHORTEST_PERIOD:g}: the "
+                             f"record cannot resolve it; the highest frequency allowed "
+                             f"is {w0 / _SHORTEST_PERIOD:.3g} Hz")
+    return freqs
+
+
 def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
                    frequencies_hz: Sequence[float] | None = None,
                    amplitude_rad_s: float | None = None, condition: str = "nominal",
@@ -333,27 +360,7 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
     _checks.instance("scenario", scenario, Scenario)
     laws = resolve_controllers(controllers, "controllers")
     engine = _engine(engine)
-    if frequencies_hz is None:
-        freqs = default_frequencies(scenario)
-    else:
-        freqs = tuple(_checks.array("frequencies_hz", frequencies_hz, ndim=1,
-                                    finite_entries=True).tolist())
-        if not freqs or min(freqs) <= 0.0 or len(set(freqs)) != len(freqs):
-            raise ParameterError("frequencies_hz", f"expected distinct frequencies > 0 Hz, "
-                                 f"got {_checks.show(list(freqs))}")
-        freqs = tuple(sorted(freqs))
-        w0 = scenario.plant.w0
-        slow, fast = w0 / freqs[0], w0 / freqs[-1]  # periods, time units
-        if slow > _LONGEST_PERIOD:
-            raise ParameterError("frequencies_hz", f"{freqs[0]:g} Hz has a period of "
-                                 f"{slow:.3g} time units: its run would take more than "
-                                 f"{_WINDOW_PERIODS + _SETTLE_PERIODS} x {_LONGEST_PERIOD:g}; "
-                                 f"the lowest frequency allowed is {w0 / _LONGEST_PERIOD:.3g} Hz")
-        if fast < _SHORTEST_PERIOD:
-            raise ParameterError("frequencies_hz", f"{freqs[-1]:g} Hz has a period of "
-                                 f"{fast:.3g} time units, below {_SHORTEST_PERIOD:g}: the "
-                                 f"record cannot resolve it; the highest frequency allowed "
-                                 f"is {w0 / _SHORTEST_PERIOD:.3g} Hz")
+    freqs = _test_frequencies(scenario, frequencies_hz)
     omega0 = scenario.plant.omega_z
     amplitude = (0.05 * abs(omega0) if omega0 != 0.0 else 1.0) if amplitude_rad_s is None \
         else _checks.positive("amplitude_rad_s", amplitude_rad_s)
