@@ -54,7 +54,7 @@ import numpy as np
 import gyroctl
 from gyroctl.compiled import direct_call
 from gyroctl.simulation import build_closed_loop, run_closed_loop
-from gyroctl.studies.montecarlo import start_method
+from gyroctl.studies.runner import start_method
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_engines import scenario_for, straightforward  # noqa: E402
@@ -206,7 +206,7 @@ def monte_carlo_rate(engine: str, n_runs: int, workers: int, controller: str = "
 
     The whole study, its pool's start-up and shut-down included. By default the
     study's own pool (``max_workers=workers``: what ``gyroctl monte-carlo --workers``
-    runs, started as ``montecarlo.start_method()`` says); ``start="spawn"`` times a
+    runs, started as ``runner.start_method()`` says); ``start="spawn"`` times a
     pool of freshly spawned interpreters instead (what a parent with threads gets).
     """
     s = _engine(scenario_for(f"{controller}-disturbed", 0.1, t_final), engine)

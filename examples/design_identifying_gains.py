@@ -27,7 +27,6 @@ and the unit-variance held disturbance), the table of docs/identification.rst.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 from pathlib import Path
@@ -44,25 +43,18 @@ from gyroctl.studies.designsearch import (
     search_grids,
     searchable_controllers,
 )
+from gyroctl.studies.runner import study_executor
 
 #: Set by main: the runs' [simulation] engine and the Dask scheduler (--engine, --scheduler).
 OPTIONS = {"engine": None, "scheduler": None}
-
-
-def _executor():
-    """The Dask cluster's executor with --scheduler; else none (a local pool of --jobs)."""
-    if OPTIONS["scheduler"]:  # the runs go to the Dask cluster's workers
-        from gyroctl.studies.cluster import scheduler_executor
-
-        return scheduler_executor(OPTIONS["scheduler"])
-    return contextlib.nullcontext(None)
 
 
 def run_all(jobs, n_jobs):
     def progress(done, total):
         print(f"  {done}/{total} runs done", end="\r", flush=True)
 
-    with _executor() as executor:
+    # With --scheduler the runs go to the Dask cluster's workers, else a pool of --jobs.
+    with study_executor(OPTIONS["scheduler"]) as executor:
         out = evaluate_all(jobs, engine=OPTIONS["engine"], executor=executor,
                            workers=None if executor is not None else n_jobs,
                            progress=progress)

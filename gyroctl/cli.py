@@ -773,13 +773,9 @@ def _scenario_only(args):
 
 def _study_executor(address):
     """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
-    if address is None:
-        import contextlib
+    from .studies.runner import study_executor
 
-        return contextlib.nullcontext(None)
-    from .studies.cluster import scheduler_executor
-
-    return scheduler_executor(address)
+    return study_executor(address)
 
 
 def _cmd_controllers(args) -> int:

@@ -73,7 +73,7 @@ def compare(old: Path, new: Path) -> int:
             y = (new / name).read_text().splitlines()
         except UnicodeDecodeError:
             continue
-        for i, (u, v) in enumerate(zip(x, y)):
+        for i, (u, v) in enumerate(zip(x, y, strict=False)):
             if u != v:
                 print(f"  line {i + 1}: {u.strip()[:100]!r} -> {v.strip()[:100]!r}")
                 break

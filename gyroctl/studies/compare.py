@@ -259,8 +259,8 @@ def compare(scenario: Scenario, conditions: Sequence[str] = CONDITIONS, *,
     baseline : bool
         Whether to add the least-squares rows (default True).
     executor : concurrent.futures.Executor, optional
-        Where the runs go (all submitted at once, used as given and not shut down):
-        a process pool, ``distributed.Client(...).get_executor()``
+        Where the runs go (:func:`gyroctl.studies.runner.run_tasks`; used as given
+        and not shut down): a process pool, ``distributed.Client(...).get_executor()``
         (:func:`gyroctl.studies.cluster.scheduler_executor`), ... Default: one after
         the other in this process. The numbers are the same either way; ``progress``
         is then called as each run finishes.

@@ -45,9 +45,9 @@ from ..metrics import _window as _check_window
 from ..simulation import simulate, work_estimate
 from ..uncertainty import draw_true_plant
 from . import runner
-from .runner import start_method, task_scenario
+from .runner import start_method, task_scenario  # noqa: F401  (start_method: its old home)
 
-__all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "start_method", "PERCENTILES"]
+__all__ = ["MonteCarloResult", "monte_carlo", "run_seeds", "PERCENTILES"]
 
 #: Percentiles of the summary (``numpy.percentile``, default linear method).
 PERCENTILES = (5.0, 50.0, 95.0)
@@ -343,7 +343,8 @@ def monte_carlo(scenario: Scenario, controllers: str | Sequence[str] = "all",
         Used as given and not shut down: a ``ThreadPoolExecutor``, a
         ``ProcessPoolExecutor``, ``distributed.Client(...).get_executor()``, ... Its
         workers must be able to import gyroctl. Default: a ``ProcessPoolExecutor``
-        of ``max_workers`` processes started as :func:`start_method` says (forked
+        of ``max_workers`` processes started as
+        :func:`~gyroctl.studies.runner.start_method` says (forked
         from a lone main thread on Linux, else spawned), shut down at the end; a
         script using it needs the ``if __name__ == "__main__":`` guard (for spawn).
     max_workers : int, optional

@@ -20,12 +20,12 @@ raises (:class:`~gyroctl.errors.LawError`) is an :class:`Outcome` of the study,
 recorded per task; any other error stops the study.
 
 **Where the tasks run.** On the executor passed in (a process or thread pool, a Dask
-cluster's :func:`~gyroctl.studies.cluster.scheduler_executor`, ...), used as given and
-not shut down. Otherwise ``workers`` (default one per CPU) is capped to the CPUs and
-to the tasks (:func:`gyroctl._checks.worker_count`, the rule of every ``--workers``):
-one worker runs the tasks in this process, in order; more make a process pool,
-forked or spawned as :func:`start_method` says, whose workers end with this process,
-ignore Ctrl-C (this process handles it) and know its plug-in laws. Tasks are made and
+cluster's from :func:`study_executor`, ...), used as given and not shut down.
+Otherwise ``workers`` (default one per CPU) is capped to the CPUs and to the tasks
+(``gyroctl._checks.worker_count``, the rule of every ``--workers``): one worker
+runs the tasks in this process, in order; more make a process pool, forked or
+spawned as :func:`start_method` says, whose workers end with this process, ignore
+Ctrl-C (this process handles it) and know its plug-in laws. Tasks are made and
 submitted as workers free up (a few in flight per worker), and their outcomes are
 kept by task index: the numbers are the same whatever the executor and the number of
 workers.
@@ -61,8 +61,8 @@ from ..errors import DivergenceError, GyroctlError, LawError, ParameterError
 from ..simulation import ClosedLoop, build_closed_loop, simulate, work_estimate
 
 __all__ = ["Outcome", "make_task", "task_scenario", "portable_laws", "simulate_task",
-           "run_tasks", "check_workers", "resolve_workers", "check_executor", "check_progress",
-           "start_method", "prepare", "prepare_tasks"]
+           "run_tasks", "study_executor", "check_workers", "resolve_workers",
+           "check_executor", "check_progress", "start_method", "prepare", "prepare_tasks"]
 
 # Tasks in flight per worker: enough to keep every worker busy, few enough that
 # memory does not grow with the number of runs (tasks are made as they are submitted).
@@ -243,6 +243,36 @@ def check_progress(progress: object, field: str = "progress") -> None:
     """
     if progress is not None and not callable(progress):
         raise ParameterError(field, f"expected a callable, got {progress!r}")
+
+
+def study_executor(address: str | None, field: str = "--scheduler"
+                   ) -> contextlib.AbstractContextManager[Executor | None]:
+    """Where a study's tasks go, for a scheduler ``address`` (``--scheduler``): the
+    executor of a Dask cluster (:func:`gyroctl.studies.cluster.scheduler_executor`), or
+    None (the runner's own choice, by ``workers``) without one.
+
+    Parameters
+    ----------
+    address : str or None
+        A Dask scheduler's address, ``tcp://HOST:8786``.
+    field : str
+        The option's name, for errors.
+
+    Returns
+    -------
+    context manager
+        Yielding the executor or None; the cluster's client is closed on exit.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`~gyroctl.studies.cluster.scheduler_executor` (on entering).
+    """
+    if address is None:
+        return contextlib.nullcontext(None)
+    from .cluster import scheduler_executor  # imports Dask's distributed only when asked
+
+    return scheduler_executor(address, field)
 
 
 def check_workers(workers: object, field: str = "workers") -> int | None:
