@@ -12,7 +12,7 @@ its ``source`` dict and ``name``, the ``law``, the plug-in files loaded so far
 law is loaded from its file instead, its module cannot be imported by name elsewhere),
 and the study's own fields. A *task function* is a module-level function
 ``function(task, report=None)``; before calling it, the runner makes the task's laws
-known where it runs (:func:`gyroctl.controllers.ensure_registered`), and
+known where it runs (:func:`gyroctl.controllers.registry.ensure_registered`), and
 :func:`task_scenario` rebuilds the scenario. ``report(t, T)``, passed only when the
 task runs in this process, may be called as the run advances. A run that diverges
 (:class:`~gyroctl.errors.DivergenceError`, a non-finite signal included) or whose law
@@ -50,7 +50,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 
@@ -110,7 +110,7 @@ class Outcome:
 
 def portable_laws(names: Iterable[str]) -> tuple:
     """The laws of ``names`` that travel with a task (by pickle): all but a plug-in
-    file's, which a worker loads from the file (:func:`gyroctl.controllers.plugin_files`).
+    file's, which a worker loads from the file (:func:`gyroctl.controllers.registry.plugin_files`).
 
     Parameters
     ----------
@@ -245,8 +245,9 @@ def check_progress(progress: object, field: str = "progress") -> None:
         raise ParameterError(field, f"expected a callable, got {progress!r}")
 
 
+@contextlib.contextmanager
 def study_executor(address: str | None, field: str = "--scheduler"
-                   ) -> contextlib.AbstractContextManager[Executor | None]:
+                   ) -> Iterator[Executor | None]:
     """Where a study's tasks go, for a scheduler ``address`` (``--scheduler``): the
     executor of a Dask cluster (:func:`gyroctl.studies.cluster.scheduler_executor`), or
     None (the runner's own choice, by ``workers``) without one.
@@ -258,21 +259,23 @@ def study_executor(address: str | None, field: str = "--scheduler"
     field : str
         The option's name, for errors.
 
-    Returns
-    -------
-    context manager
-        Yielding the executor or None; the cluster's client is closed on exit.
+    Yields
+    ------
+    concurrent.futures.Executor or None
+        The cluster's executor (its client is closed on exit), or None.
 
     Raises
     ------
     ParameterError
-        As :func:`~gyroctl.studies.cluster.scheduler_executor` (on entering).
+        As :func:`~gyroctl.studies.cluster.scheduler_executor`.
     """
     if address is None:
-        return contextlib.nullcontext(None)
+        yield None
+        return
     from .cluster import scheduler_executor  # imports Dask's distributed only when asked
 
-    return scheduler_executor(address, field)
+    with scheduler_executor(address, field) as executor:
+        yield executor
 
 
 def check_workers(workers: object, field: str = "workers") -> int | None:
