@@ -59,6 +59,7 @@ from ..config import Scenario, scenario_from_dict
 from ..controllers import ensure_registered, get_controller, plugin_files
 from ..errors import DivergenceError, GyroctlError, LawError, ParameterError
 from ..simulation import ClosedLoop, build_closed_loop, simulate, work_estimate
+from .cluster import scheduler_executor
 
 __all__ = ["Outcome", "make_task", "task_scenario", "portable_laws", "simulate_task",
            "run_tasks", "study_executor", "check_workers", "resolve_workers",
@@ -272,8 +273,6 @@ def study_executor(address: str | None, field: str = "--scheduler"
     if address is None:
         yield None
         return
-    from .cluster import scheduler_executor  # imports Dask's distributed only when asked
-
     with scheduler_executor(address, field) as executor:
         yield executor
 
