@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from gyroctl import PARAMETER_NAMES
@@ -38,51 +37,32 @@ from gyroctl.studies.conditions import CONDITIONS
 from gyroctl.studies.designsearch import (
     TARGET,
     candidate_from_section,
-    evaluate,
+    evaluate_all,
     pick,
     search_candidates,
     search_grids,
     searchable_controllers,
 )
+from gyroctl.studies.runner import study_executor
 
 #: Set by main: the runs' [simulation] engine and the Dask scheduler (--engine, --scheduler).
 OPTIONS = {"engine": None, "scheduler": None}
 
 
-def _run(job):
-    preset, candidate, condition, t_final, engine = job
-    return evaluate(preset, candidate, condition=condition, t_final=t_final, engine=engine)
-
-
-def _pool(n_jobs):
-    if OPTIONS["scheduler"]:  # the runs go to the Dask cluster's workers
-        from gyroctl.studies.cluster import scheduler_executor
-
-        return scheduler_executor(OPTIONS["scheduler"])
-    return ProcessPoolExecutor(max_workers=n_jobs) if n_jobs > 1 else _Serial()
-
-
 def run_all(jobs, n_jobs):
-    out = []
-    jobs = [job + (OPTIONS["engine"],) for job in jobs]
-    with _pool(n_jobs) as pool:
-        for i, ev in enumerate(pool.map(_run, jobs), 1):
-            out.append(ev)
-            print(f"  {i}/{len(jobs)} {ev.preset} {ev.condition} {ev.candidate.controller} "
-                  f"{ev.candidate.label}: {'meets' if ev.meets_target else 'misses'} "
-                  f"({ev.wall_time:.1f} s)", flush=True)
+    def progress(done, total):
+        print(f"  {done}/{total} runs done", end="\r", flush=True)
+
+    # With --scheduler the runs go to the Dask cluster's workers, else a pool of --jobs.
+    with study_executor(OPTIONS["scheduler"]) as executor:
+        out = evaluate_all(jobs, engine=OPTIONS["engine"], executor=executor,
+                           workers=None if executor is not None else n_jobs,
+                           progress=progress)
+    for i, ev in enumerate(out, 1):
+        print(f"  {i}/{len(jobs)} {ev.preset} {ev.condition} {ev.candidate.controller} "
+              f"{ev.candidate.label}: {'meets' if ev.meets_target else 'misses'} "
+              f"({ev.wall_time:.1f} s)", flush=True)
     return out
-
-
-class _Serial:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def map(self, fn, items):
-        return map(fn, items)
 
 
 def _fmt(v, spec=".1e"):

@@ -493,9 +493,7 @@ def _cmd_compare(args) -> int:
 
 def _cmd_monte_carlo(args) -> int:
     import warnings
-    from concurrent.futures import ThreadPoolExecutor
 
-    from ._checks import integer_text
     from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.studies import (
@@ -504,19 +502,10 @@ def _cmd_monte_carlo(args) -> int:
         monte_carlo_text,
         write_monte_carlo,
     )
-    from .studies.montecarlo import MAX_RUNS, monte_carlo
+    from .studies.montecarlo import monte_carlo
 
     _check_t_final(args)
-    # Read here, not by argparse's int(): the house message, never an OverflowError.
-    args.runs = integer_text("--runs", args.runs)
-    args.seed = integer_text("--seed", args.seed)
-    if args.runs < 1:
-        raise ParameterError("--runs", f"must be an integer >= 1, got {args.runs}")
-    if args.seed < 0:
-        raise ParameterError("--seed", f"must be an integer >= 0, got {args.seed}")
-    if args.runs > MAX_RUNS:
-        raise ParameterError("--runs", f"at most {MAX_RUNS:,} runs per controller, got "
-                             f"{args.runs}")
+    args.runs, args.seed = _runs_and_seed(args.runs, args.seed)
     args.workers = _workers(args.workers)
     scenario = _scenario(args)
     out = _out(args)
@@ -528,38 +517,24 @@ def _cmd_monte_carlo(args) -> int:
     if args.scheduler is not None and args.workers is not None:
         raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
                              "the cluster's workers run the study")
-    # One worker: the runs go in this process (a thread), without starting a pool.
-    executor = ThreadPoolExecutor(max_workers=1) if args.workers == 1 else None
-    cluster = _study_executor(args.scheduler)
-    try:
-        if args.scheduler is not None:
-            executor = cluster.__enter__()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            try:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            # One worker: the runs go in this process, without starting a pool.
+            with _study_executor(args.scheduler) as executor:
                 mc = monte_carlo(
                     scenario, controllers, args.runs, seed=args.seed,
                     uncertainty=args.vary in ("both", "uncertainty"),
                     disturbance=args.vary in ("both", "disturbance"), executor=executor,
-                    max_workers=None if executor is not None else args.workers,
+                    max_workers=args.workers,
                     progress=lambda done, total: progress.show(f"{done} / {total} runs"))
-            except ParameterError as exc:
-                if exc.field == "disturbance.matched_std":
-                    raise ParameterError(exc.field, "the scenario is undisturbed, so there "
-                                         "is nothing to redraw; set one in the config or "
-                                         "use --vary uncertainty") from None
-                if exc.field == "uncertainty.fraction":
-                    raise ParameterError(exc.field, "is 0, so every drawn plant is the "
-                                         "nominal one; set one in the config or use --vary "
-                                         "disturbance") from None
+        except ParameterError as exc:
+            hint = _redraw_hint(exc)
+            if hint is exc:
                 raise
-            finally:
-                progress.clear()
-    finally:
-        if args.scheduler is not None:
-            cluster.__exit__(None, None, None)
-        elif executor is not None:
-            executor.shutdown(wait=False, cancel_futures=True)
+            raise hint from None
+        finally:
+            progress.clear()
     _report_warnings(caught)
     for c in mc.controllers:
         n = mc.summary[c]["n_diverged"]
@@ -575,6 +550,37 @@ def _cmd_monte_carlo(args) -> int:
     sys.stdout.write(monte_carlo_text(mc))
     print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
+
+
+def _runs_and_seed(runs: str, seed: str) -> tuple[int, int]:
+    """``--runs`` and ``--seed`` of ``monte-carlo``, read here rather than by argparse's
+    ``int()``: the house message, never an ``OverflowError``."""
+    from ._checks import integer_text
+    from .errors import ParameterError
+    from .studies.montecarlo import MAX_RUNS
+
+    runs_n, seed_n = integer_text("--runs", runs), integer_text("--seed", seed)
+    if runs_n < 1:
+        raise ParameterError("--runs", f"must be an integer >= 1, got {runs_n}")
+    if seed_n < 0:
+        raise ParameterError("--seed", f"must be an integer >= 0, got {seed_n}")
+    if runs_n > MAX_RUNS:
+        raise ParameterError("--runs", f"at most {MAX_RUNS:,} runs per controller, got "
+                             f"{runs_n}")
+    return runs_n, seed_n
+
+
+def _redraw_hint(exc):
+    """A Monte Carlo study's refusal to redraw a source, with the option that avoids it."""
+    from .errors import ParameterError
+
+    if exc.field == "disturbance.matched_std":
+        return ParameterError(exc.field, "the scenario is undisturbed, so there is nothing "
+                              "to redraw; set one in the config or use --vary uncertainty")
+    if exc.field == "uncertainty.fraction":
+        return ParameterError(exc.field, "is 0, so every drawn plant is the nominal one; "
+                              "set one in the config or use --vary disturbance")
+    return exc
 
 
 def _frequencies(text: str | None) -> list[float] | None:
@@ -770,13 +776,9 @@ def _scenario_only(args):
 
 def _study_executor(address):
     """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
-    if address is None:
-        import contextlib
+    from .studies.runner import study_executor
 
-        return contextlib.nullcontext(None)
-    from .studies.cluster import scheduler_executor
-
-    return scheduler_executor(address)
+    return study_executor(address)
 
 
 def _cmd_controllers(args) -> int:
