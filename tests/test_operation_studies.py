@@ -67,6 +67,9 @@ def test_bandwidth_json_has_the_documented_shape(bandwidth_study):
     for rec in d.values():
         assert {"bandwidth_hz", "frequencies_hz", "gain", "phase_deg"} <= set(rec)
         assert rec["frequencies_hz"] == [10.0, 2000.0]
+    # The engine that ran, per law (the suite compiles first: GYROCTL_COMPILE=wait).
+    assert bandwidth_study.metadata()["engines"] == {"adaptive": "compiled",
+                                                     "sliding": "compiled"}
 
 
 def test_default_frequencies_span_the_drive_frequency():
@@ -129,6 +132,7 @@ def test_allan_study_on_a_short_noisy_run():
     assert d["arw_floor_deg_per_sqrt_h"] is None and d["arw_efficiency"] is None
     assert d["arw_floor_reason"].startswith("n/a: temperature = 0 K")
     assert d["least_squares"]["arw_efficiency"] is None
+    assert d["engine"] == study.engines["adaptive"] == "compiled"
 
 
 def test_physical_allan_reports_the_floor_of_its_own_record():

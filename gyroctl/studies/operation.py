@@ -167,6 +167,9 @@ class RateBandwidth:
     failures : dict of str to str
         Per law whose run at some frequency diverged or raised: why (the law is left
         out of ``responses``, ``bandwidth`` and ``fits``).
+    engines : dict of str to str
+        Per law: the engine its runs went on (:attr:`gyroctl.results.SimulationResult.engine`;
+        engines joined by ``+`` if its runs went on several).
     """
 
     scenario: Scenario
@@ -178,6 +181,7 @@ class RateBandwidth:
     fits: dict[str, list[SinusoidResponse]]
     run_seconds: dict[str, float] = field(default_factory=dict)
     failures: dict[str, str] = field(default_factory=dict)
+    engines: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """``{law: {bandwidth_hz, frequencies_hz, gain, phase_deg, ...}}`` (``bandwidth.json``).
@@ -209,7 +213,7 @@ class RateBandwidth:
         return {"scenario": self.scenario.name, "condition": self.condition,
                 "amplitude_rad_s": self.amplitude_rad_s,
                 "frequencies_hz": list(self.frequencies_hz),
-                "engine": self.scenario.simulation.engine, "run_seconds": self.run_seconds}
+                "engines": self.engines, "run_seconds": self.run_seconds}
 
 
 def _recorded(outcomes: list[runner.Outcome]) -> list[dict]:
@@ -220,14 +224,14 @@ def _recorded(outcomes: list[runner.Outcome]) -> list[dict]:
 
 def _bandwidth_task(task: dict, report=None) -> dict:
     """One test frequency of one law, on a worker: plain data in and out."""
-    fit, seconds = _bandwidth_run(runner.task_scenario(task), task["law"], task["frequency"],
-                                  task["amplitude"], task["settle"])
-    return {"fit": fit, "seconds": seconds}
+    fit, seconds, engine = _bandwidth_run(runner.task_scenario(task), task["law"],
+                                          task["frequency"], task["amplitude"], task["settle"])
+    return {"fit": fit, "seconds": seconds, "engine": engine}
 
 
 
 def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
-                   settle: float | None) -> tuple[SinusoidResponse, float]:
+                   settle: float | None) -> tuple[SinusoidResponse, float, str]:
     from ..simulation import simulate
 
     w0 = scenario.plant.w0
@@ -243,7 +247,7 @@ def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
             raise
         raise ParameterError("amplitude_rad_s", f"{amplitude:g} rad/s is too small a test "
                              f"sine to measure: the true rate {exc.message}") from None
-    return fit, seconds
+    return fit, seconds, r.engine
 
 
 def _bandwidth_scenario(scenario: Scenario, f_hz: float, amplitude: float,
@@ -382,9 +386,9 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
     outcomes = iter(_recorded(runner.run_tasks(_bandwidth_task, tasks, executor=executor,
                                                workers=workers, progress=progress,
                                                plan=True)))
-    responses, bandwidth, fits, seconds, failures = {}, {}, {}, {}, {}
+    responses, bandwidth, fits, seconds, failures, engines = {}, {}, {}, {}, {}, {}
     for law in laws:
-        fits[law], seconds[law] = [], 0.0
+        fits[law], seconds[law], ran = [], 0.0, set()
         for f in freqs:
             outcome = next(outcomes)
             if "failure" in outcome:
@@ -392,6 +396,9 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
                 continue
             fits[law].append(outcome["fit"])
             seconds[law] += outcome["seconds"]
+            ran.add(outcome["engine"])
+        if ran:
+            engines[law] = "+".join(sorted(ran))
         if law in failures:
             del fits[law]
             continue
@@ -401,7 +408,7 @@ def rate_bandwidth(scenario: Scenario, controllers: str | Sequence[str] = "all",
     return RateBandwidth(scenario=base, condition=condition, frequencies_hz=freqs,
                          amplitude_rad_s=amplitude, responses=responses,
                          bandwidth=bandwidth, fits=fits, run_seconds=seconds,
-                         failures=failures)
+                         failures=failures, engines=engines)
 
 
 #: Default horizon of the Allan-deviation runs (time units; 5 s at w0 = 1000 rad/s).
@@ -433,6 +440,8 @@ class AllanStudy:
         Per law: the least-squares baseline on the same record (``None``: too short).
     failures : dict of str to str
         Per law whose run diverged or raised: why (left out of the other fields).
+    engines : dict of str to str
+        Per law: the engine its run went on (``allan.json``'s ``engine``).
     """
 
     scenario: Scenario
@@ -443,6 +452,7 @@ class AllanStudy:
     floors: dict = field(default_factory=dict)
     baseline: dict = field(default_factory=dict)
     failures: dict[str, str] = field(default_factory=dict)
+    engines: dict[str, str] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """``{law: AllanResult.to_dict() + mean_error_rad_s + the floor's fields +
@@ -463,7 +473,8 @@ class AllanStudy:
                             "arw_efficiency": ls.efficiency,
                             "arw_efficiency_reason": ls.efficiency_reason,
                             "arw_how": ls.how},
-                        "run_seconds": self.run_seconds.get(law)}
+                        "run_seconds": self.run_seconds.get(law),
+                        "engine": self.engines.get(law)}
         for law, why in self.failures.items():
             out[law] = {"failure": why, "arw_deg_per_sqrt_h": None,
                         "arw_floor_deg_per_sqrt_h": None, "arw_efficiency": None,
@@ -505,7 +516,8 @@ def _allan_task(task: dict, report=None) -> dict:
         every = max(1, round(_ALLAN_DT / run.controller.sample_time))
         stream_sampled(loop, every, lambda t, X, z, y: rec.consume(t, X, y[:, iu],
                                                                    y[:, iw]))
-        return {"rec": rec, "truth": loop.truth, "dt": every * run.controller.sample_time}
+        return {"rec": rec, "truth": loop.truth, "dt": every * run.controller.sample_time,
+                "engine": loop.engine}
 
     def whole():
         r = simulate(run, task["law"])
@@ -513,7 +525,8 @@ def _allan_task(task: dict, report=None) -> dict:
                             None if reason else thermal_force(run, r.truth).psd,
                             ls_block(T - t0))
         rec.consume(r.t, r.X, r.u, r.estimates["omega_z"])
-        return {"rec": rec, "truth": r.truth, "dt": float(r.t[1] - r.t[0])}
+        return {"rec": rec, "truth": r.truth, "dt": float(r.t[1] - r.t[0]),
+                "engine": r.engine}
 
     # One law's divergence or failure is an outcome: reported, the others go on (caught
     # here rather than by the runner, to report the run's time too).
@@ -535,7 +548,7 @@ def _allan_task(task: dict, report=None) -> dict:
 
     res, law_floor, ls, bias = rec.results(dt, floor_of=floor_of)
     return {"result": res, "bias": bias, "seconds": seconds, "floor": law_floor,
-            "baseline": ls}
+            "baseline": ls, "engine": outcome["engine"]}
 
 
 def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
@@ -638,7 +651,8 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
                       floors={law: o["floor"] for law, o in done.items()},
                       baseline={law: o["baseline"] for law, o in done.items()},
                       failures={law: o["failure"] for law, o in outcomes.items()
-                                if "failure" in o})
+                                if "failure" in o},
+                      engines={law: o["engine"] for law, o in done.items()})
 
 
 @dataclass(frozen=True)
