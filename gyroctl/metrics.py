@@ -160,6 +160,19 @@ def _window(t: np.ndarray, window: object) -> tuple[float, float]:
     return a, b
 
 
+def _time_and_window(t: object, window: object, name: str = "t"
+                     ) -> tuple[np.ndarray, tuple[float, float]]:
+    """Checked times and ``window`` on them, :func:`default_window` when ``None``."""
+    t = _time(t, name)
+    return t, _window(t, default_window(t) if window is None else window)
+
+
+def _require_1d(t: np.ndarray, y: np.ndarray, name: str) -> None:
+    """Refuse a 2-D signal where one signal of ``t.size`` samples is expected."""
+    if y.ndim != 1:
+        raise ParameterError(name, f"expected shape ({t.size},), got shape {y.shape}")
+
+
 def _at(t: np.ndarray, y: np.ndarray, tq: float) -> np.ndarray:
     """``y`` at ``tq`` by linear interpolation (a sample itself when ``tq`` is one)."""
     j = int(np.searchsorted(t, tq))
@@ -326,8 +339,7 @@ def settling_time(t: object, y: object, target: float, tolerance: float) -> floa
     """
     t = _time(t)
     y = _signal(t, y)
-    if y.ndim != 1:
-        raise ParameterError("y", f"expected shape ({t.size},), got shape {y.shape}")
+    _require_1d(t, y, "y")
     target = _per_sample("target", target, t.size, _checks.finite)
     tolerance = _per_sample("tolerance", tolerance, t.size, _checks.nonnegative)
     outside = np.flatnonzero(np.abs(y - target) > tolerance)
@@ -345,6 +357,14 @@ def _per_sample(field: str, value: object, n: int, check) -> float | np.ndarray:
     if check is _checks.nonnegative and np.any(arr < 0.0):
         raise ParameterError(field, "entries must be >= 0")
     return arr
+
+
+def _settling_in_band(t: np.ndarray, estimate: np.ndarray, truth: np.ndarray,
+                      band: float) -> float | None:
+    """:func:`settling_time` into ``band * |truth|``; ``None`` where the truth is ever 0."""
+    if np.any(truth == 0.0):
+        return None
+    return settling_time(t, estimate, truth, band * np.abs(truth))
 
 
 def _final(truth: object) -> float:
@@ -382,10 +402,10 @@ def relative_error(estimate: float, truth: float) -> float | None:
     return None if truth == 0.0 else abs(estimate - truth) / abs(truth)
 
 
-def _tracking_columns(e: object) -> np.ndarray:
-    """``[e, ||e||]``: the columns of every tracking-error metric."""
-    e = np.asarray(e, dtype=float)
-    return np.column_stack([e, np.linalg.norm(e, axis=1)])
+def _with_norm(v: object) -> np.ndarray:
+    """``[v, ||v||]``: the columns of every tracking-error and control-effort metric."""
+    v = np.asarray(v, dtype=float)
+    return np.column_stack([v, np.linalg.norm(v, axis=1)])
 
 
 def rms_tracking_error(t: object, e: object, window: tuple[float, float] | None = None
@@ -416,9 +436,8 @@ def rms_tracking_error(t: object, e: object, window: tuple[float, float] | None 
     >>> round(rms_tracking_error(t, e), 12)
     5.0
     """
-    tt = _time(t)
-    win = _window(tt, default_window(tt) if window is None else window)
-    return float(rms(tt, _tracking_columns(e), win)[-1])
+    tt, win = _time_and_window(t, window)
+    return float(rms(tt, _with_norm(e), win)[-1])
 
 
 @dataclass(frozen=True, eq=False)
@@ -489,12 +508,9 @@ class Estimates:
             None for a zero truth or an estimate that never settles.
         """
         (band,) = _bands((band,))
-        out = {}
-        for p, v in self.values.items():
-            truth = np.asarray(self.truth[p], dtype=float)
-            out[p] = None if np.any(truth == 0.0) else settling_time(
-                self.t, np.asarray(v, float), truth, band * np.abs(truth))
-        return out
+        return {p: _settling_in_band(self.t, np.asarray(v, float),
+                                     np.asarray(self.truth[p], dtype=float), band)
+                for p, v in self.values.items()}
 
 
 def excitation_gram(t: object, X: object, window: tuple[float, float] | None = None
@@ -605,8 +621,7 @@ def excitation_ratio(t: object, X: object, window: tuple[float, float] | None = 
     >>> round(excitation_ratio(t, np.column_stack([np.sin(t), np.cos(t)]), (0, 2 * np.pi)), 6)
     1.0
     """
-    tt = _time(t)
-    win = _window(tt, default_window(tt) if window is None else window)
+    tt, win = _time_and_window(t, window)
     return _eigenvalue_ratio(excitation_eigenvalues(tt, X, win))[2]
 
 
@@ -828,8 +843,7 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
                  bands: Sequence[float], excitation_threshold: float,
                  warn: bool) -> RunMetrics:
     """:func:`run_metrics`; ``warn=False`` leaves the warning to the caller (thread-safe)."""
-    t = _time(result.t, "result.t")
-    win = _window(t, default_window(t) if window is None else window)
+    t, win = _time_and_window(result.t, window, "result.t")
     bands = _bands(bands)
     threshold = _checks.nonnegative("excitation_threshold", excitation_threshold)
     if threshold > 1.0:
@@ -838,8 +852,8 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
                              f"{threshold!r}")
     e = result.e
     u = result.u
-    e_all = _tracking_columns(e)
-    u_all = np.column_stack([u, np.linalg.norm(u, axis=1)])
+    e_all = _with_norm(e)
+    u_all = _with_norm(u)
     tracking_rms, tracking_max = rms(t, e_all, win), peak(t, e_all, win)
     control_rms, control_peak = rms(t, u_all, win), peak(t, u_all, win)
     tv = total_variation_rate(t, u, win)
@@ -852,13 +866,11 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
         est = np.asarray(result.estimates[p], dtype=float)
         final_error[p] = float(est[-1] - truth[p][-1])
         final_rel[p] = relative_error(float(est[-1]), float(truth[p][-1]))
-        zero = bool(np.any(truth[p] == 0.0))
-        if zero:
+        if np.any(truth[p] == 0.0):
             notes.append(f"{p}: the truth is 0, so relative bands and the relative error "
                          f"are undefined")
         for b in bands:
-            settling[b][p] = (None if zero
-                              else settling_time(t, est, truth[p], b * np.abs(truth[p])))
+            settling[b][p] = _settling_in_band(t, est, truth[p], b)
 
     if result.scenario.sensing.active:
         notes.append("tracking errors are of the true state; the controller saw it with "
@@ -1059,8 +1071,7 @@ def rate_tracking_error(t: object, estimate: object, truth: object,
     est = _signal(tt, estimate, "estimate")
     tru = _signal(tt, truth, "truth")
     for name, y in (("estimate", est), ("truth", tru)):
-        if y.ndim != 1:
-            raise ParameterError(name, f"expected shape ({tt.size},), got shape {y.shape}")
+        _require_1d(tt, y, name)
     win = _window(tt, window)
     e = est - tru
     return RateTracking(rms=float(rms(tt, e, win)), peak=float(peak(tt, e, win)),
