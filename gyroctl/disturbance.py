@@ -25,7 +25,7 @@ from .errors import HorizonError, ParameterError
 from .schema import Range, key
 
 __all__ = ["DISTURBANCE_KINDS", "DisturbanceSettings", "HeldDisturbance", "held_disturbance",
-           "interval_indices"]
+           "interval_indices", "interval_boundaries"]
 
 #: The kinds of disturbance ``[disturbance] kind`` may name.
 DISTURBANCE_KINDS = ("held", "white")
@@ -179,8 +179,8 @@ class HeldDisturbance:
         ndarray
             ``0, hold, 2 hold, ..., t_final``: the times at which the solver restarts.
         """
-        k = np.arange(1, self.n_holds) * self.hold
-        return np.concatenate([[0.0], k[k < t_final], [t_final]])
+        return np.concatenate([[0.0], interval_boundaries(self.hold, self.n_holds, t_final),
+                               [t_final]])
 
     def values(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``fm`` (n, 2) and ``fu`` (n, 4) at times ``t``.
@@ -226,6 +226,32 @@ def interval_indices(t, period: float, n: int) -> np.ndarray:
     k = np.rint(q)
     k = np.where(np.abs(q - k) <= 1e-9 * np.maximum(k, 1.0), k, np.floor(q))
     return np.clip(k, 0, n - 1).astype(int)
+
+
+def interval_boundaries(period: float, n: int, t_final: float) -> np.ndarray:
+    """The boundaries ``k period`` (``k = 1 .. n - 1``) of ``n`` held intervals before
+    ``t_final``: where a held sequence jumps, so where the solver restarts.
+
+    Parameters
+    ----------
+    period : float
+        The period.
+    n : int
+        Number of intervals.
+    t_final : float
+        Horizon (non-dimensional); boundaries at or after it are left out.
+
+    Returns
+    -------
+    ndarray
+
+    Examples
+    --------
+    >>> interval_boundaries(0.25, 4, 0.6)
+    array([0.25, 0.5 ])
+    """
+    k = np.arange(1, n) * period
+    return k[k < t_final]
 
 
 def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDisturbance:

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _checks
-from .disturbance import interval_indices
+from .disturbance import interval_boundaries, interval_indices
 from .errors import HorizonError, ParameterError
 from .schema import Range, key
 
@@ -347,8 +347,7 @@ class SensingNoise:
         -------
         ndarray
         """
-        k = np.arange(1, self.values.shape[0]) * self.sample_time
-        return k[k < t_final]
+        return interval_boundaries(self.sample_time, self.values.shape[0], t_final)
 
     def at(self, t) -> np.ndarray:
         """The noise at times ``t``, shape ``(n, 4)``.
