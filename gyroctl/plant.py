@@ -69,6 +69,12 @@ def _check_damping_stiffness(prefix: str, dxx, dyy, dxy, kxx, kyy, kxy, kname) -
         )
 
 
+def _coerce(params: object, prefix: str, check, names: tuple[str, ...]) -> None:
+    """Replace each field ``names`` of a frozen ``params`` by ``check(prefix + name, value)``."""
+    for name in names:
+        object.__setattr__(params, name, check(prefix + name, getattr(params, name)))
+
+
 @dataclass(frozen=True)
 class NondimensionalParameters:
     """Non-dimensional gyroscope parameters of eqs (3)-(4).
@@ -112,12 +118,9 @@ class NondimensionalParameters:
 
     def __post_init__(self) -> None:
         pre = "plant."
-        for name in ("dxx", "dyy"):
-            object.__setattr__(self, name, _checks.nonnegative(pre + name, getattr(self, name)))
-        for name in ("wx2", "wy2"):
-            object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
-        for name in ("dxy", "wxy", "omega_z"):
-            object.__setattr__(self, name, _checks.finite(pre + name, getattr(self, name)))
+        _coerce(self, pre, _checks.nonnegative, ("dxx", "dyy"))
+        _coerce(self, pre, _checks.positive, ("wx2", "wy2"))
+        _coerce(self, pre, _checks.finite, ("dxy", "wxy", "omega_z"))
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.wx2, self.wy2, self.wxy, ("wx2", "wy2", "wxy")
         )
@@ -249,12 +252,9 @@ class GyroParameters:
 
     def __post_init__(self) -> None:
         pre = "plant."
-        for name in ("m", "kxx", "kyy", "w0", "q0"):
-            object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
-        for name in ("dxx", "dyy"):
-            object.__setattr__(self, name, _checks.nonnegative(pre + name, getattr(self, name)))
-        for name in ("dxy", "kxy", "omega_z"):
-            object.__setattr__(self, name, _checks.finite(pre + name, getattr(self, name)))
+        _coerce(self, pre, _checks.positive, ("m", "kxx", "kyy", "w0", "q0"))
+        _coerce(self, pre, _checks.nonnegative, ("dxx", "dyy"))
+        _coerce(self, pre, _checks.finite, ("dxy", "kxy", "omega_z"))
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.kxx, self.kyy, self.kxy, ("kxx", "kyy", "kxy")
         )
