@@ -329,6 +329,14 @@ NO_BOUND = {
 BOUND_NOTE = "exact-state bound"
 
 
+def _disturbance_of(scenario: Scenario):
+    """``scenario.disturbance``, refusing what is not a scenario."""
+    d = getattr(scenario, "disturbance", None)
+    if d is None:
+        raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
+    return d
+
+
 def bound_reason(scenario: Scenario) -> str | None:
     """Why a scenario's runs have no finite information bound; ``None`` if they have one.
 
@@ -356,9 +364,7 @@ def bound_reason(scenario: Scenario) -> str | None:
     ...     "kind": "white", "matched_std": 0.0, "psd": 0.01, "hold": 0.01}})) is None
     True
     """
-    d = getattr(scenario, "disturbance", None)
-    if d is None:
-        raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
+    d = _disturbance_of(scenario)
     if not d.active:
         return NO_BOUND["undisturbed"]
     if d.unmatched_std > 0.0:
@@ -509,9 +515,7 @@ def floor_reason(scenario: Scenario) -> str | None:
     str or None
         A value of :data:`NO_FLOOR`, or ``None``.
     """
-    d = getattr(scenario, "disturbance", None)
-    if d is None:
-        raise ParameterError("scenario", f"expected a Scenario, got {type(scenario).__name__}")
+    d = _disturbance_of(scenario)
     if d.temperature <= 0.0:
         return NO_FLOOR["cold"]
     if scenario.rate.varies:
