@@ -98,6 +98,11 @@ def csv_cell(value: object) -> object:
     return value
 
 
+def _columns(rows: Sequence[dict], columns: Sequence[str] | None) -> list[str]:
+    """The column order of a table of records: ``columns``, else the first row's keys."""
+    return list(columns if columns is not None else (rows[0] if rows else []))
+
+
 def csv_text(rows: Sequence[dict], columns: Sequence[str] | None = None) -> str:
     """Rows of ``{column: value}`` as CSV text with a header line.
 
@@ -112,7 +117,7 @@ def csv_text(rows: Sequence[dict], columns: Sequence[str] | None = None) -> str:
     -------
     str
     """
-    columns = list(columns if columns is not None else (rows[0] if rows else []))
+    columns = _columns(rows, columns)
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
     writer.writeheader()
@@ -175,7 +180,7 @@ def markdown_records(rows: Sequence[dict], columns: Sequence[str] | None = None)
     -------
     list of str
     """
-    columns = list(columns if columns is not None else (rows[0] if rows else []))
+    columns = _columns(rows, columns)
     return markdown_table(columns, [[r.get(k) for k in columns] for r in rows])
 
 
