@@ -40,6 +40,12 @@ __all__ = [
     "allan_figure",
 ]
 
+#: The time axis' label of every figure of a run.
+_TIME = "time (non-dimensional)"
+#: The tracking-error panels: the column of ``e`` and its label.
+_TRACKING_PANELS = ((0, "e1 = x - xm"), (2, "e3 = y - ym"))
+
+
 def _title(result: SimulationResult) -> str:
     """The law's figure title ("adaptive control"), from the registry."""
     from ..controllers import get_controller
@@ -61,6 +67,17 @@ def _axes(ax, nrows: int = 1):
     return fig, np.atleast_1d(fig.subplots(nrows, 1, sharex=True))
 
 
+def _parameter_axes(ax):
+    """The given axes as 2x4, or a new figure of 2x4 shared-x axes (one per parameter)."""
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(11, 5), layout="tight")
+        return fig, fig.subplots(2, 4, sharex=True)
+    axes = np.asarray(ax).reshape(2, 4)
+    return axes[0, 0].figure, axes
+
+
 def plot_tracking_error(result: SimulationResult, ax=None):
     """Figs 4-5: tracking errors ``e1 = x - xm`` and ``e3 = y - ym`` (two axes).
 
@@ -80,7 +97,7 @@ def plot_tracking_error(result: SimulationResult, ax=None):
     """
     fig, axes = _axes(ax, 2)
     e = result.e
-    for a, i, label in zip(axes, (0, 2), ("e1 = x - xm", "e3 = y - ym"), strict=True):
+    for a, (i, label) in zip(axes, _TRACKING_PANELS, strict=True):
         a.plot(result.t, e[:, i], lw=0.8)
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
@@ -88,7 +105,7 @@ def plot_tracking_error(result: SimulationResult, ax=None):
     state = " (true state; the controller sees it with noise)" \
         if result.scenario.sensing.active else ""
     axes[0].set_title(f"Tracking error using {_title(result)}{state}")
-    axes[-1].set_xlabel("time (non-dimensional)")
+    axes[-1].set_xlabel(_TIME)
     return fig
 
 
@@ -116,7 +133,7 @@ def plot_omega_estimate(result: SimulationResult, ax=None):
     else:
         a.axhline(result.truth.omega_z, color="k", ls="--", lw=0.8, label="truth")
     a.set_ylabel("omega_z (non-dimensional)")
-    a.set_xlabel("time (non-dimensional)")
+    a.set_xlabel(_TIME)
     a.set_title(f"Adaptation of angular velocity using {_title(result)}")
     a.legend(loc="best")
     a.grid(True, alpha=0.3)
@@ -142,14 +159,7 @@ def plot_parameters(result: SimulationResult, ax=None):
     Figure
         The figure drawn on.
     """
-    if ax is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(11, 5), layout="tight")
-        axes = fig.subplots(2, 4, sharex=True)
-    else:
-        axes = np.asarray(ax).reshape(2, 4)
-        fig = axes[0, 0].figure
+    fig, axes = _parameter_axes(ax)
     if result.K is None:  # a law without K^T states: its seven estimates against the truth
         truth = result.true_values
         for a, p in zip(axes.ravel(), PARAMETER_NAMES, strict=False):
@@ -211,7 +221,7 @@ def plot_signals(result: SimulationResult, names, title: str, ax=None):
     for name in names:
         a.plot(result.t, result[name], lw=0.8, label=name)
     a.set_title(title)
-    a.set_xlabel("time (non-dimensional)")
+    a.set_xlabel(_TIME)
     a.legend(loc="best")
     a.grid(True, alpha=0.3)
     return fig
@@ -263,7 +273,7 @@ def plot_control_input(result: SimulationResult, ax=None):
         a.set_ylabel(INPUT_NAMES[i])
         a.grid(True, alpha=0.3)
     axes[0].set_title(f"Control input using {_title(result)}")
-    axes[-1].set_xlabel("time (non-dimensional)")
+    axes[-1].set_xlabel(_TIME)
     return fig
 
 
@@ -359,14 +369,14 @@ def plot_tracking_comparison(results: Sequence[SimulationResult], ax=None, *,
     """
     runs = _runs(results)
     fig, axes = _axes(ax, 2)
-    for a, i, label in zip(axes, (0, 2), ("e1 = x - xm", "e3 = y - ym"), strict=True):
+    for a, (i, label) in zip(axes, _TRACKING_PANELS, strict=True):
         for r in runs:
             a.plot(r.t, r.e[:, i], lw=0.8, label=r.controller)
         a.set_ylabel(label)
         a.grid(True, alpha=0.3)
     axes[0].legend(loc="best", fontsize="small")
     axes[0].set_title("Tracking error" + (f": {title}" if title else ""))
-    axes[-1].set_xlabel("time (non-dimensional)")
+    axes[-1].set_xlabel(_TIME)
     return fig
 
 
@@ -401,7 +411,7 @@ def plot_omega_comparison(results: Sequence[SimulationResult], ax=None, *,
     for value in sorted({r.truth.omega_z for r in runs}):
         a.axhline(value, color="k", ls="--", lw=0.8, label="truth")
     a.set_ylabel("omega_z (non-dimensional)")
-    a.set_xlabel("time (non-dimensional)")
+    a.set_xlabel(_TIME)
     a.set_title("Estimate of the angular velocity" + (f": {title}" if title else ""))
     a.legend(loc="best", fontsize="small")
     a.grid(True, alpha=0.3)
@@ -437,14 +447,7 @@ def plot_parameter_error_comparison(results: Sequence[SimulationResult], ax=None
         If ``results`` is empty.
     """
     runs = _runs(results)
-    if ax is None:
-        from matplotlib.figure import Figure
-
-        fig = Figure(figsize=(11, 5), layout="tight")
-        axes = fig.subplots(2, 4, sharex=True)
-    else:
-        axes = np.asarray(ax).reshape(2, 4)
-        fig = axes[0, 0].figure
+    fig, axes = _parameter_axes(ax)
     flat = axes.ravel()
     for a, p in zip(flat, PARAMETER_NAMES, strict=False):
         for r in runs:
