@@ -71,15 +71,20 @@ def _no_data(ax, text: str) -> None:
     ax.set_axis_off()
 
 
-def _allan_figure(sheet: Datasheet):
+def _no_data_figure(figsize: tuple[float, float], text: str):
+    """A figure of one blank axes saying ``text``: what stands for a study with no run."""
     from matplotlib.figure import Figure
 
+    fig = Figure(figsize=figsize, layout="tight")
+    _no_data(fig.subplots(), text)
+    return fig
+
+
+def _allan_figure(sheet: Datasheet):
     from .figures import allan_figure
 
     if not sheet.allan.results:
-        fig = Figure(figsize=(7, 4.5), layout="tight")
-        _no_data(fig.subplots(), "no Allan run completed")
-        return fig
+        return _no_data_figure((7, 4.5), "no Allan run completed")
     fig = allan_figure(sheet.allan.results, title=f"Allan deviation of the rate estimate "
                        f"({sheet.scenario.name}, {sheet.scenario.disturbance.temperature:g} K)")
     ax = fig.axes[0]
@@ -103,14 +108,10 @@ def _allan_figure(sheet: Datasheet):
 
 
 def _bode_figure(sheet: Datasheet):
-    from matplotlib.figure import Figure
-
     from .figures import bode_figure
 
     if not sheet.bandwidth.responses:
-        fig = Figure(figsize=(7, 6), layout="tight")
-        _no_data(fig.subplots(), "no bandwidth run completed")
-        return fig
+        return _no_data_figure((7, 6), "no bandwidth run completed")
     return bode_figure(sheet.bandwidth.responses, title=f"Rate estimate: frequency "
                        f"response ({sheet.scenario.name}, continuous law, noise off)")
 
