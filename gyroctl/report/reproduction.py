@@ -37,14 +37,10 @@ def reproduction_markdown(report: ReproductionReport) -> str:
     out += ["## Run settings", ""]
     out += markdown_table(["setting", "value"], [[k, v] for k, v in _settings_rows(report)])
     out += ["", "## Claims", ""]
-    out += markdown_table(["claim", "the paper claims", "we measured", "holds?"],
-                     [[str(i), f"{c.claim} ({c.source})", c.summary, c.verdict]
-                      for i, c in enumerate(report.claims, 1)])
+    out += markdown_table(_CLAIMS_HEADER, _claim_rows(report, "{}"))
     for i, c in enumerate(report.claims, 1):
-        out += ["", f"### {i}. {c.key}: {c.verdict}", "",
-                f"*{c.source}.* {markdown_escape(c.claim)}", "",
-                f"**Criterion.** {markdown_escape(c.criterion)}", "",
-                f"**Verdict.** {c.verdict}: {markdown_escape(c.reason)}", ""]
+        out += ["", f"### {i}. {c.key}: {c.verdict}", ""]
+        out += _claim_lines(c, markdown_escape, c.source)
         out += markdown_table(["quantity", "value"], _measured_rows(c.measured))
     return "\n".join(out) + "\n"
 
@@ -70,9 +66,7 @@ def reproduction_rst(report: ReproductionReport) -> str:
     out += rst_list_table(["setting", "value"], [[k, v] for k, v in _settings_rows(report)],
                           widths=(30, 70))
     out += _rst_section("Claims", "-")
-    out += rst_list_table(["claim", "the paper claims", "we measured", "holds?"],
-                          [[str(i), f"{c.claim} ({c.source})", c.summary,
-                            f"**{c.verdict}**"] for i, c in enumerate(report.claims, 1)],
+    out += rst_list_table(_CLAIMS_HEADER, _claim_rows(report, "**{}**"),
                           widths=(4, 38, 46, 12))
     out += ["Figures: the norm of the tracking error and the estimate of omega_z, both "
             "controllers overlaid, under both conditions.", "",
@@ -87,12 +81,26 @@ def reproduction_rst(report: ReproductionReport) -> str:
     out += _rst_section("The numbers behind each verdict", "-")
     for i, c in enumerate(report.claims, 1):
         out += _rst_section(f"{i}. {c.key}: {c.verdict}", "~")
-        out += [f"*{rst_escape(c.source)}.* {rst_escape(c.claim)}", "",
-                f"**Criterion.** {rst_escape(c.criterion)}", "",
-                f"**Verdict.** {c.verdict}: {rst_escape(c.reason)}", ""]
+        out += _claim_lines(c, rst_escape, rst_escape(c.source))
         out += rst_list_table(["quantity", "value"], _measured_rows(c.measured),
                               widths=(60, 40))
     return "\n".join(out).rstrip("\n") + "\n"
+
+
+_CLAIMS_HEADER = ["claim", "the paper claims", "we measured", "holds?"]
+
+
+def _claim_rows(report: ReproductionReport, verdict: str) -> list[list[str]]:
+    """The verdict table's rows, the verdict formatted by ``verdict`` (``"**{}**"``)."""
+    return [[str(i), f"{c.claim} ({c.source})", c.summary, verdict.format(c.verdict)]
+            for i, c in enumerate(report.claims, 1)]
+
+
+def _claim_lines(claim, escape, source: str) -> list[str]:
+    """A claim's paragraphs, ``source`` as given and the other texts by ``escape``."""
+    return [f"*{source}.* {escape(claim.claim)}", "",
+            f"**Criterion.** {escape(claim.criterion)}", "",
+            f"**Verdict.** {claim.verdict}: {escape(claim.reason)}", ""]
 
 
 def _command_note(version: str, rst: bool = False) -> str:
