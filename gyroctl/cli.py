@@ -58,18 +58,50 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
                    help="TOML scenario file; keys it sets override the preset")
 
 
-def _add_operation_options(p: argparse.ArgumentParser) -> None:
-    """The options ``bandwidth`` and ``allan`` share (after their own)."""
-    p.add_argument("--controller", default="all", metavar="NAMES",
-                   help="identification law(s) (default: all registered laws)")
-    p.add_argument("--engine", default="compiled", choices=("compiled", "fused",
-                                                             "interconnect", "scenario"),
-                   help="engine of the runs (default: compiled; 'scenario': its own)")
+# The options several commands share, each declared once (in each command's order).
+_LAWS_HELP = ("identification law(s): a registered name, a comma-separated list, 'all' "
+              "(default) or 'both' (the paper's two); see 'gyroctl controllers'")
+
+
+def _add_controller_option(p: argparse.ArgumentParser,
+                           text: str = "identification law(s) (default: all registered laws)"
+                           ) -> None:
+    p.add_argument("--controller", default="all", metavar="NAMES", help=text)
+
+
+def _add_t_final_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--t-final", type=float, metavar="T",
+                   help="horizon (non-dimensional), overriding [simulation] t_final")
+
+
+def _add_out_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+
+
+def _add_force_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
+
+def _add_workers_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", metavar="W",
                    help="worker processes (default: one per CPU, at most one per CPU and "
                    "per run; 1 runs in this process)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--force", action="store_true", help="overwrite existing outputs")
+
+
+def _add_scheduler_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
+
+
+def _add_operation_options(p: argparse.ArgumentParser) -> None:
+    """The options ``bandwidth`` and ``allan`` share (after their own)."""
+    _add_controller_option(p)
+    p.add_argument("--engine", default="compiled", choices=("compiled", "fused",
+                                                             "interconnect", "scenario"),
+                   help="engine of the runs (default: compiled; 'scenario': its own)")
+    _add_workers_option(p)
+    _add_out_option(p)
+    _add_force_option(p)
 
 
 def _parser() -> _Parser:
@@ -87,60 +119,46 @@ def _parser() -> _Parser:
     dc = sub.add_parser("design-check", help="eigenvalues, P, Q and the paper's conditions")
     _add_scenario_options(dc)
     dc.add_argument("--json", action="store_true", help="print one JSON object")
-    dc.add_argument("--controller", default="all", metavar="NAMES",
-                    help="the laws to design and check (default: all registered laws)")
+    _add_controller_option(dc, "the laws to design and check (default: all registered laws)")
 
     sm = sub.add_parser("simulate", help="simulate the closed loop(s), write data and figures")
     _add_scenario_options(sm)
-    sm.add_argument("--controller", default="all", metavar="NAMES",
-                    help="identification law(s): a registered name, a comma-separated list, "
-                    "'all' (default) or 'both' (the paper's two); see 'gyroctl controllers'")
-    sm.add_argument("--t-final", type=float, metavar="T",
-                    help="horizon (non-dimensional), overriding [simulation] t_final")
-    sm.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    _add_controller_option(sm, _LAWS_HELP)
+    _add_t_final_option(sm)
+    _add_out_option(sm)
     sm.add_argument("--no-plots", action="store_true", help="write data and summaries only")
-    sm.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    _add_force_option(sm)
 
     cp = sub.add_parser("compare", help="the identification laws under the paper's four "
                         "conditions, tabulated with a least-squares baseline")
     _add_scenario_options(cp)
-    cp.add_argument("--controller", default="all", metavar="NAMES",
-                    help="identification law(s): a registered name, a comma-separated list, "
-                    "'all' (default) or 'both' (the paper's two); see 'gyroctl controllers'")
+    _add_controller_option(cp, _LAWS_HELP)
     cp.add_argument("--scenarios", default=",".join(_CONDITIONS), metavar="LIST",
                     help="comma-separated conditions from " + ", ".join(_CONDITIONS)
                     + " (default: all four)")
-    cp.add_argument("--t-final", type=float, metavar="T",
-                    help="horizon (non-dimensional), overriding [simulation] t_final")
-    cp.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    _add_t_final_option(cp)
+    _add_out_option(cp)
     cp.add_argument("--no-plots", action="store_true", help="write the tables only")
-    cp.add_argument("--force", action="store_true", help="overwrite existing outputs")
-    cp.add_argument("--scheduler", metavar="ADDRESS",
-                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
+    _add_force_option(cp)
+    _add_scheduler_option(cp)
     cp.add_argument("--json", action="store_true",
                     help="print the JSON of comparison.json instead of the table")
 
     mc = sub.add_parser("monte-carlo", help="seeded Monte Carlo runs of the controllers, "
                         "summarised (median, 5th and 95th percentiles)")
     _add_scenario_options(mc)
-    mc.add_argument("--controller", default="all", metavar="NAMES",
-                    help="identification law(s): a registered name, a comma-separated list, "
-                    "'all' (default) or 'both' (the paper's two); see 'gyroctl controllers'")
+    _add_controller_option(mc, _LAWS_HELP)
     mc.add_argument("--runs", default="32", metavar="N",
                     help="runs per controller (default: 32)")
     mc.add_argument("--seed", default="0", metavar="S",
                     help="seed of the study (default: 0)")
     mc.add_argument("--vary", choices=["both", "uncertainty", "disturbance"], default="both",
                     help="what is redrawn per run (default: both)")
-    mc.add_argument("--workers", metavar="W",
-                    help="worker processes (default: one per CPU, at most one per CPU and "
-                    "per run; 1 runs in this process)")
-    mc.add_argument("--scheduler", metavar="ADDRESS",
-                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
-    mc.add_argument("--t-final", type=float, metavar="T",
-                    help="horizon (non-dimensional), overriding [simulation] t_final")
-    mc.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    mc.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    _add_workers_option(mc)
+    _add_scheduler_option(mc)
+    _add_t_final_option(mc)
+    _add_out_option(mc)
+    _add_force_option(mc)
 
     bw = sub.add_parser("bandwidth", help="the rate bandwidth of each law: its estimate's "
                         "response to a sinusoidal rate, a Bode plot and the -3 dB frequency")
@@ -181,17 +199,13 @@ def _parser() -> _Parser:
                         "(300 K, pick-off noise, a digital controller): range, scale factor, "
                         "bias, bandwidth, ARW, bias instability, noise density, turn-on, force")
     _add_scenario_options(ds)
-    ds.add_argument("--controller", default="all", metavar="NAMES",
-                    help="identification law(s) (default: all registered laws)")
+    _add_controller_option(ds)
     ds.add_argument("--quick", action="store_true",
                     help="fewer rates and shorter runs (CI, docs: about a minute)")
-    ds.add_argument("--workers", metavar="W",
-                    help="worker processes (default: one per CPU, at most one per CPU and "
-                    "per run; 1 runs in this process)")
-    ds.add_argument("--scheduler", metavar="ADDRESS",
-                    help="run on a Dask cluster: the scheduler's address (tcp://HOST:8786)")
-    ds.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    ds.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    _add_workers_option(ds)
+    _add_scheduler_option(ds)
+    _add_out_option(ds)
+    _add_force_option(ds)
 
     sub.add_parser("controllers", help="list the registered identification laws")
 
@@ -267,6 +281,17 @@ def _out(args):
     if args.out.strip() == "":  # Path("") is the current folder: never meant
         raise ParameterError("--out", "an empty folder name; give the output folder")
     return Path(args.out)
+
+
+def _study_out(args, files):
+    """``--out``, checked for the study's files ``files(out)`` before any run, and the
+    laws of ``--controller``."""
+    from .controllers import resolve_controllers
+    from .report.studies import check_outputs
+
+    out = _out(args)
+    check_outputs(out, files(out), args.force)
+    return out, resolve_controllers(args.controller, "--controller")
 
 
 def _scenario(args):
@@ -444,19 +469,17 @@ def _report_warnings(caught) -> None:
 def _cmd_compare(args) -> int:
     import warnings
 
-    from .controllers import resolve_controllers
-    from .report.studies import check_outputs, comparison_files, comparison_text, write_comparison
+    from .report.studies import comparison_files, comparison_text, write_comparison
     from .studies.compare import compare
     from .studies.conditions import CONDITIONS, parse_conditions
 
     _check_t_final(args)
     conditions = parse_conditions(args.scenarios, "--scenarios")
     scenario = _scenario(args)
-    out = _out(args)
     # Every condition's files, as write_comparison checks: a figure left by a study of
     # other conditions must stop us before the runs, not after.
-    check_outputs(out, comparison_files(out, CONDITIONS, plots=True), args.force)
-    controllers = resolve_controllers(args.controller, "--controller")
+    out, controllers = _study_out(
+        args, lambda out: comparison_files(out, CONDITIONS, plots=True))
     if not _judge_work(args, scenario, len(conditions) * len(controllers)):
         _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("compare")
@@ -494,10 +517,8 @@ def _cmd_compare(args) -> int:
 def _cmd_monte_carlo(args) -> int:
     import warnings
 
-    from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.studies import (
-        check_outputs,
         monte_carlo_files,
         monte_carlo_text,
         write_monte_carlo,
@@ -508,9 +529,7 @@ def _cmd_monte_carlo(args) -> int:
     args.runs, args.seed = _runs_and_seed(args.runs, args.seed)
     args.workers = _workers(args.workers)
     scenario = _scenario(args)
-    out = _out(args)
-    check_outputs(out, monte_carlo_files(out), args.force)
-    controllers = resolve_controllers(args.controller, "--controller")
+    out, controllers = _study_out(args, monte_carlo_files)
     if not _judge_work(args, scenario, args.runs * len(controllers), "--runs"):
         _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("monte-carlo")
@@ -601,17 +620,13 @@ def _frequencies(text: str | None) -> list[float] | None:
 def _cmd_bandwidth(args) -> int:
     import time
 
-    from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.operation import bandwidth_files, bandwidth_text, write_bandwidth
-    from .report.studies import check_outputs
     from .studies.operation import rate_bandwidth
 
     workers = _workers(args.workers)
     scenario = _scenario_only(args)
-    out = _out(args)
-    check_outputs(out, bandwidth_files(out), args.force)
-    controllers = resolve_controllers(args.controller, "--controller")
+    out, controllers = _study_out(args, bandwidth_files)
     progress = _StudyProgress("bandwidth")
     start = time.perf_counter()
     try:
@@ -648,10 +663,8 @@ def _cmd_allan(args) -> int:
         physical_overrides,
     )
     from .config import load_scenario, scenario_data
-    from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.operation import allan_files, allan_text, write_allan
-    from .report.studies import check_outputs
     from .studies.operation import DEFAULT_ALLAN_T_FINAL, allan_study, horizon_overrides
 
     if args.t_final is not None:
@@ -689,9 +702,7 @@ def _cmd_allan(args) -> int:
         exc = _horizon_blame(exc, "--t-final", shown)
         raise _as_option(exc, {"temperature": "--temperature",
                                "sample_time": "--sample-time"}) from None
-    out = _out(args)
-    check_outputs(out, allan_files(out), args.force)
-    controllers = resolve_controllers(args.controller, "--controller")
+    out, controllers = _study_out(args, allan_files)
     progress = _StudyProgress("allan")
     start = time.perf_counter()
     try:
@@ -717,10 +728,8 @@ def _cmd_datasheet(args) -> int:
     import shlex
     import time
 
-    from .controllers import resolve_controllers
     from .errors import ParameterError
     from .report.datasheet import datasheet_files, datasheet_text, write_datasheet
-    from .report.studies import check_outputs
     from .simulation import check_work
     from .studies.datasheet import datasheet
 
@@ -729,9 +738,7 @@ def _cmd_datasheet(args) -> int:
         raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
                              "the cluster's workers run the study")
     scenario = _scenario_only(args)
-    out = _out(args)
-    check_outputs(out, datasheet_files(out), args.force)
-    controllers = resolve_controllers(args.controller, "--controller")
+    out, controllers = _study_out(args, datasheet_files)
     progress = _StudyProgress("datasheet")
     command = " ".join(["gyroctl", *(f"--plugin {shlex.quote(p)}" for p in args.plugin),
                         "datasheet", "--preset", shlex.quote(args.preset),
