@@ -294,6 +294,16 @@ def _study_out(args, files):
     return out, resolve_controllers(args.controller, "--controller")
 
 
+def _study_done(text: str, runs: int, start: float, written, out) -> int:
+    """Print a study's table, then its runs, their time since ``start`` and what it wrote."""
+    import time
+
+    sys.stdout.write(text)
+    print(f"{runs} runs in {time.perf_counter() - start:.1f} s; wrote {len(written)} files to "
+          f"{out}/")
+    return EXIT_OK
+
+
 def _scenario(args):
     from .config import load_scenario
     from .errors import ParameterError
@@ -645,10 +655,8 @@ def _cmd_bandwidth(args) -> int:
     finally:
         progress.clear()
     written = write_bandwidth(out, study, force=args.force)
-    sys.stdout.write(bandwidth_text(study))
-    print(f"{len(controllers) * len(study.frequencies_hz)} runs in "
-          f"{time.perf_counter() - start:.1f} s; wrote {len(written)} files to {out}/")
-    return EXIT_OK
+    return _study_done(bandwidth_text(study), len(controllers) * len(study.frequencies_hz),
+                       start, written, out)
 
 
 def _cmd_allan(args) -> int:
@@ -718,10 +726,7 @@ def _cmd_allan(args) -> int:
     finally:
         progress.clear()
     written = write_allan(out, study, force=args.force)
-    sys.stdout.write(allan_text(study))
-    print(f"{len(controllers)} runs in {time.perf_counter() - start:.1f} s; wrote "
-          f"{len(written)} files to {out}/")
-    return EXIT_OK
+    return _study_done(allan_text(study), len(controllers), start, written, out)
 
 
 def _cmd_datasheet(args) -> int:
