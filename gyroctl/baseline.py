@@ -298,13 +298,11 @@ class RecursiveEstimate:
         >>> rls.settling_time(r.truth)["omega_z"] < 1.0
         True
         """
-        from .metrics import settling_time
+        from .metrics import relative_settling_time
 
         rtol = _checks.positive("rtol", rtol)
         truth_d = _truth_dict(truth)
-        return {name: None if truth_d[name] == 0.0 else
-                settling_time(self.t, self.estimates[name], truth_d[name],
-                              rtol * abs(truth_d[name]))
+        return {name: relative_settling_time(self.t, self.estimates[name], truth_d[name], rtol)
                 for name in PARAMETER_NAMES}
 
     def to_estimates(self, truth: NondimensionalParameters | Mapping[str, float]):

@@ -43,6 +43,7 @@ __all__ = [
     "rms",
     "run_metrics",
     "settling_time",
+    "relative_settling_time",
     "total_variation_rate",
 ]
 
@@ -359,10 +360,44 @@ def _per_sample(field: str, value: object, n: int, check) -> float | np.ndarray:
     return arr
 
 
-def _settling_in_band(t: np.ndarray, estimate: np.ndarray, truth: np.ndarray,
-                      band: float) -> float | None:
-    """:func:`settling_time` into ``band * |truth|``; ``None`` where the truth is ever 0."""
-    if np.any(truth == 0.0):
+def relative_settling_time(t: object, estimate: object, truth: object, band: float
+                           ) -> float | None:
+    """:func:`settling_time` of an estimate into the relative band ``band * |truth|``.
+
+    The one rule of every estimator's settling time (:meth:`Estimates.settling_times`,
+    :func:`run_metrics`, :meth:`gyroctl.baseline.RecursiveEstimate.settling_time`).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times.
+    estimate : array_like, shape (n,)
+        The estimate over time.
+    truth : float or array_like, shape (n,)
+        The true value, or its value at each sample.
+    band : float
+        Relative half-width of the band, ``> 0``.
+
+    Returns
+    -------
+    float or None
+        As :func:`settling_time`; ``None`` also when the truth is 0 at any sample
+        (a relative band is then undefined).
+
+    Raises
+    ------
+    ParameterError
+        For bad times, samples or truth, or ``band <= 0``.
+
+    Examples
+    --------
+    >>> relative_settling_time([0.0, 1.0, 2.0], [2.0, 1.05, 0.98], 1.0, 0.1)
+    1.0
+    >>> relative_settling_time([0.0, 1.0], [1.0, 1.0], 0.0, 0.1) is None
+    True
+    """
+    band = _checks.positive("band", band)
+    if np.any(np.asarray(truth) == 0.0):
         return None
     return settling_time(t, estimate, truth, band * np.abs(truth))
 
@@ -508,7 +543,7 @@ class Estimates:
             None for a zero truth or an estimate that never settles.
         """
         (band,) = _bands((band,))
-        return {p: _settling_in_band(self.t, np.asarray(v, float),
+        return {p: relative_settling_time(self.t, np.asarray(v, float),
                                      np.asarray(self.truth[p], dtype=float), band)
                 for p, v in self.values.items()}
 
@@ -870,7 +905,7 @@ def _run_metrics(result: SimulationResult, *, window: tuple[float, float] | None
             notes.append(f"{p}: the truth is 0, so relative bands and the relative error "
                          f"are undefined")
         for b in bands:
-            settling[b][p] = _settling_in_band(t, est, truth[p], b)
+            settling[b][p] = relative_settling_time(t, est, truth[p], b)
 
     if result.scenario.sensing.active:
         notes.append("tracking errors are of the true state; the controller saw it with "
