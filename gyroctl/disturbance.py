@@ -229,7 +229,7 @@ def interval_indices(t, period: float, n: int) -> np.ndarray:
 
 
 def interval_boundaries(period: float, n: int, t_final: float) -> np.ndarray:
-    """The boundaries ``k period`` (``k = 1 .. n - 1``) of ``n`` held intervals before
+    """The boundaries ``k period`` (``0 < k < n``) of ``n`` held intervals before
     ``t_final``: where a held sequence jumps, so where the solver restarts.
 
     Parameters
