@@ -219,11 +219,10 @@ def _cmd_design_check(args) -> int:
     from ._checks import json_text
     from .check import check_design
     from .config import load_scenario
-    from .controllers import resolve_controllers
     from .report.check import design_text
 
     scenario = load_scenario(args.preset, args.config)
-    report = check_design(scenario, resolve_controllers(args.controller, "--controller"))
+    report = check_design(scenario, _law_names(args))
     if args.json:
         print(json_text(report.to_dict()))  # non-finite numbers as null, flagged
     else:
@@ -286,12 +285,11 @@ def _out(args):
 def _study_out(args, files):
     """``--out``, checked for the study's files ``files(out)`` before any run, and the
     laws of ``--controller``."""
-    from .controllers import resolve_controllers
     from .report.studies import check_outputs
 
     out = _out(args)
     check_outputs(out, files(out), args.force)
-    return out, resolve_controllers(args.controller, "--controller")
+    return out, _law_names(args)
 
 
 def _study_done(text: str, runs: int, start: float, written, out) -> int:
@@ -336,14 +334,13 @@ def _cmd_simulate(args) -> int:
     from .blocks import NumericalJacobianWarning
     from .check import check_design
     from .compiled import NotCompiledWarning
-    from .controllers import resolve_controllers
     from .report.files import check_writable, write_outputs
     from .simulation import build_closed_loop, long_run_warning, run_closed_loop
     from .warmup import overlapped
 
     _check_t_final(args)
     scenario = _scenario(args)
-    controllers = list(resolve_controllers(args.controller, "--controller"))
+    controllers = list(_law_names(args))
     out = _out(args)
     check_writable(out, controllers, not args.no_plots, args.force)
     # Built once, before any long run, so design errors surface first. A law compiled
@@ -429,10 +426,11 @@ def _judge_work(args, scenario, runs: int, count_option: str | None = None) -> b
     return message is not None
 
 
-def _law_names(args) -> list[str]:
+def _law_names(args) -> tuple[str, ...]:
+    """The laws ``--controller`` names (``all``, one name or a comma-separated list)."""
     from .controllers import resolve_controllers
 
-    return list(resolve_controllers(args.controller, "--controller"))
+    return resolve_controllers(args.controller, "--controller")
 
 
 def _work_check(option: str):
