@@ -541,9 +541,7 @@ def _cmd_monte_carlo(args) -> int:
     if not _judge_work(args, scenario, args.runs * len(controllers), "--runs"):
         _warn_long_runs(scenario, controllers)
     progress = _StudyProgress("monte-carlo")
-    if args.scheduler is not None and args.workers is not None:
-        raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
-                             "the cluster's workers run the study")
+    _refuse_workers_with_scheduler(args.workers, args.scheduler)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -737,9 +735,7 @@ def _cmd_datasheet(args) -> int:
     from .studies.datasheet import datasheet
 
     workers = _workers(args.workers)
-    if args.scheduler is not None and workers is not None:
-        raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
-                             "the cluster's workers run the study")
+    _refuse_workers_with_scheduler(workers, args.scheduler)
     scenario = _scenario_only(args)
     out, controllers = _study_out(args, datasheet_files)
     progress = _StudyProgress("datasheet")
@@ -782,6 +778,15 @@ def _scenario_only(args):
     from .config import load_scenario
 
     return load_scenario(args.preset, args.config)
+
+
+def _refuse_workers_with_scheduler(workers: int | None, scheduler: str | None) -> None:
+    """``--workers`` sizes the local pool: it has no meaning with ``--scheduler``."""
+    from .errors import ParameterError
+
+    if scheduler is not None and workers is not None:
+        raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
+                             "the cluster's workers run the study")
 
 
 def _study_executor(address):
