@@ -1,15 +1,20 @@
 """The registry of identification laws.
 
-The built-in laws register themselves when :mod:`gyroctl.controllers` is imported;
-third-party laws register with :func:`register_controller`, or are found through
-the entry-point group ``gyroctl.controllers`` (the packaging convention for
-plug-ins: ``[project.entry-points."gyroctl.controllers"] mylaw = "mypkg:MyLaw"``,
-loaded on the first look-up), or are loaded from a Python file with
-:func:`load_plugin` (``gyroctl --plugin FILE``).
+The built-in laws are listed once, in :data:`BUILT_IN_LAWS` (name to
+``"module:Class"``, the form of an entry point), and each is imported on its first
+look-up by :func:`get_controller`: listing the names (:func:`controller_names`,
+``gyroctl presets``) imports no law. Third-party laws register with
+:func:`register_controller`, or are found through the entry-point group
+``gyroctl.controllers`` (the packaging convention for plug-ins:
+``[project.entry-points."gyroctl.controllers"] mylaw = "mypkg:MyLaw"``, loaded on the
+first look-up), or are loaded from a Python file with :func:`load_plugin`
+(``gyroctl --plugin FILE``). Every law is checked against the contract of
+:class:`~gyroctl.controllers.base.Controller` when it is registered or loaded.
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import re
 import sys
@@ -19,14 +24,26 @@ from pathlib import Path
 from ..errors import ParameterError
 from .base import Controller
 
-__all__ = ["ENTRY_POINT_GROUP", "register_controller", "unregister_controller",
-           "get_controller", "controller_names", "resolve_controllers", "load_plugin",
+__all__ = ["ENTRY_POINT_GROUP", "BUILT_IN_LAWS", "BUILT_IN", "register_controller",
+           "unregister_controller", "get_controller", "controller_names",
+           "resolve_controllers", "load_plugin",
            "plugin_files", "ensure_registered"]
 
 #: Entry-point group through which installed packages provide laws.
 ENTRY_POINT_GROUP = "gyroctl.controllers"
 
-_REGISTRY: dict[str, Controller] = {}
+#: The built-in laws, in the order they are listed and run: name -> ``"module:Class"``
+#: (an entry point's form), each imported on its first look-up.
+BUILT_IN_LAWS: dict[str, str] = {
+    "adaptive": "gyroctl.controllers.adaptive:AdaptiveController",
+    "sliding": "gyroctl.controllers.sliding:SlidingController",
+    "composite": "gyroctl.controllers.composite:CompositeController",
+}
+#: The built-in laws' names, which a plug-in may not replace.
+BUILT_IN = tuple(BUILT_IN_LAWS)
+
+# name -> the registered law, or the "module:Class" of a built-in not imported yet.
+_REGISTRY: dict[str, Controller | str] = dict(BUILT_IN_LAWS)
 _PLUGIN_FILES: list[str] = []
 _ENTRY_POINTS_LOADED = [False]
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -38,8 +55,6 @@ _RESERVED = {"all", "both", "plant", "reference", "simulation", "disturbance",
              "x", "x_dot", "y", "y_dot", "xm", "xm_dot", "ym", "ym_dot", "ux", "uy",
              "fm1", "fm2", "fu1", "fu2", "fu3", "fu4", "rate", "sensing", "controller",
              "x_meas", "x_dot_meas", "y_meas", "y_dot_meas", "omega_z_true", "sensor"}
-#: The built-in laws, which a plug-in may not replace.
-BUILT_IN = ("adaptive", "sliding", "composite")
 
 
 def register_controller(controller: Controller | type, *, replace: bool = False) -> Controller:
@@ -85,6 +100,20 @@ def register_controller(controller: Controller | type, *, replace: bool = False)
     _check_law(controller)
     _REGISTRY[name] = controller
     return controller
+
+
+def _load(name: str) -> Controller:
+    """The registered law ``name``, its module imported first if it is a built-in one."""
+    law = _REGISTRY[name]
+    if isinstance(law, str):
+        module, _, attr = law.partition(":")
+        cls = getattr(importlib.import_module(module), attr)
+        law = cls()
+        if law.name != name:  # the table and the class disagree: a bug of gyroctl
+            raise RuntimeError(f"{module}:{attr} is named {law.name!r}, listed as {name!r}")
+        _check_law(law)
+        _REGISTRY[name] = law
+    return law
 
 
 def _check_law(law: Controller) -> None:
@@ -205,7 +234,7 @@ def get_controller(name: object, field: str = "controller") -> Controller:
     _load_entry_points()
     if not isinstance(name, str) or name not in _REGISTRY:
         raise ParameterError(field, f"expected one of {', '.join(_REGISTRY)}, got {name!r}")
-    return _REGISTRY[name]
+    return _load(name)
 
 
 def _named(item: object, law: str) -> str:
