@@ -2,7 +2,9 @@
 
 from _common import run
 
-from gyroctl.report.figures import plot_sliding_surface
+from gyroctl.report.figures import plot_law_figure
 
 if __name__ == "__main__":
-    run(__doc__, ("sliding",), plot_sliding_surface, "fig10_sliding_surface")
+    # The sliding law's own figure (its ``figures``, in gyroctl.controllers.sliding).
+    run(__doc__, ("sliding",), lambda result: plot_law_figure(result, "sliding_surface"),
+        "fig10_sliding_surface")

@@ -53,10 +53,10 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "ESTIMATE_NAMES", "GAIN_STATE_NAMES", "estimate_vector",
     ),
     "controllers.sliding": (
-        "SlidingDesign", "SlidingSettings", "design_sliding_gains",
+        "SlidingDesign", "SlidingSettings", "design_sliding_gains", "rho_bound",
     ),
     "design": (
-        "is_hurwitz", "place_gain", "rho_bound", "solve_lyapunov",
+        "is_hurwitz", "place_gain", "solve_lyapunov",
     ),
     "disturbance": (
         "DisturbanceSettings", "HeldDisturbance", "held_disturbance",

@@ -1,10 +1,11 @@
 """Gain design: the algebra every identification law's design step uses.
 
 Pole placement (:func:`place_gain`, by ``control.place``), the Lyapunov equation
-(:func:`solve_lyapunov`, by ``control.lyap``), the Hurwitz test and Theorem 2's
-switching-gain bound. Each law's own settings and design live in its module of
-:mod:`gyroctl.controllers`; what the user specifies is kept apart from what is
-computed from it.
+(:func:`solve_lyapunov`, by ``control.lyap``), the Hurwitz test and the pole
+pattern of the design search. Each law's own settings, design and algebra live in
+its module of :mod:`gyroctl.controllers` (Theorem 2's switching-gain bound, for
+example, in :mod:`gyroctl.controllers.sliding`); what the user specifies is kept
+apart from what is computed from it.
 """
 
 from __future__ import annotations
@@ -21,12 +22,10 @@ if TYPE_CHECKING:  # python-control is imported where it is used (1.9 s, scipy.s
 
 __all__ = [
     "LYAPUNOV_RTOL",
-    "SINGULAR_CONDITION",
     "gain_or_poles",
     "place_gain",
     "solve_lyapunov",
     "is_hurwitz",
-    "rho_bound",
     "POLE_SHAPE",
     "bandwidth_poles",
 ]
@@ -274,48 +273,3 @@ def solve_lyapunov(Acl: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, float]:
     r = P @ Acl + Acl.T @ P + Q
     denom = 2.0 * np.linalg.norm(P) * np.linalg.norm(Acl) + np.linalg.norm(Q)
     return P, float(np.linalg.norm(r) / denom)
-
-
-def rho_bound(lambda_B: np.ndarray, lam: np.ndarray, alpha_m: float, alpha_u: float,
-              eta: float) -> float:
-    """Theorem 2's lower bound ``||lambda B|| alpha_m + ||lambda|| alpha_u + eta`` (2-norms).
-
-    Parameters
-    ----------
-    lambda_B : array_like, shape (2, 2)
-        ``lambda B``.
-    lam : array_like, shape (2, 4)
-        The sliding-surface gain ``lambda`` of eq (21).
-    alpha_m : float
-        Bound on the matched disturbance, ``||fm(t)|| <= alpha_m``.
-    alpha_u : float
-        Bound on the unmatched disturbance, ``||fu(t)|| <= alpha_u``.
-    eta : float
-        Margin ``eta > 0``.
-
-    Returns
-    -------
-    float
-        The smallest ``rho`` for which the proof of Theorem 2 holds.
-
-    Examples
-    --------
-    >>> lam = np.array([[0, 10.0, 0, 0], [0, 0, 0, 10.0]])
-    >>> rho_bound(10.0 * np.eye(2), lam, alpha_m=2.0, alpha_u=0.0, eta=1.0)
-    21.0
-    """
-    lambda_B = _checks.array("lambda_B", lambda_B, shape=(2, 2), finite_entries=True)
-    lam = _checks.array("lambda", lam, shape=(2, 4), finite_entries=True)
-    alpha_m = _checks.nonnegative("alpha_m", alpha_m)
-    alpha_u = _checks.nonnegative("alpha_u", alpha_u)
-    eta = _checks.finite("eta", eta)
-    return float(
-        np.linalg.norm(lambda_B, 2) * alpha_m + np.linalg.norm(lam, 2) * alpha_u + eta
-    )
-
-
-#: A matrix such as ``lambda B`` counts as singular when its condition number
-#: exceeds ``1 / (100 eps)``.
-SINGULAR_CONDITION = 1.0 / (100.0 * np.finfo(float).eps)
-
-

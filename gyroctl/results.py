@@ -9,6 +9,7 @@ import numpy as np
 
 from .check import json_ready
 from .config import Scenario
+from .controllers.capabilities import member
 from .controllers.gainlaw import GAIN_STATE_NAMES
 from .matching import ideal_gain
 from .metrics import Estimates, rate_tracking_error, relative_error, rms_tracking_error
@@ -65,7 +66,7 @@ class SimulationResult:
     signals : dict of str to ndarray
         Every recorded signal of the loop, shape ``(n,)`` each: the plant state
         ``x, x_dot, y, y_dot``, the reference ``xm ..``, the control ``ux, uy``, the
-        law's own signals (``s1, s2`` for sliding) and the estimates
+        law's own signals (:attr:`law_signals`) and the estimates
         ``<parameter>_hat``.
     states : dict of str to ndarray
         Every state of the closed loop, named ``<block>_<state>`` as
@@ -88,6 +89,15 @@ class SimulationResult:
         The engine that integrated the run (``[simulation] engine``, or ``"fused"``
         where the compiled engine handed the run on: a law without compiled kernels,
         or one whose kernels were compiling, :mod:`gyroctl.warmup`).
+    law_signals : tuple of str
+        The names of the law's own signals
+        (:attr:`ExtraSignals.signals <gyroctl.controllers.capabilities.ExtraSignals.signals>`).
+    signal_arrays : dict of str to tuple of str
+        The law's named arrays of signals
+        (:attr:`ExtraSignals.signal_arrays
+        <gyroctl.controllers.capabilities.ExtraSignals.signal_arrays>`), each also an
+        attribute of the result: ``result.s``, shape ``(n, 2)``, for a sliding run
+        (:meth:`signal_array`).
     """
 
     controller: str
@@ -104,6 +114,17 @@ class SimulationResult:
     design: object = None
     V: np.ndarray | None = None
     engine: str = "fused"
+    law_signals: tuple[str, ...] = ()
+    signal_arrays: dict[str, tuple[str, ...]] = dataclasses.field(default_factory=dict)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        # A law's named array of signals (``result.s`` of a sliding run); only called
+        # for names that are not attributes (unpickling included: no fields yet).
+        arrays = self.__dict__.get("signal_arrays") or {}
+        if name in arrays:
+            return self.stack(arrays[name])
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}"
+                             + (f" (the law's arrays: {', '.join(arrays)})" if arrays else ""))
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal or a state by name (``result["omega_z_hat"]``, ``result["sliding_z1"]``)."""
@@ -184,12 +205,20 @@ class SimulationResult:
             return None
         return self.stack(names).reshape(-1, 2, 4)
 
-    @property
-    def s(self) -> np.ndarray | None:
-        """The sliding surface ``[s1, s2]`` where the law records one, else None."""
-        if "s1" in self.signals and "s2" in self.signals:
-            return self.stack(("s1", "s2"))
-        return None
+    def signal_array(self, name: str) -> np.ndarray | None:
+        """The law's array of signals ``name``, side by side; None if the law has none.
+
+        Parameters
+        ----------
+        name : str
+            A key of :attr:`signal_arrays` (``"s"``, the sliding surface ``[s1, s2]``).
+
+        Returns
+        -------
+        ndarray, shape (n, k) or None
+        """
+        names = self.signal_arrays.get(name)
+        return None if names is None else self.stack(names)
 
     @property
     def estimates(self) -> dict[str, np.ndarray]:
@@ -295,16 +324,17 @@ class SimulationResult:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The arrays written to ``<controller>.npz``: every signal and state by name,
-        and the composite arrays ``t, X, Xm, e, u, K, V, K_star`` (``s`` where recorded);
-        ``omega_z_true`` is the true rate at each time."""
+        and the composite arrays ``t, X, Xm, e, u, K, V, K_star`` and the law's own
+        :attr:`signal_arrays` (``s`` of a sliding run); ``omega_z_true`` is the true
+        rate at each time."""
         out = {"t": self.t, "X": self.X, "Xm": self.Xm, "e": self.e, "u": self.u,
                "V": self.V, "K_star": self.K_star}
         if self.K is not None:
             out["K"] = self.K
         for k in PARAMETER_NAMES:
             out[f"{k}_hat"] = self.estimates[k]
-        if self.s is not None:
-            out["s"] = self.s
+        for name in self.signal_arrays:
+            out[name] = self.signal_array(name)
         for name, v in {**self.signals, **self.states}.items():
             out.setdefault(name, v)
         return out
@@ -346,9 +376,11 @@ def build_result(loop, t, xs, ys, wall) -> SimulationResult:
         states=states, truth=loop.truth, nominal=loop.nominal, K_star=K_star,
         alpha_m=0.0 if held is None else held.alpha_m,
         alpha_u=0.0 if held is None else held.alpha_u, wall_time=wall, design=loop.design,
-        engine=loop.engine)
+        engine=loop.engine, law_signals=tuple(member(loop.law, "signals")),
+        signal_arrays={k: tuple(v) for k, v in member(loop.law, "signal_arrays").items()})
     K = result.K
     K_true = K_star if not loop.rate.varies else result.K_star_history
-    V = loop.law.lyapunov(loop.design, result.e, None if K is None else K - K_true, signals)
+    V = member(loop.law, "lyapunov")(loop.design, result.e, None if K is None else K - K_true,
+                                     signals)
     object.__setattr__(result, "V", np.full(len(t), np.nan) if V is None else np.asarray(V))
     return result

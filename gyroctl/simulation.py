@@ -38,6 +38,7 @@ from .compiled import (
 from .config import Scenario
 from .controllers import DesignContext, get_controller
 from .controllers.base import Controller, guard_block, law_call, law_failure
+from .controllers.capabilities import member
 from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
 from .controllers.registry import plugin_files
 from .disturbance import HeldDisturbance, held_disturbance, interval_indices
@@ -148,7 +149,7 @@ class ClosedLoop:
         self.t_final = sim.t_final
         settings = scenario.settings(law.name)
         if not allow_discontinuous:
-            law.check_simulation(settings)
+            member(law, "check_simulation")(settings)
         ref = scenario.reference
         self.nominal = scenario.plant.nondimensional()
         try:
@@ -186,8 +187,9 @@ class ClosedLoop:
         _check_law_state(law, ctrl, x0_law, self.context)
         ctrl = guard_block(law.name, ctrl)  # a fault mid-run is the law's, said so
         self.x0 = np.concatenate([sim.x0, ref.state(0.0), x0_law])
-        self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES + tuple(law.signals) \
-            + ESTIMATE_NAMES + (MEASURED_NAMES if self.noise is not None else ())
+        self.output_names = STATE_NAMES + REFERENCE_NAMES + INPUT_NAMES \
+            + tuple(member(law, "signals")) + ESTIMATE_NAMES \
+            + (MEASURED_NAMES if self.noise is not None else ())
         # Divergence is judged on accepted states (_DivergenceEvent), not in the
         # right-hand side, which the solver also evaluates at rejected trial stages.
         self._evaluations = 0
@@ -241,7 +243,7 @@ class ClosedLoop:
             outputs=list(self.output_names), name=f"{self.law.name}_loop")
 
     def _build_compiled(self, law, settings, ref) -> None:
-        compiled = law.compiled(self.context, self.design, settings)
+        compiled = member(law, "compiled")(self.context, self.design, settings)
         if compiled is None:
             note_not_compiled(law.name, "its compiled() returns None")
             self.engine = "fused"
@@ -570,8 +572,8 @@ def long_run_warning(loop: ClosedLoop) -> str | None:
     if loop.t_final * fastest**2 > _LONG_REFERENCE:
         return (f"{loop.controller}: a reference at frequency {fastest:g} over t_final = "
                 f"{loop.t_final:g}; the run may take very long ({budget})")
-    return loop.law.long_run_warning(loop.scenario.settings(loop.controller), loop.t_final,
-                                     budget)
+    return member(loop.law, "long_run_warning")(loop.scenario.settings(loop.controller),
+                                                loop.t_final, budget)
 
 
 def simulate(scenario: Scenario, controller: str, *, t_final: float | None = None,
@@ -847,7 +849,7 @@ def _check_law_block(law, block) -> None:
     if block.name != law.name:
         raise ParameterError(f"{law.name}.block", f"the block must be named {law.name!r}, "
                              f"got {block.name!r}")
-    missing = [s for s in INPUT_NAMES + ESTIMATE_NAMES + tuple(law.signals)
+    missing = [s for s in INPUT_NAMES + ESTIMATE_NAMES + tuple(member(law, "signals"))
                if s not in block.outputs]
     if missing:
         raise ParameterError(f"{law.name}.block", f"the block has no outputs {missing}")

@@ -289,7 +289,7 @@ def api_cases() -> list[tuple[str, object]]:
     import numpy as np
 
     import gyroctl as g
-    from gyroctl import design, metrics
+    from gyroctl import metrics
 
     s = g.load_scenario("benchmark")
     bad = [None, 5, "abc", 1.5, [1, 2], {"a": 1}, object(), np.float32(1.0), float("nan")]
@@ -334,7 +334,7 @@ def api_cases() -> list[tuple[str, object]]:
              lambda b=b: g.monte_carlo(s, "adaptive", b, t_final=0.05)),
             (f"compare(s, {b!r})", lambda b=b: g.compare(s, b, t_final=0.05)),
             (f"rho_bound({b!r}, ...)",
-             lambda b=b: design.rho_bound(b, np.eye(2, 4), 1.0, 1.0, 1.0)),
+             lambda b=b: g.rho_bound(b, np.eye(2, 4), 1.0, 1.0, 1.0)),
             (f"metrics.rms({b!r}, y)", lambda b=b: metrics.rms(b, [1.0, 2.0])),
             (f"GyroParameters(m={b!r}, ...)", lambda b=b: g.GyroParameters(
                 m=b, dxx=1e-6, dyy=1e-6, dxy=0.0, kxx=60.0, kyy=90.0, kxy=1.0, omega_z=100.0)),

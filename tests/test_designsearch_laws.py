@@ -15,6 +15,7 @@ import pytest
 
 import gyroctl
 from gyroctl.controllers import AdaptiveController
+from gyroctl.controllers import sliding as sliding_module
 from gyroctl.design import bandwidth_poles
 from gyroctl.errors import ParameterError
 from gyroctl.studies import designsearch as ds
@@ -47,16 +48,36 @@ def test_adaptive_and_sliding_candidates_are_those_of_the_first_releases():
     assert sliding[0].table == (("poles", (-2.0, -2.5, -3.0, -3.5)),
                                 ("lambda", ((1.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 1.0))),
                                 ("rho", 10.0), ("epsilon", 0.3), ("M", 100.0), ("eta", 1.0))
-    assert ds.SLIDING_LAMBDA == ((1.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 1.0))
+    assert sliding_module.SEARCH_LAMBDA == ((1.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 1.0))
     quick = ds.search_candidates(ds.QUICK_GRID)
     assert [c.label for c in quick["adaptive"]] == ["a=2 M=300", "a=2 M=1000", "a=4 M=300",
                                                     "a=4 M=1000"]
     assert [c.label for c in quick["sliding"]] == ["M=300 rho=30 eps=1", "M=300 rho=100 eps=1"]
-    # The functions of the first releases give the same candidates.
-    assert ds.adaptive_candidates(ADAPTIVE_A, ADAPTIVE_M) == adaptive
+    # The first releases' adaptive_candidates and sliding_candidates are the laws' own.
+    assert ds.law_candidates("adaptive", {"bandwidths": ADAPTIVE_A,
+                                          "gains": ADAPTIVE_M}) == adaptive
     g = ds.SEARCH_GRID["sliding"]
-    assert ds.sliding_candidates(g["gains"], g["rhos"], g["epsilons"],
-                                 bandwidth=g["bandwidth"]) == sliding
+    assert ds.law_candidates("sliding", {"gains": g["gains"], "rhos": g["rhos"],
+                                         "epsilons": g["epsilons"],
+                                         "bandwidth": g["bandwidth"]}) == sliding
+
+
+def test_the_search_names_no_law_and_computes_nothing_at_import():
+    # The candidate generators are the laws' (their SearchGrid capability); the grids
+    # are asked of the laws on first use.
+    import importlib
+    import subprocess
+    import sys
+
+    for name in ("adaptive_candidates", "sliding_candidates", "SLIDING_LAMBDA"):
+        assert not hasattr(ds, name)
+    code = ("import sys; import gyroctl.studies.designsearch as ds; "
+            "print('SEARCH_GRID' in vars(ds), 'gyroctl.controllers.sliding' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["False", "False"]
+    assert importlib.import_module("gyroctl.studies.designsearch").QUICK_GRID == \
+        ds.search_grids(True, ("adaptive", "sliding", "composite"))
 
 
 def test_composite_candidates_cover_the_documented_grid():

@@ -67,10 +67,11 @@ def test_shapes(run):
     assert r.K_star.shape == (2, 4)
     assert set(r.estimates) == set(PARAMS)
     assert all(v.shape == (n,) for v in r.estimates.values())
-    if r.controller == "sliding":
+    if r.controller == "sliding":  # the sliding law's own array (its signal_arrays)
         assert r.s.shape == (n, 2)
+        assert_array_equal(r.signal_array("s"), r.stack(("s1", "s2")))
     else:
-        assert r.s is None
+        assert r.signal_array("s") is None and not hasattr(r, "s")
     for a in (r.X, r.Xm, r.u, r.K, r.V):
         assert np.all(np.isfinite(a))
 

@@ -233,7 +233,7 @@ def test_interconnection_matches_hand_written_closed_loop(agreement):
         # s = lambda e - z is a linear function of the state: same relative tolerance.
         assert_allclose(result.s, s_hand, rtol=0, atol=1e-6 * max_abs(s_hand))
     else:
-        assert result.s is None
+        assert result.signal_array("s") is None
 
 
 @pytest.mark.parametrize("case_id", list(AGREEMENT))

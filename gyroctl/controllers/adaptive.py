@@ -38,6 +38,13 @@ from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
+from .capabilities import (
+    CompiledKernels,
+    DesignChecks,
+    DesignDescription,
+    LyapunovFunction,
+    SearchGrid,
+)
 from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_check, m_check
 from .gainlaw import (
     ESTIMATE_NAMES,
@@ -646,8 +653,13 @@ def adaptive_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.
         q[i] = q[i] + Ts * dq[i]
 
 
-class AdaptiveController(Controller):
-    """The paper's model-reference adaptive law (Section 3) as a registered controller."""
+class AdaptiveController(DesignChecks, DesignDescription, LyapunovFunction, CompiledKernels,
+                         SearchGrid, Controller):
+    """The paper's model-reference adaptive law (Section 3) as a registered controller.
+
+    Its capabilities: design checks, description, Lyapunov function (Theorem 1),
+    compiled kernels and a search grid.
+    """
 
     name = "adaptive"
     description = "model-reference adaptive control, gradient law (Fei & Yang 2012, Sec. 3)"

@@ -1,15 +1,15 @@
-"""The interface of an identification law: everything gyroctl needs to know of it.
+"""The interface of an identification law: what every law declares.
 
-A law is a :class:`Controller`: one object that declares, in one place, its name
-and description, its settings (a frozen dataclass that is its own TOML section),
-its design step and the checks it adds to ``design-check``, the
-:class:`~gyroctl.blocks.Block` that computes it, its initial state and, optionally,
-its Lyapunov function and the extra signals to record and plot. The simulation,
-the results, the metrics, the figures, ``compare``, ``monte_carlo``, the design
-search, the configuration reference and the command line read all of it from the
-registry (:mod:`gyroctl.controllers.registry`), so a law registered with
-:func:`~gyroctl.register_controller` works everywhere the built-in
-ones do.
+A law is a :class:`Controller` that declares four things: its name and
+description, its settings (a frozen dataclass that is its own TOML section) and the
+:class:`~gyroctl.blocks.Block` that computes it, plus its design step if the block
+reads gains. Its optional capabilities (design checks, description, Lyapunov
+function, extra signals and figures, compiled kernels, search grid, simulation
+limits) are mix-ins of :mod:`gyroctl.controllers.capabilities`. The simulation, the
+results, the metrics, the figures, ``compare``, ``monte_carlo``, the design search,
+the configuration reference and the command line read all of it from the registry
+(:mod:`gyroctl.controllers.registry`), so a law registered with
+:func:`~gyroctl.register_controller` works everywhere the built-in ones do.
 
 The contract of the block
 -------------------------
@@ -18,7 +18,8 @@ The contract of the block
   ``xm, xm_dot, ym, ym_dot`` (:data:`~gyroctl.systems.REFERENCE_NAMES`);
 - outputs: the control ``ux, uy`` (:data:`~gyroctl.plant.INPUT_NAMES`), the seven
   estimates ``<parameter>_hat`` (:data:`~gyroctl.controllers.gainlaw.ESTIMATE_NAMES`)
-  and the law's own :attr:`Controller.signals`;
+  and the law's own signals
+  (:attr:`ExtraSignals.signals <gyroctl.controllers.capabilities.ExtraSignals.signals>`);
 - the block's name is the law's name (the closed loop names its states
   ``<name>_<state>``); Jacobians are optional: without them the fused engine
   differentiates the block numerically (:func:`~gyroctl.blocks.fuse`).
@@ -34,6 +35,7 @@ import numpy as np
 from .. import schema
 from ..errors import ParameterError
 from ..schema import SectionKey
+from . import capabilities
 from .gainlaw import GAIN_STATE_NAMES
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -41,7 +43,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..config import Scenario
     from ..plant import NondimensionalParameters
     from ..reference import ReferenceModel
-    from .checks import Check
 
 __all__ = ["Controller", "DesignContext", "SectionKey"]
 
@@ -82,39 +83,75 @@ class DesignContext:
 
 
 class Controller:
-    """Base class of an identification law (see the module notes).
+    """Base class of an identification law: what every law declares (see the module notes).
 
-    Subclass it, set the class attributes, implement :meth:`design`,
-    :meth:`block` and (optionally) :meth:`checks`, :meth:`describe`,
-    :meth:`lyapunov`, :meth:`check_simulation`, then register an instance with
-    :func:`~gyroctl.register_controller`.
+    A law needs four things: a :attr:`name`, a :attr:`description`, its
+    :attr:`Settings` and its :meth:`block`, plus :meth:`design` if its block reads
+    gains. Subclass it, set the class attributes, implement :meth:`block` (and
+    :meth:`design`), then register an instance with :func:`~gyroctl.register_controller`;
+    the registry refuses a law that lacks one of them, saying which.
+
+    Everything else is optional and comes as a mix-in of
+    :mod:`gyroctl.controllers.capabilities`, inherited next to ``Controller``:
+    :class:`~gyroctl.controllers.capabilities.DesignChecks` (``checks``),
+    :class:`~gyroctl.controllers.capabilities.DesignDescription` (``describe``),
+    :class:`~gyroctl.controllers.capabilities.LyapunovFunction` (``lyapunov``),
+    :class:`~gyroctl.controllers.capabilities.ExtraSignals` (``signals``,
+    ``signal_arrays``, ``figures``),
+    :class:`~gyroctl.controllers.capabilities.CompiledKernels` (``compiled``),
+    :class:`~gyroctl.controllers.capabilities.SearchGrid` (``search_grid``,
+    ``candidates``) and :class:`~gyroctl.controllers.capabilities.SimulationLimits`
+    (``check_simulation``, ``long_run_warning``). A law that defines those members
+    on a plain ``Controller`` subclass, as laws written before the mix-ins do,
+    provides the same capabilities.
 
     Attributes
     ----------
     name : str
-        Registry name, TOML section, block name and file prefix (lowercase letters,
-        digits and ``_``, starting with a letter; not a name with another meaning,
-        such as ``all``, ``both``, a core section or a signal).
+        Required. Registry name, TOML section, block name and file prefix (lowercase
+        letters, digits and ``_``, starting with a letter; not a name with another
+        meaning, such as ``all``, ``both``, a core section or a signal).
     description : str
-        One line, shown by ``gyroctl controllers``.
-    title : str
-        Figure titles ("Control input using <title>").
+        Required. One line, shown by ``gyroctl controllers``.
     Settings : type
-        A frozen dataclass whose fields are the TOML section's keys; every field has
-        a default or the section must give it.
+        Required. A frozen dataclass whose fields are the TOML section's keys; every
+        field has a default or the section must give it.
+    title : str
+        Optional. Figure titles ("Control input using <title>"; default the name).
     section : dict of str to SectionKey
-        The section's keys, with their kinds and admissible ranges
+        Optional. The section's keys, with their kinds and admissible ranges
         (:class:`~gyroctl.schema.Range`). When empty, they are derived from
         ``Settings``: the fields declared with :func:`gyroctl.schema.key` (kind,
         unit, range), else every field, of the kind its annotation or default tells
         (:func:`gyroctl.schema.field_kind`).
     alternatives : tuple of str
-        Two keys of which a file gives one (a later file's one replaces the other),
-        e.g. ``("Kf", "poles")``.
-    signals : tuple of str
-        Extra outputs of the block to record (e.g. ``("s1", "s2")``).
-    figures : dict
-        Extra figures: file stem -> ``(signal names, title)``.
+        Optional. Two keys of which a file gives one (a later file's one replaces the
+        other), e.g. ``("Kf", "poles")``.
+
+    Examples
+    --------
+    The smallest law: its name, description, settings and block (here a law that
+    applies no control and estimates nothing new: ``K`` stays ``K(0)``).
+
+    >>> from dataclasses import dataclass
+    >>> import numpy as np
+    >>> import gyroctl
+    >>> @dataclass(frozen=True)
+    ... class HoldSettings:
+    ...     pass
+    >>> class Hold(gyroctl.Controller):
+    ...     name, description, Settings = "hold", "K held at K(0)", HoldSettings
+    ...     def block(self, context, design, settings):
+    ...         w1, w2 = context.reference.x_frequency, context.reference.y_frequency
+    ...         return gyroctl.Block(
+    ...             self.name, inputs=gyroctl.STATE_NAMES, states=gyroctl.GAIN_STATE_NAMES,
+    ...             outputs=gyroctl.INPUT_NAMES + gyroctl.ESTIMATE_NAMES,
+    ...             update=lambda t, k, u, p: np.zeros(8),
+    ...             output=lambda t, k, u, p: np.concatenate(
+    ...                 [np.zeros(2), gyroctl.estimate_vector(k.reshape(2, 4), w1**2, w2**2)]))
+    >>> gyroctl.register_controller(Hold)
+    <controller 'hold': K held at K(0)>
+    >>> gyroctl.unregister_controller("hold")
     """
 
     name: ClassVar[str] = ""
@@ -123,8 +160,6 @@ class Controller:
     Settings: ClassVar[type] = type(None)
     section: ClassVar[dict[str, SectionKey]] = {}
     alternatives: ClassVar[tuple[str, ...]] = ()
-    signals: ClassVar[tuple[str, ...]] = ()
-    figures: ClassVar[dict[str, tuple[tuple[str, ...], str]]] = {}
 
     # --------------------------------------------------------------- settings
     def section_keys(self) -> dict[str, SectionKey]:
@@ -162,6 +197,9 @@ class Controller:
     def design(self, context: DesignContext, settings: Any) -> Any:
         """Compute the law's design (gains, P, lambda B, ...) from its settings.
 
+        Required when the block reads its ``design`` argument (the default returns
+        the settings themselves).
+
         Parameters
         ----------
         context : DesignContext
@@ -172,107 +210,15 @@ class Controller:
         Returns
         -------
         object
-            Whatever :meth:`block` and :meth:`checks` need; recorded, not raised:
-            a design that fails a condition is reported by :meth:`checks`.
+            Whatever :meth:`block` (and the law's capabilities) need; recorded, not
+            raised: a design that fails a condition is reported by its checks
+            (:class:`~gyroctl.controllers.capabilities.DesignChecks`).
         """
         return settings
 
-    def checks(self, context: DesignContext, design: Any) -> list[Check]:
-        """The PASS/FAIL conditions this law adds to ``design-check``.
-
-        Parameters
-        ----------
-        context : DesignContext
-            What the design step saw.
-        design : object
-            The result of :meth:`design`.
-
-        Returns
-        -------
-        list of Check
-            Named ``<name>_<condition>``.
-        """
-        return []
-
-    def describe(self, context: DesignContext, design: Any) -> tuple[list[str], dict]:
-        """The design's numbers for ``design-check``: text lines and a JSON object.
-
-        Parameters
-        ----------
-        context : DesignContext
-            What the design step saw.
-        design : object
-            The result of :meth:`design`.
-
-        Returns
-        -------
-        lines : list of str
-            Text lines for the human-readable report.
-        data : dict
-            The JSON object of ``design-check --json`` (arrays allowed; non-finite
-            numbers become null).
-        """
-        return [], {}
-
-    def check_simulation(self, settings: Any) -> None:
-        """Refuse settings that cannot be simulated faithfully (raise ParameterError).
-
-        Parameters
-        ----------
-        settings : Settings
-            The law's section.
-        """
-
-    def long_run_warning(self, settings: Any, t_final: float, budget: str) -> str | None:
-        """Why these settings make a run very long, if they do (shown before the run).
-
-        Parameters
-        ----------
-        settings : Settings
-            The law's section.
-        t_final : float
-            The horizon.
-        budget : str
-            How the work budget ends such a run, to quote in the message.
-
-        Returns
-        -------
-        str or None
-        """
-        return None
-
-    # ------------------------------------------------------------ design search
-    def search_grid(self, quick: bool = False) -> dict | None:
-        """The documented grid of the design search for this law (None: not searched).
-
-        Parameters
-        ----------
-        quick : bool
-            A small grid around the chosen designs, for a quick check of the search.
-
-        Returns
-        -------
-        dict or None
-        """
-        return None
-
-    def candidates(self, grid: dict | None = None) -> list:
-        """The designs of ``grid`` as ``(label, section table)`` pairs (none by default).
-
-        Parameters
-        ----------
-        grid : dict, optional
-            Shaped like :meth:`search_grid`'s (default that).
-
-        Returns
-        -------
-        list of (str, dict)
-        """
-        return []
-
     # ------------------------------------------------------------- simulation
     def block(self, context: DesignContext, design: Any, settings: Any) -> Block:
-        """The law as a :class:`~gyroctl.blocks.Block` (see the module notes).
+        """Required. The law as a :class:`~gyroctl.blocks.Block` (see the module notes).
 
         Parameters
         ----------
@@ -288,29 +234,6 @@ class Controller:
         Block
         """
         raise NotImplementedError(f"controller {self.name!r} has no block")
-
-    def compiled(self, context: DesignContext, design: Any, settings: Any) -> Any:
-        """The law's closed loop as compiled kernels, for ``engine = "compiled"``.
-
-        Optional: the default ``None`` runs the law on the Python ``fused`` engine
-        (with a one-line note). A law that implements it returns a
-        :class:`gyroctl.compiled.CompiledLaw` whose kernels compute exactly what
-        :meth:`block` computes (the built-in laws call the same kernels from both).
-
-        Parameters
-        ----------
-        context : DesignContext
-            The nominal plant, the reference, ``K(0)``.
-        design : object
-            The result of :meth:`design`.
-        settings : Settings
-            The law's section.
-
-        Returns
-        -------
-        CompiledLaw or None
-        """
-        return None
 
     def initial_state(self, context: DesignContext, block: Block) -> np.ndarray:
         """The block's initial state: ``K^T(0)`` in the gain states, zero elsewhere.
@@ -329,35 +252,18 @@ class Controller:
         k0 = dict(zip(GAIN_STATE_NAMES, context.K0.reshape(8), strict=True))
         return np.array([k0.get(s, 0.0) for s in block.states], dtype=float)
 
-    def lyapunov(self, design: Any, e: np.ndarray, K_tilde: np.ndarray | None,
-                 signals: dict[str, np.ndarray]) -> np.ndarray | None:
-        """The Lyapunov function of the law's stability proof along a run, if any.
-
-        Parameters
-        ----------
-        design : object
-            The result of :meth:`design`.
-        e : ndarray, shape (n, 4)
-            Tracking error.
-        K_tilde : ndarray, shape (n, 2, 4) or None
-            ``K^T - K*^T`` of the true plant (None when the law has no ``K`` states).
-        signals : dict of str to ndarray
-            Every recorded signal by name.
-
-        Returns
-        -------
-        ndarray, shape (n,) or None
-        """
-        return None
-
     def __repr__(self) -> str:
         return f"<controller {self.name!r}: {self.description}>"
 
     def __init_subclass__(cls, **kwargs) -> None:
-        # An override without a docstring documents itself by the base method's.
+        # An override without a docstring documents itself by the base method's, or
+        # by the capability's that declares it (a law written before the mix-ins).
         super().__init_subclass__(**kwargs)
         for attr, value in vars(cls).items():
             base = getattr(Controller, attr, None)
+            if base is None:
+                base = next((vars(c)[attr] for c in capabilities.CAPABILITIES
+                             if attr in vars(c)), None)
             if callable(value) and base is not None and not getattr(value, "__doc__", None):
                 value.__doc__ = base.__doc__
 
@@ -402,7 +308,9 @@ def law_call(law: Controller, method: str, *args: Any) -> Any:
     law : Controller
         The law.
     method : str
-        One of its methods (``"design"``, ``"block"``, ``"checks"``, ...).
+        One of its methods (``"design"``, ``"block"``, ...), or a capability's
+        (``"checks"``, ``"describe"``, ...: the capability's neutral default when the
+        law has none, :func:`~gyroctl.controllers.capabilities.member`).
     *args
         Its arguments.
 
@@ -414,7 +322,9 @@ def law_call(law: Controller, method: str, *args: Any) -> Any:
     from ..errors import GyroctlError
 
     try:
-        return getattr(law, method)(*args)
+        fn = getattr(law, method) if not capabilities.is_member(method) else \
+            capabilities.member(law, method)
+        return fn(*args)
     except GyroctlError:
         raise
     except (Exception, SystemExit) as exc:

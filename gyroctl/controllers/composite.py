@@ -61,6 +61,7 @@ from .adaptive import (
     design_adaptive_gains,
 )
 from .base import DesignContext, SectionKey
+from .capabilities import ExtraSignals
 from .checks import Check
 from .gainlaw import (
     ESTIMATE_NAMES,
@@ -863,11 +864,12 @@ def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np
     q[20] = filter_step(q[20], ux, decay)
     q[21] = filter_step(q[21], uy, decay)
 
-class CompositeController(AdaptiveController):
+class CompositeController(ExtraSignals, AdaptiveController):
     """Composite (tracking + prediction error) MRAC with filtered regressors, registered.
 
     It extends the adaptive law: the same design, checks, description and Lyapunov
-    function, and the prediction error's gain check, settings and block.
+    function, and the prediction error's gain check, settings and block; its extra
+    signals are the prediction error ``eps1, eps2``.
     """
 
     name = "composite"

@@ -22,6 +22,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import ParameterError
+from . import capabilities
 from .base import Controller
 
 __all__ = ["ENTRY_POINT_GROUP", "BUILT_IN_LAWS", "BUILT_IN", "register_controller",
@@ -117,8 +118,8 @@ def _load(name: str) -> Controller:
 
 
 def _check_law(law: Controller) -> None:
-    """A law declares what every command needs: description, settings, a block, and a
-    design if its block reads one."""
+    """A law declares what every command needs (description, settings, a block, and a
+    design if its block reads one), and implements the capabilities it inherits."""
     import dataclasses
 
     name = law.name
@@ -135,9 +136,27 @@ def _check_law(law: Controller) -> None:
         raise ParameterError(f"{name}.design", "the law's block reads its design argument, "
                              "but the law has no design: implement Controller.design to "
                              "return what block needs (its gains)")
+    for capability in capabilities.CAPABILITIES:
+        first = capabilities.MEMBERS[capability][0]
+        # Inherited and left as the mix-in's placeholder (a member set to None is a
+        # capability taken away, on purpose).
+        owner = next((k for k in type(law).__mro__ if first in vars(k)), None)
+        if owner is capability and first not in vars(law):
+            raise ParameterError(f"{name}.{first}", f"the law inherits "
+                                 f"{capability.__name__} but does not define {first}: "
+                                 f"implement it, or drop the mix-in")
     for attr in ("signals", "alternatives"):
-        if not all(isinstance(s, str) for s in getattr(law, attr)):
+        value = getattr(law, attr, ())
+        if isinstance(value, str) or not all(isinstance(s, str) for s in value):
             raise ParameterError(f"{name}.{attr}", "expected a tuple of names")
+    signals = capabilities.member(law, "signals")
+    for kind in ("signal_arrays", "figures"):
+        for key, entry in dict(capabilities.member(law, kind)).items():
+            names = entry if kind == "signal_arrays" else entry[0]
+            unknown = [n for n in names if n not in signals]
+            if unknown:
+                raise ParameterError(f"{name}.{kind}", f"{key!r} names {unknown}, which are "
+                                     "not among the law's signals")
     law.section_keys()  # its section's declaration is usable (no key declared twice)
 
 

@@ -29,7 +29,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
-from ..design import SINGULAR_CONDITION, gain_or_poles, is_hurwitz, place_gain, rho_bound
+from ..design import gain_or_poles, is_hurwitz, place_gain
 from ..errors import DesignError, ParameterError
 from ..kernels import (
     control_gain_jacobian,
@@ -43,6 +43,15 @@ from ..plant import INPUT_NAMES, STATE_NAMES
 from ..reference import ReferenceModel
 from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
+from .capabilities import (
+    CompiledKernels,
+    DesignChecks,
+    DesignDescription,
+    ExtraSignals,
+    LyapunovFunction,
+    SearchGrid,
+    SimulationLimits,
+)
 from .checks import Check, describe_matrix, eigenvalue_text, hurwitz_check, m_check
 from .gainlaw import (
     ESTIMATE_NAMES,
@@ -52,9 +61,10 @@ from .gainlaw import (
     leakage,
 )
 
-__all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "SlidingSettings", "SlidingDesign",
-           "SlidingController", "design_sliding_gains", "sliding_block",
-           "switching_direction", "switching_direction_jacobian"]
+__all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "SINGULAR_CONDITION", "SEARCH_LAMBDA",
+           "SlidingSettings", "SlidingDesign", "SlidingController", "design_sliding_gains",
+           "rho_bound", "sliding_block", "switching_direction",
+           "switching_direction_jacobian"]
 
 #: Names of the integral term ``z`` of the surface.
 INTEGRAL_STATE_NAMES = ("z1", "z2")
@@ -64,6 +74,12 @@ SURFACE_NAMES = ("s1", "s2")
 #: warning before the run. Measured (issue 14): fei2012's sliding loop, ``t_final rho /
 #: epsilon = 2e7``, runs in 2.6 s; ``epsilon = 1e-6`` (5e9 over t = 0.5) took 52 s.
 LONG_BOUNDARY_LAYER = 1e9
+#: A matrix such as ``lambda B`` counts as singular when its condition number
+#: exceeds ``1 / (100 eps)``.
+SINGULAR_CONDITION = 1.0 / (100.0 * np.finfo(float).eps)
+#: The sliding-surface gain of every design-search candidate: ``lambda B = I``
+#: (:meth:`SlidingController.search_grid`).
+SEARCH_LAMBDA = ((1.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -232,6 +248,44 @@ def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
     return SlidingDesign(Ke=Ke, lambda_=s.lambda_, rho=s.rho, epsilon=s.epsilon, M=s.M,
                          eta=s.eta, Acl=Acl, eigenvalues=np.linalg.eigvals(Acl),
                          lambda_B=lam_B, lambda_B_condition=cond, lambda_B_inv=inv)
+
+
+def rho_bound(lambda_B: np.ndarray, lam: np.ndarray, alpha_m: float, alpha_u: float,
+              eta: float) -> float:
+    """Theorem 2's lower bound ``||lambda B|| alpha_m + ||lambda|| alpha_u + eta`` (2-norms).
+
+    Parameters
+    ----------
+    lambda_B : array_like, shape (2, 2)
+        ``lambda B``.
+    lam : array_like, shape (2, 4)
+        The sliding-surface gain ``lambda`` of eq (21).
+    alpha_m : float
+        Bound on the matched disturbance, ``||fm(t)|| <= alpha_m``.
+    alpha_u : float
+        Bound on the unmatched disturbance, ``||fu(t)|| <= alpha_u``.
+    eta : float
+        Margin ``eta > 0``.
+
+    Returns
+    -------
+    float
+        The smallest ``rho`` for which the proof of Theorem 2 holds.
+
+    Examples
+    --------
+    >>> lam = np.array([[0, 10.0, 0, 0], [0, 0, 0, 10.0]])
+    >>> rho_bound(10.0 * np.eye(2), lam, alpha_m=2.0, alpha_u=0.0, eta=1.0)
+    21.0
+    """
+    lambda_B = _checks.array("lambda_B", lambda_B, shape=(2, 2), finite_entries=True)
+    lam = _checks.array("lambda", lam, shape=(2, 4), finite_entries=True)
+    alpha_m = _checks.nonnegative("alpha_m", alpha_m)
+    alpha_u = _checks.nonnegative("alpha_u", alpha_u)
+    eta = _checks.finite("eta", eta)
+    return float(
+        np.linalg.norm(lambda_B, 2) * alpha_m + np.linalg.norm(lam, 2) * alpha_u + eta
+    )
 
 
 @kernel
@@ -863,8 +917,16 @@ def sliding_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.n
         q[i] = q[i] + Ts * dq[i]
 
 
-class SlidingController(Controller):
-    """The paper's adaptive sliding-mode law with a PI surface (Section 4), registered."""
+class SlidingController(DesignChecks, DesignDescription, LyapunovFunction, ExtraSignals,
+                        CompiledKernels, SearchGrid, SimulationLimits, Controller):
+    """The paper's adaptive sliding-mode law with a PI surface (Section 4), registered.
+
+    Its capabilities: design checks (Theorem 2's, with :func:`rho_bound`),
+    description, Lyapunov function, the surface ``s1, s2`` as extra signals (the
+    array ``result.s``, the figure ``sliding_surface``, the paper's Fig. 10),
+    compiled kernels, a search grid and simulation limits (``epsilon = 0`` is
+    refused, a thin boundary layer warned about).
+    """
 
     name = "sliding"
     description = ("adaptive sliding mode control, PI sliding surface (Fei & Yang 2012, "
@@ -888,6 +950,7 @@ class SlidingController(Controller):
         "sigma": SectionKey("number", range=_checks.LEAKAGE_RANGE)}
     alternatives = ("Ke", "poles")
     signals = SURFACE_NAMES
+    signal_arrays = {"s": SURFACE_NAMES}
     figures = {"sliding_surface": (SURFACE_NAMES, "Convergence of the sliding surface s(t)")}
 
     def design(self, context: DesignContext, settings: SlidingSettings) -> SlidingDesign:
@@ -1015,7 +1078,7 @@ class SlidingController(Controller):
         from ..design import bandwidth_poles
 
         g = self.search_grid() if grid is None else grid
-        lam = g.get("lambda", ((1.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 1.0)))
+        lam = g.get("lambda", SEARCH_LAMBDA)
         poles, eta = bandwidth_poles(g["bandwidth"]), float(g.get("eta", 1.0))
         rhos, epsilons = [float(r) for r in g["rhos"]], [float(e) for e in g["epsilons"]]
         return [(f"M={m:g} rho={r:g} eps={e:g}",

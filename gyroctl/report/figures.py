@@ -16,6 +16,8 @@ import numpy as np
 from .. import _checks
 from ..allan import BIAS_INSTABILITY_FACTOR, AllanResult
 from ..bandwidth import HALF_POWER, check_responses, half_power_bandwidth
+from ..controllers import get_controller
+from ..controllers.capabilities import member
 from ..errors import ParameterError
 from ..plant import INPUT_NAMES, PARAMETER_NAMES, STATE_NAMES
 
@@ -26,7 +28,7 @@ __all__ = [
     "plot_tracking_error",
     "plot_omega_estimate",
     "plot_parameters",
-    "plot_sliding_surface",
+    "plot_law_figure",
     "plot_signals",
     "plot_control_input",
     "FIGURES",
@@ -42,8 +44,6 @@ __all__ = [
 
 def _title(result: SimulationResult) -> str:
     """The law's figure title ("adaptive control"), from the registry."""
-    from ..controllers import get_controller
-
     try:
         return get_controller(result.controller).title or result.controller
     except Exception:  # a result of a law that is not registered in this process
@@ -217,15 +217,19 @@ def plot_signals(result: SimulationResult, names, title: str, ax=None):
     return fig
 
 
-def plot_sliding_surface(result: SimulationResult, ax=None):
-    """Fig 10: the sliding surface ``s(t)`` (sliding controller only).
+def plot_law_figure(result: SimulationResult, name: str, ax=None):
+    """One of the law's own figures (its ``figures``; Fig 10, the sliding surface, is
+    the sliding law's ``"sliding_surface"``).
 
     Parameters
     ----------
     result : SimulationResult
         A simulated run.
-    ax : Axes or array of Axes, optional
-        Where to draw: one axes. A new figure when omitted.
+    name : str
+        A key of the law's
+        :attr:`ExtraSignals.figures <gyroctl.controllers.capabilities.ExtraSignals.figures>`.
+    ax : Axes, optional
+        Where to draw. A new figure when omitted.
 
     Returns
     -------
@@ -235,11 +239,14 @@ def plot_sliding_surface(result: SimulationResult, ax=None):
     Raises
     ------
     ValueError
-        If ``result`` records no sliding surface.
+        If the run's law has no figure ``name``.
     """
-    if result.s is None:
-        raise ValueError("the sliding surface exists only for the sliding controller")
-    return plot_signals(result, ("s1", "s2"), "Convergence of the sliding surface s(t)", ax)
+    figures = member(get_controller(result.controller), "figures")
+    if name not in figures:
+        raise ValueError(f"the {result.controller} law has no figure {name!r} (its figures: "
+                         f"{', '.join(figures) or 'none'})")
+    signals, title = figures[name]
+    return plot_signals(result, signals, title, ax)
 
 
 def plot_control_input(result: SimulationResult, ax=None):
@@ -295,9 +302,7 @@ def figures_for(controller: str) -> list[str]:
     >>> figures_for("adaptive")
     ['tracking_error', 'omega_z', 'parameters', 'control_input']
     """
-    from ..controllers import get_controller
-
-    return list(FIGURES) + list(get_controller(controller).figures)
+    return list(FIGURES) + list(member(get_controller(controller), "figures"))
 
 
 def draw_figure(result: SimulationResult, name: str):
@@ -316,10 +321,7 @@ def draw_figure(result: SimulationResult, name: str):
     """
     if name in FIGURES:
         return FIGURES[name](result)
-    from ..controllers import get_controller
-
-    signals, title = get_controller(result.controller).figures[name]
-    return plot_signals(result, signals, title)
+    return plot_law_figure(result, name)
 
 
 # ------------------------------------------------------------------ comparisons

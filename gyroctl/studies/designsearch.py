@@ -34,7 +34,8 @@ import numpy as np
 
 from ..check import check_design
 from ..config import load_scenario
-from ..controllers import controller_names, get_controller, resolve_controllers
+from ..controllers import get_controller, resolve_controllers
+from ..controllers.registry import BUILT_IN
 from ..design import POLE_SHAPE, bandwidth_poles
 from ..errors import DivergenceError, ParameterError
 from ..metrics import LowExcitationWarning, run_metrics
@@ -47,7 +48,6 @@ __all__ = [
     "TARGET",
     "SETTLED_FRACTION",
     "POLE_SHAPE",
-    "SLIDING_LAMBDA",
     "Candidate",
     "Evaluation",
     "bandwidth_poles",
@@ -55,8 +55,6 @@ __all__ = [
     "searchable_controllers",
     "law_grid",
     "law_candidates",
-    "adaptive_candidates",
-    "sliding_candidates",
     "evaluate",
     "pick",
     "candidate_from_section",
@@ -232,69 +230,6 @@ def law_candidates(controller: str, grid: dict | None = None) -> list[Candidate]
     return out
 
 
-def adaptive_candidates(bandwidths: Iterable[float], gains: Iterable[float]
-                        ) -> list[Candidate]:
-    """Adaptive designs: poles ``bandwidth_poles(a)``, ``Q = I``, ``M = m I``.
-
-    The adaptive law's own candidates (``law_candidates("adaptive", grid)``), kept
-    for the callers of the first releases.
-
-    Parameters
-    ----------
-    bandwidths : iterable of float
-        Pole bandwidths ``a``.
-    gains : iterable of float
-        Adaptation gains ``m``.
-
-    Returns
-    -------
-    list of Candidate
-        Every combination, bandwidth-major.
-
-    Examples
-    --------
-    >>> [c.label for c in adaptive_candidates([4.0], [1000.0])]
-    ['a=4 M=1000']
-    """
-    return law_candidates("adaptive", {"bandwidths": list(bandwidths), "gains": list(gains)})
-
-
-def sliding_candidates(gains: Iterable[float], rhos: Iterable[float],
-                       epsilons: Iterable[float], *, bandwidth: float = 2.0,
-                       eta: float = 1.0) -> list[Candidate]:
-    """Sliding designs: poles ``bandwidth_poles(bandwidth)``, ``lambda = SLIDING_LAMBDA``.
-
-    The sliding law's own candidates (``law_candidates("sliding", grid)``), kept
-    for the callers of the first releases.
-
-    Parameters
-    ----------
-    gains : iterable of float
-        Adaptation gains ``M = m I``.
-    rhos : iterable of float
-        Switching gains ``rho`` (scalar, times I).
-    epsilons : iterable of float
-        Boundary layers ``epsilon``.
-    bandwidth : float, optional
-        Pole bandwidth of ``Ke`` (default 2).
-    eta : float, optional
-        Margin of Theorem 2's bound (default 1, as the presets).
-
-    Returns
-    -------
-    list of Candidate
-        Every combination, ``M``-major.
-
-    Examples
-    --------
-    >>> [c.label for c in sliding_candidates([300.0], [100.0], [1.0])]
-    ['M=300 rho=100 eps=1']
-    """
-    return law_candidates("sliding", {"gains": list(gains), "rhos": list(rhos),
-                                      "epsilons": list(epsilons), "bandwidth": bandwidth,
-                                      "eta": eta})
-
-
 @dataclass(frozen=True)
 class Evaluation:
     """How one candidate did on one preset under one condition.
@@ -413,7 +348,7 @@ def evaluate(preset: str, candidate: Candidate, *, condition: str = "nominal",
 
     Examples
     --------
-    >>> c = adaptive_candidates([4.0], [1000.0])[0]
+    >>> c = law_candidates("adaptive", {"bandwidths": [4.0], "gains": [1000.0]})[0]
     >>> ev = evaluate("benchmark", c, t_final=0.5)
     >>> ev.check_passed, ev.meets_target
     (True, False)
@@ -540,21 +475,25 @@ def search_grids(quick: bool = False, controllers: object = "all") -> dict[str, 
     return {n: g for n, g in grids.items() if g is not None}
 
 
-#: The documented search (``docs/identification.rst`` explains the ranges), built from
-#: the built-in laws' own grids (``search_grid()`` of each): adaptive pole bandwidths and
-#: gains ``M``; sliding gains ``M``, switching gains ``rho`` and boundary layers
-#: ``epsilon`` at one pole bandwidth; composite pole bandwidths, ``M``, prediction
-#: weights ``gamma`` and filter poles. :func:`search_grids` asks the registry again,
-#: so it includes laws registered later.
-SEARCH_GRID: dict[str, dict] = search_grids(False, controller_names())
+def __getattr__(name: str) -> dict[str, dict]:
+    """:data:`SEARCH_GRID` and :data:`QUICK_GRID`, asked of the built-in laws on first use."""
+    if name in ("SEARCH_GRID", "QUICK_GRID"):
+        value = search_grids(name == "QUICK_GRID", BUILT_IN)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+#: The documented search (``docs/identification.rst`` explains the ranges): the
+#: built-in laws' own grids (``search_grid()`` of each, asked on first use): adaptive
+#: pole bandwidths and gains ``M``; sliding gains ``M``, switching gains ``rho`` and
+#: boundary layers ``epsilon`` at one pole bandwidth; composite pole bandwidths,
+#: ``M``, prediction weights ``gamma`` and filter poles. :func:`search_grids` asks the
+#: registry again, so it includes laws registered later.
+SEARCH_GRID: dict[str, dict]
 
 #: A small grid around the chosen designs, for a quick check of the search.
-QUICK_GRID: dict[str, dict] = search_grids(True, controller_names())
-
-#: Sliding surface gain of every sliding candidate: ``lambda B = I`` (the sliding
-#: law's default, :meth:`gyroctl.controllers.sliding.SlidingController.search_grid`).
-SLIDING_LAMBDA = tuple(dict(law_candidates("sliding", QUICK_GRID["sliding"])[0].table)
-                       ["lambda"])
+QUICK_GRID: dict[str, dict]
 
 
 def search_candidates(grid: dict | None = None, controllers: object = "all"
