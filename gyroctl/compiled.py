@@ -10,7 +10,9 @@ module) are compiled by numba, and the closed loop is handed to
 call of a compiled function from Fortran instead of a Python evaluation of every
 block (measured in ``benchmarks/bench_compiled.py``).
 
-A law takes part when its :meth:`~gyroctl.controllers.base.Controller.compiled` returns a
+A law takes part when it has the
+:class:`~gyroctl.controllers.capabilities.CompiledKernels` capability and its
+:meth:`~gyroctl.controllers.capabilities.CompiledKernels.compiled` returns a
 :class:`CompiledLaw`: three kernels over one flat parameter vector (built by
 :func:`loop_parameters`) and the names of its output signals. ``loop_derivative``
 and ``loop_jacobian`` chain a law's block kernels into the closed loop; the
