@@ -72,11 +72,25 @@ def _add_operation_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
 
 
+class _VersionAction(argparse.Action):
+    """``--version``, the version read only when asked: the package metadata it comes
+    from costs 40-90 ms of start-up (importlib.metadata) that no other command needs."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="show program's version number and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from . import __version__  # deferred: importlib.metadata (see the docstring)
+
+        parser._print_message(f"gyroctl {__version__}\n", sys.stdout)
+        parser.exit()
+
+
 def _parser() -> _Parser:
     parser = _Parser(prog="gyroctl", description="Design, check and simulate adaptive "
                      "controllers of a z-axis MEMS vibratory gyroscope (Fei & Yang 2012).")
-    from . import __version__
-    parser.add_argument("--version", action="version", version=f"gyroctl {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
     parser.add_argument("--plugin", action="append", default=[], metavar="FILE",
                         help="a Python file that registers identification laws "
                         "(gyroctl.register_controller); may be repeated")
