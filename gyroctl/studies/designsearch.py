@@ -3,13 +3,15 @@
 A *candidate* is one law's section table (``[adaptive]``, ``[sliding]``,
 ``[composite]``, ...) built from a few design numbers (pole bandwidth, ``M``,
 ``rho``, ``epsilon``, ``gamma``, ...) through the toolkit's pole placement. A law
-takes part in the search by providing, on its :class:`~gyroctl.Controller`,
+takes part in the search through its
+:class:`~gyroctl.controllers.capabilities.SearchGrid` capability:
 
 - ``search_grid(quick=False) -> dict``: its documented grid (``quick``: a small
   grid around the chosen designs), and
 - ``candidates(grid=None) -> list of (label, table)``: the tables of a grid;
 
-a law without them is not searched (:func:`law_candidates` returns ``[]``).
+a law without them is not searched (:func:`law_candidates` returns ``[]``). This
+module names no law: the grids and the candidates are each law's own.
 :func:`evaluate` runs a candidate on a shipped preset under one of the study's
 conditions (:data:`gyroctl.studies.conditions.CONDITIONS`: nominal, uncertain,
 disturbed, both) and measures how fast every estimate enters its :data:`TARGET`
