@@ -10,8 +10,8 @@ takes part in the search through its
   grid around the chosen designs), and
 - ``candidates(grid=None) -> list of (label, table)``: the tables of a grid;
 
-a law without them is not searched (:func:`law_candidates` returns ``[]``). This
-module names no law: the grids and the candidates are each law's own.
+a law without them is not searched (:func:`law_candidates` returns ``[]``). The
+grids and the candidates are each law's own; this module only asks for them.
 :func:`evaluate` runs a candidate on a shipped preset under one of the study's
 conditions (:data:`gyroctl.studies.conditions.CONDITIONS`: nominal, uncertain,
 disturbed, both) and measures how fast every estimate enters its :data:`TARGET`
