@@ -142,7 +142,7 @@ def _gyroctl(args, tmp, engine=None) -> float:
     if engine is not None:
         cfg = Path(tmp) / f"{engine}.toml"
         cfg.write_text(f'[simulation]\nengine = "{engine}"\n', encoding="utf-8")
-        argv[3:3] = ["--config", str(cfg)]
+        argv[4:4] = ["--config", str(cfg)]
     t0 = time.perf_counter()
     subprocess.run(argv, check=True, capture_output=True)
     return time.perf_counter() - t0
@@ -232,6 +232,9 @@ def monte_carlo() -> dict:
     """``gyroctl monte-carlo --preset fei2012 --runs 32 --workers 2``, the whole command."""
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
+        # Compilation is reported apart: a first command fills this tree's numba cache.
+        _gyroctl(["monte-carlo", "--preset", "fei2012", "--runs", "1", "--workers", "1",
+                  "--t-final", "1", "--out", str(Path(tmp) / "warm")], tmp)
         for label, engine in (("default", None), ("today (fused)", "fused")):
             args = ["monte-carlo", "--preset", "fei2012", "--runs", "32", "--workers", "2",
                     "--out", str(Path(tmp) / label.split()[0])]
