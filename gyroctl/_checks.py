@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+import os
 
 import numpy as np
 
@@ -132,8 +134,6 @@ def integer_text(field: str, text: str) -> int:
 
 def cpu_count() -> int:
     """The CPUs this process may use (its affinity mask where the system has one), >= 1."""
-    import os
-
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
@@ -242,8 +242,6 @@ def strict_json(value: object, path: str = "") -> tuple[object, list[str]]:
 
 def json_text(value: dict, *, indent: int | None = 2) -> str:
     """Strict JSON of ``value``: non-finite numbers as ``null``, listed in ``"non_finite"``."""
-    import json
-
     cleaned, replaced = strict_json(value)
     if replaced:
         cleaned = {**cleaned, "non_finite": replaced}  # type: ignore[dict-item]

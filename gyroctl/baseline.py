@@ -98,6 +98,7 @@ from scipy.linalg import expm
 
 from . import _checks
 from .errors import ParameterError
+from .metrics import Estimates, relative_settling_time
 from .plant import PARAMETER_NAMES, NondimensionalParameters
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -213,8 +214,6 @@ class LeastSquaresEstimate:
         Estimates
             One time (the end of the fitted window), method ``"least-squares"``.
         """
-        from .metrics import Estimates
-
         return Estimates(t=np.array([self.window[1]]),
                          values={k: np.array([v]) for k, v in self.estimates.items()},
                          truth=_truth_dict(truth), method="least-squares")
@@ -298,8 +297,6 @@ class RecursiveEstimate:
         >>> rls.settling_time(r.truth)["omega_z"] < 1.0
         True
         """
-        from .metrics import relative_settling_time
-
         rtol = _checks.positive("rtol", rtol)
         truth_d = _truth_dict(truth)
         return {name: relative_settling_time(self.t, self.estimates[name], truth_d[name], rtol)
@@ -317,8 +314,6 @@ class RecursiveEstimate:
         -------
         Estimates
         """
-        from .metrics import Estimates
-
         return Estimates(t=self.t, values=dict(self.estimates), truth=_truth_dict(truth),
                          method="recursive-least-squares")
 
@@ -504,8 +499,6 @@ def _truth_dict(truth: NondimensionalParameters | Mapping[str, float]) -> dict[s
 def _relative_errors(estimates: Mapping[str, float],
                      truth: NondimensionalParameters | Mapping[str, float]
                      ) -> dict[str, float | None]:
-    from .metrics import Estimates
-
     ref = _truth_dict(truth)
     values = {k: np.array([float(estimates[k])]) for k in PARAMETER_NAMES}
     return Estimates(t=np.zeros(1), values=values, truth=ref).relative_errors()

@@ -8,20 +8,18 @@ prints it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .config import Scenario
+from .controllers import DesignContext, get_controller, resolve_controllers
+from .controllers.base import law_call
 from .controllers.checks import Check
 from .disturbance import held_disturbance
 from .errors import ParameterError
-from .matching import MatchingResult, matching_gain
+from .matching import MatchingResult, ideal_gain, matching_gain
 from .plant import NondimensionalParameters, plant_matrices
 from .uncertainty import draw_true_plant
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .config import Scenario
-    from .controllers import DesignContext
 
 __all__ = ["DesignReport", "check_design", "design_context", "json_ready"]
 
@@ -157,9 +155,6 @@ def design_context(scenario: Scenario, t_final: float | None = None) -> DesignCo
     -------
     DesignContext
     """
-    from .controllers import DesignContext
-    from .matching import ideal_gain
-
     nominal = scenario.plant.nondimensional()
     A, B = plant_matrices(nominal)
     T = scenario.simulation.t_final if t_final is None else t_final
@@ -202,11 +197,7 @@ def check_design(scenario: Scenario, controllers: object = "all") -> DesignRepor
     >>> report.passed, [c.name for c in report.checks][:2]
     (True, ['persistent_excitation', 'matching'])
     """
-    from .config import Scenario as _Scenario
-    from .controllers import get_controller, resolve_controllers
-    from .controllers.base import law_call
-
-    if not isinstance(scenario, _Scenario):
+    if not isinstance(scenario, Scenario):
         raise ParameterError("scenario", f"expected a Scenario (gyroctl.load_scenario), got "
                              f"{type(scenario).__name__}")
     names = resolve_controllers(controllers)

@@ -41,6 +41,7 @@ import inspect
 import math
 import textwrap
 import types
+import typing
 from dataclasses import dataclass
 from typing import Any
 
@@ -304,8 +305,6 @@ _TYPE_KINDS = {bool: "boolean", int: "integer", float: "number", str: "string"}
 
 def _annotated_type(settings: type, name: str) -> Any:
     """The field's annotated type, ``X`` for ``X | None``; None when unresolvable."""
-    import typing
-
     try:
         hint = typing.get_type_hints(settings).get(name)
     except Exception:  # unresolvable forward references: the default tells the kind

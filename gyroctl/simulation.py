@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import time
 import warnings
 from collections.abc import Callable
@@ -48,6 +49,7 @@ from .matching import ideal_gain
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .rate import RateProfile, rate_profile
 from .results import SimulationResult, build_result
+from .sampled import run_sampled
 from .sensing import (
     MEASURED_NAMES,
     SensingNoise,
@@ -129,9 +131,7 @@ class ClosedLoop:
 
     def __init__(self, scenario: Scenario, controller: str, t_final: float | None = None, *,
                  allow_discontinuous: bool = False):
-        from .config import Scenario as _Scenario
-
-        if not isinstance(scenario, _Scenario):
+        if not isinstance(scenario, Scenario):
             raise ParameterError("scenario", "expected a Scenario (gyroctl.load_scenario), "
                                  f"got {type(scenario).__name__}")
         law = get_controller(controller, "controller")
@@ -476,8 +476,6 @@ def work_estimate(scenario: Scenario, t_final: float | None = None) -> tuple[flo
     (float, str)
         The steps, and the configuration key of the largest term.
     """
-    import math
-
     sim = scenario.simulation
     T = sim.t_final if t_final is None else t_final
     ref = scenario.reference
@@ -645,8 +643,6 @@ def run_closed_loop(loop: ClosedLoop, *,
     if loop.engine == "compiled":  # its kernels may still be compiling (warmup.overlapped)
         warmup.settle(loop.controller)
     if loop.sample_time > 0.0:  # a sampled-data controller
-        from .sampled import run_sampled
-
         return run_sampled(loop, progress)
     controller = loop.controller
     sim = loop.scenario.simulation

@@ -24,7 +24,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
-from ..design import gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
+from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
 from ..errors import DesignError
 from ..kernels import (
     control_gain_jacobian,
@@ -761,8 +761,6 @@ class AdaptiveController(DesignChecks, DesignDescription, LyapunovFunction, Comp
         ...     {"bandwidths": [4.0], "gains": [1000.0]})]
         ['a=4 M=1000']
         """
-        from ..design import bandwidth_poles
-
         g = self.search_grid() if grid is None else grid
         gains = [float(m) for m in g["gains"]]
         return [(f"a={a:g} M={m:g}", {"poles": bandwidth_poles(a), "Q": 1.0, "M": m})

@@ -27,13 +27,15 @@ The contract of the block
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from .. import schema
-from ..errors import ParameterError
+from ..errors import GyroctlError, LawError, NonFiniteSignalError, ParameterError
 from ..schema import SectionKey
 from . import capabilities
 from .gainlaw import GAIN_STATE_NAMES
@@ -288,8 +290,6 @@ def law_failure(law: str, method: str, exc: BaseException, time: float | None = 
     LawError
         Naming ``<law>.<method>``; raise it ``from exc`` to keep the traceback.
     """
-    from ..errors import LawError
-
     when = "" if time is None else f" at t = {float(time):.6g}"
     return LawError(f"{law}.{method}", f"the law's {method} failed{when}: "
                     f"{type(exc).__name__}: {exc}")
@@ -319,8 +319,6 @@ def law_call(law: Controller, method: str, *args: Any) -> Any:
     object
         What the method returns.
     """
-    from ..errors import GyroctlError
-
     try:
         fn = getattr(law, method) if not capabilities.is_member(method) else \
             capabilities.member(law, method)
@@ -351,11 +349,6 @@ def guard_block(law: str, block: Block) -> Block:
     -------
     Block
     """
-    import dataclasses
-    import math
-
-    from ..errors import GyroctlError, NonFiniteSignalError
-
     def first_non_finite(value, names, method) -> str | None:
         # Which entry is NaN or inf, if one is (a Jacobian is a pair of arrays).
         for part in value if isinstance(value, tuple) else (value,):

@@ -43,6 +43,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
+from ..design import bandwidth_poles
 from ..errors import DesignError
 from ..kernels import (
     control_gain_jacobian,
@@ -968,8 +969,6 @@ class CompositeController(ExtraSignals, AdaptiveController):
         ...      "filter_poles": [20.0]})]
         ['a=4 M=1000 gamma=0.01 af=20']
         """
-        from ..design import bandwidth_poles
-
         g = self.search_grid() if grid is None else grid
         return [(f"a={a:g} M={m:g} gamma={gm:g} af={f:g}",
                  {"poles": bandwidth_poles(a), "Q": 1.0, "M": float(m), "gamma": float(gm),

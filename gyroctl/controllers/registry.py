@@ -14,10 +14,13 @@ first look-up), or are loaded from a Python file with :func:`load_plugin`
 
 from __future__ import annotations
 
+import dataclasses
+import dis
 import importlib
 import importlib.util
 import re
 import sys
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -120,8 +123,6 @@ def _load(name: str) -> Controller:
 def _check_law(law: Controller) -> None:
     """A law declares what every command needs (description, settings, a block, and a
     design if its block reads one), and implements the capabilities it inherits."""
-    import dataclasses
-
     name = law.name
     if not isinstance(law.description, str) or not law.description:
         raise ParameterError(f"{name}.description", "expected a one-line description")
@@ -163,8 +164,6 @@ def _check_law(law: Controller) -> None:
 def _reads_argument(function: object, index: int) -> bool:
     """Whether the Python function ``function`` reads its positional argument ``index``
     (in its body or in a function defined in it); ``False`` when it cannot be told."""
-    import dis
-
     code = getattr(function, "__code__", None)
     if code is None or code.co_argcount <= index:
         return False
@@ -208,7 +207,6 @@ def _load_entry_points() -> None:
         try:
             register_controller(ep.load())
         except Exception as exc:  # a broken plug-in must not break gyroctl
-            import warnings
             warnings.warn(f"gyroctl: cannot load controller plug-in {ep.name!r} "
                           f"({ep.value}): {exc}", RuntimeWarning, stacklevel=2)
 

@@ -29,7 +29,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
-from ..design import gain_or_poles, is_hurwitz, place_gain
+from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, place_gain
 from ..errors import DesignError, ParameterError
 from ..kernels import (
     control_gain_jacobian,
@@ -1075,8 +1075,6 @@ class SlidingController(DesignChecks, DesignDescription, LyapunovFunction, Extra
         ...     {"gains": [300.0], "rhos": [100.0], "epsilons": [1.0], "bandwidth": 2.0})]
         ['M=300 rho=100 eps=1']
         """
-        from ..design import bandwidth_poles
-
         g = self.search_grid() if grid is None else grid
         lam = g.get("lambda", SEARCH_LAMBDA)
         poles, eta = bandwidth_poles(g["bandwidth"]), float(g.get("eta", 1.0))

@@ -22,6 +22,7 @@ from ..allan import arw_to_deg_per_sqrt_h
 from ..config import scenario_to_toml
 from ..studies.datasheet import BASELINE, ROWS
 from ..units import rate_to_deg_per_s
+from .figures import allan_figure, bode_figure
 from .files import write_atomically
 from .studies import _png, check_outputs
 from .tables import cell_text, markdown_escape, markdown_table
@@ -81,8 +82,6 @@ def _no_data_figure(figsize: tuple[float, float], text: str):
 
 
 def _allan_figure(sheet: Datasheet):
-    from .figures import allan_figure
-
     if not sheet.allan.results:
         return _no_data_figure((7, 4.5), "no Allan run completed")
     fig = allan_figure(sheet.allan.results, title=f"Allan deviation of the rate estimate "
@@ -108,8 +107,6 @@ def _allan_figure(sheet: Datasheet):
 
 
 def _bode_figure(sheet: Datasheet):
-    from .figures import bode_figure
-
     if not sheet.bandwidth.responses:
         return _no_data_figure((7, 6), "no bandwidth run completed")
     return bode_figure(sheet.bandwidth.responses, title=f"Rate estimate: frequency "

@@ -12,9 +12,13 @@ two runs.
 from __future__ import annotations
 
 import io
+import multiprocessing
 import os
 import tempfile
+import threading
+import time
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -185,8 +189,6 @@ def sweep_stale_temporaries(folder: Path, names: Iterable[str]) -> list[Path]:
     list of Path
         The files removed.
     """
-    import time
-
     folder = Path(folder)
     removed = []
     if not folder.is_dir():
@@ -263,16 +265,11 @@ def render_all(makers: Sequence[Callable[[], bytes]], figures: Sequence[bool]) -
     -------
     list of bytes
     """
-    import threading
-
     heavy = [i for i, f in enumerate(figures) if f]
     out: list[bytes | None] = [None] * len(makers)
     workers = min(_workers(), len(heavy) // 2)
     if (len(heavy) >= _PARALLEL_FIGURES and workers >= 2 and hasattr(os, "fork")
             and threading.active_count() == 1):
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
         global _JOBS
         _JOBS = [makers[i] for i in heavy]
         try:

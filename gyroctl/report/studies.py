@@ -21,6 +21,7 @@ from .. import _checks
 from ..config import Scenario, scenario_to_toml
 from ..information import THETA_NAMES, bound_reason
 from ..plant import PARAMETER_NAMES
+from ..report.figures import COMPARISON_FIGURES
 from ..studies.compare import COLUMNS, LEAST_SQUARES
 from ..studies.conditions import CONDITIONS
 from .files import OutputError, check_writable, write_atomically
@@ -309,8 +310,6 @@ def comparison_files(out: str | os.PathLike, conditions: Sequence[str] = CONDITI
     >>> [p.name for p in comparison_files("out", ["nominal"], plots=False)]
     ['comparison.md', 'comparison.csv', 'comparison.json', 'comparison_scenario.toml']
     """
-    from ..report.figures import COMPARISON_FIGURES
-
     out = Path(out)
     files = [out / "comparison.md", out / "comparison.csv", out / "comparison.json",
              out / "comparison_scenario.toml"]
@@ -402,8 +401,6 @@ def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: S
     OutputError
         If ``out`` is unusable or (without ``force``) an output exists.
     """
-    from ..report.figures import COMPARISON_FIGURES
-
     out = Path(out)
     check_outputs(out, _every_comparison_file(out), force)
     if scenario.simulation.t_final != comparison.t_final:
