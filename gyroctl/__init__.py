@@ -129,8 +129,8 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in nam
 
 
 def _package_version() -> str:
-    # The version is defined once, in pyproject.toml; read from the installed
-    # metadata on first use (importlib.metadata costs 50-90 ms at start-up).
+    # deferred: importlib.metadata (50-90 ms at start-up). The version is defined
+    # once, in pyproject.toml, and read from the installed metadata on first use.
     from importlib.metadata import PackageNotFoundError, version
 
     try:

@@ -14,6 +14,8 @@ import sys
 def main() -> None:  # pragma: no cover - the console script's entry point
     """Run :func:`gyroctl.cli.main` on ``sys.argv`` and exit with its code."""
     try:
+        # deferred: inside the try, so that a Ctrl-C while the command line (argparse
+        # and gyroctl.cli) loads is caught too; see the module docstring.
         from .cli import main as cli_main
 
         code = cli_main()

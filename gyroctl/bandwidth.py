@@ -207,6 +207,7 @@ def frequency_response(frequencies_hz: object, gains: object, phases_deg: object
     >>> frd.omega / (2 * np.pi), frd.name
     (array([1., 2.]), 'adaptive')
     """
+    # deferred: python-control loads scipy.signal (1.9 s)
     import control
 
     f = _frequencies(frequencies_hz)
@@ -220,6 +221,7 @@ def frequency_response(frequencies_hz: object, gains: object, phases_deg: object
 
 def _measured(response: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Frequencies (Hz), gains and unwrapped phases (deg) of an FRD or of arrays."""
+    # deferred: python-control loads scipy.signal (1.9 s)
     import control
 
     if isinstance(response, control.FrequencyResponseData):
@@ -349,6 +351,7 @@ def check_responses(responses: object) -> Mapping:
     ParameterError
         For an empty mapping or a value that is not a frequency response.
     """
+    # deferred: python-control loads scipy.signal (1.9 s)
     import control
 
     if not isinstance(responses, Mapping) or not responses:

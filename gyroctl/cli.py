@@ -11,10 +11,24 @@ internal error (a bug: please report it; the traceback is printed with ``--debug
 from __future__ import annotations
 
 import argparse
+import shlex
+import signal
 import sys
+import threading
+import time
+import traceback
+import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
-from .errors import DivergenceError, GyroctlError, WorkBudgetError
+from .errors import (
+    DivergenceError,
+    GyroctlError,
+    HorizonError,
+    LawError,
+    ParameterError,
+    WorkBudgetError,
+)
 
 __all__ = ["main", "EXIT_OK", "EXIT_CHECK_FAILED", "EXIT_USAGE", "EXIT_DIVERGED",
            "EXIT_INTERNAL"]
@@ -230,6 +244,7 @@ def _parser() -> _Parser:
 
 
 def _cmd_design_check(args) -> int:
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from ._checks import json_text
     from .check import check_design
     from .config import load_scenario
@@ -245,6 +260,7 @@ def _cmd_design_check(args) -> int:
 
 
 def _cmd_presets(args) -> int:
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from .config import PRESETS, shown_preset
 
     if args.action == "list":
@@ -280,6 +296,7 @@ class _Progress:
 
 
 def _check_t_final(args) -> None:
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from ._checks import horizon
 
     if args.t_final is not None:
@@ -287,10 +304,6 @@ def _check_t_final(args) -> None:
 
 
 def _out(args):
-    from pathlib import Path
-
-    from .errors import ParameterError
-
     if args.out.strip() == "":  # Path("") is the current folder: never meant
         raise ParameterError("--out", "an empty folder name; give the output folder")
     return Path(args.out)
@@ -299,6 +312,7 @@ def _out(args):
 def _study_out(args, files):
     """``--out``, checked for the study's files ``files(out)`` before any run, and the
     laws of ``--controller``."""
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .report.studies import check_outputs
 
     out = _out(args)
@@ -308,8 +322,6 @@ def _study_out(args, files):
 
 def _study_done(text: str, runs: int, start: float, written, out) -> int:
     """Print a study's table, then its runs, their time since ``start`` and what it wrote."""
-    import time
-
     sys.stdout.write(text)
     print(f"{runs} runs in {time.perf_counter() - start:.1f} s; wrote {len(written)} files to "
           f"{out}/")
@@ -317,8 +329,8 @@ def _study_done(text: str, runs: int, start: float, written, out) -> int:
 
 
 def _scenario(args):
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from .config import load_scenario
-    from .errors import ParameterError
 
     if args.t_final is None:
         return load_scenario(args.preset, args.config)
@@ -333,8 +345,6 @@ def _scenario(args):
 
 def _horizon_blame(exc, option: str, value: str):
     """``exc`` naming ``option`` too when the horizon ``option`` set broke the limit."""
-    from .errors import HorizonError, ParameterError
-
     if exc.field == "simulation.t_final":  # the horizon's own range
         return ParameterError(option, exc.message)
     if isinstance(exc, HorizonError):
@@ -343,8 +353,7 @@ def _horizon_blame(exc, option: str, value: str):
 
 
 def _cmd_simulate(args) -> int:
-    import warnings
-
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .blocks import NumericalJacobianWarning
     from .check import check_design
     from .compiled import NotCompiledWarning
@@ -426,6 +435,7 @@ def _judge_work(args, scenario, runs: int, count_option: str | None = None) -> b
     The refusal names ``--t-final`` when given, else ``count_option`` (``--runs``) when
     the count alone takes the work past the ceiling, else the key that drives a run.
     """
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .simulation import WORK_CEILING, check_work, work_estimate
 
     steps, key = work_estimate(scenario)
@@ -442,6 +452,7 @@ def _judge_work(args, scenario, runs: int, count_option: str | None = None) -> b
 
 def _law_names(args) -> tuple[str, ...]:
     """The laws ``--controller`` names (``all``, one name or a comma-separated list)."""
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from .controllers import resolve_controllers
 
     return resolve_controllers(args.controller, "--controller")
@@ -449,6 +460,7 @@ def _law_names(args) -> tuple[str, ...]:
 
 def _work_check(option: str):
     """The studies' ``work`` callback: warn of or refuse their runs, naming ``option``."""
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .simulation import check_work
 
     def judge(steps: float, what: str) -> None:
@@ -460,7 +472,7 @@ def _work_check(option: str):
 
 def _warn_long_runs(scenario, controllers) -> None:
     """The up-front warning of a very long run, for a study's nominal loops."""
-    from .errors import GyroctlError
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .simulation import build_closed_loop, long_run_warning
 
     for c in controllers:
@@ -478,6 +490,7 @@ def _report_warnings(caught) -> None:
 
     Warnings of numpy, scipy and python-control are shown with ``--debug`` only.
     """
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from .compiled import NotCompiledWarning
     from .metrics import LowExcitationWarning
 
@@ -489,8 +502,7 @@ def _report_warnings(caught) -> None:
 
 
 def _cmd_compare(args) -> int:
-    import warnings
-
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .report.studies import comparison_files, comparison_text, write_comparison
     from .studies.compare import compare
     from .studies.conditions import CONDITIONS, parse_conditions
@@ -537,9 +549,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_monte_carlo(args) -> int:
-    import warnings
-
-    from .errors import ParameterError
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .report.studies import (
         monte_carlo_files,
         monte_carlo_text,
@@ -594,8 +604,8 @@ def _cmd_monte_carlo(args) -> int:
 def _runs_and_seed(runs: str, seed: str) -> tuple[int, int]:
     """``--runs`` and ``--seed`` of ``monte-carlo``, read here rather than by argparse's
     ``int()``: the house message, never an ``OverflowError``."""
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from ._checks import integer_text
-    from .errors import ParameterError
     from .studies.montecarlo import MAX_RUNS
 
     runs_n, seed_n = integer_text("--runs", runs), integer_text("--seed", seed)
@@ -611,8 +621,6 @@ def _runs_and_seed(runs: str, seed: str) -> tuple[int, int]:
 
 def _redraw_hint(exc):
     """A Monte Carlo study's refusal to redraw a source, with the option that avoids it."""
-    from .errors import ParameterError
-
     if exc.field == "disturbance.matched_std":
         return ParameterError(exc.field, "the scenario is undisturbed, so there is nothing "
                               "to redraw; set one in the config or use --vary uncertainty")
@@ -623,8 +631,6 @@ def _redraw_hint(exc):
 
 
 def _frequencies(text: str | None) -> list[float] | None:
-    from .errors import ParameterError
-
     if text is None:
         return None
     try:
@@ -638,9 +644,7 @@ def _frequencies(text: str | None) -> list[float] | None:
 
 
 def _cmd_bandwidth(args) -> int:
-    import time
-
-    from .errors import ParameterError
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .report.operation import bandwidth_files, bandwidth_text, write_bandwidth
     from .studies.operation import rate_bandwidth
 
@@ -670,8 +674,7 @@ def _cmd_bandwidth(args) -> int:
 
 
 def _cmd_allan(args) -> int:
-    import time
-
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from ._checks import horizon
     from .allan import (
         PHYSICAL_TAU_MAX_S,
@@ -681,7 +684,6 @@ def _cmd_allan(args) -> int:
         physical_overrides,
     )
     from .config import load_scenario, scenario_data
-    from .errors import ParameterError
     from .report.operation import allan_files, allan_text, write_allan
     from .studies.operation import DEFAULT_ALLAN_T_FINAL, allan_study, horizon_overrides
 
@@ -740,10 +742,7 @@ def _cmd_allan(args) -> int:
 
 
 def _cmd_datasheet(args) -> int:
-    import shlex
-    import time
-
-    from .errors import ParameterError
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .report.datasheet import datasheet_files, datasheet_text, write_datasheet
     from .simulation import check_work
     from .studies.datasheet import datasheet
@@ -782,13 +781,12 @@ def _cmd_datasheet(args) -> int:
 
 def _as_option(exc, names: dict[str, str]):
     """``exc`` naming the option that set its argument (``--workers`` and ``names``)."""
-    from .errors import ParameterError
-
     option = {"workers": "--workers", **names}.get(exc.field)
     return exc if option is None else ParameterError(option, exc.message)
 
 
 def _scenario_only(args):
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from .config import load_scenario
 
     return load_scenario(args.preset, args.config)
@@ -796,8 +794,6 @@ def _scenario_only(args):
 
 def _refuse_workers_with_scheduler(workers: int | None, scheduler: str | None) -> None:
     """``--workers`` sizes the local pool: it has no meaning with ``--scheduler``."""
-    from .errors import ParameterError
-
     if scheduler is not None and workers is not None:
         raise ParameterError("--workers", "sizes the local process pool; with --scheduler "
                              "the cluster's workers run the study")
@@ -805,12 +801,14 @@ def _refuse_workers_with_scheduler(workers: int | None, scheduler: str | None) -
 
 def _study_executor(address):
     """The Dask cluster's executor for ``--scheduler ADDRESS`` (none without it)."""
+    # deferred: scipy.integrate (0.6 s) and numpy, through gyroctl.simulation
     from .studies.runner import study_executor
 
     return study_executor(address)
 
 
 def _cmd_controllers(args) -> int:
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from .controllers import controller_names, get_controller
 
     names = controller_names()
@@ -826,6 +824,7 @@ def _workers(text: str | None) -> int | None:
     its runs too)."""
     if text is None:
         return None
+    # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
     from ._checks import integer_text, show, worker_count
 
     requested = integer_text("--workers", text)
@@ -872,10 +871,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     fei2012  ...
     0
     """
-    import signal
-    import threading
-    import warnings
-
     debug = argv is not None and "--debug" in argv or argv is None and "--debug" in sys.argv
     previous = None
     if threading.current_thread() is threading.main_thread():
@@ -893,6 +888,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if args.command is None:
                 parser.print_help()
                 return EXIT_USAGE
+            # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
             from .controllers import load_plugin
 
             for plugin in args.plugin:
@@ -905,11 +901,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except GyroctlError as exc:
-        from .errors import LawError
-
         if debug and isinstance(exc, LawError):  # a law's own bug: show where
-            import traceback
-
             traceback.print_exception(exc)
         print(f"gyroctl: error: {_cli_text(exc)}", file=sys.stderr)
         return EXIT_USAGE
@@ -921,8 +913,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except Exception as exc:  # a bug, never a verdict: not exit 1
         if debug:
-            import traceback
-
             traceback.print_exc()
         print(f"gyroctl: internal error, please report: {type(exc).__name__}: "
               f"{_one_line(exc)} (run with --debug for the traceback)", file=sys.stderr)

@@ -449,6 +449,7 @@ def direct_call(function: Callable, *args) -> Callable:
     """
     if not HAVE_NUMBA or not hasattr(function, "overloads"):
         return function
+    # deferred: numba (0.6 s), an optional dependency loaded at the first compile
     from numba import typeof
 
     signature = tuple(typeof(a) for a in args)

@@ -217,6 +217,7 @@ def _numba_module():
     the collector switched off while it compiles."""
     global _numba
     if _numba is None:
+        # deferred: numba (0.6 s), an optional dependency loaded at the first compile
         import numba
         from numba.core import event
 
@@ -479,6 +480,7 @@ def zeros(rows: int, columns: int) -> np.ndarray:
 
 def _register_overloads(numba) -> None:
     """The compiled forms of :func:`zeros` and :func:`dot` (numba overloads)."""
+    # deferred: numba (0.6 s), an optional dependency loaded at the first compile
     from numba.extending import overload as _overload
 
     @_overload(zeros, inline="never")

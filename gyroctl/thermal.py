@@ -247,7 +247,8 @@ def van_loan(A: np.ndarray, Qc: np.ndarray, h: float) -> tuple[np.ndarray, np.nd
     >>> float(Qd[0, 0])
     2.0
     """
-    from scipy.linalg import expm  # deferred: the scenario layer imports this module
+    # deferred: scipy.linalg (0.35 s); the scenario layer imports this module
+    from scipy.linalg import expm
 
     n = A.shape[0]
     C = np.zeros((2 * n, 2 * n))
@@ -295,6 +296,7 @@ def stationary_covariance(A: np.ndarray, Qc: np.ndarray) -> np.ndarray:
     -------
     ndarray, shape (n, n)
     """
+    # deferred: scipy.linalg (0.35 s); the scenario layer imports this module
     from scipy.linalg import solve_continuous_lyapunov
 
     P = solve_continuous_lyapunov(A, -Qc)
@@ -325,6 +327,7 @@ def exact_response(Phi: np.ndarray, L: np.ndarray, xi: np.ndarray,
     ndarray, shape (N, n)
         ``x_1 .. x_N``.
     """
+    # deferred: scipy.signal (1.2 s); the scenario layer imports this module
     from scipy.signal import lfilter
 
     lam, V = np.linalg.eig(Phi)

@@ -32,8 +32,11 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
+
+from .kernels import HAVE_NUMBA, compiled
 
 __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP",
            "UNKNOWN_FUSED_SECONDS_PER_STEP",
@@ -147,10 +150,9 @@ def load_cached(calls: Iterable[tuple[Callable, tuple]]) -> bool:
         process, or loaded from the cache now); False when one would need compiling.
         Without numba, True (there is nothing to compile).
     """
-    from .kernels import HAVE_NUMBA, compiled
-
     if not HAVE_NUMBA:
         return True
+    # deferred: numba (0.6 s), an optional dependency loaded at the first compile
     from numba import typeof
 
     ready = True
@@ -167,6 +169,7 @@ def load_cached(calls: Iterable[tuple[Callable, tuple]]) -> bool:
             ready = False
             continue
         try:  # the cache-hit path of numba's Dispatcher.compile, without loading twice
+            # deferred: numba (0.6 s), an optional dependency loaded at the first compile
             from numba.core.compiler_lock import global_compiler_lock
 
             with global_compiler_lock:
@@ -257,9 +260,9 @@ def engine_for(law: str, calls: Iterable[tuple[Callable, tuple]], steps: float,
 
 
 def _compile(calls: Iterable[tuple[Callable, tuple]]) -> None:
+    # deferred: numba (0.6 s), an optional dependency loaded at the first compile
     from numba import typeof
 
-    from .kernels import compiled
 
     for function, args in calls:
         compiled(function).compile(tuple(typeof(a) for a in args))
@@ -274,10 +277,6 @@ _OVERLAP: list[None] = []
 
 def _fork_compile(law: str, calls: list) -> bool:
     """Compile ``calls`` into numba's disk cache in a forked child; False if it can't."""
-    import threading
-
-    from .kernels import HAVE_NUMBA
-
     # A fork copies no lock that another thread holds only when there is no other thread.
     if not HAVE_NUMBA or not hasattr(os, "fork") or threading.active_count() > 1:
         return False

@@ -192,6 +192,7 @@ def unregister_controller(name: str) -> None:
 
 def entry_points(**selection):
     """:func:`importlib.metadata.entry_points`, imported on first use (60 ms at start-up)."""
+    # deferred: importlib.metadata (60 ms at start-up)
     from importlib.metadata import entry_points as read
 
     return read(**selection)

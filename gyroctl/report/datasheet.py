@@ -74,6 +74,7 @@ def _no_data(ax, text: str) -> None:
 
 def _no_data_figure(figsize: tuple[float, float], text: str):
     """A figure of one blank axes saying ``text``: what stands for a study with no run."""
+    # deferred: matplotlib (0.7 s), loaded only to draw
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize, layout="tight")
@@ -125,6 +126,7 @@ def scale_factor_figure(sheet: Datasheet):
     -------
     Figure
     """
+    # deferred: matplotlib (0.7 s), loaded only to draw
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 6.5), layout="tight")

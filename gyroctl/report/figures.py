@@ -61,6 +61,7 @@ def _axes(ax, nrows: int = 1):
     if ax is not None:
         axes = np.atleast_1d(ax)
         return axes[0].figure, axes
+    # deferred: matplotlib (0.7 s), loaded only to draw
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 2.4 * nrows + 0.8), layout="tight")
@@ -70,6 +71,7 @@ def _axes(ax, nrows: int = 1):
 def _parameter_axes(ax):
     """The given axes as 2x4, or a new figure of 2x4 shared-x axes (one per parameter)."""
     if ax is None:
+        # deferred: matplotlib (0.7 s), loaded only to draw
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(11, 5), layout="tight")
@@ -510,10 +512,12 @@ def bode_figure(responses: Mapping[str, object], title: str = "Rate estimate: fr
     ParameterError
         For an empty mapping or a value that is not a frequency response.
     """
+    # deferred: python-control loads scipy.signal (1.9 s)
     import control
 
     responses = check_responses(responses)
     if ax is None:
+        # deferred: matplotlib (0.7 s), loaded only to draw
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(7, 5.5), layout="tight")
@@ -569,6 +573,7 @@ def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviati
     for name, res in results.items():
         _checks.instance(f"results[{name!r}]", res, AllanResult)
     if ax is None:
+        # deferred: matplotlib (0.7 s), loaded only to draw
         from matplotlib.figure import Figure
 
         fig = Figure(figsize=(7, 4.5), layout="tight")

@@ -126,6 +126,7 @@ def _ask_identity(address: str, timeout: float, connection_args: dict) -> str | 
     another protocol can make it fail in any way: this asks the peer who it is, on
     its own event loop in a thread, cancelled at the timeout.
     """
+    # deferred: dask.distributed (0.8 s), an optional dependency; asyncio only serves it
     import asyncio
 
     from distributed.core import rpc
@@ -186,6 +187,7 @@ def scheduler_executor(address: str, field: str = "--scheduler") -> Iterator[Exe
     """
     scheme, host, port = _parse(address, field)
     try:
+        # deferred: dask.distributed (0.8 s), an optional dependency
         import distributed
     except ImportError:
         raise ParameterError(field, "needs Dask's distributed package: pip install "

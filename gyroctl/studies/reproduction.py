@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import gyroctl
+
 from ..config import Scenario, load_scenario
 from ..errors import DivergenceError, ParameterError
 from ..metrics import (
@@ -778,8 +780,6 @@ def reproduction_report(scenario: Scenario | None = None, *, t_final: float | No
     >>> len(rep.claims), all(c.verdict in VERDICTS for c in rep.claims)
     (8, True)
     """
-    import gyroctl
-
     scenario = load_scenario("fei2012") if scenario is None else scenario
     if t_final is not None:
         scenario = scenario.with_overrides({"simulation": {"t_final": float(t_final)}})
