@@ -8,7 +8,14 @@ and of those that import a module already imported at the top of the same file.
 The package root (``gyroctl/__init__.py``, which re-exports the public API lazily) and
 ``gyroctl/_lazy.py`` are left out: they sit outside the layers.
 
-Exit status 1 when there is a cycle (CI runs it).
+It then lists every function-level import (of any module, gyroctl's or not) that lacks
+a ``# deferred:`` comment (issue 20: an import stays inside a function only where it
+defers a heavy dependency, and says which). The comment sits on the import's own line
+or in the comment lines just above it; one comment above a run of imports covers the
+whole run.
+
+Exit status 1 when there is a cycle or an uncommented function-level import (CI runs
+it). Files listed in ``BEING_EDITED`` only get a warning.
 
     python scripts/import_cycles.py [--verbose]
 """
@@ -23,6 +30,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = ROOT / "gyroctl"
 OUTSIDE = {"gyroctl", "gyroctl._lazy", "gyroctl._console"}
+# Files whose function-level imports are reported as warnings, not errors, while they
+# are being rewritten on another branch; empty this set once that branch is merged.
+BEING_EDITED = {"gyroctl/sampled.py", "gyroctl/allan.py", "gyroctl/studies/operation.py",
+                "gyroctl/studies/datasheet.py"}
+MARK = "# deferred:"
 
 
 def module_name(path: Path) -> str:
@@ -95,6 +107,43 @@ def graph(modules: set[str], files: dict[str, Path]):
     return edges, function_level, already
 
 
+def undeferred(path: Path) -> tuple[int, list[int]]:
+    """The number of function-level imports in ``path``, and the lines of those without
+    a ``# deferred:`` comment (on their own lines, or just above their run of imports)."""
+    text = path.read_text(encoding="utf-8")
+    lines = text.splitlines()
+    tree = ast.parse(text)
+    place: dict[int, tuple[list, int]] = {}
+    for node in ast.walk(tree):
+        for name in ("body", "orelse", "finalbody"):
+            seq = getattr(node, name, None)
+            if isinstance(seq, list):
+                for k, child in enumerate(seq):
+                    place[id(child)] = (seq, k)
+
+    def marked_above(first: int) -> bool:  # the comment lines just above line `first`
+        i = first - 2
+        while i >= 0 and lines[i].lstrip().startswith("#"):
+            if lines[i].lstrip().startswith(MARK):
+                return True
+            i -= 1
+        return False
+
+    count, missing = 0, []
+    for node, top in _imports(tree):
+        if top:
+            continue
+        count += 1
+        if any(MARK in line for line in lines[node.lineno - 1:node.end_lineno]):
+            continue
+        seq, k = place[id(node)]
+        while k and isinstance(seq[k - 1], (ast.Import, ast.ImportFrom)):
+            k -= 1  # back to the first import of the run
+        if not marked_above(seq[k].lineno):
+            missing.append(node.lineno)
+    return count, missing
+
+
 def cycles(edges: dict[str, set[str]]) -> list[list[str]]:
     """Strongly connected components of more than one node (Tarjan)."""
     index, low, stack, on, out = {}, {}, [], set(), []
@@ -152,7 +201,21 @@ def main(argv=None) -> int:
                 print(f"    {m} -> {', '.join(inside)}")
     if not found:
         print("no cycle")
-    return 1 if found else 0
+    total = commented = 0
+    errors = 0
+    for path in files.values():
+        rel = path.relative_to(ROOT).as_posix()
+        count, missing = undeferred(path)
+        total += count
+        commented += count - len(missing)
+        for line in missing:
+            kind = "warning" if rel in BEING_EDITED else "error"
+            print(f"{kind}: {rel}:{line}: function-level import without a "
+                  f"'{MARK}' comment naming the heavy dependency it defers")
+            errors += kind == "error"
+    print(f"{total} function-level imports in all, {commented} with a '{MARK}' comment; "
+          f"{errors} without one outside {', '.join(sorted(BEING_EDITED))}")
+    return 1 if found or errors else 0
 
 
 if __name__ == "__main__":
