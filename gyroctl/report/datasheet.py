@@ -22,6 +22,7 @@ from ..allan import arw_to_deg_per_sqrt_h
 from ..config import scenario_to_toml
 from ..studies.datasheet import BASELINE, ROWS
 from ..units import rate_to_deg_per_s
+from .figures import allan_figure, bode_figure
 from .files import write_atomically
 from .studies import _png, check_outputs
 from .tables import cell_text, markdown_escape, markdown_table
@@ -73,6 +74,7 @@ def _no_data(ax, text: str) -> None:
 
 def _no_data_figure(figsize: tuple[float, float], text: str):
     """A figure of one blank axes saying ``text``: what stands for a study with no run."""
+    # deferred: matplotlib (0.7 s), loaded only to draw
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize, layout="tight")
@@ -81,8 +83,6 @@ def _no_data_figure(figsize: tuple[float, float], text: str):
 
 
 def _allan_figure(sheet: Datasheet):
-    from .figures import allan_figure
-
     if not sheet.allan.results:
         return _no_data_figure((7, 4.5), "no Allan run completed")
     fig = allan_figure(sheet.allan.results, title=f"Allan deviation of the rate estimate "
@@ -108,8 +108,6 @@ def _allan_figure(sheet: Datasheet):
 
 
 def _bode_figure(sheet: Datasheet):
-    from .figures import bode_figure
-
     if not sheet.bandwidth.responses:
         return _no_data_figure((7, 6), "no bandwidth run completed")
     return bode_figure(sheet.bandwidth.responses, title=f"Rate estimate: frequency "
@@ -128,6 +126,7 @@ def scale_factor_figure(sheet: Datasheet):
     -------
     Figure
     """
+    # deferred: matplotlib (0.7 s), loaded only to draw
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 6.5), layout="tight")
