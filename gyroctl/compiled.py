@@ -16,11 +16,16 @@ A law takes part when it has the
 :class:`CompiledLaw`: three kernels over one flat parameter vector (built by
 :func:`loop_parameters`) and the names of its output signals. ``loop_derivative``
 and ``loop_jacobian`` chain a law's block kernels into the closed loop; the
-built-in laws' kernels are *flat* instead (``loop_started``, ``plant_rhs``,
-``plant_jacobian`` and the law's own loops): the same products in the same order,
+built-in laws' kernels are *flat* instead: the same products in the same order,
 so the same numbers bit for bit, without views or array temporaries, which numba
 compiles about six times faster on an empty cache (``benchmarks/PROFILE.md``,
-issue 21). A law that returns
+issue 21). What they share is written once here, as macro kernels
+(:func:`gyroctl.kernels.kernel`, pasted into each kernel that calls them): the run
+status and the plant and reference part (``flat_start``, ``loop_started``,
+``plant_rhs``, ``jacobian_start``, ``plant_jacobian``) and the parts common to the
+laws' gains ``K^T`` (``gain_feedback``, ``gain_gradient``, ``gain_leak``,
+``gain_estimates``, ``feedback_jacobian``, ``leak_jacobian``, ``euler_advance``);
+the law's own loops are in its module. A law that returns
 ``None`` (a plug-in written for the Python path) runs on the ``fused`` engine, with a
 one-line :class:`NotCompiledWarning`.
 
@@ -53,13 +58,15 @@ from .kernels import (
     rate_offset,
     reference_derivative,
     state_out_of_bound,
+    zeros,
 )
 
 __all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "DISTURBANCE_SLICE",
-           "RATE_SLICE", "RUNAWAY", "OUT_OF_BUDGET",
-           "RUNAWAY_BOUND", "loop_parameters",
-           "loop_derivative", "loop_jacobian", "loop_started", "plant_rhs", "plant_jacobian",
-           "unpack_plant", "direct_call", "pack_rows"]
+           "RATE_SLICE", "RUNAWAY", "OUT_OF_BUDGET", "RUNAWAY_BOUND", "loop_parameters",
+           "loop_derivative", "loop_jacobian", "loop_started", "flat_start",
+           "jacobian_start", "plant_rhs", "plant_jacobian", "gain_feedback", "gain_gradient",
+           "gain_leak", "gain_estimates", "feedback_jacobian", "leak_jacobian",
+           "euler_advance", "unpack_plant", "direct_call", "pack_rows"]
 
 #: Length of the plant-reference-disturbance part of the parameter vector.
 PLANT_SIZE = 16 + 32 + 16 + 1 + 6 + 4
@@ -320,6 +327,59 @@ def loop_started(q: np.ndarray, t: float, status: np.ndarray) -> bool:
 
 
 @kernel(macro=True)
+def flat_start(q: np.ndarray, t: float, status: np.ndarray):
+    """A flat right-hand side's start: its result, zero, and :func:`loop_started` (a macro).
+
+    Parameters
+    ----------
+    q : ndarray
+        Closed-loop state.
+    t : float
+        Time.
+    status : ndarray, shape (4,)
+        Run status (changed in place, see :func:`loop_started`).
+
+    Returns
+    -------
+    dq : ndarray
+        Zeros of ``q``'s size.
+    running : bool
+        Whether the loop runs.
+    """
+    dq = zeros(1, q.shape[0])[0]
+    running = loop_started(q, t, status)
+    return dq, running
+
+
+@kernel(macro=True)
+def jacobian_start(q: np.ndarray, status: np.ndarray):
+    """A flat Jacobian's start: its size, its result (zero) and whether the run stopped.
+
+    A macro kernel (:func:`gyroctl.kernels.kernel`).
+
+    Parameters
+    ----------
+    q : ndarray
+        Closed-loop state.
+    status : ndarray, shape (4,)
+        Run status.
+
+    Returns
+    -------
+    n : int
+        ``q``'s size.
+    J : ndarray, shape (n, n)
+        Zeros.
+    stopped : bool
+        Whether the run has stopped (its Jacobian is then zero).
+    """
+    n = q.shape[0]
+    J = zeros(n, n)
+    stopped = status[0] != 0.0
+    return n, J, stopped
+
+
+@kernel(macro=True)
 def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
               uy: float) -> None:
     """``dq[0:8]``, the plant and reference part of ``loop_derivative``, as loops.
@@ -394,6 +454,165 @@ def plant_jacobian(t: float, p: np.ndarray, J: np.ndarray, d_control: np.ndarray
     for i in range(4):
         for j in range(4):
             J[4 + i, 4 + j] = p[48 + 4 * i + j]
+
+
+# The laws' shared flat parts (macro kernels, :func:`gyroctl.kernels.kernel`): every
+# built-in law's state is ``[X, Xm, vec(K^T), ...]``, its gain ``K^T`` at ``q[8:16]``.
+# A law passes the offsets of its own arrays in the parameter vector (``kf``, ``gain``,
+# ``leak``, ...) and the stride of their rows (8 for a law packed by :func:`pack_rows`,
+# 4 for one packed flat); the products are those of the laws' block kernels, in the
+# same order.
+
+
+@kernel(macro=True)
+def gain_feedback(q: np.ndarray, p: np.ndarray, i: int, kf: int, stride: int):
+    """Row ``i`` of ``K^T X`` and of ``Kf e`` (``e = X - Xm``), as loops (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        Closed-loop state ``[X, Xm, vec(K^T), ...]`` and parameter vector.
+    i : int
+        The row (0 or 1).
+    kf, stride : int
+        Offset of the feedback ``Kf`` (2 x 4) in ``p``, and from one of its rows to the next.
+
+    Returns
+    -------
+    kx, ke : float
+    """
+    kx = 0.0
+    for j in range(4):
+        kx += q[8 + 4 * i + j] * q[j]
+    ke = 0.0
+    for j in range(4):
+        ke += p[kf + stride * i + j] * (q[j] - q[4 + j])
+    return kx, ke
+
+
+@kernel(macro=True)
+def gain_gradient(q: np.ndarray, p: np.ndarray, dq: np.ndarray, gain: int,
+                  stride: int) -> None:
+    """``dq[8:16] = -vec(outer(gain e, X))``: the gradient gain law, as loops (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        Closed-loop state ``[X, Xm, vec(K^T), ...]`` and parameter vector.
+    dq : ndarray
+        The derivative (entries 8-15 written).
+    gain, stride : int
+        Offset of the law's gain (2 x 4) in ``p``, and from one of its rows to the next.
+    """
+    for i in range(2):
+        v = 0.0
+        for j in range(4):
+            v += p[gain + stride * i + j] * (q[j] - q[4 + j])
+        for j in range(4):
+            dq[8 + 4 * i + j] = -(v * q[j])
+
+
+@kernel(macro=True)
+def gain_leak(q: np.ndarray, p: np.ndarray, dq: np.ndarray, leak: int, k_prior: int,
+              leaky: int) -> None:
+    """``dq[8:16] -= leak (k - k_prior)``: the sigma-modification, when on (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        Closed-loop state ``[X, Xm, vec(K^T), ...]`` and parameter vector.
+    dq : ndarray
+        The derivative (entries 8-15 updated).
+    leak, k_prior, leaky : int
+        Offsets in ``p`` of the leak matrix (8 x 8), of ``k_prior`` (8) and of the
+        flag saying whether the leak is on.
+    """
+    if p[leaky] != 0.0:
+        for r in range(8):
+            lk = 0.0
+            for c in range(8):
+                lk += p[leak + 8 * r + c] * (q[8 + c] - p[k_prior + c])
+            dq[8 + r] = dq[8 + r] - lk
+
+
+@kernel(macro=True)
+def gain_estimates(q: np.ndarray, p: np.ndarray, ys: np.ndarray, row: int, first: int,
+                   e: int, e_offset: int) -> None:
+    """The estimates ``E k + E_offset`` into ``ys[row, first:first + 7]`` (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        Closed-loop state ``[X, Xm, vec(K^T), ...]`` and parameter vector.
+    ys : ndarray
+        The recorded signals (seven entries of row ``row`` written).
+    row, first : int
+        The row and the first column written.
+    e, e_offset : int
+        Offsets in ``p`` of ``E`` (7 x 8) and ``E_offset`` (7).
+    """
+    for r in range(7):
+        est = 0.0
+        for c in range(8):
+            est += p[e + 8 * r + c] * q[8 + c]
+        ys[row, first + r] = est + p[e_offset + r]
+
+
+@kernel(macro=True)
+def feedback_jacobian(q: np.ndarray, p: np.ndarray, d_control: np.ndarray, kf: int,
+                      stride: int) -> None:
+    """``d (K^T X + Kf e) / d q`` into ``d_control`` (zero on entry), as loops (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        Closed-loop state ``[X, Xm, vec(K^T), ...]`` and parameter vector.
+    d_control : ndarray, shape (2, n)
+        ``d [ux, uy] / d q`` (columns 0-15 written).
+    kf, stride : int
+        Offset of the feedback ``Kf`` (2 x 4) in ``p``, and from one of its rows to the next.
+    """
+    for i in range(2):
+        for j in range(4):
+            d_control[i, j] = q[8 + 4 * i + j] + p[kf + stride * i + j]  # K^T + Kf
+            d_control[i, 4 + j] = -p[kf + stride * i + j]
+            d_control[i, 8 + 4 * i + j] = q[j]
+
+
+@kernel(macro=True)
+def leak_jacobian(p: np.ndarray, J: np.ndarray, r: int, leak: int) -> None:
+    """``J[8 + r, 8:16] += -leak[r]``: the leak's part of gain row ``r`` (a macro).
+
+    Parameters
+    ----------
+    p : ndarray
+        Parameter vector.
+    J : ndarray, shape (n, n)
+        The Jacobian (row ``8 + r`` updated).
+    r : int
+        The gain's row (0-7).
+    leak : int
+        Offset of the leak matrix (8 x 8) in ``p``.
+    """
+    for c in range(8):
+        J[8 + r, 8 + c] += -p[leak + 8 * r + c]
+
+
+@kernel(macro=True)
+def euler_advance(q: np.ndarray, dq: np.ndarray, Ts: float) -> None:
+    """``q[8:] += Ts dq[8:]``: a law's states by one forward-Euler step (a macro).
+
+    Parameters
+    ----------
+    q : ndarray
+        Closed-loop state (the law's part, from 8 on, advanced in place).
+    dq : ndarray
+        Its derivative.
+    Ts : float
+        The step.
+    """
+    for i in range(8, q.shape[0]):
+        q[i] = q[i] + Ts * dq[i]
 
 
 def pack_rows(arrays: list, width: int = 8) -> np.ndarray:

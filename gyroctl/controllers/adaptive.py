@@ -19,7 +19,15 @@ from ..blocks import Block
 from ..compiled import (
     PLANT_SIZE,
     CompiledLaw,
-    loop_started,
+    euler_advance,
+    feedback_jacobian,
+    flat_start,
+    gain_estimates,
+    gain_feedback,
+    gain_gradient,
+    gain_leak,
+    jacobian_start,
+    leak_jacobian,
     pack_rows,
     plant_jacobian,
     plant_rhs,
@@ -470,12 +478,7 @@ def adaptive_flat_control(q: np.ndarray, p: np.ndarray):
     """
     ux, uy = 0.0, 0.0
     for i in range(2):
-        kx = 0.0
-        for j in range(4):
-            kx += q[8 + 4 * i + j] * q[j]
-        ke = 0.0
-        for j in range(4):
-            ke += p[_KF + 8 * i + j] * (q[j] - q[4 + j])
+        kx, ke = gain_feedback(q, p, i, _KF, 8)
         if i == 0:
             ux = kx + ke
         else:
@@ -496,18 +499,8 @@ def adaptive_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> None:
     dq : ndarray, shape (16,)
         The derivative (entries 8-15 written).
     """
-    for i in range(2):  # -vec(outer(gain e, X))
-        v = 0.0
-        for j in range(4):
-            v += p[_GAIN + 8 * i + j] * (q[j] - q[4 + j])
-        for j in range(4):
-            dq[8 + 4 * i + j] = -(v * q[j])
-    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
-        for r in range(8):
-            lk = 0.0
-            for c in range(8):
-                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
-            dq[8 + r] = dq[8 + r] - lk
+    gain_gradient(q, p, dq, _GAIN, 8)  # -vec(outer(gain e, X))
+    gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # - leak (k - k_prior)
 
 
 @kernel(error_model="numpy")
@@ -516,29 +509,12 @@ def adaptive_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray
 
     :func:`gyroctl.compiled.loop_derivative` of :func:`adaptive_control` and
     :func:`adaptive_update`, flat.
-
-    Parameters
-    ----------
-    q : ndarray, shape (16,)
-        Closed-loop state.
-    t : float
-        Time.
-    p : ndarray
-        Loop parameter vector.
-    status : ndarray, shape (4,)
-        Run status (:func:`gyroctl.compiled.loop_derivative`).
-
-    Returns
-    -------
-    ndarray, shape (16,)
     """
-    dq = zeros(1, q.shape[0])[0]
-    running = loop_started(q, t, status)
-    if not running:
-        return dq
-    ux, uy = adaptive_flat_control(q, p)
-    plant_rhs(q, t, p, dq, ux, uy)
-    adaptive_flat_update(q, p, dq)
+    dq, running = flat_start(q, t, status)
+    if running:
+        ux, uy = adaptive_flat_control(q, p)
+        plant_rhs(q, t, p, dq, ux, uy)
+        adaptive_flat_update(q, p, dq)
     return dq
 
 
@@ -548,32 +524,12 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
 
     :func:`gyroctl.compiled.loop_jacobian` of :func:`adaptive_update_jacobian` and
     :func:`adaptive_output_jacobian`, flat.
-
-    Parameters
-    ----------
-    q : ndarray, shape (16,)
-        Closed-loop state.
-    t : float
-        Time.
-    p : ndarray
-        Loop parameter vector.
-    status : ndarray, shape (4,)
-        Run status.
-
-    Returns
-    -------
-    ndarray, shape (16, 16)
     """
-    n = q.shape[0]
-    J = zeros(n, n)
-    if status[0] != 0.0:
+    n, J, stopped = jacobian_start(q, status)
+    if stopped:
         return J
     d_control = zeros(2, n)  # d [ux, uy] / d q
-    for i in range(2):
-        for j in range(4):
-            d_control[i, j] = q[8 + 4 * i + j] + p[_KF + 8 * i + j]  # K^T + Kf
-            d_control[i, 4 + j] = -p[_KF + 8 * i + j]
-            d_control[i, 8 + 4 * i + j] = q[j]
+    feedback_jacobian(q, p, d_control, _KF, 8)
     plant_jacobian(t, p, J, d_control)
     v0, v1 = 0.0, 0.0  # gain e
     for j in range(4):
@@ -588,8 +544,7 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
             dX = (-v0 if j == r else 0.0) if r < 4 else (-v1 if j == r - 4 else 0.0)
             J[8 + r, j] = dX + d_e
             J[8 + r, 4 + j] = -d_e
-        for c in range(8):
-            J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c]
+        leak_jacobian(p, J, r, _LEAK)
     return J
 
 
@@ -598,27 +553,12 @@ def adaptive_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The adaptive block's outputs along a run: one row per closed-loop state of ``qs``.
 
     :func:`adaptive_output`, flat.
-
-    Parameters
-    ----------
-    qs : ndarray, shape (n, 16)
-        Closed-loop states.
-    p : ndarray
-        Loop parameter vector.
-
-    Returns
-    -------
-    ndarray, shape (n, 9)
     """
     ys = zeros(qs.shape[0], 9)
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1] = adaptive_flat_control(q, p)
-        for r in range(7):  # E k + E_offset
-            est = 0.0
-            for c in range(8):
-                est += p[_E + 8 * r + c] * q[8 + c]
-            ys[row, 2 + r] = est + p[_E_OFFSET + r]
+        gain_estimates(q, p, ys, row, 2, _E, _E_OFFSET)
     return ys
 
 
@@ -630,27 +570,11 @@ def adaptive_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.
     The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`): the control of
     the sample, and ``vec(K^T) <- vec(K^T) + Ts d vec(K^T)/dt`` (forward Euler, what a
     discrete gradient law implements), in place and without allocating.
-
-    Parameters
-    ----------
-    q : ndarray, shape (16,)
-        ``[X measured, Xm, vec(K^T)]`` at the sample; its law part is advanced in place.
-    t : float
-        The sample's time.
-    p : ndarray
-        Loop parameter vector.
-    Ts : float
-        The sample time.
-    u : ndarray, shape (2,)
-        The control (written).
-    dq : ndarray, shape (16,)
-        Scratch.
     """
     ux, uy = adaptive_flat_control(q, p)
     u[0], u[1] = ux, uy
     adaptive_flat_update(q, p, dq)
-    for i in range(8, 16):
-        q[i] = q[i] + Ts * dq[i]
+    euler_advance(q, dq, Ts)
 
 
 class AdaptiveController(DesignChecks, DesignDescription, LyapunovFunction, CompiledKernels,

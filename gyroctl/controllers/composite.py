@@ -39,7 +39,13 @@ from ..blocks import Block
 from ..compiled import (
     PLANT_SIZE,
     CompiledLaw,
-    loop_started,
+    feedback_jacobian,
+    flat_start,
+    gain_estimates,
+    gain_feedback,
+    gain_gradient,
+    gain_leak,
+    jacobian_start,
     plant_jacobian,
     plant_rhs,
 )
@@ -505,12 +511,7 @@ def composite_flat_parts(q: np.ndarray, p: np.ndarray):
     a = p[_A]
     ux, uy, eps0, eps1 = 0.0, 0.0, 0.0, 0.0
     for i in range(2):
-        kx = 0.0  # u = K^T X + Kf e
-        for j in range(4):
-            kx += q[8 + 4 * i + j] * q[j]
-        ke = 0.0
-        for j in range(4):
-            ke += p[_KF + 4 * i + j] * (q[j] - q[4 + j])
+        kx, ke = gain_feedback(q, p, i, _KF, 4)  # u = K^T X + Kf e
         bp = 0.0  # eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f
         for j in range(4):
             amx = 0.0
@@ -540,12 +541,7 @@ def composite_flat_gradient(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> Non
     dq : ndarray, shape (22,)
         The derivative (entries 8-15 written).
     """
-    for i in range(2):
-        vg = 0.0
-        for j in range(4):
-            vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
-        for j in range(4):
-            dq[8 + 4 * i + j] = -(vg * q[j])
+    gain_gradient(q, p, dq, _G, 4)
 
 
 @kernel(macro=True)
@@ -567,23 +563,6 @@ def composite_flat_prediction(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0
         vm += p[_M + 2 * i + 1] * eps1
         for j in range(4):
             dq[8 + 4 * i + j] = dq[8 + 4 * i + j] + gamma * -(vm * q[16 + j])
-
-
-@kernel(macro=True)
-def composite_flat_leak(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> None:
-    """``dq[8:16] -= leak (k - k_prior)``: the sigma-modification, when it is on.
-
-    Parameters
-    ----------
-    q, p, dq : ndarray
-        As for :func:`composite_flat_gradient` (``dq[8:16]`` updated).
-    """
-    if p[_LEAKY] != 0.0:
-        for r in range(8):
-            lk = 0.0
-            for c in range(8):
-                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
-            dq[8 + r] = dq[8 + r] - lk
 
 
 @kernel
@@ -654,36 +633,19 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
 
     :func:`gyroctl.compiled.loop_derivative` of :func:`composite_parts` and
     :func:`composite_update`, flat.
-
-    Parameters
-    ----------
-    q : ndarray, shape (22,)
-        Closed-loop state.
-    t : float
-        Time.
-    p : ndarray
-        Loop parameter vector.
-    status : ndarray, shape (4,)
-        Run status (:func:`gyroctl.compiled.loop_derivative`).
-
-    Returns
-    -------
-    ndarray, shape (22,)
     """
-    dq = zeros(1, q.shape[0])[0]
-    running = loop_started(q, t, status)
-    if not running:
-        return dq
-    ux, uy, eps0, eps1 = composite_flat_parts(q, p)
-    plant_rhs(q, t, p, dq, ux, uy)
-    composite_flat_gradient(q, p, dq)
-    composite_flat_prediction(q, p, dq, eps0, eps1)
-    composite_flat_leak(q, p, dq)
-    a = p[_A]
-    for j in range(4):  # X_f' = a (X - X_f)
-        dq[16 + j] = a * (q[j] - q[16 + j])
-    dq[20] = a * (ux - q[20])  # u_f' = a (u - u_f)
-    dq[21] = a * (uy - q[21])
+    dq, running = flat_start(q, t, status)
+    if running:
+        ux, uy, eps0, eps1 = composite_flat_parts(q, p)
+        plant_rhs(q, t, p, dq, ux, uy)
+        composite_flat_gradient(q, p, dq)
+        composite_flat_prediction(q, p, dq, eps0, eps1)
+        gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # - leak (k - k_prior)
+        a = p[_A]
+        for j in range(4):  # X_f' = a (X - X_f)
+            dq[16 + j] = a * (q[j] - q[16 + j])
+        dq[20] = a * (ux - q[20])  # u_f' = a (u - u_f)
+        dq[21] = a * (uy - q[21])
     return dq
 
 
@@ -693,33 +655,13 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
 
     :func:`gyroctl.compiled.loop_jacobian` of :func:`composite_update_jacobian` and
     :func:`composite_output_jacobian`, flat.
-
-    Parameters
-    ----------
-    q : ndarray, shape (22,)
-        Closed-loop state.
-    t : float
-        Time.
-    p : ndarray
-        Loop parameter vector.
-    status : ndarray, shape (4,)
-        Run status.
-
-    Returns
-    -------
-    ndarray, shape (22, 22)
     """
-    n = q.shape[0]
-    J = zeros(n, n)
-    if status[0] != 0.0:
+    n, J, stopped = jacobian_start(q, status)
+    if stopped:
         return J
     a, gamma = p[_A], p[_GAMMA]
     d_control = zeros(2, n)  # d [ux, uy] / d q
-    for i in range(2):
-        for j in range(4):
-            d_control[i, j] = q[8 + 4 * i + j] + p[_KF + 4 * i + j]  # K^T + Kf
-            d_control[i, 4 + j] = -p[_KF + 4 * i + j]
-            d_control[i, 8 + 4 * i + j] = q[j]
+    feedback_jacobian(q, p, d_control, _KF, 4)
     plant_jacobian(t, p, J, d_control)
     _, _, eps0, eps1 = composite_flat_parts(q, p)
     for r in range(8):  # the gain law's rows
@@ -774,27 +716,12 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The composite block's outputs along a run: one row per closed-loop state of ``qs``.
 
     :func:`composite_output`, flat.
-
-    Parameters
-    ----------
-    qs : ndarray, shape (n, 22)
-        Closed-loop states.
-    p : ndarray
-        Loop parameter vector.
-
-    Returns
-    -------
-    ndarray, shape (n, 11)
     """
     ys = zeros(qs.shape[0], 11)
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)
-        for r in range(7):  # E k + E_offset
-            est = 0.0
-            for c in range(8):
-                est += p[_E + 8 * r + c] * q[8 + c]
-            ys[row, 2 + r] = est + p[_E_OFFSET + r]
+        gain_estimates(q, p, ys, row, 2, _E, _E_OFFSET)
     return ys
 
 
@@ -818,26 +745,11 @@ def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np
       is a contraction for every ``Ts``;
     * the regressor filters ``X_f' = a (X - X_f)``, ``u_f' = a (u - u_f)`` by their
       exact step (:func:`filter_step`): the matrix exponential of their linear dynamics.
-
-    Parameters
-    ----------
-    q : ndarray, shape (22,)
-        ``[X measured, Xm, vec(K^T), X_f, u_f]`` at the sample; its law part is advanced.
-    t : float
-        The sample's time.
-    p : ndarray
-        Loop parameter vector (with ``M``'s eigen-decomposition after the kernels' part).
-    Ts : float
-        The sample time.
-    u : ndarray, shape (2,)
-        The control (written).
-    dq : ndarray, shape (22,)
-        Scratch.
     """
     ux, uy, eps0, eps1 = composite_flat_parts(q, p)
     u[0], u[1] = ux, uy
     composite_flat_gradient(q, p, dq)
-    composite_flat_leak(q, p, dq)  # dq[8:16] = F, held over the step
+    gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # dq[8:16] = F, held over the step
     gamma = p[_GAMMA]
     v2 = 0.0
     for j in range(4):

@@ -24,7 +24,13 @@ from ..blocks import Block
 from ..compiled import (
     PLANT_SIZE,
     CompiledLaw,
-    loop_started,
+    euler_advance,
+    flat_start,
+    gain_estimates,
+    gain_feedback,
+    gain_leak,
+    jacobian_start,
+    leak_jacobian,
     pack_rows,
     plant_jacobian,
     plant_rhs,
@@ -665,6 +671,31 @@ def sliding_parameters(p: np.ndarray):
 
 
 @kernel(macro=True)
+def sliding_flat_surface(q: np.ndarray, p: np.ndarray):
+    """The sliding surface ``s = lambda e - z`` from the closed-loop state (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        Closed-loop state ``[X, Xm, vec(K^T), z]`` and loop parameter vector.
+
+    Returns
+    -------
+    s1, s2 : float
+    """
+    s0, s1 = 0.0, 0.0  # s = lambda e - z
+    for i in range(2):
+        ls = 0.0
+        for j in range(4):
+            ls += p[_LAM + 8 * i + j] * (q[j] - q[4 + j])
+        if i == 0:
+            s0 = ls - q[16]
+        else:
+            s1 = ls - q[17]
+    return s0, s1
+
+
+@kernel(macro=True)
 def sliding_flat_control(q: np.ndarray, p: np.ndarray):
     """:func:`sliding_control` from the closed-loop state: ``ux, uy`` and ``s``.
 
@@ -679,25 +710,12 @@ def sliding_flat_control(q: np.ndarray, p: np.ndarray):
     -------
     ux, uy, s1, s2 : float
     """
-    s0, s1 = 0.0, 0.0  # s = lambda e - z
-    for i in range(2):
-        ls = 0.0
-        for j in range(4):
-            ls += p[_LAM + 8 * i + j] * (q[j] - q[4 + j])
-        if i == 0:
-            s0 = ls - q[16]
-        else:
-            s1 = ls - q[17]
+    s0, s1 = sliding_flat_surface(q, p)  # s = lambda e - z
     denom = math.hypot(s0, s1) + p[_EPSILON]  # switching_direction
     d0, d1 = (s0 / denom, s1 / denom) if denom > 0.0 else (0.0, 0.0)
     ux, uy = 0.0, 0.0
     for i in range(2):
-        kx = 0.0
-        for j in range(4):
-            kx += q[8 + 4 * i + j] * q[j]
-        ke = 0.0
-        for j in range(4):
-            ke += p[_KE + 8 * i + j] * (q[j] - q[4 + j])
+        kx, ke = gain_feedback(q, p, i, _KE, 8)
         sw = 0.0
         sw += p[_SWITCHING + 8 * i] * d0
         sw += p[_SWITCHING + 8 * i + 1] * d1
@@ -734,12 +752,7 @@ def sliding_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, s0: float,
         for j in range(4):
             lz += p[_LAM_ACL + 8 * i + j] * (q[j] - q[4 + j])
         dq[16 + i] = lz
-    if p[_LEAKY] != 0.0:  # - leak (k - k_prior)
-        for r in range(8):
-            lk = 0.0
-            for c in range(8):
-                lk += p[_LEAK + 8 * r + c] * (q[8 + c] - p[_K_PRIOR + c])
-            dq[8 + r] = dq[8 + r] - lk
+    gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # - leak (k - k_prior)
 
 
 @kernel(error_model="numpy")
@@ -748,29 +761,12 @@ def sliding_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarray)
 
     :func:`gyroctl.compiled.loop_derivative` of :func:`sliding_control` and
     :func:`sliding_update`, flat.
-
-    Parameters
-    ----------
-    q : ndarray, shape (18,)
-        Closed-loop state.
-    t : float
-        Time.
-    p : ndarray
-        Loop parameter vector.
-    status : ndarray, shape (4,)
-        Run status (:func:`gyroctl.compiled.loop_derivative`).
-
-    Returns
-    -------
-    ndarray, shape (18,)
     """
-    dq = zeros(1, q.shape[0])[0]
-    running = loop_started(q, t, status)
-    if not running:
-        return dq
-    ux, uy, s0, s1 = sliding_flat_control(q, p)
-    plant_rhs(q, t, p, dq, ux, uy)
-    sliding_flat_update(q, p, dq, s0, s1)
+    dq, running = flat_start(q, t, status)
+    if running:
+        ux, uy, s0, s1 = sliding_flat_control(q, p)
+        plant_rhs(q, t, p, dq, ux, uy)
+        sliding_flat_update(q, p, dq, s0, s1)
     return dq
 
 
@@ -780,35 +776,11 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
 
     :func:`gyroctl.compiled.loop_jacobian` of :func:`sliding_update_jacobian` and
     :func:`sliding_output_jacobian`, flat.
-
-    Parameters
-    ----------
-    q : ndarray, shape (18,)
-        Closed-loop state.
-    t : float
-        Time.
-    p : ndarray
-        Loop parameter vector.
-    status : ndarray, shape (4,)
-        Run status.
-
-    Returns
-    -------
-    ndarray, shape (18, 18)
     """
-    n = q.shape[0]
-    J = zeros(n, n)
-    if status[0] != 0.0:
+    n, J, stopped = jacobian_start(q, status)
+    if stopped:
         return J
-    s0, s1 = 0.0, 0.0  # s = lambda e - z
-    for i in range(2):
-        ls = 0.0
-        for j in range(4):
-            ls += p[_LAM + 8 * i + j] * (q[j] - q[4 + j])
-        if i == 0:
-            s0 = ls - q[16]
-        else:
-            s1 = ls - q[17]
+    s0, s1 = sliding_flat_surface(q, p)  # s = lambda e - z
     eps = p[_EPSILON]
     norm = math.hypot(s0, s1)  # switching_direction_jacobian: sj
     denom = norm + eps
@@ -847,8 +819,7 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
             if c < 4:
                 fu = fu + (-v if c == r % 4 else 0.0)
             J[8 + r, c] = fu
-        for c in range(8):
-            J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c]
+        leak_jacobian(p, J, r, _LEAK)
         for c in range(2):
             J[8 + r, 16 + c] += (0.0 + dg0 * p[_DS_DZ + c]) + dg1 * p[_DS_DZ + 8 + c]
     for i in range(2):  # z' = lambda Acl e
@@ -862,27 +833,12 @@ def sliding_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The sliding block's outputs along a run: one row per closed-loop state of ``qs``.
 
     :func:`sliding_output`, flat.
-
-    Parameters
-    ----------
-    qs : ndarray, shape (n, 18)
-        Closed-loop states.
-    p : ndarray
-        Loop parameter vector.
-
-    Returns
-    -------
-    ndarray, shape (n, 11)
     """
     ys = zeros(qs.shape[0], 11)
     for row in range(qs.shape[0]):
         q = qs[row]
         ys[row, 0], ys[row, 1], ys[row, 2], ys[row, 3] = sliding_flat_control(q, p)
-        for r in range(7):  # E k + E_offset
-            est = 0.0
-            for c in range(8):
-                est += p[_E + 8 * r + c] * q[8 + c]
-            ys[row, 4 + r] = est + p[_E_OFFSET + r]
+        gain_estimates(q, p, ys, row, 4, _E, _E_OFFSET)
     return ys
 
 
@@ -894,27 +850,11 @@ def sliding_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.n
     The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`): ``u`` of
     :func:`sliding_control`, and ``[vec(K^T), z] <- [vec(K^T), z] + Ts d/dt [...]``
     (forward Euler), in place and without allocating.
-
-    Parameters
-    ----------
-    q : ndarray, shape (18,)
-        ``[X measured, Xm, vec(K^T), z]`` at the sample; its law part is advanced.
-    t : float
-        The sample's time.
-    p : ndarray
-        Loop parameter vector.
-    Ts : float
-        The sample time.
-    u : ndarray, shape (2,)
-        The control (written).
-    dq : ndarray, shape (18,)
-        Scratch.
     """
     ux, uy, s0, s1 = sliding_flat_control(q, p)
     u[0], u[1] = ux, uy
     sliding_flat_update(q, p, dq, s0, s1)
-    for i in range(8, 18):
-        q[i] = q[i] + Ts * dq[i]
+    euler_advance(q, dq, Ts)
 
 
 class SlidingController(DesignChecks, DesignDescription, LyapunovFunction, ExtraSignals,
