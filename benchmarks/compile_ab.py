@@ -88,7 +88,10 @@ def child(mode: str, repeat: int, cases: str = "nominal") -> dict:
 
 
 def run(tree: str, cache: str, mode: str, repeat: int, cases: str = "nominal") -> dict:
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(Path(tree).resolve()))
+    # GYROCTL_COMPILE=wait: every run on the compiled engine; under the default (auto) a
+    # law may run on fused while its kernels compile in the background, which differs.
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(Path(tree).resolve()),
+               GYROCTL_COMPILE="wait")
     p = subprocess.run([sys.executable, __file__, "--child", mode, "--repeat", str(repeat),
                         "--cases", cases],
                        env=env, capture_output=True, text=True, cwd=tempfile.gettempdir())
