@@ -252,14 +252,15 @@ def _run_compiled_exact(loop, grid, progress):
                                                          _DRAW_CHUNK)))
         reported = dict(chunks)
         chunks = [(j, reported.get(j)) for j in cuts]
-    walk, law_step = _compiled_walk(), _law_step(c)
+    law_step = _law_step(c)
+    walk = _law_walk(_sampled_walk, law_step, c.signals)
     loop._evaluations = 0
     start = time.perf_counter()
     j0 = 0
     no_draws = np.zeros((0, 4))
     for j1, b in [*chunks, (len(steps), None)]:
         draws = rng.standard_normal((j1 - j0, 4)) if thermal else no_draws
-        walk(law_step, c.signals, j0, j1, nodes, exponentials, step_exponential, step_hold,
+        walk(j0, j1, nodes, exponentials, step_exponential, step_hold,
              step_sample, step_noise, noise_values, node_output, parameters, disturbances,
              u_index, Ts, float(sim.divergence_bound), float(sim.max_evaluations), q, z,
              held_z, held_out, counters, status, X_out, z_out, y_out,
@@ -374,7 +375,8 @@ def stream_sampled(loop, every: int, consume: Callable, progress: Callable | Non
     y_out = np.empty((rows, len(c.signal_names)))
     draws = np.empty((chunk if thermal else 0, 4))
     no_rows = np.zeros((0, 4))
-    walk, step = _compiled_stream_walk(), _law_step(c)
+    step = _law_step(c)
+    walk = _law_walk(_stream_walk, step, c.signals)
     loop._evaluations = 0
     start = time.perf_counter()
     for k0 in range(0, n_steps, chunk):
@@ -383,7 +385,7 @@ def stream_sampled(loop, every: int, consume: Callable, progress: Callable | Non
             rng.standard_normal(out=draws[:n])
         noise = no_rows if noise_rows is None else noise_rows(n)
         counters[1] = 0
-        walk(step, c.signals, k0, n, Ts, Phi, Gam, Phim, L, draws, noise, adc, p,
+        walk(k0, n, Ts, Phi, Gam, Phim, L, draws, noise, adc, p,
              float(sim.divergence_bound), float(sim.max_evaluations), every, q, z,
              held_z, held_out, counters, status, X_out, z_out, y_out)
         loop._evaluations = int(counters[0])
@@ -484,22 +486,6 @@ def _stream_walk(step, signals, k0, n, Ts, Phi, Gam, Phim, L, draws, noise, adc,
             return
         if (k + 1) % every == 0:
             _record(counters, q, held_z, held_out, X_out, z_out, y_out)
-
-
-_STREAM_WALK = None
-
-
-def _compiled_stream_walk():
-    """:func:`_stream_walk` compiled by numba (once per process, as :func:`_compiled_walk`)."""
-    global _STREAM_WALK
-    if _STREAM_WALK is None:
-        import numba
-
-        helpers = {f.__name__: numba.njit(f) for f in (_largest, _record)}
-        namespace = {**_stream_walk.__globals__, **helpers}
-        walk = type(_stream_walk)(_stream_walk.__code__, namespace, "_stream_walk")
-        _STREAM_WALK = numba.njit(walk)
-    return _STREAM_WALK
 
 
 def _run_streamed(loop, grid, progress):
@@ -637,26 +623,109 @@ def _record(counters, q, held_z, held_out, X_out, z_out, y_out):
     counters[1] = r + 1
 
 
-_WALK = None
+#: The walks of each law (:func:`_law_walk`), by template and law kernels.
+_LAW_WALKS: dict = {}
 
 
-def _compiled_walk():
-    """:func:`_sampled_walk` compiled by numba (once per process, see the notes below).
+def _law_walk(template: Callable, step: Callable, signals: Callable) -> Callable:
+    """``template`` (:func:`_sampled_walk` or :func:`_stream_walk`) compiled for one law.
 
-    It takes the law's kernels as arguments, so numba compiles it once per law; it is
-    not cached on disk (numba cannot cache a function of dispatcher arguments: every
-    process would miss the cache), so each process pays its compile time once per law.
+    The template takes the law's kernels as its first two arguments (``step``,
+    ``signals``) so that it reads as one loop for every law; numba cannot cache a
+    function of dispatcher arguments on disk, so the walk that runs is generated per
+    law from the template's source: the same statements with ``step`` and
+    ``signals`` bound as its globals, named after the law's kernels and a digest of
+    their sources (:func:`_law_tag`), and cached on disk by numba like every kernel.
+    A later process loads it instead of compiling it (seconds per law and walk).
+    A law whose kernels are not cacheable themselves (a plug-in's closure, the
+    forward-Euler step of a law without its own) gets the same walk compiled in
+    memory only, once per process.
     """
-    global _WALK
-    if _WALK is None:
+    key = (template.__name__, step, signals)  # the key keeps the kernels alive
+    walk = _LAW_WALKS.get(key)
+    if walk is None:
+        walk = _LAW_WALKS[key] = _generate_walk(template, step, signals)
+    return walk
+
+
+def _helpers() -> dict:
+    """The walks' helpers compiled (cached on disk, not inlined)."""
+    global _HELPERS
+    if _HELPERS is None:
         import numba
 
-        helpers = {f.__name__: numba.njit(f) for f in (_largest, _record)}
-        namespace = {**_sampled_walk.__globals__, **helpers}
-        walk = type(_sampled_walk)(_sampled_walk.__code__, namespace, "_sampled_walk")
-        _WALK = numba.njit(walk)
-    return _WALK
+        _HELPERS = {f.__name__: numba.njit(cache=True)(f) for f in (_largest, _record)}
+    return _HELPERS
 
+
+_HELPERS = None
+
+
+def _cacheable(dispatcher) -> bool:
+    """Whether numba caches ``dispatcher`` on disk and its source alone defines it."""
+    cache = getattr(dispatcher, "_cache", None)
+    py_func = getattr(dispatcher, "py_func", None)
+    return (cache is not None and type(cache).__name__ != "NullCache"
+            and py_func is not None and py_func.__closure__ is None)
+
+
+def _law_tag(step, signals) -> str:
+    """``<step's name>_<digest>``: the digest of the law kernels' names and of the
+    sources they are compiled from (their files and every kernel module's), so a
+    walk cached on disk is never one compiled from other kernels (numba's cache
+    judges a function by its own file only)."""
+    import hashlib
+    import inspect
+
+    from .kernels import _KERNELS
+
+    files = {inspect.getfile(k.function) for k in _KERNELS}
+    digest = hashlib.sha256()
+    for d in (step, signals):
+        files.add(inspect.getfile(d.py_func))
+        digest.update(f"{d.py_func.__module__}.{d.py_func.__qualname__}\n".encode())
+    for name in sorted(files):
+        with open(name, "rb") as f:
+            digest.update(f.read())
+    return f"{step.py_func.__name__}_{digest.hexdigest()[:12]}"
+
+
+def _callee(dispatcher):
+    """The law kernel as the walk calls it: compiled on its own, not inlined into the
+    walk (numba's ``inline="always"`` would copy its IR into the walk and re-type it;
+    the kernels' cache entries serve both)."""
+    options = getattr(dispatcher, "targetoptions", {})
+    if options.get("inline", "never") == "never":
+        return dispatcher
+    import numba
+
+    options = {k: v for k, v in options.items() if k != "nopython"}  # njit's own
+    return numba.njit(**{**options, "inline": "never"}, cache=_cacheable(dispatcher))(
+        dispatcher.py_func)
+
+
+def _generate_walk(template: Callable, step: Callable, signals: Callable) -> Callable:
+    """:func:`_law_walk`'s walk: ``template`` without its two kernel arguments."""
+    import ast
+    import inspect
+    import textwrap
+
+    import numba
+
+    cacheable = _cacheable(step) and _cacheable(signals)
+    lines, first = inspect.getsourcelines(template)
+    tree = ast.parse(textwrap.dedent("".join(lines)))
+    ast.increment_lineno(tree, first - 1)
+    definition = tree.body[0]
+    if [a.arg for a in definition.args.args[:2]] != ["step", "signals"]:
+        raise AssertionError(f"{template.__name__}: its first arguments are step, signals")
+    definition.args.args = definition.args.args[2:]
+    tag = _law_tag(step, signals) if cacheable else f"{id(step):x}"
+    definition.name = f"{template.__name__}_{tag}"
+    namespace = {**template.__globals__, **_helpers(),
+                 "step": _callee(step), "signals": _callee(signals)}
+    exec(compile(tree, template.__code__.co_filename, "exec"), namespace)
+    return numba.njit(cache=cacheable)(namespace[definition.name])
 
 
 def _euler_step(q, t, p, Ts, u, dq, rhs, signals, iu0, iu1):
