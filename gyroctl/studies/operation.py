@@ -639,7 +639,7 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         "x0": scenario.reference.state(0.0).tolist(), **engine_kw}})
     if work is not None and not streamed:  # a streamed run has no solver steps
         work(len(laws) * _work(run), f"{len(laws)} run(s) of {T:g} time units")
-    tasks = [runner.make_task(run, law, transient=t0) for law in laws]
+    tasks = [runner.make_task(run, law, transient=t0, walk="stream") for law in laws]
     outcomes = dict(zip(laws, _recorded(runner.run_tasks(
         _allan_task, tasks, executor=executor, workers=runner.check_workers(workers),
         progress=progress, plan=True)), strict=True))

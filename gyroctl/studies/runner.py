@@ -58,6 +58,8 @@ from .. import _checks, warmup
 from ..config import Scenario, scenario_from_dict
 from ..controllers import ensure_registered, get_controller, plugin_files
 from ..errors import DivergenceError, GyroctlError, LawError, ParameterError
+from ..sampled import stream_sampled
+from ..sensing import streams
 from ..simulation import ClosedLoop, build_closed_loop, simulate, work_estimate
 from .cluster import scheduler_executor
 
@@ -606,9 +608,12 @@ def prepare(builds: Iterable[tuple[Scenario, str]], steps: Mapping[str, float], 
         The scenarios and laws to build.
     steps : mapping of str to float
         Per law, the estimated solver steps of the study's runs of it.
-    sampled_walk : bool
-        Also compile the exact sampled loop's walk of a compiled sampled law (numba
-        cannot cache it on disk, :mod:`gyroctl.sampled`) by a run of a few samples.
+    sampled_walk : bool or str
+        Also load or compile the exact sampled loop's walk of a compiled sampled law
+        (:mod:`gyroctl.sampled`, cached on disk per law) by a run of a few samples:
+        the tables' walk of :func:`~gyroctl.sampled.run_sampled` (True), or
+        ``"stream"``: the chunk loop of :func:`~gyroctl.sampled.stream_sampled`
+        (the tables' walk where the scenario cannot stream).
 
     Returns
     -------
@@ -623,14 +628,19 @@ def prepare(builds: Iterable[tuple[Scenario, str]], steps: Mapping[str, float], 
             if sampled_walk and loop.sample_time and loop.compiled is not None \
                     and not scenario.rate.varies:
                 Ts = scenario.controller.sample_time
-                simulate(scenario.with_overrides(
-                    {"simulation": {"t_final": 8 * Ts, "n_points": 2}}), law)
+                short = scenario.with_overrides({"simulation": {"t_final": 8 * Ts,
+                                                                "n_points": 2}})
+                if sampled_walk == "stream" and streams(scenario):
+                    stream_sampled(build_closed_loop(short, law), 1, lambda *_: None)
+                else:
+                    simulate(short, law)
     return loops
 
 
 def prepare_tasks(tasks: Sequence[dict]) -> None:
     """:func:`prepare` of a list of tasks: each law's first compiled scenario, planned
-    by the work of all its tasks (the sampled walk compiled too).
+    by the work of all its tasks (the sampled walk compiled too: the one its first
+    task names as ``task["walk"]``, ``"stream"`` or by default the tables').
 
     Parameters
     ----------
@@ -643,5 +653,6 @@ def prepare_tasks(tasks: Sequence[dict]) -> None:
         scenario = task_scenario(task)
         steps[task["law"]] = steps.get(task["law"], 0.0) + work_estimate(scenario)[0]
         first.setdefault(task["law"], scenario)
+    walk = tasks[0].get("walk", True) if tasks else True
     prepare([(s, law) for law, s in first.items() if s.simulation.engine == "compiled"],
-            steps, sampled_walk=True)
+            steps, sampled_walk=walk)
