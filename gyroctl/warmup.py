@@ -39,7 +39,7 @@ __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP
            "UNKNOWN_FUSED_SECONDS_PER_STEP",
            "MODE_VARIABLE", "MODES", "mode", "fused_seconds", "compile_now", "load_cached",
            "start_background", "compiling", "release", "planned", "engine_for", "overlapped",
-           "settle"]
+           "settle", "in_children"]
 
 #: CPU seconds of the first compiled run of each built-in law on an empty numba cache
 #: (``benchmarks/profile_compile.py`` on 2 shared cores, flat kernels; docs/performance).
@@ -298,6 +298,54 @@ def _fork_compile(law: str, calls: list) -> bool:
             os._exit(code)
     _FORKED[law] = (os.getpid(), pid, calls)
     return True
+
+
+def in_children(jobs: Sequence[Callable[[], object]]) -> None:
+    """Run each of ``jobs`` in a forked child of its own, all at once, and wait for them.
+
+    For compiles whose product is numba's disk cache (each law's sampled walk,
+    :func:`gyroctl.studies.runner.prepare`): the caller then runs the jobs itself and
+    loads what the children compiled, so that laws compile side by side on the CPUs
+    instead of one after the other. A child's failure is ignored (the caller's own run
+    compiles, or raises). Nothing is forked for fewer than two jobs, under
+    ``GYROCTL_COMPILE`` other than ``auto``, without ``fork`` or with another thread
+    running (as :class:`overlapped`).
+
+    Parameters
+    ----------
+    jobs : sequence of callables
+        Each called without arguments in its child.
+    """
+    import threading
+
+    from .kernels import HAVE_NUMBA
+
+    if len(jobs) < 2 or not HAVE_NUMBA or mode() != "auto" or not hasattr(os, "fork") \
+            or threading.active_count() > 1:
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    children = []
+    for job in jobs:
+        try:
+            pid = os.fork()
+        except OSError:
+            break
+        if pid == 0:  # the child: run the job, and leave without the parent's exit code
+            code = 1
+            try:
+                job()
+                code = 0
+            except BaseException:  # noqa: BLE001, S110 - the parent runs it then
+                pass
+            finally:
+                os._exit(code)
+        children.append(pid)
+    for pid in children:
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass
 
 
 def settle(law: str) -> None:

@@ -151,3 +151,23 @@ def test_an_overlapped_compile_goes_to_a_forked_child_and_the_run_waits_for_it(t
     here = gyroctl.simulate(gyroctl.load_scenario("fei2012"), "sliding", t_final=0.2)
     assert here.engine == "compiled"
     assert got["omega_z"] == float(here.estimates["omega_z"][-1])
+
+
+@pytest.mark.skipif(not HAVE_NUMBA or not hasattr(os, "fork"), reason="forks under auto")
+def test_in_children_runs_each_job_in_a_child_of_its_own(monkeypatch, tmp_path):
+    def job(i):
+        def run():
+            (tmp_path / f"{i}-{os.getpid()}").write_text("ran")
+            if i == 1:
+                raise RuntimeError("a child's failure is ignored")
+        return run
+
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "auto")
+    warmup.in_children([job(0), job(1), job(2)])
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert [n.split("-")[0] for n in names] == ["0", "1", "2"]
+    assert str(os.getpid()) not in {n.split("-")[1] for n in names}  # not this process
+    warmup.in_children([job(3)])  # one job: nothing forked (the caller runs it)
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "wait")
+    warmup.in_children([job(4), job(5)])  # not under auto: nothing forked
+    assert len(list(tmp_path.iterdir())) == 3

@@ -43,6 +43,7 @@ once, judged by the study's whole work (:class:`gyroctl.warmup.planned`).
 from __future__ import annotations
 
 import contextlib
+import functools
 import multiprocessing
 import os
 import pickle
@@ -620,21 +621,29 @@ def prepare(builds: Iterable[tuple[Scenario, str]], steps: Mapping[str, float], 
     list of ClosedLoop
         In the order of ``builds``.
     """
+    builds = list(builds)
     with warmup.planned(steps):
-        loops = []
-        for scenario, law in builds:
-            loop = build_closed_loop(scenario, law)
-            loops.append(loop)
-            if sampled_walk and loop.sample_time and loop.compiled is not None \
-                    and not scenario.rate.varies:
-                Ts = scenario.controller.sample_time
-                short = scenario.with_overrides({"simulation": {"t_final": 8 * Ts,
-                                                                "n_points": 2}})
-                if sampled_walk == "stream" and streams(scenario):
-                    stream_sampled(build_closed_loop(short, law), 1, lambda *_: None)
-                else:
-                    simulate(short, law)
+        with warmup.overlapped():  # the laws' kernels compiled side by side, if at all
+            loops = [build_closed_loop(scenario, law) for scenario, law in builds]
+        walks = [functools.partial(_walk_run, scenario, law, sampled_walk)
+                 for (scenario, law), loop in zip(builds, loops, strict=True)
+                 if sampled_walk and loop.sample_time and loop.compiled is not None
+                 and not scenario.rate.varies]
+        warmup.in_children(walks)  # the walks compiled into the cache side by side
+        for run in walks:  # here: loaded from the cache (or compiled)
+            run()
     return loops
+
+
+def _walk_run(scenario: Scenario, law: str, walk: bool | str) -> None:
+    """A run of 8 samples of ``law`` on ``scenario``: its sampled walk compiled or loaded
+    (:func:`prepare`)."""
+    Ts = scenario.controller.sample_time
+    short = scenario.with_overrides({"simulation": {"t_final": 8 * Ts, "n_points": 2}})
+    if walk == "stream" and streams(scenario):
+        stream_sampled(build_closed_loop(short, law), 1, lambda *_: None)
+    else:
+        simulate(short, law)
 
 
 def prepare_tasks(tasks: Sequence[dict]) -> None:
