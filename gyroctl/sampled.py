@@ -25,7 +25,8 @@ run is still one compiled loop; a time-varying rate integrates the held realisat
 A run beyond :data:`~gyroctl.sensing.MAX_SAMPLES` samples streams
 (:func:`stream_sampled`): one compiled loop per chunk of samples (``_stream_walk``:
 the law's step, the plant's exact step, the noise and the record, nothing allocated
-per sample; docs/performance.rst, "Long noisy runs").
+per sample; generated per law and cached on disk, ``_law_walk``; docs/performance.rst,
+"Long noisy runs").
 
 The result records, over ``[t_k, t_{k+1})``, the held output ``g(t_k, z_k, y_k)`` and
 the law's state ``z_k`` that produced it. Forward Euler is what a discrete adaptive

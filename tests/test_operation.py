@@ -372,7 +372,7 @@ def test_exact_and_solver_propagation_agree():
     assert_allclose(a.X, b.X, rtol=0, atol=1e-5 * np.max(np.abs(a.X)))
 
 
-@pytest.mark.slow  # compiles the sampled loop of each law (not cached on disk): ~10 s
+@pytest.mark.slow  # the sampled loop of each law (compiled on an empty cache): ~10 s
 def test_compiled_law_kernels_in_the_sampled_loop():
     s = scenario(adaptive=MODERATE_ADAPTIVE, uncertainty=NOMINAL,
                  controller={"sample_time": 0.005}, simulation={"t_final": 1.0})
