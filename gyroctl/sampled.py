@@ -721,7 +721,14 @@ def _generate_walk(template: Callable, step: Callable, signals: Callable) -> Cal
     if [a.arg for a in definition.args.args[:2]] != ["step", "signals"]:
         raise AssertionError(f"{template.__name__}: its first arguments are step, signals")
     definition.args.args = definition.args.args[2:]
-    tag = _law_tag(step, signals) if cacheable else f"{id(step):x}"
+    tag = None
+    if cacheable:
+        try:
+            tag = _law_tag(step, signals)
+        except OSError:  # a kernel's source file unreadable: the walk in memory only
+            cacheable = False
+    if tag is None:
+        tag = f"{id(step):x}"
     definition.name = f"{template.__name__}_{tag}"
     namespace = {**template.__globals__, **_helpers(),
                  "step": _callee(step), "signals": _callee(signals)}

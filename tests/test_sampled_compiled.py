@@ -109,3 +109,27 @@ def test_work_budget_from_the_compiled_loop(monkeypatch):
     compiled, python = _errors(monkeypatch, s, "sliding", WorkBudgetError)
     assert compiled == python
     assert "321" in compiled.replace(",", "")
+
+
+def test_each_law_has_its_own_walk_cached_on_disk():
+    loops = {law: build_closed_loop(_scenario(law, "undisturbed"), law)
+             for law in ("adaptive", "sliding")}
+    walks = {}
+    for law, loop in loops.items():
+        c = loop.compiled
+        step = sampled._law_step(c)
+        walks[law] = sampled._law_walk(sampled._stream_walk, step, c.signals)
+        assert walks[law] is sampled._law_walk(sampled._stream_walk, step, c.signals)
+        assert type(walks[law]._cache).__name__ != "NullCache"  # numba caches it on disk
+        assert walks[law].py_func.__name__.startswith(f"_stream_walk_{law}_loop_step_")
+        assert walks[law].py_func.__code__.co_filename == sampled.__file__
+        tables = sampled._law_walk(sampled._sampled_walk, step, c.signals)
+        assert tables is not walks[law]
+    assert walks["adaptive"].py_func.__name__ != walks["sliding"].py_func.__name__
+    # A step numba does not cache (a closure, as the forward-Euler step of a law without
+    # its own): the same walk, compiled in memory only.
+    c = loops["adaptive"].compiled
+    euler = sampled._law_step(type(c)(c.rhs, c.jacobian, c.signals, c.parameters,
+                                      c.signal_names))
+    walk = sampled._law_walk(sampled._stream_walk, euler, c.signals)
+    assert type(walk._cache).__name__ == "NullCache"
