@@ -43,6 +43,7 @@ once, judged by the study's whole work (:class:`gyroctl.warmup.planned`).
 from __future__ import annotations
 
 import contextlib
+import functools
 import multiprocessing
 import os
 import pickle
@@ -58,6 +59,8 @@ from .. import _checks, warmup
 from ..config import Scenario, scenario_from_dict
 from ..controllers import ensure_registered, get_controller, plugin_files
 from ..errors import DivergenceError, GyroctlError, LawError, ParameterError
+from ..sampled import stream_sampled
+from ..sensing import streams
 from ..simulation import ClosedLoop, build_closed_loop, simulate, work_estimate
 from .cluster import scheduler_executor
 
@@ -606,31 +609,47 @@ def prepare(builds: Iterable[tuple[Scenario, str]], steps: Mapping[str, float], 
         The scenarios and laws to build.
     steps : mapping of str to float
         Per law, the estimated solver steps of the study's runs of it.
-    sampled_walk : bool
-        Also compile the exact sampled loop's walk of a compiled sampled law (numba
-        cannot cache it on disk, :mod:`gyroctl.sampled`) by a run of a few samples.
+    sampled_walk : bool or str
+        Also load or compile the exact sampled loop's walk of a compiled sampled law
+        (:mod:`gyroctl.sampled`, cached on disk per law) by a run of a few samples:
+        the tables' walk of :func:`~gyroctl.sampled.run_sampled` (True), or
+        ``"stream"``: the chunk loop of :func:`~gyroctl.sampled.stream_sampled`
+        (the tables' walk where the scenario cannot stream).
 
     Returns
     -------
     list of ClosedLoop
         In the order of ``builds``.
     """
+    builds = list(builds)
     with warmup.planned(steps):
-        loops = []
-        for scenario, law in builds:
-            loop = build_closed_loop(scenario, law)
-            loops.append(loop)
-            if sampled_walk and loop.sample_time and loop.compiled is not None \
-                    and not scenario.rate.varies:
-                Ts = scenario.controller.sample_time
-                simulate(scenario.with_overrides(
-                    {"simulation": {"t_final": 8 * Ts, "n_points": 2}}), law)
+        with warmup.overlapped():  # the laws' kernels compiled side by side, if at all
+            loops = [build_closed_loop(scenario, law) for scenario, law in builds]
+        walks = [functools.partial(_walk_run, scenario, law, sampled_walk)
+                 for (scenario, law), loop in zip(builds, loops, strict=True)
+                 if sampled_walk and loop.sample_time and loop.compiled is not None
+                 and not scenario.rate.varies]
+        warmup.in_children(walks)  # the walks compiled into the cache side by side
+        for run in walks:  # here: loaded from the cache (or compiled)
+            run()
     return loops
+
+
+def _walk_run(scenario: Scenario, law: str, walk: bool | str) -> None:
+    """A run of 8 samples of ``law`` on ``scenario``: its sampled walk compiled or loaded
+    (:func:`prepare`)."""
+    Ts = scenario.controller.sample_time
+    short = scenario.with_overrides({"simulation": {"t_final": 8 * Ts, "n_points": 2}})
+    if walk == "stream" and streams(scenario):
+        stream_sampled(build_closed_loop(short, law), 1, lambda *_: None)
+    else:
+        simulate(short, law)
 
 
 def prepare_tasks(tasks: Sequence[dict]) -> None:
     """:func:`prepare` of a list of tasks: each law's first compiled scenario, planned
-    by the work of all its tasks (the sampled walk compiled too).
+    by the work of all its tasks (the sampled walk compiled too: the one its first
+    task names as ``task["walk"]``, ``"stream"`` or by default the tables').
 
     Parameters
     ----------
@@ -643,5 +662,6 @@ def prepare_tasks(tasks: Sequence[dict]) -> None:
         scenario = task_scenario(task)
         steps[task["law"]] = steps.get(task["law"], 0.0) + work_estimate(scenario)[0]
         first.setdefault(task["law"], scenario)
+    walk = tasks[0].get("walk", True) if tasks else True
     prepare([(s, law) for law, s in first.items() if s.simulation.engine == "compiled"],
-            steps, sampled_walk=True)
+            steps, sampled_walk=walk)
