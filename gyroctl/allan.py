@@ -38,6 +38,7 @@ import numpy as np
 
 from . import _checks
 from .errors import ParameterError
+from .information import _psd_weight, _trapezoid_weights, information_sum
 
 __all__ = [
     "ARW_MIN_TAUS",
@@ -339,7 +340,7 @@ def allan_deviation(rate: object, sample_rate_hz: float, *, taus: object = "octa
     >>> res.minimum_at_end  # white noise: still falling at the largest tau
     True
     """
-    import allantools
+    import allantools  # deferred: allantools (0.3 s, with scipy.stats), for the deviation only
 
     data = _rate(rate)
     fs = _checks.positive("sample_rate_hz", sample_rate_hz)
@@ -559,7 +560,6 @@ class AllanRecorder:
     """
 
     def __init__(self, transient: float, w0: float, omega_true: float, psd, block):
-        from .information import _psd_weight
 
         self.transient, self.w0, self.omega_true = transient, w0, omega_true
         self.W = None if psd is None else _psd_weight(psd)
@@ -588,7 +588,6 @@ class AllanRecorder:
         omega_hat : ndarray, shape (n,)
             The law's Omega_z estimate (non-dimensional).
         """
-        from .information import _trapezoid_weights, information_sum
 
         keep = t >= self.transient - 1e-9
         if not keep.any():
@@ -608,7 +607,6 @@ class AllanRecorder:
 
     def _blocks(self, t, X, u) -> None:
         from .baseline import least_squares_identify  # deferred: scipy
-        from .errors import ParameterError as _PE
 
         dt = float(t[1] - t[0]) if len(t) > 1 else RECORD_DT
         per = round(self.block / dt) + 1  # samples per block (its two ends included)
@@ -624,7 +622,7 @@ class AllanRecorder:
                 try:
                     est = least_squares_identify(bt, bX, bu)
                     self.ls_estimates.append(float(est.estimates["omega_z"]))
-                except _PE as exc:
+                except ParameterError as exc:
                     self.ls_failures.append(str(exc))
                 self._block_rows, self._block_n = [], 0
 

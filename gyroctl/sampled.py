@@ -36,6 +36,10 @@ discretisation (``examples/sample_time_study.py`` finds it per law and preset).
 
 from __future__ import annotations
 
+import ast
+import hashlib
+import inspect
+import textwrap
 import time
 from collections.abc import Callable
 
@@ -46,7 +50,7 @@ from scipy.linalg import expm
 from .blocks import Block, fuse
 from .disturbance import interval_indices
 from .errors import DivergenceError, HorizonError, ParameterError, WorkBudgetError
-from .kernels import HAVE_NUMBA
+from .kernels import _KERNELS, HAVE_NUMBA
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import build_result
 from .sensing import MAX_SAMPLES, MEASURED_NAMES
@@ -653,7 +657,7 @@ def _helpers() -> dict:
     """The walks' helpers compiled (cached on disk, not inlined)."""
     global _HELPERS
     if _HELPERS is None:
-        import numba
+        import numba  # deferred: numba (0.6 s), at the first compiled walk
 
         _HELPERS = {f.__name__: numba.njit(cache=True)(f) for f in (_largest, _record)}
     return _HELPERS
@@ -675,11 +679,6 @@ def _law_tag(step, signals) -> str:
     sources they are compiled from (their files and every kernel module's), so a
     walk cached on disk is never one compiled from other kernels (numba's cache
     judges a function by its own file only)."""
-    import hashlib
-    import inspect
-
-    from .kernels import _KERNELS
-
     files = {inspect.getfile(k.function) for k in _KERNELS}
     digest = hashlib.sha256()
     for d in (step, signals):
@@ -698,7 +697,7 @@ def _callee(dispatcher):
     options = getattr(dispatcher, "targetoptions", {})
     if options.get("inline", "never") == "never":
         return dispatcher
-    import numba
+    import numba  # deferred: numba (0.6 s), at the first compiled walk
 
     options = {k: v for k, v in options.items() if k != "nopython"}  # njit's own
     return numba.njit(**{**options, "inline": "never"}, cache=_cacheable(dispatcher))(
@@ -707,11 +706,7 @@ def _callee(dispatcher):
 
 def _generate_walk(template: Callable, step: Callable, signals: Callable) -> Callable:
     """:func:`_law_walk`'s walk: ``template`` without its two kernel arguments."""
-    import ast
-    import inspect
-    import textwrap
-
-    import numba
+    import numba  # deferred: numba (0.6 s), at the first compiled walk
 
     cacheable = _cacheable(step) and _cacheable(signals)
     lines, first = inspect.getsourcelines(template)
@@ -758,7 +753,7 @@ def _law_step(c):
         return c.step
     key = (id(c.rhs), id(c.signals))
     if key not in _EULER_STEPS:
-        import numba
+        import numba  # deferred: numba (0.6 s), at the first compiled walk
 
         rhs, signals = c.rhs, c.signals
         iu0, iu1 = (c.signal_names.index(n) for n in INPUT_NAMES)

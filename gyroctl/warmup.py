@@ -315,10 +315,6 @@ def in_children(jobs: Sequence[Callable[[], object]]) -> None:
     jobs : sequence of callables
         Each called without arguments in its child.
     """
-    import threading
-
-    from .kernels import HAVE_NUMBA
-
     if len(jobs) < 2 or not HAVE_NUMBA or mode() != "auto" or not hasattr(os, "fork") \
             or threading.active_count() > 1:
         return

@@ -32,8 +32,7 @@ PACKAGE = ROOT / "gyroctl"
 OUTSIDE = {"gyroctl", "gyroctl._lazy", "gyroctl._console"}
 # Files whose function-level imports are reported as warnings, not errors, while they
 # are being rewritten on another branch; empty this set once that branch is merged.
-BEING_EDITED = {"gyroctl/sampled.py", "gyroctl/allan.py", "gyroctl/studies/operation.py",
-                "gyroctl/studies/datasheet.py"}
+BEING_EDITED: set[str] = set()
 MARK = "# deferred:"
 
 
@@ -213,8 +212,9 @@ def main(argv=None) -> int:
             print(f"{kind}: {rel}:{line}: function-level import without a "
                   f"'{MARK}' comment naming the heavy dependency it defers")
             errors += kind == "error"
+    where = f" outside {', '.join(sorted(BEING_EDITED))}" if BEING_EDITED else ""
     print(f"{total} function-level imports in all, {commented} with a '{MARK}' comment; "
-          f"{errors} without one outside {', '.join(sorted(BEING_EDITED))}")
+          f"{errors} without one{where}")
     return 1 if found or errors else 0
 
 

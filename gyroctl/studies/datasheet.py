@@ -46,11 +46,14 @@ import numpy as np
 
 from .. import _checks
 from ..allan import DEFAULT_SAMPLE_TIME, physical_overrides, rate_to_deg_per_h
+from ..baseline import least_squares_identify
 from ..config import Scenario
 from ..controllers import resolve_controllers
 from ..errors import DivergenceError, LawError, ParameterError, WorkBudgetError
+from ..metrics import settling_time
 from ..rate import model_rate_limit
-from ..sensing import MAX_SAMPLES, MAX_STREAM_SAMPLES, streams
+from ..sensing import MAX_SAMPLES, MAX_STREAM_SAMPLES, MEASURED_NAMES, streams
+from ..simulation import simulate, work_estimate
 from ..units import rate_to_deg_per_s, time_to_ms, white_density
 from . import runner
 from .operation import (
@@ -504,10 +507,6 @@ class Datasheet:
 
 def _rate_outcome(task: dict, report=None) -> dict:
     """One power-on run at a constant rate, on a worker: plain data in and out."""
-    from ..baseline import least_squares_identify
-    from ..sensing import MEASURED_NAMES
-    from ..simulation import simulate
-
     scenario = runner.task_scenario(task)
     law, T, t0 = task["law"], task["t_final"], task["window_start"]
     w0 = scenario.plant.w0
@@ -553,7 +552,6 @@ def _rate_outcome(task: dict, report=None) -> dict:
 
 def _turn_on(t: np.ndarray, est: np.ndarray, final: float, T: float) -> float | None:
     """When ``est`` enters 1 % of ``final`` for good, if before the final 20 %."""
-    from ..metrics import settling_time
 
     if final == 0.0:
         return None
@@ -729,7 +727,6 @@ def datasheet(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     freqs = _bandwidth_frequencies(bw_base, plan.bandwidth_fractions)
     allan_T = _allan_horizon(conditions, plan.allan_t_final)
     if work is not None:
-        from ..simulation import work_estimate
 
         per_rate = work_estimate(rate_base)[0]
         allan_steps = work_estimate(conditions.with_overrides(

@@ -32,14 +32,22 @@ from ..allan import MIN_SAMPLES, RECORD_DT, AllanRecorder, AllanResult, ls_block
 from ..bandwidth import (
     Bandwidth,
     SinusoidResponse,
+    bandwidth_records,
     frequency_response,
     half_power_bandwidth,
     sinusoid_response,
 )
 from ..config import Scenario
-from ..controllers import resolve_controllers
-from ..errors import DivergenceError, LawError, ParameterError
+from ..controllers import get_controller, resolve_controllers
+from ..errors import DivergenceError, LawError, ParameterError, WorkBudgetError
+from ..information import floor_from_information, floor_note, floor_reason
+from ..metrics import relative_error, rms_tracking_error
+from ..plant import INPUT_NAMES
+from ..sampled import stream_sampled
+from ..sensing import MAX_SAMPLES, streams
 from ..settings import DEFAULT_MAX_EVALUATIONS, ENGINES
+from ..simulation import build_closed_loop, simulate, work_estimate
+from ..thermal import thermal_force
 from . import runner
 from .conditions import condition_overrides
 
@@ -193,8 +201,6 @@ class RateBandwidth:
         -------
         dict
         """
-        from ..bandwidth import bandwidth_records
-
         records = bandwidth_records(self.responses) if self.responses else {}
         for law, rec in records.items():
             rec["reason"] = self.bandwidth[law].reason
@@ -232,8 +238,6 @@ def _bandwidth_task(task: dict, report=None) -> dict:
 
 def _bandwidth_run(scenario: Scenario, law: str, f_hz: float, amplitude: float,
                    settle: float | None) -> tuple[SinusoidResponse, float, str]:
-    from ..simulation import simulate
-
     w0 = scenario.plant.w0
     run, T, window = _bandwidth_scenario(scenario, f_hz, amplitude, settle)
     start = time.perf_counter()
@@ -266,7 +270,6 @@ def _bandwidth_scenario(scenario: Scenario, f_hz: float, amplitude: float,
 
 
 def _work(scenario: Scenario) -> float:
-    from ..simulation import work_estimate
 
     return work_estimate(scenario)[0]
 
@@ -490,20 +493,12 @@ def _allan_task(task: dict, report=None) -> dict:
     reduced chunk by chunk (:class:`gyroctl.allan.AllanRecorder`, bounded memory); any
     other is simulated whole and reduced in one chunk.
     """
-    from ..information import floor_from_information, floor_note, floor_reason
-    from ..plant import INPUT_NAMES
-    from ..sensing import streams
-    from ..simulation import build_closed_loop, simulate
-    from ..thermal import thermal_force
-
     run = runner.task_scenario(task)
     w0, t0, T = run.plant.w0, task["transient"], run.simulation.t_final
     reason = floor_reason(run)
     start = time.perf_counter()
 
     def streamed():
-        from ..sampled import stream_sampled
-
         loop = build_closed_loop(run, task["law"])
         if loop.compiled is None:  # a law without compiled kernels: the whole record
             return whole()
@@ -621,8 +616,6 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
         raise ParameterError(field, f"t_final = {T:g} after the transient {t0:g} leaves "
                              f"{max(kept, 0)} samples at {1 / _ALLAN_DT:g} per time unit; "
                              f"the Allan deviation needs at least {MIN_SAMPLES}")
-    from ..sensing import streams
-
     engine_kw = {"engine": engine} if engine is not None else {}
     streamed = streams(scenario.with_overrides({"simulation": engine_kw}))
     if streamed:  # whole samples (stream_sampled); the rate record is the study's own
@@ -736,9 +729,6 @@ def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float
 
 def _sampled_task(task: dict, report=None) -> tuple[bool, str]:
     """The verdict of one sampled run: tracking kept and ``Omega_z`` identified."""
-    from ..errors import WorkBudgetError
-    from ..metrics import relative_error
-    from ..simulation import simulate
 
     tolerance = task["tolerance"]
     try:
@@ -763,7 +753,6 @@ _TRACKING_FRACTION = 0.1
 def _tracking(result) -> tuple[float, float]:
     """The RMS tracking error over the last 10 % of ``result`` and the reference's RMS
     (tracking holds while the first is at most :data:`_TRACKING_FRACTION` of the second)."""
-    from ..metrics import rms_tracking_error
 
     return (rms_tracking_error(result.t, result.e),
             float(np.sqrt(np.mean(np.sum(result.Xm**2, axis=1)))))
@@ -804,8 +793,6 @@ def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float =
     -------
     SampleTimeLimit
     """
-    from ..controllers import get_controller
-    from ..sensing import MAX_SAMPLES
 
     _checks.instance("scenario", scenario, Scenario)
     law = get_controller(controller, "controller").name
