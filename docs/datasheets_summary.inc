@@ -12,37 +12,37 @@
      - why none
    * - ``benchmark-identify``
      - adaptive
-     - 0.6562
+     - 0.7285
      - 0.1822
-     - 0.07711
+     - 0.06255
      - \ 
    * - \ 
      - sliding
-     - 0.4215
+     - 0.4778
      - 0.1822
-     - 0.1868
+     - 0.1454
      - \ 
    * - \ 
      - composite
      - n/a
-     - 0.1822
+     - 0.1818
      - n/a
      - no -1/2 slope region: fewer than 3 consecutive taus with segment slopes within 0.2 of -1/2
    * - ``fei2012-identify``
      - adaptive
-     - 11.32
+     - 11.41
      - 3.17
-     - 0.07843
+     - 0.07716
      - \ 
    * - \ 
      - sliding
-     - 8.093
+     - 8.34
      - 3.17
-     - 0.1534
+     - 0.1444
      - \ 
    * - \ 
      - composite
-     - 181.1
-     - 3.17
-     - 3.062e-04
+     - 1862
+     - 3.169
+     - 2.897e-06
      - \
