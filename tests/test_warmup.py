@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -163,6 +164,12 @@ def test_in_children_runs_each_job_in_a_child_of_its_own(monkeypatch, tmp_path):
         return run
 
     monkeypatch.setenv(warmup.MODE_VARIABLE, "auto")
+    if threading.active_count() > 1:
+        # Another test left a thread running (a pool's, Dask's): a fork could copy a
+        # lock it holds, so nothing is forked and the caller runs the jobs itself.
+        warmup.in_children([job(0), job(1), job(2)])
+        assert not list(tmp_path.iterdir())
+        return
     warmup.in_children([job(0), job(1), job(2)])
     names = sorted(p.name for p in tmp_path.iterdir())
     assert [n.split("-")[0] for n in names] == ["0", "1", "2"]
