@@ -110,6 +110,8 @@ def seed(field: str, value: object) -> int:
 
 #: Largest random seed (numpy's SeedSequence takes any; 64 bits are plenty).
 MAX_SEED = 2**64 - 1
+#: The admissible range of every ``seed`` key of the configuration, declared once.
+SEED_RANGE = Range(0, MAX_SEED, "a seed of numpy's generator")
 
 
 def positive_int(field: str, value: object) -> int:

@@ -71,7 +71,7 @@ class DisturbanceSettings:
     hold: float = key(0.1, unit="1/w0", range=Range(
         1e-6, 1e7, "each hold interval is a solver segment; at most 1e6 of them per run "
         "(t_final / hold)"))
-    seed: int = key(0, range=Range(0, _checks.MAX_SEED, "a seed of numpy's generator"))
+    seed: int = key(0, range=_checks.SEED_RANGE)
     kind: str = key("held")
     psd: float = key(0.0, unit="non-dimensional", range=Range(
         0.0, 1e6, "kind = 'white': the matched channels' power spectral density; larger "

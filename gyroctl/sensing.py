@@ -101,7 +101,7 @@ class SensingSettings:
     sample_time: float = key(0.01, unit="1/w0", range=Range(
         1e-6, 1e7, "the noise is held over it; each sample is a solver segment (at most 1e6 "
         "per run)"))
-    seed: int = key(0, range=Range(0, _checks.MAX_SEED, "a seed of numpy's generator"))
+    seed: int = key(0, range=_checks.SEED_RANGE)
     position_density: float = key(0.0, unit="m/sqrt(Hz)", range=Range(
         0.0, 1.0, "a one-sided noise density in m/sqrt(Hz) (MEMS pick-offs: 1e-15 to 1e-12)"))
     velocity_density: float = key(0.0, unit="m/s/sqrt(Hz)", range=Range(

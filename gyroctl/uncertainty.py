@@ -43,7 +43,7 @@ class UncertaintySettings:
     fraction: float = key(0.1, range=Range(
         0.0, 1.0, "a relative perturbation of each parameter; from 1 on a parameter may "
         "vanish or change sign", high_open=True))
-    seed: int = key(0, range=Range(0, _checks.MAX_SEED, "a seed of numpy's generator"))
+    seed: int = key(0, range=_checks.SEED_RANGE)
 
     def __post_init__(self) -> None:
         pre = "uncertainty."
