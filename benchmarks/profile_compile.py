@@ -1,7 +1,9 @@
 """Profile: where the compiled engine's first run goes on an empty numba cache.
 
 For each built-in law, a fresh interpreter with its own empty ``NUMBA_CACHE_DIR``
-(a new temporary directory) imports gyroctl, then times
+(a new temporary directory) and ``GYROCTL_COMPILE=wait`` (compile whatever the work)
+imports numba and gyroctl, builds the law's loop on ``fused`` (``setup``: python-control's
+import and the law's design, one-time costs that are not compilation), then times
 
 - the first compiled run (``build_closed_loop`` + ``run_closed_loop`` of ``fei2012``,
   nominal, ``--t-final`` units): numba compiles the law's right-hand side, Jacobian
@@ -136,6 +138,11 @@ def child(law: str, t_final: float, top: int) -> dict:
                  "numba:compile": Compiles()}
     for kind, listener in listeners.items():
         event.register(kind, listener)
+    # The one-time costs that are not compilation, paid first: python-control's import
+    # and the law's design (a loop built on ``fused``, not run).
+    t_setup = time.perf_counter()
+    build_closed_loop(scenario.with_overrides({"simulation": {"engine": "fused"}}), law)
+    t_setup = time.perf_counter() - t_setup
     t0, c0 = time.perf_counter(), clock()
     first = run_closed_loop(build_closed_loop(scenario, law))
     t_first, c_first = time.perf_counter() - t0, clock() - c0
@@ -149,7 +156,7 @@ def child(law: str, t_final: float, top: int) -> dict:
         groups[_group(name)] += seconds
     groups["LLVM"] = llvm[0]
     accounted = sum(groups.values())
-    return {"law": law, "import_s": t_import, "first_s": t_first, "first_cpu_s": c_first,
+    return {"law": law, "import_s": t_import, "setup_s": t_setup, "first_s": t_first, "first_cpu_s": c_first,
             "second_s": t_second, "groups": dict(groups), "not_in_numba_s": c_first - accounted,
             "llvm_calls": llvm[1], "functions_compiled": sum(compiled.values()),
             "compiles": compiled.most_common(top),
@@ -161,7 +168,10 @@ def child(law: str, t_final: float, top: int) -> dict:
 
 def run_child(law: str, t_final: float, top: int, env_extra: dict, tree=ROOT) -> dict:
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(tree), **env_extra)
+        # GYROCTL_COMPILE=wait: the run compiles, whatever the work (gyroctl.warmup's
+        # policy would send a short run to ``fused`` instead, compiling nothing).
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "PYTHONPATH": str(tree),
+               "GYROCTL_COMPILE": "wait", **env_extra}
         out = subprocess.run([sys.executable, __file__, "--child", law, "--t-final",
                               str(t_final), "--top", str(top)], env=env,
                              capture_output=True, text=True, cwd=ROOT)
@@ -228,6 +238,7 @@ def main(argv=None) -> int:
                   f"  untyped {g.get('untyped', 0):5.2f}  lowering {g.get('lowering', 0):5.2f}"
                   f"  LLVM {g.get('LLVM', 0):5.2f}  rest {r['not_in_numba_s']:5.2f})"
                   f"  warm {r['second_s']:.3f} s  import {r['import_s']:.2f} s"
+                  f"  setup {r['setup_s']:.2f} s"
                   f"  functions compiled {r['functions_compiled']}", flush=True)
             if args.top:
                 print("    passes:", ", ".join(f"{n} {s:.2f}" for n, s in r["passes"]))

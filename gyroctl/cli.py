@@ -890,10 +890,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return EXIT_USAGE
             # deferred: numpy (0.15 s) and the core; gyroctl --help loads neither
             from .controllers import load_plugin
+            from .warmup import deferred_background
 
             for plugin in args.plugin:
                 load_plugin(plugin)
-            return _COMMANDS[args.command](args)
+            # A background compile this command asks for starts when it ends, so that
+            # it does not take a CPU from the command (warmup.deferred_background).
+            with deferred_background():
+                return _COMMANDS[args.command](args)
     except _UsageError as exc:
         print(f"gyroctl: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

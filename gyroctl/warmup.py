@@ -42,7 +42,7 @@ __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP
            "UNKNOWN_FUSED_SECONDS_PER_STEP",
            "MODE_VARIABLE", "MODES", "mode", "fused_seconds", "compile_now", "load_cached",
            "start_background", "compiling", "release", "planned", "engine_for", "overlapped",
-           "settle", "in_children"]
+           "settle", "in_children", "deferred_background"]
 
 #: CPU seconds of the first compiled run of each built-in law on an empty numba cache
 #: (``benchmarks/profile_compile.py`` on 2 shared cores, flat kernels; docs/performance).
@@ -450,6 +450,15 @@ def start_background(laws: Sequence[str], plugins: Sequence[str] = ()) -> list[s
         started.append(law)
     if not started:
         return []
+    if _DEFERRED and _DEFERRED[0][0] == os.getpid():  # started when the command ends
+        _DEFERRED[0][1].append((started, tuple(plugins)))
+        return started
+    _spawn(started, plugins)
+    return started
+
+
+def _spawn(started: Sequence[str], plugins: Sequence[str]) -> None:
+    """The detached process that compiles ``started`` (their locks taken)."""
     argv = [sys.executable, "-m", "gyroctl._warm_child"]
     for plugin in plugins:
         argv += ["--plugin", os.path.abspath(plugin)]
@@ -459,14 +468,42 @@ def start_background(laws: Sequence[str], plugins: Sequence[str] = ()) -> list[s
     # kept per source file.
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     try:
-        subprocess.Popen(argv + started, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+        subprocess.Popen(argv + list(started), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                          stderr=subprocess.DEVNULL, env=env, start_new_session=True,
                          close_fds=True, cwd=here)
     except OSError:
         for law in started:
             release(law)
-        return []
-    return started
+
+
+#: Within :class:`deferred_background`: (the process, the compiles it put off).
+_DEFERRED: list[tuple[int, list]] = []
+
+
+class deferred_background:
+    """Within this context, :func:`start_background` starts its process at the exit.
+
+    For a command line's command: the background compile is for the next command, and
+    started at once it would take a CPU from this one (its low priority counts for
+    little where the scheduler groups processes by session, as Linux's autogroup
+    does). The locks are taken at once, so that :func:`compiling` says so meanwhile.
+    A process forked within the context starts its own compiles at once.
+    """
+
+    def __enter__(self):
+        if not _DEFERRED:
+            _DEFERRED.append((os.getpid(), []))
+            self.owner = True
+        else:
+            self.owner = False
+        return self
+
+    def __exit__(self, *exc):
+        if self.owner:
+            _, pending = _DEFERRED.pop()
+            for started, plugins in pending:
+                _spawn(started, plugins)
+        return False
 
 
 def release(law: str) -> None:

@@ -65,6 +65,32 @@ def test_a_fresh_lock_marks_a_compile_under_way(monkeypatch, tmp_path):
     assert warmup.start_background(["sliding"]) == []
 
 
+def test_a_command_starts_its_background_compile_when_it_ends(monkeypatch, tmp_path):
+    # Within deferred_background (the command line's every command) the lock is taken
+    # at once (compiling() says so) and the process is spawned at the exit.
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(warmup.tempfile, "tempdir", None)
+    monkeypatch.setenv(warmup.MODE_VARIABLE, "auto")
+    spawned = []
+    monkeypatch.setattr(warmup, "_spawn", lambda laws, plugins: spawned.append(
+        (list(laws), list(plugins))))
+    with warmup.deferred_background():
+        with warmup.deferred_background():  # nested: the outer one starts them
+            assert warmup.start_background(["sliding"], ["p.py"]) == ["sliding"]
+        assert warmup.compiling("sliding")
+        assert spawned == []
+    assert spawned == [(["sliding"], ["p.py"])]
+    # Outside the context, at once.
+    assert warmup.start_background(["adaptive"]) == ["adaptive"]
+    assert spawned[-1] == (["adaptive"], [])
+    # A process forked within the context (not its owner) starts its own at once.
+    with warmup.deferred_background():
+        warmup._DEFERRED[0] = (-1, warmup._DEFERRED[0][1])  # as seen by a forked child
+        assert warmup.start_background(["composite"]) == ["composite"]
+        assert spawned[-1] == (["composite"], [])
+    assert warmup._DEFERRED == []
+
+
 def _simulate(tmp_path: Path, mode: str, out: str) -> tuple[subprocess.CompletedProcess, dict]:
     # The console script, from a directory holding another package named gyroctl (a
     # user's checkout, say): the background compile must fill the cache of the
