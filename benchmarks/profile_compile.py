@@ -156,7 +156,8 @@ def child(law: str, t_final: float, top: int) -> dict:
         groups[_group(name)] += seconds
     groups["LLVM"] = llvm[0]
     accounted = sum(groups.values())
-    return {"law": law, "import_s": t_import, "setup_s": t_setup, "first_s": t_first, "first_cpu_s": c_first,
+    return {"law": law, "import_s": t_import, "setup_s": t_setup, "first_s": t_first,
+            "first_cpu_s": c_first,
             "second_s": t_second, "groups": dict(groups), "not_in_numba_s": c_first - accounted,
             "llvm_calls": llvm[1], "functions_compiled": sum(compiled.values()),
             "compiles": compiled.most_common(top),
