@@ -357,7 +357,7 @@ def _cmd_simulate(args) -> int:
     from .blocks import NumericalJacobianWarning
     from .check import check_design
     from .compiled import NotCompiledWarning
-    from .report.files import check_writable, write_outputs
+    from .report.files import FiguresAhead, check_writable, write_outputs
     from .simulation import build_closed_loop, long_run_warning, run_closed_loop
     from .warmup import overlapped
 
@@ -382,16 +382,23 @@ def _cmd_simulate(args) -> int:
             print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}",
                   file=sys.stderr)
         warned = _judge_work(args, scenario, len(loops))
-        results = []
-        for loop in loops:
-            long_run = None if warned else long_run_warning(loop)
-            if long_run:
-                _warn(long_run)
-            progress = _Progress(loop.controller)
-            result = run_closed_loop(loop, progress=progress)
-            progress.done(result.wall_time)
-            results.append(result)
-    written = write_outputs(out, results, plots=not args.no_plots, force=args.force)
+        results, ahead = [], []
+        try:
+            for i, loop in enumerate(loops):
+                long_run = None if warned else long_run_warning(loop)
+                if long_run:
+                    _warn(long_run)
+                progress = _Progress(loop.controller)
+                result = run_closed_loop(loop, progress=progress)
+                progress.done(result.wall_time)
+                results.append(result)
+                if not args.no_plots and i + 1 < len(loops):  # drawn while the next runs
+                    ahead.append(FiguresAhead(result))
+            written = write_outputs(out, results, plots=not args.no_plots,
+                                    force=args.force, ahead=ahead)
+        finally:
+            for figures in ahead:
+                figures.discard()
     print(f"gyroctl simulate: {scenario.name}, t_final = {results[0].t[-1]:g}")
     header = f"  {'controller':<10} {'rms e (last 10%)':>17} {'omega_z est.':>13} {'truth':>10}"
     print(header)

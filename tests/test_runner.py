@@ -213,3 +213,17 @@ def test_prepare_surfaces_a_design_error_before_any_run(short):
         runner.prepare([(short, "adaptive"), (bad, "adaptive")], {"adaptive": 1.0})
     loops = runner.prepare([(short, "adaptive")], {"adaptive": 1.0})
     assert loops[0].engine in gyroctl.settings.ENGINES
+
+
+def test_a_sampled_walk_that_diverges_while_compiling_is_the_run_s_to_record():
+    # fei2012's literal gains, sampled at the physical conditions' 1.5 us, leave the
+    # divergence bound within the 8 samples prepare runs to compile the walk: the
+    # study (gyroctl allan) must record that law's run as diverged, not abort in prepare.
+    from gyroctl.allan import physical_overrides
+
+    s = gyroctl.load_scenario("fei2012")
+    s = s.with_overrides(physical_overrides(s))
+    with pytest.raises(DivergenceError):
+        gyroctl.simulate(s.with_overrides({"simulation": {"t_final": 0.05}}), "adaptive")
+    loops = runner.prepare([(s, "adaptive")], {"adaptive": 0.0}, sampled_walk="stream")
+    assert [loop.controller for loop in loops] == ["adaptive"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import io
 import multiprocessing
 import os
+import pickle
 import tempfile
 import threading
 import time
@@ -30,7 +31,7 @@ from ..results import SimulationResult
 from .figures import draw_figure, figures_for
 
 __all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically",
-           "render_all",
+           "render_all", "FiguresAhead",
            "probe_writable", "sweep_stale_temporaries"]
 
 
@@ -286,6 +287,92 @@ def render_all(makers: Sequence[Callable[[], bytes]], figures: Sequence[bool]) -
     return out
 
 
+class FiguresAhead:
+    """One result's figures drawn by a forked child while this process goes on.
+
+    ``gyroctl simulate`` of several laws starts one as each law's run ends, so that its
+    figures are drawn while the next law runs (or waits for its compile,
+    :mod:`gyroctl.warmup`), instead of all at the end. The child writes the figures'
+    bytes to a private temporary file; :func:`write_outputs` takes them from there
+    (:meth:`take`), or draws them itself where the child failed or could not start
+    (no ``fork``, another thread running). The bytes are the same either way. Use it as
+    a context manager, or call :meth:`discard`, so that no child or file outlives it.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run whose figures (:func:`~gyroctl.report.figures.figures_for`) are drawn.
+    """
+
+    def __init__(self, result: SimulationResult):
+        self.controller = result.controller
+        self.pid: int | None = None
+        self.path: str | None = None
+        if not hasattr(os, "fork") or threading.active_count() > 1:
+            return
+        fd, self.path = tempfile.mkstemp(prefix="gyroctl-figures-", suffix=".pickle")
+        os.close(fd)
+        try:
+            pid = os.fork()
+        except OSError:
+            self.discard()
+            return
+        if pid == 0:  # the child: draw, write, and leave without the parent's exit code
+            code = 1
+            try:
+                figures = {name: _render_png(result, name)
+                           for name in figures_for(result.controller)}
+                with open(self.path, "wb") as fh:
+                    pickle.dump(figures, fh, protocol=pickle.HIGHEST_PROTOCOL)
+                code = 0
+            except BaseException:  # noqa: BLE001, S110 - the parent draws them then
+                pass
+            finally:
+                os._exit(code)
+        self.pid = pid
+
+    def take(self) -> dict[str, bytes]:
+        """Wait for the child; its figures by name (empty where it failed)."""
+        figures: dict[str, bytes] = {}
+        if self.pid is not None:
+            try:
+                _, status = os.waitpid(self.pid, 0)
+            except ChildProcessError:
+                status = 1
+            self.pid = None
+            if status == 0:
+                try:
+                    with open(self.path, "rb") as fh:
+                        figures = pickle.load(fh)  # noqa: S301 - our own child's file
+                except (OSError, pickle.UnpicklingError, EOFError):
+                    figures = {}
+        self.discard()
+        return figures
+
+    def discard(self) -> None:
+        """Stop the child if it still runs, reap it and remove its file."""
+        if self.pid is not None:
+            try:
+                os.kill(self.pid, 9)
+                os.waitpid(self.pid, 0)
+            except (OSError, ChildProcessError):
+                pass
+            self.pid = None
+        if self.path is not None:
+            try:
+                os.unlink(self.path)
+            except OSError:
+                pass
+            self.path = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.discard()
+        return False
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -293,7 +380,8 @@ def _umask() -> int:
 
 
 def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = True,
-                  force: bool = False) -> list[Path]:
+                  force: bool = False,
+                  ahead: Iterable[FiguresAhead] = ()) -> list[Path]:
     """Write every output of ``results`` into ``out``; return the paths written.
 
     Parameters
@@ -306,6 +394,8 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
         Whether to write the figures too (default True).
     force : bool, optional
         Whether to overwrite existing outputs (default False).
+    ahead : iterable of FiguresAhead, optional
+        Figures already being drawn (:class:`FiguresAhead`), taken instead of drawn.
 
     Returns
     -------
@@ -320,6 +410,7 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
     out = Path(out)
     controllers = [r.controller for r in results]
     check_writable(out, controllers, plots, force)
+    drawn = {(a.controller, name): data for a in ahead for name, data in a.take().items()}
     contents: list[tuple[Path, Callable[[], bytes]]] = []
     figures: list[bool] = []
     for r in results:
@@ -336,6 +427,11 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
         figures.append(False)
         if plots:
             for name in figures_for(c):
+                if (c, name) in drawn:
+                    contents.append((out / f"{c}_{name}.png",
+                                     lambda data=drawn[c, name]: data))
+                    figures.append(False)
+                    continue
                 contents.append((out / f"{c}_{name}.png",
                                  lambda r=r, name=name: _render_png(r, name)))
                 figures.append(True)

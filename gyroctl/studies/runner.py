@@ -640,10 +640,13 @@ def _walk_run(scenario: Scenario, law: str, walk: bool | str) -> None:
     (:func:`prepare`)."""
     Ts = scenario.controller.sample_time
     short = scenario.with_overrides({"simulation": {"t_final": 8 * Ts, "n_points": 2}})
-    if walk == "stream" and streams(scenario):
-        stream_sampled(build_closed_loop(short, law), 1, lambda *_: None)
-    else:
-        simulate(short, law)
+    try:
+        if walk == "stream" and streams(scenario):
+            stream_sampled(build_closed_loop(short, law), 1, lambda *_: None)
+        else:
+            simulate(short, law)
+    except DivergenceError:  # compiled all the same; the study's own run records it
+        pass
 
 
 def prepare_tasks(tasks: Sequence[dict]) -> None:
