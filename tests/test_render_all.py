@@ -83,8 +83,9 @@ def test_a_failed_child_leaves_its_figures_to_be_drawn_here(tmp_path, monkeypatc
     s = gyroctl.load_scenario("benchmark")
     result = gyroctl.simulate(s, "adaptive", t_final=0.5)
     real = files._render_png
+    parent = os.getpid()
 
-    def fails_in_the_child(r, name, parent=os.getpid()):
+    def fails_in_the_child(r, name):
         if os.getpid() != parent:
             raise RuntimeError("the child fails")
         return real(r, name)
