@@ -410,9 +410,10 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
     out = Path(out)
     controllers = [r.controller for r in results]
     check_writable(out, controllers, plots, force)
-    drawn = {(a.controller, name): data for a in ahead for name, data in a.take().items()}
+    ahead = {a.controller: a for a in ahead}
     contents: list[tuple[Path, Callable[[], bytes]]] = []
     figures: list[bool] = []
+    later: dict[int, tuple[str, str]] = {}  # figures drawn ahead: index -> (law, figure)
     for r in results:
         c = r.controller
         contents.append((out / f"{c}.npz", lambda r=r: _render_npz(r)))
@@ -427,16 +428,18 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
         figures.append(False)
         if plots:
             for name in figures_for(c):
-                if (c, name) in drawn:
-                    contents.append((out / f"{c}_{name}.png",
-                                     lambda data=drawn[c, name]: data))
-                    figures.append(False)
-                    continue
+                if c in ahead:
+                    later[len(contents)] = (c, name)
                 contents.append((out / f"{c}_{name}.png",
                                  lambda r=r, name=name: _render_png(r, name)))
-                figures.append(True)
-    # Render everything first: a failure here writes nothing.
-    data = render_all([make for _, make in contents], figures)
+                figures.append(c not in ahead)
+    # Render everything first: a failure here writes nothing. The figures drawn ahead
+    # are taken last, their children drawing meanwhile; any a child failed, drawn here.
+    data = render_all([(lambda: b"") if i in later else make
+                       for i, (_, make) in enumerate(contents)], figures)
+    taken = {(c, name): png for c, a in ahead.items() for name, png in a.take().items()}
+    for i, key in later.items():
+        data[i] = taken[key] if key in taken else contents[i][1]()
     rendered = [(path, d) for (path, _), d in zip(contents, data, strict=True)]
     stale = set(output_files(out, controllers, True)) - {p for p, _ in rendered}
     return write_atomically(out, rendered, stale)
