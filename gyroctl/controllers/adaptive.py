@@ -32,7 +32,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
-from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
+from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, solve_lyapunov
 from ..errors import DesignError
 from ..kernels import (
     control_gain_jacobian,
@@ -42,9 +42,8 @@ from ..kernels import (
     kernel,
     zeros,
 )
-from ..plant import INPUT_NAMES, STATE_NAMES
+from ..plant import INPUT_NAMES
 from ..reference import ReferenceModel
-from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
 from .capabilities import (
     CompiledKernels,
@@ -54,13 +53,7 @@ from .capabilities import (
     SearchGrid,
 )
 from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_check, m_check
-from .gainlaw import (
-    ESTIMATE_NAMES,
-    GAIN_STATE_NAMES,
-    estimate_matrix,
-    estimate_vector,
-    leakage,
-)
+from .gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, feedback_gain, gain_law_arrays, kernel_block
 
 __all__ = ["AdaptiveSettings", "AdaptiveDesign", "AdaptiveController", "design_adaptive_gains",
            "adaptive_block"]
@@ -190,10 +183,7 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
     (True, True, True)
     """
     s = settings
-    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles,
-                                                  fieldname=f"{s.section}.poles")
-    Acl = Am + B @ Kf
-    eig = np.linalg.eigvals(Acl)
+    Kf, Acl, eig = feedback_gain(Am, B, s)
     try:
         P, res = solve_lyapunov(Acl, s.Q)
         Peig = np.linalg.eigvalsh(P)
@@ -347,17 +337,15 @@ def adaptive_output_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: n
 
 
 def _adaptive_arrays(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
-                     sigma: float, K_prior: np.ndarray | None) -> dict:
-    """The arrays of the adaptive kernels, derived once from the design."""
+                     sigma: float, K_prior: np.ndarray | None, law: str = "adaptive") -> dict:
+    """The arrays of the adaptive kernels, derived once from the design.
+
+    Also the gradient part of the composite law's (``law`` names it in the error).
+    """
     if design.P is None:
-        raise DesignError(f"adaptive: no Lyapunov solution P ({design.lyapunov_error})")
-    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
-    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
+        raise DesignError(f"{law}: no Lyapunov solution P ({design.lyapunov_error})")
     return {"gain": design.M @ B.T @ design.P,  # M B^T P, 2x4
-            "Kf": design.Kf, "E": estimate_matrix(w1_sq, w2_sq),
-            "E_offset": estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq),
-            "leak": np.zeros((8, 8)) if leak is None else leak,
-            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None}
+            "Kf": design.Kf, **gain_law_arrays(design.M, sigma, K_prior, reference)}
 
 
 def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
@@ -396,27 +384,12 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
         If the design has no ``P``.
     """
     a = _adaptive_arrays(design, B, reference, sigma, K_prior)
-    gain, Kf, E, E_offset = a["gain"], a["Kf"], a["E"], a["E_offset"]
-    leak, leak_jacobian, k_prior, leaky = a["leak"], a["leak_jacobian"], a["k_prior"], a["leaky"]
-    f, fj = adaptive_update.python, adaptive_update_jacobian.python
-    g, gj = adaptive_output.python, adaptive_output_jacobian.python
-
-    def update(t, k, u, _params):
-        return f(k, u[0:4], u[4:8], gain, leak, k_prior, leaky)
-
-    def update_jacobian(t, k, u, _params):
-        return fj(k, u[0:4], u[4:8], gain, leak_jacobian)
-
-    def output(t, k, u, _params):
-        return g(k, u[0:4], u[4:8], Kf, E, E_offset)
-
-    def output_jacobian(t, k, u, _params):
-        return gj(k, u[0:4], u[4:8], Kf, E)
-
-    return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES, states=GAIN_STATE_NAMES,
-                 outputs=INPUT_NAMES + ESTIMATE_NAMES, update=update, output=output,
-                 update_jacobian=update_jacobian, output_jacobian=output_jacobian,
-                 feedthrough=True)
+    return kernel_block(
+        name, GAIN_STATE_NAMES, INPUT_NAMES + ESTIMATE_NAMES,
+        update=(adaptive_update, [a[n] for n in ("gain", "leak", "k_prior", "leaky")]),
+        output=(adaptive_output, [a[n] for n in ("Kf", "E", "E_offset")]),
+        update_jacobian=(adaptive_update_jacobian, [a["gain"], a["leak_jacobian"]]),
+        output_jacobian=(adaptive_output_jacobian, [a["Kf"], a["E"]]))
 
 
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,

@@ -50,7 +50,6 @@ from ..compiled import (
     plant_rhs,
 )
 from ..design import bandwidth_poles
-from ..errors import DesignError
 from ..kernels import (
     control_gain_jacobian,
     dot,
@@ -59,24 +58,18 @@ from ..kernels import (
     kernel,
     zeros,
 )
-from ..plant import INPUT_NAMES, STATE_NAMES
-from ..systems import REFERENCE_NAMES
+from ..plant import INPUT_NAMES
 from .adaptive import (
     AdaptiveController,
     AdaptiveDesign,
     AdaptiveSettings,
+    _adaptive_arrays,
     design_adaptive_gains,
 )
 from .base import DesignContext, SectionKey
 from .capabilities import ExtraSignals
 from .checks import Check
-from .gainlaw import (
-    ESTIMATE_NAMES,
-    GAIN_STATE_NAMES,
-    estimate_matrix,
-    estimate_vector,
-    leakage,
-)
+from .gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, kernel_block
 
 __all__ = ["CompositeSettings", "CompositeDesign", "CompositeController", "composite_block",
            "FILTER_STATE_NAMES", "PREDICTION_ERROR_NAMES"]
@@ -368,19 +361,15 @@ def composite_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: 
 
 
 def _composite_arrays(design: CompositeDesign, context: DesignContext, sigma: float) -> dict:
-    """The arrays of the composite kernels, derived once from the design."""
-    if design.P is None:
-        raise DesignError(f"composite: no Lyapunov solution P ({design.lyapunov_error})")
-    B, Am, M = context.B, context.Am, design.M
-    a, Bp, ref = design.filter_pole, design.B_pinv, context.reference
-    leak, leak_jacobian, k_prior = leakage(M, sigma, context.K0)
-    return {"G": M @ B.T @ design.P,  # M B^T P
-            "Kf": design.Kf, "a": float(a), "gamma": float(design.gamma), "Bp": Bp, "Am": Am,
-            "M": M, "E": estimate_matrix(ref.x_frequency**2, ref.y_frequency**2),
-            "E_offset": estimate_vector(np.zeros((2, 4)), ref.x_frequency**2,
-                                        ref.y_frequency**2),
-            "leak": np.zeros((8, 8)) if leak is None else leak,
-            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None,
+    """The arrays of the composite kernels, derived once from the design.
+
+    The adaptive law's (``gain = M B^T P``, ``Kf``, the estimate map, the leakage),
+    then the prediction error's.
+    """
+    Am, M, a, Bp = context.Am, design.M, design.filter_pole, design.B_pinv
+    return {**_adaptive_arrays(design, context.B, context.reference, sigma, context.K0,
+                               law="composite"),
+            "a": float(a), "gamma": float(design.gamma), "Bp": Bp, "Am": Am, "M": M,
             "deps_dxf_const": -Bp @ (a * np.eye(4) + Am),  # d eps / d xf without K^T
             "deps_dX": a * Bp,
             # the sampled step's exact prediction-error decay (composite_loop_step)
@@ -417,36 +406,22 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
         If the design has no ``P``.
     """
     c = _composite_arrays(design, context, sigma)
-    G, Kf, a, gamma, Bp, Am, M = (c[n] for n in ("G", "Kf", "a", "gamma", "Bp", "Am", "M"))
-    E, E_offset, leak, leak_jacobian = c["E"], c["E_offset"], c["leak"], c["leak_jacobian"]
-    k_prior, leaky, deps_dxf_const, deps_dX = (c["k_prior"], c["leaky"], c["deps_dxf_const"],
-                                               c["deps_dX"])
-    f, fj = composite_update.python, composite_update_jacobian.python
-    g, gj = composite_output.python, composite_output_jacobian.python
-
-    def update(t, q, u, _params):
-        return f(q, u[0:4], u[4:8], G, Kf, a, gamma, Bp, Am, M, leak, k_prior, leaky)
-
-    def update_jacobian(t, q, u, _params):
-        return fj(q, u[0:4], u[4:8], G, Kf, a, gamma, Bp, Am, M, leak_jacobian,
-                  deps_dxf_const, deps_dX)
-
-    def output(t, q, u, _params):
-        return g(q, u[0:4], u[4:8], Kf, a, Bp, Am, E, E_offset)
-
-    def output_jacobian(t, q, u, _params):
-        return gj(q, u[0:4], u[4:8], Kf, a, Bp, Am, E, deps_dxf_const, deps_dX)
-
-    return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES,
-                 states=GAIN_STATE_NAMES + FILTER_STATE_NAMES,
-                 outputs=INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
-                 update=update, output=output, update_jacobian=update_jacobian,
-                 output_jacobian=output_jacobian, feedthrough=True)
+    parts = [c[n] for n in ("Kf", "a", "Bp", "Am", "E")]  # composite_output's
+    gradient = [c[n] for n in ("gain", "Kf", "a", "gamma", "Bp", "Am", "M")]
+    return kernel_block(
+        name, GAIN_STATE_NAMES + FILTER_STATE_NAMES,
+        INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
+        update=(composite_update, [*gradient, c["leak"], c["k_prior"], c["leaky"]]),
+        output=(composite_output, [*parts, c["E_offset"]]),
+        update_jacobian=(composite_update_jacobian, [*gradient, c["leak_jacobian"],
+                                                     c["deps_dxf_const"], c["deps_dX"]]),
+        output_jacobian=(composite_output_jacobian, [*parts, c["deps_dxf_const"],
+                                                     c["deps_dX"]]))
 
 
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
 # then the loop's right-hand side, Jacobian and signals from the kernels above.
-_COMPOSITE_VECTOR = ("G", "Kf", "a", "gamma", "Bp", "Am", "M", "E", "E_offset", "leak",
+_COMPOSITE_VECTOR = ("gain", "Kf", "a", "gamma", "Bp", "Am", "M", "E", "E_offset", "leak",
                      "k_prior", "leaky", "deps_dxf_const", "deps_dX", "M_eigenvalues",
                      "M_eigenvectors")
 

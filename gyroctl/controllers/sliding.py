@@ -35,7 +35,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
-from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, place_gain
+from ..design import bandwidth_poles, gain_or_poles, is_hurwitz
 from ..errors import DesignError, ParameterError
 from ..kernels import (
     control_gain_jacobian,
@@ -45,9 +45,8 @@ from ..kernels import (
     kernel,
     zeros,
 )
-from ..plant import INPUT_NAMES, STATE_NAMES
+from ..plant import INPUT_NAMES
 from ..reference import ReferenceModel
-from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
 from .capabilities import (
     CompiledKernels,
@@ -59,13 +58,7 @@ from .capabilities import (
     SimulationLimits,
 )
 from .checks import Check, describe_matrix, eigenvalue_text, hurwitz_check, m_check
-from .gainlaw import (
-    ESTIMATE_NAMES,
-    GAIN_STATE_NAMES,
-    estimate_matrix,
-    estimate_vector,
-    leakage,
-)
+from .gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, feedback_gain, gain_law_arrays, kernel_block
 
 __all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "SINGULAR_CONDITION", "SEARCH_LAMBDA",
            "SlidingSettings", "SlidingDesign", "SlidingController", "design_sliding_gains",
@@ -244,15 +237,14 @@ def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
            [ 0., 10.]]), 1.0)
     """
     s = settings
-    Ke = s.Ke if s.Ke is not None else place_gain(Am, B, s.poles, fieldname="sliding.poles")
-    Acl = Am + B @ Ke
+    Ke, Acl, eig = feedback_gain(Am, B, s)
     lam_B = s.lambda_ @ B
     cond = float(np.linalg.cond(lam_B, 2))
     inv = np.linalg.inv(lam_B) if np.isfinite(cond) and cond < SINGULAR_CONDITION else None
     if inv is None:
         cond = float("inf") if not np.isfinite(cond) else cond
     return SlidingDesign(Ke=Ke, lambda_=s.lambda_, rho=s.rho, epsilon=s.epsilon, M=s.M,
-                         eta=s.eta, Acl=Acl, eigenvalues=np.linalg.eigvals(Acl),
+                         eta=s.eta, Acl=Acl, eigenvalues=eig,
                          lambda_B=lam_B, lambda_B_condition=cond, lambda_B_inv=inv)
 
 
@@ -545,15 +537,10 @@ def _sliding_arrays(design: SlidingDesign, B: np.ndarray, reference: ReferenceMo
     switching = design.switching_matrix()  # (lambda B)^-1 rho, raises if singular
     lam = design.lambda_
     lam_acl = lam @ design.Acl     # lambda (Am + B Ke), 2x4
-    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
-    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
     return {"switching": switching, "lam": lam, "Ke": design.Ke,
             "epsilon": float(design.epsilon),
             "gain": design.M @ B.T @ lam.T,  # M B^T lambda^T, 2x2
-            "lam_acl": lam_acl, "E": estimate_matrix(w1_sq, w2_sq),
-            "E_offset": estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq),
-            "leak": np.zeros((8, 8)) if leak is None else leak,
-            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None,
+            "lam_acl": lam_acl, **gain_law_arrays(design.M, sigma, K_prior, reference),
             # s = lam e - z: d s / d [X, Xm], d s / d z; z' = lam_acl e: d z' / d [X, Xm]
             "ds_du": np.hstack([lam, -lam]), "ds_dz": -np.eye(2),
             "dz_du": np.hstack([lam_acl, -lam_acl])}
@@ -595,30 +582,16 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
         If ``lambda B`` is singular.
     """
     a = _sliding_arrays(design, B, reference, sigma, K_prior)
-    lam, gain, lam_acl, Ke = a["lam"], a["gain"], a["lam_acl"], a["Ke"]
-    switching, eps, E, E_offset = a["switching"], a["epsilon"], a["E"], a["E_offset"]
-    leak, leak_jacobian, k_prior, leaky = a["leak"], a["leak_jacobian"], a["k_prior"], a["leaky"]
-    ds_du, ds_dz, dz_du = a["ds_du"], a["ds_dz"], a["dz_du"]
-    f, fj = sliding_update.python, sliding_update_jacobian.python
-    g, gj = sliding_output.python, sliding_output_jacobian.python
-
-    def update(t, q, u, _params):
-        return f(q, u[0:4], u[4:8], lam, gain, lam_acl, leak, k_prior, leaky)
-
-    def update_jacobian(t, q, u, _params):
-        return fj(q, u[0:4], u[4:8], lam, gain, leak_jacobian, ds_du, ds_dz, dz_du)
-
-    def output(t, q, u, _params):
-        return g(q, u[0:4], u[4:8], lam, Ke, switching, eps, E, E_offset)
-
-    def output_jacobian(t, q, u, _params):
-        return gj(q, u[0:4], u[4:8], lam, Ke, switching, eps, E, ds_du, ds_dz)
-
-    return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES,
-                 states=GAIN_STATE_NAMES + INTEGRAL_STATE_NAMES,
-                 outputs=INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES, update=update,
-                 output=output, update_jacobian=update_jacobian,
-                 output_jacobian=output_jacobian, feedthrough=True)
+    control = [a[n] for n in ("lam", "Ke", "switching", "epsilon", "E")]
+    return kernel_block(
+        name, GAIN_STATE_NAMES + INTEGRAL_STATE_NAMES,
+        INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES,
+        update=(sliding_update, [a[n] for n in ("lam", "gain", "lam_acl", "leak", "k_prior",
+                                                "leaky")]),
+        output=(sliding_output, [*control, a["E_offset"]]),
+        update_jacobian=(sliding_update_jacobian, [a[n] for n in (
+            "lam", "gain", "leak_jacobian", "ds_du", "ds_dz", "dz_du")]),
+        output_jacobian=(sliding_output_jacobian, [*control, a["ds_du"], a["ds_dz"]]))
 
 
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
