@@ -155,10 +155,9 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
 
     Parameters
     ----------
-    Am : array_like, shape (4, 4)
-        Reference-model matrix of eq (6).
-    B : array_like, shape (4, 2)
-        Input matrix of eq (5).
+    Am, B : array_like, shapes (4, 4) and (4, 2)
+        The reference model's matrix (eq 6) and the input matrix (eq 5), as for
+        :func:`~gyroctl.controllers.gainlaw.feedback_gain`.
     settings : AdaptiveSettings
         What the user specified.
 
@@ -207,12 +206,9 @@ def adaptive_update(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain: np.ndarr
         Plant and reference states (``e = X - Xm``).
     gain : ndarray, shape (2, 4)
         ``M B^T P``.
-    leak : ndarray, shape (8, 8)
-        ``sigma kron(M, I4)`` (used only when ``leaky``).
-    k_prior : ndarray, shape (8,)
-        Where the leakage pulls ``vec(K^T)``.
-    leaky : bool
-        Whether ``sigma > 0``.
+    leak, k_prior, leaky : ndarray, ndarray, bool
+        The sigma-modification (:func:`~gyroctl.controllers.gainlaw.gain_law_arrays`;
+        ``leak`` read only when ``leaky``).
 
     Returns
     -------
@@ -230,12 +226,8 @@ def adaptive_update_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain:
 
     Parameters
     ----------
-    k : ndarray, shape (8,)
-        ``vec(K^T)``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    gain : ndarray, shape (2, 4)
-        ``M B^T P``.
+    k, X, Xm, gain : ndarray
+        As for :func:`adaptive_update`.
     leak_jacobian : ndarray, shape (8, 8)
         ``-sigma kron(M, I4)``.
 
@@ -285,12 +277,8 @@ def adaptive_output(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray
 
     Parameters
     ----------
-    k : ndarray, shape (8,)
-        ``vec(K^T)``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    Kf : ndarray, shape (2, 4)
-        Feedback gain.
+    k, X, Xm, Kf : ndarray
+        As for :func:`adaptive_control`.
     E, E_offset : ndarray, shapes (7, 8) and (7,)
         The affine map from ``vec(K^T)`` to the estimates.
 
@@ -312,14 +300,8 @@ def adaptive_output_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: n
 
     Parameters
     ----------
-    k : ndarray, shape (8,)
-        ``vec(K^T)``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    Kf : ndarray, shape (2, 4)
-        Feedback gain.
-    E : ndarray, shape (7, 8)
-        The estimate map.
+    k, X, Xm, Kf, E : ndarray
+        As for :func:`adaptive_output`.
 
     Returns
     -------
@@ -465,10 +447,8 @@ def adaptive_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> None:
 
     Parameters
     ----------
-    q : ndarray, shape (16,)
-        Closed-loop state ``[X, Xm, vec(K^T)]``.
-    p : ndarray
-        Loop parameter vector.
+    q, p : ndarray
+        As for :func:`adaptive_flat_control`.
     dq : ndarray, shape (16,)
         The derivative (entries 8-15 written).
     """

@@ -135,20 +135,8 @@ class CompositeDesign(AdaptiveDesign):
 
     Attributes
     ----------
-    Kf, Q, M : ndarray
-        Gains actually used (``Kf`` placed if poles were requested).
-    Acl : ndarray
-        ``Am + B Kf``.
-    eigenvalues : ndarray
-        Eigenvalues of ``Acl``.
-    P : ndarray or None
-        Solution of the Lyapunov equation (None if it has none).
-    P_eigenvalues : ndarray or None
-        Its eigenvalues.
-    lyapunov_residual : float
-        Relative residual; nan without P.
-    lyapunov_error : str or None
-        Why the Lyapunov equation has no solution (None when it has one).
+    Kf, Q, M, Acl, eigenvalues, P, P_eigenvalues, lyapunov_residual, lyapunov_error
+        As in :class:`~gyroctl.AdaptiveDesign`.
     gamma, filter_pole : float
         As set.
     B_pinv : ndarray, shape (2, 4)
@@ -240,7 +228,8 @@ def composite_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, G: np.ndarray
     M : ndarray, shape (2, 2)
         Adaptation gain.
     leak, k_prior, leaky : ndarray, ndarray, bool
-        The sigma-modification (as for the adaptive law).
+        The sigma-modification (:func:`~gyroctl.controllers.gainlaw.gain_law_arrays`;
+        ``leak`` read only when ``leaky``).
 
     Returns
     -------
@@ -510,10 +499,8 @@ def composite_flat_gradient(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> Non
 
     Parameters
     ----------
-    q : ndarray, shape (22,)
-        Closed-loop state ``[X, Xm, vec(K^T), X_f, u_f]``.
-    p : ndarray
-        Loop parameter vector.
+    q, p : ndarray
+        As for :func:`composite_flat_parts`.
     dq : ndarray, shape (22,)
         The derivative (entries 8-15 written).
     """

@@ -147,16 +147,6 @@ def feedback_gain(Am: np.ndarray, B: np.ndarray, settings
     ------
     ParameterError
         If requested poles cannot be placed.
-
-    Examples
-    --------
-    >>> from gyroctl import ReferenceModel
-    >>> from gyroctl.controllers.adaptive import AdaptiveSettings
-    >>> Am = ReferenceModel(1.0, 6.71, 1.2, 5.11).Am
-    >>> B = np.array([[0, 0], [1, 0], [0, 0], [0, 1.0]])
-    >>> G, Acl, eig = feedback_gain(Am, B, AdaptiveSettings(poles=[-1, -2, -3, -4]))
-    >>> np.sort(eig.real).round(6)
-    array([-4., -3., -2., -1.])
     """
     G = getattr(settings, settings.gain_name)
     if G is None:

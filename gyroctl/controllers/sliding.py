@@ -208,10 +208,9 @@ def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
 
     Parameters
     ----------
-    Am : array_like, shape (4, 4)
-        Reference-model matrix of eq (6).
-    B : array_like, shape (4, 2)
-        Input matrix of eq (5).
+    Am, B : array_like, shapes (4, 4) and (4, 2)
+        The reference model's matrix (eq 6) and the input matrix (eq 5), as for
+        :func:`~gyroctl.controllers.gainlaw.feedback_gain`.
     settings : SlidingSettings
         What the user specified.
 
@@ -347,6 +346,29 @@ def switching_direction_jacobian(s: np.ndarray, epsilon: float) -> np.ndarray:
 
 
 @kernel
+def sliding_surface(q: np.ndarray, X: np.ndarray, Xm: np.ndarray,
+                    lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq (21): the tracking error ``e = X - Xm`` and the surface ``s = lambda e - z``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (10,)
+        ``vec(K^T)``, then ``z``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    lam : ndarray, shape (2, 4)
+        Sliding-surface gain.
+
+    Returns
+    -------
+    e : ndarray, shape (4,)
+    s : ndarray, shape (2,)
+    """
+    e = X - Xm
+    return e, dot(lam, e) - q[8:10]
+
+
+@kernel
 def sliding_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
                    gain: np.ndarray, lam_acl: np.ndarray, leak: np.ndarray,
                    k_prior: np.ndarray, leaky: bool) -> np.ndarray:
@@ -354,29 +376,21 @@ def sliding_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states (``e = X - Xm``, ``s = lambda e - z``).
-    lam : ndarray, shape (2, 4)
-        Sliding-surface gain.
+    q, X, Xm, lam : ndarray
+        As for :func:`sliding_surface`.
     gain : ndarray, shape (2, 2)
         ``M B^T lambda^T``.
     lam_acl : ndarray, shape (2, 4)
         ``lambda (Am + B Ke)``.
-    leak : ndarray, shape (8, 8)
-        ``sigma kron(M, I4)`` (used only when ``leaky``).
-    k_prior : ndarray, shape (8,)
-        Where the leakage pulls ``vec(K^T)``.
-    leaky : bool
-        Whether ``sigma > 0``.
+    leak, k_prior, leaky : ndarray, ndarray, bool
+        The sigma-modification (:func:`~gyroctl.controllers.gainlaw.gain_law_arrays`;
+        ``leak`` read only when ``leaky``).
 
     Returns
     -------
     ndarray, shape (10,)
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    e, s = sliding_surface(q, X, Xm, lam)
     dk = gain_law_derivative(dot(gain, s), X)
     dq = np.empty(10)
     dq[0:8] = dk - dot(leak, q[0:8] - k_prior) if leaky else dk
@@ -392,12 +406,8 @@ def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, gain : ndarray
-        As for ``sliding_update``.
+    q, X, Xm, lam, gain : ndarray
+        As for :func:`sliding_update`.
     leak_jacobian : ndarray, shape (8, 8)
         ``-sigma kron(M, I4)``.
     ds_du, ds_dz, dz_du : ndarray, shapes (2, 8), (2, 2), (2, 8)
@@ -408,8 +418,7 @@ def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     fx : ndarray, shape (10, 10)
     fu : ndarray, shape (10, 8)
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    _, s = sliding_surface(q, X, Xm, lam)
     dv, dX = gain_law_jacobian(dot(gain, s), X)
     fx = np.zeros((10, 10))
     fx[0:8, 0:8] = leak_jacobian
@@ -432,12 +441,10 @@ def sliding_control(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarra
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, Ke : ndarray, shape (2, 4)
-        Surface gain and feedback gain.
+    q, X, Xm, lam : ndarray
+        As for :func:`sliding_surface`.
+    Ke : ndarray, shape (2, 4)
+        Feedback gain.
     switching : ndarray, shape (2, 2)
         ``(lambda B)^-1 rho``.
     epsilon : float
@@ -450,8 +457,7 @@ def sliding_control(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarra
     s : ndarray, shape (2,)
         The sliding surface ``lambda e - z``.
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    e, s = sliding_surface(q, X, Xm, lam)
     u = (dot(q[0:8].reshape(2, 4), X) + dot(Ke, e)
          - dot(switching, switching_direction(s, epsilon)))
     return u, s
@@ -465,16 +471,8 @@ def sliding_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, Ke : ndarray, shape (2, 4)
-        Surface gain and feedback gain.
-    switching : ndarray, shape (2, 2)
-        ``(lambda B)^-1 rho``.
-    epsilon : float
-        Boundary layer.
+    q, X, Xm, lam, Ke, switching, epsilon : ndarray or float
+        As for :func:`sliding_control`.
     E, E_offset : ndarray, shapes (7, 8) and (7,)
         The estimate map.
 
@@ -499,12 +497,8 @@ def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, Ke, switching, epsilon, E : ndarray or float
-        As for ``sliding_output``.
+    q, X, Xm, lam, Ke, switching, epsilon, E : ndarray or float
+        As for :func:`sliding_output`.
     ds_du, ds_dz : ndarray, shapes (2, 8) and (2, 2)
         ``d s / d [X, Xm]`` and ``d s / d z``.
 
@@ -513,8 +507,7 @@ def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     gx : ndarray, shape (11, 10)
     gu : ndarray, shape (11, 8)
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    _, s = sliding_surface(q, X, Xm, lam)
     dk, dX = control_gain_jacobian(q[0:8].reshape(2, 4), X)
     W = dot(switching, switching_direction_jacobian(s, epsilon))  # d(switching term)/ds
     gx = np.zeros((11, 10))
@@ -560,17 +553,11 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
     ----------
     design : SlidingDesign
         ``lambda B`` must be nonsingular.
-    B : ndarray, shape (4, 2)
-        Input matrix of the nominal plant.
-    reference : ReferenceModel
-        Its frequencies turn ``K^T`` into stiffness estimates.
-    name : str
-        Name of the subsystem.
-    sigma : float
-        Leakage of the sigma-modification, ``K^T' = ... - sigma M (K^T - K_prior)``
-        (0, the default, is the paper's law (29)).
-    K_prior : ndarray, shape (2, 4), optional
-        What the leakage pulls ``K^T`` towards; default zero.
+    B, reference : ndarray, ReferenceModel
+        As for :func:`~gyroctl.controllers.adaptive.adaptive_block`.
+    name, sigma, K_prior : str, float, ndarray
+        As for :func:`~gyroctl.controllers.adaptive.adaptive_block` (``sigma = 0``, the
+        default, is the paper's law (29)).
 
     Returns
     -------
@@ -706,10 +693,8 @@ def sliding_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, s0: float,
 
     Parameters
     ----------
-    q : ndarray, shape (18,)
-        Closed-loop state ``[X, Xm, vec(K^T), z]``.
-    p : ndarray
-        Loop parameter vector.
+    q, p : ndarray
+        As for :func:`sliding_flat_control`.
     dq : ndarray, shape (18,)
         The derivative (entries 8-17 written).
     s0, s1 : float
