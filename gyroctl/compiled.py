@@ -353,7 +353,7 @@ def flat_start(q: np.ndarray, t: float, status: np.ndarray):
 
 @kernel(macro=True)
 def jacobian_start(q: np.ndarray, status: np.ndarray):
-    """A flat Jacobian's start: its size, its result (zero) and whether the run stopped.
+    """A flat Jacobian's start: its result and the control's rows (zero), whether the run stopped.
 
     A macro kernel (:func:`gyroctl.kernels.kernel`).
 
@@ -366,17 +366,18 @@ def jacobian_start(q: np.ndarray, status: np.ndarray):
 
     Returns
     -------
-    n : int
-        ``q``'s size.
     J : ndarray, shape (n, n)
-        Zeros.
+        Zeros (``n``, ``q``'s size).
+    d_control : ndarray, shape (2, n)
+        Zeros: ``d [ux, uy] / d q``, for the law to fill and :func:`plant_jacobian` to read.
     stopped : bool
         Whether the run has stopped (its Jacobian is then zero).
     """
     n = q.shape[0]
     J = zeros(n, n)
+    d_control = zeros(2, n)
     stopped = status[0] != 0.0
-    return n, J, stopped
+    return J, d_control, stopped
 
 
 @kernel(macro=True)

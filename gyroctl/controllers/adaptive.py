@@ -478,10 +478,9 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
     :func:`gyroctl.compiled.loop_jacobian` of :func:`adaptive_update_jacobian` and
     :func:`adaptive_output_jacobian`, flat.
     """
-    n, J, stopped = jacobian_start(q, status)
+    J, d_control, stopped = jacobian_start(q, status)  # d_control: d [ux, uy] / d q
     if stopped:
         return J
-    d_control = zeros(2, n)  # d [ux, uy] / d q
     feedback_jacobian(q, p, d_control, _KF, 8)
     plant_jacobian(t, p, J, d_control)
     v0, v1 = 0.0, 0.0  # gain e

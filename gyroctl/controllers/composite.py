@@ -619,11 +619,10 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     :func:`gyroctl.compiled.loop_jacobian` of :func:`composite_update_jacobian` and
     :func:`composite_output_jacobian`, flat.
     """
-    n, J, stopped = jacobian_start(q, status)
+    J, d_control, stopped = jacobian_start(q, status)  # d_control: d [ux, uy] / d q
     if stopped:
         return J
     a, gamma = p[_A], p[_GAMMA]
-    d_control = zeros(2, n)  # d [ux, uy] / d q
     feedback_jacobian(q, p, d_control, _KF, 4)
     plant_jacobian(t, p, J, d_control)
     _, _, eps0, eps1 = composite_flat_parts(q, p)

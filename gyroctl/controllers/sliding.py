@@ -735,7 +735,7 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     :func:`gyroctl.compiled.loop_jacobian` of :func:`sliding_update_jacobian` and
     :func:`sliding_output_jacobian`, flat.
     """
-    n, J, stopped = jacobian_start(q, status)
+    J, d_control, stopped = jacobian_start(q, status)  # d_control: d [ux, uy] / d q
     if stopped:
         return J
     s0, s1 = sliding_flat_surface(q, p)  # s = lambda e - z
@@ -751,7 +751,6 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
         sj01 = 0.0 / denom - (s0 * s1) / curvature
         sj10 = 0.0 / denom - (s1 * s0) / curvature
         sj11 = 1.0 / denom - (s1 * s1) / curvature
-    d_control = zeros(2, n)  # d [ux, uy] / d q
     for i in range(2):
         w0 = (0.0 + p[_SWITCHING + 8 * i] * sj00) + p[_SWITCHING + 8 * i + 1] * sj10
         w1 = (0.0 + p[_SWITCHING + 8 * i] * sj01) + p[_SWITCHING + 8 * i + 1] * sj11
