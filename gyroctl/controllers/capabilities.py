@@ -99,10 +99,8 @@ class DesignDescription:
 
         Parameters
         ----------
-        context : DesignContext
-            What the design step saw.
-        design : object
-            The result of :meth:`~gyroctl.controllers.base.Controller.design`.
+        context, design : DesignContext, object
+            As for :meth:`DesignChecks.checks`.
 
         Returns
         -------
