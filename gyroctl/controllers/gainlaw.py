@@ -126,10 +126,9 @@ def feedback_gain(Am: np.ndarray, B: np.ndarray, settings
 
     Parameters
     ----------
-    Am : array_like, shape (4, 4)
-        Reference-model matrix of eq (6).
-    B : array_like, shape (4, 2)
-        Input matrix of eq (5).
+    Am, B : array_like, shapes (4, 4) and (4, 2)
+        The reference model's matrix (eq 6) and the input matrix (eq 5), as for
+        :func:`gyroctl.design.place_gain`.
     settings : dataclass instance
         The law's settings: ``section``, ``gain_name``, that gain (2x4 or None) and
         ``poles`` (exactly one given, :func:`gyroctl.design.gain_or_poles`).
