@@ -32,7 +32,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
-from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, place_gain, solve_lyapunov
+from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, solve_lyapunov
 from ..errors import DesignError
 from ..kernels import (
     control_gain_jacobian,
@@ -42,9 +42,8 @@ from ..kernels import (
     kernel,
     zeros,
 )
-from ..plant import INPUT_NAMES, STATE_NAMES
+from ..plant import INPUT_NAMES
 from ..reference import ReferenceModel
-from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
 from .capabilities import (
     CompiledKernels,
@@ -54,13 +53,7 @@ from .capabilities import (
     SearchGrid,
 )
 from .checks import describe_matrix, eigenvalue_text, hurwitz_check, lyapunov_check, m_check
-from .gainlaw import (
-    ESTIMATE_NAMES,
-    GAIN_STATE_NAMES,
-    estimate_matrix,
-    estimate_vector,
-    leakage,
-)
+from .gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, feedback_gain, gain_law_arrays, kernel_block
 
 __all__ = ["AdaptiveSettings", "AdaptiveDesign", "AdaptiveController", "design_adaptive_gains",
            "adaptive_block"]
@@ -162,10 +155,9 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
 
     Parameters
     ----------
-    Am : array_like, shape (4, 4)
-        Reference-model matrix of eq (6).
-    B : array_like, shape (4, 2)
-        Input matrix of eq (5).
+    Am, B : array_like, shapes (4, 4) and (4, 2)
+        The reference model's matrix (eq 6) and the input matrix (eq 5), as for
+        :func:`~gyroctl.controllers.gainlaw.feedback_gain`.
     settings : AdaptiveSettings
         What the user specified.
 
@@ -190,10 +182,7 @@ def design_adaptive_gains(Am: np.ndarray, B: np.ndarray,
     (True, True, True)
     """
     s = settings
-    Kf = s.Kf if s.Kf is not None else place_gain(Am, B, s.poles,
-                                                  fieldname=f"{s.section}.poles")
-    Acl = Am + B @ Kf
-    eig = np.linalg.eigvals(Acl)
+    Kf, Acl, eig = feedback_gain(Am, B, s)
     try:
         P, res = solve_lyapunov(Acl, s.Q)
         Peig = np.linalg.eigvalsh(P)
@@ -217,12 +206,9 @@ def adaptive_update(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain: np.ndarr
         Plant and reference states (``e = X - Xm``).
     gain : ndarray, shape (2, 4)
         ``M B^T P``.
-    leak : ndarray, shape (8, 8)
-        ``sigma kron(M, I4)`` (used only when ``leaky``).
-    k_prior : ndarray, shape (8,)
-        Where the leakage pulls ``vec(K^T)``.
-    leaky : bool
-        Whether ``sigma > 0``.
+    leak, k_prior, leaky : ndarray, ndarray, bool
+        The sigma-modification (:func:`~gyroctl.controllers.gainlaw.gain_law_arrays`;
+        ``leak`` read only when ``leaky``).
 
     Returns
     -------
@@ -240,12 +226,8 @@ def adaptive_update_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, gain:
 
     Parameters
     ----------
-    k : ndarray, shape (8,)
-        ``vec(K^T)``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    gain : ndarray, shape (2, 4)
-        ``M B^T P``.
+    k, X, Xm, gain : ndarray
+        As for :func:`adaptive_update`.
     leak_jacobian : ndarray, shape (8, 8)
         ``-sigma kron(M, I4)``.
 
@@ -295,12 +277,8 @@ def adaptive_output(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: np.ndarray
 
     Parameters
     ----------
-    k : ndarray, shape (8,)
-        ``vec(K^T)``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    Kf : ndarray, shape (2, 4)
-        Feedback gain.
+    k, X, Xm, Kf : ndarray
+        As for :func:`adaptive_control`.
     E, E_offset : ndarray, shapes (7, 8) and (7,)
         The affine map from ``vec(K^T)`` to the estimates.
 
@@ -322,14 +300,8 @@ def adaptive_output_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: n
 
     Parameters
     ----------
-    k : ndarray, shape (8,)
-        ``vec(K^T)``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    Kf : ndarray, shape (2, 4)
-        Feedback gain.
-    E : ndarray, shape (7, 8)
-        The estimate map.
+    k, X, Xm, Kf, E : ndarray
+        As for :func:`adaptive_output`.
 
     Returns
     -------
@@ -347,17 +319,15 @@ def adaptive_output_jacobian(k: np.ndarray, X: np.ndarray, Xm: np.ndarray, Kf: n
 
 
 def _adaptive_arrays(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
-                     sigma: float, K_prior: np.ndarray | None) -> dict:
-    """The arrays of the adaptive kernels, derived once from the design."""
+                     sigma: float, K_prior: np.ndarray | None, law: str = "adaptive") -> dict:
+    """The arrays of the adaptive kernels, derived once from the design.
+
+    Also the gradient part of the composite law's (``law`` names it in the error).
+    """
     if design.P is None:
-        raise DesignError(f"adaptive: no Lyapunov solution P ({design.lyapunov_error})")
-    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
-    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
+        raise DesignError(f"{law}: no Lyapunov solution P ({design.lyapunov_error})")
     return {"gain": design.M @ B.T @ design.P,  # M B^T P, 2x4
-            "Kf": design.Kf, "E": estimate_matrix(w1_sq, w2_sq),
-            "E_offset": estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq),
-            "leak": np.zeros((8, 8)) if leak is None else leak,
-            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None}
+            "Kf": design.Kf, **gain_law_arrays(design.M, sigma, K_prior, reference)}
 
 
 def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceModel,
@@ -396,27 +366,12 @@ def adaptive_block(design: AdaptiveDesign, B: np.ndarray, reference: ReferenceMo
         If the design has no ``P``.
     """
     a = _adaptive_arrays(design, B, reference, sigma, K_prior)
-    gain, Kf, E, E_offset = a["gain"], a["Kf"], a["E"], a["E_offset"]
-    leak, leak_jacobian, k_prior, leaky = a["leak"], a["leak_jacobian"], a["k_prior"], a["leaky"]
-    f, fj = adaptive_update.python, adaptive_update_jacobian.python
-    g, gj = adaptive_output.python, adaptive_output_jacobian.python
-
-    def update(t, k, u, _params):
-        return f(k, u[0:4], u[4:8], gain, leak, k_prior, leaky)
-
-    def update_jacobian(t, k, u, _params):
-        return fj(k, u[0:4], u[4:8], gain, leak_jacobian)
-
-    def output(t, k, u, _params):
-        return g(k, u[0:4], u[4:8], Kf, E, E_offset)
-
-    def output_jacobian(t, k, u, _params):
-        return gj(k, u[0:4], u[4:8], Kf, E)
-
-    return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES, states=GAIN_STATE_NAMES,
-                 outputs=INPUT_NAMES + ESTIMATE_NAMES, update=update, output=output,
-                 update_jacobian=update_jacobian, output_jacobian=output_jacobian,
-                 feedthrough=True)
+    return kernel_block(
+        name, GAIN_STATE_NAMES, INPUT_NAMES + ESTIMATE_NAMES,
+        update=(adaptive_update, [a[n] for n in ("gain", "leak", "k_prior", "leaky")]),
+        output=(adaptive_output, [a[n] for n in ("Kf", "E", "E_offset")]),
+        update_jacobian=(adaptive_update_jacobian, [a["gain"], a["leak_jacobian"]]),
+        output_jacobian=(adaptive_output_jacobian, [a["Kf"], a["E"]]))
 
 
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
@@ -492,10 +447,8 @@ def adaptive_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> None:
 
     Parameters
     ----------
-    q : ndarray, shape (16,)
-        Closed-loop state ``[X, Xm, vec(K^T)]``.
-    p : ndarray
-        Loop parameter vector.
+    q, p : ndarray
+        As for :func:`adaptive_flat_control`.
     dq : ndarray, shape (16,)
         The derivative (entries 8-15 written).
     """
@@ -525,10 +478,9 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
     :func:`gyroctl.compiled.loop_jacobian` of :func:`adaptive_update_jacobian` and
     :func:`adaptive_output_jacobian`, flat.
     """
-    n, J, stopped = jacobian_start(q, status)
+    J, d_control, stopped = jacobian_start(q, status)  # d_control: d [ux, uy] / d q
     if stopped:
         return J
-    d_control = zeros(2, n)  # d [ux, uy] / d q
     feedback_jacobian(q, p, d_control, _KF, 8)
     plant_jacobian(t, p, J, d_control)
     v0, v1 = 0.0, 0.0  # gain e

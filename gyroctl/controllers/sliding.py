@@ -35,7 +35,7 @@ from ..compiled import (
     plant_jacobian,
     plant_rhs,
 )
-from ..design import bandwidth_poles, gain_or_poles, is_hurwitz, place_gain
+from ..design import bandwidth_poles, gain_or_poles, is_hurwitz
 from ..errors import DesignError, ParameterError
 from ..kernels import (
     control_gain_jacobian,
@@ -45,9 +45,8 @@ from ..kernels import (
     kernel,
     zeros,
 )
-from ..plant import INPUT_NAMES, STATE_NAMES
+from ..plant import INPUT_NAMES
 from ..reference import ReferenceModel
-from ..systems import REFERENCE_NAMES
 from .base import Controller, DesignContext, SectionKey, gain_lyapunov_term
 from .capabilities import (
     CompiledKernels,
@@ -59,13 +58,7 @@ from .capabilities import (
     SimulationLimits,
 )
 from .checks import Check, describe_matrix, eigenvalue_text, hurwitz_check, m_check
-from .gainlaw import (
-    ESTIMATE_NAMES,
-    GAIN_STATE_NAMES,
-    estimate_matrix,
-    estimate_vector,
-    leakage,
-)
+from .gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES, feedback_gain, gain_law_arrays, kernel_block
 
 __all__ = ["INTEGRAL_STATE_NAMES", "SURFACE_NAMES", "SINGULAR_CONDITION", "SEARCH_LAMBDA",
            "SlidingSettings", "SlidingDesign", "SlidingController", "design_sliding_gains",
@@ -215,10 +208,9 @@ def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
 
     Parameters
     ----------
-    Am : array_like, shape (4, 4)
-        Reference-model matrix of eq (6).
-    B : array_like, shape (4, 2)
-        Input matrix of eq (5).
+    Am, B : array_like, shapes (4, 4) and (4, 2)
+        The reference model's matrix (eq 6) and the input matrix (eq 5), as for
+        :func:`~gyroctl.controllers.gainlaw.feedback_gain`.
     settings : SlidingSettings
         What the user specified.
 
@@ -244,15 +236,14 @@ def design_sliding_gains(Am: np.ndarray, B: np.ndarray,
            [ 0., 10.]]), 1.0)
     """
     s = settings
-    Ke = s.Ke if s.Ke is not None else place_gain(Am, B, s.poles, fieldname="sliding.poles")
-    Acl = Am + B @ Ke
+    Ke, Acl, eig = feedback_gain(Am, B, s)
     lam_B = s.lambda_ @ B
     cond = float(np.linalg.cond(lam_B, 2))
     inv = np.linalg.inv(lam_B) if np.isfinite(cond) and cond < SINGULAR_CONDITION else None
     if inv is None:
         cond = float("inf") if not np.isfinite(cond) else cond
     return SlidingDesign(Ke=Ke, lambda_=s.lambda_, rho=s.rho, epsilon=s.epsilon, M=s.M,
-                         eta=s.eta, Acl=Acl, eigenvalues=np.linalg.eigvals(Acl),
+                         eta=s.eta, Acl=Acl, eigenvalues=eig,
                          lambda_B=lam_B, lambda_B_condition=cond, lambda_B_inv=inv)
 
 
@@ -355,6 +346,29 @@ def switching_direction_jacobian(s: np.ndarray, epsilon: float) -> np.ndarray:
 
 
 @kernel
+def sliding_surface(q: np.ndarray, X: np.ndarray, Xm: np.ndarray,
+                    lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq (21): the tracking error ``e = X - Xm`` and the surface ``s = lambda e - z``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (10,)
+        ``vec(K^T)``, then ``z``.
+    X, Xm : ndarray, shape (4,)
+        Plant and reference states.
+    lam : ndarray, shape (2, 4)
+        Sliding-surface gain.
+
+    Returns
+    -------
+    e : ndarray, shape (4,)
+    s : ndarray, shape (2,)
+    """
+    e = X - Xm
+    return e, dot(lam, e) - q[8:10]
+
+
+@kernel
 def sliding_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray,
                    gain: np.ndarray, lam_acl: np.ndarray, leak: np.ndarray,
                    k_prior: np.ndarray, leaky: bool) -> np.ndarray:
@@ -362,29 +376,21 @@ def sliding_update(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states (``e = X - Xm``, ``s = lambda e - z``).
-    lam : ndarray, shape (2, 4)
-        Sliding-surface gain.
+    q, X, Xm, lam : ndarray
+        As for :func:`sliding_surface`.
     gain : ndarray, shape (2, 2)
         ``M B^T lambda^T``.
     lam_acl : ndarray, shape (2, 4)
         ``lambda (Am + B Ke)``.
-    leak : ndarray, shape (8, 8)
-        ``sigma kron(M, I4)`` (used only when ``leaky``).
-    k_prior : ndarray, shape (8,)
-        Where the leakage pulls ``vec(K^T)``.
-    leaky : bool
-        Whether ``sigma > 0``.
+    leak, k_prior, leaky : ndarray, ndarray, bool
+        The sigma-modification (:func:`~gyroctl.controllers.gainlaw.gain_law_arrays`;
+        ``leak`` read only when ``leaky``).
 
     Returns
     -------
     ndarray, shape (10,)
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    e, s = sliding_surface(q, X, Xm, lam)
     dk = gain_law_derivative(dot(gain, s), X)
     dq = np.empty(10)
     dq[0:8] = dk - dot(leak, q[0:8] - k_prior) if leaky else dk
@@ -400,12 +406,8 @@ def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, gain : ndarray
-        As for ``sliding_update``.
+    q, X, Xm, lam, gain : ndarray
+        As for :func:`sliding_update`.
     leak_jacobian : ndarray, shape (8, 8)
         ``-sigma kron(M, I4)``.
     ds_du, ds_dz, dz_du : ndarray, shapes (2, 8), (2, 2), (2, 8)
@@ -416,8 +418,7 @@ def sliding_update_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     fx : ndarray, shape (10, 10)
     fu : ndarray, shape (10, 8)
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    _, s = sliding_surface(q, X, Xm, lam)
     dv, dX = gain_law_jacobian(dot(gain, s), X)
     fx = np.zeros((10, 10))
     fx[0:8, 0:8] = leak_jacobian
@@ -440,12 +441,10 @@ def sliding_control(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarra
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, Ke : ndarray, shape (2, 4)
-        Surface gain and feedback gain.
+    q, X, Xm, lam : ndarray
+        As for :func:`sliding_surface`.
+    Ke : ndarray, shape (2, 4)
+        Feedback gain.
     switching : ndarray, shape (2, 2)
         ``(lambda B)^-1 rho``.
     epsilon : float
@@ -458,8 +457,7 @@ def sliding_control(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarra
     s : ndarray, shape (2,)
         The sliding surface ``lambda e - z``.
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    e, s = sliding_surface(q, X, Xm, lam)
     u = (dot(q[0:8].reshape(2, 4), X) + dot(Ke, e)
          - dot(switching, switching_direction(s, epsilon)))
     return u, s
@@ -473,16 +471,8 @@ def sliding_output(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: np.ndarray
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, Ke : ndarray, shape (2, 4)
-        Surface gain and feedback gain.
-    switching : ndarray, shape (2, 2)
-        ``(lambda B)^-1 rho``.
-    epsilon : float
-        Boundary layer.
+    q, X, Xm, lam, Ke, switching, epsilon : ndarray or float
+        As for :func:`sliding_control`.
     E, E_offset : ndarray, shapes (7, 8) and (7,)
         The estimate map.
 
@@ -507,12 +497,8 @@ def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
 
     Parameters
     ----------
-    q : ndarray, shape (10,)
-        ``vec(K^T)``, then ``z``.
-    X, Xm : ndarray, shape (4,)
-        Plant and reference states.
-    lam, Ke, switching, epsilon, E : ndarray or float
-        As for ``sliding_output``.
+    q, X, Xm, lam, Ke, switching, epsilon, E : ndarray or float
+        As for :func:`sliding_output`.
     ds_du, ds_dz : ndarray, shapes (2, 8) and (2, 2)
         ``d s / d [X, Xm]`` and ``d s / d z``.
 
@@ -521,8 +507,7 @@ def sliding_output_jacobian(q: np.ndarray, X: np.ndarray, Xm: np.ndarray, lam: n
     gx : ndarray, shape (11, 10)
     gu : ndarray, shape (11, 8)
     """
-    e = X - Xm
-    s = dot(lam, e) - q[8:10]
+    _, s = sliding_surface(q, X, Xm, lam)
     dk, dX = control_gain_jacobian(q[0:8].reshape(2, 4), X)
     W = dot(switching, switching_direction_jacobian(s, epsilon))  # d(switching term)/ds
     gx = np.zeros((11, 10))
@@ -545,15 +530,10 @@ def _sliding_arrays(design: SlidingDesign, B: np.ndarray, reference: ReferenceMo
     switching = design.switching_matrix()  # (lambda B)^-1 rho, raises if singular
     lam = design.lambda_
     lam_acl = lam @ design.Acl     # lambda (Am + B Ke), 2x4
-    w1_sq, w2_sq = reference.x_frequency**2, reference.y_frequency**2
-    leak, leak_jacobian, k_prior = leakage(design.M, sigma, K_prior)
     return {"switching": switching, "lam": lam, "Ke": design.Ke,
             "epsilon": float(design.epsilon),
             "gain": design.M @ B.T @ lam.T,  # M B^T lambda^T, 2x2
-            "lam_acl": lam_acl, "E": estimate_matrix(w1_sq, w2_sq),
-            "E_offset": estimate_vector(np.zeros((2, 4)), w1_sq, w2_sq),
-            "leak": np.zeros((8, 8)) if leak is None else leak,
-            "leak_jacobian": leak_jacobian, "k_prior": k_prior, "leaky": leak is not None,
+            "lam_acl": lam_acl, **gain_law_arrays(design.M, sigma, K_prior, reference),
             # s = lam e - z: d s / d [X, Xm], d s / d z; z' = lam_acl e: d z' / d [X, Xm]
             "ds_du": np.hstack([lam, -lam]), "ds_dz": -np.eye(2),
             "dz_du": np.hstack([lam_acl, -lam_acl])}
@@ -573,17 +553,11 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
     ----------
     design : SlidingDesign
         ``lambda B`` must be nonsingular.
-    B : ndarray, shape (4, 2)
-        Input matrix of the nominal plant.
-    reference : ReferenceModel
-        Its frequencies turn ``K^T`` into stiffness estimates.
-    name : str
-        Name of the subsystem.
-    sigma : float
-        Leakage of the sigma-modification, ``K^T' = ... - sigma M (K^T - K_prior)``
-        (0, the default, is the paper's law (29)).
-    K_prior : ndarray, shape (2, 4), optional
-        What the leakage pulls ``K^T`` towards; default zero.
+    B, reference : ndarray, ReferenceModel
+        As for :func:`~gyroctl.controllers.adaptive.adaptive_block`.
+    name, sigma, K_prior : str, float, ndarray
+        As for :func:`~gyroctl.controllers.adaptive.adaptive_block` (``sigma = 0``, the
+        default, is the paper's law (29)).
 
     Returns
     -------
@@ -595,30 +569,16 @@ def sliding_block(design: SlidingDesign, B: np.ndarray, reference: ReferenceMode
         If ``lambda B`` is singular.
     """
     a = _sliding_arrays(design, B, reference, sigma, K_prior)
-    lam, gain, lam_acl, Ke = a["lam"], a["gain"], a["lam_acl"], a["Ke"]
-    switching, eps, E, E_offset = a["switching"], a["epsilon"], a["E"], a["E_offset"]
-    leak, leak_jacobian, k_prior, leaky = a["leak"], a["leak_jacobian"], a["k_prior"], a["leaky"]
-    ds_du, ds_dz, dz_du = a["ds_du"], a["ds_dz"], a["dz_du"]
-    f, fj = sliding_update.python, sliding_update_jacobian.python
-    g, gj = sliding_output.python, sliding_output_jacobian.python
-
-    def update(t, q, u, _params):
-        return f(q, u[0:4], u[4:8], lam, gain, lam_acl, leak, k_prior, leaky)
-
-    def update_jacobian(t, q, u, _params):
-        return fj(q, u[0:4], u[4:8], lam, gain, leak_jacobian, ds_du, ds_dz, dz_du)
-
-    def output(t, q, u, _params):
-        return g(q, u[0:4], u[4:8], lam, Ke, switching, eps, E, E_offset)
-
-    def output_jacobian(t, q, u, _params):
-        return gj(q, u[0:4], u[4:8], lam, Ke, switching, eps, E, ds_du, ds_dz)
-
-    return Block(name, inputs=STATE_NAMES + REFERENCE_NAMES,
-                 states=GAIN_STATE_NAMES + INTEGRAL_STATE_NAMES,
-                 outputs=INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES, update=update,
-                 output=output, update_jacobian=update_jacobian,
-                 output_jacobian=output_jacobian, feedthrough=True)
+    control = [a[n] for n in ("lam", "Ke", "switching", "epsilon", "E")]
+    return kernel_block(
+        name, GAIN_STATE_NAMES + INTEGRAL_STATE_NAMES,
+        INPUT_NAMES + SURFACE_NAMES + ESTIMATE_NAMES,
+        update=(sliding_update, [a[n] for n in ("lam", "gain", "lam_acl", "leak", "k_prior",
+                                                "leaky")]),
+        output=(sliding_output, [*control, a["E_offset"]]),
+        update_jacobian=(sliding_update_jacobian, [a[n] for n in (
+            "lam", "gain", "leak_jacobian", "ds_du", "ds_dz", "dz_du")]),
+        output_jacobian=(sliding_output_jacobian, [*control, a["ds_du"], a["ds_dz"]]))
 
 
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
@@ -733,10 +693,8 @@ def sliding_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, s0: float,
 
     Parameters
     ----------
-    q : ndarray, shape (18,)
-        Closed-loop state ``[X, Xm, vec(K^T), z]``.
-    p : ndarray
-        Loop parameter vector.
+    q, p : ndarray
+        As for :func:`sliding_flat_control`.
     dq : ndarray, shape (18,)
         The derivative (entries 8-17 written).
     s0, s1 : float
@@ -777,7 +735,7 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     :func:`gyroctl.compiled.loop_jacobian` of :func:`sliding_update_jacobian` and
     :func:`sliding_output_jacobian`, flat.
     """
-    n, J, stopped = jacobian_start(q, status)
+    J, d_control, stopped = jacobian_start(q, status)  # d_control: d [ux, uy] / d q
     if stopped:
         return J
     s0, s1 = sliding_flat_surface(q, p)  # s = lambda e - z
@@ -793,7 +751,6 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
         sj01 = 0.0 / denom - (s0 * s1) / curvature
         sj10 = 0.0 / denom - (s1 * s0) / curvature
         sj11 = 1.0 / denom - (s1 * s1) / curvature
-    d_control = zeros(2, n)  # d [ux, uy] / d q
     for i in range(2):
         w0 = (0.0 + p[_SWITCHING + 8 * i] * sj00) + p[_SWITCHING + 8 * i + 1] * sj10
         w1 = (0.0 + p[_SWITCHING + 8 * i] * sj01) + p[_SWITCHING + 8 * i + 1] * sj11
