@@ -12,7 +12,7 @@ from .errors import ParameterError
 
 # The value-level primitives live with the schema (gyroctl.schema, below this module);
 # gyroctl._checks.Range stays importable for the plug-ins written against it.
-from .schema import MAX_DEPTH, Range, leaves, show, to_float  # noqa: F401
+from .schema import MAX_DEPTH, Range, leaves, one_of, show, to_float  # noqa: F401
 
 # Any parameter beyond this is a typo, and its square would overflow in the models.
 MAX_MAGNITUDE = 1e150

@@ -87,10 +87,7 @@ class DisturbanceSettings:
                                                                       self.unmatched_std))
         object.__setattr__(self, "hold", _checks.positive(pre + "hold", self.hold))
         object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
-        if self.kind not in DISTURBANCE_KINDS:
-            raise ParameterError(pre + "kind", f"expected one of "
-                                 f"{', '.join(map(repr, DISTURBANCE_KINDS))}, got "
-                                 f"{_checks.show(self.kind)}")
+        _checks.one_of(pre + "kind", self.kind, DISTURBANCE_KINDS, quoted=True)
         object.__setattr__(self, "psd", _checks.nonnegative(pre + "psd", self.psd))
         object.__setattr__(self, "temperature", _checks.nonnegative(pre + "temperature",
                                                                     self.temperature))

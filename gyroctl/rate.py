@@ -121,10 +121,7 @@ class RateSettings:
     table: tuple | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.profile, str) or self.profile not in RATE_PROFILES:
-            raise ParameterError("rate.profile", f"expected one of "
-                                 f"{', '.join(map(repr, RATE_PROFILES))}, got "
-                                 f"{_checks.show(self.profile)}")
+        _checks.one_of("rate.profile", self.profile, RATE_PROFILES, quoted=True)
         needed = _PROFILE_KEYS[self.profile]
         for name in _ALL_KEYS:
             value = getattr(self, name)

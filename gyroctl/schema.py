@@ -50,7 +50,7 @@ import numpy as np
 from .errors import ConfigError, ParameterError
 
 __all__ = ["KINDS", "NO_DEFAULT", "Range", "SectionKey", "bind", "check_kind", "field_kind",
-           "is_number", "key", "parameter_docs", "section_keys"]
+           "is_number", "key", "one_of", "parameter_docs", "section_keys"]
 
 #: The kinds of value a key may take: a number (a TOML integer or float), an integer,
 #: a boolean, a string, an array of numbers (nested for matrices) and a gain (a
@@ -106,6 +106,47 @@ def to_float(field: str, value: object) -> float:
         raise ParameterError(field, f"{show(value)} is too large for a floating-point "
                              "number") from None
 
+
+
+def one_of(field: str, value: object, choices, *, quoted: bool = False) -> str:
+    """``value`` if it is one of the names ``choices``, else raise naming ``field``.
+
+    The one rule and message for a key that names a choice (``"expected one of a, b,
+    got 'c'"``): ``quoted`` shows the choices as ``'a', 'b'``.
+
+    Parameters
+    ----------
+    field : str
+        The key or argument, for the message.
+    value : object
+        The value given (any object: only a ``str`` among ``choices`` passes).
+    choices : iterable of str
+        The names admitted (a tuple, or a dict's keys), in the order the message lists
+        them.
+    quoted : bool
+        List them quoted (``repr``) rather than bare.
+
+    Returns
+    -------
+    str
+        ``value``.
+
+    Raises
+    ------
+    ParameterError
+        For any other value.
+
+    Examples
+    --------
+    >>> one_of("simulation.engine", "jit", ("fused", "compiled"))
+    Traceback (most recent call last):
+    ...
+    gyroctl.errors.ParameterError: simulation.engine: expected one of fused, compiled, got 'jit'
+    """
+    if not (isinstance(value, str) and value in choices):
+        names = ", ".join(map(repr, choices) if quoted else choices)
+        raise ParameterError(field, f"expected one of {names}, got {show(value)}")
+    return value
 
 
 #: Deepest nesting of an array in a configuration (a matrix of [real, imag] pairs).
@@ -247,9 +288,7 @@ class SectionKey:
     doc: str = dataclasses.field(default="", compare=False)
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
-            raise ParameterError("SectionKey.kind", f"expected one of {', '.join(KINDS)}, "
-                                 f"got {show(self.kind)}")
+        one_of("SectionKey.kind", self.kind, KINDS)
         if self.range is not None and not isinstance(self.range, Range):
             raise ParameterError("SectionKey.range", f"expected a gyroctl.schema.Range, got "
                                  f"{type(self.range).__name__}")

@@ -120,13 +120,8 @@ class SimulationSettings:
         object.__setattr__(self, "t_final", _checks.horizon(pre + "t_final", self.t_final))
         object.__setattr__(self, "x0", _checks.matrix(pre + "x0", self.x0, (4,)))
         object.__setattr__(self, "k0_scale", _checks.finite(pre + "k0_scale", self.k0_scale))
-        if self.method not in SOLVER_METHODS:
-            raise ParameterError(
-                pre + "method", f"expected one of {', '.join(SOLVER_METHODS)}, got {self.method!r}"
-            )
-        if self.engine not in ENGINES:
-            raise ParameterError(
-                pre + "engine", f"expected one of {', '.join(ENGINES)}, got {self.engine!r}")
+        _checks.one_of(pre + "method", self.method, SOLVER_METHODS)
+        _checks.one_of(pre + "engine", self.engine, ENGINES)
         for name in ("rtol", "atol", "divergence_bound"):
             object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
         if self.rtol < _MIN_RTOL:
