@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -99,13 +100,25 @@ def symmetric_psd(field: str, value: np.ndarray, *, strict: bool) -> None:
         )
 
 
+def integer(field: str, value: object, low: int, high: int | None = None, *,
+            what: str | None = None) -> int:
+    """Return ``value`` as an integer ``low <= value (<= high)``, or raise naming ``field``
+    (no bools, no floats): the one rule of every integer key and argument.
+
+    The message says ``expected an integer >= low`` (``from low to high`` with a
+    ``high``), or ``expected <what>``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+            or value < low or (high is not None and value > high):
+        expected = what or (f"an integer >= {low}" if high is None
+                            else f"an integer from {low:g} to {high:g}")
+        raise ParameterError(field, f"expected {expected}, got {show(value)}")
+    return int(value)
+
+
 def seed(field: str, value: object) -> int:
     """Return ``value`` as a random seed (an integer >= 0), or raise naming ``field``."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
-            or not 0 <= value <= MAX_SEED:
-        raise ParameterError(field, f"expected an integer >= 0 (and <= 2**64 - 1), got "
-                             f"{show(value)}")
-    return int(value)
+    return integer(field, value, 0, MAX_SEED, what="an integer >= 0 (and <= 2**64 - 1)")
 
 
 #: Largest random seed (numpy's SeedSequence takes any; 64 bits are plenty).
@@ -116,10 +129,22 @@ SEED_RANGE = Range(0, MAX_SEED, "a seed of numpy's generator")
 
 def positive_int(field: str, value: object) -> int:
     """Return ``value`` as an integer >= 1, or raise naming ``field`` (no bools, no floats)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
-            or value < 1:
-        raise ParameterError(field, f"expected an integer >= 1, got {show(value)}")
-    return int(value)
+    return integer(field, value, 1)
+
+
+def coerce(obj: object, prefix: str, checks: Mapping[str, Callable[[str, object], object]],
+           *, optional: bool = False) -> None:
+    """Replace each field ``name`` of the frozen dataclass ``obj`` by
+    ``check(prefix + name, value)``, in the order of ``checks``: the one loop of the
+    settings classes' ``__post_init__`` (``checks`` maps a field to its rule,
+    :func:`finite`, :func:`positive`, :func:`seed`, ...).
+
+    ``optional``: a field that is None (a key not given) is left as it is.
+    """
+    for name, check in checks.items():
+        value = getattr(obj, name)
+        if value is not None or not optional:
+            object.__setattr__(obj, name, check(prefix + name, value))
 
 
 def integer_text(field: str, text: str) -> int:

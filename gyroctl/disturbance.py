@@ -81,16 +81,12 @@ class DisturbanceSettings:
 
     def __post_init__(self) -> None:
         pre = "disturbance."
-        object.__setattr__(self, "matched_std", _checks.nonnegative(pre + "matched_std",
-                                                                    self.matched_std))
-        object.__setattr__(self, "unmatched_std", _checks.nonnegative(pre + "unmatched_std",
-                                                                      self.unmatched_std))
-        object.__setattr__(self, "hold", _checks.positive(pre + "hold", self.hold))
-        object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
+        _checks.coerce(self, pre, {"matched_std": _checks.nonnegative,
+                                   "unmatched_std": _checks.nonnegative,
+                                   "hold": _checks.positive, "seed": _checks.seed,
+                                   "psd": _checks.nonnegative,
+                                   "temperature": _checks.nonnegative})
         _checks.one_of(pre + "kind", self.kind, DISTURBANCE_KINDS, quoted=True)
-        object.__setattr__(self, "psd", _checks.nonnegative(pre + "psd", self.psd))
-        object.__setattr__(self, "temperature", _checks.nonnegative(pre + "temperature",
-                                                                    self.temperature))
         if self.kind == "held" and self.psd > 0.0:
             raise ParameterError(pre + "psd", "only kind = 'white' has a power spectral "
                                  "density (the held sequence has matched_std)")

@@ -69,12 +69,6 @@ def _check_damping_stiffness(prefix: str, dxx, dyy, dxy, kxx, kyy, kxy, kname) -
         )
 
 
-def _coerce(params: object, prefix: str, check, names: tuple[str, ...]) -> None:
-    """Replace each field ``names`` of a frozen ``params`` by ``check(prefix + name, value)``."""
-    for name in names:
-        object.__setattr__(params, name, check(prefix + name, getattr(params, name)))
-
-
 @dataclass(frozen=True)
 class NondimensionalParameters:
     """Non-dimensional gyroscope parameters of eqs (3)-(4).
@@ -118,9 +112,9 @@ class NondimensionalParameters:
 
     def __post_init__(self) -> None:
         pre = "plant."
-        _coerce(self, pre, _checks.nonnegative, ("dxx", "dyy"))
-        _coerce(self, pre, _checks.positive, ("wx2", "wy2"))
-        _coerce(self, pre, _checks.finite, ("dxy", "wxy", "omega_z"))
+        _checks.coerce(self, pre, {**dict.fromkeys(("dxx", "dyy"), _checks.nonnegative),
+                                   **dict.fromkeys(("wx2", "wy2"), _checks.positive),
+                                   **dict.fromkeys(("dxy", "wxy", "omega_z"), _checks.finite)})
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.wx2, self.wy2, self.wxy, ("wx2", "wy2", "wxy")
         )
@@ -252,9 +246,10 @@ class GyroParameters:
 
     def __post_init__(self) -> None:
         pre = "plant."
-        _coerce(self, pre, _checks.positive, ("m", "kxx", "kyy", "w0", "q0"))
-        _coerce(self, pre, _checks.nonnegative, ("dxx", "dyy"))
-        _coerce(self, pre, _checks.finite, ("dxy", "kxy", "omega_z"))
+        _checks.coerce(self, pre, {
+            **dict.fromkeys(("m", "kxx", "kyy", "w0", "q0"), _checks.positive),
+            **dict.fromkeys(("dxx", "dyy"), _checks.nonnegative),
+            **dict.fromkeys(("dxy", "kxy", "omega_z"), _checks.finite)})
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.kxx, self.kyy, self.kxy, ("kxx", "kyy", "kxy")
         )

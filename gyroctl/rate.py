@@ -132,13 +132,10 @@ class RateSettings:
                 raise ParameterError(f"rate.{name}", f"not a key of profile "
                                      f"{self.profile!r}" + (f" (it takes {', '.join(needed)})"
                                                             if needed else " (it takes none)"))
-        checks = {"step_to": _checks.finite, "step_time": _checks.nonnegative,
-                  "slope": _checks.finite, "start": _checks.nonnegative,
-                  "end": _checks.positive, "amplitude": _checks.nonnegative,
-                  "frequency": _checks.positive}
-        for name, check in checks.items():
-            if getattr(self, name) is not None:
-                object.__setattr__(self, name, check(f"rate.{name}", getattr(self, name)))
+        _checks.coerce(self, "rate.", {
+            "step_to": _checks.finite, "step_time": _checks.nonnegative,
+            "slope": _checks.finite, "start": _checks.nonnegative, "end": _checks.positive,
+            "amplitude": _checks.nonnegative, "frequency": _checks.positive}, optional=True)
         if self.profile == "ramp" and not self.start < self.end:
             raise ParameterError("rate.end", f"the ramp must end after it starts, got start "
                                  f"= {self.start:g} s, end = {self.end:g} s")

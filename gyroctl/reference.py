@@ -63,10 +63,9 @@ class ReferenceModel:
 
     def __post_init__(self) -> None:
         pre = "reference."
-        for name in ("x_amplitude", "y_amplitude"):
-            object.__setattr__(self, name, _checks.finite(pre + name, getattr(self, name)))
-        for name in ("x_frequency", "y_frequency"):
-            object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
+        _checks.coerce(self, pre, {**dict.fromkeys(("x_amplitude", "y_amplitude"), _checks.finite),
+                                   **dict.fromkeys(("x_frequency", "y_frequency"),
+                                                   _checks.positive)})
 
     @property
     def Am(self) -> np.ndarray:

@@ -117,19 +117,12 @@ class SensingSettings:
 
     def __post_init__(self) -> None:
         pre = "sensing."
-        for name in ("position_noise", "velocity_noise"):
-            object.__setattr__(self, name, _checks.nonnegative(pre + name, getattr(self, name)))
-        object.__setattr__(self, "sample_time", _checks.positive(pre + "sample_time",
-                                                                 self.sample_time))
-        object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
-        for name in ("position_density", "velocity_density", "flicker_corner",
-                     "adc_full_scale"):
-            object.__setattr__(self, name, _checks.nonnegative(pre + name, getattr(self, name)))
-        if isinstance(self.adc_bits, (bool, np.bool_)) or not isinstance(
-                self.adc_bits, (int, np.integer)) or self.adc_bits < 0:
-            raise ParameterError(pre + "adc_bits", f"expected an integer >= 0, got "
-                                 f"{_checks.show(self.adc_bits)}")
-        object.__setattr__(self, "adc_bits", int(self.adc_bits))
+        _checks.coerce(self, pre, {
+            **dict.fromkeys(("position_noise", "velocity_noise"), _checks.nonnegative),
+            "sample_time": _checks.positive, "seed": _checks.seed,
+            **dict.fromkeys(("position_density", "velocity_density", "flicker_corner",
+                             "adc_full_scale"), _checks.nonnegative),
+            "adc_bits": lambda field, value: _checks.integer(field, value, 0)})
         if self.flicker_corner > 0.0 and not self.has_density:
             raise ParameterError(pre + "flicker_corner", "a flicker corner needs a white "
                                  "density to scale (position_density or velocity_density "
@@ -185,8 +178,7 @@ class ControllerSettings:
         "per run)"))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "sample_time", _checks.nonnegative(
-            "controller.sample_time", self.sample_time))
+        _checks.coerce(self, "controller.", {"sample_time": _checks.nonnegative})
 
     @property
     def sampled(self) -> bool:

@@ -117,13 +117,16 @@ class SimulationSettings:
 
     def __post_init__(self) -> None:
         pre = "simulation."
-        object.__setattr__(self, "t_final", _checks.horizon(pre + "t_final", self.t_final))
-        object.__setattr__(self, "x0", _checks.matrix(pre + "x0", self.x0, (4,)))
-        object.__setattr__(self, "k0_scale", _checks.finite(pre + "k0_scale", self.k0_scale))
+        _checks.coerce(self, pre, {
+            "t_final": _checks.horizon,
+            "x0": lambda field, value: _checks.matrix(field, value, (4,)),
+            "k0_scale": _checks.finite,
+            **dict.fromkeys(("rtol", "atol", "divergence_bound"), _checks.positive),
+            "n_points": lambda field, value: _checks.integer(field, value, 2, MAX_POINTS),
+            "max_evaluations": lambda field, value: _checks.integer(field, value, 1,
+                                                                    MAX_EVALUATIONS)})
         _checks.one_of(pre + "method", self.method, SOLVER_METHODS)
         _checks.one_of(pre + "engine", self.engine, ENGINES)
-        for name in ("rtol", "atol", "divergence_bound"):
-            object.__setattr__(self, name, _checks.positive(pre + name, getattr(self, name)))
         if self.rtol < _MIN_RTOL:
             raise ParameterError(pre + "rtol", f"must be >= {_MIN_RTOL:.1e} (100 eps; "
                                  f"solve_ivp cannot go below it), got {self.rtol!r}")
@@ -134,14 +137,3 @@ class SimulationSettings:
             raise HorizonError(pre + "max_step", f"{max_step!r} is below 1e-9 * t_final; "
                                  "such a run would not finish")
         object.__setattr__(self, "max_step", float(max_step))
-        n = self.n_points
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_POINTS:
-            raise ParameterError(pre + "n_points",
-                                 f"expected an integer from 2 to {MAX_POINTS:g}, got {n!r}")
-        object.__setattr__(self, "n_points", int(n))
-        budget = self.max_evaluations
-        if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) \
-                or not 1 <= budget <= MAX_EVALUATIONS:
-            raise ParameterError(pre + "max_evaluations", f"expected an integer from 1 to "
-                                 f"{MAX_EVALUATIONS:g}, got {budget!r}")
-        object.__setattr__(self, "max_evaluations", int(budget))

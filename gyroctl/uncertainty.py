@@ -53,7 +53,7 @@ class UncertaintySettings:
         if frac >= 1.0:
             raise ParameterError(pre + "fraction", f"must be < 1, got {frac!r}")
         object.__setattr__(self, "fraction", frac)
-        object.__setattr__(self, "seed", _checks.seed(pre + "seed", self.seed))
+        _checks.coerce(self, pre, {"seed": _checks.seed})
 
 
 def draw_true_plant(nominal: NondimensionalParameters,
