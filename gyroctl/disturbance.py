@@ -25,7 +25,7 @@ from .errors import HorizonError, ParameterError
 from .schema import Range, key
 
 __all__ = ["DISTURBANCE_KINDS", "DisturbanceSettings", "HeldDisturbance", "held_disturbance",
-           "interval_indices", "interval_boundaries"]
+           "interval_indices", "interval_boundaries", "interval_count"]
 
 #: The kinds of disturbance ``[disturbance] kind`` may name.
 DISTURBANCE_KINDS = ("held", "white")
@@ -221,6 +221,30 @@ def interval_indices(t, period: float, n: int) -> np.ndarray:
     return np.clip(k, 0, n - 1).astype(int)
 
 
+def interval_count(t_final: float, period: float) -> int:
+    """The number of held intervals of ``period`` that cover ``[0, t_final]``, at least 1
+    (a horizon within round-off of ``k period`` has ``k``): the one count of every held
+    sequence (disturbance, sensing noise, controller samples).
+
+    Parameters
+    ----------
+    t_final : float
+        Horizon (non-dimensional).
+    period : float
+        The period.
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> interval_count(1.0, 0.25), interval_count(1.1, 0.25)
+    (4, 5)
+    """
+    return max(1, math.ceil(t_final / period - 1e-12))
+
+
 def interval_boundaries(period: float, n: int, t_final: float) -> np.ndarray:
     """The boundaries ``k period`` (``0 < k < n``) of ``n`` held intervals before
     ``t_final``: where a held sequence jumps, so where the solver restarts.
@@ -280,7 +304,7 @@ def held_disturbance(settings: DisturbanceSettings, t_final: float) -> HeldDistu
     """
     _checks.instance("settings", settings, DisturbanceSettings)
     t_final = _checks.positive("t_final", t_final)
-    n = max(1, math.ceil(t_final / settings.hold - 1e-12))
+    n = interval_count(t_final, settings.hold)
     if n > MAX_HOLDS:
         raise HorizonError("disturbance.hold", f"t_final / hold = {n:g} hold intervals; "
                              f"at most {MAX_HOLDS:g} (each restarts the solver)")

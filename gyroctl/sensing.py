@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _checks
-from .disturbance import interval_boundaries, interval_indices
+from .disturbance import interval_boundaries, interval_count, interval_indices
 from .errors import HorizonError, ParameterError
 from .schema import Range, key
 
@@ -230,7 +230,7 @@ def sample_count(field: str, t_final: float, sample_time: float) -> int:
     ParameterError
         Beyond :data:`MAX_SAMPLES` (each sample is a solver restart).
     """
-    n = max(1, math.ceil(t_final / sample_time - 1e-12))
+    n = interval_count(t_final, sample_time)
     if n > MAX_SAMPLES:
         raise HorizonError(field, f"t_final / sample_time = {t_final / sample_time:.3g} "
                              f"samples; at most {MAX_SAMPLES:g} (each restarts the solver)")
@@ -325,7 +325,10 @@ class SensingNoise:
         -------
         int
         """
-        return int(interval_indices(t, self.sample_time, self.values.shape[0]))
+        return int(self._indices(t))
+
+    def _indices(self, t) -> np.ndarray:
+        return interval_indices(t, self.sample_time, self.values.shape[0])
 
     def boundaries(self, t_final: float) -> np.ndarray:
         """The sample boundaries inside ``(0, t_final)``.
@@ -353,8 +356,7 @@ class SensingNoise:
         -------
         ndarray
         """
-        return self.values[interval_indices(np.atleast_1d(t), self.sample_time,
-                                            self.values.shape[0])]
+        return self.values[self._indices(np.atleast_1d(t))]
 
 
 def sensing_noise(settings: SensingSettings, t_final: float, *, w0: float = 1000.0,
@@ -389,7 +391,7 @@ def sensing_noise(settings: SensingSettings, t_final: float, *, w0: float = 1000
     _checks.instance("settings", settings, SensingSettings)
     std = np.array([settings.position_noise, settings.velocity_noise,
                     settings.position_noise, settings.velocity_noise])
-    n = max(1, math.ceil(t_final / settings.sample_time - 1e-12))
+    n = interval_count(t_final, settings.sample_time)
     if MAX_SAMPLES < n <= MAX_STREAM_SAMPLES and settings.flicker_corner == 0.0:
         # a streaming run's noise (gyroctl.sampled), drawn chunk by chunk as it runs
         white = settings.density_std(w0, q0) if settings.has_density else np.zeros(4)

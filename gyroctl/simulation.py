@@ -42,7 +42,7 @@ from .controllers.base import Controller, guard_block, law_call, law_failure
 from .controllers.capabilities import member
 from .controllers.gainlaw import ESTIMATE_NAMES, GAIN_STATE_NAMES
 from .controllers.registry import plugin_files
-from .disturbance import HeldDisturbance, held_disturbance, interval_indices
+from .disturbance import HeldDisturbance, held_disturbance, interval_boundaries, interval_indices
 from .errors import DivergenceError, GyroctlError, ParameterError, WorkBudgetError
 from .kernels import HAVE_NUMBA
 from .matching import ideal_gain
@@ -316,17 +316,13 @@ class ClosedLoop:
         out = [("hold_index", None if self.held is None else self.held.boundaries,
                 None if self.held is None else self.held._indices)]
         if self.rate.varies:
-            out.append(("rate_index", self.rate.boundaries,
-                        lambda t: np.searchsorted(self.rate.breaks, t, side="right")))
+            out.append(("rate_index", self.rate.boundaries, self.rate._pieces))
         if self.noise is not None:
-            noise = self.noise
-            out.append(("noise_index", noise.boundaries, lambda t: interval_indices(
-                t, noise.sample_time, noise.values.shape[0])))
+            out.append(("noise_index", self.noise.boundaries, self.noise._indices))
         if self.sample_time > 0.0:
             Ts = self.sample_time
             n = sample_count("controller.sample_time", self.t_final, Ts)
-            k = np.arange(1, n) * Ts
-            out.append(("sample_index", lambda T: k[k < T],
+            out.append(("sample_index", lambda T: interval_boundaries(Ts, n, T),
                         lambda t: interval_indices(t, Ts, n)))
         return out
 

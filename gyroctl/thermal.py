@@ -47,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .disturbance import HeldDisturbance
+from .disturbance import HeldDisturbance, interval_count
 from .errors import ParameterError
 
 __all__ = ["BOLTZMANN", "MAX_HELD_PHASE", "ThermalForce", "thermal_force", "thermal_psd",
@@ -148,7 +148,7 @@ class ThermalForce:
         -------
         HeldDisturbance
         """
-        n = held.n_holds if held is not None else max(1, math.ceil(t_final / hold - 1e-12))
+        n = held.n_holds if held is not None else interval_count(t_final, hold)
         matched = self.held(hold, n) + (0.0 if held is None else held.matched)
         unmatched = np.zeros((n, 4)) if held is None else held.unmatched
         matched.setflags(write=False)
