@@ -270,15 +270,7 @@ def _run_compiled_exact(loop, grid, progress):
              u_index, Ts, float(sim.divergence_bound), float(sim.max_evaluations), q, z,
              held_z, held_out, counters, status, X_out, z_out, y_out,
              adc, factors, draws)
-        loop._evaluations = int(counters[0])
-        if status[0] == 1.0:
-            raise DivergenceError(loop.controller, float(status[1]),
-                                  divergence_reason(float(status[2]), sim.divergence_bound))
-        if status[0] == 2.0:
-            raise WorkBudgetError(loop.controller, float(status[1]), sim.max_evaluations)
-        if status[0] == 3.0:
-            raise DivergenceError(loop.controller, float(status[1]),
-                                  "NaN or inf in the sampled controller")
+        _check_status(loop, counters, status)
         if b is not None:
             progress(b, T)
         j0 = j1
@@ -290,6 +282,22 @@ def _run_compiled_exact(loop, grid, progress):
 
 #: Controller samples per chunk of a streamed run (a multiple of the output decimation).
 _STREAM_CHUNK = 2**17
+
+
+def _check_status(loop, counters: np.ndarray, status: np.ndarray) -> None:
+    """After a compiled walk: count its evaluations and raise the failure its ``status``
+    records (1: diverged, with the size in ``status[2]``; 2: work budget spent; 3: NaN or
+    inf in the controller; ``status[1]`` the time)."""
+    sim = loop.scenario.simulation
+    loop._evaluations = int(counters[0])
+    if status[0] == 1.0:
+        raise DivergenceError(loop.controller, float(status[1]),
+                              divergence_reason(float(status[2]), sim.divergence_bound))
+    if status[0] == 2.0:
+        raise WorkBudgetError(loop.controller, float(status[1]), sim.max_evaluations)
+    if status[0] == 3.0:
+        raise DivergenceError(loop.controller, float(status[1]),
+                              "NaN or inf in the sampled controller")
 
 
 def _check_streamable(loop) -> None:
@@ -393,15 +401,7 @@ def stream_sampled(loop, every: int, consume: Callable, progress: Callable | Non
         walk(k0, n, Ts, Phi, Gam, Phim, L, draws, noise, adc, p,
              float(sim.divergence_bound), float(sim.max_evaluations), every, q, z,
              held_z, held_out, counters, status, X_out, z_out, y_out)
-        loop._evaluations = int(counters[0])
-        if status[0] == 1.0:
-            raise DivergenceError(loop.controller, float(status[1]),
-                                  divergence_reason(float(status[2]), sim.divergence_bound))
-        if status[0] == 2.0:
-            raise WorkBudgetError(loop.controller, float(status[1]), sim.max_evaluations)
-        if status[0] == 3.0:
-            raise DivergenceError(loop.controller, float(status[1]),
-                                  "NaN or inf in the sampled controller")
+        _check_status(loop, counters, status)
         r = int(counters[1])
         g = np.arange(k0 + 1, k0 + n + 1)
         t_out = g[g % every == 0] * Ts
