@@ -52,7 +52,7 @@ from .sensing import (
     check_pickoff,
     streams,
 )
-from .settings import SimulationSettings
+from .settings import CORE_SECTIONS, SimulationSettings
 from .thermal import check_thermal, held_realisation
 from .uncertainty import UncertaintySettings
 
@@ -85,13 +85,13 @@ PRESETS = {
 
 _NUM, _INT, _BOOL, _STR, _ARRAY, _GAIN = "number", "integer", "boolean", "string", "array", "gain"
 
-# The core sections, each the settings class that declares its keys (gyroctl.schema.key:
-# kind, unit, default, admissible range and reason, doc); the laws' sections come from
-# the registry (:func:`sections`).
-_CORE_TYPES = {"plant": GyroParameters, "reference": ReferenceModel,
-               "simulation": SimulationSettings, "disturbance": DisturbanceSettings,
-               "uncertainty": UncertaintySettings, "rate": RateSettings,
-               "sensing": SensingSettings, "controller": ControllerSettings}
+# The core sections (gyroctl.settings.CORE_SECTIONS, in order), each paired with the
+# settings class that declares its keys (gyroctl.schema.key: kind, unit, default,
+# admissible range and reason, doc); the laws' sections come from the registry
+# (:func:`sections`).
+_CORE_TYPES = dict(zip(CORE_SECTIONS, (
+    GyroParameters, ReferenceModel, SimulationSettings, DisturbanceSettings,
+    UncertaintySettings, RateSettings, SensingSettings, ControllerSettings), strict=True))
 #: Sections a scenario may leave out: their defaults are the paper's case (a constant
 #: rate, an exact measurement, a continuous-time controller).
 _OPTIONAL = ("rate", "sensing", "controller")

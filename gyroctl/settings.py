@@ -1,4 +1,5 @@
-"""Settings of a closed-loop simulation (the ``[simulation]`` section)."""
+"""Settings of a closed-loop simulation (the ``[simulation]`` section), and the names of
+the core sections of a scenario file (:data:`CORE_SECTIONS`)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,15 @@ from . import _checks
 from .errors import HorizonError, ParameterError
 from .schema import Range, key
 
-__all__ = ["SimulationSettings", "SOLVER_METHODS", "ENGINES", "DEFAULT_MAX_EVALUATIONS",
-           "MAX_EVALUATIONS", "MAX_POINTS"]
+__all__ = ["CORE_SECTIONS", "SimulationSettings", "SOLVER_METHODS", "ENGINES",
+           "DEFAULT_MAX_EVALUATIONS", "MAX_EVALUATIONS", "MAX_POINTS"]
+
+#: The core sections of a scenario file, declared once: :mod:`gyroctl.config` pairs each
+#: with the settings class that declares its keys (and builds them in this order), and
+#: no law may take one of these names (:func:`gyroctl.register_controller`). The laws'
+#: sections are named after the laws.
+CORE_SECTIONS = ("plant", "reference", "simulation", "disturbance", "uncertainty", "rate",
+                 "sensing", "controller")
 
 #: ``scipy.integrate.solve_ivp`` methods accepted for ``[simulation] method``.
 SOLVER_METHODS = ("BDF", "LSODA", "Radau", "RK45", "RK23", "DOP853")

@@ -25,6 +25,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import ParameterError
+from ..settings import CORE_SECTIONS
 from . import capabilities
 from .base import Controller
 
@@ -54,10 +55,10 @@ _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 # Names with another meaning where a law is named: the choices "all" and "both", the
 # core sections, the other blocks of a loop and every signal, a scenario's own
 # attributes, and the baseline's method name.
-_RESERVED = {"all", "both", "plant", "reference", "simulation", "disturbance",
-             "uncertainty", "least_squares", "gyro", "name", "settings", "controllers",
+_RESERVED = {"all", "both", *CORE_SECTIONS,
+             "least_squares", "gyro", "name", "settings", "controllers",
              "x", "x_dot", "y", "y_dot", "xm", "xm_dot", "ym", "ym_dot", "ux", "uy",
-             "fm1", "fm2", "fu1", "fu2", "fu3", "fu4", "rate", "sensing", "controller",
+             "fm1", "fm2", "fu1", "fu2", "fu3", "fu4",
              "x_meas", "x_dot_meas", "y_meas", "y_dot_meas", "omega_z_true", "sensor"}
 
 
