@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -67,6 +67,25 @@ def _check_damping_stiffness(prefix: str, dxx, dyy, dxy, kxx, kyy, kxy, kname) -
             f"|dxy| = {abs(dxy):.6g} makes the damping matrix [[dxx, dxy], [dxy, dyy]] "
             f"not positive semidefinite (need dxy**2 <= dxx * dyy = {dxx * dyy:.6g})",
         )
+
+
+_P = TypeVar("_P")
+
+
+def _replace(self: _P, **changes: float) -> _P:
+    """A copy with some fields changed (validated again).
+
+    Parameters
+    ----------
+    **changes : float
+        New values of fields, by name.
+
+    Returns
+    -------
+    same type as the parameters
+        The copy.
+    """
+    return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -161,20 +180,7 @@ class NondimensionalParameters:
             q0=q0,
         )
 
-    def replace(self, **changes: float) -> NondimensionalParameters:
-        """A copy with some fields changed (validated again).
-
-        Parameters
-        ----------
-        **changes : float
-            New values of fields, by name.
-
-        Returns
-        -------
-        NondimensionalParameters
-            The copy.
-        """
-        return dataclasses.replace(self, **changes)
+    replace = _replace
 
 
 @dataclass(frozen=True)
@@ -297,20 +303,7 @@ class GyroParameters:
         """All fields as a plain dict."""
         return dataclasses.asdict(self)
 
-    def replace(self, **changes: float) -> GyroParameters:
-        """A copy with some fields changed (validated again).
-
-        Parameters
-        ----------
-        **changes : float
-            New values of fields, by name.
-
-        Returns
-        -------
-        GyroParameters
-            The copy.
-        """
-        return dataclasses.replace(self, **changes)
+    replace = _replace
 
 
 def plant_matrices(params: NondimensionalParameters) -> tuple[np.ndarray, np.ndarray]:
