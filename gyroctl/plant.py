@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -69,10 +69,23 @@ def _check_damping_stiffness(prefix: str, dxx, dyy, dxy, kxx, kyy, kxy, kname) -
         )
 
 
-def _coerce(params: object, prefix: str, check, names: tuple[str, ...]) -> None:
-    """Replace each field ``names`` of a frozen ``params`` by ``check(prefix + name, value)``."""
-    for name in names:
-        object.__setattr__(params, name, check(prefix + name, getattr(params, name)))
+_P = TypeVar("_P")
+
+
+def _replace(self: _P, **changes: float) -> _P:
+    """A copy with some fields changed (validated again).
+
+    Parameters
+    ----------
+    **changes : float
+        New values of fields, by name.
+
+    Returns
+    -------
+    same type as the parameters
+        The copy.
+    """
+    return dataclasses.replace(self, **changes)
 
 
 @dataclass(frozen=True)
@@ -118,9 +131,9 @@ class NondimensionalParameters:
 
     def __post_init__(self) -> None:
         pre = "plant."
-        _coerce(self, pre, _checks.nonnegative, ("dxx", "dyy"))
-        _coerce(self, pre, _checks.positive, ("wx2", "wy2"))
-        _coerce(self, pre, _checks.finite, ("dxy", "wxy", "omega_z"))
+        _checks.coerce(self, pre, {**dict.fromkeys(("dxx", "dyy"), _checks.nonnegative),
+                                   **dict.fromkeys(("wx2", "wy2"), _checks.positive),
+                                   **dict.fromkeys(("dxy", "wxy", "omega_z"), _checks.finite)})
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.wx2, self.wy2, self.wxy, ("wx2", "wy2", "wxy")
         )
@@ -167,20 +180,7 @@ class NondimensionalParameters:
             q0=q0,
         )
 
-    def replace(self, **changes: float) -> NondimensionalParameters:
-        """A copy with some fields changed (validated again).
-
-        Parameters
-        ----------
-        **changes : float
-            New values of fields, by name.
-
-        Returns
-        -------
-        NondimensionalParameters
-            The copy.
-        """
-        return dataclasses.replace(self, **changes)
+    replace = _replace
 
 
 @dataclass(frozen=True)
@@ -252,9 +252,10 @@ class GyroParameters:
 
     def __post_init__(self) -> None:
         pre = "plant."
-        _coerce(self, pre, _checks.positive, ("m", "kxx", "kyy", "w0", "q0"))
-        _coerce(self, pre, _checks.nonnegative, ("dxx", "dyy"))
-        _coerce(self, pre, _checks.finite, ("dxy", "kxy", "omega_z"))
+        _checks.coerce(self, pre, {
+            **dict.fromkeys(("m", "kxx", "kyy", "w0", "q0"), _checks.positive),
+            **dict.fromkeys(("dxx", "dyy"), _checks.nonnegative),
+            **dict.fromkeys(("dxy", "kxy", "omega_z"), _checks.finite)})
         _check_damping_stiffness(
             pre, self.dxx, self.dyy, self.dxy, self.kxx, self.kyy, self.kxy, ("kxx", "kyy", "kxy")
         )
@@ -302,20 +303,7 @@ class GyroParameters:
         """All fields as a plain dict."""
         return dataclasses.asdict(self)
 
-    def replace(self, **changes: float) -> GyroParameters:
-        """A copy with some fields changed (validated again).
-
-        Parameters
-        ----------
-        **changes : float
-            New values of fields, by name.
-
-        Returns
-        -------
-        GyroParameters
-            The copy.
-        """
-        return dataclasses.replace(self, **changes)
+    replace = _replace
 
 
 def plant_matrices(params: NondimensionalParameters) -> tuple[np.ndarray, np.ndarray]:
