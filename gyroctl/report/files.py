@@ -128,27 +128,40 @@ def probe_writable(out: Path) -> None:
         If the folder cannot be created or a file cannot be created in it.
     """
     out = Path(out)
-    created = []
-    try:
-        missing = []
-        folder = out
-        while not folder.exists() and folder != folder.parent:
-            missing.append(folder)
-            folder = folder.parent
-        for folder in reversed(missing):
-            folder.mkdir()
-            created.append(folder)
-        fd, probe = tempfile.mkstemp(prefix=".gyroctl-probe.", suffix=".tmp", dir=out)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise OutputError(f"out: cannot write to {out}: {exc.strerror or exc}") from None
-    finally:
-        for folder in reversed(created):
-            try:
-                folder.rmdir()
-            except OSError:  # another writer put something there meanwhile
-                pass
+    for attempt in range(_PROBE_ATTEMPTS):
+        created = []
+        try:
+            missing = []
+            folder = out
+            while not folder.exists() and folder != folder.parent:
+                missing.append(folder)
+                folder = folder.parent
+            for folder in reversed(missing):
+                folder.mkdir(exist_ok=True)  # exist_ok: a concurrent writer made it
+                created.append(folder)
+            fd, probe = tempfile.mkstemp(prefix=".gyroctl-probe.", suffix=".tmp", dir=out)
+            os.close(fd)
+            os.unlink(probe)
+            return
+        except FileNotFoundError as exc:
+            # A concurrent writer's probe removed the folder it had created between our
+            # look and our probe: look again (a folder that is really missing, e.g. a
+            # dangling link, fails every attempt).
+            if attempt + 1 == _PROBE_ATTEMPTS:
+                raise OutputError(f"out: cannot write to {out}: "
+                                  f"{exc.strerror or exc}") from None
+        except OSError as exc:
+            raise OutputError(f"out: cannot write to {out}: {exc.strerror or exc}") from None
+        finally:
+            for folder in reversed(created):
+                try:
+                    folder.rmdir()
+                except OSError:  # another writer put something there meanwhile
+                    pass
+
+
+#: How often :func:`probe_writable` looks again for a folder a concurrent writer removed.
+_PROBE_ATTEMPTS = 5
 
 
 def _temp_prefix(path: Path) -> str:
