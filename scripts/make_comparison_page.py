@@ -22,7 +22,6 @@ output; nothing on the page is typed by hand.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import sys
 import time
@@ -33,7 +32,7 @@ import matplotlib
 import gyroctl
 from gyroctl import load_scenario
 from gyroctl.report.figures import COMPARISON_FIGURES
-from gyroctl.report.files import write_atomically
+from gyroctl.report.files import png_bytes, write_file
 from gyroctl.report.tables import rst_list_table
 from gyroctl.studies.compare import compare
 
@@ -95,10 +94,6 @@ def toml_overrides(overrides: dict, prefix: str = "") -> list[str]:
         else:
             lines.append(f"{prefix}{key} = {toml_value(value)}")
     return lines
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    write_atomically(path.parent, [(path, data)])
 
 
 def _label(row: dict) -> str:
@@ -222,7 +217,6 @@ def main(argv: list[str] | None = None) -> int:
             for name, plot in COMPARISON_FIGURES.items():
                 if not runs:
                     continue
-                buf = io.BytesIO()
                 with matplotlib.rc_context(FIGURE_STYLE):
                     axes = _axes_for(name)
                     fig = plot(runs, ax=axes, title=f"{preset}, condition {cond}")
@@ -231,9 +225,9 @@ def main(argv: list[str] | None = None) -> int:
                             last = i >= 5
                             a.set_xlabel("time" if last else "", fontsize="small")
                             a.xaxis.set_tick_params(labelbottom=last)
-                    fig.savefig(buf, format="png", dpi=FIGURE_DPI)
+                    png = png_bytes(fig, dpi=FIGURE_DPI)
                 rel = f"{FIGURES}/{preset}_{cond}_{name}.png"
-                rendered.append((args.docs / rel, buf.getvalue()))
+                rendered.append((args.docs / rel, png))
                 what = FIGURE_WORDS[name]
                 names = ", ".join(r.controller for r in runs)
                 figures.append((rel, f"{what}, ``{preset}``, condition {cond} ({names}).",
@@ -243,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{preset}: {wall:.1f} s", file=sys.stderr)
     rendered.append((args.docs / PAGE, ("\n".join(lines) + "\n").encode()))
     for path, data in rendered:
-        _atomic_write(path, data)
+        write_file(path, data)
     print(args.docs / PAGE)
     return 0
 

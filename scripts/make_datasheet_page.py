@@ -40,7 +40,8 @@ import gyroctl
 from gyroctl import load_scenario
 from gyroctl.information import THETA_NAMES
 from gyroctl.report.datasheet import FIGURES, write_datasheet
-from gyroctl.report.files import write_atomically
+from gyroctl.report.files import write_file
+from gyroctl.report.machine import cpu_model
 from gyroctl.report.tables import rst_escape, rst_list_table
 from gyroctl.sensing import MAX_SAMPLES
 from gyroctl.studies.datasheet import BASELINE, ROWS, datasheet
@@ -81,16 +82,6 @@ def _number(v: float | None) -> str:
     if v != 0.0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
         return f"{v:.3e}"
     return f"{v:.4g}"
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def _command(preset: str, quick: bool) -> str:
@@ -312,7 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     lines += [
         f"Measured on {started:%Y-%m-%d %H:%M} UTC with gyroctl {gyroctl.__version__} "
         f"(numpy {numpy.__version__}, Python {platform.python_version()}), the {plan} plan, "
-        f"on {os.cpu_count()} CPU(s) ({_cpu_model()}) shared with other work: load average "
+        f"on {os.cpu_count()} CPU(s) ({cpu_model()}) shared with other work: load average "
         f"(1, 5, 15 min) {loads}. Wall time: "
         + ", ".join(f"{k} {v:.1f} s" for k, v in walls.items())
         + f", {sum(walls.values()):.1f} s in all.",
@@ -328,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
     rendered.append((args.docs / SUMMARY,
                      ("\n".join(_summary(sheets, args.quick)).rstrip() + "\n").encode()))
     for path, data in rendered:
-        write_atomically(path.parent, [(path, data)])
+        write_file(path, data)
     print(args.docs / PAGE)
     return 0
 

@@ -28,6 +28,8 @@ import re
 import sys
 from pathlib import Path
 
+from gyroctl.report.machine import cpu_model
+
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "benchmarks" / "bench_engines.py"
 OUT = ROOT / "docs" / "performance" / "bench_engines.json"
@@ -62,16 +64,6 @@ def parse(text: str) -> dict:
                               "straight_runs": int(mc["straight_runs"]),
                               "runs": int(mc["runs"]), "workers": int(mc["workers"])}
     return out
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             "gyroctl": gyroctl.__version__, "control": control.__version__,
             "numpy": numpy.__version__, "scipy": scipy.__version__,
             "python": platform.python_version(),
-            "cpus": os.cpu_count(), "cpu_model": _cpu_model(),
+            "cpus": os.cpu_count(), "cpu_model": cpu_model(),
             "load_before": load_before, "load_after": os.getloadavg()[0],
         },
     })

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from gyroctl import load_scenario
-from gyroctl.report.files import write_atomically
+from gyroctl.report.files import png_bytes, write_file
 from gyroctl.report.reproduction import reproduction_markdown, reproduction_rst
 from gyroctl.studies.reproduction import ReproductionReport, reproduction_report
 
@@ -44,10 +44,6 @@ _CONDITIONS = (("paper", "paper's conditions (uncertainty and disturbance)"),
                ("nominal", "nominal (no uncertainty, no disturbance)"))
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    write_atomically(path.parent, [(path, data)])
-
-
 def _figure(nrows: int):
     from matplotlib.figure import Figure
 
@@ -56,11 +52,7 @@ def _figure(nrows: int):
 
 
 def _png(fig) -> bytes:
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=150, metadata={"Software": None})
-    return buf.getvalue()
+    return png_bytes(fig, dpi=150, metadata={"Software": None})
 
 
 def tracking_figure(report: ReproductionReport):
@@ -118,17 +110,17 @@ def write_report(report: ReproductionReport, docs: Path, *, json_path: Path | No
     """Write the page and the figures under ``docs`` (and the optional forms)."""
     written = []
     page = docs / PAGE
-    _atomic_write(page, reproduction_rst(report).encode())
+    write_file(page, reproduction_rst(report).encode())
     written.append(page)
     for name, make in (("tracking_error.png", tracking_figure), ("omega_z.png", omega_figure)):
         path = docs / FIGURES / name
-        _atomic_write(path, _png(make(report)))
+        write_file(path, _png(make(report)))
         written.append(path)
     if json_path is not None:
-        _atomic_write(json_path, report.to_json().encode())
+        write_file(json_path, report.to_json().encode())
         written.append(json_path)
     if markdown_path is not None:
-        _atomic_write(markdown_path, reproduction_markdown(report).encode())
+        write_file(markdown_path, reproduction_markdown(report).encode())
         written.append(markdown_path)
     return written
 

@@ -2,7 +2,7 @@
 
 Written as every study is (:mod:`gyroctl.report.studies`): the folder is checked for
 the whole set before any run (:func:`datasheet_files` with
-:func:`~gyroctl.report.studies.check_outputs`), every file is rendered in memory,
+:func:`~gyroctl.report.files.check_outputs`), every file is rendered in memory,
 then all are written atomically. The HTML page embeds its figures as base64 PNG and
 loads nothing from elsewhere.
 """
@@ -23,8 +23,7 @@ from ..config import scenario_to_toml
 from ..studies.datasheet import BASELINE, ROWS
 from ..units import rate_to_deg_per_s
 from .figures import allan_figure, bode_figure
-from .files import write_atomically
-from .studies import _png, check_outputs
+from .files import check_outputs, png_bytes, write_named
 from .tables import cell_text, markdown_escape, markdown_table
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -175,9 +174,9 @@ def datasheet_figures(sheet: Datasheet) -> dict[str, bytes]:
     -------
     dict of str to bytes
     """
-    return {"datasheet_allan.png": _png(_allan_figure(sheet)),
-            "datasheet_bode.png": _png(_bode_figure(sheet)),
-            "datasheet_scale_factor.png": _png(scale_factor_figure(sheet))}
+    return {"datasheet_allan.png": png_bytes(_allan_figure(sheet)),
+            "datasheet_bode.png": png_bytes(_bode_figure(sheet)),
+            "datasheet_scale_factor.png": png_bytes(scale_factor_figure(sheet))}
 
 
 # ------------------------------------------------------------------ the page's content
@@ -472,7 +471,5 @@ def write_datasheet(out: str | os.PathLike, sheet: Datasheet, *, command: str | 
         "datasheet_scenario.toml": scenario_to_toml(sheet.scenario),
         "datasheet_bandwidth_scenario.toml": scenario_to_toml(sheet.bandwidth.scenario),
     }
-    rendered = [(out / k, v.encode("utf-8") if isinstance(v, str) else v)
-                for k, v in contents.items()]
-    return write_atomically(out, rendered)
+    return write_named(out, contents)
 

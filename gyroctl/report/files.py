@@ -17,7 +17,7 @@ import os
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -29,8 +29,8 @@ from ..errors import GyroctlError
 from ..results import SimulationResult
 from .figures import draw_figure, figures_for
 
-__all__ = ["OutputError", "output_files", "check_writable", "write_outputs", "write_atomically",
-           "render_all",
+__all__ = ["OutputError", "output_files", "check_writable", "check_outputs", "write_outputs",
+           "write_atomically", "write_named", "write_file", "png_bytes", "render_all",
            "probe_writable", "sweep_stale_temporaries"]
 
 
@@ -107,6 +107,31 @@ def check_writable(out: Path, controllers: list[str], plots: bool, force: bool) 
         raise OutputError(
             f"out: {existing[0]} exists ({len(existing)} output file(s) in {out}); "
             "use --force to overwrite")
+
+
+def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) -> None:
+    """Raise before any work if ``out`` cannot take ``files``: a study's whole set.
+
+    Parameters
+    ----------
+    out : path
+        The output folder: a folder or creatable as one, and writable.
+    files : sequence of Path
+        The files that would be written.
+    force : bool
+        Whether existing files may be overwritten.
+
+    Raises
+    ------
+    OutputError
+        If ``out`` is unusable, or (without ``force``) one of ``files`` exists.
+    """
+    out = Path(out)
+    check_writable(out, [], False, force)  # the folder checks alone
+    existing = [p for p in files if p.exists()]
+    if existing and not force:
+        raise OutputError(f"out: {existing[0]} exists ({len(existing)} output file(s) in "
+                          f"{out}); use --force to overwrite")
 
 
 def probe_writable(out: Path) -> None:
@@ -219,11 +244,29 @@ def _render_npz(result: SimulationResult) -> bytes:
     return buf.getvalue()
 
 
-def _render_png(result: SimulationResult, name: str) -> bytes:
-    fig = draw_figure(result, name)
+def png_bytes(fig, dpi: int = 110, metadata: dict | None = None) -> bytes:
+    """A figure as PNG bytes: how every figure gyroctl writes is saved.
+
+    Parameters
+    ----------
+    fig : Figure
+        The figure.
+    dpi : int
+        Resolution (110: the figures of the command line).
+    metadata : dict, optional
+        PNG metadata as ``savefig`` takes it (``{"Software": None}``: none).
+
+    Returns
+    -------
+    bytes
+    """
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    fig.savefig(buf, format="png", dpi=dpi, metadata=metadata)
     return buf.getvalue()
+
+
+def _render_png(result: SimulationResult, name: str) -> bytes:
+    return png_bytes(draw_figure(result, name))
 
 
 #: Figures fewer than this are drawn in this process (forking costs more than it saves).
@@ -344,6 +387,59 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
     rendered = [(path, d) for (path, _), d in zip(contents, data, strict=True)]
     stale = set(output_files(out, controllers, True)) - {p for p, _ in rendered}
     return write_atomically(out, rendered, stale)
+
+
+def write_named(out: str | os.PathLike, contents: Mapping[str, str | bytes | None],
+                stale: Iterable[Path] = ()) -> list[Path]:
+    """Write ``contents`` (file name in ``out`` -> its text or bytes) by
+    :func:`write_atomically`; text as UTF-8, a ``None`` not written (a figure or table
+    of no law, when every law's runs failed).
+
+    Parameters
+    ----------
+    out : path
+        The folder; created if needed.
+    contents : mapping of str to str, bytes or None
+        Each file's name and its complete content.
+    stale : iterable of Path
+        As for :func:`write_atomically`.
+
+    Returns
+    -------
+    list of Path
+        The paths written.
+
+    Raises
+    ------
+    OutputError
+        If the folder or a file cannot be written.
+    """
+    out = Path(out)
+    return write_atomically(out, [(out / k, v.encode("utf-8") if isinstance(v, str) else v)
+                                  for k, v in contents.items() if v is not None], stale)
+
+
+def write_file(path: str | os.PathLike, data: str | bytes) -> Path:
+    """Write one file atomically (:func:`write_atomically`); text as UTF-8.
+
+    Parameters
+    ----------
+    path : path
+        The file; its folder is created if needed.
+    data : str or bytes
+        Its complete content.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    OutputError
+        If the file cannot be written.
+    """
+    path = Path(path)
+    return write_named(path.parent, {path.name: data})[0]
 
 
 def write_atomically(out: Path, rendered: Sequence[tuple[Path, bytes]],

@@ -2,7 +2,7 @@
 
 :func:`bandwidth_text` and :func:`allan_text` are what ``gyroctl bandwidth`` and
 ``gyroctl allan`` print. The files are written as every study is
-(:mod:`gyroctl.report.studies`): the folder is checked for the whole set before any
+(:mod:`gyroctl.report.files`): the folder is checked for the whole set before any
 run, each file is rendered in memory, then all are written atomically.
 """
 
@@ -17,8 +17,7 @@ from .. import _checks
 from ..bandwidth import bandwidth_rows
 from ..config import scenario_to_toml
 from .figures import allan_figure, bode_figure
-from .files import write_atomically
-from .studies import _png, check_outputs
+from .files import check_outputs, png_bytes, write_named
 from .tables import csv_text
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -152,13 +151,6 @@ def allan_files(out: str | os.PathLike) -> list[Path]:
     return [Path(out) / name for name in _ALLAN]
 
 
-def _rendered(out: Path, contents: dict[str, str | bytes]) -> list[tuple[Path, bytes]]:
-    """``contents`` (file name -> text or bytes) as :func:`write_atomically` takes it;
-    ``None``: not written (a figure or table of no law, when every law's runs failed)."""
-    return [(out / k, v.encode("utf-8") if isinstance(v, str) else v)
-            for k, v in contents.items() if v is not None]
-
-
 def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,
                     force: bool = False) -> list[Path]:
     """Write a rate-bandwidth study: JSON, CSV, the Bode plot, how it ran, its scenario.
@@ -188,12 +180,12 @@ def write_bandwidth(out: str | os.PathLike, study: RateBandwidth, *,
     contents = {
         "bandwidth.json": _checks.json_text(study.to_dict()) + "\n",
         "bandwidth.csv": bandwidth_csv(study.responses) if study.responses else None,
-        "bandwidth_bode.png": _png(bode_figure(study.responses, title=title))
+        "bandwidth_bode.png": png_bytes(bode_figure(study.responses, title=title))
         if study.responses else None,
         "bandwidth_study.json": _checks.json_text(study.metadata()) + "\n",
         "bandwidth_scenario.toml": scenario_to_toml(study.scenario),
     }
-    return write_atomically(out, _rendered(out, contents))
+    return write_named(out, contents)
 
 
 def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = False
@@ -227,8 +219,8 @@ def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = Fals
     contents = {
         "allan.json": _checks.json_text(study.to_dict()) + "\n",
         "allan.csv": csv_text(rows),
-        "allan.png": _png(allan_figure(study.results, title=title, floors={
+        "allan.png": png_bytes(allan_figure(study.results, title=title, floors={
             law: f.floor for law, f in study.floors.items()})) if study.results else None,
         "allan_scenario.toml": scenario_to_toml(study.scenario),
     }
-    return write_atomically(out, _rendered(out, contents))
+    return write_named(out, contents)

@@ -6,12 +6,11 @@ render a :class:`~gyroctl.studies.compare.Comparison`, :func:`monte_carlo_text` 
 :func:`write_monte_carlo` write a study atomically, as :mod:`gyroctl.report.files`
 does for single runs: every file is rendered in memory first, then written to a
 temporary file and renamed into place; the folder is checked for every file of the
-set before any run (:func:`check_outputs`).
+set before any run (:func:`~gyroctl.report.files.check_outputs`).
 """
 
 from __future__ import annotations
 
-import io
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,7 +23,7 @@ from ..plant import PARAMETER_NAMES
 from ..report.figures import COMPARISON_FIGURES
 from ..studies.compare import COLUMNS, LEAST_SQUARES
 from ..studies.conditions import CONDITIONS
-from .files import OutputError, check_writable, write_atomically
+from .files import check_outputs, png_bytes, write_named
 from .tables import csv_text, fixed_cell, markdown_records
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -32,8 +31,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..studies.montecarlo import MonteCarloResult
 
 __all__ = ["MONTE_CARLO_KEY_METRICS", "comparison_text", "comparison_markdown",
-           "comparison_csv", "comparison_files", "check_outputs",
-           "write_comparison", "monte_carlo_text", "monte_carlo_files", "write_monte_carlo"]
+           "comparison_csv", "comparison_files", "write_comparison", "monte_carlo_text",
+           "monte_carlo_files", "write_monte_carlo"]
 
 _OTHER_PARAMETERS = tuple(p for p in PARAMETER_NAMES if p != "omega_z")
 
@@ -338,37 +337,6 @@ def monte_carlo_files(out: str | os.PathLike) -> list[Path]:
             for ext in ("md", "csv", "json")] + [out / "montecarlo_scenario.toml"]
 
 
-def check_outputs(out: str | os.PathLike, files: Sequence[Path], force: bool) -> None:
-    """Raise before any work if ``out`` cannot take ``files``.
-
-    Parameters
-    ----------
-    out : path
-        The output folder: a folder or creatable as one, and writable.
-    files : sequence of Path
-        The files that would be written.
-    force : bool
-        Whether existing files may be overwritten.
-
-    Raises
-    ------
-    OutputError
-        If ``out`` is unusable, or (without ``force``) one of ``files`` exists.
-    """
-    out = Path(out)
-    check_writable(out, [], False, force)  # the folder checks alone
-    existing = [p for p in files if p.exists()]
-    if existing and not force:
-        raise OutputError(f"out: {existing[0]} exists ({len(existing)} output file(s) in "
-                          f"{out}); use --force to overwrite")
-
-
-def _png(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    return buf.getvalue()
-
-
 def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: Scenario, *,
                      plots: bool = True, force: bool = False) -> list[Path]:
     """Write the comparison's tables (and figures) into ``out``; return the paths.
@@ -405,10 +373,11 @@ def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: S
     check_outputs(out, _every_comparison_file(out), force)
     if scenario.simulation.t_final != comparison.t_final:
         scenario = scenario.with_overrides({"simulation": {"t_final": comparison.t_final}})
-    rendered = [(out / "comparison.md", comparison_markdown(comparison).encode("utf-8")),
-                (out / "comparison.csv", comparison_csv(comparison).encode("utf-8")),
-                (out / "comparison.json", comparison.to_json().encode("utf-8")),
-                (out / "comparison_scenario.toml", scenario_to_toml(scenario).encode("utf-8"))]
+    contents: dict[str, str | bytes] = {
+        "comparison.md": comparison_markdown(comparison),
+        "comparison.csv": comparison_csv(comparison),
+        "comparison.json": comparison.to_json(),
+        "comparison_scenario.toml": scenario_to_toml(scenario)}
     if plots:
         for cond in comparison.conditions:
             runs = [comparison.results[(cond, c)] for c in comparison.controllers
@@ -417,9 +386,9 @@ def write_comparison(out: str | os.PathLike, comparison: Comparison, scenario: S
                 continue
             for name, plot in COMPARISON_FIGURES.items():
                 fig = plot(runs, title=f"{comparison.scenario}, condition {cond}")
-                rendered.append((out / f"compare_{cond}_{name}.png", _png(fig)))
-    stale = [p for p in _every_comparison_file(out) if p not in {q for q, _ in rendered}]
-    return write_atomically(out, rendered, stale)
+                contents[f"compare_{cond}_{name}.png"] = png_bytes(fig)
+    stale = [p for p in _every_comparison_file(out) if p.name not in contents]
+    return write_named(out, contents, stale)
 
 
 def _every_comparison_file(out: Path) -> list[Path]:
@@ -467,6 +436,5 @@ def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Sc
         "runs.json": _checks.json_text({**header, "runs": mc.runs}) + "\n",
         "scenario.toml": scenario_to_toml(scenario),
     }
-    rendered = [(out / f"montecarlo_{k}", v.encode("utf-8")) for k, v in texts.items()]
-    return write_atomically(out, rendered)
+    return write_named(out, {f"montecarlo_{k}": v for k, v in texts.items()})
 
