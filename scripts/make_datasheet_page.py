@@ -39,12 +39,12 @@ from pathlib import Path
 import gyroctl
 from gyroctl import load_scenario
 from gyroctl.information import THETA_NAMES
-from gyroctl.report.datasheet import FIGURES, write_datasheet
+from gyroctl.report.datasheet import FIGURES, number_text, specification_table, write_datasheet
 from gyroctl.report.files import write_file
 from gyroctl.report.machine import cpu_model
 from gyroctl.report.tables import rst_escape, rst_list_table
 from gyroctl.sensing import MAX_SAMPLES
-from gyroctl.studies.datasheet import BASELINE, ROWS, datasheet
+from gyroctl.studies.datasheet import datasheet
 from gyroctl.units import rate_to_deg_per_s
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -75,13 +75,8 @@ FIGURE_WORDS = {
 }
 
 
-def _number(v: float | None) -> str:
-    """Four significant digits; an exponent for very large or very small values."""
-    if v is None:
-        return "-"
-    if v != 0.0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
-        return f"{v:.3e}"
-    return f"{v:.4g}"
+#: Four significant digits; an exponent for very large or very small values.
+_number = number_text
 
 
 def _command(preset: str, quick: bool) -> str:
@@ -90,23 +85,8 @@ def _command(preset: str, quick: bool) -> str:
 
 def _specifications(sheet) -> list[str]:
     """The specification table; a missing value is ``n/a [k]`` with note ``k``."""
-    notes: list[str] = []
-    seen: dict[str, int] = {}
-    rows = []
-    for row in ROWS:
-        cells = [row.name, row.unit or "1"]
-        for c in sheet.columns:
-            v = sheet.values[c][row.key]
-            if v is None:
-                reason = sheet.reasons[c][row.key]
-                if reason not in seen:
-                    notes.append(reason)
-                    seen[reason] = len(notes)
-                cells.append(f"n/a [{seen[reason]}]")  # not "-": a list-table's "- x" is a list
-            else:
-                cells.append(_number(v))
-        rows.append(cells)
-    header = ["row", "unit", *sheet.laws, f"{BASELINE} (baseline)"]
+    # not "-": a list-table's "- x" is a list
+    header, rows, notes = specification_table(sheet, missing="n/a", no_unit="1")
     lines = rst_list_table(header, rows, title=f"{sheet.scenario.name}: specifications")
     lines += ["Notes:", ""]
     lines += [f"{i}. {rst_escape(n)}" for i, n in enumerate(notes, 1)] + [""]

@@ -30,7 +30,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..studies.datasheet import Datasheet
 
 __all__ = ["datasheet_files", "write_datasheet", "datasheet_text", "datasheet_markdown",
-           "datasheet_html", "datasheet_figures", "scale_factor_figure"]
+           "datasheet_html", "datasheet_figures", "scale_factor_figure", "number_text",
+           "specification_table"]
 
 #: The figures, by file name: Allan deviation, Bode plot, Omega_hat against Omega.
 FIGURES = ("datasheet_allan.png", "datasheet_bode.png", "datasheet_scale_factor.png")
@@ -181,7 +182,24 @@ def datasheet_figures(sheet: Datasheet) -> dict[str, bytes]:
 
 # ------------------------------------------------------------------ the page's content
 
-def _value(v: float | None) -> str:
+def number_text(v: float | None) -> str:
+    """A datasheet's number: four significant digits, an exponent for very large or
+    very small values, ``-`` for ``None``.
+
+    Parameters
+    ----------
+    v : float or None
+        The value.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> number_text(0.5), number_text(123456.0), number_text(None)
+    ('0.5', '1.235e+05', '-')
+    """
     if v is None:
         return "-"
     if v != 0.0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
@@ -189,13 +207,35 @@ def _value(v: float | None) -> str:
     return cell_text(v)
 
 
-def _table(sheet: Datasheet) -> tuple[list[str], list[list[str]], list[str]]:
-    """Header, rows and footnotes: a ``None`` cell is ``-`` with a numbered note."""
+
+def specification_table(sheet: Datasheet, missing: str = "-", no_unit: str = ""
+                        ) -> tuple[list[str], list[list[str]], list[str]]:
+    """The specification table: header, rows (one per row of :data:`ROWS`) and notes.
+
+    Parameters
+    ----------
+    sheet : Datasheet
+        From :func:`gyroctl.studies.datasheet.datasheet`.
+    missing : str
+        A cell without a value: ``"<missing> [k]"``, ``k`` the number of its note
+        (the reason), counted from 1, one note per distinct reason.
+    no_unit : str
+        The unit cell of a row without a unit.
+
+    Returns
+    -------
+    header : list of str
+        ``row``, ``unit``, the laws and the baseline.
+    rows : list of list of str
+        Values by :func:`number_text`.
+    notes : list of str
+        The reasons, in the order of their numbers.
+    """
     notes: list[str] = []
     seen: dict[str, int] = {}
     rows = []
     for row in ROWS:
-        cells = [row.name, row.unit]
+        cells = [row.name, row.unit or no_unit]
         for c in sheet.columns:
             v = sheet.values[c][row.key]
             if v is None:
@@ -203,9 +243,9 @@ def _table(sheet: Datasheet) -> tuple[list[str], list[list[str]], list[str]]:
                 if reason not in seen:
                     notes.append(reason)
                     seen[reason] = len(notes)
-                cells.append(f"- [{seen[reason]}]")
+                cells.append(f"{missing} [{seen[reason]}]")
             else:
-                cells.append(_value(v))
+                cells.append(number_text(v))
         rows.append(cells)
     header = ["row", "unit", *sheet.laws, f"{BASELINE} (baseline)"]
     return header, rows, notes
@@ -271,9 +311,9 @@ def _rate_rows(sheet: Datasheet) -> tuple[list[str], list[list[object]]]:
         drift = sf.get("drift_rad_s") or [None] * len(sf["rates_rad_s"])
         for rate, est, res, d in zip(sf["rates_rad_s"], sf["estimates_rad_s"],
                                      sf["residuals_rad_s"], drift, strict=True):
-            rows.append([c, _value(rate_to_deg_per_s(rate)), f"{rate_to_deg_per_s(est):.8g}",
-                         _value(res / sf["range_rad_s"] * 100.0),
-                         "-" if d is None else _value(rate_to_deg_per_s(d))])
+            rows.append([c, number_text(rate_to_deg_per_s(rate)), f"{rate_to_deg_per_s(est):.8g}",
+                         number_text(res / sf["range_rad_s"] * 100.0),
+                         "-" if d is None else number_text(rate_to_deg_per_s(d))])
     return header, rows
 
 
@@ -323,7 +363,7 @@ def datasheet_text(sheet: Datasheet) -> str:
     for row in ROWS:
         name = f"{row.name} ({row.unit})" if row.unit else row.name
         lines.append(f"  {name:<36}" + "".join(
-            f" {_value(sheet.values[c][row.key]):>{width}}" for c in sheet.columns))
+            f" {number_text(sheet.values[c][row.key]):>{width}}" for c in sheet.columns))
     lines.append("  (- : does not apply or could not be measured; why: datasheet.md)")
     return "\n".join(lines) + "\n"
 
@@ -343,7 +383,7 @@ def datasheet_markdown(sheet: Datasheet, command: str | None = None) -> str:
     str
     """
     esc = markdown_escape
-    header, rows, notes = _table(sheet)
+    header, rows, notes = specification_table(sheet)
     lines = [f"# Datasheet: {esc(sheet.scenario.name)}", ""]
     if command:
         lines += [f"Measured by `{command}`.", ""]
@@ -401,7 +441,7 @@ def datasheet_html(sheet: Datasheet, figures: dict[str, bytes],
         No external resource: no ``src``/``href`` but ``data:`` URIs.
     """
     e = html.escape
-    header, rows, notes = _table(sheet)
+    header, rows, notes = specification_table(sheet)
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              f"<title>Datasheet: {e(sheet.scenario.name)}</title>",
              f"<style>{_STYLE}</style></head><body>",
