@@ -62,6 +62,7 @@ from .operation import (
     AllanStudy,
     RateBandwidth,
     _engine,
+    _halve_then_refine,
     _tracking,
     allan_study,
     default_frequencies,
@@ -585,19 +586,9 @@ def _range_outcome(task: dict, report=None) -> dict:
 
     if tracks(limit):
         return found(limit, "model")
-    failed, R = limit, limit / 2.0
-    while not tracks(R):
-        failed, R = R, R / 2.0
-        if R < limit / 2.0**_MAX_HALVINGS:
-            return found(None, None)
-    passed = R
-    for _ in range(refine):
-        mid = math.sqrt(passed * failed)
-        if tracks(mid):
-            passed = mid
-        else:
-            failed = mid
-    return found(passed, "tracking")
+    passed, _ = _halve_then_refine(limit / 2.0, tracks, refine, limit / 2.0**_MAX_HALVINGS,
+                                   failed=limit)
+    return found(None, None) if passed is None else found(passed, "tracking")
 
 
 # ------------------------------------------------------------------ the study

@@ -758,6 +758,33 @@ def _tracking(result) -> tuple[float, float]:
             float(np.sqrt(np.mean(np.sum(result.Xm**2, axis=1)))))
 
 
+def _halve_then_refine(start: float, passes: Callable[[float], bool], refine: int,
+                       smallest: float, failed: float | None = None
+                       ) -> tuple[float | None, float | None]:
+    """The largest value found to pass, by halving and then geometric bisection.
+
+    ``start`` is halved until ``passes``; then the interval between the last failure
+    and the first pass is bisected ``refine`` times at its geometric mean. ``failed``
+    is a value known to fail above ``start``. Returns ``(passed, failed)``, the last of
+    each (``None``: none); ``passed`` is ``None`` once a halving falls below
+    ``smallest``. The sample-time limit and the datasheet's range search.
+    """
+    value = start
+    while not passes(value):
+        failed, value = value, value / 2.0
+        if value < smallest:
+            return None, failed
+    passed = value
+    if failed is not None:
+        for _ in range(refine):
+            mid = math.sqrt(passed * failed)
+            if passes(mid):
+                passed = mid
+            else:
+                failed = mid
+    return passed, failed
+
+
 def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float = 0.01,
                       condition: str = "nominal", engine: str | None = "compiled",
                       refine: int = 3) -> SampleTimeLimit:
@@ -815,20 +842,6 @@ def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float =
         tried.append((Ts, ok, why))
         return ok
 
-    Ts, failed = 1.0 / resonance, None
-    while not verdict(Ts):
-        failed = Ts
-        Ts /= 2.0
-        if Ts < smallest:
-            return SampleTimeLimit(law, base.name, condition, None, failed, tuple(tried),
-                                   base.plant.w0, resonance)
-    passed = Ts
-    if failed is not None:
-        for _ in range(refine):
-            mid = math.sqrt(passed * failed)
-            if verdict(mid):
-                passed = mid
-            else:
-                failed = mid
+    passed, failed = _halve_then_refine(1.0 / resonance, verdict, refine, smallest)
     return SampleTimeLimit(law, base.name, condition, passed, failed, tuple(tried),
                            base.plant.w0, resonance)
