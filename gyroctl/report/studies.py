@@ -196,12 +196,6 @@ MONTE_CARLO_KEY_METRICS = (
 )
 
 
-def _mc_header(mc: MonteCarloResult) -> dict:
-    return {"scenario": mc.scenario, "controllers": list(mc.controllers),
-            "n_runs": mc.n_runs, "seed": mc.seed, "t_final": mc.t_final,
-            "uncertainty": mc.uncertainty, "disturbance": mc.disturbance}
-
-
 def monte_carlo_text(mc: MonteCarloResult) -> str:
     """The summary printed by ``gyroctl monte-carlo``: key metrics, within 100 columns.
 
@@ -272,7 +266,7 @@ def _information_text(mc: MonteCarloResult) -> list[str]:
 
 
 def _mc_markdown(mc: MonteCarloResult, title: str, rows: list[dict]) -> str:
-    h = _mc_header(mc)
+    h = mc.settings()
     lines = [f"# gyroctl monte-carlo: {title}", "",
              f"Scenario {h['scenario']}; {h['n_runs']} runs of "
              f"{', '.join(h['controllers'])}; seed {h['seed']}; t_final = {h['t_final']:g}; "
@@ -426,7 +420,7 @@ def write_monte_carlo(out: str | os.PathLike, mc: MonteCarloResult, scenario: Sc
     if scenario.simulation.t_final != mc.t_final:
         scenario = scenario.with_overrides({"simulation": {"t_final": mc.t_final}})
     summary, runs = mc.summary_rows(), mc.run_rows()
-    header = _mc_header(mc)
+    header = mc.settings()
     texts = {
         "summary.md": _mc_markdown(mc, "summary (median, 5th and 95th percentiles)", summary),
         "summary.csv": csv_text(summary),

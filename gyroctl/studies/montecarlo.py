@@ -171,10 +171,23 @@ class MonteCarloResult:
         >>> sorted(d["summary"]["adaptive"]), len(d["runs"])
         (['information', 'metrics', 'n_diverged', 'n_failed', 'n_low_excitation', 'n_runs'], 1)
         """
+        return {**self.settings(), "runs": [dict(r) for r in self.runs],
+                "summary": self.summary}
+
+    def settings(self) -> dict:
+        """How the study ran: its fields but the runs and the summary, JSON-ready.
+
+        The head of :meth:`to_dict` and of the summary and runs files.
+
+        Returns
+        -------
+        dict
+            ``scenario``, ``controllers`` (a list), ``n_runs``, ``seed``,
+            ``t_final``, ``uncertainty`` and ``disturbance``.
+        """
         return {"scenario": self.scenario, "controllers": list(self.controllers),
                 "n_runs": self.n_runs, "seed": self.seed, "t_final": self.t_final,
-                "uncertainty": self.uncertainty, "disturbance": self.disturbance,
-                "runs": [dict(r) for r in self.runs], "summary": self.summary}
+                "uncertainty": self.uncertainty, "disturbance": self.disturbance}
 
     def summary_rows(self) -> list[dict]:
         """One row per controller and metric: ``controller, metric, median, p5, p95, n``.
