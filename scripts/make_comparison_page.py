@@ -32,7 +32,7 @@ import matplotlib
 import gyroctl
 from gyroctl import load_scenario
 from gyroctl.report.figures import COMPARISON_FIGURES
-from gyroctl.report.files import png_bytes, write_file
+from gyroctl.report.files import png_bytes, write_atomically
 from gyroctl.report.tables import rst_list_table
 from gyroctl.studies.compare import compare
 
@@ -236,8 +236,7 @@ def main(argv: list[str] | None = None) -> int:
         lines += _section(preset, comparison, figures)
         print(f"{preset}: {wall:.1f} s", file=sys.stderr)
     rendered.append((args.docs / PAGE, ("\n".join(lines) + "\n").encode()))
-    for path, data in rendered:
-        write_file(path, data)
+    write_atomically(args.docs, rendered)  # the page and its files, all or nothing
     print(args.docs / PAGE)
     return 0
 

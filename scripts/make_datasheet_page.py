@@ -40,7 +40,7 @@ import gyroctl
 from gyroctl import load_scenario
 from gyroctl.information import THETA_NAMES
 from gyroctl.report.datasheet import FIGURES, number_text, specification_table, write_datasheet
-from gyroctl.report.files import write_file
+from gyroctl.report.files import write_atomically
 from gyroctl.report.machine import cpu_model
 from gyroctl.report.tables import rst_escape, rst_list_table
 from gyroctl.sensing import MAX_SAMPLES
@@ -298,8 +298,7 @@ def main(argv: list[str] | None = None) -> int:
     rendered.append((args.docs / PAGE, ("\n".join(lines).rstrip() + "\n").encode()))
     rendered.append((args.docs / SUMMARY,
                      ("\n".join(_summary(sheets, args.quick)).rstrip() + "\n").encode()))
-    for path, data in rendered:
-        write_file(path, data)
+    write_atomically(args.docs, rendered)  # the page and its files, all or nothing
     print(args.docs / PAGE)
     return 0
 
