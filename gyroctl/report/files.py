@@ -391,28 +391,20 @@ def write_outputs(out: Path, results: list[SimulationResult], *, plots: bool = T
 
 def write_named(out: str | os.PathLike, contents: Mapping[str, str | bytes | None],
                 stale: Iterable[Path] = ()) -> list[Path]:
-    """Write ``contents`` (file name in ``out`` -> its text or bytes) by
-    :func:`write_atomically`; text as UTF-8, a ``None`` not written (a figure or table
-    of no law, when every law's runs failed).
+    """:func:`write_atomically` of ``contents``, each file by its name in ``out``.
+
+    Text is written as UTF-8; a ``None`` is not written (a figure or table of no law,
+    when every law's runs failed). Returns the paths written; raises
+    :class:`OutputError` as :func:`write_atomically` does.
 
     Parameters
     ----------
     out : path
         The folder; created if needed.
     contents : mapping of str to str, bytes or None
-        Each file's name and its complete content.
+        File name -> its complete content.
     stale : iterable of Path
         As for :func:`write_atomically`.
-
-    Returns
-    -------
-    list of Path
-        The paths written.
-
-    Raises
-    ------
-    OutputError
-        If the folder or a file cannot be written.
     """
     out = Path(out)
     return write_atomically(out, [(out / k, v.encode("utf-8") if isinstance(v, str) else v)
@@ -420,23 +412,14 @@ def write_named(out: str | os.PathLike, contents: Mapping[str, str | bytes | Non
 
 
 def write_file(path: str | os.PathLike, data: str | bytes) -> Path:
-    """Write one file atomically (:func:`write_atomically`); text as UTF-8.
+    """:func:`write_named` of one file: ``path``, returned once written.
 
     Parameters
     ----------
     path : path
         The file; its folder is created if needed.
     data : str or bytes
-        Its complete content.
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    OutputError
-        If the file cannot be written.
+        Its complete content (text as UTF-8).
     """
     path = Path(path)
     return write_named(path.parent, {path.name: data})[0]

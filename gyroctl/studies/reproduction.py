@@ -432,6 +432,16 @@ def _not_measurable(results: dict, needed: tuple[tuple[str, str], ...]
     return "a run it needs failed: " + "; ".join(bad) if bad else None
 
 
+def _judged(checks: tuple[tuple[str, bool], ...], held: str, failed: str = "not ",
+            joiner: str = " and not ") -> tuple[str, str]:
+    """A claim of several conditions: ``holds`` when every check is true, with the
+    reason ``held``; else ``does not hold``, the reason ``failed`` and the false
+    checks' names joined by ``joiner``."""
+    if all(ok for _, ok in checks):
+        return "holds", held
+    return "does not hold", failed + joiner.join(m for m, ok in checks if not ok)
+
+
 # -------------------------------------------------------------------- the claims
 
 
@@ -508,15 +518,13 @@ def _claim_transient(results: dict) -> tuple[dict, str, str, str]:
         measured[f"{c}: integral of ||e|| over [0, {_f(n['iae_until'])}]"] = _num(n["iae"])
     better_settle = _earlier(s["settle"], a["settle"])
     better_iae = s["iae"] < a["iae"]
-    verdict = "holds" if better_settle and better_iae else "does not hold"
+    verdict, reason = _judged((("the settling time", better_settle),
+                               ("the integral", better_iae)),
+                              "the sliding controller settles earlier and accumulates less error",
+                              "the sliding controller is not better on ", " and ")
     summary = (f"settles below 5 % of peak at t = {_f(s['settle'])} (sliding) vs "
                f"{_f(a['settle'])} (adaptive); integral of ||e|| over the first "
                f"{_f(s['iae_until'])}: {_f(s['iae'])} vs {_f(a['iae'])}")
-    reason = ("the sliding controller settles earlier and accumulates less error"
-              if verdict == "holds" else
-              "the sliding controller is not better on "
-              + " and ".join(m for m, ok in (("the settling time", better_settle),
-                                             ("the integral", better_iae)) if not ok))
     return measured, summary, verdict, reason
 
 
@@ -633,14 +641,11 @@ def _claim_omega(results: dict) -> tuple[dict, str, str, str]:
         faster = True
     else:
         faster = rt["sliding"] <= MUCH_SMALLER * rt["adaptive"]
-    verdict = "holds" if larger and faster else "does not hold"
+    verdict, reason = _judged((("a larger overshoot", larger),
+                               ("a much smaller rise time", faster)),
+                              "larger overshoot and a rise time at most half the adaptive one")
     gap = abs(results["paper"]["sliding"].truth.omega_z
               - float(results["paper"]["sliding"].estimates["omega_z"][0]))
-    reason = ("larger overshoot and a rise time at most half the adaptive one"
-              if verdict == "holds" else
-              "not " + " and not ".join(m for m, ok in (("a larger overshoot", larger),
-                                                        ("a much smaller rise time", faster))
-                                        if not ok))
     reason += (f" (the initial estimate is {_f(gap)} from the truth, so the rise is a move of "
                f"{_f(RISE_FRACTION * gap)}, made within the estimates' first oscillations)")
     return measured, summary, verdict, reason
@@ -662,12 +667,10 @@ def _claim_surface(results: dict) -> tuple[dict, str, str, str]:
                 "fitted change over the second half (factor)": _num(factor),
                 "window RMS over the second half": " / ".join(_f(v) for v in windows)}
     small, decreasing = rel < SURFACE_RELATIVE_RMS, factor <= TREND_FACTOR
-    verdict = "holds" if small and decreasing else "does not hold"
+    verdict, reason = _judged((("small", small), ("decreasing", decreasing)),
+                              "small and still decreasing")
     summary = (f"RMS ||s|| = {_f(last)} ({_f(rel)} of its peak), x{_f(factor)} over the "
                f"second half")
-    reason = ("small and still decreasing" if verdict == "holds" else
-              "not " + " and not ".join(m for m, ok in (("small", small),
-                                                        ("decreasing", decreasing)) if not ok))
     return measured, summary, verdict, reason
 
 
