@@ -20,6 +20,7 @@ script, never edited by hand.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Callable
@@ -444,6 +445,25 @@ def _judged(checks: tuple[tuple[str, bool], ...], held: str, failed: str = "not 
 
 # -------------------------------------------------------------------- the claims
 
+#: The runs a claim needs: both laws under the paper's conditions, or the sliding one.
+_PAPER_RUNS = tuple(("paper", c) for c in CONTROLLERS)
+_SLIDING_RUN = (("paper", "sliding"),)
+
+
+def _needs(needed: tuple[tuple[str, str], ...]):
+    """A claim measured on the runs ``needed`` (condition, law): ``not measurable``,
+    without measuring, when one of them failed."""
+    def decorate(claim: Callable[[dict], tuple]) -> Callable[[dict], tuple]:
+        @functools.wraps(claim)
+        def measured(results: dict) -> tuple[dict, str, str, str]:
+            why = _not_measurable(results, needed)
+            if why:
+                return {}, "a run failed", "not measurable", why
+            return claim(results)
+        return measured
+    return decorate
+
+
 
 def _tracking_numbers(r: SimulationResult) -> dict:
     t = r.t
@@ -456,10 +476,8 @@ def _tracking_numbers(r: SimulationResult) -> dict:
             "window_rms": windows, "trend_factor": factor}
 
 
+@_needs(_PAPER_RUNS)
 def _claim_tracking(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     measured, parts, failing = {}, [], []
     for c in CONTROLLERS:
         n = _tracking_numbers(results["paper"][c])
@@ -505,10 +523,8 @@ def _earlier(a: float | None, b: float | None) -> bool:
     return b is None or a < b
 
 
+@_needs(_PAPER_RUNS)
 def _claim_transient(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     a = _transient_numbers(results["paper"]["adaptive"])
     s = _transient_numbers(results["paper"]["sliding"])
     measured = {}
@@ -548,10 +564,8 @@ def _excitation_ratio(r: SimulationResult) -> float:
     return excitation_ratio(r.t, r.X)
 
 
+@_needs(_PAPER_RUNS)
 def _claim_parameters(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     measured, parts, failing = {}, [], []
     for c in CONTROLLERS:
         r = results["paper"][c]
@@ -582,11 +596,8 @@ def _geomean(values: list[float | None]) -> float | None:
     return float(np.exp(np.mean(np.log(vals))))
 
 
+@_needs(_PAPER_RUNS)
 def _claim_identification(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results,
-                          tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     nums = {c: _parameter_numbers(results["paper"][c]) for c in CONTROLLERS}
     w = {c: nums[c]["omega_z"]["final_relative_error"] for c in CONTROLLERS}
     g = {c: _geomean([n["final_relative_error"] for n in nums[c].values()])
@@ -611,10 +622,8 @@ def _claim_identification(results: dict) -> tuple[dict, str, str, str]:
     return measured, summary, verdict, reason
 
 
+@_needs(_PAPER_RUNS)
 def _claim_omega(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     measured, os_, rt = {}, {}, {}
     for c in CONTROLLERS:
         r = results["paper"][c]
@@ -651,10 +660,8 @@ def _claim_omega(results: dict) -> tuple[dict, str, str, str]:
     return measured, summary, verdict, reason
 
 
+@_needs(_SLIDING_RUN)
 def _claim_surface(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, (("paper", "sliding"),))
-    if why:
-        return {}, "a run failed", "not measurable", why
     r = results["paper"]["sliding"]
     snorm = np.linalg.norm(r.s, axis=1)
     peak = float(np.max(snorm))
@@ -674,10 +681,8 @@ def _claim_surface(results: dict) -> tuple[dict, str, str, str]:
     return measured, summary, verdict, reason
 
 
+@_needs(_SLIDING_RUN)
 def _claim_chattering(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, (("paper", "sliding"),))
-    if why:
-        return {}, "a run failed", "not measurable", why
     r = results["paper"]["sliding"]
     win = (float(r.t[-1] - WINDOW_FRACTION * (r.t[-1] - r.t[0])), float(r.t[-1]))
     tv = np.atleast_1d(total_variation_rate(r.t, r.u, win))
