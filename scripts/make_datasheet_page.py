@@ -39,11 +39,12 @@ from pathlib import Path
 import gyroctl
 from gyroctl import load_scenario
 from gyroctl.information import THETA_NAMES
-from gyroctl.report.datasheet import FIGURES, write_datasheet
+from gyroctl.report.datasheet import FIGURES, number_text, specification_table, write_datasheet
 from gyroctl.report.files import write_atomically
+from gyroctl.report.machine import cpu_model
 from gyroctl.report.tables import rst_escape, rst_list_table
 from gyroctl.sensing import MAX_SAMPLES
-from gyroctl.studies.datasheet import BASELINE, ROWS, datasheet
+from gyroctl.studies.datasheet import datasheet
 from gyroctl.units import rate_to_deg_per_s
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -74,23 +75,8 @@ FIGURE_WORDS = {
 }
 
 
-def _number(v: float | None) -> str:
-    """Four significant digits; an exponent for very large or very small values."""
-    if v is None:
-        return "-"
-    if v != 0.0 and (abs(v) >= 1e5 or abs(v) < 1e-3):
-        return f"{v:.3e}"
-    return f"{v:.4g}"
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+#: Four significant digits; an exponent for very large or very small values.
+_number = number_text
 
 
 def _command(preset: str, quick: bool) -> str:
@@ -99,23 +85,8 @@ def _command(preset: str, quick: bool) -> str:
 
 def _specifications(sheet) -> list[str]:
     """The specification table; a missing value is ``n/a [k]`` with note ``k``."""
-    notes: list[str] = []
-    seen: dict[str, int] = {}
-    rows = []
-    for row in ROWS:
-        cells = [row.name, row.unit or "1"]
-        for c in sheet.columns:
-            v = sheet.values[c][row.key]
-            if v is None:
-                reason = sheet.reasons[c][row.key]
-                if reason not in seen:
-                    notes.append(reason)
-                    seen[reason] = len(notes)
-                cells.append(f"n/a [{seen[reason]}]")  # not "-": a list-table's "- x" is a list
-            else:
-                cells.append(_number(v))
-        rows.append(cells)
-    header = ["row", "unit", *sheet.laws, f"{BASELINE} (baseline)"]
+    # not "-": a list-table's "- x" is a list
+    header, rows, notes = specification_table(sheet, missing="n/a", no_unit="1")
     lines = rst_list_table(header, rows, title=f"{sheet.scenario.name}: specifications")
     lines += ["Notes:", ""]
     lines += [f"{i}. {rst_escape(n)}" for i, n in enumerate(notes, 1)] + [""]
@@ -312,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     lines += [
         f"Measured on {started:%Y-%m-%d %H:%M} UTC with gyroctl {gyroctl.__version__} "
         f"(numpy {numpy.__version__}, Python {platform.python_version()}), the {plan} plan, "
-        f"on {os.cpu_count()} CPU(s) ({_cpu_model()}) shared with other work: load average "
+        f"on {os.cpu_count()} CPU(s) ({cpu_model()}) shared with other work: load average "
         f"(1, 5, 15 min) {loads}. Wall time: "
         + ", ".join(f"{k} {v:.1f} s" for k, v in walls.items())
         + f", {sum(walls.values()):.1f} s in all.",
@@ -327,8 +298,7 @@ def main(argv: list[str] | None = None) -> int:
     rendered.append((args.docs / PAGE, ("\n".join(lines).rstrip() + "\n").encode()))
     rendered.append((args.docs / SUMMARY,
                      ("\n".join(_summary(sheets, args.quick)).rstrip() + "\n").encode()))
-    for path, data in rendered:
-        write_atomically(path.parent, [(path, data)])
+    write_atomically(args.docs, rendered)  # the page and its files, all or nothing
     print(args.docs / PAGE)
     return 0
 

@@ -20,6 +20,7 @@ script, never edited by hand.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Callable
@@ -432,7 +433,36 @@ def _not_measurable(results: dict, needed: tuple[tuple[str, str], ...]
     return "a run it needs failed: " + "; ".join(bad) if bad else None
 
 
+def _judged(checks: tuple[tuple[str, bool], ...], held: str, failed: str = "not ",
+            joiner: str = " and not ") -> tuple[str, str]:
+    """A claim of several conditions: ``holds`` when every check is true, with the
+    reason ``held``; else ``does not hold``, the reason ``failed`` and the false
+    checks' names joined by ``joiner``."""
+    if all(ok for _, ok in checks):
+        return "holds", held
+    return "does not hold", failed + joiner.join(m for m, ok in checks if not ok)
+
+
 # -------------------------------------------------------------------- the claims
+
+#: The runs a claim needs: both laws under the paper's conditions, or the sliding one.
+_PAPER_RUNS = tuple(("paper", c) for c in CONTROLLERS)
+_SLIDING_RUN = (("paper", "sliding"),)
+
+
+def _needs(needed: tuple[tuple[str, str], ...]):
+    """A claim measured on the runs ``needed`` (condition, law): ``not measurable``,
+    without measuring, when one of them failed."""
+    def decorate(claim: Callable[[dict], tuple]) -> Callable[[dict], tuple]:
+        @functools.wraps(claim)
+        def measured(results: dict) -> tuple[dict, str, str, str]:
+            why = _not_measurable(results, needed)
+            if why:
+                return {}, "a run failed", "not measurable", why
+            return claim(results)
+        return measured
+    return decorate
+
 
 
 def _tracking_numbers(r: SimulationResult) -> dict:
@@ -446,10 +476,8 @@ def _tracking_numbers(r: SimulationResult) -> dict:
             "window_rms": windows, "trend_factor": factor}
 
 
+@_needs(_PAPER_RUNS)
 def _claim_tracking(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     measured, parts, failing = {}, [], []
     for c in CONTROLLERS:
         n = _tracking_numbers(results["paper"][c])
@@ -495,10 +523,8 @@ def _earlier(a: float | None, b: float | None) -> bool:
     return b is None or a < b
 
 
+@_needs(_PAPER_RUNS)
 def _claim_transient(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     a = _transient_numbers(results["paper"]["adaptive"])
     s = _transient_numbers(results["paper"]["sliding"])
     measured = {}
@@ -508,15 +534,13 @@ def _claim_transient(results: dict) -> tuple[dict, str, str, str]:
         measured[f"{c}: integral of ||e|| over [0, {_f(n['iae_until'])}]"] = _num(n["iae"])
     better_settle = _earlier(s["settle"], a["settle"])
     better_iae = s["iae"] < a["iae"]
-    verdict = "holds" if better_settle and better_iae else "does not hold"
+    verdict, reason = _judged((("the settling time", better_settle),
+                               ("the integral", better_iae)),
+                              "the sliding controller settles earlier and accumulates less error",
+                              "the sliding controller is not better on ", " and ")
     summary = (f"settles below 5 % of peak at t = {_f(s['settle'])} (sliding) vs "
                f"{_f(a['settle'])} (adaptive); integral of ||e|| over the first "
                f"{_f(s['iae_until'])}: {_f(s['iae'])} vs {_f(a['iae'])}")
-    reason = ("the sliding controller settles earlier and accumulates less error"
-              if verdict == "holds" else
-              "the sliding controller is not better on "
-              + " and ".join(m for m, ok in (("the settling time", better_settle),
-                                             ("the integral", better_iae)) if not ok))
     return measured, summary, verdict, reason
 
 
@@ -540,10 +564,8 @@ def _excitation_ratio(r: SimulationResult) -> float:
     return excitation_ratio(r.t, r.X)
 
 
+@_needs(_PAPER_RUNS)
 def _claim_parameters(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     measured, parts, failing = {}, [], []
     for c in CONTROLLERS:
         r = results["paper"][c]
@@ -574,11 +596,8 @@ def _geomean(values: list[float | None]) -> float | None:
     return float(np.exp(np.mean(np.log(vals))))
 
 
+@_needs(_PAPER_RUNS)
 def _claim_identification(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results,
-                          tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     nums = {c: _parameter_numbers(results["paper"][c]) for c in CONTROLLERS}
     w = {c: nums[c]["omega_z"]["final_relative_error"] for c in CONTROLLERS}
     g = {c: _geomean([n["final_relative_error"] for n in nums[c].values()])
@@ -603,10 +622,8 @@ def _claim_identification(results: dict) -> tuple[dict, str, str, str]:
     return measured, summary, verdict, reason
 
 
+@_needs(_PAPER_RUNS)
 def _claim_omega(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, tuple(("paper", c) for c in CONTROLLERS))
-    if why:
-        return {}, "a run failed", "not measurable", why
     measured, os_, rt = {}, {}, {}
     for c in CONTROLLERS:
         r = results["paper"][c]
@@ -633,23 +650,18 @@ def _claim_omega(results: dict) -> tuple[dict, str, str, str]:
         faster = True
     else:
         faster = rt["sliding"] <= MUCH_SMALLER * rt["adaptive"]
-    verdict = "holds" if larger and faster else "does not hold"
+    verdict, reason = _judged((("a larger overshoot", larger),
+                               ("a much smaller rise time", faster)),
+                              "larger overshoot and a rise time at most half the adaptive one")
     gap = abs(results["paper"]["sliding"].truth.omega_z
               - float(results["paper"]["sliding"].estimates["omega_z"][0]))
-    reason = ("larger overshoot and a rise time at most half the adaptive one"
-              if verdict == "holds" else
-              "not " + " and not ".join(m for m, ok in (("a larger overshoot", larger),
-                                                        ("a much smaller rise time", faster))
-                                        if not ok))
     reason += (f" (the initial estimate is {_f(gap)} from the truth, so the rise is a move of "
                f"{_f(RISE_FRACTION * gap)}, made within the estimates' first oscillations)")
     return measured, summary, verdict, reason
 
 
+@_needs(_SLIDING_RUN)
 def _claim_surface(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, (("paper", "sliding"),))
-    if why:
-        return {}, "a run failed", "not measurable", why
     r = results["paper"]["sliding"]
     snorm = np.linalg.norm(r.s, axis=1)
     peak = float(np.max(snorm))
@@ -662,19 +674,15 @@ def _claim_surface(results: dict) -> tuple[dict, str, str, str]:
                 "fitted change over the second half (factor)": _num(factor),
                 "window RMS over the second half": " / ".join(_f(v) for v in windows)}
     small, decreasing = rel < SURFACE_RELATIVE_RMS, factor <= TREND_FACTOR
-    verdict = "holds" if small and decreasing else "does not hold"
+    verdict, reason = _judged((("small", small), ("decreasing", decreasing)),
+                              "small and still decreasing")
     summary = (f"RMS ||s|| = {_f(last)} ({_f(rel)} of its peak), x{_f(factor)} over the "
                f"second half")
-    reason = ("small and still decreasing" if verdict == "holds" else
-              "not " + " and not ".join(m for m, ok in (("small", small),
-                                                        ("decreasing", decreasing)) if not ok))
     return measured, summary, verdict, reason
 
 
+@_needs(_SLIDING_RUN)
 def _claim_chattering(results: dict) -> tuple[dict, str, str, str]:
-    why = _not_measurable(results, (("paper", "sliding"),))
-    if why:
-        return {}, "a run failed", "not measurable", why
     r = results["paper"]["sliding"]
     win = (float(r.t[-1] - WINDOW_FRACTION * (r.t[-1] - r.t[0])), float(r.t[-1]))
     tv = np.atleast_1d(total_variation_rate(r.t, r.u, win))
