@@ -709,6 +709,16 @@ def _cmd_allan(args) -> int:
     # Loaded on the study's horizon, so that every limit that depends on it judges the
     # horizon that runs (not the file's t_final, which allan does not run).
     shown = "(the default)" if args.t_final is None else f"{args.t_final:g}"
+    # The keys an option set: a limit a key breaks names the option the user typed.
+    typed = {"temperature": "--temperature", "sample_time": "--sample-time",
+             "t_final": "--t-final", "transient": "--transient"}
+    if args.temperature is not None:
+        typed["disturbance.temperature"] = "--temperature"
+        if args.temperature == 0.0:  # no noise left under the physical conditions
+            typed["disturbance"] = "--temperature"
+    if args.sample_time is not None:
+        typed |= {"controller.sample_time": "--sample-time",
+                  "sensing.sample_time": "--sample-time"}
     try:
         overrides = horizon_overrides(data, T)
         if physical:  # the physical conditions over the configured scenario
@@ -719,9 +729,7 @@ def _cmd_allan(args) -> int:
                 overrides[section] = {**overrides.get(section, {}), **keys}
         scenario = load_scenario(args.preset, args.config, overrides=overrides or None)
     except ParameterError as exc:
-        exc = _horizon_blame(exc, "--t-final", shown)
-        raise _as_option(exc, {"temperature": "--temperature",
-                               "sample_time": "--sample-time"}) from None
+        raise _horizon_blame(_as_option(exc, typed), "--t-final", shown) from None
     out, controllers = _study_out(args, allan_files)
     progress = _StudyProgress("allan")
     start = time.perf_counter()
@@ -733,8 +741,7 @@ def _cmd_allan(args) -> int:
                             progress=lambda done, total: progress.show(
                                 f"{done} / {total} laws"))
     except ParameterError as exc:
-        exc = _horizon_blame(exc, "--t-final", shown)
-        raise _as_option(exc, {"t_final": "--t-final", "transient": "--transient"}) from None
+        raise _horizon_blame(_as_option(exc, typed), "--t-final", shown) from None
     finally:
         progress.clear()
     written = write_allan(out, study, force=args.force)

@@ -229,6 +229,39 @@ def test_cli_operation_usage_errors(capsys, tmp_path, argv, needle):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize(("option", "value", "key"), [
+    ("--temperature", "-1", "temperature"),
+    ("--temperature", "0", "disturbance"),  # no noise is left to analyse
+    ("--temperature", "1e9", "disturbance.temperature"),
+    ("--temperature", "nan", "temperature"),
+    ("--sample-time", "-1", "sample_time"),
+    ("--sample-time", "0", "sample_time"),
+    ("--sample-time", "1e9", "controller.sample_time"),
+    ("--sample-time", "nan", "sample_time"),
+    ("--sample-time", "1e7", "controller.sample_time"),  # longer than the horizon
+    ("--sample-time", "1e-9", "controller.sample_time"),  # too many samples
+])
+def test_cli_allan_physical_options_name_themselves(capsys, tmp_path, option, value, key):
+    # The error names the option the user typed, never the configuration key it sets
+    # (as --t-final does), and leaves no output behind.
+    code = main(["allan", "--preset", "benchmark-identify", "--quick", option, value,
+                 "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert err.startswith(f"gyroctl: error: {option}: ") and err.count("\n") == 1, err
+    assert f" {key}:" not in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_allan_untyped_sample_time_still_blames_the_horizon(capsys, tmp_path):
+    # The sample time the user did not type stays a key; the option is the horizon's.
+    code = main(["allan", "--preset", "benchmark-identify", "--t-final", "1e7",
+                 "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert err.startswith("gyroctl: error: --t-final: 1e+07 with controller.sample_time: "), err
+
+
 def test_cli_allan_without_noise_names_the_section(capsys, tmp_path, write_config):
     path = write_config("[disturbance]\nmatched_std = 0.0\n")
     code = main(["allan", "--preset", "benchmark", "--config", str(path), "--t-final", "50",

@@ -39,7 +39,13 @@ from ..bandwidth import (
 )
 from ..config import Scenario
 from ..controllers import get_controller, resolve_controllers
-from ..errors import DivergenceError, LawError, ParameterError, WorkBudgetError
+from ..errors import (
+    DivergenceError,
+    HorizonError,
+    LawError,
+    ParameterError,
+    WorkBudgetError,
+)
 from ..information import floor_from_information, floor_note, floor_reason
 from ..metrics import relative_error, rms_tracking_error
 from ..plant import INPUT_NAMES
@@ -620,6 +626,9 @@ def allan_study(scenario: Scenario, controllers: str | Sequence[str] = "all", *,
     streamed = streams(scenario.with_overrides({"simulation": engine_kw}))
     if streamed:  # whole samples (stream_sampled); the rate record is the study's own
         Ts = scenario.controller.sample_time
+        if round(T / Ts) * Ts <= t0:  # the whole samples end before the record starts
+            raise HorizonError("controller.sample_time", f"{Ts:g} leaves no sample after "
+                               f"the transient {t0:g} of the horizon t_final = {T:g}")
         T = round(T / Ts) * Ts
         n = scenario.simulation.n_points
     elif n > _MAX_POINTS:
