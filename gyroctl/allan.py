@@ -19,9 +19,13 @@ and its two read-offs:
   estimator's variance of ``log sigma`` is about ``1 / (3 n / m)``). Without such a
   region ``N`` is ``None``, with the reason.
 * **Bias instability** ``B = sigma_min / 0.664`` (``0.664 = sqrt(2 ln 2 / pi)``, the
-  flicker floor's factor). When the minimum sits at the largest tau the curve is
-  still falling: there is no flat region yet and ``B`` is only an upper bound
-  (:attr:`AllanResult.minimum_at_end`).
+  flicker floor's factor), read at the flat of the curve, which only a flicker (1/f)
+  noise source makes. :func:`bias_instability` is the one decision of what the
+  minimum is (``gyroctl allan`` and ``gyroctl datasheet`` both use it): without a
+  flicker source (:func:`flicker_source`) the curve has no flat and the minimum,
+  interior or not, is only an upper bound; with one, a minimum at the largest tau
+  (:attr:`AllanResult.minimum_at_end`: still falling, no flat yet) is an upper bound
+  too.
 
 Units: the rate in rad/s and taus in seconds. A non-dimensional rate estimate
 ``Omega_hat`` sampled every ``dtau`` time units is ``Omega_hat * omega0`` rad/s
@@ -49,8 +53,11 @@ __all__ = [
     "MIN_SAMPLES",
     "AllanRecorder",
     "AllanResult",
+    "BiasInstability",
     "FloorComparison",
     "allan_deviation",
+    "bias_instability",
+    "flicker_source",
     "physical_overrides",
     "physical_horizon",
     "arw_to_deg_per_sqrt_h",
@@ -358,6 +365,100 @@ def allan_deviation(rate: object, sample_rate_hz: float, *, taus: object = "octa
         arw_rad_per_sqrt_s=n_arw, arw_tau_range_s=arw_range, arw_reason=reason,
         bias_instability_rad_s=float(adev[k] / BIAS_INSTABILITY_FACTOR),
         tau_at_minimum_s=float(tau_out[k]), minimum_at_end=k == tau_out.size - 1)
+
+
+@dataclass(frozen=True)
+class BiasInstability:
+    """What an Allan curve's minimum says of the bias instability (:func:`bias_instability`).
+
+    Attributes
+    ----------
+    deg_per_h : float or None
+        ``B`` read at the flat of the curve, in deg/h; ``None`` without a flat.
+    bound_deg_per_h : float
+        ``sigma_min / 0.664`` in deg/h (``AllanResult.bias_instability_deg_per_h``):
+        ``B`` itself at a flat, else only an upper bound of it.
+    kind : str
+        ``"flat"`` (``deg_per_h`` is ``B``) or ``"upper_bound"`` (the curve has no flat).
+    reason : str or None
+        Why the curve has no flat (``None`` at a flat).
+    """
+
+    deg_per_h: float | None
+    bound_deg_per_h: float
+    kind: str
+    reason: str | None
+
+
+def flicker_source(scenario) -> bool:
+    """Whether ``scenario``'s noise has a flicker (1/f) source, the one that makes a flat.
+
+    The thermomechanical force, the white disturbance and the pick-off densities are
+    white, the held disturbance is white beyond its hold; only ``[sensing]
+    flicker_corner > 0`` adds a 1/f part.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario of the run.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> from gyroctl import load_scenario
+    >>> flicker_source(load_scenario("benchmark-identify"))
+    False
+    """
+    return scenario.sensing.flicker_corner > 0.0
+
+
+def bias_instability(result: AllanResult, flicker: bool | None = None) -> BiasInstability:
+    """Whether the minimum of ``result`` is a bias instability (the one decision).
+
+    With a flicker (1/f) source the bias instability is read at the flat of the curve:
+    ``sigma_min / 0.664``, unless the minimum sits at the largest tau (the curve still
+    falls: no flat within the run, an upper bound). Without one the curve has no flat
+    at all (white noise falls as ``1 / sqrt(tau)``; an interior minimum is the scatter
+    of the few averages at the large taus, or a rise of a random walk) and the minimum
+    is only an upper bound.
+
+    Parameters
+    ----------
+    result : AllanResult
+        The Allan deviation.
+    flicker : bool, optional
+        Whether the record's noise has a flicker source (:func:`flicker_source` of the
+        run's scenario). ``None``: unknown (a record from elsewhere), only the curve
+        judges (an interior minimum is taken for a flat).
+
+    Returns
+    -------
+    BiasInstability
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> res = allan_deviation(1e-3 * rng.standard_normal(4096), 100.0)
+    >>> bi = bias_instability(res, flicker=False)
+    >>> bi.kind, bi.deg_per_h is None
+    ('upper_bound', True)
+    """
+    _checks.instance("result", result, AllanResult)
+    bound = result.bias_instability_deg_per_h
+    where = (f"at tau = {result.tau_at_minimum_s:.3g} s"
+             + (", the largest" if result.minimum_at_end else ""))
+    if flicker is False:
+        return BiasInstability(None, bound, "upper_bound", (
+            "no flicker (1/f) noise source ([sensing] flicker_corner = 0): the Allan curve "
+            f"has no flat; its minimum, {bound:.3g} deg/h {where}, is only an upper bound"))
+    if result.minimum_at_end:
+        return BiasInstability(None, bound, "upper_bound", (
+            "the Allan deviation still falls at its largest tau: no flat within the run "
+            f"(to {result.tau_s[-1]:.3g} s; {bound:.3g} deg/h is only an upper bound)"))
+    return BiasInstability(bound, bound, "flat", None)
 
 
 

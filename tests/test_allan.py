@@ -25,6 +25,8 @@ from gyroctl.allan import (
     AllanResult,
     allan_deviation,
     arw_to_deg_per_sqrt_h,
+    bias_instability,
+    flicker_source,
     rate_to_deg_per_h,
 )
 from gyroctl.report.figures import allan_figure
@@ -112,6 +114,47 @@ def test_white_plus_random_walk_has_a_flat_minimum():
     assert res.bias_instability_rad_s == pytest.approx(res.adev_rad_s.min() / 0.66428, rel=1e-4)
 
 
+def _interior_minimum() -> AllanResult:
+    """White noise plus a random walk: the minimum between the ends (no flicker)."""
+    rng = np.random.default_rng(9)
+    rate = 1e-2 * rng.standard_normal(65536) + np.cumsum(rng.standard_normal(65536)) * 5.4e-4
+    res = allan_deviation(rate, 100.0)
+    assert not res.minimum_at_end
+    return res
+
+
+def test_bias_instability_comes_only_from_a_flat_of_a_flicker_source():
+    # Issue 22: an interior minimum is no bias instability without a flicker source.
+    walk = _interior_minimum()
+    white = allan_deviation(np.random.default_rng(0).standard_normal(4096), 100.0)
+    assert white.minimum_at_end
+    for res in (walk, white):
+        bi = bias_instability(res, flicker=False)
+        assert bi.kind == "upper_bound" and bi.deg_per_h is None
+        assert bi.bound_deg_per_h == res.bias_instability_deg_per_h
+        assert "no flat" in bi.reason and "upper bound" in bi.reason
+        assert ("the largest" in bi.reason) == res.minimum_at_end
+    flat = bias_instability(walk, flicker=True)
+    assert flat.kind == "flat" and flat.reason is None
+    assert flat.deg_per_h == flat.bound_deg_per_h == walk.bias_instability_deg_per_h
+    falling = bias_instability(white, flicker=True)  # a flicker source, no flat yet
+    assert falling.kind == "upper_bound" and "still falls" in falling.reason
+    # Source unknown: the curve alone judges.
+    assert bias_instability(walk).kind == "flat"
+    assert bias_instability(white).kind == "upper_bound"
+    with pytest.raises(ParameterError, match="result"):
+        bias_instability(1.0)
+
+
+def test_flicker_source_is_the_sensing_flicker_corner():
+    from gyroctl import load_scenario
+
+    s = load_scenario("benchmark-identify")
+    assert not flicker_source(s)
+    assert flicker_source(s.with_overrides({"sensing": {
+        "position_density": 1e-15, "flicker_corner": 10.0}}))
+
+
 def test_unit_conversions_against_hand_values():
     assert BIAS_INSTABILITY_FACTOR == pytest.approx(0.664, abs=5e-4)
     # 1 rad/sqrt(s) = (180/pi) deg / (sqrt(h) / 60) = 3437.7467707849 deg/sqrt(h)
@@ -172,6 +215,11 @@ def test_figure():
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     # a: curve, ARW line, BI marker; b: curve, BI marker (no -1/2 region)
     assert len(labels) == 5 and "upper bound" in labels[2]
+    # With what each minimum is (no flicker source): both markers are upper bounds.
+    fig = allan_figure({"a": a, "b": b}, bias={
+        "a": bias_instability(a, False), "b": bias_instability(b, False)})
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "upper bound" in labels[2] and "upper bound" in labels[4]
     with pytest.raises(ParameterError, match="results"):
         allan_figure({})
     with pytest.raises(ParameterError, match="AllanResult"):

@@ -164,6 +164,44 @@ def test_physical_allan_reports_the_floor_of_its_own_record():
     assert d["least_squares"]["arw_deg_per_sqrt_h"] > 0.0
 
 
+@pytest.mark.parametrize("flicker", [False, True])
+def test_allan_bias_instability_one_decision_in_json_table_and_datasheet(flicker):
+    # Issue 22: an interior minimum is a bias instability only with a flicker source;
+    # allan.json, the printed table and the datasheet say the same of it.
+    from gyroctl.allan import allan_deviation
+    from gyroctl.report.operation import allan_text
+    from gyroctl.studies.datasheet import ROW_KEYS, _allan_rows
+    from gyroctl.studies.operation import AllanStudy
+
+    rng = np.random.default_rng(9)
+    res = allan_deviation(1e-2 * rng.standard_normal(65536) + np.cumsum(
+        rng.standard_normal(65536)) * 5.4e-4, 100.0)
+    assert not res.minimum_at_end  # an interior minimum
+    s = gyroctl.load_scenario("benchmark-identify")
+    if flicker:
+        s = s.with_overrides({"sensing": {"position_density": 1e-15, "flicker_corner": 10.0}})
+    study = AllanStudy(scenario=s, transient=0.0, results={"adaptive": res},
+                       mean_error_rad_s={"adaptive": 0.0}, run_seconds={"adaptive": 1.0})
+    d = study.to_dict()["adaptive"]
+    assert d["bias_instability_deg_per_h"] == res.bias_instability_deg_per_h  # kept
+    assert d["bias_instability_kind"] == ("flat" if flicker else "upper_bound")
+    row = next(line for line in allan_text(study).splitlines()
+               if line.strip().startswith("adaptive"))
+    shown = f"{res.bias_instability_deg_per_h:.4g}"
+    assert (f"<{shown}" in row) != flicker and shown in row
+    v, why = dict.fromkeys(ROW_KEYS), {}
+    _allan_rows(study, "adaptive", None, flicker, v, why)
+    if flicker:
+        assert d["bias_instability_reason"] is None
+        assert v["bias_instability_deg_h"] == res.bias_instability_deg_per_h
+        assert "upper bound" not in allan_text(study)
+    else:
+        assert "no flat" in d["bias_instability_reason"]
+        assert v["bias_instability_deg_h"] is None
+        assert why["bias_instability_deg_h"] == d["bias_instability_reason"]
+        assert "no flicker" in allan_text(study)
+
+
 @pytest.mark.parametrize(("kwargs", "field"), [
     ({"t_final": -1.0}, "t_final"), ({"transient": 190.0}, "transient"),
     ({"t_final": 1e6}, "t_final"),

@@ -86,7 +86,8 @@ def _allan_figure(sheet: Datasheet):
     if not sheet.allan.results:
         return _no_data_figure((7, 4.5), "no Allan run completed")
     fig = allan_figure(sheet.allan.results, title=f"Allan deviation of the rate estimate "
-                       f"({sheet.scenario.name}, {sheet.scenario.disturbance.temperature:g} K)")
+                       f"({sheet.scenario.name}, {sheet.scenario.disturbance.temperature:g} K)",
+                       bias=sheet.allan.bias_instability)
     ax = fig.axes[0]
     per_unit = arw_to_deg_per_sqrt_h(1.0)  # deg/sqrt(h) per rad/sqrt(s)
     floors = {law: sheet.values[law]["arw_floor_deg_per_sqrt_h"] for law in sheet.allan.results

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import _checks
-from ..allan import BIAS_INSTABILITY_FACTOR, AllanResult
+from ..allan import BIAS_INSTABILITY_FACTOR, AllanResult, BiasInstability, bias_instability
 from ..bandwidth import HALF_POWER, check_responses, half_power_bandwidth
 from ..controllers import get_controller
 from ..controllers.capabilities import member
@@ -537,12 +537,13 @@ def bode_figure(responses: Mapping[str, object], title: str = "Rate estimate: fr
 
 
 def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviation of the "
-                 "rate estimate", ax=None, floors: Mapping[str, object] | None = None):
+                 "rate estimate", ax=None, floors: Mapping[str, object] | None = None,
+                 bias: Mapping[str, BiasInstability] | None = None):
     """``sigma(tau)`` of each law overlaid (log-log), with its ARW line and BI marker.
 
     The dashed line is ``N / sqrt(tau)`` over the fitted region extended to
-    ``tau = 1 s`` (where it reads ``N``); the marker is ``sigma_min`` (hollow when
-    the minimum sits at the largest tau, an upper bound of ``B``). With ``floors``, the
+    ``tau = 1 s`` (where it reads ``N``); the marker is ``sigma_min`` (hollow when it
+    is only an upper bound of ``B``: :func:`gyroctl.allan.bias_instability`). With ``floors``, the
     dotted black ``-1/2`` line is the thermomechanical floor ``N_floor / sqrt(tau)``
     (:class:`gyroctl.information.ThermalFloor`): no unbiased estimator lies below it.
 
@@ -557,6 +558,10 @@ def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviati
     floors : mapping of str to ThermalFloor, optional
         Label -> the floor of its record (the records of one study share one floor to
         the digits shown: the lowest is drawn).
+    bias : mapping of str to BiasInstability, optional
+        Label -> what its minimum is (``AllanStudy.bias_instability``,
+        :class:`~gyroctl.studies.operation.AllanStudy`); without it, or for a
+        label it lacks, the curve alone judges (flicker source unknown).
 
     Returns
     -------
@@ -587,11 +592,13 @@ def allan_figure(results: Mapping[str, AllanResult], title: str = "Allan deviati
             span = np.geomspace(min(lo, 1.0), max(hi, 1.0), 20)
             ax.loglog(span, res.arw_rad_per_sqrt_s / np.sqrt(span), ls="--", lw=0.8,
                       color=color, label=f"{name}: N = {res.arw_deg_per_sqrt_h:.3g} deg/sqrt(h)")
-        bound = " (upper bound)" if res.minimum_at_end else ""
+        bi = (bias or {}).get(name) or bias_instability(res)
+        upper = bi.kind == "upper_bound"
         ax.loglog([res.tau_at_minimum_s], [res.bias_instability_rad_s * BIAS_INSTABILITY_FACTOR],
                   ls="none", marker="o", ms=7, color=color,
-                  markerfacecolor="none" if res.minimum_at_end else color,
-                  label=f"{name}: B = {res.bias_instability_deg_per_h:.3g} deg/h{bound}")
+                  markerfacecolor="none" if upper else color,
+                  label=f"{name}: B {'<' if upper else '='} {bi.bound_deg_per_h:.3g} deg/h"
+                  + (" (upper bound: no flat)" if upper else ""))
     drawn = [f for f in (floors or {}).values() if f is not None]
     if drawn:
         floor = min(drawn, key=lambda f: f.arw_floor_rad_per_sqrt_s)

@@ -98,9 +98,11 @@ def allan_text(study: AllanStudy) -> str:
     def num(v, fmt=".4g"):
         return "-" if v is None else format(v, fmt)
 
+    bias = study.bias_instability
     for law, r in study.results.items():
         f = study.floors.get(law)
-        bi = f"{r.bias_instability_deg_per_h:.4g}" + ("*" if r.minimum_at_end else "")
+        bi = ("<" if bias[law].kind == "upper_bound" else "") + \
+            f"{bias[law].bound_deg_per_h:.4g}"
         lines.append(f"  {law:<14} {num(r.arw_deg_per_sqrt_h):>17} "
                      f"{num(f and f.floor_deg_per_sqrt_h):>9} "
                      f"{num(f and f.efficiency, '.3g'):>10} {bi:>19} "
@@ -111,8 +113,10 @@ def allan_text(study: AllanStudy) -> str:
                          f"{num(ls.floor_deg_per_sqrt_h):>9} "
                          f"{num(ls.efficiency, '.3g'):>10}")
     lines += [f"  {law:<14} {why}" for law, why in study.failures.items()]
-    if any(r.minimum_at_end for r in study.results.values()):
-        lines.append("  * the deviation still falls at the largest tau: an upper bound")
+    bounds = {b.reason.partition(": ")[0] for b in bias.values() if b.kind == "upper_bound"}
+    for why in sorted(bounds):  # the reason's head (without the law's numbers), once
+        lines.append(f"  < an upper bound, not a bias instability (the curve has no flat): "
+                     f"{why}")
     reasons = {f.floor_reason for f in study.floors.values() if f and f.floor_reason}
     for why in sorted(reasons):
         lines.append(f"  floor: {why}")
@@ -228,7 +232,8 @@ def write_allan(out: str | os.PathLike, study: AllanStudy, *, force: bool = Fals
         "allan.json": _checks.json_text(study.to_dict()) + "\n",
         "allan.csv": csv_text(rows),
         "allan.png": _png(allan_figure(study.results, title=title, floors={
-            law: f.floor for law, f in study.floors.items()})) if study.results else None,
+            law: f.floor for law, f in study.floors.items()}, bias=study.bias_instability))
+        if study.results else None,
         "allan_scenario.toml": scenario_to_toml(study.scenario),
     }
     return write_atomically(out, _rendered(out, contents))

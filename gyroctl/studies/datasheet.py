@@ -45,7 +45,13 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import _checks
-from ..allan import DEFAULT_SAMPLE_TIME, physical_overrides, rate_to_deg_per_h
+from ..allan import (
+    DEFAULT_SAMPLE_TIME,
+    bias_instability,
+    flicker_source,
+    physical_overrides,
+    rate_to_deg_per_h,
+)
 from ..baseline import least_squares_identify
 from ..config import Scenario
 from ..controllers import resolve_controllers
@@ -828,7 +834,7 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
     reasons: dict[str, dict[str, str]] = {c: {} for c in (*laws, BASELINE)}
     scale: dict[str, dict] = {}
     baseline_law = None
-    flicker = conditions.sensing.flicker_corner > 0.0
+    flicker = flicker_source(conditions)
     for law in laws:
         v, why = values[law], reasons[law]
         rng = ranges[law]
@@ -928,18 +934,11 @@ def _allan_rows(allan: AllanStudy, law: str, diverged: str | None, flicker: bool
     v["arw_floor_deg_per_sqrt_h"], v["arw_efficiency"] = floor[0], floor[1]
     if floor.reason:
         why["arw_floor_deg_per_sqrt_h"] = why["arw_efficiency"] = floor.reason
-    if not flicker:
-        why["bias_instability_deg_h"] = (
-            "no flicker (1/f) source in these conditions ([sensing] flicker_corner = 0): "
-            "the Allan curve of white noise has no flat (its minimum, at the largest tau, "
-            f"{r.bias_instability_deg_per_h:.3g} deg/h, is only an upper bound)")
-    elif r.minimum_at_end:
-        why["bias_instability_deg_h"] = (
-            f"the Allan deviation still falls at its largest tau, {r.tau_s[-1]:.3g} s: no "
-            f"flat within the run ({r.bias_instability_deg_per_h:.3g} deg/h is an upper "
-            "bound)")
+    bi = bias_instability(r, flicker)  # the one decision, gyroctl allan's too
+    if bi.deg_per_h is None:
+        why["bias_instability_deg_h"] = bi.reason
     else:
-        v["bias_instability_deg_h"] = r.bias_instability_deg_per_h
+        v["bias_instability_deg_h"] = bi.deg_per_h
 
 
 def _baseline_reasons(v: dict, why: dict, law: str | None) -> None:

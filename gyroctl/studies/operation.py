@@ -28,7 +28,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _checks
-from ..allan import MIN_SAMPLES, RECORD_DT, AllanRecorder, AllanResult, ls_block
+from ..allan import (
+    MIN_SAMPLES,
+    RECORD_DT,
+    AllanRecorder,
+    AllanResult,
+    BiasInstability,
+    bias_instability,
+    flicker_source,
+    ls_block,
+)
 from ..bandwidth import (
     Bandwidth,
     SinusoidResponse,
@@ -463,19 +472,33 @@ class AllanStudy:
     failures: dict[str, str] = field(default_factory=dict)
     engines: dict[str, str] = field(default_factory=dict)
 
+    @property
+    def bias_instability(self) -> dict[str, BiasInstability]:
+        """Per law: whether its minimum is a bias instability or only an upper bound
+        (:func:`gyroctl.allan.bias_instability`, with the flicker source of the runs)."""
+        flicker = flicker_source(self.scenario)
+        return {law: bias_instability(r, flicker) for law, r in self.results.items()}
+
     def to_dict(self) -> dict:
-        """``{law: AllanResult.to_dict() + mean_error_rad_s + the floor's fields +
-        least_squares}`` (``allan.json``; see :meth:`gyroctl.allan.FloorComparison.to_dict`).
+        """``{law: AllanResult.to_dict() + bias_instability_kind, bias_instability_reason
+        + mean_error_rad_s + the floor's fields + least_squares}`` (``allan.json``; see
+        :meth:`gyroctl.allan.FloorComparison.to_dict`). ``bias_instability_deg_per_h``
+        is the minimum's ``sigma_min / 0.664``; ``bias_instability_kind`` says whether
+        it is the bias instability (``"flat"``) or only an upper bound
+        (``"upper_bound"``, with the reason).
 
         Returns
         -------
         dict
         """
         out = {}
+        bias = self.bias_instability
         for law, r in self.results.items():
             floor = self.floors.get(law)
             ls = self.baseline.get(law)
-            out[law] = {**r.to_dict(), "mean_error_rad_s": self.mean_error_rad_s[law],
+            out[law] = {**r.to_dict(), "bias_instability_kind": bias[law].kind,
+                        "bias_instability_reason": bias[law].reason,
+                        "mean_error_rad_s": self.mean_error_rad_s[law],
                         **({} if floor is None else floor.to_dict()),
                         "least_squares": None if ls is None else {
                             "arw_deg_per_sqrt_h": ls.arw_deg_per_sqrt_h,
