@@ -164,6 +164,44 @@ def test_physical_allan_reports_the_floor_of_its_own_record():
     assert d["least_squares"]["arw_deg_per_sqrt_h"] > 0.0
 
 
+@pytest.mark.parametrize("flicker", [False, True])
+def test_allan_bias_instability_one_decision_in_json_table_and_datasheet(flicker):
+    # Issue 22: an interior minimum is a bias instability only with a flicker source;
+    # allan.json, the printed table and the datasheet say the same of it.
+    from gyroctl.allan import allan_deviation
+    from gyroctl.report.operation import allan_text
+    from gyroctl.studies.datasheet import ROW_KEYS, _allan_rows
+    from gyroctl.studies.operation import AllanStudy
+
+    rng = np.random.default_rng(9)
+    res = allan_deviation(1e-2 * rng.standard_normal(65536) + np.cumsum(
+        rng.standard_normal(65536)) * 5.4e-4, 100.0)
+    assert not res.minimum_at_end  # an interior minimum
+    s = gyroctl.load_scenario("benchmark-identify")
+    if flicker:
+        s = s.with_overrides({"sensing": {"position_density": 1e-15, "flicker_corner": 10.0}})
+    study = AllanStudy(scenario=s, transient=0.0, results={"adaptive": res},
+                       mean_error_rad_s={"adaptive": 0.0}, run_seconds={"adaptive": 1.0})
+    d = study.to_dict()["adaptive"]
+    assert d["bias_instability_deg_per_h"] == res.bias_instability_deg_per_h  # kept
+    assert d["bias_instability_kind"] == ("flat" if flicker else "upper_bound")
+    row = next(line for line in allan_text(study).splitlines()
+               if line.strip().startswith("adaptive"))
+    shown = f"{res.bias_instability_deg_per_h:.4g}"
+    assert (f"<{shown}" in row) != flicker and shown in row
+    v, why = dict.fromkeys(ROW_KEYS), {}
+    _allan_rows(study, "adaptive", None, flicker, v, why)
+    if flicker:
+        assert d["bias_instability_reason"] is None
+        assert v["bias_instability_deg_h"] == res.bias_instability_deg_per_h
+        assert "upper bound" not in allan_text(study)
+    else:
+        assert "no flat" in d["bias_instability_reason"]
+        assert v["bias_instability_deg_h"] is None
+        assert why["bias_instability_deg_h"] == d["bias_instability_reason"]
+        assert "no flicker" in allan_text(study)
+
+
 @pytest.mark.parametrize(("kwargs", "field"), [
     ({"t_final": -1.0}, "t_final"), ({"transient": 190.0}, "transient"),
     ({"t_final": 1e6}, "t_final"),
@@ -227,6 +265,39 @@ def test_cli_operation_usage_errors(capsys, tmp_path, argv, needle):
     assert code == EXIT_USAGE
     assert needle in err and "Traceback" not in err and err.count("\n") == 1
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(("option", "value", "key"), [
+    ("--temperature", "-1", "temperature"),
+    ("--temperature", "0", "disturbance"),  # no noise is left to analyse
+    ("--temperature", "1e9", "disturbance.temperature"),
+    ("--temperature", "nan", "temperature"),
+    ("--sample-time", "-1", "sample_time"),
+    ("--sample-time", "0", "sample_time"),
+    ("--sample-time", "1e9", "controller.sample_time"),
+    ("--sample-time", "nan", "sample_time"),
+    ("--sample-time", "1e7", "controller.sample_time"),  # longer than the horizon
+    ("--sample-time", "1e-9", "controller.sample_time"),  # too many samples
+])
+def test_cli_allan_physical_options_name_themselves(capsys, tmp_path, option, value, key):
+    # The error names the option the user typed, never the configuration key it sets
+    # (as --t-final does), and leaves no output behind.
+    code = main(["allan", "--preset", "benchmark-identify", "--quick", option, value,
+                 "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert err.startswith(f"gyroctl: error: {option}: ") and err.count("\n") == 1, err
+    assert f" {key}:" not in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_allan_untyped_sample_time_still_blames_the_horizon(capsys, tmp_path):
+    # The sample time the user did not type stays a key; the option is the horizon's.
+    code = main(["allan", "--preset", "benchmark-identify", "--t-final", "1e7",
+                 "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == EXIT_USAGE
+    assert err.startswith("gyroctl: error: --t-final: 1e+07 with controller.sample_time: "), err
 
 
 def test_cli_allan_without_noise_names_the_section(capsys, tmp_path, write_config):
