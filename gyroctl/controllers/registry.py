@@ -25,6 +25,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from ..errors import ParameterError
+from ..schema import one_of
 from ..settings import CORE_SECTIONS
 from . import capabilities
 from .base import Controller
@@ -252,7 +253,7 @@ def get_controller(name: object, field: str = "controller") -> Controller:
         return name
     _load_entry_points()
     if not isinstance(name, str) or name not in _REGISTRY:
-        raise ParameterError(field, f"expected one of {', '.join(_REGISTRY)}, got {name!r}")
+        one_of(field, name, _REGISTRY)  # raises, naming the registered laws
     return _load(name)
 
 

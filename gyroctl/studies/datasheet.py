@@ -71,6 +71,7 @@ from .operation import (
     _halve_then_refine,
     _tracking,
     allan_study,
+    check_refine,
     default_frequencies,
     rate_bandwidth,
 )
@@ -219,10 +220,7 @@ class DatasheetPlan:
                                  f"rate), got {_checks.show(self.rates)}")
         for key in ("settle", "window", "turn_on_t_final", "allan_t_final"):
             object.__setattr__(self, key, _checks.positive(key, getattr(self, key)))
-        if isinstance(self.refine, bool) or not isinstance(self.refine, int) \
-                or not 0 <= self.refine <= 10:
-            raise ParameterError("refine", f"expected an integer in [0, 10], got "
-                                 f"{_checks.show(self.refine)}")
+        object.__setattr__(self, "refine", check_refine(self.refine))
         if self.bandwidth_fractions is not None:
             fr = tuple(self.bandwidth_fractions)
             if len(set(fr)) < 2 or not set(fr) <= set(BANDWIDTH_FRACTIONS):

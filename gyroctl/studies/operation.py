@@ -158,11 +158,14 @@ def default_frequencies(scenario: Scenario) -> tuple[float, ...]:
     return tuple(float(f"{c * drive:.4g}") for c in BANDWIDTH_FRACTIONS)
 
 
+def check_refine(refine: object) -> int:
+    """``refine``, the bisection steps of a search (:func:`sample_time_limit`, the
+    datasheet's range): an integer from 0 to 10, or raise naming it (the one rule)."""
+    return _checks.integer("refine", refine, 0, 10, what="an integer in [0, 10]")
+
+
 def _engine(engine: str | None, field: str = "engine") -> str | None:
-    if engine is not None and engine not in ENGINES:
-        raise ParameterError(field, f"expected one of {', '.join(ENGINES)}, got "
-                             f"{_checks.show(engine)}")
-    return engine
+    return None if engine is None else _checks.one_of(field, engine, ENGINES)
 
 
 @dataclass(frozen=True, eq=False)
@@ -857,9 +860,7 @@ def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float =
     law = get_controller(controller, "controller").name
     engine = _engine(engine)
     tolerance = _checks.positive("tolerance", tolerance)
-    if isinstance(refine, bool) or not isinstance(refine, int) or not 0 <= refine <= 10:
-        raise ParameterError("refine", f"expected an integer in [0, 10], got "
-                             f"{_checks.show(refine)}")
+    refine = check_refine(refine)
     overrides = condition_overrides(scenario, condition)
     if engine is not None:
         overrides["simulation"] = {"engine": engine}

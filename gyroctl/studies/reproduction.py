@@ -31,7 +31,7 @@ import numpy as np
 import gyroctl
 
 from ..config import Scenario, load_scenario
-from ..errors import DivergenceError, ParameterError
+from ..errors import DivergenceError
 from ..metrics import (
     DEFAULT_WINDOW_FRACTION,
     excitation_ratio,
@@ -43,6 +43,7 @@ from ..metrics import (
 )
 from ..plant import PARAMETER_NAMES
 from ..results import SimulationResult
+from ..schema import one_of
 from ..simulation import simulate
 
 __all__ = ["CONDITIONS", "CRITERIA", "VERDICTS", "Claim", "ReproductionReport",
@@ -199,9 +200,7 @@ class Claim:
     reason: str
 
     def __post_init__(self) -> None:
-        if self.verdict not in VERDICTS:
-            raise ParameterError("verdict", f"expected one of {', '.join(VERDICTS)}, got "
-                                 f"{self.verdict!r}")
+        one_of("verdict", self.verdict, VERDICTS)
 
     def to_dict(self) -> dict:
         """The claim as a JSON-ready dict.
