@@ -359,7 +359,7 @@ def _cmd_simulate(args) -> int:
     from .compiled import NotCompiledWarning
     from .report.files import FiguresAhead, check_writable, write_outputs
     from .simulation import build_closed_loop, long_run_warning, run_closed_loop
-    from .warmup import overlapped
+    from .warmup import overlapped, pending
 
     _check_t_final(args)
     scenario = _scenario(args)
@@ -367,12 +367,15 @@ def _cmd_simulate(args) -> int:
     out = _out(args)
     check_writable(out, controllers, not args.no_plots, args.force)
     # Built once, before any long run, so design errors surface first. A law compiled
-    # now compiles in a forked child while the laws before it run (warmup.overlapped).
+    # now compiles in a forked child while this process goes on (warmup.overlapped):
+    # the laws are built last first, so that such a child starts before the earlier
+    # laws' designs (python-control's import among them), and run with the laws whose
+    # compile is still under way last; the outputs keep the order of --controller.
     with overlapped():
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", NumericalJacobianWarning)
             warnings.simplefilter("always", NotCompiledWarning)
-            loops = [build_closed_loop(scenario, controller) for controller in controllers]
+            loops = _build_last_first(scenario, controllers, build_closed_loop)
         for w in caught:
             if issubclass(w.category, (NumericalJacobianWarning, NotCompiledWarning)):
                 print(f"gyroctl: note: {w.message}", file=sys.stderr)
@@ -382,17 +385,19 @@ def _cmd_simulate(args) -> int:
             print(f"gyroctl: warning: design check {c.name} FAILED: {c.detail}",
                   file=sys.stderr)
         warned = _judge_work(args, scenario, len(loops))
-        results, ahead = [], []
+        order = sorted(range(len(loops)), key=lambda i: pending(loops[i].controller))
+        results, ahead = [None] * len(loops), []
         try:
-            for i, loop in enumerate(loops):
+            for n, i in enumerate(order):
+                loop = loops[i]
                 long_run = None if warned else long_run_warning(loop)
                 if long_run:
                     _warn(long_run)
                 progress = _Progress(loop.controller)
                 result = run_closed_loop(loop, progress=progress)
                 progress.done(result.wall_time)
-                results.append(result)
-                if not args.no_plots and i + 1 < len(loops):  # drawn while the next runs
+                results[i] = result
+                if not args.no_plots and n + 1 < len(loops):  # drawn while the next runs
                     ahead.append(FiguresAhead(result))
             written = write_outputs(out, results, plots=not args.no_plots,
                                     force=args.force, ahead=ahead)
@@ -409,6 +414,22 @@ def _cmd_simulate(args) -> int:
               f"{summ['omega_z_true_final']:>10.5g}")  # at the end, as the estimate
     print(f"wrote {len(written)} files to {out}/")
     return EXIT_OK
+
+
+def _build_last_first(scenario, controllers, build) -> list:
+    """``build(scenario, law)`` of each law, the last first; in the order of ``controllers``.
+
+    Every law is built; where several fail, the error raised is the first law's.
+    """
+    loops, failed = {}, {}
+    for i in reversed(range(len(controllers))):
+        try:
+            loops[i] = build(scenario, controllers[i])
+        except Exception as exc:  # noqa: BLE001 - raised below, the first law's first
+            failed[i] = exc
+    if failed:
+        raise failed[min(failed)]
+    return [loops[i] for i in range(len(controllers))]
 
 
 class _StudyProgress:

@@ -42,7 +42,7 @@ __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP
            "UNKNOWN_FUSED_SECONDS_PER_STEP",
            "MODE_VARIABLE", "MODES", "mode", "fused_seconds", "compile_now", "load_cached",
            "start_background", "compiling", "release", "planned", "engine_for", "overlapped",
-           "settle", "in_children", "deferred_background"]
+           "settle", "pending", "in_children", "deferred_background"]
 
 #: CPU seconds of the first compiled run of each built-in law on an empty numba cache
 #: (``benchmarks/profile_compile.py`` on 2 shared cores, flat kernels; docs/performance).
@@ -343,6 +343,24 @@ def in_children(jobs: Sequence[Callable[[], object]]) -> None:
             pass
 
 
+def pending(law: str) -> bool:
+    """Whether ``law``'s kernels are being compiled by a forked child (:class:`overlapped`).
+
+    Its first run then waits for the child (:func:`settle`): a command runs its other
+    laws first.
+
+    Parameters
+    ----------
+    law : str
+        The law's name.
+
+    Returns
+    -------
+    bool
+    """
+    return law in _FORKED
+
+
 def settle(law: str) -> None:
     """Wait for the forked compile of ``law``, if any, and load its kernels.
 
@@ -373,7 +391,8 @@ class overlapped:
     The process goes on meanwhile (building and running the laws before it); the
     law's first run waits for the child (:func:`settle`, called by
     :func:`gyroctl.simulation.run_closed_loop`), and leaving the context waits for
-    every child. Only under ``GYROCTL_COMPILE=auto``, where ``fork`` exists and the
+    every child (except on an error, which is not kept waiting: the children go on
+    filling the cache alone). Only under ``GYROCTL_COMPILE=auto``, where ``fork`` exists and the
     process runs no other thread; otherwise the compile happens in this process.
     """
 
@@ -381,11 +400,14 @@ class overlapped:
         _OVERLAP.append(None)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, *exc):
         _OVERLAP.pop()
         if not _OVERLAP:
             for law in list(_FORKED):
-                settle(law)
+                if exc_type is None:
+                    settle(law)
+                else:  # the error is not kept waiting: the child fills the cache alone
+                    _FORKED.pop(law)
         return False
 
 

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+import gyroctl.simulation
 from gyroctl.cli import EXIT_DIVERGED, EXIT_OK, EXIT_USAGE, main
 from gyroctl.report import files as output_module
 
@@ -220,3 +221,41 @@ def test_progress_is_shown_on_a_terminal_only(tmp_path, fast_config, capsys, mon
     assert main(args + ["--out", str(tmp_path / "b")]) == EXIT_OK
     err = capsys.readouterr().err
     assert "100.0 %" in err and "adaptive: simulated in" in err
+
+
+def test_simulate_builds_the_last_law_first_and_reports_the_first_law_s_error():
+    from gyroctl.cli import _build_last_first
+
+    built = []
+
+    def build(scenario, law):
+        built.append(law)
+        if law in ("b", "c"):
+            raise ValueError(f"{law} failed")
+        return law.upper()
+
+    assert _build_last_first(None, ["a", "d"], build) == ["A", "D"]
+    assert built == ["d", "a"]  # the last first: its compile starts before the others
+    built.clear()
+    with pytest.raises(ValueError, match="b failed"):  # the first law's, not c's
+        _build_last_first(None, ["a", "b", "c"], build)
+    assert built == ["c", "b", "a"]  # every law built
+
+
+def test_a_law_still_compiling_runs_last_and_the_outputs_keep_the_order(tmp_path,
+                                                                        monkeypatch):
+    import gyroctl.warmup as warmup
+
+    ran = []
+    real = gyroctl.simulation.run_closed_loop
+
+    def run(loop, **kw):
+        ran.append(loop.controller)
+        return real(loop, **kw)
+    monkeypatch.setattr(gyroctl.simulation, "run_closed_loop", run)
+    monkeypatch.setattr(warmup, "pending", lambda law: law == "adaptive")
+    code = main(["simulate", "--preset", "benchmark", "--controller", "adaptive,sliding",
+                 "--t-final", "0.3", "--no-plots", "--out", str(tmp_path)])
+    assert code == 0
+    assert ran == ["sliding", "adaptive"]
+    assert {p.name for p in tmp_path.glob("*.npz")} == {"adaptive.npz", "sliding.npz"}

@@ -204,3 +204,18 @@ def test_in_children_runs_each_job_in_a_child_of_its_own(monkeypatch, tmp_path):
     monkeypatch.setenv(warmup.MODE_VARIABLE, "wait")
     warmup.in_children([job(4), job(5)])  # not under auto: nothing forked
     assert len(list(tmp_path.iterdir())) == 3
+
+
+def test_leaving_overlapped_on_an_error_does_not_wait_for_a_child(monkeypatch):
+    # A design error after a compile was forked: reported at once, the child left alone.
+    waited = []
+    monkeypatch.setattr(warmup, "settle", lambda law: waited.append(law))
+    with pytest.raises(ValueError, match="design"):
+        with warmup.overlapped():
+            warmup._FORKED["sliding"] = (os.getpid(), -1, [])
+            raise ValueError("design")
+    assert waited == [] and warmup._FORKED == {}
+    with warmup.overlapped():
+        warmup._FORKED["sliding"] = (os.getpid(), -1, [])
+        assert warmup.pending("sliding") and not warmup.pending("adaptive")
+    assert waited == ["sliding"]
