@@ -376,7 +376,7 @@ def settle(law: str) -> None:
     if entry is None:
         return
     owner, pid, calls = entry
-    if owner == os.getpid():
+    if owner == os.getpid() and pid > 0:  # waitpid(0 or -1) would wait for any child
         try:
             os.waitpid(pid, 0)
         except ChildProcessError:

@@ -208,14 +208,16 @@ def test_in_children_runs_each_job_in_a_child_of_its_own(monkeypatch, tmp_path):
 
 def test_leaving_overlapped_on_an_error_does_not_wait_for_a_child(monkeypatch):
     # A design error after a compile was forked: reported at once, the child left alone.
+    # A stand-in entry (no child: settle is replaced, so nothing waits for its pid).
+    monkeypatch.setattr(warmup, "_FORKED", {})
     waited = []
-    monkeypatch.setattr(warmup, "settle", lambda law: waited.append(law))
+    monkeypatch.setattr(warmup, "settle", lambda law: waited.append(warmup._FORKED.pop(law)))
     with pytest.raises(ValueError, match="design"):
         with warmup.overlapped():
-            warmup._FORKED["sliding"] = (os.getpid(), -1, [])
+            warmup._FORKED["sliding"] = (os.getpid(), 0, [])
             raise ValueError("design")
     assert waited == [] and warmup._FORKED == {}
     with warmup.overlapped():
-        warmup._FORKED["sliding"] = (os.getpid(), -1, [])
+        warmup._FORKED["sliding"] = (os.getpid(), 0, [])
         assert warmup.pending("sliding") and not warmup.pending("adaptive")
-    assert waited == ["sliding"]
+    assert len(waited) == 1 and warmup._FORKED == {}
