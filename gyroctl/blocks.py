@@ -131,6 +131,10 @@ class Block:
         Whether the output depends on the inputs (it decides the evaluation order).
     params : dict
         Default parameters (as for :func:`control.nlsys`).
+    step : callable or None
+        ``step(t, x, u, params, Ts) -> (y, next x)``: the block's own discrete step for
+        a sampled run (:mod:`gyroctl.sampled`: its output at the sample and its state
+        at the next); ``None`` means forward Euler on ``update`` with ``output``.
     """
 
     name: str
@@ -143,6 +147,8 @@ class Block:
     output_jacobian: Jacobian | None = None
     feedthrough: bool = False
     params: dict = field(default_factory=dict)
+    step: Callable[[float, np.ndarray, np.ndarray, dict, float],
+                   tuple[np.ndarray, np.ndarray]] | None = None
 
     def nlsys(self) -> control.NonlinearIOSystem:
         """This block as a :class:`control.NonlinearIOSystem` (signals named).

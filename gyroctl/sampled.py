@@ -8,8 +8,10 @@ would run it, while the plant stays continuous:
    ``Xm(t_k)``;
 2. it evaluates the law's output ``(u_k, estimates) = g(t_k, z_k, y_k)`` and steps the
    law's state by the law's discrete step: its own
-   (:attr:`gyroctl.compiled.CompiledLaw.step`; the composite law's steps its filters
-   and its prediction-error term exactly), or forward Euler,
+   (:attr:`gyroctl.compiled.CompiledLaw.step`, or a block's
+   :attr:`~gyroctl.blocks.Block.step` on the Python engines; the composite law's
+   filters a cubic Hermite segment of the position exactly, holds the law's mean over
+   the hold and steps its prediction-error term exactly), or forward Euler,
    ``z_{k+1} = z_k + Ts f(t_k, z_k, y_k)`` (the stated discretisation of the gradient
    laws: first order, so the sampled law converges to the continuous one as
    ``Ts -> 0`` with an error proportional to ``Ts``);
@@ -780,7 +782,9 @@ def _law_evaluator(loop):
     """``(evaluate(t, z, X_measured, Xm, params) -> (outputs, next z), output names)``.
 
     The next law state is the law's discrete step (:func:`_law_step`) on compiled
-    kernels, and forward Euler on its block otherwise.
+    kernels; otherwise its block's own step (:attr:`~gyroctl.blocks.Block.step`, the
+    composite law's: the Python forms of the kernels of its compiled step), or forward
+    Euler on the block.
     """
     Ts = loop.sample_time
     if loop.compiled is not None:  # the law's compiled kernels
@@ -798,6 +802,11 @@ def _law_evaluator(loop):
     law = loop.blocks[-1]
     law_params = dict(law.params)
     read = _input_reader(law.inputs)
+    if law.step is not None:
+        def evaluate(t, z, meas, Xm, params):
+            return law.step(t, z, read(meas, Xm), law_params, Ts)
+
+        return evaluate, tuple(law.outputs)
 
     def evaluate(t, z, meas, Xm, params):
         y = read(meas, Xm)

@@ -381,26 +381,40 @@ def test_the_filter_step_is_the_exact_discrete_response_of_a_first_order_filter(
 
 
 def test_the_sampled_gain_step_is_the_matrix_exponential_of_the_held_gain_law():
-    # With X, Xm, X_f and u_f held over Ts the gain law is affine in vec(K^T):
-    # K' = F - gamma M (c + K X_f) X_f^T, F = -G e X^T. Its exact step is the
-    # exponential of the augmented 9 x 9 matrix; the law's step must give it to
-    # round-off (rtol 1e-10 of |K|: the exponentials' own error is 1e-13), with a
-    # full 2 x 2 M (its eigenvectors are used) and N = gamma |X_f|^2 Ts M well past
-    # forward Euler's limit of 2.
+    # The step reads the filtered state at the sample (the rows xf, yf hold W_k, the
+    # part known at the last sample: p_f = W + w1 p + Ts v1 p', v_f = a (p - p_f)),
+    # holds the control's mean over the hold (u = K^T Xb + Kf (Xb - Xmb), [Xb, Xmb] =
+    # H [X, Xm]) and takes the gradient term with the same means, F = -G eb Xb^T.
+    # Then, with F and X_f held over Ts, the gain law is affine in vec(K^T):
+    # K' = F - gamma M (c + K X_f) X_f^T. Its exact step is the exponential of the
+    # augmented 9 x 9 matrix; the law's step must give it to round-off (rtol 1e-10 of
+    # |K|: the exponentials' own error is 1e-13), with a full 2 x 2 M (its
+    # eigenvectors are used) and N = gamma |X_f|^2 Ts M well past forward Euler's
+    # limit of 2. (Before the Hermite filter and the hold mean the step filtered X as
+    # held and held u_k = K^T X_k + Kf e_k; this test pinned that.)
     from scipy.linalg import expm
 
     from gyroctl.controllers import composite as comp
 
     loop = _sampled_loop(M=[[1000.0, 300.0], [300.0, 700.0]], gamma=0.03)
     p = loop.compiled_parameters(None)
+    (G, Kf, a, _, _, _, _, _, _, _, _, _, _, _, _, _, Ts_p, H,
+     hermite) = comp.composite_parameters.python(p)
     rng = np.random.default_rng(4)
     q = np.concatenate([rng.normal(size=8), 300.0 * rng.normal(size=8), 3.0 * rng.normal(size=4),
                         rng.normal(size=2)])
     Ts, gamma = 0.0015, 0.03
-    ux, uy, e0, e1 = comp.composite_flat_parts.python(q, p)
-    dq = np.zeros(22)
-    comp.composite_flat_gradient.python(q, p, dq)
-    F, K, v = dq[8:16].reshape(2, 4), q[8:16].reshape(2, 4), q[16:20]
+    assert Ts_p == Ts and a == 20.0
+    w0, tv0, w1, tv1 = hermite
+    X, K = q[0:4], q[8:16].reshape(2, 4)
+    read = q.copy()  # the filtered state at the sample
+    read[[16, 18]] = q[[16, 18]] + w1 * X[[0, 2]] + tv1 * X[[1, 3]]
+    read[[17, 19]] = a * (X[[0, 2]] - read[[16, 18]])
+    _, _, e0, e1 = comp.composite_flat_parts.python(read, p)
+    mean = H @ q[0:8]
+    Xb, eb = mean[0:4], mean[0:4] - mean[4:8]
+    ux, uy = K @ Xb + Kf @ eb
+    F, v = -np.outer(G @ eb, Xb), read[16:20]
     M = np.array([[1000.0, 300.0], [300.0, 700.0]])
     c = np.array([e0, e1]) - K @ v
     assert gamma * (v @ v) * Ts * np.linalg.eigvalsh(M).max() > 2.0
@@ -411,15 +425,78 @@ def test_the_sampled_gain_step_is_the_matrix_exponential_of_the_held_gain_law():
     exact = (expm(aug * Ts) @ np.concatenate([K.ravel(), [1.0]]))[:8]
     stepped, u = q.copy(), np.zeros(2)
     comp.composite_loop_step.python(stepped, 0.0, p, Ts, u, np.zeros(22))
-    assert_allclose(u, [ux, uy], rtol=0, atol=0)
+    assert_allclose(u, [ux, uy], rtol=1e-13, atol=0)
     assert_allclose(stepped[8:16], exact, rtol=0, atol=1e-10 * np.abs(K).max())
-    decay = np.exp(-20.0 * Ts)  # and the filters, exactly
-    assert_allclose(stepped[16:20], q[0:4] + decay * (q[16:20] - q[0:4]), rtol=1e-15)
-    assert_allclose(stepped[20:22], [ux, uy] + decay * (q[20:22] - [ux, uy]), rtol=1e-15)
+    decay = np.exp(-a * Ts)  # the filters: W_{k+1}, the sample's v_f, u_f's ZOH step
+    W = decay * read[[16, 18]] + w0 * X[[0, 2]] + tv0 * X[[1, 3]]
+    assert_allclose(stepped[[16, 18]], W, rtol=1e-14)
+    assert_allclose(stepped[[17, 19]], read[[17, 19]], rtol=0, atol=0)
+    assert_allclose(stepped[20:22], [ux, uy] + decay * (q[20:22] - [ux, uy]), rtol=1e-14)
+    # the outputs at the sample are the step's: the held control, eps at t_k
+    out = comp.composite_loop_signals.python(q[None, :], p)[0]
+    assert_allclose(out[[0, 1, 9, 10]], [*u, e0, e1], rtol=0, atol=0)
     # the compiled step is the same computation
     compiled, u2 = q.copy(), np.zeros(2)
     loop.compiled.step(compiled, 0.0, p, Ts, u2, np.zeros(22))
     assert_allclose(compiled, stepped, rtol=1e-13, atol=1e-13 * np.abs(q).max())
+
+
+def test_the_hermite_weights_filter_a_cubic_exactly():
+    # The filter's response over one sample to the cubic through (p0, p1) with slopes
+    # (v0, v1), against a fine trapezoid sum of its convolution (error ~1e-12).
+    from gyroctl.controllers.composite import hermite_weights
+
+    a, Ts = 20.0, 0.0015
+    w = hermite_weights(a, Ts)
+    p0, v0, p1, v1 = 0.3, -2.0, 0.29, 1.5
+    s = np.linspace(0.0, 1.0, 200001)
+    h = ((2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * Ts * v0
+         + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * Ts * v1)
+    x = a * Ts
+    reference = np.trapezoid(x * np.exp(-x * (1.0 - s)) * h, s)
+    assert_allclose(w @ [p0, v0, p1, v1], reference, rtol=1e-10)
+
+
+def _frozen_gain_run(Ts):
+    base = gyroctl.load_scenario("benchmark-identify")
+    s = base.with_overrides({
+        **NOMINAL, "composite": {"M": 1e-9},
+        "controller": {"sample_time": Ts},
+        "simulation": {"t_final": 4.0, "n_points": 4001, "k0_scale": 1.0,
+                       "x0": base.reference.state(0.0).tolist(), "engine": "compiled"}})
+    r = simulate(s, "composite")
+    late = r.t > 2.0  # the filters' initial mismatch gone (e^-40)
+    return np.sqrt(np.mean(r["eps1"][late] ** 2 + r["eps2"][late] ** 2))
+
+
+def test_the_sampled_prediction_error_at_the_true_gains_falls_faster_than_ts():
+    # Known answer: at the true gains (M = 1e-9, so K stays at K*) the prediction
+    # error is zero for the continuous law; the sampled law's is the error of its
+    # discretisation. Filtering X as held made it O(Ts) (rms 1.2 at Ts = 0.0015);
+    # the Hermite filter and the hold mean make it fall by 11.8x when Ts halves
+    # (measured rms |eps|: 1.01e-7 at 0.0015, 8.5e-9 at 0.00075). 4x is the O(Ts^2)
+    # bound.
+    coarse, fine = _frozen_gain_run(0.0015), _frozen_gain_run(0.00075)
+    assert coarse < 1e-6
+    assert coarse / fine >= 4.0
+
+
+def test_the_sampled_composite_law_identifies_the_rate_at_the_physical_sample_time():
+    # benchmark-identify from the true gains at Ts = 0.0015 (1.5 us), no thermal
+    # force. Before the Hermite filter and the hold mean the Omega_z estimate swung
+    # by about 38 % of the truth (std 37.8 rad/s at 100 rad/s, 300 time units); now,
+    # once the filters' start-up transient has settled (the continuous law's too),
+    # it stays within 0.14 % over [30, 60] (measured max |error| 0.134 %; the
+    # continuous law's 6e-5 %). 1 % is the bound.
+    base = gyroctl.load_scenario("benchmark-identify")
+    s = base.with_overrides({
+        **NOMINAL, "controller": {"sample_time": 0.0015},
+        "simulation": {"t_final": 60.0, "n_points": 601, "k0_scale": 1.0,
+                       "x0": base.reference.state(0.0).tolist(), "engine": "compiled"}})
+    r = simulate(s, "composite")
+    late = r.t >= 30.0
+    error = r.estimates["omega_z"][late] / r.truth.omega_z - 1.0
+    assert np.max(np.abs(error)) < 1e-2
 
 
 def test_the_sampled_composite_law_converges_at_the_physical_sample_time():

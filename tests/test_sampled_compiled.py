@@ -65,7 +65,7 @@ def test_compiled_loop_equals_the_python_loop(monkeypatch, law, case):
     assert loop._evaluations == 1000  # one per sample, as the Python loop counts
 
 
-@pytest.mark.parametrize("law", ["adaptive", "sliding"])
+@pytest.mark.parametrize("law", ["adaptive", "sliding", "composite"])
 def test_compiled_loop_equals_the_fused_engine(law):
     s = _scenario(law, "held+noise", t_final=0.5)
     a = simulate(s, law)
@@ -73,6 +73,9 @@ def test_compiled_loop_equals_the_fused_engine(law):
     # The fused engine evaluates the law by NumPy (BLAS), the compiled loop by its
     # kernels: round-off of their summation orders amplified along 500 samples, the
     # tolerance of test_operation's test_compiled_law_kernels_in_the_sampled_loop.
+    # The composite law's block steps by the Python forms of its compiled step's
+    # kernels (Block.step; it took forward Euler before): measured 1.0e-14 of
+    # max|signal| (omega_z_hat), as the adaptive law's 1.3e-14, well inside.
     _compare(a, b, 1e-9)
 
 

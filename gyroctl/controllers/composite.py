@@ -29,7 +29,9 @@ paper's adaptive law (16) exactly.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -362,7 +364,24 @@ def _composite_arrays(design: CompositeDesign, context: DesignContext, sigma: fl
             "deps_dxf_const": -Bp @ (a * np.eye(4) + Am),  # d eps / d xf without K^T
             "deps_dX": a * Bp,
             # the sampled step's exact prediction-error decay (composite_loop_step)
-            **dict(zip(("M_eigenvalues", "M_eigenvectors"), np.linalg.eigh(M), strict=True))}
+            **dict(zip(("M_eigenvalues", "M_eigenvectors"), np.linalg.eigh(M), strict=True)),
+            # the sampled law's sample time, hold mean and Hermite filter weights
+            # (composite_loop_step; inert for a continuous law, sample_time = 0)
+            **sampled_arrays(design, context)}
+
+
+def sampled_arrays(design: CompositeDesign, context: DesignContext) -> dict:
+    """The sampled step's arrays (:func:`composite_loop_step`), from the scenario's ``Ts``.
+
+    ``sample_time`` (``[controller] sample_time``, 0 for a continuous law), the hold
+    mean ``H`` (:func:`hold_mean`, along the design's closed loop ``Acl = Am + B Kf``)
+    and the filter's Hermite weights (:func:`hermite_weights`); for ``Ts = 0`` the
+    identity and zeros, which no continuous kernel reads.
+    """
+    Ts = float(context.scenario.controller.sample_time)
+    return {"sample_time": Ts,
+            "hold_mean": hold_mean(design.Acl, context.B @ design.Kf, context.Am, Ts),
+            "hermite": hermite_weights(design.filter_pole, Ts)}
 
 
 def composite_block(design: CompositeDesign, context: DesignContext, name: str = "composite",
@@ -372,7 +391,8 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     States ``K^T`` (8), the filtered state (4) and the filtered control (2); inputs
     ``X`` and ``Xm``; outputs ``ux, uy``, the estimates and ``eps1, eps2``. Its
     functions are the kernels ``composite_update``, ``composite_output`` and
-    their Jacobians, run as Python.
+    their Jacobians, run as Python; its sampled step (:attr:`~gyroctl.blocks.Block.step`)
+    is the compiled law's, :func:`composite_loop_step`, run as Python.
 
     Parameters
     ----------
@@ -397,7 +417,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     c = _composite_arrays(design, context, sigma)
     parts = [c[n] for n in ("Kf", "a", "Bp", "Am", "E")]  # composite_output's
     gradient = [c[n] for n in ("gain", "Kf", "a", "gamma", "Bp", "Am", "M")]
-    return kernel_block(
+    block = kernel_block(
         name, GAIN_STATE_NAMES + FILTER_STATE_NAMES,
         INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
         update=(composite_update, [*gradient, c["leak"], c["k_prior"], c["leaky"]]),
@@ -406,13 +426,34 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
                                                      c["deps_dxf_const"], c["deps_dX"]]),
         output_jacobian=(composite_output_jacobian, [*parts, c["deps_dxf_const"],
                                                      c["deps_dX"]]))
+    return dataclasses.replace(block, step=_sampled_block_step(c))
+
+
+def _sampled_block_step(c: dict) -> Callable:
+    """The block's sampled step (:attr:`~gyroctl.blocks.Block.step`): the compiled law's.
+
+    The Python forms of :func:`composite_loop_signals` and :func:`composite_loop_step`
+    on the law's parameter vector (behind a zero plant part, which they do not read),
+    so the Python sampled loop (engines ``fused``, ``interconnect``) takes the same
+    discrete step as the compiled walk.
+    """
+    p = np.concatenate([np.zeros(PLANT_SIZE), _composite_vector(c)])
+    signals, step = composite_loop_signals.python, composite_loop_step.python
+
+    def sample(t, z, y, params, Ts):
+        q = np.concatenate([y, z])  # [X, Xm] (the block's inputs), then the law's state
+        out = signals(q[None, :], p)[0]
+        step(q, t, p, Ts, np.empty(2), np.empty(q.size))
+        return out, q[8:]
+
+    return sample
 
 
 # The compiled closed loop (gyroctl.compiled): the law's part of the parameter vector,
 # then the loop's right-hand side, Jacobian and signals from the kernels above.
 _COMPOSITE_VECTOR = ("gain", "Kf", "a", "gamma", "Bp", "Am", "M", "E", "E_offset", "leak",
                      "k_prior", "leaky", "deps_dxf_const", "deps_dX", "M_eigenvalues",
-                     "M_eigenvectors")
+                     "M_eigenvectors", "sample_time", "hold_mean", "hermite")
 
 
 def _composite_vector(c: dict) -> np.ndarray:
@@ -433,15 +474,16 @@ def composite_parameters(p: np.ndarray):
     -------
     tuple
         ``G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
-        deps_dX, M_eigenvalues, M_eigenvectors`` (the last two: ``M``'s
-        eigen-decomposition, for the sampled step :func:`composite_loop_step`).
+        deps_dX, M_eigenvalues, M_eigenvectors, sample_time, hold_mean, hermite`` (the
+        last five for the sampled step :func:`composite_loop_step`: ``M``'s
+        eigen-decomposition and :func:`sampled_arrays`).
     """
     w = p[PLANT_SIZE:]
     return (w[0:8].reshape(2, 4), w[8:16].reshape(2, 4), w[16], w[17], w[18:26].reshape(2, 4),
             w[26:42].reshape(4, 4), w[42:46].reshape(2, 2), w[46:102].reshape(7, 8),
             w[102:109], w[109:173].reshape(8, 8), w[173:181], w[181] != 0.0,
             w[182:190].reshape(2, 4), w[190:198].reshape(2, 4), w[198:200],
-            w[200:204].reshape(2, 2))
+            w[200:204].reshape(2, 2), w[204], w[205:269].reshape(8, 8), w[269:273])
 
 
 # The compiled closed loop's kernels are flat: loops over the state and the parameter
@@ -453,9 +495,9 @@ def composite_parameters(p: np.ndarray):
 # parameter offsets are those of ``composite_parameters`` (``PLANT_SIZE`` on). Division
 # is NumPy's (``error_model="numpy"``: no test for zero), as in the kernels' arrays.
 (_G, _KF, _A, _GAMMA, _BP, _AM, _M, _E, _E_OFFSET, _LEAK, _K_PRIOR, _LEAKY, _DEPS_DXF,
- _DEPS_DX, _M_EIGENVALUES, _M_EIGENVECTORS) = (
+ _DEPS_DX, _M_EIGENVALUES, _M_EIGENVECTORS, _SAMPLE_TIME, _HOLD_MEAN, _HERMITE) = (
     PLANT_SIZE + o for o in (0, 8, 16, 17, 18, 26, 42, 46, 102, 109, 173, 181, 182, 190,
-                             198, 200))
+                             198, 200, 204, 205, 269))
 
 
 @kernel(macro=True)
@@ -526,6 +568,150 @@ def composite_flat_prediction(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0
         vm += p[_M + 2 * i + 1] * eps1
         for j in range(4):
             dq[8 + 4 * i + j] = dq[8 + 4 * i + j] + gamma * -(vm * q[16 + j])
+
+
+@kernel(macro=True)
+def composite_flat_held_control(q: np.ndarray, p: np.ndarray, at: np.ndarray):
+    """The sampled control ``u_k = K^T Xb + Kf (Xb - Xmb)``: the law's mean over its hold.
+
+    ``[Xb, Xmb] = H [X_k, Xm_k]`` with ``H = p[_HOLD_MEAN]`` (:func:`hold_mean`): the
+    mean over ``[t_k, t_k + Ts]`` of the states along the design's closed loop, so the
+    held control is the continuous law's mean over the hold (at the true gains), not
+    its value at ``t_k`` (see :func:`composite_loop_step`).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        As for :func:`composite_flat_parts`.
+    at : ndarray, shape (>= 16,)
+        Scratch: entries 0-15 are written ``[Xb, Xmb, vec(K^T)]``, so that ``at[0:8]``
+        is the hold's mean regressor afterwards.
+
+    Returns
+    -------
+    ux, uy : float
+    """
+    for j in range(8):
+        acc = 0.0
+        for k in range(8):
+            acc += p[_HOLD_MEAN + 8 * j + k] * q[k]
+        at[j] = acc
+    for j in range(8):
+        at[8 + j] = q[8 + j]
+    kx0, ke0 = gain_feedback(at, p, 0, _KF, 4)
+    kx1, ke1 = gain_feedback(at, p, 1, _KF, 4)
+    return kx0 + ke0, kx1 + ke1
+
+
+@kernel(macro=True)
+def composite_flat_sampled_filter(q: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
+    """``out[16:20] = X_f(t_k)``: a sampled law's filtered state at its sample.
+
+    A sampled run's state rows ``xf, yf`` hold ``W_k`` (:func:`composite_loop_step`);
+    the filtered position is completed by the sample's share, ``p_f(t_k) = W_k + w1
+    p_k + Ts v1 p'_k`` (``p_k, p'_k`` the measured position and velocity, ``q[0:4]``),
+    and the filtered velocity is ``v_f(t_k) = a (p_k - p_f(t_k))``. ``out`` may be
+    ``q`` (each entry is read before it is written).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        As for :func:`composite_flat_parts`; ``q[16:20]`` as a sampled run holds them.
+    out : ndarray, shape (>= 20,)
+        Entries 16-19 are written.
+    """
+    a = p[_A]
+    for j in range(0, 4, 2):  # x (rows 16, 17), then y (rows 18, 19)
+        position = (q[16 + j] + p[_HERMITE + 2] * q[j]) + p[_HERMITE + 3] * q[j + 1]
+        out[16 + j] = position
+        out[17 + j] = a * (q[j] - position)
+
+
+def hold_mean(Acl: np.ndarray, BKf: np.ndarray, Am: np.ndarray, Ts: float) -> np.ndarray:
+    """``H = (1 / Ts) int_0^Ts expm(L s) ds``: the mean of ``[X, Xm]`` over a hold.
+
+    ``L = [[Acl, -B Kf], [0, Am]]`` is the design's closed loop at the true gains
+    (``X' = A X + B (K*^T X + Kf e) = Acl X - B Kf Xm`` by the matching condition,
+    ``Xm' = Am Xm``), so ``H [X_k, Xm_k]`` is the mean of the states over ``[t_k, t_k +
+    Ts]`` along it (the thermal force and a disturbance aside). It is the top-right
+    block of ``expm([[L, I], [0, 0]] Ts) / Ts`` (Van Loan). The identity for a
+    continuous law (``Ts = 0``).
+
+    Parameters
+    ----------
+    Acl, BKf, Am : ndarray, shape (4, 4)
+        ``Am + B Kf``, ``B Kf`` and the reference-model matrix.
+    Ts : float
+        The sample time ``>= 0``.
+
+    Returns
+    -------
+    ndarray, shape (8, 8)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> bool(np.array_equal(hold_mean(np.eye(4), np.eye(4), np.eye(4), 0.0), np.eye(8)))
+    True
+    >>> Z = np.zeros((4, 4))  # L = 0: the states are constant, their mean is theirs
+    >>> bool(np.allclose(hold_mean(Z, Z, Z, 0.01), np.eye(8), rtol=0, atol=1e-15))
+    True
+    """
+    if Ts == 0.0:
+        return np.eye(8)
+    from scipy.linalg import expm  # deferred: scipy.linalg, for a sampled law only
+
+    L = np.zeros((8, 8))
+    L[0:4, 0:4], L[0:4, 4:8], L[4:8, 4:8] = Acl, -BKf, Am
+    aug = np.zeros((16, 16))
+    aug[0:8, 0:8], aug[0:8, 8:16] = L * Ts, np.eye(8) * Ts
+    return expm(aug)[0:8, 8:16] / Ts
+
+
+def hermite_weights(a: float, Ts: float) -> np.ndarray:
+    """``[w0, Ts v0, w1, Ts v1]``: the filter ``a / (s + a)`` of a cubic Hermite segment.
+
+    Over ``[t_k, t_k + Ts]`` the position is taken as the cubic through ``p_k,
+    p_{k+1}`` with the slopes ``p'_k, p'_{k+1}`` (the measured velocities), ``p(t_k + s
+    Ts) = h00(s) p_k + h10(s) Ts p'_k + h01(s) p_{k+1} + h11(s) Ts p'_{k+1}``. The
+    filter's exact response to it is
+
+    .. math:: p_f(t_{k+1}) = e^{-x} p_f(t_k) + w_0 p_k + T_s v_0 p'_k + w_1 p_{k+1}
+              + T_s v_1 p'_{k+1}, \\qquad x = a T_s,
+
+    each weight ``int_0^1 x e^{-x (1 - s)} h(s) ds`` of its basis polynomial ``h``
+    (Gauss-Legendre with 24 nodes: exact to round-off for a cubic times an exponential
+    of ``x <= 1``). Zeros for ``Ts = 0``.
+
+    Parameters
+    ----------
+    a : float
+        The filter pole ``> 0``.
+    Ts : float
+        The sample time ``>= 0``.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+
+    Examples
+    --------
+    >>> import math
+    >>> w = hermite_weights(20.0, 0.0015)  # a constant position: the filter's ZOH step
+    >>> bool(abs(w[0] + w[2] - (1.0 - math.exp(-20.0 * 0.0015))) < 1e-15)
+    True
+    >>> hermite_weights(20.0, 0.0).tolist()
+    [0.0, 0.0, 0.0, 0.0]
+    """
+    if Ts == 0.0:
+        return np.zeros(4)
+    x = a * Ts
+    nodes, weights = np.polynomial.legendre.leggauss(24)
+    s = 0.5 * (nodes + 1.0)
+    kern = 0.5 * weights * x * np.exp(-x * (1.0 - s))
+    h00, h10 = 2.0 * s**3 - 3.0 * s**2 + 1.0, s**3 - 2.0 * s**2 + s
+    h01, h11 = -2.0 * s**3 + 3.0 * s**2, s**3 - s**2
+    return np.array([kern @ h00, Ts * (kern @ h10), kern @ h01, Ts * (kern @ h11)])
 
 
 @kernel
@@ -677,12 +863,26 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
 def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The composite block's outputs along a run: one row per closed-loop state of ``qs``.
 
-    :func:`composite_output`, flat.
+    :func:`composite_output`, flat. A sampled law (``p[_SAMPLE_TIME] > 0``) reads its
+    rows as :func:`composite_loop_step` does: the filtered state completed at the
+    sample (:func:`composite_flat_sampled_filter`) and the held control
+    (:func:`composite_flat_held_control`), so the outputs at a sample are those of the
+    step (its control is the one the plant is held at).
     """
     ys = zeros(qs.shape[0], 11)
+    sampled = p[_SAMPLE_TIME] != 0.0
+    scratch = zeros(2, qs.shape[1] if sampled else 0)
     for row in range(qs.shape[0]):
         q = qs[row]
+        if sampled:  # a copy of the row with X_f(t_k) in place of W_k
+            at = scratch[0]
+            for j in range(qs.shape[1]):
+                at[j] = q[j]
+            composite_flat_sampled_filter(q, p, at)
+            q = at
         ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)
+        if sampled:
+            ys[row, 0], ys[row, 1] = composite_flat_held_control(q, p, scratch[1])
         gain_estimates(q, p, ys, row, 2, _E, _E_OFFSET)
     return ys
 
@@ -690,27 +890,73 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
 @kernel(error_model="numpy")
 def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np.ndarray,
                         dq: np.ndarray) -> None:
-    """One sample of the sampled composite law, every linear part stepped exactly.
+    """One sample of the sampled composite law: every signal of ``eps`` at ``t_k``.
 
-    The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`), with the
-    sample's measured ``X``, its control ``u`` and the filters' ``X_f`` held over ``Ts``:
+    The law's discrete step (:attr:`gyroctl.compiled.CompiledLaw.step`) at the sample
+    ``t_k``: ``q = [X_k, Xm_k, vec(K_k^T), W_k, v_f, u_f(t_k)]`` with the measured
+    ``X_k``; ``u`` receives the held control, ``dq`` is scratch. No state is added to
+    the continuous law's; in a sampled run its filter rows hold
 
-    * the control and prediction error of the sample (:func:`composite_parts`);
-    * the gain law ``K' = F - gamma M (c + K X_f) X_f^T``, where the gradient part
-      ``F = -G e X^T`` (and the leak) is held as in the other laws' Euler step and the
-      prediction error ``eps = c + K X_f`` is linear in ``K``: ``eps`` then obeys
-      ``eps' = F X_f - gamma |X_f|^2 M eps``, whose exact step over ``Ts``
-      (:func:`decay_integrals` of ``N = gamma |X_f|^2 Ts M`` by ``M``'s
-      eigenvectors) gives ``K(Ts) = K + Ts F - gamma Ts M (phi1(N) eps + Ts phi2(N) F
-      X_f) X_f^T``. Forward Euler (``phi1 = 1``, ``phi2 = 0``) is unstable once
-      ``N > 2``, which the benchmark's design reaches at ``Ts = 0.001``; the exact step
-      is a contraction for every ``Ts``;
-    * the regressor filters ``X_f' = a (X - X_f)``, ``u_f' = a (u - u_f)`` by their
-      exact step (:func:`filter_step`): the matrix exponential of their linear dynamics.
+    * ``xf, yf`` (16, 18): ``W_k = e^{-a Ts} p_f(t_{k-1}) + w0 p_{k-1} + Ts v0
+      p'_{k-1}``, the part of the filtered position ``p_f(t_k)`` known at the previous
+      sample (at ``t = 0``: the initial ``X_f``, so the first filtered position is
+      ``X_f(0) + w1 p_0 + Ts v1 p'_0``, a mismatch that decays as ``e^{-a t}`` like
+      the filters' own);
+    * ``xf_dot, yf_dot`` (17, 19): the filtered velocity ``v_f(t_{k-1})`` of the
+      previous sample, a record only (each sample computes its own from ``W_k``);
+    * ``uxf, uyf`` (20, 21): ``u_f(t_k)``, as in a continuous run.
+
+    *The filters.* The prediction error ``eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T
+    X_f`` vanishes at the true gains only if ``X``, ``X_f`` and ``u_f`` are the plant's
+    and its exact filters' values at one instant. The control is held (zero-order
+    hold), so ``u_f``'s exact step is the ZOH one (:func:`filter_step`),
+    ``u_f(t_{k+1}) = u_k + d (u_f(t_k) - u_k)``, ``d = e^{-a Ts}``. ``X`` is not held:
+    between two samples it is the continuous plant's. Filtering it as if held (the
+    former step) delays ``X_f`` by about ``Ts / 2``, so ``eps`` at the true gains was
+    ``O(Ts)`` (rms 1.2 at ``Ts = 0.0015`` on benchmark-identify), which the prediction
+    term, fast at ``gamma M |X_f|^2 Ts > 2`` per sample, followed sample by sample:
+    the rate estimate's spread was 38 rad/s. The step instead filters the cubic
+    Hermite segment through ``p_k, p_{k+1}`` with the measured velocities as slopes
+    (:func:`hermite_weights`): the velocity is the position's derivative, so the cubic
+    is the position to ``O(Ts^4)`` and no acceleration is needed; the filtered
+    velocity then follows exactly, ``v_f = d p_f / dt = a (p - p_f)``, the filter
+    commuting with the derivative. As ``p_{k+1}`` is read only at the next sample,
+    the state carries ``W_{k+1} = d p_f(t_k) + w0 p_k + Ts v0 p'_k`` and the next sample
+    completes it (:func:`composite_flat_sampled_filter`), ``p_f(t_{k+1}) = W_{k+1} + w1
+    p_{k+1} + Ts v1 p'_{k+1}``. At the true gains ``eps`` is then of the plant's
+    round-off (5.7e-8 rms at ``Ts = 0.0015``).
+
+    *The hold.* The held ``u_k`` acts over ``[t_k, t_k + Ts]``; the continuous law's
+    value at ``t_k`` held that long lags it by ``Ts / 2``, and the gradient term
+    ``-G e X^T`` then settles on gains whose damping entries are off by about ``K Ts /
+    2`` (``K`` the stiffness), a bias the prediction term, correct now, disagrees with.
+    So the step holds the law's mean over the hold instead (to ``O(Ts^2)`` at the true
+    gains): ``u_k = K_k^T Xb + Kf (Xb - Xmb)`` with ``[Xb, Xmb] = H [X_k, Xm_k]`` the
+    states' mean along the design's closed loop (:func:`hold_mean`,
+    :func:`composite_flat_held_control`), and the gradient term is taken with the same
+    mean signals, ``F = -G (Xb - Xmb) Xb^T``.
+
+    *The gain step.* With ``X_f = X_f(t_k)``, the gain law ``K' = F - gamma M (c + K
+    X_f) X_f^T`` with ``F`` (and the leak) held over the step is affine in ``K``, and
+    the prediction error ``eps = c + K X_f`` obeys ``eps' = F X_f - gamma |X_f|^2 M
+    eps``. Its exact step over ``Ts`` (:func:`decay_integrals` of ``N = gamma |X_f|^2
+    Ts M`` by ``M``'s eigenvectors) is
+
+    .. math:: K_{k+1} = K_k + T_s F - \\gamma T_s M \\big(\\phi_1(N) \\varepsilon_k
+              + T_s \\phi_2(N) F X_f\\big) X_f^T .
+
+    Forward Euler (``phi1 = 1``, ``phi2 = 0``) is unstable once ``N > 2``, which the
+    benchmark's design reaches at ``Ts = 0.001``; the exact step is a contraction for
+    every ``Ts``.
+
+    ``H`` and the Hermite weights are the parameter vector's (:func:`sampled_arrays`,
+    from the scenario's sample time, as ``Ts`` given here); ``d`` is ``exp(-a Ts)``.
     """
-    ux, uy, eps0, eps1 = composite_flat_parts(q, p)
+    composite_flat_sampled_filter(q, p, q)  # rows 16-19: X_f(t_k) in place of W_k
+    _, _, eps0, eps1 = composite_flat_parts(q, p)
+    ux, uy = composite_flat_held_control(q, p, dq)  # dq[0:8] = [Xb, Xmb]
     u[0], u[1] = ux, uy
-    composite_flat_gradient(q, p, dq)
+    composite_flat_gradient(dq, p, dq)  # dq[8:16] = F = -G (Xb - Xmb) Xb^T
     gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # dq[8:16] = F, held over the step
     gamma = p[_GAMMA]
     v2 = 0.0
@@ -733,10 +979,11 @@ def composite_loop_step(q: np.ndarray, t: float, p: np.ndarray, Ts: float, u: np
         q[8 + j] = q[8 + j] + Ts * dq[8 + j] - c0 * q[16 + j]
         q[12 + j] = q[12 + j] + Ts * dq[12 + j] - c1 * q[16 + j]
     decay = math.exp(-p[_A] * Ts)
-    for j in range(4):
-        q[16 + j] = filter_step(q[16 + j], q[j], decay)
+    for j in range(0, 4, 2):  # W_{k+1}; rows 17, 19 keep v_f(t_k)
+        q[16 + j] = (decay * q[16 + j] + p[_HERMITE] * q[j]) + p[_HERMITE + 1] * q[j + 1]
     q[20] = filter_step(q[20], ux, decay)
     q[21] = filter_step(q[21], uy, decay)
+
 
 class CompositeController(ExtraSignals, AdaptiveController):
     """Composite (tracking + prediction error) MRAC with filtered regressors, registered.
