@@ -137,14 +137,15 @@ def first_command() -> dict:
     return {"seconds": seconds, "engines": engines, "notes": notes}
 
 
-def _gyroctl(args, tmp, engine=None) -> float:
+def _gyroctl(args, tmp, engine=None, env=None) -> float:
     argv = [sys.executable, "-m", "gyroctl", *args]
     if engine is not None:
         cfg = Path(tmp) / f"{engine}.toml"
         cfg.write_text(f'[simulation]\nengine = "{engine}"\n', encoding="utf-8")
         argv[4:4] = ["--config", str(cfg)]
     t0 = time.perf_counter()
-    subprocess.run(argv, check=True, capture_output=True)
+    subprocess.run(argv, check=True, capture_output=True,
+                   env=None if env is None else {**os.environ, **env})
     return time.perf_counter() - t0
 
 
@@ -174,7 +175,7 @@ def whole_process() -> dict:
             d = Path(tmp) / case
             args = ["simulate", "--preset", "fei2012", *config, "--controller", "sliding",
                     "--t-final", "60", "--no-plots", "--force", "--out", str(d)]
-            _gyroctl(args, tmp)  # the cache is warm after this one
+            _gyroctl(args, tmp, env={"GYROCTL_COMPILE": "wait"})  # the cache warm after it
             seconds = min(_gyroctl(args, tmp) for _ in range(2))
             omega, engine = _summary_omega(d)
             straight = _json_of([sys.executable, "-c", _STRAIGHT.format(
@@ -232,9 +233,12 @@ def monte_carlo() -> dict:
     """``gyroctl monte-carlo --preset fei2012 --runs 32 --workers 2``, the whole command."""
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        # Compilation is reported apart: a first command fills this tree's numba cache.
+        # Compilation is reported apart: a first command fills this tree's numba cache
+        # (GYROCTL_COMPILE=wait: compiled in it, not left to a background compile that
+        # starts as it ends and would still be running, on a CPU, in the next command).
         _gyroctl(["monte-carlo", "--preset", "fei2012", "--runs", "1", "--workers", "1",
-                  "--t-final", "1", "--out", str(Path(tmp) / "warm")], tmp)
+                  "--t-final", "1", "--out", str(Path(tmp) / "warm")], tmp,
+                 env={"GYROCTL_COMPILE": "wait"})
         for label, engine in (("default", None), ("today (fused)", "fused")):
             args = ["monte-carlo", "--preset", "fei2012", "--runs", "32", "--workers", "2",
                     "--out", str(Path(tmp) / label.split()[0])]
