@@ -1,7 +1,7 @@
 .. Written by scripts/make_datasheet_page.py with docs/datasheets.rst; do not
    edit by hand.
 
-.. list-table:: ARW against the thermomechanical floor at 300 K (quick plan)
+.. list-table:: ARW against the thermomechanical floor at 300 K
    :header-rows: 1
 
    * - preset
@@ -12,37 +12,37 @@
      - why none
    * - ``benchmark-identify``
      - adaptive
-     - 0.7285
+     - 0.6839
      - 0.1822
-     - 0.06255
+     - 0.07094
      - \ 
    * - \ 
      - sliding
-     - 0.4778
+     - 0.4784
      - 0.1822
-     - 0.1454
+     - 0.145
      - \ 
    * - \ 
      - composite
-     - n/a
-     - 0.1818
-     - n/a
-     - no -1/2 slope region: fewer than 3 consecutive taus with segment slopes within 0.2 of -1/2
+     - 0.3128
+     - 0.1822
+     - 0.3391
+     - \ 
    * - ``fei2012-identify``
      - adaptive
-     - 11.41
-     - 3.17
-     - 0.07716
+     - 9.637
+     - 3.169
+     - 0.1082
      - \ 
    * - \ 
      - sliding
-     - 8.34
-     - 3.17
-     - 0.1444
+     - 9.977
+     - 3.169
+     - 0.1009
      - \ 
    * - \ 
      - composite
-     - 1862
-     - 3.169
-     - 2.897e-06
+     - 6.046e+04
+     - 3.172
+     - 2.753e-09
      - \
