@@ -14,6 +14,7 @@ import gyroctl
 from gyroctl.bandwidth import sinusoid_response
 from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.errors import ParameterError
+from gyroctl.sensing import MAX_SAMPLES
 from gyroctl.studies.operation import (
     allan_study,
     default_frequencies,
@@ -227,6 +228,25 @@ def test_sample_time_limit_brackets_the_limit():
     d = lim.to_dict()
     assert d["sample_rate_hz"] == pytest.approx(W0 / lim.sample_time)
     assert d["sample_time_us"] == pytest.approx(lim.sample_time * 1e3)
+
+
+def test_sample_time_limit_plans_the_whole_search_before_its_first_run(monkeypatch):
+    # The first runs of the search are short: judged alone they would send the law to
+    # fused for the whole search, its long runs at the finest sample times included
+    # (examples/sample_time_study.py took over 10 min so on an empty numba cache).
+    from gyroctl import warmup
+    from gyroctl.simulation import work_estimate
+    from gyroctl.studies import operation
+
+    seen = []
+    monkeypatch.setattr(operation, "_sampled_verdict", lambda base, law, Ts, tol: (
+        seen.append(dict(warmup._PLANNED)), (True, "stand-in"))[1])
+    s = gyroctl.load_scenario("benchmark-identify").with_overrides(
+        {"simulation": {"t_final": 0.1}})
+    sample_time_limit(s, "composite", refine=0)
+    finest = s.with_overrides({"controller": {"sample_time": 0.1 / MAX_SAMPLES}})
+    assert seen and all(p.get("composite", 0.0) >= work_estimate(finest)[0] for p in seen)
+    assert warmup._PLANNED == {}
 
 
 # ------------------------------------------------------------------------------ CLI

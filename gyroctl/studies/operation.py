@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import _checks
+from .. import _checks, warmup
 from ..allan import (
     MIN_SAMPLES,
     RECORD_DT,
@@ -875,6 +875,11 @@ def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float =
         tried.append((Ts, ok, why))
         return ok
 
-    passed, failed = _halve_then_refine(1.0 / resonance, verdict, refine, smallest)
+    # The search's work, judged up front (gyroctl.warmup.planned): its first runs are
+    # short, and a law sent to ``fused`` by them would stay there for the long runs at
+    # the finest sample times (halving: about twice the finest run's work in all).
+    finest = base.with_overrides({"controller": {"sample_time": smallest}})
+    with warmup.planned({law: 2.0 * work_estimate(finest)[0]}):
+        passed, failed = _halve_then_refine(1.0 / resonance, verdict, refine, smallest)
     return SampleTimeLimit(law, base.name, condition, passed, failed, tuple(tried),
                            base.plant.w0, resonance)
