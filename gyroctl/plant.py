@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -69,10 +69,7 @@ def _check_damping_stiffness(prefix: str, dxx, dyy, dxy, kxx, kyy, kxy, kname) -
         )
 
 
-_P = TypeVar("_P")
-
-
-def _replace(self: _P, **changes: float) -> _P:
+def _replace(self, **changes: float):
     """A copy with some fields changed (validated again).
 
     Parameters

@@ -371,7 +371,7 @@ def _composite_arrays(design: CompositeDesign, context: DesignContext, sigma: fl
 
 
 def sampled_arrays(design: CompositeDesign, context: DesignContext) -> dict:
-    """The sampled step's arrays (:func:`composite_loop_step`), from the scenario's ``Ts``.
+    """The sampled step's arrays (``composite_loop_step``), from the scenario's ``Ts``.
 
     ``sample_time`` (``[controller] sample_time``, 0 for a continuous law), the hold
     mean ``H`` (:func:`hold_mean`, along the design's closed loop ``Acl = Am + B Kf``)
@@ -392,7 +392,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
     ``X`` and ``Xm``; outputs ``ux, uy``, the estimates and ``eps1, eps2``. Its
     functions are the kernels ``composite_update``, ``composite_output`` and
     their Jacobians, run as Python; its sampled step (:attr:`~gyroctl.blocks.Block.step`)
-    is the compiled law's, :func:`composite_loop_step`, run as Python.
+    is the compiled law's, ``composite_loop_step``, run as Python.
 
     Parameters
     ----------
@@ -432,7 +432,7 @@ def composite_block(design: CompositeDesign, context: DesignContext, name: str =
 def _sampled_block_step(c: dict) -> Callable:
     """The block's sampled step (:attr:`~gyroctl.blocks.Block.step`): the compiled law's.
 
-    The Python forms of :func:`composite_loop_signals` and :func:`composite_loop_step`
+    The Python forms of ``composite_loop_signals`` and ``composite_loop_step``
     on the law's parameter vector (behind a zero plant part, which they do not read),
     so the Python sampled loop (engines ``fused``, ``interconnect``) takes the same
     discrete step as the compiled walk.
@@ -475,7 +475,7 @@ def composite_parameters(p: np.ndarray):
     tuple
         ``G, Kf, a, gamma, Bp, Am, M, E, E_offset, leak, k_prior, leaky, deps_dxf_const,
         deps_dX, M_eigenvalues, M_eigenvectors, sample_time, hold_mean, hermite`` (the
-        last five for the sampled step :func:`composite_loop_step`: ``M``'s
+        last five for the sampled step ``composite_loop_step``: ``M``'s
         eigen-decomposition and :func:`sampled_arrays`).
     """
     w = p[PLANT_SIZE:]
@@ -577,7 +577,7 @@ def composite_flat_held_control(q: np.ndarray, p: np.ndarray, at: np.ndarray):
     ``[Xb, Xmb] = H [X_k, Xm_k]`` with ``H = p[_HOLD_MEAN]`` (:func:`hold_mean`): the
     mean over ``[t_k, t_k + Ts]`` of the states along the design's closed loop, so the
     held control is the continuous law's mean over the hold (at the true gains), not
-    its value at ``t_k`` (see :func:`composite_loop_step`).
+    its value at ``t_k`` (see ``composite_loop_step``).
 
     Parameters
     ----------
@@ -607,7 +607,7 @@ def composite_flat_held_control(q: np.ndarray, p: np.ndarray, at: np.ndarray):
 def composite_flat_sampled_filter(q: np.ndarray, p: np.ndarray, out: np.ndarray) -> None:
     """``out[16:20] = X_f(t_k)``: a sampled law's filtered state at its sample.
 
-    A sampled run's state rows ``xf, yf`` hold ``W_k`` (:func:`composite_loop_step`);
+    A sampled run's state rows ``xf, yf`` hold ``W_k`` (``composite_loop_step``);
     the filtered position is completed by the sample's share, ``p_f(t_k) = W_k + w1
     p_k + Ts v1 p'_k`` (``p_k, p'_k`` the measured position and velocity, ``q[0:4]``),
     and the filtered velocity is ``v_f(t_k) = a (p_k - p_f(t_k))``. ``out`` may be
@@ -864,7 +864,7 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The composite block's outputs along a run: one row per closed-loop state of ``qs``.
 
     :func:`composite_output`, flat. A sampled law (``p[_SAMPLE_TIME] > 0``) reads its
-    rows as :func:`composite_loop_step` does: the filtered state completed at the
+    rows as ``composite_loop_step`` does: the filtered state completed at the
     sample (:func:`composite_flat_sampled_filter`) and the held control
     (:func:`composite_flat_held_control`), so the outputs at a sample are those of the
     step (its control is the one the plant is held at).

@@ -9,7 +9,7 @@ __all__ = ["cpu_model"]
 
 
 def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo``), else :func:`platform.processor`.
+    """The CPU's model name (``/proc/cpuinfo``), else ``platform.processor()``.
 
     Returns
     -------
