@@ -43,6 +43,7 @@ import numpy as np
 from . import _checks
 from .errors import ParameterError
 from .information import _psd_weight, _trapezoid_weights, information_sum
+from .sensing import DIGITAL_SAMPLE_TIME
 
 __all__ = [
     "ARW_MIN_TAUS",
@@ -524,7 +525,9 @@ def physical_overrides(scenario, *, temperature: float | None = None,
     T = scenario.disturbance.temperature or DEFAULT_TEMPERATURE
     T = T if temperature is None else _checks.nonnegative("temperature", temperature)
     Ts = scenario.controller.sample_time or DEFAULT_SAMPLE_TIME
-    Ts = Ts if sample_time is None else _checks.positive("sample_time", sample_time)
+    if sample_time is not None:
+        Ts = _checks.finite("sample_time", sample_time)
+        DIGITAL_SAMPLE_TIME.check("sample_time", Ts)
     out = {"disturbance": {"matched_std": 0.0, "unmatched_std": 0.0, "psd": 0.0,
                            "temperature": T},
            "uncertainty": {"enabled": False}, "rate": {"profile": "constant"},

@@ -161,6 +161,15 @@ class SensingSettings:
         return np.array([p, v, p, v])
 
 
+# The largest controller sample time, and why (one sample is one solver segment).
+_SAMPLE_TIME_MAX = 1e7
+_SEGMENTS = "each sample is a solver segment (at most 1e6 per run)"
+#: A digital controller's sample time where one must be given (``gyroctl allan
+#: --sample-time``): ``[controller] sample_time``'s range without its 0.
+DIGITAL_SAMPLE_TIME = Range(0.0, _SAMPLE_TIME_MAX, f"a digital controller's sample time; "
+                            f"{_SEGMENTS}", low_open=True)
+
+
 @dataclass(frozen=True)
 class ControllerSettings:
     """The ``[controller]`` section: when the controller acts.
@@ -174,8 +183,7 @@ class ControllerSettings:
     """
 
     sample_time: float = key(0.0, unit="1/w0", range=Range(
-        0.0, 1e7, "0 for the continuous law; each sample is a solver segment (at most 1e6 "
-        "per run)"))
+        0.0, _SAMPLE_TIME_MAX, f"0 for the continuous law; {_SEGMENTS}"))
 
     def __post_init__(self) -> None:
         _checks.coerce(self, "controller.", {"sample_time": _checks.nonnegative})

@@ -308,6 +308,8 @@ def test_cli_allan_physical_options_name_themselves(capsys, tmp_path, option, va
     assert code == EXIT_USAGE
     assert err.startswith(f"gyroctl: error: {option}: ") and err.count("\n") == 1, err
     assert f" {key}:" not in err and "Traceback" not in err
+    if option == "--sample-time":  # the option has no continuous law: it never offers 0
+        assert "0 for the continuous law" not in err and "0 <= v" not in err
     assert not (tmp_path / "x").exists()
 
 
