@@ -17,7 +17,7 @@ from gyroctl.allan import allan_deviation, rate_to_deg_per_h
 from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.errors import HorizonError, ParameterError
 from gyroctl.rate import model_rate_limit
-from gyroctl.report.datasheet import datasheet_files, write_datasheet
+from gyroctl.report.datasheet import datasheet_files, datasheet_text, write_datasheet
 from gyroctl.report.files import OutputError
 from gyroctl.studies.datasheet import (
     BASELINE,
@@ -272,6 +272,13 @@ def test_files_are_written_all_or_nothing(sheet, tmp_path):
         write_datasheet(out, sheet)
     assert (out / "datasheet.md").stat().st_mtime_ns == before
     write_datasheet(out, sheet, force=True)
+
+
+def test_printed_table_keeps_its_columns(sheet):
+    # Every row, the longest name included, starts its numbers at the same column.
+    lines = datasheet_text(sheet).splitlines()[1:-1]
+    assert len(lines) == len(ROW_KEYS) + 1
+    assert len({len(line) for line in lines}) == 1, lines
 
 
 def test_html_is_self_contained(sheet, tmp_path):

@@ -357,13 +357,14 @@ def datasheet_text(sheet: Datasheet) -> str:
     """
     s = sheet.scenario
     width = max(12, *(len(c) for c in sheet.columns))
+    names = [f"{row.name} ({row.unit})" if row.unit else row.name for row in ROWS]
+    first = max(len(n) for n in names)  # the longest row name sets the first column
     lines = [f"datasheet: {s.name}, {s.disturbance.temperature:g} K, controller sample "
              f"time {s.controller.sample_time:g} ({s.controller.sample_time / s.plant.w0 * 1e6:.3g}"
              f" us){', quick' if sheet.quick else ''}",
-             f"  {'row':<36}" + "".join(f" {c:>{width}}" for c in sheet.columns)]
-    for row in ROWS:
-        name = f"{row.name} ({row.unit})" if row.unit else row.name
-        lines.append(f"  {name:<36}" + "".join(
+             f"  {'row':<{first}}" + "".join(f" {c:>{width}}" for c in sheet.columns)]
+    for row, name in zip(ROWS, names, strict=True):
+        lines.append(f"  {name:<{first}}" + "".join(
             f" {number_text(sheet.values[c][row.key]):>{width}}" for c in sheet.columns))
     lines.append("  (- : does not apply or could not be measured; why: datasheet.md)")
     return "\n".join(lines) + "\n"
