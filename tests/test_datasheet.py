@@ -249,8 +249,36 @@ def test_a_failing_law_is_recorded_row_by_row(tmp_path):
     assert why["range_deg_s"].startswith("tracking fails at every rate tried")
     for key in ("turn_on_time_ms", "bandwidth_hz", "arw_deg_per_sqrt_h"):
         assert "failed" in why[key] and "non-finite" in why[key], key
+        # a law's own non-finite output is its fault, not the sample time's: no search
+        assert "sample time" not in why[key], key
     assert json.loads((tmp_path / "datasheet.json").read_text())["laws"]["faulty"][
         "reasons"] == why
+
+
+def test_a_law_whose_gains_do_not_hold_at_the_sample_time_says_so():
+    # fei2012-identify's composite gains diverge at the datasheet's 1.5 us from
+    # power-on (t = 0.036) in every sampled run (a genuine property of the gains:
+    # tests/test_sampled_composite_independent.py). The rows whose runs diverged say
+    # that the gains do not hold at this sample time, name [controller] sample_time
+    # and where the turn-on run holds (0.973 us, measured); one sentence, the same in
+    # each (gyroctl.studies.operation.sample_time_reason). The bandwidth (continuous
+    # time) is measured.
+    sheet = datasheet(gyroctl.load_scenario("fei2012-identify"), ["composite"], plan=TINY,
+                      workers=1)
+    v, why = sheet.values["composite"], sheet.reasons["composite"]
+    assert v["turn_on_time_ms"] is None and v["range_deg_s"] is None
+    assert v["bandwidth_hz"] is not None
+    sentence = ("the composite law's gains do not hold at the controller's sample time of "
+                "1.5 us (667 kHz, [controller] sample_time = 0.0015): the turn-on run, over "
+                "its first 60 time units, holds at 0.973 us")
+    assert why["turn_on_time_ms"].startswith("the turn-on run failed: simulation of the "
+                                             "composite controller diverged at t = 0.036")
+    for key in ("range_deg_s", "turn_on_time_ms", "peak_control_force_n"):
+        assert "; " + sentence in why[key], key
+    tails = {why[k][why[k].index(sentence):] for k in ("range_deg_s", "turn_on_time_ms",
+                                                        "peak_control_force_n")}
+    assert len(tails) == 1
+    assert "sample time" not in why["scale_factor_error_pct"]  # no runs of its own
 
 
 # ------------------------------------------------------------------ the files

@@ -16,10 +16,13 @@ from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.errors import ParameterError
 from gyroctl.sensing import MAX_SAMPLES
 from gyroctl.studies.operation import (
+    SampleTimeLimit,
     allan_study,
     default_frequencies,
+    holding_sample_time,
     rate_bandwidth,
     sample_time_limit,
+    sample_time_reason,
 )
 
 W0 = 1000.0
@@ -247,6 +250,63 @@ def test_sample_time_limit_plans_the_whole_search_before_its_first_run(monkeypat
     finest = s.with_overrides({"controller": {"sample_time": 0.1 / MAX_SAMPLES}})
     assert seen and all(p.get("composite", 0.0) >= work_estimate(finest)[0] for p in seen)
     assert warmup._PLANNED == {}
+
+
+def _power_on(preset: str, t_final: float):
+    """The datasheet's noise-free power-on at its sample time, 1.5 us (the turn-on run)."""
+    from gyroctl.studies.datasheet import datasheet_conditions, noise_free
+
+    return noise_free(datasheet_conditions(gyroctl.load_scenario(preset))).with_overrides(
+        {"simulation": {"t_final": t_final}})
+
+
+def test_holding_sample_time_finds_where_a_diverged_run_holds():
+    # fei2012-identify's composite gains diverge at 1.5 us from power-on (t = 0.036;
+    # tests/test_sampled_composite_independent.py: a genuine property of the gains).
+    # The search halves to 0.75 us (holds), then bisects: 1.06 us diverges, 0.89 and
+    # 0.97 us hold (measured). The sentence names the sample time, its key and that.
+    run = _power_on("fei2012-identify", 60.0)
+    lim = holding_sample_time(run, "composite", t_final=30.0)
+    assert lim.t_final == 30.0 and lim.condition == "as run"
+    tried = {ts: (ok, why) for ts, ok, why in lim.tried}
+    assert tried[0.00075][0] and tried[lim.sample_time][0]
+    assert not tried[lim.failed_at][0] and "diverged" in tried[lim.failed_at][1]
+    assert 0.00075 <= lim.sample_time < lim.failed_at <= 0.0015
+    assert lim.failed_at / lim.sample_time == pytest.approx(2.0 ** 0.125)
+    assert 0.9e-3 < lim.sample_time < 1.0e-3  # 0.973 us
+    text = sample_time_reason(lim, 0.0015, "the turn-on run")
+    assert text.startswith("the composite law's gains do not hold at the controller's "
+                           "sample time of 1.5 us (667 kHz, [controller] sample_time = 0.0015)")
+    assert f"holds at {lim.sample_time * 1e3:.3g} us" in text
+    assert f"fails at {lim.failed_at * 1e3:.3g} us" in text
+    with pytest.raises(ParameterError) as info:  # a continuous run has no sample time
+        holding_sample_time(run.with_overrides({"controller": {"sample_time": 0.0}}),
+                            "composite")
+    assert info.value.field == "controller.sample_time"
+
+
+def test_sample_time_reason_when_no_sample_time_holds():
+    lim = SampleTimeLimit("faulty", "s", "as run", None, 1e-4,
+                          ((7.5e-4, False, "diverged"), (1e-4, False, "diverged")),
+                          1000.0, 112.1, 100.0)
+    text = sample_time_reason(lim, 0.0015)
+    assert text.startswith("the faulty law's sampled run diverges at the controller's "
+                           "sample time of 1.5 us")
+    assert "down to 0.1 us" in text and "continuous time" in text
+
+
+def test_allan_study_says_at_which_sample_time_a_diverged_law_holds():
+    # fei2012's literal gains (a feedback pole near -6000) leave the bound within 8
+    # samples at 1.5 us; the Allan run's failure says so, with where it holds (0.344 us,
+    # measured; 2/6000 = 0.33 us).
+    from gyroctl.studies.datasheet import datasheet_conditions
+
+    s = datasheet_conditions(gyroctl.load_scenario("fei2012"))
+    study = allan_study(s, ["adaptive"], t_final=30.0, transient=3.0, workers=1)
+    why = study.failures["adaptive"]
+    assert why.startswith("simulation of the adaptive controller diverged at t = ")
+    assert "; the adaptive law's gains do not hold at the controller's sample time of " \
+        "1.5 us" in why and "the Allan run, over its first 30 time units, holds at 0.344 us" in why
 
 
 # ------------------------------------------------------------------------------ CLI

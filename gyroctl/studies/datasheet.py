@@ -30,6 +30,14 @@ The measurements, for each law:
 * **ARW, rate noise density, bias instability**:
   :func:`~gyroctl.studies.operation.allan_study` on the datasheet's conditions.
 
+A run that fails leaves its rows empty with the reason. A law whose sampled turn-on
+run (or Allan run) diverges, its state leaving the divergence bound, is not held at
+the controller's sample time: the reasons of the rows whose runs diverged say so, with
+the sample time, the key ``[controller] sample_time`` and the largest sample time at
+which the same run holds over its first 100 time units
+(:func:`~gyroctl.studies.operation.diverged_at_sample_time`, searched only then, in
+some seconds).
+
 Analysis only: the files are written by :mod:`gyroctl.report.datasheet`.
 """
 
@@ -73,6 +81,7 @@ from .operation import (
     allan_study,
     check_refine,
     default_frequencies,
+    diverged_at_sample_time,
     rate_bandwidth,
 )
 
@@ -522,8 +531,12 @@ def _rate_outcome(task: dict, report=None) -> dict:
     try:
         r = simulate(run, law)
     except (DivergenceError, WorkBudgetError, LawError) as exc:  # recorded, the study goes on
-        return {"rate": task["rate"], "diverged": str(exc),
-                "seconds": time.perf_counter() - start}
+        out = {"rate": task["rate"], "diverged": str(exc),
+               "seconds": time.perf_counter() - start}
+        if task.get("record"):  # the turn-on run: does it hold at a shorter sample time?
+            out["sample_time_reason"] = diverged_at_sample_time(exc, run, law,
+                                                                "the turn-on run")
+        return out
     seconds = time.perf_counter() - start
     est = r.estimates["omega_z"] * w0
     keep = r.t >= t0 - 1e-9
@@ -828,10 +841,14 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
         v, why = values[law], reasons[law]
         rng = ranges[law]
         R = rng["range_rad_s"]
+        on = turn_on[law]
+        # A law whose sampled turn-on run diverged: why, where a row's runs diverged.
+        held = f"; {on['sample_time_reason']}" if on.get("sample_time_reason") else ""
         # Range, scale factor, bias.
         if R is None:
             why["range_deg_s"] = ("tracking fails at every rate tried, down to "
-                                  f"{rate_to_deg_per_s(limit / 2**_MAX_HALVINGS):.4g} deg/s")
+                                  f"{rate_to_deg_per_s(limit / 2**_MAX_HALVINGS):.4g} deg/s"
+                                  + held)
             for k in ("scale_factor_error_pct", "scale_factor_nonlinearity_pct_fs",
                       "bias_deg_h"):
                 why[k] = "no range: no scale-factor runs"
@@ -864,10 +881,9 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
                                        **_scale_rows(rates, bl, R, values[BASELINE],
                                                      reasons[BASELINE])}
         # Turn-on, peak force.
-        on = turn_on[law]
         forces = [o["peak_force"] for o in (*runs[law], on) if not o["diverged"]]
         if on["diverged"]:
-            why["turn_on_time_ms"] = f"the turn-on run failed: {on['diverged']}"
+            why["turn_on_time_ms"] = f"the turn-on run failed: {on['diverged']}{held}"
         elif on["turn_on"] is None:
             why["turn_on_time_ms"] = (
                 f"Omega_hat does not stay within 1 % of its final value before the last 20 % "
@@ -880,7 +896,7 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
         if forces:
             v["peak_control_force_n"] = max(forces)
         else:
-            why["peak_control_force_n"] = "every run failed"
+            why["peak_control_force_n"] = f"every run failed{held}"
         # Bandwidth.
         if law not in bandwidth.bandwidth:
             why["bandwidth_hz"] = f"a bandwidth run failed: {failed['bandwidth'].get(law)}"

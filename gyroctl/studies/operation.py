@@ -11,7 +11,10 @@ computes its overlapping Allan deviation (:func:`gyroctl.allan.allan_deviation`)
 angle random walk and bias instability, in datasheet units.
 
 :func:`sample_time_limit` finds the largest sample time of a sampled-data law
-(:mod:`gyroctl.sampled`) that keeps tracking stable and identifies ``Omega_z``.
+(:mod:`gyroctl.sampled`) that keeps tracking stable and identifies ``Omega_z``;
+:func:`holding_sample_time`, for a run that diverged, the largest below its own at
+which the same run holds, and :func:`sample_time_reason` says so in one sentence
+(:func:`diverged_at_sample_time`: the studies' failed runs).
 
 All run on the ``compiled`` engine by default (``engine=None`` keeps the
 scenario's): their runs are long, thousands of time units.
@@ -52,6 +55,7 @@ from ..errors import (
     DivergenceError,
     HorizonError,
     LawError,
+    NonFiniteSignalError,
     ParameterError,
     WorkBudgetError,
 )
@@ -68,7 +72,8 @@ from .conditions import condition_overrides
 
 __all__ = ["RateBandwidth", "rate_bandwidth", "default_frequencies", "AllanStudy",
            "allan_study", "BANDWIDTH_FRACTIONS", "DEFAULT_ALLAN_T_FINAL", "SampleTimeLimit",
-           "sample_time_limit", "horizon_overrides"]
+           "sample_time_limit", "horizon_overrides", "HOLD_HORIZON", "holding_sample_time",
+           "sample_time_reason", "diverged_at_sample_time"]
 
 #: Default test frequencies as fractions of the drive frequency, the lower reference
 #: frequency ``min(x_frequency, y_frequency) w0 / 2 pi`` (Hz): the estimate follows
@@ -560,7 +565,9 @@ def _allan_task(task: dict, report=None) -> dict:
     try:
         outcome = streamed() if streams(run) else whole()
     except (DivergenceError, LawError) as exc:
-        return {"failure": str(exc), "seconds": time.perf_counter() - start}
+        held = diverged_at_sample_time(exc, run, task["law"], "the Allan run")
+        return {"failure": str(exc) + (f"; {held}" if held else ""),
+                "seconds": time.perf_counter() - start}
     rec, truth, dt = outcome["rec"], outcome["truth"], outcome["dt"]
     seconds = time.perf_counter() - start
     truth_d = {k: float(getattr(truth, k)) for k in ("wx2", "dxx", "wxy", "dxy", "omega_z",
@@ -706,6 +713,8 @@ class SampleTimeLimit:
         The scaling frequency (rad/s): a time unit is ``1 / w0`` s.
     resonance : float
         The plant's lower natural frequency ``sqrt(min(wx2, wy2))`` (non-dimensional).
+    t_final : float or None
+        The horizon of the runs (time units).
     """
 
     controller: str
@@ -716,6 +725,7 @@ class SampleTimeLimit:
     tried: tuple
     w0: float
     resonance: float
+    t_final: float | None = None
 
     @property
     def sample_rate_hz(self) -> float | None:
@@ -743,17 +753,20 @@ class SampleTimeLimit:
                 "sample_rate_hz": self.sample_rate_hz,
                 "resonance_hz": self.resonance * self.w0 / (2.0 * math.pi),
                 "samples_per_resonance_period": self.samples_per_resonance_period,
-                "failed_at": self.failed_at,
+                "failed_at": self.failed_at, "t_final": self.t_final,
                 "tried": [{"sample_time": ts, "passed": ok, "why": why}
                           for ts, ok, why in self.tried]}
 
 
-def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float
-                     ) -> tuple[bool, str]:
+def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float | None,
+                     pickoff: bool = False) -> tuple[bool, str]:
     """Whether ``law`` passes at sample time ``Ts``, and why (one task, in this process:
-    each sample time tried depends on the verdicts before it)."""
-    task = runner.make_task(scenario.with_overrides({"controller": {"sample_time": Ts}}),
-                            law, tolerance=tolerance)
+    each sample time tried depends on the verdicts before it). ``pickoff``: the
+    pick-off noise is sampled at ``Ts`` too."""
+    overrides = {"controller": {"sample_time": Ts}}
+    if pickoff:
+        overrides["sensing"] = {"sample_time": Ts}
+    task = runner.make_task(scenario.with_overrides(overrides), law, tolerance=tolerance)
     (outcome,) = runner.run_tasks(_sampled_task, [task], workers=1)
     if outcome.diverged:
         return False, f"diverged: {outcome.error}"
@@ -763,7 +776,8 @@ def _sampled_verdict(scenario: Scenario, law: str, Ts: float, tolerance: float
 
 
 def _sampled_task(task: dict, report=None) -> tuple[bool, str]:
-    """The verdict of one sampled run: tracking kept and ``Omega_z`` identified."""
+    """The verdict of one sampled run: tracking kept and ``Omega_z`` identified (only
+    the first for ``tolerance = None``: the run holds)."""
 
     tolerance = task["tolerance"]
     try:
@@ -774,6 +788,8 @@ def _sampled_task(task: dict, report=None) -> tuple[bool, str]:
     if not e <= _TRACKING_FRACTION * reference:
         return False, (f"tracking lost: rms error {e:.3g} > {_TRACKING_FRACTION:g} of the "
                        f"reference's rms {reference:.3g}")
+    if tolerance is None:
+        return True, f"holds: rms tracking error {e / reference:.3g} of the reference's rms"
     err = relative_error(float(r.estimates["omega_z"][-1]), float(r.omega_z_true[-1]))
     if err is None or not err <= tolerance:
         return False, f"omega_z error {err:.3g} > {tolerance:g}"
@@ -882,4 +898,156 @@ def sample_time_limit(scenario: Scenario, controller: str, *, tolerance: float =
     with warmup.planned({law: 2.0 * work_estimate(finest)[0]}):
         passed, failed = _halve_then_refine(1.0 / resonance, verdict, refine, smallest)
     return SampleTimeLimit(law, base.name, condition, passed, failed, tuple(tried),
-                           base.plant.w0, resonance)
+                           base.plant.w0, resonance, base.simulation.t_final)
+
+
+#: Horizon (time units) of the runs of :func:`holding_sample_time`: past the start-up
+#: transient of a power-on or a converged start, where a sampled law that does not hold
+#: at its sample time leaves the divergence bound (within tens of samples on the
+#: presets: t = 0.036 for fei2012-identify's composite law at 1.5 us).
+HOLD_HORIZON = 100.0
+
+
+def holding_sample_time(run: Scenario, controller: str, *, t_final: float = HOLD_HORIZON,
+                        refine: int = 3) -> SampleTimeLimit:
+    """The largest sample time below ``run``'s at which the same run holds.
+
+    For a sampled run that diverged: the same scenario (start, rate, noise, gains) over
+    its first ``t_final`` time units, with ``[controller] sample_time`` (and a pick-off
+    noise sampled at the controller's rate, at it) halved from the run's own until the
+    run holds (it completes and keeps tracking: RMS tracking error over the last 10 %
+    at most 0.1 of the reference's, as in :func:`sample_time_limit`), then bisected
+    geometrically ``refine`` times between the last failure and the first pass. Only
+    runs that hold go the whole horizon: the search costs some seconds.
+
+    Parameters
+    ----------
+    run : Scenario
+        The run that diverged, with ``[controller] sample_time > 0``.
+    controller : str
+        A registered law.
+    t_final : float
+        Horizon of the runs (time units; at most the run's own).
+    refine : int
+        Bisection steps after the first pass.
+
+    Returns
+    -------
+    SampleTimeLimit
+        ``sample_time`` None if no sample time down to ``t_final /``
+        :data:`~gyroctl.sensing.MAX_SAMPLES` holds; ``condition`` is ``"as run"``.
+
+    Raises
+    ------
+    ParameterError
+        For a continuous-time run (``sample_time = 0``) or a bad horizon.
+    """
+    _checks.instance("run", run, Scenario)
+    law = get_controller(controller, "controller").name
+    refine = check_refine(refine)
+    Ts = run.controller.sample_time
+    if not Ts > 0.0:
+        raise ParameterError("controller.sample_time", "is 0: a continuous-time run has no "
+                             "sample time to shorten")
+    T = min(_checks.horizon("t_final", t_final), run.simulation.t_final)
+    base = run.with_overrides({"simulation": {
+        "t_final": T, "n_points": max(2, round(T / _ALLAN_DT) + 1),
+        "max_evaluations": _budget(run, T)}})
+    pickoff = run.sensing.active and run.sensing.sample_time == Ts
+    nd = base.plant.nondimensional()
+    smallest = T / MAX_SAMPLES
+    tried: list[tuple[float, bool, str]] = []
+
+    def verdict(value: float) -> bool:
+        ok, why = _sampled_verdict(base, law, value, None, pickoff)
+        tried.append((value, ok, why))
+        return ok
+
+    finest = base.with_overrides({"controller": {"sample_time": max(smallest, Ts / 2.0)}})
+    with warmup.planned({law: 2.0 * work_estimate(finest)[0]}):
+        passed, failed = _halve_then_refine(Ts / 2.0, verdict, refine, smallest, failed=Ts)
+    return SampleTimeLimit(law, base.name, "as run", passed, failed, tuple(tried),
+                           base.plant.w0, math.sqrt(min(nd.wx2, nd.wy2)), T)
+
+
+def sample_time_reason(limit: SampleTimeLimit, sample_time: float, run: str = "the run"
+                       ) -> str:
+    """The sentence that says a law's gains do not hold at a controller's sample time.
+
+    The one wording of it (the datasheet's rows, ``gyroctl allan``): the sample time in
+    microseconds and kHz, the key that sets it, and what :func:`holding_sample_time`
+    found below it.
+
+    Parameters
+    ----------
+    limit : SampleTimeLimit
+        From :func:`holding_sample_time` on the run that diverged.
+    sample_time : float
+        The run's ``[controller] sample_time`` (time units).
+    run : str
+        What the run is called where the sentence is read (``"the turn-on run"``).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> lim = SampleTimeLimit("composite", "s", "as run", 0.00097, 0.00106, (), 1000.0,
+    ...                       112.1, 100.0)
+    >>> print(sample_time_reason(lim, 0.0015, "the turn-on run"))  # doctest: +NORMALIZE_WHITESPACE
+    the composite law's gains do not hold at the controller's sample time of 1.5 us
+    (667 kHz, [controller] sample_time = 0.0015): the turn-on run, over its first 100
+    time units, holds at 0.97 us (0.00097) and fails at 1.06 us; set [controller]
+    sample_time with a margin below 0.00097, or design gains that hold at 1.5 us
+    """
+    w0 = limit.w0
+
+    def us(ts: float) -> str:
+        return f"{ts / w0 * 1e6:.3g} us"
+
+    at = (f"the controller's sample time of {us(sample_time)} ({w0 / sample_time / 1e3:.3g} "
+          f"kHz, [controller] sample_time = {sample_time:g})")
+    over = f"over its first {limit.t_final:g} time units" if limit.t_final else "shortened"
+    if limit.sample_time is None:
+        lowest = min((ts for ts, _, _ in limit.tried), default=sample_time)
+        return (f"the {limit.controller} law's sampled run diverges at {at}, and {run}, "
+                f"{over}, fails at every shorter sample time tried, down to {us(lowest)}: "
+                "its gains may not hold in continuous time either")
+    return (f"the {limit.controller} law's gains do not hold at {at}: {run}, {over}, holds "
+            f"at {us(limit.sample_time)} ({limit.sample_time:.3g}) and fails at "
+            f"{us(limit.failed_at)}; set [controller] sample_time with a margin below "
+            f"{limit.sample_time:.3g}, or design gains that hold at {us(sample_time)}")
+
+
+def diverged_at_sample_time(exc: BaseException, run: Scenario, controller: str,
+                            name: str = "the run") -> str | None:
+    """Why a run that raised ``exc`` diverged, if it is the sample time: the sentence.
+
+    For a sampled run (``[controller] sample_time > 0``) whose state left the
+    divergence bound (a :class:`~gyroctl.errors.DivergenceError`, not a law's own
+    non-finite output, :class:`~gyroctl.errors.NonFiniteSignalError`):
+    :func:`sample_time_reason` of :func:`holding_sample_time` on ``run`` (some seconds
+    of runs, only then); else ``None``. The studies' one decision of when to say it
+    (the datasheet's turn-on run, every Allan run).
+
+    Parameters
+    ----------
+    exc : BaseException
+        What the run raised.
+    run : Scenario
+        The run's scenario.
+    controller : str
+        Its law.
+    name : str
+        What the run is called where the sentence is read.
+
+    Returns
+    -------
+    str or None
+    """
+    if not isinstance(exc, DivergenceError) or isinstance(exc, NonFiniteSignalError) \
+            or not run.controller.sampled:
+        return None
+    return sample_time_reason(holding_sample_time(run, controller),
+                              run.controller.sample_time, name)
