@@ -7,8 +7,9 @@ Usage (from the repository root)::
 
 runs :func:`gyroctl.studies.datasheet.datasheet` (every registered law and the
 least-squares baseline, under the datasheet's conditions) on each ``-identify``
-preset, the same function and the same numbers as ``gyroctl datasheet --preset P
-[--quick] --out D``, and writes
+preset, and on the cases of :data:`EXTRA_CASES` (a preset with a configuration file
+of ``examples/``; ``--no-extra`` leaves them out), the same function and the same
+numbers as ``gyroctl datasheet --preset P [--config F] [--quick] --out D``, and writes
 
 * ``docs/datasheets.rst``: per preset, the conditions, the specification table (a
   ``-`` cell with the reason in a numbered note), the floors of the seven parameters,
@@ -16,8 +17,9 @@ preset, the same function and the same numbers as ``gyroctl datasheet --preset P
   plan (quick or full, and its horizons) and the machine it ran on with its load;
 * ``docs/datasheets_summary.inc``: the ARW, its floor and the efficiency of every law
   of every preset in one table (``docs/tutorials/datasheet.rst`` includes it);
-* ``docs/_static/datasheets/<preset>_datasheet.json`` and
-  ``<preset>_datasheet_{allan,bode,scale_factor}.png``: the files
+* ``docs/_static/datasheets/<case>_datasheet.json`` and
+  ``<case>_datasheet_{allan,bode,scale_factor}.png`` (``<case>``: the preset, or
+  ``<preset>+<configuration's stem>``): the files
   :func:`gyroctl.report.datasheet.write_datasheet` writes (those of ``gyroctl
   datasheet``), the JSON linked from the page and the figures shown on it.
 
@@ -54,6 +56,11 @@ PAGE = "datasheets.rst"
 SUMMARY = "datasheets_summary.inc"
 STATIC = "_static/datasheets"
 DEFAULT_PRESETS = ("benchmark-identify", "fei2012-identify")
+#: Sections beyond the presets' own: (preset, configuration file from the repository
+#: root, what it changes). fei2012-identify's composite gains do not hold at the
+#: default 1.5 us from power-on; at 0.5 us every law holds.
+EXTRA_CASES = (("fei2012-identify", "examples/controller_0p5us.toml",
+                "with a 2 MHz controller (0.5 us), at which every law holds"),)
 
 #: The figures by the file name :func:`write_datasheet` gives them: caption, alt text.
 FIGURE_WORDS = {
@@ -79,8 +86,15 @@ FIGURE_WORDS = {
 _number = number_text
 
 
-def _command(preset: str, quick: bool) -> str:
-    return f"gyroctl datasheet --preset {preset}{' --quick' if quick else ''} --out sheet"
+def _command(preset: str, quick: bool, config: str | None = None) -> str:
+    return (f"gyroctl datasheet --preset {preset}"
+            f"{f' --config {config}' if config else ''}{' --quick' if quick else ''} "
+            "--out sheet")
+
+
+def _key(preset: str, config: str | None) -> str:
+    """A case's name in the page's file names: the preset, with its configuration's."""
+    return preset if config is None else f"{preset}+{Path(config).stem}"
 
 
 def _specifications(sheet) -> list[str]:
@@ -166,30 +180,38 @@ def _range_lines(sheet) -> list[str]:
 def _summary(sheets: dict, quick: bool) -> list[str]:
     """ARW, floor and efficiency per preset and law, with the page's provenance."""
     rows = []
-    for preset, sheet in sheets.items():
+    for case, sheet in sheets.items():
         for i, law in enumerate(sheet.laws):
             v, why = sheet.values[law], sheet.reasons[law]
-            rows.append([f"``{preset}``" if i == 0 else "", law,
+            rows.append([f"``{case}``" if i == 0 else "", law,
                          *(_number(v[k]) if v[k] is not None else "n/a" for k in
                            ("arw_deg_per_sqrt_h", "arw_floor_deg_per_sqrt_h",
                             "arw_efficiency")),
-                         "" if v["arw_efficiency"] is not None else
+                         sheet.caveats[law].get("arw_efficiency", "")
+                         if v["arw_efficiency"] is not None else
                          why.get("arw_deg_per_sqrt_h") or why.get("arw_efficiency", "")])
     lines = [".. Written by scripts/make_datasheet_page.py with docs/datasheets.rst; do not",
              "   edit by hand.", ""]
     lines += rst_list_table(
-        ["preset", "law", "ARW (deg/√h)", "floor (deg/√h)", "efficiency", "why none"],
+        ["preset (+ configuration)", "law", "ARW (deg/√h)", "floor (deg/√h)", "efficiency",
+         "why none, or its caveat"],
         rows, title="ARW against the thermomechanical floor at 300 K"
         + (" (quick plan)" if quick else ""))
     return lines
 
 
-def _section(preset: str, sheet, wall: float) -> list[str]:
-    title = f"``{preset}``"
+def _section(preset: str, sheet, wall: float, config: str | None = None,
+             what: str = "") -> list[str]:
+    key = _key(preset, config)
+    title = f"``{preset}``" + (f" {what}" if what else "")
     lines = [title, "-" * len(title), "",
-             f"{gyroctl.PRESETS[preset]}. Measured by ``{_command(preset, sheet.quick)}`` "
-             f"in {wall:.1f} s (:download:`datasheet.json <{STATIC}/{preset}_datasheet.json>`).",
-             "", "Conditions:", ""]
+             f"{gyroctl.PRESETS[preset]}. Measured by "
+             f"``{_command(preset, sheet.quick, config)}`` in {wall:.1f} s "
+             f"(:download:`datasheet.json <{STATIC}/{key}_datasheet.json>`).", ""]
+    if config is not None:
+        text = (ROOT / config).read_text(encoding="utf-8").rstrip().splitlines()
+        lines += [f"``{config}``::", "", *(f"    {t}".rstrip() for t in text), ""]
+    lines += ["Conditions:", ""]
     lines += _conditions(sheet) + [""]
     lines += _specifications(sheet)
     noise = []
@@ -204,8 +226,9 @@ def _section(preset: str, sheet, wall: float) -> list[str]:
     lines += _floors(sheet)
     lines += ["The range search:", ""] + _range_lines(sheet) + [""]
     for name, (caption, alt) in FIGURE_WORDS.items():
-        lines += [f".. figure:: {STATIC}/{preset}_{name}", f"   :alt: {alt}",
-                  "   :width: 100%", "", f"   ``{preset}``: {caption}", ""]
+        lines += [f".. figure:: {STATIC}/{key}_{name}", f"   :alt: {alt}",
+                  "   :width: 100%", "", f"   ``{preset}``{f' {what}' if what else ''}: "
+                  f"{caption}", ""]
     return lines
 
 
@@ -217,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=None,
                    help="worker processes (default: one per CPU, as gyroctl datasheet)")
     p.add_argument("--docs", type=Path, default=ROOT / "docs")
+    p.add_argument("--no-extra", dest="extra", action="store_false",
+                   help="the presets only, without EXTRA_CASES (their configurations)")
     args = p.parse_args(argv)
     if set(FIGURE_WORDS) != set(FIGURES):
         p.error(f"the figures {FIGURES} of write_datasheet need captions in FIGURE_WORDS")
@@ -224,6 +249,10 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [x for x in presets if x not in gyroctl.PRESETS]
     if unknown:
         p.error(f"unknown presets {unknown}; available: {', '.join(gyroctl.PRESETS)}")
+    # The presets, then (by default) the extra cases of those presets.
+    cases = [(x, None, "") for x in presets]
+    if args.extra:
+        cases += [c for c in EXTRA_CASES if c[0] in presets]
 
     import numpy
 
@@ -233,18 +262,20 @@ def main(argv: list[str] | None = None) -> int:
     sections: list[str] = []
     walls: dict[str, float] = {}
     sheets: dict = {}
-    for preset in presets:
+    for preset, config, what in cases:
+        key = _key(preset, config)
         t0 = time.perf_counter()
-        sheet = datasheet(load_scenario(preset), quick=args.quick, workers=args.workers)
-        walls[preset] = wall = time.perf_counter() - t0
-        sheets[preset] = sheet
+        sheet = datasheet(load_scenario(preset, None if config is None else ROOT / config),
+                          quick=args.quick, workers=args.workers)
+        walls[key] = wall = time.perf_counter() - t0
+        sheets[key] = sheet
         with tempfile.TemporaryDirectory() as tmp:  # the files gyroctl datasheet writes
-            write_datasheet(tmp, sheet, command=_command(preset, args.quick))
+            write_datasheet(tmp, sheet, command=_command(preset, args.quick, config))
             for name in ("datasheet.json", *FIGURE_WORDS):
-                rendered.append((args.docs / STATIC / f"{preset}_{name}",
+                rendered.append((args.docs / STATIC / f"{key}_{name}",
                                  (Path(tmp) / name).read_bytes()))
-        sections += _section(preset, sheet, wall)
-        print(f"{preset}: {wall:.1f} s", file=sys.stderr)
+        sections += _section(preset, sheet, wall, config, what)
+        print(f"{key}: {wall:.1f} s", file=sys.stderr)
     load_after = os.getloadavg()
 
     plan = "quick" if args.quick else "full"
@@ -262,7 +293,10 @@ def main(argv: list[str] | None = None) -> int:
         "The datasheet of each ``-identify`` preset, every registered law in a column and",
         "the least-squares baseline where a row applies, as ``gyroctl datasheet`` measures",
         "it (:ref:`cli-datasheet` gives each row's definition and measurement;",
-        ":doc:`tutorials/datasheet` how to read it). Regenerated with::",
+        ":doc:`tutorials/datasheet` how to read it), and of the cases below them: a",
+        "preset with a configuration file of ``examples/`` (at the datasheet's 1.5 µs",
+        "controller, fei2012-identify's composite gains diverge from power-on; with a",
+        "0.5 µs controller every law holds). Regenerated with::",
         "",
         f"    {command}",
         "",

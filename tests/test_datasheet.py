@@ -17,13 +17,20 @@ from gyroctl.allan import allan_deviation, rate_to_deg_per_h
 from gyroctl.cli import EXIT_OK, EXIT_USAGE, main
 from gyroctl.errors import HorizonError, ParameterError
 from gyroctl.rate import model_rate_limit
-from gyroctl.report.datasheet import datasheet_files, datasheet_text, write_datasheet
+from gyroctl.report.datasheet import (
+    datasheet_files,
+    datasheet_text,
+    specification_table,
+    write_datasheet,
+)
 from gyroctl.report.files import OutputError
 from gyroctl.studies.datasheet import (
+    ALLAN_ROWS,
     BASELINE,
     DATASHEET_SAMPLE_TIME,
     QUICK_PLAN,
     ROW_KEYS,
+    ROWS,
     DatasheetPlan,
     _allan_rows,
     bandwidth_conditions,
@@ -163,9 +170,11 @@ def test_json_has_the_shape_of_the_issue(sheet):
     assert list(data) == ["conditions", "laws"]
     assert list(data["laws"]) == ["adaptive", BASELINE]
     for column, rows in data["laws"].items():
-        assert list(rows) == [*ROW_KEYS, "reasons"], column
+        assert list(rows) == [*ROW_KEYS, "reasons", "caveats"], column
         for key in ROW_KEYS:  # every null has its reason, every value none
             assert (rows[key] is None) == (key in rows["reasons"]), (column, key)
+            assert rows[key] is not None or key not in rows["caveats"], (column, key)
+        assert rows["caveats"] == {}, column  # a law that holds at its sample time
     json.dumps(data, allow_nan=False)  # strict JSON
     c = data["conditions"]
     assert c["temperature_k"] == 300.0 and c["paper_disturbance"] is False
@@ -279,6 +288,19 @@ def test_a_law_whose_gains_do_not_hold_at_the_sample_time_says_so():
                                                         "peak_control_force_n")}
     assert len(tails) == 1
     assert "sample time" not in why["scale_factor_error_pct"]  # no runs of its own
+    # The Allan run starts on the reference with K(0) = K* and holds: its rows carry
+    # numbers, each with the caveat that from power-on the gains do not hold.
+    caveats = sheet.caveats["composite"]
+    measured = [k for k in ALLAN_ROWS if v[k] is not None]
+    assert measured and sorted(caveats) == sorted(measured)
+    assert all(c.endswith(sentence + why["turn_on_time_ms"].split(sentence)[1])
+               for c in caveats.values())
+    header, rows, notes = specification_table(sheet)
+    row = rows[ROW_KEYS.index(measured[0])]
+    assert row[0] == ROWS[ROW_KEYS.index(measured[0])].name
+    k = int(row[2].split("[")[1].rstrip("]"))
+    assert notes[k - 1] == caveats[measured[0]]
+    assert "(* : measured with a caveat" in datasheet_text(sheet)
 
 
 # ------------------------------------------------------------------ the files
@@ -288,7 +310,7 @@ def test_files_are_written_all_or_nothing(sheet, tmp_path):
     written = write_datasheet(out, sheet, command="gyroctl datasheet --out d")
     assert sorted(written) == sorted(datasheet_files(out))
     data = json.loads((out / "datasheet.json").read_text())
-    assert list(data["laws"]["adaptive"])[:-1] == list(ROW_KEYS)
+    assert list(data["laws"]["adaptive"])[:-2] == list(ROW_KEYS)
     md = (out / "datasheet.md").read_text()
     for name in ("datasheet_allan.png", "datasheet_bode.png", "datasheet_scale_factor.png"):
         assert f"]({name})" in md
@@ -304,8 +326,7 @@ def test_files_are_written_all_or_nothing(sheet, tmp_path):
 
 def test_printed_table_keeps_its_columns(sheet):
     # Every row, the longest name included, starts its numbers at the same column.
-    lines = datasheet_text(sheet).splitlines()[1:-1]
-    assert len(lines) == len(ROW_KEYS) + 1
+    lines = datasheet_text(sheet).splitlines()[1:len(ROW_KEYS) + 2]
     assert len({len(line) for line in lines}) == 1, lines
 
 

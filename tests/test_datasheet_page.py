@@ -100,4 +100,39 @@ def test_committed_page_covers_both_identify_presets_and_every_law():
             assert law in data["laws"], (preset, law)
         for name in script.FIGURE_WORDS:
             assert (static / f"{preset}_{name}").exists()
+    for preset, config, _ in script.EXTRA_CASES:  # a preset with a configuration
+        key = script._key(preset, config)
+        assert (ROOT / config).exists() and f"--config {config}" in page
+        data = json.loads((static / f"{key}_datasheet.json").read_text())
+        assert set(gyroctl.controller_names()) <= set(data["laws"]), key
+        for name in script.FIGURE_WORDS:
+            assert (static / f"{key}_{name}").exists()
     assert (ROOT / "docs" / "datasheets_summary.inc").exists()
+
+
+def test_script_measures_the_extra_cases_with_their_configuration(tmp_path, monkeypatch):
+    # fei2012-identify at 0.5 us (examples/controller_0p5us.toml): its own section, its
+    # own files, the configuration shown and applied to the measured scenario.
+    script = _script()
+    seen = []
+
+    def tiny(scenario, *, quick, workers):
+        seen.append(scenario.controller.sample_time)
+        return datasheet(scenario, ["adaptive"], plan=TINY, workers=1)
+
+    monkeypatch.setattr(script, "datasheet", tiny)
+    assert script.main(["--presets", "fei2012-identify", "--quick",
+                        "--docs", str(tmp_path)]) == 0
+    assert seen == [0.0, 0.0005]  # the preset's default (the datasheet's), then 0.5 us
+    page = (tmp_path / "datasheets.rst").read_text(encoding="utf-8")
+    assert _problems(page) == []
+    assert "``examples/controller_0p5us.toml``::\n\n    # A 2 MHz" in page
+    assert "    sample_time = 0.0005\n" in page
+    assert ("gyroctl datasheet --preset fei2012-identify --config "
+            "examples/controller_0p5us.toml --out sheet") in page  # TINY: not --quick
+    static = tmp_path / "_static" / "datasheets"
+    for key in ("fei2012-identify", "fei2012-identify+controller_0p5us"):
+        assert (static / f"{key}_datasheet.json").exists(), key
+    assert script.main(["--presets", "fei2012-identify", "--quick", "--no-extra",
+                        "--docs", str(tmp_path / "only")]) == 0
+    assert seen[2:] == [0.0]

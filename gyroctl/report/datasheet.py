@@ -219,7 +219,8 @@ def specification_table(sheet: Datasheet, missing: str = "-", no_unit: str = ""
         From :func:`gyroctl.studies.datasheet.datasheet`.
     missing : str
         A cell without a value: ``"<missing> [k]"``, ``k`` the number of its note
-        (the reason), counted from 1, one note per distinct reason.
+        (the reason), counted from 1, one note per distinct reason or caveat. A value
+        with a caveat (:attr:`Datasheet.caveats`) reads ``"<value> [k]"``.
     no_unit : str
         The unit cell of a row without a unit.
 
@@ -230,21 +231,26 @@ def specification_table(sheet: Datasheet, missing: str = "-", no_unit: str = ""
     rows : list of list of str
         Values by :func:`number_text`.
     notes : list of str
-        The reasons, in the order of their numbers.
+        The reasons and caveats, in the order of their numbers.
     """
     notes: list[str] = []
     seen: dict[str, int] = {}
+
+    def mark(note: str) -> str:
+        if note not in seen:
+            notes.append(note)
+            seen[note] = len(notes)
+        return f"[{seen[note]}]"
+
     rows = []
     for row in ROWS:
         cells = [row.name, row.unit or no_unit]
         for c in sheet.columns:
             v = sheet.values[c][row.key]
             if v is None:
-                reason = sheet.reasons[c][row.key]
-                if reason not in seen:
-                    notes.append(reason)
-                    seen[reason] = len(notes)
-                cells.append(f"{missing} [{seen[reason]}]")
+                cells.append(f"{missing} {mark(sheet.reasons[c][row.key])}")
+            elif row.key in sheet.caveats[c]:
+                cells.append(f"{number_text(v)} {mark(sheet.caveats[c][row.key])}")
             else:
                 cells.append(number_text(v))
         rows.append(cells)
@@ -352,8 +358,9 @@ def datasheet_text(sheet: Datasheet) -> str:
     Returns
     -------
     str
-        A header, the rows (``-`` where a row does not apply: the reasons are in the
-        files) and the conditions in one line.
+        A header, the rows (``-`` where a row does not apply, ``*`` after a value
+        with a caveat: the reasons and caveats are in the files) and the conditions in
+        one line.
     """
     s = sheet.scenario
     width = max(12, *(len(c) for c in sheet.columns))
@@ -363,10 +370,16 @@ def datasheet_text(sheet: Datasheet) -> str:
              f"time {s.controller.sample_time:g} ({s.controller.sample_time / s.plant.w0 * 1e6:.3g}"
              f" us){', quick' if sheet.quick else ''}",
              f"  {'row':<{first}}" + "".join(f" {c:>{width}}" for c in sheet.columns)]
+
+    def cell(c: str, key: str) -> str:
+        return number_text(sheet.values[c][key]) + ("*" if key in sheet.caveats[c] else "")
+
     for row, name in zip(ROWS, names, strict=True):
-        lines.append(f"  {name:<{first}}" + "".join(
-            f" {number_text(sheet.values[c][row.key]):>{width}}" for c in sheet.columns))
+        lines.append(f"  {name:<{first}}"
+                     + "".join(f" {cell(c, row.key):>{width}}" for c in sheet.columns))
     lines.append("  (- : does not apply or could not be measured; why: datasheet.md)")
+    if any(sheet.caveats[c] for c in sheet.columns):
+        lines.append("  (* : measured with a caveat, given in datasheet.md)")
     return "\n".join(lines) + "\n"
 
 

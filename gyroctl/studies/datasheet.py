@@ -171,6 +171,10 @@ ROWS: tuple[Row, ...] = (
 #: The keys of :data:`ROWS`, in order: every law's entry of ``datasheet.json``.
 ROW_KEYS = tuple(r.key for r in ROWS)
 
+#: The rows measured on the Allan run.
+ALLAN_ROWS = ("arw_deg_per_sqrt_h", "arw_floor_deg_per_sqrt_h", "arw_efficiency",
+              "bias_instability_deg_h", "rate_noise_density_deg_s_per_sqrt_hz")
+
 #: The baseline's column (a name no law may take: the registry reserves it).
 BASELINE = "least_squares"
 
@@ -392,6 +396,10 @@ class Datasheet:
         Per column (a law or :data:`BASELINE`): each row of :data:`ROW_KEYS`.
     reasons : dict of str to dict of str to str
         Per column: why a row is ``None`` (rows with a value have no entry).
+    caveats : dict of str to dict of str to str
+        Per column: what qualifies a row's value (rows without a value have no entry):
+        a law whose gains diverge from power-on at the sample time gets its Allan rows
+        from a run that starts on the reference with ``K(0) = K*``.
     model_limit_rad_s : float
         The model's rate limit (:func:`gyroctl.rate.model_rate_limit`), rad/s.
     ranges : dict of str to dict
@@ -424,6 +432,7 @@ class Datasheet:
     plan: DatasheetPlan
     values: dict[str, dict[str, float | None]]
     reasons: dict[str, dict[str, str]]
+    caveats: dict[str, dict[str, str]]
     model_limit_rad_s: float
     ranges: dict[str, dict]
     scale_factor: dict[str, dict]
@@ -502,18 +511,21 @@ class Datasheet:
         }
 
     def to_dict(self) -> dict:
-        """``{"conditions": {...}, "laws": {column: {row: value, ..., "reasons": {...}}}}``.
+        """``{"conditions": {...}, "laws": {column: {row: value, ..., "reasons": {...},
+        "caveats": {...}}}}``.
 
         Every column (each law, then :data:`BASELINE`) has every key of
-        :data:`ROW_KEYS`, ``None`` where the row does not apply, and ``"reasons"``:
-        why, for each ``None``.
+        :data:`ROW_KEYS`, ``None`` where the row does not apply, ``"reasons"``: why,
+        for each ``None``, and ``"caveats"``: what qualifies a value, where something
+        does (usually empty).
 
         Returns
         -------
         dict
         """
         laws = {c: {**{k: self.values[c][k] for k in ROW_KEYS},
-                    "reasons": dict(self.reasons[c])} for c in self.columns}
+                    "reasons": dict(self.reasons[c]), "caveats": dict(self.caveats[c])}
+                for c in self.columns}
         return {"conditions": self.conditions(), "laws": laws}
 
 
@@ -834,6 +846,7 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
     w0 = conditions.plant.w0
     values = {c: dict.fromkeys(ROW_KEYS) for c in (*laws, BASELINE)}
     reasons: dict[str, dict[str, str]] = {c: {} for c in (*laws, BASELINE)}
+    caveats: dict[str, dict[str, str]] = {c: {} for c in (*laws, BASELINE)}
     scale: dict[str, dict] = {}
     baseline_law = None
     flicker = flicker_source(conditions)
@@ -906,6 +919,13 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
             v["bandwidth_hz"] = bandwidth.bandwidth[law].hz
         # The Allan rows.
         _allan_rows(allan, law, failed["allan"].get(law), flicker, v, why)
+        if on.get("sample_time_reason"):  # they held only from the Allan run's start
+            for k in ALLAN_ROWS:
+                if v[k] is not None:
+                    caveats[law][k] = ("measured by the Allan run, which starts on the "
+                                       "reference with the true gains (K(0) = K*) and "
+                                       "holds; from power-on, "
+                                       f"{on['sample_time_reason']}")
     _baseline_reasons(values[BASELINE], reasons[BASELINE], baseline_law)
     for c in values:  # every None has its reason, every value none
         for k in ROW_KEYS:
@@ -913,7 +933,8 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
                 reasons[c].setdefault(k, "not measured")
             else:
                 reasons[c].pop(k, None)
-    return {"values": values, "reasons": reasons, "ranges": ranges, "scale_factor": scale,
+    return {"values": values, "reasons": reasons, "caveats": caveats, "ranges": ranges,
+            "scale_factor": scale,
             "turn_on": {law: {k: turn_on[law].get(k) for k in
                               ("t", "trace", "final", "turn_on", "peak_force", "diverged")}
                         for law in laws},
@@ -922,10 +943,8 @@ def _assemble(conditions: Scenario, laws: list[str], plan: DatasheetPlan, limit:
 
 def _allan_rows(allan: AllanStudy, law: str, diverged: str | None, flicker: bool,
                 v: dict, why: dict) -> None:
-    keys = ("arw_deg_per_sqrt_h", "arw_floor_deg_per_sqrt_h", "arw_efficiency",
-            "bias_instability_deg_h", "rate_noise_density_deg_s_per_sqrt_hz")
     if law not in allan.results:
-        for k in keys:
+        for k in ALLAN_ROWS:
             why[k] = f"the Allan run failed: {diverged}"
         return
     r = allan.results[law]
@@ -954,8 +973,7 @@ def _baseline_reasons(v: dict, why: dict, law: str | None) -> None:
     why["range_deg_s"] = ("the baseline does not close the loop: no range of its own "
                           f"(fitted on the {law or 'no'} law's runs, within its range)")
     why["bandwidth_hz"] = f"{batch}: no frequency response"
-    for k in ("arw_deg_per_sqrt_h", "arw_floor_deg_per_sqrt_h", "arw_efficiency",
-              "bias_instability_deg_h", "rate_noise_density_deg_s_per_sqrt_hz"):
+    for k in ALLAN_ROWS:
         why[k] = f"{batch}: no Allan deviation"
     why["turn_on_time_ms"] = f"{batch}: no turn-on transient"
     why["peak_control_force_n"] = "the baseline applies no force"
