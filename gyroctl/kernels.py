@@ -161,10 +161,11 @@ class _Kernel:
     """A kernel whose numba dispatcher is made at its first compiled use.
 
     Calling it, or asking for a dispatcher's attribute (``overloads``, ``compile``),
-    imports numba and replaces every kernel, in the module namespaces where the
-    kernels are defined, by its dispatcher (:func:`_materialize`): numba then finds
-    dispatchers where a kernel calls another. ``.python`` is the Python form,
-    ``.macro`` the macro body (``kernel(macro=True)``) or None.
+    imports numba, makes its dispatcher and those of the kernels its compiled form
+    calls, and replaces them in the module namespaces where kernels are defined
+    (:func:`_materialize`): numba then finds dispatchers where a kernel calls another.
+    ``.python`` is the Python form, ``.macro`` the macro body (``kernel(macro=True)``)
+    or None.
     """
 
     def __init__(self, function: Callable, python: Callable, macro: bool, options: dict):
@@ -207,7 +208,7 @@ def compiled(function: Callable) -> Callable:
     """
     if isinstance(function, _Kernel):
         if function.dispatcher is None:
-            _materialize()
+            _materialize(function)
         return function.dispatcher
     return function
 
@@ -227,21 +228,41 @@ def _numba_module():
     return _numba
 
 
-def _materialize() -> None:
-    """Give every kernel its dispatcher and bind the dispatchers in the kernels' modules."""
+def _materialize(root: _Kernel) -> None:
+    """Give ``root`` its dispatcher, and every kernel its compiled form calls.
+
+    Only those: expanding a kernel's macros (:func:`_compiled_form`) costs a few
+    milliseconds, and a law's first compile needs its own three kernels, not the
+    sixty-odd of every law (0.25 s for all, issue 21). The new dispatchers replace
+    their kernels in the namespaces where kernels are defined.
+    """
     numba = _numba_module()
-    for k in _KERNELS:
-        if k.dispatcher is None:
-            k.dispatcher = numba.njit(**{"cache": True, "inline": "always", **k.options})(
-                _compiled_form(k.function))
-            k.dispatcher.python = k.python
-            if k.macro is not None:
-                k.dispatcher.macro = k.macro
+    todo = [root]
+    while todo:
+        k = todo.pop()
+        if k.dispatcher is not None:
+            continue
+        form = _compiled_form(k.function)
+        k.dispatcher = numba.njit(**{"cache": True, "inline": "always", **k.options})(form)
+        k.dispatcher.python = k.python
+        if k.macro is not None:
+            k.dispatcher.macro = k.macro
+        todo += [v for v in map(form.__globals__.get, _global_names(form.__code__))
+                 if isinstance(v, _Kernel) and v.dispatcher is None]
     for namespace in {id(k.function.__globals__): k.function.__globals__
                       for k in _KERNELS}.values():
         for name, value in list(namespace.items()):
             if isinstance(value, _Kernel) and value.dispatcher is not None:
                 namespace[name] = value.dispatcher
+
+
+def _global_names(code: types.CodeType) -> set:
+    """The global (and attribute) names ``code`` and the code nested in it refer to."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            names |= _global_names(const)
+    return names
 
 
 def _function_tree(function: Callable):
