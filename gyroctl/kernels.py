@@ -475,12 +475,13 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def zeros(rows: int, columns: int) -> np.ndarray:
     """``np.zeros((rows, columns))``: every array the flat closed-loop kernels make.
 
-    As Python it is ``np.zeros``. Compiled, it is ``np.empty`` of a pair zeroed by
-    a loop, compiled once and called (a numba overload, which types its arguments
-    without their literal values): one allocation of one type for all the kernels
-    of a law, so numba compiles NumPy's allocation once, not once per shape type
-    (``np.zeros`` and ``np.empty`` of a vector and of a pair, about 0.1 s each;
-    ``benchmarks/PROFILE.md``, issue 21). A kernel takes row 0 for a vector.
+    As Python it is ``np.zeros``. Compiled, it is lowered in place (numba's
+    low-level extension API, :func:`_register_overloads`): one allocation from numba's
+    runtime (``NRT_MemInfo_alloc_aligned``, the allocator of numba's ``np.empty``)
+    zeroed by a ``memset``, with no compiled function of its own. numba's
+    ``np.zeros`` and ``np.empty`` are overloads: each shape type compiles NumPy's
+    allocation again, four functions of some 0.2 s together in a law's first compile
+    (``benchmarks/PROFILE.md``, issue 21). A kernel takes row 0 for a vector.
 
     Parameters
     ----------
@@ -500,19 +501,39 @@ def zeros(rows: int, columns: int) -> np.ndarray:
 
 
 def _register_overloads(numba) -> None:
-    """The compiled forms of :func:`zeros` and :func:`dot` (numba overloads)."""
+    """The compiled forms of :func:`zeros` (typed and lowered in place) and :func:`dot`."""
     # deferred: numba (0.6 s), an optional dependency loaded at the first compile
+    from numba.core import cgutils, types
+    from numba.core.imputils import impl_ret_new_ref, lower_builtin
     from numba.extending import overload as _overload
+    from numba.extending import type_callable
+    from numba.np.arrayobj import make_array, populate_array
 
-    @_overload(zeros, inline="never")
-    def _zeros_compiled(rows, columns):
-        def zeros_loop(rows, columns):
-            a = np.empty((rows, columns))
-            for i in range(rows):
-                for j in range(columns):
-                    a[i, j] = 0.0
-            return a
-        return zeros_loop
+    @type_callable(zeros)
+    def _zeros_type(context):
+        def typer(rows, columns):
+            if isinstance(rows, types.Integer) and isinstance(columns, types.Integer):
+                return types.Array(types.float64, 2, "C")
+            return None
+        return typer
+
+    @lower_builtin(zeros, types.Integer, types.Integer)
+    def _zeros_lowered(context, builder, sig, args):
+        # numba's _empty_nd_impl (np.empty's lowering) without its compiled allocator
+        # call, then zeroed as np.zeros zeroes (memset)
+        shape = [context.cast(builder, a, t, types.intp) for a, t in zip(args, sig.args)]
+        item = context.get_abi_sizeof(context.get_data_type(types.float64))
+        itemsize = context.get_constant(types.intp, item)
+        size = builder.mul(builder.mul(shape[0], shape[1]), itemsize)
+        meminfo = context.nrt.meminfo_alloc_aligned(
+            builder, size, context.get_preferred_array_alignment(types.float64))
+        data = context.nrt.meminfo_data(builder, meminfo)
+        cgutils.memset(builder, data, size, 0)
+        array = make_array(sig.return_type)(context, builder)
+        populate_array(array, data=builder.bitcast(data, array.data.type),
+                       shape=shape, strides=[builder.mul(shape[1], itemsize), itemsize],
+                       itemsize=itemsize, meminfo=meminfo)
+        return impl_ret_new_ref(context, builder, sig.return_type, array._getvalue())
 
     @_overload(dot, inline="always")
     def _dot_compiled(a, b):
