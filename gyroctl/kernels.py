@@ -373,7 +373,8 @@ def _expand(definition, module: dict) -> int:
                 continue
             if isinstance(s, ast.Assign) and len(s.targets) == 1 and (
                     m := _macro_of(s.value, module)):
-                out += m.expand(s.value, s.targets[0], module)
+                for e in m.expand(s.value, s.targets[0], module):
+                    out += _unpacked(e)
                 count += 1
                 continue
             for field in ("body", "orelse", "finalbody"):
@@ -383,11 +384,43 @@ def _expand(definition, module: dict) -> int:
                 raise ValueError(f"a macro kernel called inside an expression "
                                  f"(line {s.lineno}): call it as a statement or assign "
                                  "its result")
-            out.append(s)
+            out += _unpacked(s)
         return out
 
     definition.body = block(definition.body)
     return count
+
+
+def _unpacked(s: ast.stmt) -> list:
+    """``a, b = x, y`` as ``a = x; b = y`` when that is the same; else ``[s]`` (or [] for none).
+
+    numba builds and unpacks a tuple for the former, a few typed statements per element
+    that every kernel pays at its first compile (a macro's results are such an
+    assignment). The same when no value reads a name an earlier target binds, and a
+    value after a store into an array reads no array (no subscript, call or
+    attribute). A target ``_`` of a name or a constant is dropped.
+    """
+    if not (isinstance(s, ast.Assign) and len(s.targets) == 1
+            and isinstance(s.targets[0], ast.Tuple) and isinstance(s.value, ast.Tuple)
+            and len(s.targets[0].elts) == len(s.value.elts)):
+        return [s]
+    bound, stored, out = set(), False, []
+    for target, value in zip(s.targets[0].elts, s.value.elts, strict=True):
+        simple = isinstance(value, ast.Name | ast.Constant)
+        reads = any(isinstance(n, ast.Subscript | ast.Call | ast.Attribute)
+                    for n in ast.walk(value))
+        if _names([value], ast.Load) & bound or (stored and reads):
+            return [s]
+        if isinstance(target, ast.Name):
+            bound.add(target.id)
+            if target.id == "_" and simple:
+                continue
+        elif isinstance(target, ast.Subscript):
+            stored = True
+        else:
+            return [s]
+        out.append(ast.copy_location(ast.Assign([target], value), s))
+    return out
 
 
 def _macro_body(function: Callable) -> _Macro:
