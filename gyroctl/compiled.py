@@ -403,27 +403,24 @@ def plant_rhs(q: np.ndarray, t: float, p: np.ndarray, dq: np.ndarray, ux: float,
     ux, uy : float
         The law's control.
     """
-    for i in range(4):  # A X + [B, B, I4] [u, d]
-        ax = 0.0
+    for i in range(4):  # A X + [B, B, I4] [u, d], and Am Xm
+        ax, am = 0.0, 0.0  # one loop for both sums (a loop costs numba more than its body)
         for j in range(4):
             ax += p[4 * i + j] * q[j]
+            am += p[48 + 4 * i + j] * q[4 + j]
         bu = 0.0
         bu += p[16 + 8 * i] * ux
         bu += p[17 + 8 * i] * uy
         for j in range(6):
             bu += p[18 + 8 * i + j] * p[65 + j]
         dq[i] = ax + bu
+        dq[4 + i] = am
     if p[71] != 0.0 or p[72] != 0.0 or p[73] != 0.0:  # a time-varying rate
         # rate_coupling(dq, q, rate_offset(t, *p[71:75])), written out (a kernel call
         # is an inlining of its IR by numba, which costs more than these lines)
         delta = p[71] + p[72] * t + p[73] * np.sin(p[74] * t)
         dq[1] += 2.0 * delta * q[3]
         dq[3] -= 2.0 * delta * q[1]
-    for i in range(4):  # Am Xm
-        am = 0.0
-        for j in range(4):
-            am += p[48 + 4 * i + j] * q[4 + j]
-        dq[4 + i] = am
 
 
 @kernel(macro=True)
@@ -442,19 +439,17 @@ def plant_jacobian(t: float, p: np.ndarray, J: np.ndarray, d_control: np.ndarray
         ``d [ux, uy] / d q``.
     """
     n = J.shape[0]
-    for i in range(4):  # B d_control + A
+    for i in range(4):  # B d_control + A, and Am
         b0, b1 = p[16 + 8 * i], p[17 + 8 * i]
         for c in range(n):
             J[i, c] = (0.0 + b0 * d_control[0, c]) + b1 * d_control[1, c]
         for j in range(4):
             J[i, j] += p[4 * i + j]
+            J[4 + i, 4 + j] = p[48 + 4 * i + j]
     if p[71] != 0.0 or p[72] != 0.0 or p[73] != 0.0:  # d A / d Omega_z, see rate_coupling
         delta = p[71] + p[72] * t + p[73] * np.sin(p[74] * t)  # rate_offset, written out
         J[1, 3] += 2.0 * delta
         J[3, 1] -= 2.0 * delta
-    for i in range(4):
-        for j in range(4):
-            J[4 + i, 4 + j] = p[48 + 4 * i + j]
 
 
 # The laws' shared flat parts (macro kernels, :func:`gyroctl.kernels.kernel`): every
@@ -482,11 +477,9 @@ def gain_feedback(q: np.ndarray, p: np.ndarray, i: int, kf: int, stride: int):
     -------
     kx, ke : float
     """
-    kx = 0.0
+    kx, ke = 0.0, 0.0
     for j in range(4):
         kx += q[8 + 4 * i + j] * q[j]
-    ke = 0.0
-    for j in range(4):
         ke += p[kf + stride * i + j] * (q[j] - q[4 + j])
     return kx, ke
 

@@ -519,14 +519,12 @@ def composite_flat_parts(q: np.ndarray, p: np.ndarray):
     ux, uy, eps0, eps1 = 0.0, 0.0, 0.0, 0.0
     for i in range(2):
         kx, ke = gain_feedback(q, p, i, _KF, 4)  # u = K^T X + Kf e
-        bp = 0.0  # eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f
-        for j in range(4):
+        bp, kxf = 0.0, 0.0  # eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f
+        for j in range(4):  # both sums in one loop (a loop costs numba more than its body)
             amx = 0.0
             for k in range(4):
                 amx += p[_AM + 4 * j + k] * q[16 + k]
             bp += p[_BP + 4 * i + j] * (a * (q[j] - q[16 + j]) - amx)
-        kxf = 0.0
-        for j in range(4):
             kxf += q[8 + 4 * i + j] * q[16 + j]
         if i == 0:
             ux, eps0 = kx + ke, (bp - q[20]) + kxf

@@ -704,10 +704,9 @@ def sliding_flat_update(q: np.ndarray, p: np.ndarray, dq: np.ndarray, s0: float,
         v = 0.0  # M B^T lambda^T s
         v += p[_GAIN + 8 * i] * s0
         v += p[_GAIN + 8 * i + 1] * s1
-        for j in range(4):
-            dq[8 + 4 * i + j] = -(v * q[j])
         lz = 0.0  # z' = lambda Acl e
         for j in range(4):
+            dq[8 + 4 * i + j] = -(v * q[j])
             lz += p[_LAM_ACL + 8 * i + j] * (q[j] - q[4 + j])
         dq[16 + i] = lz
     gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # - leak (k - k_prior)
