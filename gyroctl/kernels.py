@@ -554,7 +554,8 @@ def _register_overloads(numba) -> None:
     def _zeros_lowered(context, builder, sig, args):
         # numba's _empty_nd_impl (np.empty's lowering) without its compiled allocator
         # call, then zeroed as np.zeros zeroes (memset)
-        shape = [context.cast(builder, a, t, types.intp) for a, t in zip(args, sig.args)]
+        shape = [context.cast(builder, a, t, types.intp)
+                 for a, t in zip(args, sig.args, strict=True)]
         item = context.get_abi_sizeof(context.get_data_type(types.float64))
         itemsize = context.get_constant(types.intp, item)
         size = builder.mul(builder.mul(shape[0], shape[1]), itemsize)
