@@ -486,15 +486,18 @@ def adaptive_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nd
     v0, v1 = 0.0, 0.0  # gain e
     for j in range(4):
         v0 += p[_GAIN + j] * (q[j] - q[4 + j])
-    for j in range(4):
         v1 += p[_GAIN + 8 + j] * (q[j] - q[4 + j])
     for r in range(8):  # fu = [dX + dv gain, -dv gain]; fx = -leak
-        dv0 = -q[r] if r < 4 else 0.0
-        dv1 = 0.0 if r < 4 else -q[r - 4]
+        i = r // 4  # entry r of vec(K^T) is K^T[i, jj]
+        jj = r - 4 * i
+        # dv = d (gain e X^T) / d X has one nonzero, -X[jj] in column i; the other
+        # column's term of dv gain, 0.0 times the (finite) gain, is +-0, and adding it
+        # to 0.0 + x (never -0.0) changes nothing, so it is left out
+        dv = -q[jj]
+        v = v0 if i == 0 else v1
         for j in range(4):
-            d_e = (0.0 + dv0 * p[_GAIN + j]) + dv1 * p[_GAIN + 8 + j]
-            dX = (-v0 if j == r else 0.0) if r < 4 else (-v1 if j == r - 4 else 0.0)
-            J[8 + r, j] = dX + d_e
+            d_e = 0.0 + dv * p[_GAIN + 8 * i + j]
+            J[8 + r, j] = (-v if j == jj else 0.0) + d_e
             J[8 + r, 4 + j] = -d_e
         leak_jacobian(p, J, r, _LEAK)
     return J

@@ -810,48 +810,49 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     feedback_jacobian(q, p, d_control, _KF, 4)
     plant_jacobian(t, p, J, d_control)
     _, _, eps0, eps1 = composite_flat_parts(q, p)
-    for r in range(8):  # the gain law's rows
+    # The blocks' products without conditional expressions and with one loop over j
+    # a row, bit for bit the same: a structural zero times a parameter (``gamma``,
+    # ``M``, ``G``: finite) is +-0, and adding +-0 to ``0.0 + x`` (never -0.0) or to a
+    # sum of such terms changes nothing, so those terms are left out; a zero times a
+    # state-dependent value is kept (``dke1 * 0.0`` is NaN for an infinite state).
+    for r in range(8):  # the gain law's rows: entry r of vec(K^T) is K^T[i, jj]
         i = r // 4
-        g0 = gamma * (-q[16 + r] if r < 4 else 0.0)  # row r of dk_eps = (gamma dve) M
-        g1 = gamma * (0.0 if r < 4 else -q[16 + r - 4])
-        dke0 = (0.0 + g0 * p[_M]) + g1 * p[_M + 2]
-        dke1 = (0.0 + g0 * p[_M + 1]) + g1 * p[_M + 3]
+        jj = r - 4 * i
+        g = gamma * -q[16 + jj]  # row r of dk_eps = (gamma dve) M: dve's -X_f[jj] in column i
+        dke0 = 0.0 + g * p[_M + 2 * i]
+        dke1 = 0.0 + g * p[_M + 2 * i + 1]
         vg = 0.0  # G e
         for j in range(4):
             vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
         vm = 0.0  # M eps
         vm += p[_M + 2 * i] * eps0
         vm += p[_M + 2 * i + 1] * eps1
-        dv0 = -q[r] if r < 4 else 0.0
-        dv1 = 0.0 if r < 4 else -q[r - 4]
-        for c in range(8):  # fx[0:8, 0:8] = -leak + dk_eps deps_dk
-            deps0 = q[16 + c] if c < 4 else 0.0
-            deps1 = 0.0 if c < 4 else q[16 + c - 4]
-            J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c] + (
-                (0.0 + dke0 * deps0) + dke1 * deps1)
-        for j in range(4):  # fx[0:8, 8:12] = dk_eps (deps_dxf_const + K^T) + gamma dxfp
-            c0 = p[_DEPS_DXF + j] + q[8 + j]
+        dv = -q[jj]  # d (G e X^T) / d e: -X[jj] in column i
+        for j in range(4):
+            xf = q[16 + j]  # fx[0:8, 0:8] = -leak + dk_eps deps_dk, deps_dk = [[X_f, 0], [0, X_f]]
+            J[8 + r, 8 + j] += -p[_LEAK + 8 * r + j] + ((0.0 + dke0 * xf) + dke1 * 0.0)
+            J[8 + r, 12 + j] += -p[_LEAK + 8 * r + 4 + j] + ((0.0 + dke0 * 0.0) + dke1 * xf)
+            c0 = p[_DEPS_DXF + j] + q[8 + j]  # fx[0:8, 8:12] = dk_eps (deps_dxf_const + K^T)
             c1 = p[_DEPS_DXF + 4 + j] + q[12 + j]
-            dxfp = -vm if j == r % 4 else 0.0
-            J[8 + r, 16 + j] += ((0.0 + dke0 * c0) + dke1 * c1) + gamma * dxfp
-        J[8 + r, 20] += -dke0  # fx[0:8, 12:14] = -dk_eps
-        J[8 + r, 21] += -dke1
-        for j in range(4):  # fu[0:8] = [dXg + d_e + dk_eps deps_dX, -d_e]
-            d_e = (0.0 + dv0 * p[_G + j]) + dv1 * p[_G + 4 + j]
-            dxg = -vg if j == r % 4 else 0.0
+            J[8 + r, 16 + j] += (0.0 + dke0 * c0) + dke1 * c1
+            d_e = 0.0 + dv * p[_G + 4 * i + j]  # fu[0:8] = [dXg + d_e + dk_eps deps_dX, -d_e]
+            dxg = -vg if j == jj else 0.0
             J[8 + r, j] = (dxg + d_e) + (
                 (0.0 + dke0 * p[_DEPS_DX + j]) + dke1 * p[_DEPS_DX + 4 + j])
             J[8 + r, 4 + j] = -d_e
+        # ... + gamma dxfp, dxfp = -vm I: (0.0 + x) + y is 0.0 + (x + y) for the x
+        # above (never -0.0), and 0.0 + (x + gamma * 0.0) is 0.0 + x off the diagonal
+        J[8 + r, 16 + jj] += gamma * -vm
+        J[8 + r, 20] += -dke0  # fx[0:8, 12:14] = -dk_eps
+        J[8 + r, 21] += -dke1
+    # The filters' rows: a > 0, so their zeros (a * 0.0, 0.0 + -a * 0.0) are J's own
     for i in range(4):  # the filter X_f: fx = -a I, fu = [a I, 0]
-        for j in range(4):
-            J[16 + i, 16 + j] += -a * (1.0 if i == j else 0.0)
-            J[16 + i, j] = a * (1.0 if i == j else 0.0)
+        J[16 + i, 16 + i] += -a
+        J[16 + i, i] = a
     for i in range(2):  # the filter u_f: fx = [a du_dk, 0, -a I], fu = [a (K^T + Kf), -a Kf]
-        for c in range(8):
-            J[20 + i, 8 + c] += a * (q[c - 4 * i] if 4 * i <= c < 4 * i + 4 else 0.0)
-        for j in range(2):
-            J[20 + i, 20 + j] += -a * (1.0 if i == j else 0.0)
+        J[20 + i, 20 + i] += -a
         for j in range(4):
+            J[20 + i, 8 + 4 * i + j] += a * q[j]
             J[20 + i, j] = a * (q[8 + 4 * i + j] + p[_KF + 4 * i + j])
             J[20 + i, 4 + j] = -a * p[_KF + 4 * i + j]
     return J

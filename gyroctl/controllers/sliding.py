@@ -753,28 +753,30 @@ def sliding_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.nda
     for i in range(2):
         w0 = (0.0 + p[_SWITCHING + 8 * i] * sj00) + p[_SWITCHING + 8 * i + 1] * sj10
         w1 = (0.0 + p[_SWITCHING + 8 * i] * sj01) + p[_SWITCHING + 8 * i + 1] * sj11
-        for c in range(8):  # Ke [I, -I] - W ds_du + [K^T, 0]
-            ke = p[_KE + 8 * i + c] if c < 4 else -p[_KE + 8 * i + c - 4]
-            g = ke - ((0.0 + w0 * p[_DS_DU + c]) + w1 * p[_DS_DU + 8 + c])
-            d_control[i, c] = g + q[8 + 4 * i + c] if c < 4 else g
-        for j in range(4):  # d K^T X / d vec(K^T) (zero elsewhere)
-            d_control[i, 8 + 4 * i + j] = q[j]
+        for j in range(4):  # Ke [I, -I] - W ds_du + [K^T, 0], columns j and 4 + j
+            g = p[_KE + 8 * i + j] - ((0.0 + w0 * p[_DS_DU + j]) + w1 * p[_DS_DU + 8 + j])
+            d_control[i, j] = g + q[8 + 4 * i + j]
+            d_control[i, 4 + j] = -p[_KE + 8 * i + j] - (
+                (0.0 + w0 * p[_DS_DU + 4 + j]) + w1 * p[_DS_DU + 12 + j])
+            d_control[i, 8 + 4 * i + j] = q[j]  # d K^T X / d vec(K^T) (zero elsewhere)
         for c in range(2):  # -W ds_dz
             d_control[i, 16 + c] = (0.0 + (-w0) * p[_DS_DZ + c]) + (-w1) * p[_DS_DZ + 8 + c]
     plant_jacobian(t, p, J, d_control)
     for r in range(8):  # the gain law's rows: fx = [-leak, dv gain ds_dz], fu
+        i = r // 4  # entry r of vec(K^T) is K^T[i, jj]
+        jj = r - 4 * i
         v = 0.0
-        v += p[_GAIN + 8 * (r // 4)] * s0
-        v += p[_GAIN + 8 * (r // 4) + 1] * s1
-        dv0 = -q[r] if r < 4 else 0.0
-        dv1 = 0.0 if r < 4 else -q[r - 4]
-        dg0 = (0.0 + dv0 * p[_GAIN]) + dv1 * p[_GAIN + 8]
-        dg1 = (0.0 + dv0 * p[_GAIN + 1]) + dv1 * p[_GAIN + 9]
+        v += p[_GAIN + 8 * i] * s0
+        v += p[_GAIN + 8 * i + 1] * s1
+        # dv = d (v X^T) / d v has one nonzero, -X[jj] in column i; the other column's
+        # term of dv gain, 0.0 times the (finite) gain, is +-0, and adding it to 0.0 + x
+        # (never -0.0) changes nothing, so it is left out
+        dv = -q[jj]
+        dg0 = 0.0 + dv * p[_GAIN + 8 * i]
+        dg1 = 0.0 + dv * p[_GAIN + 8 * i + 1]
         for c in range(8):
-            fu = (0.0 + dg0 * p[_DS_DU + c]) + dg1 * p[_DS_DU + 8 + c]
-            if c < 4:
-                fu = fu + (-v if c == r % 4 else 0.0)
-            J[8 + r, c] = fu
+            J[8 + r, c] = (0.0 + dg0 * p[_DS_DU + c]) + dg1 * p[_DS_DU + 8 + c]
+        J[8 + r, jj] += -v  # ... + dX, -v at X[jj] (+ 0.0 elsewhere, which changes nothing)
         leak_jacobian(p, J, r, _LEAK)
         for c in range(2):
             J[8 + r, 16 + c] += (0.0 + dg0 * p[_DS_DZ + c]) + dg1 * p[_DS_DZ + 8 + c]
