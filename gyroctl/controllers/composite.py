@@ -518,9 +518,11 @@ def composite_flat_parts(q: np.ndarray, p: np.ndarray):
     a = p[_A]
     ux, uy, eps0, eps1 = 0.0, 0.0, 0.0, 0.0
     for i in range(2):
-        kx, ke = gain_feedback(q, p, i, _KF, 4)  # u = K^T X + Kf e
+        kx, ke = 0.0, 0.0  # u = K^T X + Kf e (gain_feedback's sums)
         bp, kxf = 0.0, 0.0  # eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f
-        for j in range(4):  # both sums in one loop (a loop costs numba more than its body)
+        for j in range(4):  # the four sums in one loop (a loop costs numba more than its body)
+            kx += q[8 + 4 * i + j] * q[j]
+            ke += p[_KF + 4 * i + j] * (q[j] - q[4 + j])
             amx = 0.0
             for k in range(4):
                 amx += p[_AM + 4 * j + k] * q[16 + k]
@@ -548,24 +550,31 @@ def composite_flat_gradient(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> Non
 
 
 @kernel(macro=True)
-def composite_flat_prediction(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0: float,
-                              eps1: float) -> None:
-    """``dq[8:16] += gamma (-vec(outer(M eps, X_f)))``: the prediction part of the gain law.
+def composite_flat_gain_law(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0: float,
+                            eps1: float) -> None:
+    """``dq[8:16] = -vec(outer(G e, X)) + gamma (-vec(outer(M eps, X_f)))``, in one pass.
+
+    The gradient part (:func:`composite_flat_gradient`) and the prediction part of the
+    gain law, each entry summed in that order (one loop for both: a loop costs numba
+    more than its body).
 
     Parameters
     ----------
     q, p, dq : ndarray
-        As for :func:`composite_flat_gradient` (``dq[8:16]`` updated).
+        As for :func:`composite_flat_gradient`.
     eps0, eps1 : float
         The prediction error (:func:`composite_flat_parts`).
     """
     gamma = p[_GAMMA]
     for i in range(2):
-        vm = 0.0
+        v = 0.0  # G e
+        for j in range(4):
+            v += p[_G + 4 * i + j] * (q[j] - q[4 + j])
+        vm = 0.0  # M eps
         vm += p[_M + 2 * i] * eps0
         vm += p[_M + 2 * i + 1] * eps1
         for j in range(4):
-            dq[8 + 4 * i + j] = dq[8 + 4 * i + j] + gamma * -(vm * q[16 + j])
+            dq[8 + 4 * i + j] = -(v * q[j]) + gamma * -(vm * q[16 + j])
 
 
 @kernel(macro=True)
@@ -594,11 +603,15 @@ def composite_flat_held_control(q: np.ndarray, p: np.ndarray, at: np.ndarray):
         for k in range(8):
             acc += p[_HOLD_MEAN + 8 * j + k] * q[k]
         at[j] = acc
-    for j in range(8):
         at[8 + j] = q[8 + j]
-    kx0, ke0 = gain_feedback(at, p, 0, _KF, 4)
-    kx1, ke1 = gain_feedback(at, p, 1, _KF, 4)
-    return kx0 + ke0, kx1 + ke1
+    ux, uy = 0.0, 0.0
+    for i in range(2):
+        kx, ke = gain_feedback(at, p, i, _KF, 4)
+        if i == 0:
+            ux = kx + ke
+        else:
+            uy = kx + ke
+    return ux, uy
 
 
 @kernel(macro=True)
@@ -785,8 +798,7 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
     if running:
         ux, uy, eps0, eps1 = composite_flat_parts(q, p)
         plant_rhs(q, t, p, dq, ux, uy)
-        composite_flat_gradient(q, p, dq)
-        composite_flat_prediction(q, p, dq, eps0, eps1)
+        composite_flat_gain_law(q, p, dq, eps0, eps1)
         gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # - leak (k - k_prior)
         a = p[_A]
         for j in range(4):  # X_f' = a (X - X_f)
