@@ -107,6 +107,11 @@ class CompiledLaw:
         size), without allocating. Without one, :mod:`gyroctl.sampled` steps the law
         by forward Euler on ``rhs`` (the same numbers, at the cost of the two kernels'
         allocations per sample).
+    continuous_signals : callable, optional
+        ``signals`` for a continuous run (the law's sample time 0), for a law that
+        reads a sampled run's rows otherwise (the composite law): a kernel without
+        that part, which the continuous engine compiles instead (issue 21). Default
+        ``signals``.
     """
 
     rhs: Callable
@@ -115,11 +120,14 @@ class CompiledLaw:
     parameters: np.ndarray
     signal_names: tuple[str, ...]
     step: Callable | None = None
+    continuous_signals: Callable | None = None
 
     def __post_init__(self):
+        if self.continuous_signals is None:
+            object.__setattr__(self, "continuous_signals", self.signals)
         # The kernels' numba dispatchers: the engine calls them, and the sampled
         # walk takes them as arguments of compiled code.
-        for name in ("rhs", "jacobian", "signals", "step"):
+        for name in ("rhs", "jacobian", "signals", "step", "continuous_signals"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, compiled(getattr(self, name)))
 

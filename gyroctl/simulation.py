@@ -260,7 +260,9 @@ class ClosedLoop:
         n = len(self.x0)
         calls = [(f, (np.zeros(n), 0.0, p, np.zeros(4))) for f in (compiled.rhs,
                                                                   compiled.jacobian)]
-        calls.append((compiled.signals, (np.zeros((2, n)), p)))
+        # The continuous kernels, which a background compile puts in the cache (a
+        # sampled run's walk compiles the law's step and signals with it, gyroctl.sampled).
+        calls.append((compiled.continuous_signals, (np.zeros((2, n)), p)))
         engine, why = warmup.engine_for(law.name, calls,
                                         work_estimate(self.scenario, self.t_final)[0],
                                         plugin_files())
@@ -814,7 +816,7 @@ def _compiled_segment(loop, T_seg, x, params, method, kwargs, progress):
         raise _SolverFailure(f"{'odeint' if method == 'LSODA' else 'solve_ivp'} ({method}) "
                              f"failed: {message}", float(T_seg[max(n_valid - 1, 0)]))
     qs = np.ascontiguousarray(qs)
-    signals = np.hstack([qs[:, 0:8], c.signals(qs, p)])
+    signals = np.hstack([qs[:, 0:8], c.continuous_signals(qs, p)])
     return qs.T, signals[:, loop._compiled_outputs].T
 
 

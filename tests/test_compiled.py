@@ -77,6 +77,10 @@ def test_compiled_rhs_and_jacobian_are_the_fused_ones(law, preset, condition):
                            strict=True))
         for name, value in zip(c.signal_names, y, strict=True):
             assert_allclose(value, signals[name], rtol=1e-12, atol=1e-12)
+        # the continuous engine's signals kernel (the composite law's own, without the
+        # sampled reading of its rows): signals' numbers bit for bit
+        qs = np.vstack([q, 2.0 * q])
+        assert c.continuous_signals(qs, p).tobytes() == c.signals(qs, p).tobytes()
 
 
 @pytest.mark.parametrize("module, arrays, vector, unpack", [

@@ -870,6 +870,23 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     return J
 
 
+@kernel(macro=True)
+def composite_flat_outputs(q: np.ndarray, p: np.ndarray, ys: np.ndarray, row: int) -> None:
+    """Row ``row`` of the composite block's outputs at the closed-loop state ``q`` (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        As for :func:`composite_flat_parts`.
+    ys : ndarray, shape (rows, 11)
+        The outputs ``[ux, uy, estimates (7), eps1, eps2]`` (row ``row`` written).
+    row : int
+        The row.
+    """
+    ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)
+    gain_estimates(q, p, ys, row, 2, _E, _E_OFFSET)
+
+
 @kernel(error_model="numpy")
 def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The composite block's outputs along a run: one row per closed-loop state of ``qs``.
@@ -878,7 +895,8 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     rows as ``composite_loop_step`` does: the filtered state completed at the
     sample (:func:`composite_flat_sampled_filter`) and the held control
     (:func:`composite_flat_held_control`), so the outputs at a sample are those of the
-    step (its control is the one the plant is held at).
+    step (its control is the one the plant is held at). A continuous run's are
+    :func:`composite_continuous_signals`'.
     """
     ys = zeros(qs.shape[0], 11)
     sampled = p[_SAMPLE_TIME] != 0.0
@@ -891,10 +909,23 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
                 at[j] = q[j]
             composite_flat_sampled_filter(q, p, at)
             q = at
-        ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)
+        composite_flat_outputs(q, p, ys, row)
         if sampled:
             ys[row, 0], ys[row, 1] = composite_flat_held_control(q, p, scratch[1])
-        gain_estimates(q, p, ys, row, 2, _E, _E_OFFSET)
+    return ys
+
+
+@kernel(error_model="numpy")
+def composite_continuous_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """:func:`composite_loop_signals` of a continuous law (``p[_SAMPLE_TIME] == 0``).
+
+    The same numbers without the sampled reading of the rows, which is 40 % of that
+    kernel's compile time on an empty numba cache (``benchmarks/PROFILE.md``, issue 21):
+    the continuous engine's :attr:`~gyroctl.compiled.CompiledLaw.continuous_signals`.
+    """
+    ys = zeros(qs.shape[0], 11)
+    for row in range(qs.shape[0]):
+        composite_flat_outputs(qs[row], p, ys, row)
     return ys
 
 
@@ -1049,7 +1080,8 @@ class CompositeController(ExtraSignals, AdaptiveController):
         return CompiledLaw(composite_loop_rhs, composite_loop_jacobian, composite_loop_signals,
                            _composite_vector(c),
                            INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
-                           step=composite_loop_step)
+                           step=composite_loop_step,
+                           continuous_signals=composite_continuous_signals)
 
     def search_grid(self, quick: bool = False) -> dict:
         """The design search's grid for this law (:mod:`gyroctl.studies.designsearch`).
