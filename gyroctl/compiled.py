@@ -125,11 +125,15 @@ class CompiledLaw:
     def __post_init__(self):
         if self.continuous_signals is None:
             object.__setattr__(self, "continuous_signals", self.signals)
-        # The kernels' numba dispatchers: the engine calls them, and the sampled
-        # walk takes them as arguments of compiled code.
-        for name in ("rhs", "jacobian", "signals", "step", "continuous_signals"):
-            if getattr(self, name) is not None:
-                object.__setattr__(self, name, compiled(getattr(self, name)))
+        same = self.continuous_signals is self.signals
+        # The continuous engine's kernels as numba dispatchers (it calls them). A
+        # sampled run's walk takes ``signals`` and ``step`` as arguments of compiled
+        # code and makes them dispatchers itself (gyroctl.sampled): a continuous run
+        # does not expand their macros (issue 21).
+        for name in ("rhs", "jacobian", "continuous_signals"):
+            object.__setattr__(self, name, compiled(getattr(self, name)))
+        if same:
+            object.__setattr__(self, "signals", self.continuous_signals)
 
 
 def loop_parameters(A: np.ndarray, input_matrix: np.ndarray, Am: np.ndarray,

@@ -52,7 +52,7 @@ from scipy.linalg import expm
 from .blocks import Block, fuse
 from .disturbance import interval_indices
 from .errors import DivergenceError, HorizonError, ParameterError, WorkBudgetError
-from .kernels import _KERNELS, HAVE_NUMBA
+from .kernels import _KERNELS, HAVE_NUMBA, compiled
 from .plant import INPUT_NAMES, STATE_NAMES, plant_matrices
 from .results import build_result
 from .sensing import MAX_SAMPLES, MEASURED_NAMES
@@ -648,6 +648,7 @@ def _law_walk(template: Callable, step: Callable, signals: Callable) -> Callable
     forward-Euler step of a law without its own) gets the same walk compiled in
     memory only, once per process.
     """
+    step, signals = compiled(step), compiled(signals)  # numba dispatchers
     key = (template.__name__, step, signals)  # the key keeps the kernels alive
     walk = _LAW_WALKS.get(key)
     if walk is None:
@@ -752,12 +753,12 @@ def _law_step(c):
     """``step(q, t, p, Ts, u, dq)``: the compiled law's own discrete step, or a compiled
     forward-Euler step on its ``rhs`` and ``signals`` (a plug-in without one)."""
     if c.step is not None:
-        return c.step
+        return compiled(c.step)
     key = (id(c.rhs), id(c.signals))
     if key not in _EULER_STEPS:
         import numba  # deferred: numba (0.6 s), at the first compiled walk
 
-        rhs, signals = c.rhs, c.signals
+        rhs, signals = c.rhs, compiled(c.signals)
         iu0, iu1 = (c.signal_names.index(n) for n in INPUT_NAMES)
         euler = numba.njit(_euler_step)
 
