@@ -45,8 +45,9 @@ __all__ = ["COMPILE_SECONDS", "UNKNOWN_COMPILE_SECONDS", "FUSED_SECONDS_PER_STEP
            "settle", "pending", "in_children", "deferred_background"]
 
 #: CPU seconds of the first compiled run of each built-in law on an empty numba cache
-#: (``benchmarks/profile_compile.py`` on 2 shared cores, flat kernels; docs/performance).
-COMPILE_SECONDS = {"adaptive": 2.8, "sliding": 3.7, "composite": 4.4}
+#: (``benchmarks/profile_compile.py --repeat 3`` on 2 shared cores in a quiet moment, the
+#: largest of the three rounded up; benchmarks/PROFILE.md, docs/performance).
+COMPILE_SECONDS = {"adaptive": 1.9, "sliding": 2.5, "composite": 2.7}
 #: The same for a law not measured (a plug-in with compiled kernels).
 UNKNOWN_COMPILE_SECONDS = 15.0
 #: CPU seconds the ``fused`` engine takes per solver step that ``work_estimate`` counts,
