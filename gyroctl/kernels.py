@@ -161,10 +161,11 @@ class _Kernel:
     """A kernel whose numba dispatcher is made at its first compiled use.
 
     Calling it, or asking for a dispatcher's attribute (``overloads``, ``compile``),
-    imports numba and replaces every kernel, in the module namespaces where the
-    kernels are defined, by its dispatcher (:func:`_materialize`): numba then finds
-    dispatchers where a kernel calls another. ``.python`` is the Python form,
-    ``.macro`` the macro body (``kernel(macro=True)``) or None.
+    imports numba, makes its dispatcher and those of the kernels its compiled form
+    calls, and replaces them in the module namespaces where kernels are defined
+    (:func:`_materialize`): numba then finds dispatchers where a kernel calls another.
+    ``.python`` is the Python form, ``.macro`` the macro body (``kernel(macro=True)``)
+    or None.
     """
 
     def __init__(self, function: Callable, python: Callable, macro: bool, options: dict):
@@ -207,7 +208,7 @@ def compiled(function: Callable) -> Callable:
     """
     if isinstance(function, _Kernel):
         if function.dispatcher is None:
-            _materialize()
+            _materialize(function)
         return function.dispatcher
     return function
 
@@ -227,21 +228,41 @@ def _numba_module():
     return _numba
 
 
-def _materialize() -> None:
-    """Give every kernel its dispatcher and bind the dispatchers in the kernels' modules."""
+def _materialize(root: _Kernel) -> None:
+    """Give ``root`` its dispatcher, and every kernel its compiled form calls.
+
+    Only those: expanding a kernel's macros (:func:`_compiled_form`) costs a few
+    milliseconds, and a law's first compile needs its own three kernels, not the
+    sixty-odd of every law (0.25 s for all, issue 21). The new dispatchers replace
+    their kernels in the namespaces where kernels are defined.
+    """
     numba = _numba_module()
-    for k in _KERNELS:
-        if k.dispatcher is None:
-            k.dispatcher = numba.njit(**{"cache": True, "inline": "always", **k.options})(
-                _compiled_form(k.function))
-            k.dispatcher.python = k.python
-            if k.macro is not None:
-                k.dispatcher.macro = k.macro
+    todo = [root]
+    while todo:
+        k = todo.pop()
+        if k.dispatcher is not None:
+            continue
+        form = _compiled_form(k.function)
+        k.dispatcher = numba.njit(**{"cache": True, "inline": "always", **k.options})(form)
+        k.dispatcher.python = k.python
+        if k.macro is not None:
+            k.dispatcher.macro = k.macro
+        todo += [v for v in map(form.__globals__.get, _global_names(form.__code__))
+                 if isinstance(v, _Kernel) and v.dispatcher is None]
     for namespace in {id(k.function.__globals__): k.function.__globals__
                       for k in _KERNELS}.values():
         for name, value in list(namespace.items()):
             if isinstance(value, _Kernel) and value.dispatcher is not None:
                 namespace[name] = value.dispatcher
+
+
+def _global_names(code: types.CodeType) -> set:
+    """The global (and attribute) names ``code`` and the code nested in it refer to."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if isinstance(const, types.CodeType):
+            names |= _global_names(const)
+    return names
 
 
 def _function_tree(function: Callable):
@@ -352,7 +373,8 @@ def _expand(definition, module: dict) -> int:
                 continue
             if isinstance(s, ast.Assign) and len(s.targets) == 1 and (
                     m := _macro_of(s.value, module)):
-                out += m.expand(s.value, s.targets[0], module)
+                for e in m.expand(s.value, s.targets[0], module):
+                    out += _unpacked(e)
                 count += 1
                 continue
             for field in ("body", "orelse", "finalbody"):
@@ -362,11 +384,43 @@ def _expand(definition, module: dict) -> int:
                 raise ValueError(f"a macro kernel called inside an expression "
                                  f"(line {s.lineno}): call it as a statement or assign "
                                  "its result")
-            out.append(s)
+            out += _unpacked(s)
         return out
 
     definition.body = block(definition.body)
     return count
+
+
+def _unpacked(s: ast.stmt) -> list:
+    """``a, b = x, y`` as ``a = x; b = y`` when that is the same; else ``[s]`` (or [] for none).
+
+    numba builds and unpacks a tuple for the former, a few typed statements per element
+    that every kernel pays at its first compile (a macro's results are such an
+    assignment). The same when no value reads a name an earlier target binds, and a
+    value after a store into an array reads no array (no subscript, call or
+    attribute). A target ``_`` of a name or a constant is dropped.
+    """
+    if not (isinstance(s, ast.Assign) and len(s.targets) == 1
+            and isinstance(s.targets[0], ast.Tuple) and isinstance(s.value, ast.Tuple)
+            and len(s.targets[0].elts) == len(s.value.elts)):
+        return [s]
+    bound, stored, out = set(), False, []
+    for target, value in zip(s.targets[0].elts, s.value.elts, strict=True):
+        simple = isinstance(value, ast.Name | ast.Constant)
+        reads = any(isinstance(n, ast.Subscript | ast.Call | ast.Attribute)
+                    for n in ast.walk(value))
+        if _names([value], ast.Load) & bound or (stored and reads):
+            return [s]
+        if isinstance(target, ast.Name):
+            bound.add(target.id)
+            if target.id == "_" and simple:
+                continue
+        elif isinstance(target, ast.Subscript):
+            stored = True
+        else:
+            return [s]
+        out.append(ast.copy_location(ast.Assign([target], value), s))
+    return out
 
 
 def _macro_body(function: Callable) -> _Macro:
@@ -454,12 +508,13 @@ def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def zeros(rows: int, columns: int) -> np.ndarray:
     """``np.zeros((rows, columns))``: every array the flat closed-loop kernels make.
 
-    As Python it is ``np.zeros``. Compiled, it is ``np.empty`` of a pair zeroed by
-    a loop, compiled once and called (a numba overload, which types its arguments
-    without their literal values): one allocation of one type for all the kernels
-    of a law, so numba compiles NumPy's allocation once, not once per shape type
-    (``np.zeros`` and ``np.empty`` of a vector and of a pair, about 0.1 s each;
-    ``benchmarks/PROFILE.md``, issue 21). A kernel takes row 0 for a vector.
+    As Python it is ``np.zeros``. Compiled, it is lowered in place (numba's
+    low-level extension API, :func:`_register_overloads`): one allocation from numba's
+    runtime (``NRT_MemInfo_alloc_aligned``, the allocator of numba's ``np.empty``)
+    zeroed by a ``memset``, with no compiled function of its own. numba's
+    ``np.zeros`` and ``np.empty`` are overloads: each shape type compiles NumPy's
+    allocation again, four functions of some 0.2 s together in a law's first compile
+    (``benchmarks/PROFILE.md``, issue 21). A kernel takes row 0 for a vector.
 
     Parameters
     ----------
@@ -479,19 +534,40 @@ def zeros(rows: int, columns: int) -> np.ndarray:
 
 
 def _register_overloads(numba) -> None:
-    """The compiled forms of :func:`zeros` and :func:`dot` (numba overloads)."""
+    """The compiled forms of :func:`zeros` (typed and lowered in place) and :func:`dot`."""
     # deferred: numba (0.6 s), an optional dependency loaded at the first compile
+    from numba.core import cgutils, types
+    from numba.core.imputils import impl_ret_new_ref, lower_builtin
     from numba.extending import overload as _overload
+    from numba.extending import type_callable
+    from numba.np.arrayobj import make_array, populate_array
 
-    @_overload(zeros, inline="never")
-    def _zeros_compiled(rows, columns):
-        def zeros_loop(rows, columns):
-            a = np.empty((rows, columns))
-            for i in range(rows):
-                for j in range(columns):
-                    a[i, j] = 0.0
-            return a
-        return zeros_loop
+    @type_callable(zeros)
+    def _zeros_type(context):
+        def typer(rows, columns):
+            if isinstance(rows, types.Integer) and isinstance(columns, types.Integer):
+                return types.Array(types.float64, 2, "C")
+            return None
+        return typer
+
+    @lower_builtin(zeros, types.Integer, types.Integer)
+    def _zeros_lowered(context, builder, sig, args):
+        # numba's _empty_nd_impl (np.empty's lowering) without its compiled allocator
+        # call, then zeroed as np.zeros zeroes (memset)
+        shape = [context.cast(builder, a, t, types.intp)
+                 for a, t in zip(args, sig.args, strict=True)]
+        item = context.get_abi_sizeof(context.get_data_type(types.float64))
+        itemsize = context.get_constant(types.intp, item)
+        size = builder.mul(builder.mul(shape[0], shape[1]), itemsize)
+        meminfo = context.nrt.meminfo_alloc_aligned(
+            builder, size, context.get_preferred_array_alignment(types.float64))
+        data = context.nrt.meminfo_data(builder, meminfo)
+        cgutils.memset(builder, data, size, 0)
+        array = make_array(sig.return_type)(context, builder)
+        populate_array(array, data=builder.bitcast(data, array.data.type),
+                       shape=shape, strides=[builder.mul(shape[1], itemsize), itemsize],
+                       itemsize=itemsize, meminfo=meminfo)
+        return impl_ret_new_ref(context, builder, sig.return_type, array._getvalue())
 
     @_overload(dot, inline="always")
     def _dot_compiled(a, b):

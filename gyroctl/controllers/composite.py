@@ -518,15 +518,15 @@ def composite_flat_parts(q: np.ndarray, p: np.ndarray):
     a = p[_A]
     ux, uy, eps0, eps1 = 0.0, 0.0, 0.0, 0.0
     for i in range(2):
-        kx, ke = gain_feedback(q, p, i, _KF, 4)  # u = K^T X + Kf e
-        bp = 0.0  # eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f
-        for j in range(4):
+        kx, ke = 0.0, 0.0  # u = K^T X + Kf e (gain_feedback's sums)
+        bp, kxf = 0.0, 0.0  # eps = B^+ (a (X - X_f) - Am X_f) - u_f + K^T X_f
+        for j in range(4):  # the four sums in one loop (a loop costs numba more than its body)
+            kx += q[8 + 4 * i + j] * q[j]
+            ke += p[_KF + 4 * i + j] * (q[j] - q[4 + j])
             amx = 0.0
             for k in range(4):
                 amx += p[_AM + 4 * j + k] * q[16 + k]
             bp += p[_BP + 4 * i + j] * (a * (q[j] - q[16 + j]) - amx)
-        kxf = 0.0
-        for j in range(4):
             kxf += q[8 + 4 * i + j] * q[16 + j]
         if i == 0:
             ux, eps0 = kx + ke, (bp - q[20]) + kxf
@@ -550,24 +550,31 @@ def composite_flat_gradient(q: np.ndarray, p: np.ndarray, dq: np.ndarray) -> Non
 
 
 @kernel(macro=True)
-def composite_flat_prediction(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0: float,
-                              eps1: float) -> None:
-    """``dq[8:16] += gamma (-vec(outer(M eps, X_f)))``: the prediction part of the gain law.
+def composite_flat_gain_law(q: np.ndarray, p: np.ndarray, dq: np.ndarray, eps0: float,
+                            eps1: float) -> None:
+    """``dq[8:16] = -vec(outer(G e, X)) + gamma (-vec(outer(M eps, X_f)))``, in one pass.
+
+    The gradient part (:func:`composite_flat_gradient`) and the prediction part of the
+    gain law, each entry summed in that order (one loop for both: a loop costs numba
+    more than its body).
 
     Parameters
     ----------
     q, p, dq : ndarray
-        As for :func:`composite_flat_gradient` (``dq[8:16]`` updated).
+        As for :func:`composite_flat_gradient`.
     eps0, eps1 : float
         The prediction error (:func:`composite_flat_parts`).
     """
     gamma = p[_GAMMA]
     for i in range(2):
-        vm = 0.0
+        v = 0.0  # G e
+        for j in range(4):
+            v += p[_G + 4 * i + j] * (q[j] - q[4 + j])
+        vm = 0.0  # M eps
         vm += p[_M + 2 * i] * eps0
         vm += p[_M + 2 * i + 1] * eps1
         for j in range(4):
-            dq[8 + 4 * i + j] = dq[8 + 4 * i + j] + gamma * -(vm * q[16 + j])
+            dq[8 + 4 * i + j] = -(v * q[j]) + gamma * -(vm * q[16 + j])
 
 
 @kernel(macro=True)
@@ -596,11 +603,15 @@ def composite_flat_held_control(q: np.ndarray, p: np.ndarray, at: np.ndarray):
         for k in range(8):
             acc += p[_HOLD_MEAN + 8 * j + k] * q[k]
         at[j] = acc
-    for j in range(8):
         at[8 + j] = q[8 + j]
-    kx0, ke0 = gain_feedback(at, p, 0, _KF, 4)
-    kx1, ke1 = gain_feedback(at, p, 1, _KF, 4)
-    return kx0 + ke0, kx1 + ke1
+    ux, uy = 0.0, 0.0
+    for i in range(2):
+        kx, ke = gain_feedback(at, p, i, _KF, 4)
+        if i == 0:
+            ux = kx + ke
+        else:
+            uy = kx + ke
+    return ux, uy
 
 
 @kernel(macro=True)
@@ -787,8 +798,7 @@ def composite_loop_rhs(q: np.ndarray, t: float, p: np.ndarray, status: np.ndarra
     if running:
         ux, uy, eps0, eps1 = composite_flat_parts(q, p)
         plant_rhs(q, t, p, dq, ux, uy)
-        composite_flat_gradient(q, p, dq)
-        composite_flat_prediction(q, p, dq, eps0, eps1)
+        composite_flat_gain_law(q, p, dq, eps0, eps1)
         gain_leak(q, p, dq, _LEAK, _K_PRIOR, _LEAKY)  # - leak (k - k_prior)
         a = p[_A]
         for j in range(4):  # X_f' = a (X - X_f)
@@ -812,51 +822,69 @@ def composite_loop_jacobian(q: np.ndarray, t: float, p: np.ndarray, status: np.n
     feedback_jacobian(q, p, d_control, _KF, 4)
     plant_jacobian(t, p, J, d_control)
     _, _, eps0, eps1 = composite_flat_parts(q, p)
-    for r in range(8):  # the gain law's rows
+    # The blocks' products without conditional expressions and with one loop over j
+    # a row, bit for bit the same: a structural zero times a parameter (``gamma``,
+    # ``M``, ``G``: finite) is +-0, and adding +-0 to ``0.0 + x`` (never -0.0) or to a
+    # sum of such terms changes nothing, so those terms are left out; a zero times a
+    # state-dependent value is kept (``dke1 * 0.0`` is NaN for an infinite state).
+    for r in range(8):  # the gain law's rows: entry r of vec(K^T) is K^T[i, jj]
         i = r // 4
-        g0 = gamma * (-q[16 + r] if r < 4 else 0.0)  # row r of dk_eps = (gamma dve) M
-        g1 = gamma * (0.0 if r < 4 else -q[16 + r - 4])
-        dke0 = (0.0 + g0 * p[_M]) + g1 * p[_M + 2]
-        dke1 = (0.0 + g0 * p[_M + 1]) + g1 * p[_M + 3]
+        jj = r - 4 * i
+        g = gamma * -q[16 + jj]  # row r of dk_eps = (gamma dve) M: dve's -X_f[jj] in column i
+        dke0 = 0.0 + g * p[_M + 2 * i]
+        dke1 = 0.0 + g * p[_M + 2 * i + 1]
         vg = 0.0  # G e
         for j in range(4):
             vg += p[_G + 4 * i + j] * (q[j] - q[4 + j])
         vm = 0.0  # M eps
         vm += p[_M + 2 * i] * eps0
         vm += p[_M + 2 * i + 1] * eps1
-        dv0 = -q[r] if r < 4 else 0.0
-        dv1 = 0.0 if r < 4 else -q[r - 4]
-        for c in range(8):  # fx[0:8, 0:8] = -leak + dk_eps deps_dk
-            deps0 = q[16 + c] if c < 4 else 0.0
-            deps1 = 0.0 if c < 4 else q[16 + c - 4]
-            J[8 + r, 8 + c] += -p[_LEAK + 8 * r + c] + (
-                (0.0 + dke0 * deps0) + dke1 * deps1)
-        for j in range(4):  # fx[0:8, 8:12] = dk_eps (deps_dxf_const + K^T) + gamma dxfp
-            c0 = p[_DEPS_DXF + j] + q[8 + j]
+        dv = -q[jj]  # d (G e X^T) / d e: -X[jj] in column i
+        for j in range(4):
+            xf = q[16 + j]  # fx[0:8, 0:8] = -leak + dk_eps deps_dk, deps_dk = [[X_f, 0], [0, X_f]]
+            J[8 + r, 8 + j] += -p[_LEAK + 8 * r + j] + ((0.0 + dke0 * xf) + dke1 * 0.0)
+            J[8 + r, 12 + j] += -p[_LEAK + 8 * r + 4 + j] + ((0.0 + dke0 * 0.0) + dke1 * xf)
+            c0 = p[_DEPS_DXF + j] + q[8 + j]  # fx[0:8, 8:12] = dk_eps (deps_dxf_const + K^T)
             c1 = p[_DEPS_DXF + 4 + j] + q[12 + j]
-            dxfp = -vm if j == r % 4 else 0.0
-            J[8 + r, 16 + j] += ((0.0 + dke0 * c0) + dke1 * c1) + gamma * dxfp
-        J[8 + r, 20] += -dke0  # fx[0:8, 12:14] = -dk_eps
-        J[8 + r, 21] += -dke1
-        for j in range(4):  # fu[0:8] = [dXg + d_e + dk_eps deps_dX, -d_e]
-            d_e = (0.0 + dv0 * p[_G + j]) + dv1 * p[_G + 4 + j]
-            dxg = -vg if j == r % 4 else 0.0
+            J[8 + r, 16 + j] += (0.0 + dke0 * c0) + dke1 * c1
+            d_e = 0.0 + dv * p[_G + 4 * i + j]  # fu[0:8] = [dXg + d_e + dk_eps deps_dX, -d_e]
+            dxg = -vg if j == jj else 0.0
             J[8 + r, j] = (dxg + d_e) + (
                 (0.0 + dke0 * p[_DEPS_DX + j]) + dke1 * p[_DEPS_DX + 4 + j])
             J[8 + r, 4 + j] = -d_e
+        # ... + gamma dxfp, dxfp = -vm I: (0.0 + x) + y is 0.0 + (x + y) for the x
+        # above (never -0.0), and 0.0 + (x + gamma * 0.0) is 0.0 + x off the diagonal
+        J[8 + r, 16 + jj] += gamma * -vm
+        J[8 + r, 20] += -dke0  # fx[0:8, 12:14] = -dk_eps
+        J[8 + r, 21] += -dke1
+    # The filters' rows: a > 0, so their zeros (a * 0.0, 0.0 + -a * 0.0) are J's own
     for i in range(4):  # the filter X_f: fx = -a I, fu = [a I, 0]
-        for j in range(4):
-            J[16 + i, 16 + j] += -a * (1.0 if i == j else 0.0)
-            J[16 + i, j] = a * (1.0 if i == j else 0.0)
+        J[16 + i, 16 + i] += -a
+        J[16 + i, i] = a
     for i in range(2):  # the filter u_f: fx = [a du_dk, 0, -a I], fu = [a (K^T + Kf), -a Kf]
-        for c in range(8):
-            J[20 + i, 8 + c] += a * (q[c - 4 * i] if 4 * i <= c < 4 * i + 4 else 0.0)
-        for j in range(2):
-            J[20 + i, 20 + j] += -a * (1.0 if i == j else 0.0)
+        J[20 + i, 20 + i] += -a
         for j in range(4):
+            J[20 + i, 8 + 4 * i + j] += a * q[j]
             J[20 + i, j] = a * (q[8 + 4 * i + j] + p[_KF + 4 * i + j])
             J[20 + i, 4 + j] = -a * p[_KF + 4 * i + j]
     return J
+
+
+@kernel(macro=True)
+def composite_flat_outputs(q: np.ndarray, p: np.ndarray, ys: np.ndarray, row: int) -> None:
+    """Row ``row`` of the composite block's outputs at the closed-loop state ``q`` (a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        As for :func:`composite_flat_parts`.
+    ys : ndarray, shape (rows, 11)
+        The outputs ``[ux, uy, estimates (7), eps1, eps2]`` (row ``row`` written).
+    row : int
+        The row.
+    """
+    ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)
+    gain_estimates(q, p, ys, row, 2, _E, _E_OFFSET)
 
 
 @kernel(error_model="numpy")
@@ -867,7 +895,8 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
     rows as ``composite_loop_step`` does: the filtered state completed at the
     sample (:func:`composite_flat_sampled_filter`) and the held control
     (:func:`composite_flat_held_control`), so the outputs at a sample are those of the
-    step (its control is the one the plant is held at).
+    step (its control is the one the plant is held at). A continuous run's are
+    :func:`composite_continuous_signals`'.
     """
     ys = zeros(qs.shape[0], 11)
     sampled = p[_SAMPLE_TIME] != 0.0
@@ -880,10 +909,23 @@ def composite_loop_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
                 at[j] = q[j]
             composite_flat_sampled_filter(q, p, at)
             q = at
-        ys[row, 0], ys[row, 1], ys[row, 9], ys[row, 10] = composite_flat_parts(q, p)
+        composite_flat_outputs(q, p, ys, row)
         if sampled:
             ys[row, 0], ys[row, 1] = composite_flat_held_control(q, p, scratch[1])
-        gain_estimates(q, p, ys, row, 2, _E, _E_OFFSET)
+    return ys
+
+
+@kernel(error_model="numpy")
+def composite_continuous_signals(qs: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """:func:`composite_loop_signals` of a continuous law (``p[_SAMPLE_TIME] == 0``).
+
+    The same numbers without the sampled reading of the rows, which is 40 % of that
+    kernel's compile time on an empty numba cache (``benchmarks/PROFILE.md``, issue 21):
+    the continuous engine's :attr:`~gyroctl.compiled.CompiledLaw.continuous_signals`.
+    """
+    ys = zeros(qs.shape[0], 11)
+    for row in range(qs.shape[0]):
+        composite_flat_outputs(qs[row], p, ys, row)
     return ys
 
 
@@ -1038,7 +1080,8 @@ class CompositeController(ExtraSignals, AdaptiveController):
         return CompiledLaw(composite_loop_rhs, composite_loop_jacobian, composite_loop_signals,
                            _composite_vector(c),
                            INPUT_NAMES + ESTIMATE_NAMES + PREDICTION_ERROR_NAMES,
-                           step=composite_loop_step)
+                           step=composite_loop_step,
+                           continuous_signals=composite_continuous_signals)
 
     def search_grid(self, quick: bool = False) -> dict:
         """The design search's grid for this law (:mod:`gyroctl.studies.designsearch`).
