@@ -130,6 +130,10 @@ class _Terminal:
                 pass
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 COMMANDS = {
     "simulate": ["simulate", "--controller", "sliding", "--t-final", "100", "--no-plots"],
     "compare": ["compare", "--t-final", "50", "--no-plots"],
@@ -143,9 +147,13 @@ COMMANDS = {
 def test_a_signal_ends_the_command_and_everything_it_started(command, sig, tmp_path):
     out = tmp_path / "out"
     term = _Terminal()
+    # Ctrl-C's default action in the child, whatever the suite inherited: a suite run
+    # in the background of a shell without job control has SIGINT ignored, and an
+    # ignored signal stays ignored across exec (Python then installs no handler).
     proc = subprocess.Popen([sys.executable, "-m", "gyroctl", *COMMANDS[command], "--out",
                              str(out)], cwd=tmp_path, stdout=subprocess.DEVNULL,
-                            stderr=term.slave, start_new_session=True)
+                            stderr=term.slave, start_new_session=True,
+                            preexec_fn=_default_sigint)
     family: set[int] = set()
     try:
         # until the work has started: a progress line, and a study's workers are up
