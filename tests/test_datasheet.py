@@ -310,7 +310,7 @@ def test_files_are_written_all_or_nothing(sheet, tmp_path):
     written = write_datasheet(out, sheet, command="gyroctl datasheet --out d")
     assert sorted(written) == sorted(datasheet_files(out))
     data = json.loads((out / "datasheet.json").read_text())
-    assert list(data["laws"]["adaptive"])[:-2] == list(ROW_KEYS)
+    assert list(data["laws"]["adaptive"]) == [*ROW_KEYS, "reasons", "caveats"]
     md = (out / "datasheet.md").read_text()
     for name in ("datasheet_allan.png", "datasheet_bode.png", "datasheet_scale_factor.png"):
         assert f"]({name})" in md
@@ -392,4 +392,4 @@ def test_cli_quick_datasheet_of_every_law(capsys, tmp_path):
     assert "normalised" in data["laws"]
     assert data["conditions"]["quick"] is True and data["conditions"]["plan"]["rates"] == \
         QUICK_PLAN.rates
-    assert all(list(rows)[:-1] == list(ROW_KEYS) for rows in data["laws"].values())
+    assert all(list(rows) == [*ROW_KEYS, "reasons", "caveats"] for rows in data["laws"].values())
