@@ -509,7 +509,7 @@ def zeros(rows: int, columns: int) -> np.ndarray:
     """``np.zeros((rows, columns))``: every array the flat closed-loop kernels make.
 
     As Python it is ``np.zeros``. Compiled, it is lowered in place (numba's
-    low-level extension API, :func:`_register_overloads`): one allocation from numba's
+    low-level extension API, ``_register_overloads``): one allocation from numba's
     runtime (``NRT_MemInfo_alloc_aligned``, the allocator of numba's ``np.empty``)
     zeroed by a ``memset``, with no compiled function of its own. numba's
     ``np.zeros`` and ``np.empty`` are overloads: each shape type compiles NumPy's
