@@ -23,7 +23,7 @@ issue 21). What they share is written once here, as macro kernels
 (:func:`gyroctl.kernels.kernel`, pasted into each kernel that calls them): the run
 status and the plant and reference part (``flat_start``, ``loop_started``,
 ``plant_rhs``, ``jacobian_start``, ``plant_jacobian``) and the parts common to the
-laws' gains ``K^T`` (``gain_feedback``, ``gain_gradient``, ``gain_leak``,
+laws' gains ``K^T`` (``gain_feedback``, ``gain_control``, ``gain_gradient``, ``gain_leak``,
 ``gain_estimates``, ``feedback_jacobian``, ``leak_jacobian``, ``euler_advance``);
 the law's own loops are in its module. A law that returns
 ``None`` (a plug-in written for the Python path) runs on the ``fused`` engine, with a
@@ -64,7 +64,8 @@ from .kernels import (
 __all__ = ["CompiledLaw", "NotCompiledWarning", "PLANT_SIZE", "DISTURBANCE_SLICE",
            "RATE_SLICE", "RUNAWAY", "OUT_OF_BUDGET", "RUNAWAY_BOUND", "loop_parameters",
            "loop_derivative", "loop_jacobian", "loop_started", "flat_start",
-           "jacobian_start", "plant_rhs", "plant_jacobian", "gain_feedback", "gain_gradient",
+           "jacobian_start", "plant_rhs", "plant_jacobian", "gain_feedback", "gain_control",
+           "gain_gradient",
            "gain_leak", "gain_estimates", "feedback_jacobian", "leak_jacobian",
            "euler_advance", "unpack_plant", "direct_call", "pack_rows"]
 
@@ -494,6 +495,31 @@ def gain_feedback(q: np.ndarray, p: np.ndarray, i: int, kf: int, stride: int):
         kx += q[8 + 4 * i + j] * q[j]
         ke += p[kf + stride * i + j] * (q[j] - q[4 + j])
     return kx, ke
+
+
+@kernel(macro=True)
+def gain_control(q: np.ndarray, p: np.ndarray, kf: int, stride: int):
+    """``u = K^T X + Kf e``, both rows (:func:`gain_feedback`'s sums; a macro).
+
+    Parameters
+    ----------
+    q, p : ndarray
+        As for :func:`gain_feedback`.
+    kf, stride : int
+        As for :func:`gain_feedback`.
+
+    Returns
+    -------
+    ux, uy : float
+    """
+    ux, uy = 0.0, 0.0
+    for i in range(2):
+        kx, ke = gain_feedback(q, p, i, kf, stride)
+        if i == 0:
+            ux = kx + ke
+        else:
+            uy = kx + ke
+    return ux, uy
 
 
 @kernel(macro=True)

@@ -22,8 +22,8 @@ from ..compiled import (
     euler_advance,
     feedback_jacobian,
     flat_start,
+    gain_control,
     gain_estimates,
-    gain_feedback,
     gain_gradient,
     gain_leak,
     jacobian_start,
@@ -431,13 +431,7 @@ def adaptive_flat_control(q: np.ndarray, p: np.ndarray):
     -------
     ux, uy : float
     """
-    ux, uy = 0.0, 0.0
-    for i in range(2):
-        kx, ke = gain_feedback(q, p, i, _KF, 8)
-        if i == 0:
-            ux = kx + ke
-        else:
-            uy = kx + ke
+    ux, uy = gain_control(q, p, _KF, 8)
     return ux, uy
 
 

@@ -43,8 +43,8 @@ from ..compiled import (
     CompiledLaw,
     feedback_jacobian,
     flat_start,
+    gain_control,
     gain_estimates,
-    gain_feedback,
     gain_gradient,
     gain_leak,
     jacobian_start,
@@ -604,13 +604,7 @@ def composite_flat_held_control(q: np.ndarray, p: np.ndarray, at: np.ndarray):
             acc += p[_HOLD_MEAN + 8 * j + k] * q[k]
         at[j] = acc
         at[8 + j] = q[8 + j]
-    ux, uy = 0.0, 0.0
-    for i in range(2):
-        kx, ke = gain_feedback(at, p, i, _KF, 4)
-        if i == 0:
-            ux = kx + ke
-        else:
-            uy = kx + ke
+    ux, uy = gain_control(at, p, _KF, 4)
     return ux, uy
 
 
