@@ -171,9 +171,8 @@ ROWS: tuple[Row, ...] = (
 #: The keys of :data:`ROWS`, in order: every law's entry of ``datasheet.json``.
 ROW_KEYS = tuple(r.key for r in ROWS)
 
-#: The rows measured on the Allan run.
-ALLAN_ROWS = ("arw_deg_per_sqrt_h", "arw_floor_deg_per_sqrt_h", "arw_efficiency",
-              "bias_instability_deg_h", "rate_noise_density_deg_s_per_sqrt_hz")
+#: The rows measured on the Allan run (those its :attr:`Row.measured_by` names).
+ALLAN_ROWS = tuple(r.key for r in ROWS if r.measured_by.startswith("allan_study()"))
 
 #: The baseline's column (a name no law may take: the registry reserves it).
 BASELINE = "least_squares"
